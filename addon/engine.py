@@ -1,0 +1,219 @@
+"""The RenderEngine Blender calls: export → engine.render → RenderResult.
+
+Blender quirks this file works around (BlendLuxCore keeps the same notes):
+
+* material / world previews call ``render()`` like a final render; they are
+  told apart by ``self.is_preview`` and rendered small with few samples;
+* ``RenderEngine.__init__`` receives arguments in 5.0 (``*args, **kwargs``
+  passed on to ``super()``); engine instances are short-lived, so nothing is
+  kept on the class;
+* ``render_pass.rect.foreach_set`` wants a flat (N·C,) buffer in 5.0 and an
+  (N, C) one in 3.4 — both are tried; rows are bottom-up in Blender, top-down
+  in the engine;
+* an exception inside ``render()`` must not reach Blender: it is reported
+  with ``self.report({'ERROR'}, ...)`` and an empty result is ended.
+"""
+import time
+import traceback
+
+import bpy
+import numpy as np
+
+from . import _vendor
+from .export import export_scene
+from .properties import settings_dict
+
+ENGINE_ID = "ILLUM"
+PREVIEW_SIZE_MAX = 128          # material previews: longest side in pixels
+PASSES = (("Depth", 1, "Z", "VALUE"), ("Normal", 3, "XYZ", "VECTOR"))
+
+# What the last final render wrote: {"passes": {name: (channels, finite, mean)},
+# "stats": engine stats, "warnings": [...]}.  For tests and the CLI; Blender
+# 5.0 does not write extra passes of a custom engine into multilayer EXRs.
+LAST_RENDER = {}
+
+
+def make_render_settings(engine, d):
+    """``engine.RenderSettings`` from a settings dict; unknown keys go into ``options``."""
+    import dataclasses
+    fields = {f.name for f in dataclasses.fields(engine.RenderSettings)}
+    d = dict(d)
+    options = dict(d.pop("options", {}) or {})
+    for k in list(d):
+        if k not in fields:
+            options[k] = d.pop(k)
+    if "options" in fields:
+        d["options"] = options
+    return engine.RenderSettings(**d)
+
+
+def to_blender_rect(a):
+    """(H,W,C) top-row-first image → (H·W, C) bottom-row-first float32 rows."""
+    a = np.asarray(a, np.float32)
+    return np.ascontiguousarray(a[::-1].reshape(-1, a.shape[-1]))
+
+
+def rect_set(render_pass, a):
+    """Write an (N, C) array into ``render_pass.rect`` (5.0: flat, 3.4: (N, C))."""
+    try:
+        render_pass.rect.foreach_set(a.ravel())
+    except (TypeError, RuntimeError, ValueError):
+        render_pass.rect.foreach_set(a)
+
+
+class IllumRenderEngine(bpy.types.RenderEngine):
+    bl_idname = ENGINE_ID
+    bl_label = "Illum"
+    bl_use_preview = True
+    bl_use_postprocess = True
+    bl_use_shading_nodes_custom = False     # show Blender's shader nodes
+
+    def __init__(self, *args, **kwargs):
+        super().__init__(*args, **kwargs)
+
+    # -- passes ---------------------------------------------------------------
+    def update_render_passes(self, scene=None, renderlayer=None):
+        self.register_pass(scene, renderlayer, "Combined", 4, "RGBA", 'COLOR')
+        vl = renderlayer
+        if vl is None or getattr(vl, "use_pass_z", True):
+            self.register_pass(scene, renderlayer, "Depth", 1, "Z", 'VALUE')
+        if vl is None or getattr(vl, "use_pass_normal", True):
+            self.register_pass(scene, renderlayer, "Normal", 3, "XYZ", 'VECTOR')
+
+    # -- render ---------------------------------------------------------------
+    def render(self, depsgraph):
+        scene = depsgraph.scene
+        W, H = _size(scene, self.is_preview)
+        x0, y0, w, h = _result_region(scene, W, H, self.is_preview)
+        try:
+            self._render(depsgraph, scene, W, H, (x0, y0, w, h))
+        except Exception as exc:  # never let an exception reach Blender
+            traceback.print_exc()
+            self.report({'ERROR'}, f"Illum: {type(exc).__name__}: {exc}")
+            try:
+                result = self.begin_result(x0, y0, w, h)
+                self.end_result(result)
+            except Exception:
+                pass
+
+    def _render(self, depsgraph, scene, W, H, region):
+        t0 = time.perf_counter()
+        self.update_stats("", "Illum | export")
+        eng = _vendor.load_engine()
+        d = settings_dict(scene.illum, preview=self.is_preview)
+        if self.is_preview:
+            d["mode"] = _preview_mode(d["mode"])
+            d["time_limit"] = d["time_limit"] or 5.0
+        modes = _vendor.available_modes()
+        if d["mode"] not in modes:
+            raise ValueError(f"mode {d['mode']} is not built yet (built: {', '.join(modes)})")
+        settings = make_render_settings(eng, d)
+        frame_set = None if self.is_preview else (lambda f, sub: self.frame_set(f, subframe=sub))
+        sc = export_scene(depsgraph, frame_set=frame_set,
+                          width=W if self.is_preview else None,
+                          height=H if self.is_preview else None)
+        t_export = time.perf_counter() - t0
+        for w in sc.warnings:
+            self.report({'WARNING'}, f"Illum: {w}")
+
+        x0, y0, w, h = region
+        # Depth and Normal always come along (Cycles' names and channel ids).
+        for name, channels, chan_id, _ in PASSES:
+            self.add_pass(name, channels, chan_id)
+        last = [0.0]
+
+        def progress(ev):
+            self.update_progress(ev.fraction)
+            self.update_stats("", f"Illum | {settings.mode} | {ev.phase} | {ev.message}")
+            now = time.perf_counter()
+            # Show the running estimate now and then (not on every chunk: copying costs).
+            if ev.phase == "render" and now - last[0] > 1.0 and not self.is_preview:
+                img = ev.image()
+                if img is not None:
+                    last[0] = now
+                    res = self.begin_result(x0, y0, w, h)
+                    self._fill(res, {"Combined": img}, W, H, region, combined_only=True)
+                    self.update_result(res)
+
+        out = eng.render(sc, settings, progress=progress, cancel=self.test_break)
+        result = self.begin_result(x0, y0, w, h)
+        LAST_RENDER.clear()
+        LAST_RENDER.update(stats=out.stats, warnings=list(sc.warnings), preview=self.is_preview,
+                           cancelled=bool(getattr(out, "cancelled", False)))
+        self._fill(result, dict(out.passes, Combined=out.image), W, H, region)
+        self.end_result(result)
+        st = out.stats
+        msg = (f"Illum | {st.get('mode', settings.mode)} | {st.get('samples', '?')} spp | "
+               f"export {t_export:.2f}s | total {time.perf_counter() - t0:.2f}s")
+        if getattr(out, "cancelled", False):
+            msg += " | cancelled"
+        self.update_stats("", msg)
+        for item in st.get("left_out", []) or []:
+            self.report({'INFO'}, f"Illum: left out: {item}")
+
+    def _fill(self, result, images, W, H, region, combined_only=False):
+        x0, y0, w, h = region
+        layer = result.layers[0]
+        for rp in layer.passes:
+            img = images.get(rp.name)
+            if img is None or (combined_only and rp.name != "Combined"):
+                continue
+            img = np.asarray(img, np.float32)
+            if img.ndim == 2:
+                img = img[..., None]
+            # Engine rows are top-first over the full frame; the result covers the border.
+            top = H - (y0 + h)
+            img = img[top:top + h, x0:x0 + w]
+            c = rp.channels
+            if img.shape[-1] != c:
+                pad = np.zeros(img.shape[:2] + (c,), np.float32)
+                k = min(c, img.shape[-1])
+                pad[..., :k] = img[..., :k]
+                if c == 4 and img.shape[-1] == 3:
+                    pad[..., 3] = 1.0
+                img = pad
+            if img.shape[:2] != (h, w):
+                continue
+            rect_set(rp, to_blender_rect(img))
+            if not combined_only:
+                LAST_RENDER.setdefault("passes", {})[rp.name] = (
+                    c, bool(np.isfinite(img).all()), float(np.mean(img)))
+
+
+def _size(scene, preview):
+    r = scene.render
+    W = max(1, int(r.resolution_x * r.resolution_percentage / 100))
+    H = max(1, int(r.resolution_y * r.resolution_percentage / 100))
+    if preview and max(W, H) > PREVIEW_SIZE_MAX:
+        s = PREVIEW_SIZE_MAX / max(W, H)
+        W, H = max(1, int(W * s)), max(1, int(H * s))
+    return W, H
+
+
+def _result_region(scene, W, H, preview):
+    """(x, y, w, h) of the render result in pixels from the bottom-left (the border)."""
+    r = scene.render
+    if preview or not r.use_border:
+        return 0, 0, W, H
+    x0 = int(np.floor(r.border_min_x * W + 0.5))
+    x1 = max(int(np.floor(r.border_max_x * W + 0.5)), x0 + 1)
+    y0 = int(np.floor(r.border_min_y * H + 0.5))
+    y1 = max(int(np.floor(r.border_max_y * H + 0.5)), y0 + 1)
+    x0, y0 = max(0, x0), max(0, y0)
+    return x0, y0, min(W, x1) - x0, min(H, y1) - y0
+
+
+def _preview_mode(mode):
+    modes = _vendor.available_modes()
+    for m in (mode, "LOCAL", "PREVIEW"):
+        if m in modes:
+            return m
+    return mode
+
+
+def register():
+    bpy.utils.register_class(IllumRenderEngine)
+
+
+def unregister():
+    bpy.utils.unregister_class(IllumRenderEngine)

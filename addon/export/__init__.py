@@ -1,0 +1,122 @@
+"""Export Blender's evaluated depsgraph into one ``engine.Scene``.
+
+One module per datablock (mesh, material, light, camera, world, motion), as in
+Cycles' ``blender/`` sync code.  ``export_scene`` walks
+``depsgraph.object_instances`` once: matrices are copied while iterating
+(the instance objects are only valid inside the iteration), each unique
+evaluated mesh is read once and transformed per instance in numpy.
+"""
+import numpy as np
+
+from .. import _vendor
+from . import camera as _camera
+from . import light as _light
+from . import material as _material
+from . import mesh as _mesh
+from . import motion as _motion
+from . import world as _world
+
+
+def _identity(inst):
+    """A key that names the same instance at another time (for motion blur)."""
+    parent = inst.parent.name if inst.is_instance and inst.parent is not None else ""
+    pid = tuple(inst.persistent_id) if inst.is_instance else ()
+    return (inst.object.name, parent, pid)
+
+
+def _hidden_for_render(inst, depsgraph):
+    # A viewport depsgraph (the CLI loader) still contains objects hidden from
+    # renders; a render depsgraph has already dropped them.
+    if getattr(depsgraph, "mode", "RENDER") != "VIEWPORT" or inst.is_instance:
+        return False
+    return bool(getattr(inst.object.original, "hide_render", False))
+
+
+def _instance_matrices(depsgraph):
+    mats = {}
+    for inst in depsgraph.object_instances:
+        if inst.object.type in _mesh.GEOMETRY_TYPES:
+            mats[_identity(inst)] = np.array(inst.matrix_world, np.float64)
+    return mats
+
+
+def export_scene(depsgraph, *, frame_set=None, width=None, height=None, name=None,
+                 motion_samples=_motion.MOTION_SAMPLES):
+    """Build an ``engine.Scene`` of the evaluated ``depsgraph``.
+
+    frame_set(frame, subframe): how to move the depsgraph in time for motion
+      blur (RenderEngine.frame_set in a render; scene.frame_set otherwise).
+    width/height: override the output resolution (material previews).
+    Export warnings (unsupported nodes, ...) are in ``scene.warnings``.
+    """
+    engine = _vendor.load_engine()
+    scene = depsgraph.scene
+    warnings = []
+    mats = _material.MaterialTable()
+    meshes = {}                                   # unique evaluated mesh → MeshData (or None)
+    parts_v, parts_t, parts_n, parts_s, parts_m, parts_o = [], [], [], [], [], []
+    object_names, keys, light_rows = [], [], []
+    n_verts = 0
+
+    for inst in depsgraph.object_instances:
+        obj = inst.object
+        t = obj.type
+        if t == "LIGHT":
+            if not _hidden_for_render(inst, depsgraph):
+                light_rows.append(_light.light_row(obj.data, np.array(inst.matrix_world),
+                                                   obj.name))
+            continue
+        if t not in _mesh.GEOMETRY_TYPES or not getattr(inst, "show_self", True):
+            continue
+        if _hidden_for_render(inst, depsgraph):
+            continue
+        data = obj.data
+        key = (obj.name, data.as_pointer() if data is not None else 0)
+        if key not in meshes:
+            meshes[key] = _mesh.read_mesh(obj, mats)
+        md = meshes[key]
+        if md is None:
+            continue
+        m = np.array(inst.matrix_world, np.float64)
+        v, tri, nrm = md.transformed(m)
+        oid = len(object_names)
+        object_names.append(obj.name if not inst.is_instance else
+                            f"{inst.parent.name if inst.parent else ''}/{obj.name}[{len(keys)}]")
+        keys.append((_identity(inst), m))
+        parts_v.append(v)
+        parts_t.append(tri + n_verts)
+        parts_n.append(nrm)
+        parts_s.append(md.smooth)
+        parts_m.append(md.material)
+        parts_o.append(np.full(len(tri), oid, np.int32))
+        n_verts += len(v)
+
+    cam = _camera.export_camera(engine, depsgraph, scene, width, height)
+    world_rgb = _world.export_world(scene.world, warnings)
+    lights = _light.build_lights(engine, light_rows)
+    materials = mats.build(engine)
+    warnings = mats.warnings + warnings
+
+    cat = lambda parts, shape, dt: (np.concatenate(parts) if parts  # noqa: E731
+                                    else np.zeros(shape, dt))
+    kw = dict(vertices=cat(parts_v, (0, 3), np.float32),
+              triangles=cat(parts_t, (0, 3), np.int32),
+              normals=cat(parts_n, (0, 3, 3), np.float32),
+              smooth=cat(parts_s, (0,), np.bool_),
+              material=cat(parts_m, (0,), np.int32),
+              object_index=cat(parts_o, (0,), np.int32))
+
+    if scene.render.use_motion_blur and keys:
+        times = _motion.sample_times(scene, motion_samples)
+        if len(times) > 1:
+            if frame_set is None:
+                orig = scene.original if hasattr(scene, "original") else scene
+                frame_set = lambda f, sub: orig.frame_set(f, subframe=sub)  # noqa: E731
+            frame = int(scene.frame_current)
+            kw["object_motion"] = _motion.object_motion(
+                keys, lambda: _instance_matrices(depsgraph), frame, times, frame_set)
+            kw["motion_times"] = times
+
+    return engine.Scene(materials=materials, lights=lights, camera=cam, world=world_rgb,
+                        object_names=object_names, name=name or scene.name,
+                        warnings=warnings, **kw)

@@ -1,0 +1,108 @@
+"""Evaluated meshes → world-space triangles.
+
+Every unique evaluated mesh is read ONCE with ``foreach_get`` (loop triangles,
+vertex positions, corner normals, smooth flags, material slots) into
+``MeshData`` in object space; each instance of it is then transformed in
+numpy (``MeshData.transformed``), so collection instances, particle and
+geometry-nodes instances cost one matrix product each, never Python per
+vertex.
+"""
+from dataclasses import dataclass
+
+import numpy as np
+
+GEOMETRY_TYPES = {"MESH", "CURVE", "SURFACE", "META", "FONT", "CURVES"}
+
+
+@dataclass
+class MeshData:
+    """One evaluated mesh in object space.
+
+    co (V,3) float32 vertex positions; tris (T,3) int32 vertex indices;
+    normals (T,3,3) float32 corner normals (Blender's split normals);
+    smooth (T,) bool; material (T,) int32 ids into the scene's material table.
+    """
+    co: np.ndarray
+    tris: np.ndarray
+    normals: np.ndarray
+    smooth: np.ndarray
+    material: np.ndarray
+
+    def transformed(self, matrix):
+        """(vertices, triangles, normals) in world space for a 4×4 ``matrix``.
+
+        Normals use the inverse transpose; a mirroring matrix (det < 0) flips
+        the winding so that counter-clockwise stays the front side.
+        """
+        m = np.asarray(matrix, np.float64)
+        a = m[:3, :3]
+        v = (self.co.astype(np.float64) @ a.T + m[:3, 3]).astype(np.float32)
+        try:
+            nmat = np.linalg.inv(a)          # row vectors: n' = n · A⁻¹  ==  A⁻ᵀ n
+        except np.linalg.LinAlgError:
+            nmat = np.eye(3)
+        n = self.normals.astype(np.float64) @ nmat
+        ln = np.linalg.norm(n, axis=2, keepdims=True)
+        n = (n / np.where(ln > 0, ln, 1.0)).astype(np.float32)
+        t = self.tris
+        if np.linalg.det(a) < 0:
+            t = t[:, [0, 2, 1]]
+            n = n[:, [0, 2, 1]]
+        return v, np.ascontiguousarray(t), np.ascontiguousarray(n)
+
+
+def read_mesh(obj, material_table):
+    """Read the evaluated object ``obj``'s geometry (modifiers applied) → MeshData or None."""
+    try:
+        me = obj.to_mesh()
+    except RuntimeError:
+        return None
+    if me is None:
+        return None
+    try:
+        return _read(me, obj, material_table)
+    finally:
+        obj.to_mesh_clear()
+
+
+def _read(me, obj, material_table):
+    me.calc_loop_triangles()
+    tris_bl = me.loop_triangles
+    T, V = len(tris_bl), len(me.vertices)
+    if T == 0 or V == 0:
+        return None
+    co = np.empty(V * 3, np.float32)
+    me.vertices.foreach_get("co", co)
+    tri = np.empty(T * 3, np.int32)
+    tris_bl.foreach_get("vertices", tri)
+    loops = np.empty(T * 3, np.int32)
+    tris_bl.foreach_get("loops", loops)
+    mat_idx = np.empty(T, np.int32)
+    tris_bl.foreach_get("material_index", mat_idx)
+    smooth = np.empty(T, np.bool_)
+    tris_bl.foreach_get("use_smooth", smooth)
+
+    n_loops = len(me.loops)
+    ln = np.empty(n_loops * 3, np.float32)
+    if hasattr(me, "corner_normals"):               # 4.1+
+        me.corner_normals.foreach_get("vector", ln)
+    else:                                           # 3.x: split normals on demand
+        me.calc_normals_split()
+        me.loops.foreach_get("normal", ln)
+    normals = ln.reshape(-1, 3)[loops].reshape(T, 3, 3)
+    # Zero-length corner normals (degenerate faces) → face normal, so validation passes.
+    c = co.reshape(-1, 3).astype(np.float64)
+    t3 = tri.reshape(T, 3)
+    fn = np.cross(c[t3[:, 1]] - c[t3[:, 0]], c[t3[:, 2]] - c[t3[:, 0]])
+    fl = np.linalg.norm(fn, axis=1, keepdims=True)
+    fn = np.where(fl > 0, fn / np.where(fl > 0, fl, 1), np.array([0.0, 0.0, 1.0]))
+    bad = np.linalg.norm(normals, axis=2) < 1e-12
+    if bad.any():
+        normals[bad] = np.broadcast_to(fn[:, None, :], normals.shape)[bad]
+
+    slots = [s.material for s in obj.material_slots] or [None]
+    if not any(m is not None for m in slots) and len(me.materials):
+        slots = list(me.materials)
+    ids = np.array([material_table.index(m) for m in slots], np.int32)
+    material = ids[np.clip(mat_idx, 0, len(ids) - 1)]
+    return MeshData(co.reshape(V, 3), t3.copy(), normals.astype(np.float32), smooth, material)

@@ -1,0 +1,187 @@
+"""Panels for the Illum engine, and Blender's own panels it reuses.
+
+Blender shows a panel for a custom engine only when the engine's idname is in
+the panel's ``COMPAT_ENGINES`` set.  ``register()`` adds 'ILLUM' to the stock
+light, camera, world, material-slot, output and colour-management panels
+(``MATERIAL_PT_preview`` has to be named explicitly in 5.0 for material
+previews) and ``unregister()`` removes it again from exactly those it changed.
+"""
+import bpy
+
+from . import _vendor
+from .properties import MODES
+
+ENGINE_ID = "ILLUM"
+
+# Stock panels to reuse.  Names missing in a Blender version are skipped.
+REUSED_PANELS = (
+    # output / format / colour management
+    "RENDER_PT_format", "RENDER_PT_format_presets", "RENDER_PT_frame_range",
+    "RENDER_PT_time_stretching", "RENDER_PT_stereoscopy", "RENDER_PT_output",
+    "RENDER_PT_output_views", "RENDER_PT_output_color_management", "RENDER_PT_encoding",
+    "RENDER_PT_encoding_video", "RENDER_PT_encoding_audio", "RENDER_PT_post_processing",
+    "RENDER_PT_stamp", "RENDER_PT_stamp_note", "RENDER_PT_stamp_burn", "RENDER_PT_format",
+    "RENDER_PT_color_management", "RENDER_PT_color_management_curves",
+    "RENDER_PT_color_management_display_settings", "RENDER_PT_color_management_white_balance",
+    "RENDER_PT_motion_blur", "RENDER_PT_motion_blur_curve",
+    # camera
+    "DATA_PT_context_camera", "DATA_PT_lens", "DATA_PT_camera", "DATA_PT_camera_dof",
+    "DATA_PT_camera_dof_aperture", "DATA_PT_camera_display", "DATA_PT_camera_safe_areas",
+    "DATA_PT_camera_background_image", "DATA_PT_camera_display_composition_guides",
+    # light
+    "DATA_PT_context_light", "DATA_PT_light", "DATA_PT_EEVEE_light", "DATA_PT_spot",
+    "DATA_PT_area", "DATA_PT_preview",
+    # world
+    "WORLD_PT_context_world", "EEVEE_WORLD_PT_surface",
+    # material
+    "MATERIAL_PT_preview", "EEVEE_MATERIAL_PT_context_material", "EEVEE_MATERIAL_PT_surface",
+    # object / view layer
+    "VIEWLAYER_PT_layer", "RENDER_PT_dimensions",
+)
+
+_changed = []   # the panel classes we added ENGINE_ID to (and so must remove it from)
+_modes_cache = None
+
+
+def built_modes():
+    """Modes the renderer has built (cached: asking imports numba once)."""
+    global _modes_cache
+    if _modes_cache is None:
+        _modes_cache = _vendor.available_modes()
+    return _modes_cache
+
+
+class IllumPanel:
+    bl_space_type = 'PROPERTIES'
+    bl_region_type = 'WINDOW'
+    COMPAT_ENGINES = {ENGINE_ID}
+
+    @classmethod
+    def poll(cls, context):
+        return context.engine in cls.COMPAT_ENGINES
+
+
+class ILLUM_PT_render(IllumPanel, bpy.types.Panel):
+    bl_label = "Illum"
+    bl_context = "render"
+
+    def draw(self, context):
+        s = context.scene.illum
+        layout = self.layout
+        layout.use_property_split = True
+        layout.use_property_decorate = False
+        layout.prop(s, "mode")
+        built = built_modes()
+        if s.mode not in built:
+            layout.label(text=f"{s.mode}: (not built) — rendering is refused", icon='ERROR')
+        if built:
+            layout.label(text="Built: " + ", ".join(built), icon='INFO')
+        col = layout.column()
+        col.prop(s, "shading")
+        col.prop(s, "reflection_model")
+        if s.mode == "LOCAL":
+            col.prop(s, "use_shadows")
+        if s.mode in ("RADIOSITY", "HYBRID"):
+            col.prop(s, "patch_size")
+
+
+class ILLUM_PT_sampling(IllumPanel, bpy.types.Panel):
+    bl_label = "Sampling"
+    bl_context = "render"
+    bl_parent_id = "ILLUM_PT_render"
+
+    def draw(self, context):
+        s = context.scene.illum
+        layout = self.layout
+        layout.use_property_split = True
+        layout.use_property_decorate = False
+        col = layout.column()
+        col.prop(s, "samples")
+        col.prop(s, "preview_samples")
+        col.prop(s, "aa_pattern")
+        col.prop(s, "max_depth")
+        col.prop(s, "cutoff")
+        col.prop(s, "noise_threshold")
+        col.prop(s, "time_limit")
+        col.prop(s, "seed")
+
+
+class ILLUM_PT_film(IllumPanel, bpy.types.Panel):
+    bl_label = "Film"
+    bl_context = "render"
+    bl_parent_id = "ILLUM_PT_render"
+
+    def draw(self, context):
+        s = context.scene.illum
+        layout = self.layout
+        layout.use_property_split = True
+        layout.use_property_decorate = False
+        layout.prop(s, "filter_type")
+        row = layout.row()
+        row.enabled = s.filter_type != "BOX"
+        row.prop(s, "filter_width")
+
+
+class ILLUM_PT_material(IllumPanel, bpy.types.Panel):
+    bl_label = "Illum"
+    bl_context = "material"
+
+    @classmethod
+    def poll(cls, context):
+        return context.engine in cls.COMPAT_ENGINES and context.material is not None
+
+    def draw(self, context):
+        m = context.material.illum
+        layout = self.layout
+        layout.use_property_split = True
+        layout.use_property_decorate = False
+        layout.prop(m, "use_node_tree")
+        col = layout.column()
+        col.enabled = not m.use_node_tree
+        for name in ("ka", "kd", "ks", "n", "mirror", "transmittance", "ior", "emission",
+                     "roughness", "metallic"):
+            col.prop(m, name)
+
+
+class ILLUM_PT_world(IllumPanel, bpy.types.Panel):
+    """Background colour and strength when the stock world panel is absent."""
+    bl_label = "Background"
+    bl_context = "world"
+
+    @classmethod
+    def poll(cls, context):
+        return (context.engine in cls.COMPAT_ENGINES and context.world is not None
+                and not hasattr(bpy.types, "EEVEE_WORLD_PT_surface"))
+
+    def draw(self, context):
+        w = context.world
+        layout = self.layout
+        bg = None
+        if w.use_nodes and w.node_tree:
+            bg = next((n for n in w.node_tree.nodes if n.type == 'BACKGROUND'), None)
+        if bg is not None:
+            layout.prop(bg.inputs["Color"], "default_value", text="Color")
+            layout.prop(bg.inputs["Strength"], "default_value", text="Strength")
+        else:
+            layout.prop(w, "color")
+
+
+_classes = (ILLUM_PT_render, ILLUM_PT_sampling, ILLUM_PT_film, ILLUM_PT_material, ILLUM_PT_world)
+
+
+def register():
+    for c in _classes:
+        bpy.utils.register_class(c)
+    for name in dict.fromkeys(REUSED_PANELS):
+        panel = getattr(bpy.types, name, None)
+        compat = getattr(panel, "COMPAT_ENGINES", None) if panel is not None else None
+        if isinstance(compat, set) and ENGINE_ID not in compat:
+            compat.add(ENGINE_ID)
+            _changed.append(panel)
+
+
+def unregister():
+    while _changed:
+        _changed.pop().COMPAT_ENGINES.discard(ENGINE_ID)
+    for c in reversed(_classes):
+        bpy.utils.unregister_class(c)

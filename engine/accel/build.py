@@ -1,0 +1,300 @@
+"""Binned-SAH BVH construction (numba, iterative).
+
+Top-down build in the manner of Wald 2007 ("On fast Construction of SAH-based
+Bounding Volume Hierarchies"): at each node the primitive centroids are
+binned into NBINS slabs along each axis, the surface area heuristic is swept
+over the bin boundaries, and the primitives are partitioned in place. Nodes
+are emitted depth first (the left child of an inner node is the next node),
+and each node stores the boxes of its two children, so a traversal step reads
+one 64-byte node and tests two boxes (layout in traverse.py).
+
+Work is kept on an explicit stack; the whole build is one numba call. The
+largest nodes (near the root) are binned in parallel over chunks of
+primitives.
+"""
+import numpy as np
+from numba import njit, prange
+
+NBINS = 16         # SAH bins per axis
+MAX_LEAF = 8       # most triangles in a leaf (must fit the 4-bit count)
+DEPTH_LIMIT = 64   # below this depth, split by count: bounds the depth (stack)
+COST_NODE = 1.0    # SAH cost of a traversal step, relative to ...
+COST_TRI = 1.0     # ... one ray/triangle test
+PAR_MIN = 65536    # nodes with at least this many triangles bin in parallel
+_BIN_SHRINK = 1.0 - 1e-6
+_INF32 = np.float32(np.inf)
+
+
+@njit(cache=True, parallel=True)
+def prim_bounds(verts, tris, pb):
+    """pb[6i:6i+6] = (min xyz, max xyz) of triangle i."""
+    for i in prange(tris.shape[0]):
+        for a in range(3):
+            x0 = verts[tris[i, 0], a]
+            x1 = verts[tris[i, 1], a]
+            x2 = verts[tris[i, 2], a]
+            pb[6 * i + a] = min(x0, min(x1, x2))
+            pb[6 * i + 3 + a] = max(x0, max(x1, x2))
+
+
+@njit(cache=True, parallel=True)
+def gather_triangles(verts, tris, order, out):
+    """out[9k:9k+9] = vertices of triangle order[k] (leaf order)."""
+    for k in prange(order.shape[0]):
+        i = order[k]
+        for c in range(3):
+            for a in range(3):
+                out[9 * k + 3 * c + a] = verts[tris[i, c], a]
+
+
+@njit(cache=True, inline="always")
+def _bin_of(pb, i, axis, cmin, scale):
+    c = np.float32(0.5) * (pb[6 * i + axis] + pb[6 * i + 3 + axis])
+    kf = (c - cmin) * scale
+    if not (kf > 0.0):
+        return 0
+    if kf >= NBINS - 1:
+        return NBINS - 1
+    return int(kf)
+
+
+@njit(cache=True, inline="always")
+def _half_area(b):
+    ex = max(b[3] - b[0], 0.0)
+    ey = max(b[4] - b[1], 0.0)
+    ez = max(b[5] - b[2], 0.0)
+    return np.float64(ex) * ey + np.float64(ey) * ez + np.float64(ez) * ex
+
+
+@njit(cache=True, inline="always")
+def _grow(dst, doff, src, soff):
+    for a in range(3):
+        if src[soff + a] < dst[doff + a]:
+            dst[doff + a] = src[soff + a]
+        if src[soff + 3 + a] > dst[doff + 3 + a]:
+            dst[doff + 3 + a] = src[soff + 3 + a]
+
+
+@njit(cache=True, inline="always")
+def _grow_centroid(dst, pb, i):
+    for a in range(3):
+        c = np.float32(0.5) * (pb[6 * i + a] + pb[6 * i + 3 + a])
+        if c < dst[a]:
+            dst[a] = c
+        if c > dst[3 + a]:
+            dst[3 + a] = c
+
+
+@njit(cache=True, inline="always")
+def _empty_box(b):
+    for a in range(3):
+        b[a] = _INF32
+        b[3 + a] = -_INF32
+
+
+@njit(cache=True)
+def _bin_range(pb, s, e, cmin, scale, valid, counts, bins):
+    """Add triangles s..e-1 to counts (3, NBINS) and bins (3, NBINS, 6)."""
+    for i in range(s, e):
+        for a in range(3):
+            if valid[a]:
+                k = _bin_of(pb, i, a, cmin[a], scale[a])
+                counts[a, k] += 1
+                _grow(bins[a, k], 0, pb, 6 * i)
+
+
+@njit(cache=True, parallel=True)
+def _bin_parallel(pb, s, e, cmin, scale, valid, counts, bins):
+    """_bin_range over chunks in parallel, then reduced into counts, bins."""
+    nch = 16
+    step = (e - s + nch - 1) // nch
+    pc = np.zeros((nch, 3, NBINS), np.int64)
+    pbins = np.empty((nch, 3, NBINS, 6), np.float32)
+    for c in prange(nch):
+        for a in range(3):
+            for k in range(NBINS):
+                _empty_box(pbins[c, a, k])
+        _bin_range(pb, s + c * step, min(e, s + (c + 1) * step), cmin, scale,
+                   valid, pc[c], pbins[c])
+    for c in range(nch):
+        for a in range(3):
+            for k in range(NBINS):
+                counts[a, k] += pc[c, a, k]
+                _grow(bins[a, k], 0, pbins[c, a, k], 0)
+
+
+@njit(cache=True)
+def build_tree(pb, order, buf_f, buf_i):
+    """Build the BVH over triangles with bounds pb (6T,), permuting pb and order.
+
+    buf_f / buf_i: views of the node buffer (16 per node, at least max(T, 1)
+    nodes). Returns the number of inner nodes written.
+    """
+    n_tri = order.shape[0]
+    cap = 2 * DEPTH_LIMIT + 64
+    ts_s = np.empty(cap, np.int64)
+    ts_e = np.empty(cap, np.int64)
+    ts_slot = np.empty(cap, np.int64)
+    ts_depth = np.empty(cap, np.int64)
+    ts_box = np.empty((cap, 6), np.float32)
+    ts_cb = np.empty((cap, 6), np.float32)
+    counts = np.zeros((3, NBINS), np.int64)
+    bins = np.empty((3, NBINS, 6), np.float32)
+    cmin = np.empty(3, np.float32)
+    scale = np.empty(3, np.float32)
+    valid = np.zeros(3, np.bool_)
+    lbox = np.empty(6, np.float32)
+    rbox = np.empty(6, np.float32)
+    lcb = np.empty(6, np.float32)
+    rcb = np.empty(6, np.float32)
+    acc = np.empty(6, np.float32)
+    larea = np.empty(NBINS, np.float64)
+    lcount = np.empty(NBINS, np.int64)
+
+    _empty_box(ts_box[0])
+    _empty_box(ts_cb[0])
+    for i in range(n_tri):
+        _grow(ts_box[0], 0, pb, 6 * i)
+        _grow_centroid(ts_cb[0], pb, i)
+    ts_s[0] = 0
+    ts_e[0] = n_tri
+    ts_slot[0] = -1
+    ts_depth[0] = 0
+    tsp = 1
+    n_nodes = 0
+
+    if n_tri == 0:
+        for q in range(2):
+            _empty_box(buf_f[6 * q:6 * q + 6])
+            buf_i[12 + q] = -1
+        return 1
+
+    while tsp > 0:
+        tsp -= 1
+        s = ts_s[tsp]
+        e = ts_e[tsp]
+        slot = ts_slot[tsp]
+        depth = ts_depth[tsp]
+        box = ts_box[tsp].copy()
+        cb = ts_cb[tsp].copy()
+        n = e - s
+        area = _half_area(box)
+
+        # --- SAH over binned centroids
+        best_axis = -1
+        best_bin = 0
+        best_cost = np.inf
+        if n > 1 and depth < DEPTH_LIMIT:
+            any_valid = False
+            for a in range(3):
+                ext = cb[3 + a] - cb[a]
+                valid[a] = ext > 0
+                cmin[a] = cb[a]
+                scale[a] = np.float32(NBINS * _BIN_SHRINK / ext) if ext > 0 else 0
+                any_valid = any_valid or valid[a]
+            if any_valid:
+                counts[:] = 0
+                for a in range(3):
+                    for k in range(NBINS):
+                        _empty_box(bins[a, k])
+                if n >= PAR_MIN:
+                    _bin_parallel(pb, s, e, cmin, scale, valid, counts, bins)
+                else:
+                    _bin_range(pb, s, e, cmin, scale, valid, counts, bins)
+                for a in range(3):
+                    if not valid[a]:
+                        continue
+                    _empty_box(acc)
+                    c = 0
+                    for k in range(NBINS - 1):
+                        _grow(acc, 0, bins[a, k], 0)
+                        c += counts[a, k]
+                        larea[k] = _half_area(acc)
+                        lcount[k] = c
+                    _empty_box(acc)
+                    c = 0
+                    for k in range(NBINS - 1, 0, -1):
+                        _grow(acc, 0, bins[a, k], 0)
+                        c += counts[a, k]
+                        lc = lcount[k - 1]
+                        if c > 0 and lc > 0:
+                            cost = larea[k - 1] * lc + _half_area(acc) * c
+                            if cost < best_cost:
+                                best_cost = cost
+                                best_axis = a
+                                best_bin = k - 1
+
+        leaf_cost = COST_TRI * n * area
+        split_cost = COST_NODE * area + COST_TRI * best_cost
+        make_leaf = n <= MAX_LEAF and (best_axis < 0 or leaf_cost <= split_cost)
+
+        if make_leaf:
+            code = ~((s << 4) | n)
+            if slot >= 0:
+                buf_i[slot] = code
+            else:  # the root is always an inner node: leaf + empty child
+                buf_f[0:6] = box
+                _empty_box(buf_f[6:12])
+                buf_i[12] = code
+                buf_i[13] = -1
+                n_nodes = 1
+            continue
+
+        # --- partition
+        _empty_box(lbox)
+        _empty_box(rbox)
+        _empty_box(lcb)
+        _empty_box(rcb)
+        if best_axis >= 0:
+            a = best_axis
+            i = s
+            j = e - 1
+            while i <= j:
+                if _bin_of(pb, i, a, cmin[a], scale[a]) <= best_bin:
+                    _grow(lbox, 0, pb, 6 * i)
+                    _grow_centroid(lcb, pb, i)
+                    i += 1
+                else:
+                    for q in range(6):
+                        tmp = pb[6 * i + q]
+                        pb[6 * i + q] = pb[6 * j + q]
+                        pb[6 * j + q] = tmp
+                    ti = order[i]
+                    order[i] = order[j]
+                    order[j] = ti
+                    _grow(rbox, 0, pb, 6 * j)
+                    _grow_centroid(rcb, pb, j)
+                    j -= 1
+            mid = i
+        else:  # identical centroids or too deep: split by count
+            mid = s + n // 2
+            for i in range(s, mid):
+                _grow(lbox, 0, pb, 6 * i)
+                _grow_centroid(lcb, pb, i)
+            for i in range(mid, e):
+                _grow(rbox, 0, pb, 6 * i)
+                _grow_centroid(rcb, pb, i)
+
+        k = n_nodes
+        n_nodes += 1
+        if slot >= 0:
+            buf_i[slot] = k
+        base = 16 * k
+        buf_f[base:base + 6] = lbox
+        buf_f[base + 6:base + 12] = rbox
+        # push right, then left: the left child is popped next and gets k + 1
+        for q in range(2):
+            if q == 0:
+                ts_s[tsp] = mid
+                ts_e[tsp] = e
+                ts_box[tsp] = rbox
+                ts_cb[tsp] = rcb
+            else:
+                ts_s[tsp] = s
+                ts_e[tsp] = mid
+                ts_box[tsp] = lbox
+                ts_cb[tsp] = lcb
+            ts_slot[tsp] = base + 13 - q
+            ts_depth[tsp] = depth + 1
+            tsp += 1
+    return n_nodes

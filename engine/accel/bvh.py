@@ -1,0 +1,99 @@
+"""The BVH object: build once from a triangle mesh, trace batches of rays."""
+import time
+
+import numpy as np
+
+from . import build as _build
+from . import traverse as _traverse
+
+
+def _aligned_node_buffer(n_nodes):
+    """(16 * n_nodes,) uint32 buffer starting on a 64-byte boundary."""
+    raw = np.zeros(16 * n_nodes + 16, np.uint32)
+    skip = (-raw.ctypes.data % 64) // 4
+    return raw[skip:skip + 16 * n_nodes]
+
+
+class BVH:
+    """Bounding volume hierarchy over a triangle mesh.
+
+    Attributes
+    ----------
+    data : tuple of arrays (nf, ni, tri, prim_map), the one argument the njit
+        kernels ``traverse.closest_hit`` / ``traverse.any_hit`` take (layout in
+        traverse.py).
+    build_seconds : float, wall time of ``build_bvh``.
+    node_count : int, inner nodes (each holds two child boxes).
+    triangle_count : int.
+    """
+
+    def __init__(self, data, build_seconds, node_count, triangle_count):
+        self.data = data
+        self.build_seconds = build_seconds
+        self.node_count = node_count
+        self.triangle_count = triangle_count
+
+    @staticmethod
+    def _rays(origins, directions, tmax):
+        o = np.ascontiguousarray(origins, dtype=np.float32).reshape(-1, 3)
+        d = np.ascontiguousarray(directions, dtype=np.float32).reshape(-1, 3)
+        if o.shape != d.shape:
+            raise ValueError(f"origins {o.shape} and directions {d.shape} differ in shape")
+        tm = np.ascontiguousarray(np.broadcast_to(np.asarray(tmax, np.float32), (o.shape[0],)))
+        return o, d, tm
+
+    def intersect(self, origins, directions, tmax=np.inf):
+        """Closest hits of rays o + t d with 0 < t < tmax.
+
+        origins, directions : (N, 3) float (directions need not be unit; t is
+            in units of |d|). tmax : scalar or (N,).
+        Returns t (N,) float32 (inf on a miss), prim (N,) int32 original
+        triangle index (-1 on a miss), u, v (N,) float32 barycentrics with
+        hit = (1-u-v) v0 + u v1 + v v2.
+        """
+        o, d, tm = self._rays(origins, directions, tmax)
+        n = o.shape[0]
+        t = np.empty(n, np.float32)
+        prim = np.empty(n, np.int32)
+        u = np.empty(n, np.float32)
+        v = np.empty(n, np.float32)
+        if n:
+            _traverse.intersect_batch(self.data, o, d, tm, t, prim, u, v)
+        return t, prim, u, v
+
+    def occluded(self, origins, directions, tmax=np.inf):
+        """(N,) bool: True where some triangle is hit with 0 < t < tmax."""
+        o, d, tm = self._rays(origins, directions, tmax)
+        out = np.empty(o.shape[0], np.bool_)
+        if o.shape[0]:
+            _traverse.occluded_batch(self.data, o, d, tm, out)
+        return out
+
+
+def build_bvh(vertices, triangles):
+    """Binned-SAH BVH over triangles (T, 3) int indexing vertices (V, 3) float.
+
+    Zero-area triangles are kept (the watertight test never reports a hit on
+    them). Raises ValueError on bad shapes or out-of-range indices.
+    """
+    t0 = time.perf_counter()
+    verts = np.ascontiguousarray(vertices, dtype=np.float32).reshape(-1, 3)
+    tris = np.ascontiguousarray(triangles, dtype=np.int32).reshape(-1, 3)
+    n_tri = tris.shape[0]
+    if n_tri >= (1 << 27):
+        raise ValueError(f"triangles: {n_tri} exceeds the 2**27 a leaf reference can address")
+    if n_tri and (tris.min() < 0 or tris.max() >= verts.shape[0]):
+        bad = int(np.flatnonzero((tris < 0).any(1) | (tris >= verts.shape[0]).any(1))[0])
+        raise ValueError(f"triangles[{bad}] = {tris[bad].tolist()} indexes outside "
+                         f"the {verts.shape[0]} vertices")
+    pb = np.empty(6 * n_tri, np.float32)
+    _build.prim_bounds(verts, tris, pb)
+    order = np.arange(n_tri, dtype=np.int32)
+    buf = _aligned_node_buffer(max(n_tri, 1))
+    nf = buf.view(np.float32)
+    ni = buf.view(np.int32)
+    n_nodes = int(_build.build_tree(pb, order, nf, ni))
+    tri = np.empty(9 * n_tri, np.float32)
+    _build.gather_triangles(verts, tris, order, tri)
+    data = (nf, ni, tri, order)
+    return BVH(data, time.perf_counter() - t0, n_nodes, n_tri)

@@ -1,0 +1,240 @@
+"""BVH traversal: closest hit and any hit, per ray (njit device functions) and
+in batches (parallel over chunks of rays).
+
+``data`` is ``BVH.data`` = (nf, ni, tri, prim_map):
+
+- nf (16 * nodes,) float32 and ni (16 * nodes,) int32 are two views of one
+  64-byte-aligned buffer; node k occupies entries 16k .. 16k+15 (one cache
+  line): [0:6] box of child 0 (min xyz, max xyz), [6:12] box of child 1,
+  ni[12], ni[13] the child references. A reference r >= 0 is an inner node;
+  r < 0 is a leaf holding triangles start .. start+count-1 of ``tri``, with
+  ~r = start << 4 | count (an empty child has r = -1 and an inverted box).
+- tri (9 * T,) float32: triangle vertices in leaf order (see triangle.py).
+- prim_map (T,) int32: leaf-order position -> original triangle index.
+
+Boxes use the robust slab test of Ize 2013 ("Robust BVH Ray Traversal",
+JCGT 2(2)): the exit distance is widened by (1 + 2 gamma_3), here a slightly
+larger factor that also covers folding it into the reciprocal direction, so
+float32 rounding never culls a box the ray truly enters. A 0 * inf = NaN
+(origin on a slab plane, direction parallel to it) is ignored, which keeps the
+test conservative. Children are visited nearest entry first; popped subtrees
+whose entry lies beyond the current closest hit are skipped.
+"""
+import numpy as np
+from numba import njit, prange
+
+from .intrinsics import stack_f32, stack_i32
+from .triangle import F32_INF, F32_ONE, F32_ZERO, intersect_triangle, ray_setup
+
+_EPS32 = 2.0 ** -24
+_GAMMA4 = 4 * _EPS32 / (1 - 4 * _EPS32)
+# Ize 2013 uses 1 + 2 gamma_3 on t_far; gamma_4 absorbs the extra rounding of
+# multiplying it into 1/d once per ray instead of into every t_far.
+ROBUST_FAR = np.float32(np.nextafter(np.float32(1 + 2 * _GAMMA4), np.float32(2)))
+NO_REF = -1          # empty child / "pop the stack"
+CHUNK = 256          # rays per parallel work item in the batch kernels
+
+
+@njit(cache=True, inline="always", error_model="numpy")
+def _slab(nf, b, ox, oy, oz, ix, iy, iz, fx, fy, fz, nx, ny, nz, tbest):
+    """Entry distance of the ray into the box at nf[b:b+6]; hit when tn <= tf."""
+    tn = F32_ZERO
+    tf = tbest
+    t0 = (nf[b + nx] - ox) * ix
+    t1 = (nf[b + 3 - nx] - ox) * fx
+    if t0 > tn:
+        tn = t0
+    if t1 < tf:
+        tf = t1
+    t0 = (nf[b + 1 + ny] - oy) * iy
+    t1 = (nf[b + 4 - ny] - oy) * fy
+    if t0 > tn:
+        tn = t0
+    if t1 < tf:
+        tf = t1
+    t0 = (nf[b + 2 + nz] - oz) * iz
+    t1 = (nf[b + 5 - nz] - oz) * fz
+    if t0 > tn:
+        tn = t0
+    if t1 < tf:
+        tf = t1
+    return tn, tn <= tf
+
+
+@njit(cache=True, inline="always", error_model="numpy")
+def _pick(kx, ky, kz, x, y, z):
+    """Components of (x, y, z) in the order (kx, ky, kz)."""
+    a = x if kx == 0 else (y if kx == 1 else z)
+    b = x if ky == 0 else (y if ky == 1 else z)
+    c = x if kz == 0 else (y if kz == 1 else z)
+    return a, b, c
+
+
+@njit(cache=True, error_model="numpy")
+def closest_hit(data, ox, oy, oz, dx, dy, dz, tmax):
+    """Nearest triangle hit with 0 < t < tmax along o + t d.
+
+    Scalars in (any float type; traced in float32). Returns (t, prim, u, v):
+    t float32 (inf on a miss), prim int32 original triangle index (-1 on a
+    miss), u, v float32 barycentrics (hit = (1-u-v) v0 + u v1 + v v2).
+    """
+    nf, ni, tri, pmap = data
+    ox = np.float32(ox)
+    oy = np.float32(oy)
+    oz = np.float32(oz)
+    dx = np.float32(dx)
+    dy = np.float32(dy)
+    dz = np.float32(dz)
+    tbest = np.float32(tmax)
+    kx, ky, kz, sx, sy, sz, ok = ray_setup(dx, dy, dz)
+    if not ok:
+        return F32_INF, np.int32(-1), F32_ZERO, F32_ZERO
+    okx, oky, okz = _pick(kx, ky, kz, ox, oy, oz)
+    ix = F32_ONE / dx
+    iy = F32_ONE / dy
+    iz = F32_ONE / dz
+    fx = ix * ROBUST_FAR
+    fy = iy * ROBUST_FAR
+    fz = iz * ROBUST_FAR
+    nx = 0 if ix >= F32_ZERO else 3
+    ny = 0 if iy >= F32_ZERO else 3
+    nz = 0 if iz >= F32_ZERO else 3
+    st_ref = stack_i32()
+    st_t = stack_f32()
+    sp = 0
+    hit_j = -1
+    hu = F32_ZERO
+    hv = F32_ZERO
+    node = 0
+    while True:
+        b = node << 4
+        tn0, h0 = _slab(nf, b, ox, oy, oz, ix, iy, iz, fx, fy, fz, nx, ny, nz, tbest)
+        tn1, h1 = _slab(nf, b + 6, ox, oy, oz, ix, iy, iz, fx, fy, fz, nx, ny, nz, tbest)
+        r0 = ni[b + 12]
+        r1 = ni[b + 13]
+        if h0 and h1:
+            if tn1 < tn0:
+                r0, r1 = r1, r0
+                tn1 = tn0
+            st_ref[sp] = r1
+            st_t[sp] = tn1
+            sp += 1
+            cur = r0
+        elif h0:
+            cur = r0
+        elif h1:
+            cur = r1
+        else:
+            cur = NO_REF
+        while cur < 0:
+            if cur != NO_REF:
+                code = ~cur
+                start = code >> 4
+                for j in range(start, start + (code & 15)):
+                    t, u, v = intersect_triangle(tri, j, okx, oky, okz, kx, ky, kz,
+                                                 sx, sy, sz, tbest)
+                    if t < tbest:
+                        tbest = t
+                        hit_j = j
+                        hu = u
+                        hv = v
+            cur = NO_REF
+            while sp > 0:
+                sp -= 1
+                if st_t[sp] <= tbest:
+                    cur = st_ref[sp]
+                    break
+            if cur == NO_REF:
+                if hit_j < 0:
+                    return F32_INF, np.int32(-1), F32_ZERO, F32_ZERO
+                return tbest, pmap[hit_j], hu, hv
+        node = cur
+
+
+@njit(cache=True, error_model="numpy")
+def any_hit(data, ox, oy, oz, dx, dy, dz, tmax):
+    """True when some triangle is hit with 0 < t < tmax along o + t d."""
+    nf, ni, tri, pmap = data
+    ox = np.float32(ox)
+    oy = np.float32(oy)
+    oz = np.float32(oz)
+    dx = np.float32(dx)
+    dy = np.float32(dy)
+    dz = np.float32(dz)
+    tlim = np.float32(tmax)
+    kx, ky, kz, sx, sy, sz, ok = ray_setup(dx, dy, dz)
+    if not ok:
+        return False
+    okx, oky, okz = _pick(kx, ky, kz, ox, oy, oz)
+    ix = F32_ONE / dx
+    iy = F32_ONE / dy
+    iz = F32_ONE / dz
+    fx = ix * ROBUST_FAR
+    fy = iy * ROBUST_FAR
+    fz = iz * ROBUST_FAR
+    nx = 0 if ix >= F32_ZERO else 3
+    ny = 0 if iy >= F32_ZERO else 3
+    nz = 0 if iz >= F32_ZERO else 3
+    st_ref = stack_i32()
+    sp = 0
+    node = 0
+    while True:
+        b = node << 4
+        tn0, h0 = _slab(nf, b, ox, oy, oz, ix, iy, iz, fx, fy, fz, nx, ny, nz, tlim)
+        tn1, h1 = _slab(nf, b + 6, ox, oy, oz, ix, iy, iz, fx, fy, fz, nx, ny, nz, tlim)
+        r0 = ni[b + 12]
+        r1 = ni[b + 13]
+        if h0 and h1:
+            if tn1 < tn0:
+                r0, r1 = r1, r0
+            st_ref[sp] = r1
+            sp += 1
+            cur = r0
+        elif h0:
+            cur = r0
+        elif h1:
+            cur = r1
+        else:
+            cur = NO_REF
+        while cur < 0:
+            if cur != NO_REF:
+                code = ~cur
+                start = code >> 4
+                for j in range(start, start + (code & 15)):
+                    t, u, v = intersect_triangle(tri, j, okx, oky, okz, kx, ky, kz,
+                                                 sx, sy, sz, tlim)
+                    if t < tlim:
+                        return True
+            if sp == 0:
+                return False
+            sp -= 1
+            cur = st_ref[sp]
+        node = cur
+
+
+@njit(cache=True, parallel=True, error_model="numpy")
+def intersect_batch(data, o, d, tmax, t_out, prim_out, u_out, v_out):
+    """closest_hit for rays o[i] + t d[i], t < tmax[i]; writes the (N,) outputs."""
+    n = o.shape[0]
+    nchunks = (n + CHUNK - 1) // CHUNK
+    for c in prange(nchunks):
+        end = min(n, (c + 1) * CHUNK)
+        for i in range(c * CHUNK, end):
+            t, p, u, v = closest_hit(data, o[i, 0], o[i, 1], o[i, 2],
+                                     d[i, 0], d[i, 1], d[i, 2], tmax[i])
+            t_out[i] = t
+            prim_out[i] = p
+            u_out[i] = u
+            v_out[i] = v
+
+
+@njit(cache=True, parallel=True, error_model="numpy")
+def occluded_batch(data, o, d, tmax, out):
+    """any_hit for rays o[i] + t d[i], t < tmax[i]; writes out (N,) bool."""
+    n = o.shape[0]
+    nchunks = (n + CHUNK - 1) // CHUNK
+    for c in prange(nchunks):
+        end = min(n, (c + 1) * CHUNK)
+        for i in range(c * CHUNK, end):
+            out[i] = any_hit(data, o[i, 0], o[i, 1], o[i, 2],
+                             d[i, 0], d[i, 1], d[i, 2], tmax[i])

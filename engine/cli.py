@@ -1,0 +1,199 @@
+"""The ``illum`` command.
+
+    illum render [SCENE] [-o OUT] [--mode M] [--samples N] [--frame F] [--json R]
+    illum gamut IMAGE [-o OUT.png]
+    illum sheet SCENE / illum compare SCENE   (where built)
+    illum modes
+
+SCENE is ``demo`` (the embedded scene, the default), a ``.blend`` file, or a
+``scenes/*.py`` builder; the last two need Blender's ``bpy`` module (installed
+with ``pip install -e .[blender]``) and go through the add-on's exporter.
+Ctrl-C stops the render cleanly and still writes the partial image.
+"""
+from __future__ import annotations
+
+import argparse
+import json
+import os
+import signal
+import sys
+import time
+
+
+def _load_scene(spec, frame, width=None, height=None, percent=None):
+    """(engine.Scene, illum settings dict from the file or {})."""
+    if spec in (None, "demo"):
+        from .demo import demo_scene
+        return demo_scene(*((width, height) if width and height else ())), {}
+    if not os.path.exists(spec):
+        raise ValueError(f"scene {spec!r}: no such file (give 'demo', a .blend or a scenes/*.py builder)")
+    ext = os.path.splitext(spec)[1].lower()
+    if ext not in (".blend", ".py"):
+        raise ValueError(f"scene {spec!r}: expected 'demo', a .blend file or a .py scene builder")
+    try:
+        import importlib
+        loader = importlib.import_module("addon.loader")   # the add-on side knows Blender; engine does not
+    except ImportError as exc:
+        raise ValueError(f"scene {spec!r}: reading {ext} files needs Blender's bpy module "
+                         f"(pip install -e '.[blender]'): {exc}") from None
+    return loader.load_scene(spec, frame=frame, width=width, height=height, percent=percent)
+
+
+def _progress_bar(enabled):
+    """A tqdm bar fed by ProgressEvents; returns (callback, close)."""
+    if not enabled:
+        return None, lambda: None
+    from tqdm import tqdm
+    bar = tqdm(total=1000, unit="‰", bar_format="{l_bar}{bar}| {elapsed}<{remaining} {postfix}",
+               file=sys.stderr, dynamic_ncols=True)
+    state = {"n": 0, "phase": None}
+
+    def cb(ev):
+        if ev.phase != state["phase"]:
+            state["phase"] = ev.phase
+            bar.set_description(ev.phase)
+        n = int(ev.fraction * 1000)
+        if n > state["n"]:
+            bar.update(n - state["n"])
+            state["n"] = n
+        if ev.message:
+            bar.set_postfix_str(ev.message, refresh=False)
+    return cb, bar.close
+
+
+def cmd_render(args):
+    from . import render as render_fn
+    from .imageio import write_image
+    from .render import RenderSettings
+    t0 = time.perf_counter()
+    scene, file_settings = _load_scene(args.scene, args.frame, args.width, args.height, args.percent)
+    t_load = time.perf_counter() - t0
+    fields = dict(file_settings)
+    for name in ("mode", "samples", "max_depth", "seed", "time_limit", "filter", "threads",
+                 "shading", "model"):
+        v = getattr(args, name, None)
+        if v is not None:
+            fields[name] = v
+    if args.shadows:
+        fields["shadows"] = True
+    settings = RenderSettings(**{k: v for k, v in fields.items() if k in RenderSettings.__dataclass_fields__})
+    cancelled = {"flag": False}
+
+    def on_sigint(signum, frame):
+        if cancelled["flag"]:
+            raise KeyboardInterrupt
+        cancelled["flag"] = True
+        print("\ninterrupted: finishing the current chunk and writing the partial image "
+              "(Ctrl-C again to abort)", file=sys.stderr)
+    old = signal.signal(signal.SIGINT, on_sigint)
+    cb, close = _progress_bar(not args.quiet)
+    try:
+        out = render_fn(scene, settings, progress=cb, cancel=lambda: cancelled["flag"])
+    finally:
+        close()
+        signal.signal(signal.SIGINT, old)
+    out.stats["timings"]["load"] = t_load
+    path = args.output or f"{scene.name}.png"
+    write_image(path, out.image, out.passes)
+    s = out.stats
+    print(f"{path}: {scene.camera.width}x{scene.camera.height}, mode {s['mode']}, "
+          f"{s['samples']} spp, {s['timings']['total']:.2f} s render "
+          f"({s['rays_per_second'] / 1e6:.2f} Mrays/s)"
+          + (" [cancelled: partial image]" if out.cancelled else ""), file=sys.stderr)
+    for w in s.get("warnings", []):
+        print(f"warning: {w}", file=sys.stderr)
+    if s.get("left_out"):
+        print("left out: " + "; ".join(s["left_out"]), file=sys.stderr)
+    if args.json:
+        report = {"scene": scene.name, "output": path, "cancelled": out.cancelled,
+                  "settings": {k: getattr(settings, k) for k in RenderSettings.__dataclass_fields__},
+                  "stats": s, "log": out.log}
+        with open(args.json, "w") as f:
+            json.dump(report, f, indent=2, default=_json_default)
+    return 130 if out.cancelled else 0
+
+
+def _json_default(o):
+    import numpy as np
+    if isinstance(o, np.generic):
+        return o.item()
+    if isinstance(o, np.ndarray):
+        return o.tolist()
+    return str(o)
+
+
+def cmd_modes(args):
+    from .render import MODES, available_modes
+    built = available_modes()
+    for m in MODES:
+        print(f"{m:12s} {'built' if m in built else 'not built yet'}")
+    return 0
+
+
+# Subcommands implemented by their own modules, each with main(argv) -> int.
+_MODULE_COMMANDS = {"gamut": ("engine.gamut", "CIE 1931 chromaticity plot of an image"),
+                    "sheet": ("engine.sheet", "comparison sheet: shading x reflection model"),
+                    "compare": ("engine.compare", "error against run time versus Cycles")}
+
+
+def _module_command(name):
+    import importlib
+    try:
+        return importlib.import_module(_MODULE_COMMANDS[name][0])
+    except ModuleNotFoundError as exc:
+        if exc.name == _MODULE_COMMANDS[name][0]:
+            return None
+        raise
+
+
+def build_parser():
+    from .render import MODES
+    p = argparse.ArgumentParser(prog="illum", description="classic illumination algorithms, measured against Cycles")
+    sub = p.add_subparsers(dest="command", required=True)
+    r = sub.add_parser("render", help="render a scene to EXR (linear) or PNG (sRGB)")
+    r.add_argument("scene", nargs="?", default="demo", help="'demo' (default), a .blend, or a scenes/*.py builder")
+    r.add_argument("-o", "--output", help="output .png or .exr (default: SCENE_NAME.png)")
+    r.add_argument("--mode", type=str.upper, choices=MODES)
+    r.add_argument("--samples", type=int)
+    r.add_argument("--max-depth", dest="max_depth", type=int)
+    r.add_argument("--seed", type=int)
+    r.add_argument("--time-limit", dest="time_limit", type=float)
+    r.add_argument("--filter", type=str.upper)
+    r.add_argument("--shading", type=str.upper)
+    r.add_argument("--model", type=str.upper)
+    r.add_argument("--shadows", action="store_true", help="shadow rays in LOCAL")
+    r.add_argument("--threads", type=int)
+    r.add_argument("-f", "--frame", type=int)
+    r.add_argument("--width", type=int)
+    r.add_argument("--height", type=int)
+    r.add_argument("--percent", type=int, help="resolution percentage")
+    r.add_argument("--json", help="write stats (timings, rays, rays/s, convergence log) to this file")
+    r.add_argument("-q", "--quiet", action="store_true", help="no progress bar")
+    sub.add_parser("modes", help="list the modes and whether each is built")
+    for name, (_, help_text) in _MODULE_COMMANDS.items():
+        if _module_command(name) is not None:
+            g = sub.add_parser(name, help=help_text, add_help=False)
+            g.add_argument("rest", nargs=argparse.REMAINDER)
+    return p
+
+
+def main(argv=None):
+    argv = list(sys.argv[1:] if argv is None else argv)
+    if argv[:1] and argv[0] in _MODULE_COMMANDS:
+        mod = _module_command(argv[0])
+        if mod is not None:
+            return int(mod.main(argv[1:]) or 0)
+    args = build_parser().parse_args(argv)
+    try:
+        if args.command == "render":
+            return cmd_render(args)
+        if args.command == "modes":
+            return cmd_modes(args)
+    except ValueError as exc:
+        print(f"illum: error: {exc}", file=sys.stderr)
+        return 2
+    return 1
+
+
+if __name__ == "__main__":
+    sys.exit(main())

@@ -1,0 +1,135 @@
+"""Film: per-pixel accumulation (sum, sum of squares, sample count), pixel
+filters, and the passes.
+
+Pixel filters are importance sampled, as Cycles does: a sample's offset from
+the pixel centre is drawn from the filter's (separable) 1-D distribution, so
+every sample has weight 1 and stays in its own pixel — the variance per pixel
+is then the plain sample variance.  Filters (widths in pixels):
+
+* BOX — 1 px (Cycles forces box to 1 px);
+* GAUSSIAN — exp(-2 (6 v / width)^2) on [-width/2, width/2] (Cycles' form);
+* BLACKMAN_HARRIS — the 4-term Blackman–Harris window over the width,
+  Cycles' default at 1.5 px.
+
+The film never stores a non-finite value: such samples are counted in
+``nonfinite`` and dropped.
+"""
+import math
+
+import numba as nb
+import numpy as np
+
+FILTERS = ("BOX", "GAUSSIAN", "BLACKMAN_HARRIS")
+TABLE_SIZE = 1024
+
+
+def filter_function(kind: str, width: float):
+    """The 1-D filter profile f(v) for v in [-width/2, width/2] (vectorised)."""
+    if kind == "BOX":
+        return lambda v: np.ones_like(v)
+    if kind == "GAUSSIAN":
+        return lambda v: np.exp(-2.0 * (v * 6.0 / width) ** 2)
+    if kind == "BLACKMAN_HARRIS":
+        def bh(v):
+            x = 2.0 * np.pi * (v / width + 0.5)
+            return 0.35875 - 0.48829 * np.cos(x) + 0.14128 * np.cos(2 * x) - 0.01168 * np.cos(3 * x)
+        return bh
+    raise ValueError(f"filter {kind!r}: expected one of {FILTERS}")
+
+
+def filter_table(kind: str, width: float) -> np.ndarray:
+    """Inverse CDF of the filter, TABLE_SIZE entries mapping u in [0,1] to an
+    offset in pixels (the sampling ``filter_sample`` does)."""
+    if kind not in FILTERS:
+        raise ValueError(f"filter {kind!r}: expected one of {FILTERS}")
+    if kind == "BOX":
+        width = 1.0
+    if not (np.isfinite(width) and width > 0):
+        raise ValueError(f"filter width {width}: must be a positive number of pixels")
+    n = 4096
+    v = (np.arange(n) + 0.5) / n * width - width / 2
+    f = np.maximum(filter_function(kind, width)(v), 0.0)
+    cdf = np.concatenate([[0.0], np.cumsum(f)])
+    cdf /= cdf[-1]
+    edges = np.linspace(-width / 2, width / 2, n + 1)
+    u = np.linspace(0.0, 1.0, TABLE_SIZE)
+    return np.interp(u, cdf, edges).astype(np.float64)
+
+
+@nb.njit(cache=True, inline="always")
+def filter_sample(table, u):
+    """Offset in pixels for a uniform u, by linear interpolation in the table."""
+    x = u * (table.shape[0] - 1)
+    i = int(x)
+    if i >= table.shape[0] - 1:
+        return table[table.shape[0] - 1]
+    f = x - i
+    return table[i] * (1.0 - f) + table[i + 1] * f
+
+
+class Film:
+    """Accumulation buffers for an image of ``height`` x ``width`` pixels.
+
+    sum (H,W,4) float32: sum of RGBA samples; sum_sq (H,W,3) float32: sum of
+    squared RGB samples; count (H,W) int32: samples taken per pixel;
+    depth (H,W) float32 (the first sample's camera z-depth, 1e10 for a miss,
+    like Cycles); normal_sum (H,W,3) float32; nonfinite (H,): dropped samples per row.
+    """
+
+    def __init__(self, width, height, filter="BLACKMAN_HARRIS", filter_width=1.5):
+        self.width, self.height = int(width), int(height)
+        self.filter = filter
+        self.filter_width = float(filter_width)
+        self.table = filter_table(filter, filter_width)
+        H, W = self.height, self.width
+        self.sum = np.zeros((H, W, 4), np.float32)
+        self.sum_sq = np.zeros((H, W, 3), np.float32)
+        self.count = np.zeros((H, W), np.int32)
+        self.depth = np.full((H, W), 1e10, np.float32)
+        self.normal_sum = np.zeros((H, W, 3), np.float32)
+        self.extra = {}          # mode-specific passes: name -> (H,W,C) float32 sums
+        self.nonfinite = np.zeros(H, np.int64)   # per row: rows are written by one thread each
+
+    def add_pass(self, name, channels):
+        self.extra[name] = np.zeros((self.height, self.width, channels), np.float32)
+        return self.extra[name]
+
+    # -- resolved values ------------------------------------------------------
+    def _n(self):
+        return np.maximum(self.count, 1).astype(np.float32)[..., None]
+
+    def image(self):
+        """(H,W,4) float32 mean RGBA."""
+        return self.sum / self._n()
+
+    def variance(self):
+        """(H,W,3) float32 variance of the pixel MEAN (sample variance / n)."""
+        n = self._n()
+        mean = self.sum[..., :3] / n
+        var = np.maximum(self.sum_sq / n - mean * mean, 0.0)
+        return var * n / np.maximum(n - 1, 1) / n
+
+    def passes(self):
+        out = {"Depth": self.depth[..., None].copy(),
+               "Normal": self.normal_sum / self._n(),
+               "Variance": self.variance()}
+        for name, buf in self.extra.items():
+            out[name] = buf / self._n()
+        return out
+
+
+@nb.njit(cache=True, inline="always")
+def film_add(fsum, fsq, fcount, nonfinite, y, x, r, g, b, a):
+    """Add one sample to pixel (y, x); non-finite samples are counted, not stored."""
+    if not (math.isfinite(r) and math.isfinite(g) and math.isfinite(b) and math.isfinite(a)):
+        nonfinite[y] += 1
+        fcount[y, x] += 1     # counted as a black sample: the estimate stays unbiased-ish and finite
+        return
+    fsum[y, x, 0] += r
+    fsum[y, x, 1] += g
+    fsum[y, x, 2] += b
+    fsum[y, x, 3] += a
+    fsq[y, x, 0] += r * r
+    fsq[y, x, 1] += g * g
+    fsq[y, x, 2] += b * b
+    fcount[y, x] += 1

@@ -1,0 +1,1 @@
+"""Integrators, one module per mode; each registers itself with engine.render.register_mode."""

@@ -1,0 +1,52 @@
+"""Shared per-hit helpers for the integrators (njit, scalar in / scalar out)."""
+import math
+
+import numba as nb
+
+
+@nb.njit(cache=True, inline="always")
+def geometric_normal(verts, tris, prim):
+    """Unit geometric normal of triangle ``prim`` (counter-clockwise front)."""
+    i0, i1, i2 = tris[prim, 0], tris[prim, 1], tris[prim, 2]
+    ax = verts[i1, 0] - verts[i0, 0]
+    ay = verts[i1, 1] - verts[i0, 1]
+    az = verts[i1, 2] - verts[i0, 2]
+    bx = verts[i2, 0] - verts[i0, 0]
+    by = verts[i2, 1] - verts[i0, 1]
+    bz = verts[i2, 2] - verts[i0, 2]
+    nx = ay * bz - az * by
+    ny = az * bx - ax * bz
+    nz = ax * by - ay * bx
+    ln = math.sqrt(nx * nx + ny * ny + nz * nz)
+    if ln == 0.0:
+        return 0.0, 0.0, 1.0
+    return nx / ln, ny / ln, nz / ln
+
+
+@nb.njit(cache=True, inline="always")
+def hit_surface(verts, tris, shn, smooth, prim, u, v):
+    """Unit shading normal at barycentrics (u, v) of ``prim``: interpolated
+    corner normals on smooth faces (Phong's normal interpolation), the face
+    normal on flat ones."""
+    if not smooth[prim]:
+        return geometric_normal(verts, tris, prim)
+    w = 1.0 - u - v
+    nx = w * shn[prim, 0, 0] + u * shn[prim, 1, 0] + v * shn[prim, 2, 0]
+    ny = w * shn[prim, 0, 1] + u * shn[prim, 1, 1] + v * shn[prim, 2, 1]
+    nz = w * shn[prim, 0, 2] + u * shn[prim, 1, 2] + v * shn[prim, 2, 2]
+    ln = math.sqrt(nx * nx + ny * ny + nz * nz)
+    if ln < 1e-20:
+        return geometric_normal(verts, tris, prim)
+    return nx / ln, ny / ln, nz / ln
+
+
+@nb.njit(cache=True, inline="always")
+def hit_point(verts, tris, prim, u, v):
+    """World position at barycentrics (u, v) of ``prim``, from the vertices
+    (more accurate than o + t d for secondary-ray origins)."""
+    i0, i1, i2 = tris[prim, 0], tris[prim, 1], tris[prim, 2]
+    w = 1.0 - u - v
+    px = w * verts[i0, 0] + u * verts[i1, 0] + v * verts[i2, 0]
+    py = w * verts[i0, 1] + u * verts[i1, 1] + v * verts[i2, 1]
+    pz = w * verts[i0, 2] + u * verts[i1, 2] + v * verts[i2, 2]
+    return px, py, pz

@@ -1,0 +1,70 @@
+"""PREVIEW: a clay headlight look — base colour x |N·V| at the first hit.
+
+Not an illumination model: it shows geometry, normals and the camera before
+any light is considered, and is the fastest way to check an export.  It is
+also the template every integrator follows: one numba kernel over rows,
+camera ray -> closest hit -> shade -> film, all streams deterministic.
+"""
+import numba as nb
+
+from ..accel.traverse import closest_hit
+from ..camera import camera_ray, camera_forward
+from ..film import film_add, filter_sample
+from ..render import register_mode
+from ..sampling import DIM_FILTER_X, DIM_FILTER_Y, DIM_LENS_U, DIM_LENS_V, pixel_key, rand
+from .common import hit_surface
+
+
+@nb.njit(cache=True, parallel=True)
+def _preview_rows(bvh, cam, table, verts, tris, shn, smooth, mat, base_color, world,
+                  W, x0, x1, y0, y1, s0, s1, seed,
+                  fsum, fsq, fcount, nonfinite, depth, nsum):
+    fwx, fwy, fwz = camera_forward(cam)
+    for y in nb.prange(y0, y1):
+        for x in range(x0, x1):
+            key = pixel_key(seed, y * W + x)
+            for s in range(s0, s1):
+                fx = x + 0.5 + filter_sample(table, rand(key, s, DIM_FILTER_X))
+                fy = y + 0.5 + filter_sample(table, rand(key, s, DIM_FILTER_Y))
+                ox, oy, oz, dx, dy, dz, tmin, tmax = camera_ray(
+                    cam, fx, fy, rand(key, s, DIM_LENS_U), rand(key, s, DIM_LENS_V))
+                ox += dx * tmin
+                oy += dy * tmin
+                oz += dz * tmin
+                t, prim, u, v = closest_hit(bvh, ox, oy, oz, dx, dy, dz, tmax - tmin)
+                if prim < 0:
+                    film_add(fsum, fsq, fcount, nonfinite, y, x, world[0], world[1], world[2], 0.0)
+                    continue
+                nx, ny, nz = hit_surface(verts, tris, shn, smooth, prim, u, v)
+                c = abs(nx * dx + ny * dy + nz * dz)
+                m = mat[prim]
+                film_add(fsum, fsq, fcount, nonfinite, y, x, base_color[m, 0] * c,
+                         base_color[m, 1] * c, base_color[m, 2] * c, 1.0)
+                nsum[y, x, 0] += nx
+                nsum[y, x, 1] += ny
+                nsum[y, x, 2] += nz
+                if s == 0:
+                    depth[y, x] = (t + tmin) * (dx * fwx + dy * fwy + dz * fwz)
+
+
+class Preview:
+    """Integrator object for the render loop (see engine.render)."""
+
+    def __init__(self, ctx):
+        self.ctx = ctx
+        sc = ctx.scene
+        self.shn = sc.shading_normals()
+        ctx.left_out.append("lights, shadows and materials other than base colour (PREVIEW is a clay view)")
+
+    def render_rows(self, y0, y1, s0, s1):
+        c = self.ctx
+        sc, f = c.scene, c.film
+        x0, _, x1, _ = c.region
+        _preview_rows(c.bvh.data, c.cam, f.table, sc.vertices, sc.triangles, self.shn, sc.smooth,
+                      sc.material, sc.materials.base_color, sc.world, f.width, x0, x1, y0, y1,
+                      s0, s1, c.settings.seed, f.sum, f.sum_sq, f.count, f.nonfinite, f.depth,
+                      f.normal_sum)
+        return (x1 - x0) * (y1 - y0) * (s1 - s0)
+
+
+register_mode("PREVIEW", Preview)

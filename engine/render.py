@@ -1,0 +1,285 @@
+"""One entry point: ``render(scene, settings, progress=None, cancel=None)``.
+
+The render loop is the same for every mode: build the acceleration structure,
+let the mode's integrator prepare (radiosity solves here), then take samples
+in passes over row chunks — each chunk a numba kernel call short enough
+(~0.25 s) that cancel and progress stay responsive — until the sample count,
+the time limit or the noise threshold is reached.  After every pass the
+convergence log gets a row (time, samples, estimated RMSE from the per-pixel
+variance), which is the "error against run time" of the mode.
+
+Integrators register with ``register_mode(name, factory)``; a factory takes a
+``RenderContext`` and returns an object with ``render_rows(y0, y1, s0, s1)``
+(render rows [y0, y1) of the region for samples [s0, s1) into ctx.film,
+returning the number of rays traced) and optionally ``samples_per_pixel``
+(a fixed count for deterministic modes) and ``finish()``.
+"""
+from __future__ import annotations
+
+import math
+import time
+from dataclasses import dataclass, field, asdict
+from typing import Callable
+
+import numpy as np
+
+from .camera import pack_camera
+from .film import FILTERS, Film
+from .scene import Scene
+
+MODES = ("PREVIEW", "LOCAL", "WHITTED", "DISTRIBUTED", "RADIOSITY", "HYBRID", "PATH", "AUTO")
+_REGISTRY: dict[str, Callable] = {}
+
+
+def register_mode(name, factory):
+    """Make ``name`` renderable by ``factory(ctx) -> integrator``."""
+    if name not in MODES:
+        raise ValueError(f"mode {name!r}: not one of {MODES}")
+    _REGISTRY[name] = factory
+
+
+def _load_builtin_modes():
+    # Each integrator module registers itself on import; a module that is not
+    # written yet is simply absent, and its mode is reported as not built.
+    import importlib
+    for mod in ("preview", "local", "whitted", "distributed", "radiosity", "path", "auto"):
+        try:
+            importlib.import_module(f"engine.integrators.{mod}")
+        except ModuleNotFoundError as exc:
+            if exc.name != f"engine.integrators.{mod}":
+                raise
+
+
+def available_modes():
+    """Names of the modes that are built and can render, in MODES order."""
+    _load_builtin_modes()
+    return [m for m in MODES if m in _REGISTRY]
+
+
+@dataclass
+class RenderSettings:
+    """What to render and when to stop.
+
+    mode: one of MODES.  samples: samples per pixel (the halt count).
+    max_depth: ray-tree / path depth.  seed: stream seed (images are a pure
+    function of scene, settings and seed).  time_limit: seconds, 0 = none.
+    noise_threshold: stop a pass early when the estimated relative error of
+    the image falls below it (0 = off).  filter / filter_width: pixel filter.
+    threads: numba threads (0 = all).  shading: AUTO/FLAT/GOURAUD/PHONG;
+    model: PHONG/BLINN_PHONG (classic modes).  shadows: shadow rays in LOCAL.
+    aa_pattern: GRID/RANDOM/JITTERED.  cutoff: ray-tree contribution cut-off.
+    options: mode-specific extras (documented by each mode).
+    """
+    mode: str = "AUTO"
+    samples: int = 16
+    max_depth: int = 8
+    seed: int = 0
+    time_limit: float = 0.0
+    noise_threshold: float = 0.0
+    filter: str = "BLACKMAN_HARRIS"
+    filter_width: float = 1.5
+    threads: int = 0
+    shading: str = "AUTO"
+    model: str = "PHONG"
+    shadows: bool = False
+    aa_pattern: str = "JITTERED"
+    cutoff: float = 1e-3
+    options: dict = field(default_factory=dict)
+
+    def validate(self):
+        self.mode = str(self.mode).upper()
+        if self.mode not in MODES:
+            raise ValueError(f"settings.mode = {self.mode!r}: expected one of {MODES}")
+        if int(self.samples) != self.samples or self.samples < 1:
+            raise ValueError(f"settings.samples = {self.samples}: must be a positive integer")
+        self.samples = int(self.samples)
+        if int(self.max_depth) != self.max_depth or self.max_depth < 0:
+            raise ValueError(f"settings.max_depth = {self.max_depth}: must be an integer >= 0")
+        self.max_depth = int(self.max_depth)
+        for name in ("time_limit", "noise_threshold", "cutoff"):
+            v = float(getattr(self, name))
+            if not math.isfinite(v) or v < 0:
+                raise ValueError(f"settings.{name} = {v}: must be a finite number >= 0")
+        if self.filter not in FILTERS:
+            raise ValueError(f"settings.filter = {self.filter!r}: expected one of {FILTERS}")
+        if self.shading not in ("AUTO", "FLAT", "GOURAUD", "PHONG"):
+            raise ValueError(f"settings.shading = {self.shading!r}: expected AUTO, FLAT, GOURAUD or PHONG")
+        if self.model not in ("PHONG", "BLINN_PHONG"):
+            raise ValueError(f"settings.model = {self.model!r}: expected PHONG or BLINN_PHONG")
+        if self.aa_pattern not in ("GRID", "RANDOM", "JITTERED"):
+            raise ValueError(f"settings.aa_pattern = {self.aa_pattern!r}: expected GRID, RANDOM or JITTERED")
+        return self
+
+
+@dataclass
+class ProgressEvent:
+    fraction: float
+    phase: str
+    message: str
+    samples: int = 0
+    _film: Film | None = None
+
+    def image(self):
+        """The current estimate (H,W,4) float32, or None before the first sample."""
+        return None if self._film is None else self._film.image()
+
+
+@dataclass
+class RenderOutput:
+    image: np.ndarray                   # (H,W,4) float32 linear RGBA, top row first
+    passes: dict                        # Cycles pass names -> (H,W,C) float32
+    stats: dict                         # timings, rays, samples, left_out, warnings
+    log: list                           # convergence rows: time, samples, rmse_estimate
+    cancelled: bool = False
+
+
+@dataclass
+class RenderContext:
+    """What an integrator sees: the scene, its BVH, the packed camera, the
+    film, the region, and where to put stats and left-out features."""
+    scene: Scene
+    settings: RenderSettings
+    bvh: object
+    cam: np.ndarray
+    film: Film
+    region: tuple                       # (x0, y0, x1, y1) pixels, rows top-first
+    stats: dict
+    left_out: list                      # strings: features skipped and why
+    cancel: Callable[[], bool]
+    progress: Callable[[float, str], None]
+
+
+def region_of(cam):
+    """Pixel region (x0, y0, x1, y1) of the render border; rows counted from the top."""
+    W, H = cam.width, cam.height
+    xmin, ymin, xmax, ymax = cam.border
+    x0, x1 = int(math.floor(xmin * W + 0.5)), int(math.floor(xmax * W + 0.5))
+    y0, y1 = H - int(math.floor(ymax * H + 0.5)), H - int(math.floor(ymin * H + 0.5))
+    x1, y1 = max(x1, x0 + 1), max(y1, y0 + 1)
+    return max(0, x0), max(0, y0), min(W, x1), min(H, y1)
+
+
+def render(scene: Scene, settings: RenderSettings | None = None, progress=None, cancel=None) -> RenderOutput:
+    """Render ``scene``; see the module docstring.  ``progress(event)`` gets a
+    ProgressEvent; ``cancel()`` returning True stops within one chunk and the
+    partial image is returned with ``cancelled=True``."""
+    settings = (settings or RenderSettings()).validate()
+    if not isinstance(scene, Scene):
+        raise ValueError("scene: expected an engine.Scene")
+    _load_builtin_modes()
+    mode = settings.mode
+    if mode == "AUTO" and "AUTO" not in _REGISTRY:
+        # Until the planner picks per scene (engine/plan.py), AUTO falls back
+        # to the most complete mode that is built.
+        for m in ("PATH", "HYBRID", "WHITTED", "LOCAL", "PREVIEW"):
+            if m in _REGISTRY:
+                mode = m
+                break
+    if mode not in _REGISTRY:
+        raise ValueError(f"mode {mode!r} is not built yet; available: {available_modes()}")
+
+    import numba
+    if settings.threads:
+        numba.set_num_threads(max(1, min(int(settings.threads), numba.config.NUMBA_NUM_THREADS)))
+    cancel = cancel or (lambda: False)
+    t_start = time.perf_counter()
+    stats = {"mode": mode, "requested_mode": settings.mode, "timings": {},
+             "warnings": list(scene.warnings), "dropped_degenerate": scene.dropped_degenerate,
+             "triangles": scene.triangle_count, "threads": numba.get_num_threads()}
+    left_out: list = []
+
+    def emit(fraction, phase, message="", samples=0, film=None):
+        if progress is not None:
+            progress(ProgressEvent(float(min(max(fraction, 0.0), 1.0)), phase, message, samples, film))
+
+    # ---- acceleration structure ---------------------------------------------
+    emit(0.0, "bvh", "building BVH")
+    t0 = time.perf_counter()
+    from .accel import build_bvh
+    bvh = build_bvh(scene.vertices, scene.triangles)
+    stats["timings"]["bvh"] = time.perf_counter() - t0
+
+    cam = scene.camera
+    film = Film(cam.width, cam.height, settings.filter, settings.filter_width)
+    region = region_of(cam)
+    ctx = RenderContext(scene, settings, bvh, pack_camera(cam), film, region, stats, left_out,
+                        cancel, lambda f, msg: emit(f, "prepare", msg))
+
+    # ---- mode preparation (e.g. a radiosity solve) ---------------------------
+    t0 = time.perf_counter()
+    integrator = _REGISTRY[mode](ctx)
+    stats["timings"]["prepare"] = time.perf_counter() - t0
+    total = int(getattr(integrator, "samples_per_pixel", settings.samples))
+    stats["samples_requested"] = total
+
+    # ---- sample passes over row chunks -------------------------------------
+    x0, y0, x1, y1 = region
+    rows = y1 - y0
+    t_render = time.perf_counter()
+    log = []
+    rays = 0
+    done = 0
+    cancelled = False
+    chunk_rows = max(2, min(rows, 8))
+    pass_size = 1
+    while done < total and not cancelled:
+        s0, s1 = done, min(total, done + pass_size)
+        y = y0
+        while y < y1:
+            ye = min(y1, y + chunk_rows)
+            tc = time.perf_counter()
+            rays += int(integrator.render_rows(y, ye, s0, s1) or 0)
+            dt = time.perf_counter() - tc
+            # Aim for ~0.25 s per kernel call: responsive cancel and progress.
+            per_row = dt / max(1, ye - y)
+            chunk_rows = int(min(rows, max(2, 0.25 / max(per_row, 1e-6))))
+            y = ye
+            frac = (s0 + (s1 - s0) * (y - y0) / max(rows, 1)) / total
+            emit(frac, "render", f"sample {s1}/{total}", s0, film)
+            if cancel() or (settings.time_limit and time.perf_counter() - t_start > settings.time_limit):
+                cancelled = cancel()
+                break
+        if y < y1:          # interrupted inside a pass
+            break
+        done = s1
+        elapsed = time.perf_counter() - t_render
+        err = _rmse_estimate(film, region)
+        log.append({"time": elapsed, "samples": done, "rays": rays, "rmse_estimate": err})
+        if settings.noise_threshold and done >= 4 and err is not None:
+            mean = float(np.mean(film.image()[y0:y1, x0:x1, :3]))
+            if mean > 0 and err / mean < settings.noise_threshold:
+                stats["halt"] = "noise"
+                break
+        if settings.time_limit and time.perf_counter() - t_start > settings.time_limit:
+            stats["halt"] = "time"
+            break
+        pass_size = min(max(1, done), 64)
+    stats.setdefault("halt", "cancel" if cancelled else ("samples" if done >= total else "time"))
+    if hasattr(integrator, "finish"):
+        integrator.finish()
+    t_end = time.perf_counter()
+    stats["timings"]["render"] = t_end - t_render
+    stats["timings"]["total"] = t_end - t_start
+    stats["samples"] = done
+    stats["rays"] = rays
+    stats["rays_per_second"] = rays / max(t_end - t_render, 1e-9)
+    stats["nonfinite_samples"] = int(film.nonfinite.sum())
+    stats["left_out"] = left_out
+    emit(1.0, "done", "done", done, film)
+
+    image = film.image()
+    # Outside the render border the image is transparent black, as in Blender.
+    return RenderOutput(image=image, passes=film.passes(), stats=stats, log=log, cancelled=cancelled)
+
+
+def _rmse_estimate(film, region):
+    """Estimated RMSE of the image from the per-pixel variance of the mean."""
+    x0, y0, x1, y1 = region
+    n = film.count[y0:y1, x0:x1]
+    if n.min() < 2:
+        return None
+    return float(np.sqrt(np.mean(film.variance()[y0:y1, x0:x1])))
+
+
+def settings_dict(settings: RenderSettings):
+    return asdict(settings)

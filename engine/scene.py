@@ -1,0 +1,554 @@
+"""The renderer's only input: a validated scene of flat arrays.
+
+Everything is in Blender's units and conventions: metres, Watts, scene-linear
+Rec.709 RGB, right-handed world with +Z up, cameras looking down their local -Z
+with +Y up.  Geometry is in world space at the frame time; objects that move
+inside the shutter carry delta transforms (see ``Scene.object_motion``).
+
+Construction validates every array and raises ``ValueError`` naming the field
+and the first bad index (NaN/Inf, index out of range, negative power, zero
+resolution, zero-length normals, ...).  Degenerate (zero-area) triangles are
+dropped and counted in ``Scene.dropped_degenerate``.
+"""
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+
+import numpy as np
+
+# ---------------------------------------------------------------- light kinds
+LIGHT_AMBIENT = 0   # uniform ambient Ia, adds to the world for the classic models
+LIGHT_SUN = 1       # directional (homogeneous w = 0): strength is irradiance W/m^2
+LIGHT_POINT = 2     # point (w = 1), optional radius: power in W
+LIGHT_SPOT = 3      # point with a cone: size (full angle, rad) and blend
+LIGHT_AREA = 4      # rectangle / disk emitting along local -Z: power in W
+LIGHT_TYPES = {"AMBIENT": LIGHT_AMBIENT, "SUN": LIGHT_SUN, "POINT": LIGHT_POINT,
+               "SPOT": LIGHT_SPOT, "AREA": LIGHT_AREA}
+
+AREA_SQUARE, AREA_RECTANGLE, AREA_DISK, AREA_ELLIPSE = 0, 1, 2, 3
+AREA_SHAPES = {"SQUARE": AREA_SQUARE, "RECTANGLE": AREA_RECTANGLE,
+               "DISK": AREA_DISK, "ELLIPSE": AREA_ELLIPSE}
+
+CAMERA_PERSP, CAMERA_ORTHO = 0, 1
+SENSOR_FITS = ("AUTO", "HORIZONTAL", "VERTICAL")
+
+
+# ------------------------------------------------------------------ helpers
+def _arr(name, value, dtype, shape_tail, allow_empty=True):
+    """Convert ``value`` to a C-contiguous array of ``dtype`` with trailing shape."""
+    try:
+        a = np.ascontiguousarray(np.asarray(value, dtype=dtype))
+    except (TypeError, ValueError) as exc:
+        raise ValueError(f"{name}: cannot convert to {np.dtype(dtype).name} array ({exc})") from None
+    if shape_tail is not None:
+        if a.ndim == 1 and len(shape_tail) > 0 and a.size == 0:
+            a = a.reshape((0,) + tuple(shape_tail))
+        if a.shape[1:] != tuple(shape_tail) or a.ndim != 1 + len(shape_tail):
+            raise ValueError(f"{name}: expected shape (N, {', '.join(map(str, shape_tail))}) "
+                             f"but got {a.shape}" if shape_tail else
+                             f"{name}: expected shape (N,) but got {a.shape}")
+    if not allow_empty and a.shape[0] == 0:
+        raise ValueError(f"{name}: must not be empty")
+    return a
+
+
+def _finite(name, a):
+    if a.dtype.kind == "f":
+        bad = ~np.isfinite(a)
+        if bad.any():
+            idx = np.argwhere(bad)[0]
+            raise ValueError(f"{name}[{', '.join(map(str, idx))}] is not finite ({a[tuple(idx)]})")
+
+
+def _nonneg(name, a):
+    bad = a < 0
+    if np.any(bad):
+        idx = np.argwhere(bad)[0]
+        raise ValueError(f"{name}[{', '.join(map(str, idx))}] is negative ({a[tuple(idx)]})")
+
+
+def _range(name, a, lo, hi):
+    bad = (a < lo) | (a > hi)
+    if np.any(bad):
+        idx = np.argwhere(bad)[0]
+        raise ValueError(f"{name}[{', '.join(map(str, idx))}] = {a[tuple(idx)]} is outside [{lo}, {hi}]")
+
+
+def _per_row(name, value, n, default, dtype, tail=()):
+    """A per-row table column: ``None`` → ``default`` broadcast to n rows."""
+    if value is None:
+        value = np.broadcast_to(np.asarray(default, dtype=dtype), (n,) + tail)
+    a = _arr(name, value, dtype, tail)
+    if a.shape[0] != n:
+        raise ValueError(f"{name}: has {a.shape[0]} rows but the table has {n}")
+    _finite(name, a)
+    return a
+
+
+# ---------------------------------------------------------------- materials
+@dataclass
+class Materials:
+    """Material table, one row per material id.
+
+    Classic (Phong 1975) coefficients, per RGB channel where it matters:
+      ka (M,3) ambient, kd (M,3) diffuse, ks (M,3) specular, n (M,) exponent,
+      mirror (M,3) ideal reflectance r_r, transmittance (M,3) r_b, ior (M,).
+    Physically based parameters for the Monte Carlo modes:
+      base_color (M,3), roughness (M,) in [0,1] (GGX alpha = roughness^2),
+      metallic (M,) in [0,1], specular (M,) Principled "Specular IOR Level"
+      (0.5 = IOR-derived F0), transmission (M,) weight in [0,1].
+    emission (M,3): emitted radiance W/(sr m^2) (Blender's colour x strength),
+      two-sided like Cycles' mesh emission.
+    names: for messages.
+    """
+    ka: np.ndarray
+    kd: np.ndarray
+    ks: np.ndarray
+    n: np.ndarray
+    mirror: np.ndarray
+    transmittance: np.ndarray
+    ior: np.ndarray
+    emission: np.ndarray
+    base_color: np.ndarray
+    roughness: np.ndarray
+    metallic: np.ndarray
+    specular: np.ndarray
+    transmission: np.ndarray
+    names: list = field(default_factory=list)
+
+    @property
+    def count(self):
+        return self.kd.shape[0]
+
+    @classmethod
+    def make(cls, count=None, *, kd=None, ka=None, ks=None, n=None, mirror=None,
+             transmittance=None, ior=None, emission=None, base_color=None,
+             roughness=None, metallic=None, specular=None, transmission=None, names=None):
+        """Build and validate a material table; omitted columns take defaults.
+
+        Defaults: kd = base_color = 0.8 grey, ka = ks = mirror = transmittance = 0,
+        n = 32, ior = 1.5, roughness = 0.5, metallic = transmission = 0,
+        specular = 0.5, emission = 0.  ``kd`` or ``base_color`` alone fills both.
+        """
+        if count is None:
+            for v in (kd, base_color, emission, ks):
+                if v is not None:
+                    count = len(v)
+                    break
+            else:
+                count = 1
+        if kd is None and base_color is not None:
+            kd = base_color
+        if base_color is None and kd is not None:
+            base_color = kd
+        f32 = np.float32
+        m = cls(
+            ka=_per_row("materials.ka", ka, count, (0, 0, 0), f32, (3,)),
+            kd=_per_row("materials.kd", kd, count, (0.8, 0.8, 0.8), f32, (3,)),
+            ks=_per_row("materials.ks", ks, count, (0, 0, 0), f32, (3,)),
+            n=_per_row("materials.n", n, count, 32.0, f32),
+            mirror=_per_row("materials.mirror", mirror, count, (0, 0, 0), f32, (3,)),
+            transmittance=_per_row("materials.transmittance", transmittance, count, (0, 0, 0), f32, (3,)),
+            ior=_per_row("materials.ior", ior, count, 1.5, f32),
+            emission=_per_row("materials.emission", emission, count, (0, 0, 0), f32, (3,)),
+            base_color=_per_row("materials.base_color", base_color, count, (0.8, 0.8, 0.8), f32, (3,)),
+            roughness=_per_row("materials.roughness", roughness, count, 0.5, f32),
+            metallic=_per_row("materials.metallic", metallic, count, 0.0, f32),
+            specular=_per_row("materials.specular", specular, count, 0.5, f32),
+            transmission=_per_row("materials.transmission", transmission, count, 0.0, f32),
+            names=list(names) if names is not None else [f"material{i}" for i in range(count)],
+        )
+        m.validate()
+        return m
+
+    def validate(self):
+        for name in ("ka", "kd", "ks", "n", "mirror", "transmittance", "emission",
+                     "base_color", "specular"):
+            _nonneg(f"materials.{name}", getattr(self, name))
+        for name in ("roughness", "metallic", "transmission"):
+            _range(f"materials.{name}", getattr(self, name), 0.0, 1.0)
+        bad = self.ior <= 0
+        if bad.any():
+            i = int(np.argmax(bad))
+            raise ValueError(f"materials.ior[{i}] = {self.ior[i]} must be > 0")
+        if len(self.names) != self.count:
+            raise ValueError(f"materials.names: has {len(self.names)} names for {self.count} materials")
+
+
+# ------------------------------------------------------------------- lights
+@dataclass
+class Lights:
+    """Light table, one row per light, in Cycles' units (shared/CYCLES.md).
+
+    kind (L,) int: LIGHT_* above.  color (L,3) linear RGB; power (L,):
+      POINT/SPOT/AREA: Watts; SUN: irradiance strength W/m^2; AMBIENT: radiance.
+    matrix (L,4,4): the light object's world matrix (position = column 3,
+      emission along local -Z; spot cones and area sizes live in this frame, so
+      object scale squashes cones and scales areas as in Cycles).
+    radius (L,): point/spot radius m; soft_falloff (L,) bool (Cycles 5.0 default on).
+    spot_size (L,) full cone angle rad; spot_blend (L,) in [0,1].
+    angle (L,): sun angular diameter rad.
+    shape (L,) AREA_*; size_x, size_y (L,) m (square/disk use size_x for both).
+    spread (L,): area spread angle rad (pi = no spread).
+    names: for messages.
+    """
+    kind: np.ndarray
+    color: np.ndarray
+    power: np.ndarray
+    matrix: np.ndarray
+    radius: np.ndarray
+    soft_falloff: np.ndarray
+    spot_size: np.ndarray
+    spot_blend: np.ndarray
+    angle: np.ndarray
+    shape: np.ndarray
+    size_x: np.ndarray
+    size_y: np.ndarray
+    spread: np.ndarray
+    names: list = field(default_factory=list)
+
+    @property
+    def count(self):
+        return self.kind.shape[0]
+
+    @property
+    def position(self):
+        """(L,3) world positions."""
+        return np.ascontiguousarray(self.matrix[:, :3, 3])
+
+    @property
+    def direction(self):
+        """(L,3) unit emission directions (world image of local -Z)."""
+        d = -self.matrix[:, :3, 2]
+        ln = np.linalg.norm(d, axis=1, keepdims=True)
+        return np.ascontiguousarray(d / np.where(ln > 0, ln, 1.0))
+
+    @property
+    def intensity(self):
+        """(L,3) colour x power."""
+        return self.color * self.power[:, None]
+
+    @classmethod
+    def empty(cls):
+        return cls.make([])
+
+    @classmethod
+    def make(cls, kind, *, color=None, power=None, matrix=None, position=None,
+             radius=None, soft_falloff=None, spot_size=None, spot_blend=None, angle=None,
+             shape=None, size_x=None, size_y=None, spread=None, names=None):
+        """Build and validate a light table.
+
+        ``kind`` is a list of LIGHT_* ints or names ("POINT", ...).  ``position``
+        (L,3) may be given instead of ``matrix`` for lights that need no
+        orientation.  Defaults follow Blender: power 1000 W (sun 1 W/m^2),
+        radius 0.1 m → 0 here unless given, spot size 45 deg, blend 0.15,
+        sun angle 0.526 deg, area square 1 m, spread pi.
+        """
+        kind = [LIGHT_TYPES[k] if isinstance(k, str) else k for k in kind]
+        kind = _arr("lights.kind", kind, np.int32, ())
+        L = kind.shape[0]
+        bad = (kind < 0) | (kind > LIGHT_AREA)
+        if bad.any():
+            i = int(np.argmax(bad))
+            raise ValueError(f"lights.kind[{i}] = {kind[i]} is not a light type")
+        if matrix is None:
+            matrix = np.broadcast_to(np.eye(4), (L, 4, 4)).copy()
+            if position is not None:
+                pos = _arr("lights.position", position, np.float64, (3,))
+                if pos.shape[0] != L:
+                    raise ValueError(f"lights.position: has {pos.shape[0]} rows for {L} lights")
+                _finite("lights.position", pos)
+                matrix[:, :3, 3] = pos
+        if shape is not None:
+            shape = [AREA_SHAPES[s] if isinstance(s, str) else s for s in shape]
+        if power is None:
+            power = np.where(kind == LIGHT_SUN, 1.0, 1000.0)
+        lt = cls(
+            kind=kind,
+            color=_per_row("lights.color", color, L, (1, 1, 1), np.float32, (3,)),
+            power=_per_row("lights.power", power, L, 1000.0, np.float64),
+            matrix=_per_row("lights.matrix", matrix, L, np.eye(4), np.float64, (4, 4)),
+            radius=_per_row("lights.radius", radius, L, 0.0, np.float64),
+            soft_falloff=_per_row("lights.soft_falloff", soft_falloff, L, True, np.bool_),
+            spot_size=_per_row("lights.spot_size", spot_size, L, np.radians(45.0), np.float64),
+            spot_blend=_per_row("lights.spot_blend", spot_blend, L, 0.15, np.float64),
+            angle=_per_row("lights.angle", angle, L, np.radians(0.526), np.float64),
+            shape=_per_row("lights.shape", shape, L, AREA_SQUARE, np.int32),
+            size_x=_per_row("lights.size_x", size_x, L, 1.0, np.float64),
+            size_y=_per_row("lights.size_y", size_y, L, 1.0, np.float64),
+            spread=_per_row("lights.spread", spread, L, np.pi, np.float64),
+            names=list(names) if names is not None else [f"light{i}" for i in range(L)],
+        )
+        lt.validate()
+        return lt
+
+    def validate(self):
+        for name in ("color", "power", "radius", "size_x", "size_y", "angle"):
+            _nonneg(f"lights.{name}", getattr(self, name))
+        _range("lights.spot_size", self.spot_size, 0.0, np.pi)
+        _range("lights.spot_blend", self.spot_blend, 0.0, 1.0)
+        _range("lights.spread", self.spread, 0.0, np.pi)
+        _range("lights.shape", self.shape, 0, AREA_ELLIPSE)
+        if len(self.names) != self.count:
+            raise ValueError(f"lights.names: has {len(self.names)} names for {self.count} lights")
+        # A light's frame must be invertible where it defines a direction or an area.
+        for i in range(self.count):
+            if self.kind[i] in (LIGHT_SUN, LIGHT_SPOT, LIGHT_AREA):
+                if abs(np.linalg.det(self.matrix[i, :3, :3])) < 1e-300:
+                    raise ValueError(f"lights.matrix[{i}] ({self.names[i]}) is singular: "
+                                     "a sun, spot or area light needs an orientation")
+
+
+# ------------------------------------------------------------------- camera
+@dataclass
+class Camera:
+    """A Blender camera.
+
+    kind: CAMERA_PERSP or CAMERA_ORTHO.  matrix (4,4): camera-to-world (the
+    camera looks down local -Z, +Y up; scale is ignored).  lens_mm: focal
+    length; sensor_width/height mm and sensor_fit as in Blender; ortho_scale m
+    (the larger image side for AUTO fit); shift_x/y in units of the larger
+    image side; width/height: pixels after the resolution percentage; pixel
+    aspect (pixel_aspect_x / pixel_aspect_y); clip_start/end m;
+    aperture_radius m (0 = pinhole), focus_distance m along the view axis,
+    aperture_blades (0 = disk), aperture_rotation rad, aperture_ratio;
+    shutter (t0, t1): open/close times in frames relative to the frame;
+    border (xmin, ymin, xmax, ymax) in [0,1], from the bottom-left like Blender.
+    """
+    width: int = 640
+    height: int = 480
+    kind: int = CAMERA_PERSP
+    matrix: np.ndarray = field(default_factory=lambda: np.eye(4))
+    lens_mm: float = 50.0
+    sensor_width: float = 36.0
+    sensor_height: float = 24.0
+    sensor_fit: str = "AUTO"
+    ortho_scale: float = 6.0
+    shift_x: float = 0.0
+    shift_y: float = 0.0
+    pixel_aspect: float = 1.0
+    clip_start: float = 0.1
+    clip_end: float = 1000.0
+    aperture_radius: float = 0.0
+    focus_distance: float = 10.0
+    aperture_blades: int = 0
+    aperture_rotation: float = 0.0
+    aperture_ratio: float = 1.0
+    shutter: tuple = (0.0, 0.0)
+    border: tuple = (0.0, 0.0, 1.0, 1.0)
+
+    def validate(self):
+        for name in ("width", "height"):
+            v = getattr(self, name)
+            if int(v) != v or v < 1:
+                raise ValueError(f"camera.{name} = {v}: the resolution must be a positive integer")
+        self.width, self.height = int(self.width), int(self.height)
+        if self.width * self.height > 2 ** 28:
+            raise ValueError(f"camera: resolution {self.width}x{self.height} is too large")
+        self.matrix = _arr("camera.matrix", self.matrix, np.float64, (4,))
+        if self.matrix.shape != (4, 4):
+            raise ValueError(f"camera.matrix: expected shape (4, 4) but got {self.matrix.shape}")
+        _finite("camera.matrix", self.matrix)
+        if abs(np.linalg.det(self.matrix[:3, :3])) < 1e-300:
+            raise ValueError("camera.matrix is singular")
+        for name in ("lens_mm", "sensor_width", "sensor_height", "ortho_scale",
+                     "pixel_aspect", "aperture_ratio"):
+            v = float(getattr(self, name))
+            if not np.isfinite(v) or v <= 0:
+                raise ValueError(f"camera.{name} = {v} must be positive and finite")
+        for name in ("shift_x", "shift_y", "clip_start", "clip_end", "aperture_radius",
+                     "focus_distance", "aperture_rotation"):
+            v = float(getattr(self, name))
+            if not np.isfinite(v):
+                raise ValueError(f"camera.{name} = {v} is not finite")
+        if self.sensor_fit not in SENSOR_FITS:
+            raise ValueError(f"camera.sensor_fit = {self.sensor_fit!r}: expected one of {SENSOR_FITS}")
+        if self.kind not in (CAMERA_PERSP, CAMERA_ORTHO):
+            raise ValueError(f"camera.kind = {self.kind}: expected CAMERA_PERSP or CAMERA_ORTHO")
+        if self.clip_start < 0 or self.clip_end <= self.clip_start:
+            raise ValueError(f"camera: clip range [{self.clip_start}, {self.clip_end}] is empty")
+        if self.aperture_radius < 0:
+            raise ValueError(f"camera.aperture_radius = {self.aperture_radius} is negative")
+        if self.aperture_radius > 0 and self.focus_distance <= 0:
+            raise ValueError(f"camera.focus_distance = {self.focus_distance} must be > 0 with depth of field")
+        t0, t1 = map(float, self.shutter)
+        if not (np.isfinite(t0) and np.isfinite(t1)) or t1 < t0:
+            raise ValueError(f"camera.shutter = {self.shutter}: needs finite open <= close")
+        self.shutter = (t0, t1)
+        b = np.asarray(self.border, dtype=np.float64)
+        if b.shape != (4,) or not np.all(np.isfinite(b)) or b.min() < 0 or b.max() > 1 \
+                or b[2] <= b[0] or b[3] <= b[1]:
+            raise ValueError(f"camera.border = {tuple(self.border)}: needs 0 <= min < max <= 1")
+        self.border = tuple(float(x) for x in b)
+
+
+# -------------------------------------------------------------------- scene
+@dataclass
+class Scene:
+    """A validated scene: triangles in world space plus tables.
+
+    vertices (V,3) float32 world positions.
+    triangles (T,3) int32 vertex indices (counter-clockwise = front).
+    normals (T,3,3) float32 per-corner shading normals (unit length after
+      validation; Blender's split normals), or None → face normals.
+    smooth (T,) bool: face is smooth-shaded (use corner normals) or flat.
+    material (T,) int32 material id per face.
+    object_index (T,) int32 object id per face (for motion, passes, stats).
+    object_names: list of object names, for messages.
+    object_motion: None, or (O,K,4,4) float64 delta transforms: world position
+      at shutter sample k = object_motion[o, k] @ frame-time world position.
+    motion_times (K,) float64 in frames relative to the frame, increasing.
+    world (3,) float32: uniform world background radiance (Blender World colour
+      x strength); also the ambient Ia of the classic models.
+    """
+    vertices: np.ndarray
+    triangles: np.ndarray
+    materials: Materials
+    lights: Lights
+    camera: Camera
+    normals: np.ndarray | None = None
+    smooth: np.ndarray | None = None
+    material: np.ndarray | None = None
+    object_index: np.ndarray | None = None
+    object_names: list = field(default_factory=list)
+    object_motion: np.ndarray | None = None
+    motion_times: np.ndarray | None = None
+    world: np.ndarray = field(default_factory=lambda: np.zeros(3, np.float32))
+    name: str = "scene"
+    dropped_degenerate: int = 0
+    warnings: list = field(default_factory=list)
+
+    def __post_init__(self):
+        self._validate()
+
+    # -- derived ----------------------------------------------------------
+    @property
+    def triangle_count(self):
+        return self.triangles.shape[0]
+
+    def face_normals(self):
+        """(T,3) float32 unit geometric normals (counter-clockwise winding)."""
+        v = self.vertices.astype(np.float64)
+        t = self.triangles
+        n = np.cross(v[t[:, 1]] - v[t[:, 0]], v[t[:, 2]] - v[t[:, 0]])
+        ln = np.linalg.norm(n, axis=1, keepdims=True)
+        return (n / np.where(ln > 0, ln, 1.0)).astype(np.float32)
+
+    def bounds(self):
+        """((3,), (3,)) world bounds of the geometry; zeros when empty."""
+        if self.vertices.shape[0] == 0 or self.triangles.shape[0] == 0:
+            return np.zeros(3), np.zeros(3)
+        used = self.vertices[np.unique(self.triangles)]
+        return used.min(axis=0).astype(np.float64), used.max(axis=0).astype(np.float64)
+
+    # -- validation -------------------------------------------------------
+    def _validate(self):
+        self.vertices = _arr("vertices", self.vertices, np.float32, (3,))
+        _finite("vertices", self.vertices)
+        self.triangles = _arr("triangles", self.triangles, np.int32, (3,))
+        V, T = self.vertices.shape[0], self.triangles.shape[0]
+        if T:
+            bad = (self.triangles < 0) | (self.triangles >= V)
+            if bad.any():
+                i, j = np.argwhere(bad)[0]
+                raise ValueError(f"triangles[{i}, {j}] = {self.triangles[i, j]} is out of range "
+                                 f"for {V} vertices")
+        if not isinstance(self.materials, Materials):
+            raise ValueError("materials: expected an engine.scene.Materials table")
+        if not isinstance(self.lights, Lights):
+            raise ValueError("lights: expected an engine.scene.Lights table")
+        if not isinstance(self.camera, Camera):
+            raise ValueError("camera: expected an engine.scene.Camera")
+        self.materials.validate()
+        self.lights.validate()
+        self.camera.validate()
+
+        self.smooth = (np.zeros(T, np.bool_) if self.smooth is None
+                       else _arr("smooth", self.smooth, np.bool_, ()))
+        self.material = (np.zeros(T, np.int32) if self.material is None
+                         else _arr("material", self.material, np.int32, ()))
+        self.object_index = (np.zeros(T, np.int32) if self.object_index is None
+                             else _arr("object_index", self.object_index, np.int32, ()))
+        for name in ("smooth", "material", "object_index"):
+            a = getattr(self, name)
+            if a.shape[0] != T:
+                raise ValueError(f"{name}: has {a.shape[0]} entries for {T} triangles")
+        M = self.materials.count
+        if T:
+            bad = (self.material < 0) | (self.material >= M)
+            if bad.any():
+                i = int(np.argmax(bad))
+                raise ValueError(f"material[{i}] = {self.material[i]} is out of range for {M} materials")
+        n_obj = max(len(self.object_names), int(self.object_index.max()) + 1 if T else 0)
+        if T and self.object_index.min() < 0:
+            i = int(np.argmin(self.object_index))
+            raise ValueError(f"object_index[{i}] = {self.object_index[i]} is negative")
+        if len(self.object_names) < n_obj:
+            self.object_names = list(self.object_names) + [
+                f"object{i}" for i in range(len(self.object_names), n_obj)]
+
+        if self.normals is not None:
+            self.normals = _arr("normals", self.normals, np.float32, (3, 3))
+            if self.normals.shape[0] != T:
+                raise ValueError(f"normals: has {self.normals.shape[0]} rows for {T} triangles")
+            _finite("normals", self.normals)
+            ln = np.linalg.norm(self.normals.astype(np.float64), axis=2)
+            bad = ln < 1e-12
+            if bad.any():
+                i, j = np.argwhere(bad)[0]
+                raise ValueError(f"normals[{i}, {j}] has zero length")
+            self.normals = (self.normals / ln[..., None]).astype(np.float32)
+
+        self.world = _arr("world", np.asarray(self.world).reshape(3), np.float32, None)
+        _finite("world", self.world)
+        _nonneg("world", self.world)
+
+        if self.object_motion is not None:
+            self.object_motion = _arr("object_motion", self.object_motion, np.float64, None)
+            om = self.object_motion
+            if om.ndim != 4 or om.shape[2:] != (4, 4) or om.shape[0] < n_obj:
+                raise ValueError(f"object_motion: expected shape ({n_obj}, K, 4, 4) but got {om.shape}")
+            _finite("object_motion", om)
+            if self.motion_times is None:
+                raise ValueError("motion_times: required with object_motion")
+            self.motion_times = _arr("motion_times", self.motion_times, np.float64, ())
+            _finite("motion_times", self.motion_times)
+            if self.motion_times.shape[0] != om.shape[1]:
+                raise ValueError(f"motion_times: has {self.motion_times.shape[0]} entries for "
+                                 f"{om.shape[1]} motion samples")
+            if np.any(np.diff(self.motion_times) <= 0):
+                raise ValueError("motion_times: must be strictly increasing")
+
+        self._drop_degenerate()
+
+    def _drop_degenerate(self):
+        """Remove zero-area triangles (they can never be hit, and break normals)."""
+        T = self.triangles.shape[0]
+        if T == 0:
+            return
+        v = self.vertices.astype(np.float64)
+        t = self.triangles
+        cr = np.cross(v[t[:, 1]] - v[t[:, 0]], v[t[:, 2]] - v[t[:, 0]])
+        area2 = np.linalg.norm(cr, axis=1)
+        # Relative to the edge lengths so that tiny but well-shaped triangles survive.
+        scale = np.maximum.reduce([np.sum((v[t[:, a]] - v[t[:, b]]) ** 2, axis=1)
+                                   for a, b in ((0, 1), (1, 2), (2, 0))])
+        keep = area2 > 1e-12 * scale
+        dropped = int(T - keep.sum())
+        if dropped:
+            self.dropped_degenerate += dropped
+            self.warnings.append(f"dropped {dropped} degenerate triangle(s)")
+            self.triangles = np.ascontiguousarray(self.triangles[keep])
+            self.smooth = np.ascontiguousarray(self.smooth[keep])
+            self.material = np.ascontiguousarray(self.material[keep])
+            self.object_index = np.ascontiguousarray(self.object_index[keep])
+            if self.normals is not None:
+                self.normals = np.ascontiguousarray(self.normals[keep])
+
+    def shading_normals(self):
+        """(T,3,3) float32 corner normals: given normals on smooth faces, face normals on flat."""
+        fn = self.face_normals()
+        out = np.repeat(fn[:, None, :], 3, axis=1)
+        if self.normals is not None:
+            out[self.smooth] = self.normals[self.smooth]
+        return np.ascontiguousarray(out)

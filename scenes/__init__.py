@@ -1,0 +1,1 @@
+"""Scene builders of illum (bpy scripts); see README.md and ``scenes.catalogue``."""

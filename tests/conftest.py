@@ -1,0 +1,40 @@
+"""Shared fixtures for the engine tests (no bpy needed)."""
+import os
+import pathlib
+
+import numpy as np
+import pytest
+
+FAILURES = pathlib.Path(__file__).parent / "_failures"
+
+
+@pytest.fixture
+def keep_images(request):
+    """Call keep(name, image, reference=None) to save images for a person to look at;
+    they are written only when the test fails (see pytest_runtest_makereport)."""
+    saved = []
+
+    def keep(name, image, reference=None):
+        saved.append((name, np.asarray(image), None if reference is None else np.asarray(reference)))
+    yield keep
+    rep = getattr(request.node, "rep_call", None)
+    if rep is not None and rep.failed and saved:
+        from engine.imageio import write_exr
+        out = FAILURES / request.node.name
+        out.mkdir(parents=True, exist_ok=True)
+        for name, img, ref in saved:
+            img4 = img if img.ndim == 3 and img.shape[2] == 4 else np.dstack([img[..., :3], np.ones(img.shape[:2])])
+            write_exr(out / f"{name}.exr", img4.astype(np.float32))
+            if ref is not None:
+                ref4 = ref if ref.shape[2] == 4 else np.dstack([ref[..., :3], np.ones(ref.shape[:2])])
+                write_exr(out / f"{name}_reference.exr", ref4.astype(np.float32))
+                err = np.abs(img4 - ref4).astype(np.float32)
+                err[..., 3] = 1
+                write_exr(out / f"{name}_error.exr", err)
+
+
+@pytest.hookimpl(tryfirst=True, hookwrapper=True)
+def pytest_runtest_makereport(item, call):
+    outcome = yield
+    rep = outcome.get_result()
+    setattr(item, "rep_" + rep.when, rep)
