@@ -42,7 +42,8 @@ def set_render(scene, width, height, frame_start=1, frame_end=1, frame_current=N
 def set_world(scene, color, strength=1.0):
     """Uniform world: Background node, radiance = color × strength."""
     world = bpy.data.worlds.new(scene.name + "_world")
-    world.use_nodes = True
+    if bpy.app.version < (5, 0, 0):  # always node-based from 5.0 (use_nodes deprecated)
+        world.use_nodes = True
     world.color = color[:3]
     bg = world.node_tree.nodes.get("Background")
     if bg is None:
@@ -53,6 +54,13 @@ def set_world(scene, color, strength=1.0):
     bg.inputs["Strength"].default_value = strength
     scene.world = world
     return world
+
+
+def finish(scene):
+    """Update the view layer (world matrices of new objects) and return the scene."""
+    for layer in scene.view_layers:
+        layer.update()
+    return scene
 
 
 def suggest_illum(scene, **settings):
@@ -70,7 +78,8 @@ def suggest_illum(scene, **settings):
 
 def _material(name, color):
     mat = bpy.data.materials.new(name)
-    mat.use_nodes = True
+    if bpy.app.version < (5, 0, 0):
+        mat.use_nodes = True
     mat.diffuse_color = (*color[:3], 1.0)  # viewport colour
     nt = mat.node_tree
     nt.nodes.clear()

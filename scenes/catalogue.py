@@ -22,7 +22,7 @@ SCENES = {
     "soft_shadows": "Three floating blockers: under a rectangle area light, under a point light "
                     "of radius 0.5 m, and in a 10 deg sun",
     "dof": "Seven spheres receding; camera at f/1.4 focused on the middle one",
-    "motion_blur": "A cube moving 3 m per frame along X, motion blur on, shutter 0.5 frames",
+    "motion_blur": "A cube moving 1.5 m per frame along X, motion blur on, shutter 0.5 frames",
     "radiosity_room": "A closed room lit by an area light outside shining in through a window; "
                       "diffuse only",
     "stiff_box": "A closed box seen from inside, every surface albedo 0.99, a small emissive "

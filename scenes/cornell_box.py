@@ -143,7 +143,7 @@ def build(scene=None, variant="default"):
              lens=LENS_MM, sensor=SENSOR_MM)
     C.suggest_illum(scene, mode="RADIOSITY" if variant == "mesh_light" else "PATH",
                     samples=64, max_depth=8, patch_size=0.05)
-    return scene
+    return C.finish(scene)
 
 
 if __name__ == "__main__":

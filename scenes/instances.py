@@ -49,7 +49,7 @@ def build(scene=None):
     C.light(scene, "SUN", "sun", (0.0, 0.0, 5.0), target=(0.5, 0.7, 4.2), energy=3.0, angle=0.0)
     C.camera(scene, (0.0, -5.2, 3.6), (0.0, 0.0, 0.0), lens=45.0)
     C.suggest_illum(scene, mode="LOCAL")
-    return scene
+    return C.finish(scene)
 
 
 if __name__ == "__main__":

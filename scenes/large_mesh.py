@@ -33,7 +33,7 @@ def build(scene=None):
     C.light(scene, "SUN", "sun", (0.0, 0.0, 5.0), target=(0.8, 0.5, 4.3), energy=3.0, angle=0.0)
     C.camera(scene, (0.0, -4.2, 2.6), (0.0, 0.0, 0.0), lens=32.0)
     C.suggest_illum(scene, mode="LOCAL")
-    return scene
+    return C.finish(scene)
 
 
 if __name__ == "__main__":

@@ -55,16 +55,16 @@ def build(scene=None):
         faces = [tuple(range(4 * i, 4 * i + 4)) for i in range(len(quads))]
         C.mesh_object(scene, name, verts, faces, [mats.get(name, white)])
 
-    bv, bf = C.box((1.2, 0.8, 0.75), center=(-0.6, 0.9, 0.375))
+    bv, bf = C.box((1.2, 0.8, 0.75), center=(0.2, 0.9, 0.375))
     C.mesh_object(scene, "table_block", bv, bf, [C.diffuse("block_red", (0.7, 0.2, 0.15))])
-    bv, bf = C.box((0.6, 0.6, 1.8), center=(-1.5, -1.7, 0.9))
+    bv, bf = C.box((0.6, 0.6, 1.8), center=(-1.55, 2.05, 0.9))
     C.mesh_object(scene, "cabinet", bv, bf, [C.diffuse("block_green", (0.25, 0.55, 0.3))])
 
     C.light(scene, "AREA", "window_light", LIGHT_LOCATION, target=LIGHT_TARGET, energy=400.0,
             shape="RECTANGLE", size=1.5, size_y=1.5)
-    C.camera(scene, (-1.75, -2.25, 1.55), (1.0, 1.0, 0.9), lens=18.0)
+    C.camera(scene, (-1.8, -2.3, 1.6), (1.2, 0.9, 0.9), lens=16.0)
     C.suggest_illum(scene, mode="RADIOSITY", patch_size=0.2)
-    return scene
+    return C.finish(scene)
 
 
 if __name__ == "__main__":

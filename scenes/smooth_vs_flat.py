@@ -37,7 +37,7 @@ def build(scene=None):
     C.light(scene, "POINT", "point", (2.0, -3.0, 4.0), energy=800.0, shadow_soft_size=0.0)
     C.camera(scene, (0.0, -4.4, 2.6), (0.0, 0.05, 0.4), lens=38.0)
     C.suggest_illum(scene, mode="LOCAL", shading="AUTO")
-    return scene
+    return C.finish(scene)
 
 
 if __name__ == "__main__":

@@ -41,7 +41,7 @@ def build(scene=None):
 
     C.camera(scene, (0.0, -6.5, 4.6), (0.0, 0.0, 0.3), lens=32.0)
     C.suggest_illum(scene, mode="DISTRIBUTED", samples=64)
-    return scene
+    return C.finish(scene)
 
 
 if __name__ == "__main__":

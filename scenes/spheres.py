@@ -48,7 +48,7 @@ def build(scene=None):
 
     C.camera(scene, (0.0, -4.6, 1.9), (0.0, 0.0, 0.45), lens=40.0)
     C.suggest_illum(scene, mode="WHITTED", max_depth=8)
-    return scene
+    return C.finish(scene)
 
 
 if __name__ == "__main__":

@@ -41,7 +41,7 @@ def build(scene=None):
             spot_size=SPOT_SIZE, spot_blend=0.15, shadow_soft_size=0.0)
     C.camera(scene, (0.0, -12.0, 7.0), (2.0, -2.5, 0.0), lens=30.0)
     C.suggest_illum(scene, mode="LOCAL", shading="PHONG")
-    return scene
+    return C.finish(scene)
 
 
 if __name__ == "__main__":

@@ -49,7 +49,7 @@ def build(scene=None):
 
     C.camera(scene, (0.0, -0.45, 0.5), (0.0, 0.5, 0.5), lens=14.0)
     C.suggest_illum(scene, mode="RADIOSITY", patch_size=0.05, max_depth=64)
-    return scene
+    return C.finish(scene)
 
 
 if __name__ == "__main__":

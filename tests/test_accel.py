@@ -160,9 +160,11 @@ def test_closest_hit_matches_brute_force(seed, kind):
     # rounding error (large for grazing rays): the BVH may return a t a few
     # ulps-of-the-geometry above the brute-force minimum, never a miss.
     h = pb >= 0
-    np.testing.assert_allclose(t[h], tb[h], rtol=1e-3, atol=1e-6 * extent(v))
+    rtol, atol = 1e-3, 1e-6 * extent(v)
+    np.testing.assert_allclose(t[h], tb[h], rtol=rtol, atol=atol)
     assert np.all(t[h] >= tb[h])
-    clear = h & (t2 > tb * (1 + 1e-2))  # unambiguous closest triangle
+    with np.errstate(invalid="ignore"):  # inf - inf where only one triangle is hit
+        clear = h & (t2 - tb > 10 * (atol + rtol * tb))  # unambiguous closest triangle
     np.testing.assert_array_equal(prim[clear], pb[clear])
     assert np.all(np.isfinite(u)) and np.all(np.isfinite(w))
 

@@ -26,15 +26,37 @@ _INF32 = np.float32(np.inf)
 
 
 @njit(cache=True, parallel=True)
-def prim_bounds(verts, tris, pb):
-    """pb[6i:6i+6] = (min xyz, max xyz) of triangle i."""
+def usable_triangles(verts, tris, keep):
+    """keep[i]: triangle i has finite vertices and nonzero area (float64 cross)."""
     for i in prange(tris.shape[0]):
+        a, b, c = tris[i, 0], tris[i, 1], tris[i, 2]
+        finite = True
+        for k in range(3):
+            finite = finite and np.isfinite(verts[a, k]) and np.isfinite(verts[b, k]) \
+                and np.isfinite(verts[c, k])
+        e1x = np.float64(verts[b, 0]) - verts[a, 0]
+        e1y = np.float64(verts[b, 1]) - verts[a, 1]
+        e1z = np.float64(verts[b, 2]) - verts[a, 2]
+        e2x = np.float64(verts[c, 0]) - verts[a, 0]
+        e2y = np.float64(verts[c, 1]) - verts[a, 1]
+        e2z = np.float64(verts[c, 2]) - verts[a, 2]
+        cx = e1y * e2z - e1z * e2y
+        cy = e1z * e2x - e1x * e2z
+        cz = e1x * e2y - e1y * e2x
+        keep[i] = finite and (cx != 0.0 or cy != 0.0 or cz != 0.0)
+
+
+@njit(cache=True, parallel=True)
+def prim_bounds(verts, tris, order, pb):
+    """pb[6k:6k+6] = (min xyz, max xyz) of triangle order[k]."""
+    for k in prange(order.shape[0]):
+        i = order[k]
         for a in range(3):
             x0 = verts[tris[i, 0], a]
             x1 = verts[tris[i, 1], a]
             x2 = verts[tris[i, 2], a]
-            pb[6 * i + a] = min(x0, min(x1, x2))
-            pb[6 * i + 3 + a] = max(x0, max(x1, x2))
+            pb[6 * k + a] = min(x0, min(x1, x2))
+            pb[6 * k + 3 + a] = max(x0, max(x1, x2))
 
 
 @njit(cache=True, parallel=True)
@@ -48,13 +70,14 @@ def gather_triangles(verts, tris, order, out):
 
 
 @njit(cache=True, inline="always")
-def _bin_of(pb, i, axis, cmin, scale):
+def _bin_of(pb, i, axis, cmin, scale, nb):
+    """Bin (0 .. nb-1) of the centroid of box i along axis; NaN/inf safe."""
     c = np.float32(0.5) * (pb[6 * i + axis] + pb[6 * i + 3 + axis])
     kf = (c - cmin) * scale
     if not (kf > 0.0):
         return 0
-    if kf >= NBINS - 1:
-        return NBINS - 1
+    if kf >= nb - 1:
+        return nb - 1
     return int(kf)
 
 
@@ -93,18 +116,28 @@ def _empty_box(b):
 
 
 @njit(cache=True)
-def _bin_range(pb, s, e, cmin, scale, valid, counts, bins):
-    """Add triangles s..e-1 to counts (3, NBINS) and bins (3, NBINS, 6)."""
+def _bin_range(pb, s, e, cmin, scale, nb, counts, bins):
+    """Add triangles s..e-1 to counts (3, NBINS) and bins (3, NBINS, 6).
+
+    An axis with scale 0 (no centroid extent) collects everything in bin 0;
+    the SAH sweep skips it.
+    """
     for i in range(s, e):
+        b = 6 * i
         for a in range(3):
-            if valid[a]:
-                k = _bin_of(pb, i, a, cmin[a], scale[a])
-                counts[a, k] += 1
-                _grow(bins[a, k], 0, pb, 6 * i)
+            k = _bin_of(pb, i, a, cmin[a], scale[a], nb)
+            counts[a, k] += 1
+            for q in range(3):
+                lo = pb[b + q]
+                hi = pb[b + 3 + q]
+                if lo < bins[a, k, q]:
+                    bins[a, k, q] = lo
+                if hi > bins[a, k, 3 + q]:
+                    bins[a, k, 3 + q] = hi
 
 
 @njit(cache=True, parallel=True)
-def _bin_parallel(pb, s, e, cmin, scale, valid, counts, bins):
+def _bin_parallel(pb, s, e, cmin, scale, nb, counts, bins):
     """_bin_range over chunks in parallel, then reduced into counts, bins."""
     nch = 16
     step = (e - s + nch - 1) // nch
@@ -115,10 +148,10 @@ def _bin_parallel(pb, s, e, cmin, scale, valid, counts, bins):
             for k in range(NBINS):
                 _empty_box(pbins[c, a, k])
         _bin_range(pb, s + c * step, min(e, s + (c + 1) * step), cmin, scale,
-                   valid, pc[c], pbins[c])
+                   nb, pc[c], pbins[c])
     for c in range(nch):
         for a in range(3):
-            for k in range(NBINS):
+            for k in range(nb):
                 counts[a, k] += pc[c, a, k]
                 _grow(bins[a, k], 0, pbins[c, a, k], 0)
 
@@ -143,6 +176,8 @@ def build_tree(pb, order, buf_f, buf_i):
     cmin = np.empty(3, np.float32)
     scale = np.empty(3, np.float32)
     valid = np.zeros(3, np.bool_)
+    box = np.empty(6, np.float32)
+    cb = np.empty(6, np.float32)
     lbox = np.empty(6, np.float32)
     rbox = np.empty(6, np.float32)
     lcb = np.empty(6, np.float32)
@@ -175,8 +210,8 @@ def build_tree(pb, order, buf_f, buf_i):
         e = ts_e[tsp]
         slot = ts_slot[tsp]
         depth = ts_depth[tsp]
-        box = ts_box[tsp].copy()
-        cb = ts_cb[tsp].copy()
+        box[:] = ts_box[tsp]
+        cb[:] = ts_cb[tsp]
         n = e - s
         area = _half_area(box)
 
@@ -184,36 +219,37 @@ def build_tree(pb, order, buf_f, buf_i):
         best_axis = -1
         best_bin = 0
         best_cost = np.inf
+        nb = min(NBINS, n)  # small nodes: fewer bins, the per-node overhead dominates
         if n > 1 and depth < DEPTH_LIMIT:
             any_valid = False
             for a in range(3):
                 ext = cb[3 + a] - cb[a]
                 valid[a] = ext > 0
                 cmin[a] = cb[a]
-                scale[a] = np.float32(NBINS * _BIN_SHRINK / ext) if ext > 0 else 0
+                scale[a] = np.float32(nb * _BIN_SHRINK / ext) if ext > 0 else 0
                 any_valid = any_valid or valid[a]
             if any_valid:
-                counts[:] = 0
                 for a in range(3):
-                    for k in range(NBINS):
+                    for k in range(nb):
+                        counts[a, k] = 0
                         _empty_box(bins[a, k])
                 if n >= PAR_MIN:
-                    _bin_parallel(pb, s, e, cmin, scale, valid, counts, bins)
+                    _bin_parallel(pb, s, e, cmin, scale, nb, counts, bins)
                 else:
-                    _bin_range(pb, s, e, cmin, scale, valid, counts, bins)
+                    _bin_range(pb, s, e, cmin, scale, nb, counts, bins)
                 for a in range(3):
                     if not valid[a]:
                         continue
                     _empty_box(acc)
                     c = 0
-                    for k in range(NBINS - 1):
+                    for k in range(nb - 1):
                         _grow(acc, 0, bins[a, k], 0)
                         c += counts[a, k]
                         larea[k] = _half_area(acc)
                         lcount[k] = c
                     _empty_box(acc)
                     c = 0
-                    for k in range(NBINS - 1, 0, -1):
+                    for k in range(nb - 1, 0, -1):
                         _grow(acc, 0, bins[a, k], 0)
                         c += counts[a, k]
                         lc = lcount[k - 1]
@@ -250,7 +286,7 @@ def build_tree(pb, order, buf_f, buf_i):
             i = s
             j = e - 1
             while i <= j:
-                if _bin_of(pb, i, a, cmin[a], scale[a]) <= best_bin:
+                if _bin_of(pb, i, a, cmin[a], scale[a], nb) <= best_bin:
                     _grow(lbox, 0, pb, 6 * i)
                     _grow_centroid(lcb, pb, i)
                     i += 1

@@ -73,8 +73,9 @@ class BVH:
 def build_bvh(vertices, triangles):
     """Binned-SAH BVH over triangles (T, 3) int indexing vertices (V, 3) float.
 
-    Zero-area triangles are kept (the watertight test never reports a hit on
-    them). Raises ValueError on bad shapes or out-of-range indices.
+    Triangles of zero area (exactly, in float64 from the float32 vertices) or
+    with non-finite vertices are left out of the tree: they are never hit.
+    Raises ValueError on out-of-range indices.
     """
     t0 = time.perf_counter()
     verts = np.ascontiguousarray(vertices, dtype=np.float32).reshape(-1, 3)
@@ -86,14 +87,18 @@ def build_bvh(vertices, triangles):
         bad = int(np.flatnonzero((tris < 0).any(1) | (tris >= verts.shape[0]).any(1))[0])
         raise ValueError(f"triangles[{bad}] = {tris[bad].tolist()} indexes outside "
                          f"the {verts.shape[0]} vertices")
-    pb = np.empty(6 * n_tri, np.float32)
-    _build.prim_bounds(verts, tris, pb)
-    order = np.arange(n_tri, dtype=np.int32)
-    buf = _aligned_node_buffer(max(n_tri, 1))
+    keep = np.empty(n_tri, np.bool_)
+    _build.usable_triangles(verts, tris, keep)
+    order = np.flatnonzero(keep).astype(np.int32) if not keep.all() else \
+        np.arange(n_tri, dtype=np.int32)
+    n_used = order.shape[0]
+    pb = np.empty(6 * n_used, np.float32)
+    _build.prim_bounds(verts, tris, order, pb)
+    buf = _aligned_node_buffer(max(n_used, 1))
     nf = buf.view(np.float32)
     ni = buf.view(np.int32)
     n_nodes = int(_build.build_tree(pb, order, nf, ni))
-    tri = np.empty(9 * n_tri, np.float32)
+    tri = np.empty(9 * n_used, np.float32)
     _build.gather_triangles(verts, tris, order, tri)
     data = (nf, ni, tri, order)
     return BVH(data, time.perf_counter() - t0, n_nodes, n_tri)
