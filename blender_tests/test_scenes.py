@@ -132,6 +132,19 @@ def test_save_and_reopen(name, tmp_path):
     assert (counts(scene), scene.render.resolution_x, scene.camera.name) == expected
 
 
+def test_builder_loads_by_path_and_builds_into_a_given_scene():
+    import importlib.util
+    path = catalogue.path("spotlight")
+    spec = importlib.util.spec_from_file_location("illum_scene_under_test", path)
+    mod = importlib.util.module_from_spec(spec)
+    spec.loader.exec_module(mod)                      # as a loader would: no package
+    bpy.ops.wm.read_factory_settings(use_empty=True)
+    target = bpy.data.scenes.new("target")
+    scene = mod.build(target)
+    assert scene == target and counts(scene) == COUNTS["spotlight"]
+    assert scene.camera.name in target.objects
+
+
 def test_builder_runs_as_a_script_and_saves(tmp_path):
     out = tmp_path / "spotlight.blend"
     proc = subprocess.run([sys.executable, os.path.join(ROOT, "scenes", "spotlight.py"),

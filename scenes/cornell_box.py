@@ -13,7 +13,9 @@ Materials: Diffuse BSDF, white 0.73, red (0.63, 0.065, 0.05), green
 (0.14, 0.45, 0.091).  Light: the published 130 × 105 mm luminaire as an AREA
 light (rectangle) 1 mm below the ceiling, emitting down, radiance (17, 12, 4)
 (the RGB value pbrt / Mitsuba scenes use), so P = 17 · π · A W with colour
-(1, 12/17, 4/17).  See VARIANTS for the other forms.
+(1, 12/17, 4/17).  Like every 5.0 light it is invisible to camera rays, so the
+ceiling shows a dark patch where it hangs; the ``mesh_light`` variant shows the
+luminaire.  See VARIANTS for the other forms.
 """
 import math
 
@@ -135,8 +137,8 @@ def build(scene=None, variant="default"):
                        color=[c / peak for c in radiance], shape="RECTANGLE",
                        size=0.130, size_y=0.105)
         lamp.rotation_euler = (0.0, 0.0, 0.0)  # local -Z is world -Z: emits down
-        if hasattr(lamp, "visible_camera"):
-            lamp.visible_camera = True  # the luminaire shows, as in the photographs
+        # Left invisible to camera rays (the 5.0 default, CYCLES.md); the mesh_light
+        # variant is the one where the camera sees the luminaire.
 
     cam_pos = to_blender(CAMERA_PUBLISHED)
     C.camera(scene, tuple(cam_pos), tuple(cam_pos + np.array([0.0, 1.0, 0.0])),

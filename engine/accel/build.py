@@ -20,7 +20,8 @@ MAX_LEAF = 8       # most triangles in a leaf (must fit the 4-bit count)
 DEPTH_LIMIT = 64   # below this depth, split by count: bounds the depth (stack)
 COST_NODE = 1.0    # SAH cost of a traversal step, relative to ...
 COST_TRI = 1.0     # ... one ray/triangle test
-PAR_MIN = 65536    # nodes with at least this many triangles bin in parallel
+PAR_MIN = 65536    # nodes binning at least this many triangles do it in parallel
+BIN_SAMPLE = 8192  # nodes above 2x this bin a strided sample of about this size
 _BIN_SHRINK = 1.0 - 1e-6
 _INF32 = np.float32(np.inf)
 
@@ -116,13 +117,13 @@ def _empty_box(b):
 
 
 @njit(cache=True)
-def _bin_range(pb, s, e, cmin, scale, nb, counts, bins):
-    """Add triangles s..e-1 to counts (3, NBINS) and bins (3, NBINS, 6).
+def _bin_range(pb, s, e, stride, cmin, scale, nb, counts, bins):
+    """Add triangles s, s+stride, ... < e to counts (3, NBINS) and bins (3, NBINS, 6).
 
     An axis with scale 0 (no centroid extent) collects everything in bin 0;
     the SAH sweep skips it.
     """
-    for i in range(s, e):
+    for i in range(s, e, stride):
         b = 6 * i
         for a in range(3):
             k = _bin_of(pb, i, a, cmin[a], scale[a], nb)
@@ -137,17 +138,17 @@ def _bin_range(pb, s, e, cmin, scale, nb, counts, bins):
 
 
 @njit(cache=True, parallel=True)
-def _bin_parallel(pb, s, e, cmin, scale, nb, counts, bins):
+def _bin_parallel(pb, s, e, stride, cmin, scale, nb, counts, bins):
     """_bin_range over chunks in parallel, then reduced into counts, bins."""
     nch = 16
-    step = (e - s + nch - 1) // nch
+    step = ((e - s + nch - 1) // nch + stride - 1) // stride * stride
     pc = np.zeros((nch, 3, NBINS), np.int64)
     pbins = np.empty((nch, 3, NBINS, 6), np.float32)
     for c in prange(nch):
         for a in range(3):
             for k in range(NBINS):
                 _empty_box(pbins[c, a, k])
-        _bin_range(pb, s + c * step, min(e, s + (c + 1) * step), cmin, scale,
+        _bin_range(pb, s + c * step, min(e, s + (c + 1) * step), stride, cmin, scale,
                    nb, pc[c], pbins[c])
     for c in range(nch):
         for a in range(3):
@@ -157,13 +158,14 @@ def _bin_parallel(pb, s, e, cmin, scale, nb, counts, bins):
 
 
 @njit(cache=True)
-def build_tree(pb, order, buf_f, buf_i):
-    """Build the BVH over triangles with bounds pb (6T,), permuting pb and order.
+def _build_range(pb, order, buf_f, buf_i, task_i, task_f, node_base, defer, dq_i, dq_f):
+    """Build the subtree of one task; return (inner nodes written, tasks deferred).
 
-    buf_f / buf_i: views of the node buffer (16 per node, at least max(T, 1)
-    nodes). Returns the number of inner nodes written.
+    task_i = (start, end, slot, depth), task_f = (box, centroid box) 12 floats.
+    slot: where in buf_i the reference to this subtree goes (-1: the root).
+    Inner nodes are numbered from node_base, depth first. Tasks with at most
+    ``defer`` triangles (defer > 0) are not built but appended to dq_i / dq_f.
     """
-    n_tri = order.shape[0]
     cap = 2 * DEPTH_LIMIT + 64
     ts_s = np.empty(cap, np.int64)
     ts_e = np.empty(cap, np.int64)
@@ -186,23 +188,15 @@ def build_tree(pb, order, buf_f, buf_i):
     larea = np.empty(NBINS, np.float64)
     lcount = np.empty(NBINS, np.int64)
 
-    _empty_box(ts_box[0])
-    _empty_box(ts_cb[0])
-    for i in range(n_tri):
-        _grow(ts_box[0], 0, pb, 6 * i)
-        _grow_centroid(ts_cb[0], pb, i)
-    ts_s[0] = 0
-    ts_e[0] = n_tri
-    ts_slot[0] = -1
-    ts_depth[0] = 0
+    ts_s[0] = task_i[0]
+    ts_e[0] = task_i[1]
+    ts_slot[0] = task_i[2]
+    ts_depth[0] = task_i[3]
+    ts_box[0] = task_f[0:6]
+    ts_cb[0] = task_f[6:12]
     tsp = 1
     n_nodes = 0
-
-    if n_tri == 0:
-        for q in range(2):
-            _empty_box(buf_f[6 * q:6 * q + 6])
-            buf_i[12 + q] = -1
-        return 1
+    n_def = 0
 
     while tsp > 0:
         tsp -= 1
@@ -213,6 +207,15 @@ def build_tree(pb, order, buf_f, buf_i):
         box[:] = ts_box[tsp]
         cb[:] = ts_cb[tsp]
         n = e - s
+        if n <= defer and slot >= 0:
+            dq_i[n_def, 0] = s
+            dq_i[n_def, 1] = e
+            dq_i[n_def, 2] = slot
+            dq_i[n_def, 3] = depth
+            dq_f[n_def, 0:6] = box
+            dq_f[n_def, 6:12] = cb
+            n_def += 1
+            continue
         area = _half_area(box)
 
         # --- SAH over binned centroids
@@ -233,10 +236,13 @@ def build_tree(pb, order, buf_f, buf_i):
                     for k in range(nb):
                         counts[a, k] = 0
                         _empty_box(bins[a, k])
-                if n >= PAR_MIN:
-                    _bin_parallel(pb, s, e, cmin, scale, nb, counts, bins)
+                # the bins only steer the SAH (child boxes come from the
+                # partition), so large nodes bin a strided sample
+                stride = n // BIN_SAMPLE if n >= 2 * BIN_SAMPLE else 1
+                if n >= PAR_MIN * stride:
+                    _bin_parallel(pb, s, e, stride, cmin, scale, nb, counts, bins)
                 else:
-                    _bin_range(pb, s, e, cmin, scale, nb, counts, bins)
+                    _bin_range(pb, s, e, stride, cmin, scale, nb, counts, bins)
                 for a in range(3):
                     if not valid[a]:
                         continue
@@ -275,6 +281,7 @@ def build_tree(pb, order, buf_f, buf_i):
                 buf_i[13] = -1
                 n_nodes = 1
             continue
+            continue
 
         # --- partition
         _empty_box(lbox)
@@ -311,7 +318,7 @@ def build_tree(pb, order, buf_f, buf_i):
                 _grow(rbox, 0, pb, 6 * i)
                 _grow_centroid(rcb, pb, i)
 
-        k = n_nodes
+        k = node_base + n_nodes
         n_nodes += 1
         if slot >= 0:
             buf_i[slot] = k
@@ -333,4 +340,89 @@ def build_tree(pb, order, buf_f, buf_i):
             ts_slot[tsp] = base + 13 - q
             ts_depth[tsp] = depth + 1
             tsp += 1
-    return n_nodes
+    return n_nodes, n_def
+
+
+@njit(cache=True, parallel=True)
+def _build_deferred(pb, order, buf_f, buf_i, dq_i, dq_f, base, used, owner, n_threads):
+    """Build the deferred subtrees, thread w taking those with owner == w."""
+    dummy_i = np.empty((1, 4), np.int64)
+    dummy_f = np.empty((1, 12), np.float32)
+    for w in prange(n_threads):
+        for q in range(dq_i.shape[0]):
+            if owner[q] == w:
+                used[q], _ = _build_range(pb, order, buf_f, buf_i, dq_i[q], dq_f[q],
+                                          base[q], 0, dummy_i, dummy_f)
+
+
+@njit(cache=True)
+def _compact(buf_f, buf_i, dq_i, base, used, dst0):
+    """Move the deferred subtrees' nodes down to close the gaps between them."""
+    dst = dst0
+    for q in range(dq_i.shape[0]):
+        delta = base[q] - dst
+        if used[q] > 0:
+            slot = dq_i[q, 2]
+            buf_i[slot] -= delta
+            for k in range(used[q]):
+                src = 16 * (base[q] + k)
+                d = 16 * (dst + k)
+                for c in range(16):
+                    buf_i[d + c] = buf_i[src + c]
+                for c in range(12, 14):
+                    if buf_i[d + c] >= 0:
+                        buf_i[d + c] -= delta
+        dst += used[q]
+    return dst
+
+
+def build_tree(pb, order, buf_f, buf_i, n_threads):
+    """Build the BVH over triangles with bounds pb (6T,), permuting pb and order.
+
+    buf_f / buf_i: float32 / int32 views of the node buffer (16 per node, at
+    least max(T, 1) nodes). The top of the tree is built serially (binning
+    large nodes in parallel); the subtrees below it are built in parallel,
+    then packed. Returns the number of inner nodes.
+    """
+    n_tri = order.shape[0]
+    if n_tri == 0:
+        buf_f[0:12] = np.tile(np.float32([np.inf] * 3 + [-np.inf] * 3), 2)  # empty children
+        buf_i[12:14] = -1
+        return 1
+    task_i = np.array([0, n_tri, -1, 0], np.int64)
+    task_f = root_bounds(pb)
+    defer = max(n_tri // 128, 2048) if n_tri >= 16384 else 0
+    # each top node has more than ``defer`` triangles; a chain of them down to
+    # the depth limit can defer one sibling per level
+    cap = 2 * (n_tri // defer + 1) * (DEPTH_LIMIT + 1) if defer else 1
+    dq_i = np.empty((cap, 4), np.int64)
+    dq_f = np.empty((dq_i.shape[0], 12), np.float32)
+    n_top, n_def = _build_range(pb, order, buf_f, buf_i, task_i, task_f, 0, defer, dq_i, dq_f)
+    if n_def == 0:
+        return int(n_top)
+    dq_i = dq_i[:n_def]
+    dq_f = dq_f[:n_def]
+    sizes = dq_i[:, 1] - dq_i[:, 0]
+    base = n_top + np.concatenate([[0], np.cumsum(sizes)[:-1]]).astype(np.int64)
+    # longest-processing-time-first assignment of subtrees to threads
+    owner = np.empty(n_def, np.int64)
+    load = np.zeros(n_threads)
+    for q in np.argsort(-sizes, kind="stable"):
+        w = int(np.argmin(load))
+        owner[q] = w
+        load[w] += sizes[q]
+    used = np.zeros(n_def, np.int64)
+    _build_deferred(pb, order, buf_f, buf_i, dq_i, dq_f, base, used, owner, n_threads)
+    return int(_compact(buf_f, buf_i, dq_i, base, used, n_top))
+
+
+@njit(cache=True)
+def root_bounds(pb):
+    """(box, centroid box) of all triangles, 12 floats."""
+    out = np.empty(12, np.float32)
+    _empty_box(out[0:6])
+    _empty_box(out[6:12])
+    for i in range(pb.shape[0] // 6):
+        _grow(out, 0, pb, 6 * i)
+        _grow_centroid(out[6:12], pb, i)
+    return out

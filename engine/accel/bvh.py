@@ -1,6 +1,7 @@
 """The BVH object: build once from a triangle mesh, trace batches of rays."""
 import time
 
+import numba
 import numpy as np
 
 from . import build as _build
@@ -97,7 +98,7 @@ def build_bvh(vertices, triangles):
     buf = _aligned_node_buffer(max(n_used, 1))
     nf = buf.view(np.float32)
     ni = buf.view(np.int32)
-    n_nodes = int(_build.build_tree(pb, order, nf, ni))
+    n_nodes = _build.build_tree(pb, order, nf, ni, numba.get_num_threads())
     tri = np.empty(9 * n_used, np.float32)
     _build.gather_triangles(verts, tris, order, tri)
     data = (nf, ni, tri, order)

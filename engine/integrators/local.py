@@ -1,0 +1,344 @@
+"""LOCAL: Phong (1975) / Blinn–Phong (1977) local illumination at the first hit,
+with flat, Gouraud or Phong shading.
+
+    I = emission + ka·Ia + Σ_lights Ii · ( kd·(L·N) + ks·(R·V)^n  or  ks·(N·H)^n )
+
+per RGB channel (engine.materials.models), with the incident intensities of
+engine.lights (a Lambert-only material equals Cycles' direct light).  No
+shadows unless ``settings.shadows`` (then one shadow ray per light and
+evaluation point: ``any_hit`` from an offset origin towards the light, up to
+the light's distance × (1 − 1e-6)).  Own emission is added (Cycles shows an
+emitter's radiance to the camera); emitters do not light other surfaces.
+
+Shading (``settings.shading``):
+
+* FLAT — the model is evaluated ONCE per face, at the centroid with the face
+  normal (``options["flat_at"]`` = 0, 1 or 2 evaluates at that vertex
+  instead), in a numba pass over the triangles before the pixels; every pixel
+  of the face shows that colour.
+* GOURAUD — the model is evaluated at the three corners with the corner
+  normals and V from each vertex to the camera position (per view), then the
+  intensities are interpolated with the hit's barycentrics.  Linear inside a
+  face; misses highlights and spots that fall inside a face.
+* PHONG — the corner normals are interpolated, renormalised and the model is
+  evaluated per pixel (V = −ray direction).
+* AUTO — follow the mesh like Blender: smooth faces Phong-shaded with the
+  scene's corner (split) normals, flat faces shaded per pixel with the face
+  normal.  (Blender's "flat" means the face normal, not one colour per face;
+  this is what makes LOCAL converge to Cycles' direct light.)
+
+Corner normals: the scene's (Blender's) on smooth faces, the face normal on
+flat faces; ``options["smooth_flat"] = True`` smooths flat faces too under
+forced GOURAUD/PHONG (angle-weighted vertex normals per object,
+``options["normal_weighting"]`` = "angle" or "area"; engine.shading).
+``options["normalize_coefficients"] = True`` enforces ka + kd + ks = 1 per
+channel.  Back faces are shaded from the side the camera sees (the normals
+are flipped, as Cycles does).
+
+Area lights are points at their centre with a cosine lobe (engine.lights);
+light radius and sun angle are ignored; all of this is listed in
+``stats["left_out"]``.
+
+Passes: Combined, Depth, Normal (the mesh's normal as Cycles' Normal pass),
+and "Shading Normal" (the normal the chosen technique used: the face normal
+for FLAT, the renormalised interpolated corner normal for GOURAUD / PHONG).
+Stats: ``stats["local"]`` = lights evaluated, shadow rays, technique.
+"""
+import math
+
+import numba as nb
+import numpy as np
+
+from ..accel.offset import offset_ray_origin
+from ..accel.traverse import any_hit, closest_hit
+from ..camera import C_KIND, C_MAT, camera_forward, camera_ray
+from ..film import film_add, filter_sample
+from ..lights import LP_KIND, ambient, light_incident, pack_lights
+from ..materials.models import classic_factors, model_id, normalize_coefficients
+from ..render import register_mode
+from ..sampling import DIM_FILTER_X, DIM_FILTER_Y, DIM_LENS_U, DIM_LENS_V, pixel_key, rand
+from ..scene import LIGHT_AMBIENT, LIGHT_AREA, LIGHT_POINT, LIGHT_SPOT, LIGHT_SUN
+from ..shading import shading_corner_normals
+from .common import geometric_normal, hit_point, hit_surface
+
+FACE_FLAT, FACE_GOURAUD, FACE_PHONG = 0, 1, 2
+SHADOW_EPS = 1e-6
+
+
+@nb.njit(cache=True)
+def shade_point(px, py, pz, nx, ny, nz, gx, gy, gz, vx, vy, vz, m,
+                ka, kd, ks, nexp, emission, lp, ia, model, shadows, bvh):
+    """The classic model at one point.  N (shading) and Ng (geometric) must
+    already face the viewer.  Returns (r, g, b, lights evaluated, shadow rays)."""
+    r = emission[m, 0] + ka[m, 0] * ia[0]
+    g = emission[m, 1] + ka[m, 1] * ia[1]
+    b = emission[m, 2] + ka[m, 2] * ia[2]
+    n = np.float64(nexp[m])
+    nl = 0
+    ns = 0
+    for i in range(lp.shape[0]):
+        ir, ig, ib, lx, ly, lz, dist = light_incident(lp, i, px, py, pz)
+        nl += 1
+        if ir == 0.0 and ig == 0.0 and ib == 0.0:
+            continue
+        dfac, sfac = classic_factors(model, n, lx, ly, lz, nx, ny, nz, vx, vy, vz)
+        if dfac == 0.0 and sfac == 0.0:
+            continue
+        if shadows:
+            side = 1.0 if (gx * lx + gy * ly + gz * lz) >= 0.0 else -1.0
+            ox, oy, oz = offset_ray_origin(px, py, pz, side * gx, side * gy, side * gz)
+            ns += 1
+            tmax = dist * (1.0 - SHADOW_EPS) if dist < math.inf else math.inf
+            if any_hit(bvh, ox, oy, oz, lx, ly, lz, tmax):
+                continue
+        r += ir * (kd[m, 0] * dfac + ks[m, 0] * sfac)
+        g += ig * (kd[m, 1] * dfac + ks[m, 1] * sfac)
+        b += ib * (kd[m, 2] * dfac + ks[m, 2] * sfac)
+    return r, g, b, nl, ns
+
+
+@nb.njit(cache=True, parallel=True)
+def _face_pass(verts, tris, cn, fmode, flat_at, cam, mat, ka, kd, ks, nexp, emission,
+               lp, ia, model, shadows, bvh, facecol, cornercol, counts):
+    """Per-view evaluations before the pixels: one per FLAT face (facecol) and
+    one per corner of each GOURAUD face (cornercol, V towards the camera)."""
+    ortho = cam[C_KIND] == 1.0
+    cx, cy, cz = cam[C_MAT + 3], cam[C_MAT + 7], cam[C_MAT + 11]
+    fx, fy, fz = camera_forward(cam)
+    T = tris.shape[0]
+    for t in nb.prange(T):
+        fm = fmode[t]
+        if fm == FACE_PHONG:
+            continue
+        m = mat[t]
+        gx, gy, gz = geometric_normal(verts, tris, t)
+        nl = 0
+        ns = 0
+        if fm == FACE_FLAT:
+            if flat_at < 0:
+                px = (verts[tris[t, 0], 0] + verts[tris[t, 1], 0] + verts[tris[t, 2], 0]) / 3.0
+                py = (verts[tris[t, 0], 1] + verts[tris[t, 1], 1] + verts[tris[t, 2], 1]) / 3.0
+                pz = (verts[tris[t, 0], 2] + verts[tris[t, 1], 2] + verts[tris[t, 2], 2]) / 3.0
+            else:
+                k = tris[t, flat_at]
+                px, py, pz = np.float64(verts[k, 0]), np.float64(verts[k, 1]), np.float64(verts[k, 2])
+            if ortho:
+                vx, vy, vz = -fx, -fy, -fz
+            else:
+                vx, vy, vz = cx - px, cy - py, cz - pz
+                vl = math.sqrt(vx * vx + vy * vy + vz * vz)
+                if vl > 0.0:
+                    vx, vy, vz = vx / vl, vy / vl, vz / vl
+            sg = 1.0 if gx * vx + gy * vy + gz * vz >= 0.0 else -1.0
+            r, g, b, a1, a2 = shade_point(px, py, pz, sg * gx, sg * gy, sg * gz,
+                                          sg * gx, sg * gy, sg * gz, vx, vy, vz, m,
+                                          ka, kd, ks, nexp, emission, lp, ia, model, shadows, bvh)
+            facecol[t, 0], facecol[t, 1], facecol[t, 2] = r, g, b
+            nl += a1
+            ns += a2
+        else:
+            for k in range(3):
+                vi = tris[t, k]
+                px, py, pz = np.float64(verts[vi, 0]), np.float64(verts[vi, 1]), np.float64(verts[vi, 2])
+                if ortho:
+                    vx, vy, vz = -fx, -fy, -fz
+                else:
+                    vx, vy, vz = cx - px, cy - py, cz - pz
+                    vl = math.sqrt(vx * vx + vy * vy + vz * vz)
+                    if vl > 0.0:
+                        vx, vy, vz = vx / vl, vy / vl, vz / vl
+                sg = 1.0 if gx * vx + gy * vy + gz * vz >= 0.0 else -1.0
+                r, g, b, a1, a2 = shade_point(px, py, pz, sg * cn[t, k, 0], sg * cn[t, k, 1],
+                                              sg * cn[t, k, 2], sg * gx, sg * gy, sg * gz,
+                                              vx, vy, vz, m, ka, kd, ks, nexp, emission, lp, ia,
+                                              model, shadows, bvh)
+                cornercol[t, k, 0], cornercol[t, k, 1], cornercol[t, k, 2] = r, g, b
+                nl += a1
+                ns += a2
+        counts[t, 0] = nl
+        counts[t, 1] = ns
+
+
+@nb.njit(cache=True, parallel=True)
+def _local_rows(bvh, cam, table, verts, tris, cn, shn, smooth, fmode, facecol, cornercol,
+                mat, ka, kd, ks, nexp, emission, lp, ia, world, model, shadows,
+                W, x0, x1, y0, y1, s0, s1, seed,
+                fsum, fsq, fcount, nonfinite, depth, nsum, snsum, row_counts):
+    fwx, fwy, fwz = camera_forward(cam)
+    for y in nb.prange(y0, y1):
+        nl = 0
+        ns = 0
+        for x in range(x0, x1):
+            key = pixel_key(seed, y * W + x)
+            for s in range(s0, s1):
+                fx = x + 0.5 + filter_sample(table, rand(key, s, DIM_FILTER_X))
+                fy = y + 0.5 + filter_sample(table, rand(key, s, DIM_FILTER_Y))
+                ox, oy, oz, dx, dy, dz, tmin, tmax = camera_ray(
+                    cam, fx, fy, rand(key, s, DIM_LENS_U), rand(key, s, DIM_LENS_V))
+                ox += dx * tmin
+                oy += dy * tmin
+                oz += dz * tmin
+                t, prim, u, v = closest_hit(bvh, ox, oy, oz, dx, dy, dz, tmax - tmin)
+                if prim < 0:
+                    film_add(fsum, fsq, fcount, nonfinite, y, x, world[0], world[1], world[2], 0.0)
+                    continue
+                gx, gy, gz = geometric_normal(verts, tris, prim)
+                sg = 1.0 if gx * dx + gy * dy + gz * dz <= 0.0 else -1.0
+                gx, gy, gz = sg * gx, sg * gy, sg * gz
+                fm = fmode[prim]
+                if fm == FACE_FLAT:
+                    r, g, b = facecol[prim, 0], facecol[prim, 1], facecol[prim, 2]
+                    snx, sny, snz = gx, gy, gz
+                else:
+                    w = 1.0 - u - v
+                    snx = w * cn[prim, 0, 0] + u * cn[prim, 1, 0] + v * cn[prim, 2, 0]
+                    sny = w * cn[prim, 0, 1] + u * cn[prim, 1, 1] + v * cn[prim, 2, 1]
+                    snz = w * cn[prim, 0, 2] + u * cn[prim, 1, 2] + v * cn[prim, 2, 2]
+                    ln = math.sqrt(snx * snx + sny * sny + snz * snz)
+                    if ln < 1e-20:
+                        snx, sny, snz = gx, gy, gz
+                    else:
+                        snx, sny, snz = sg * snx / ln, sg * sny / ln, sg * snz / ln
+                    if fm == FACE_GOURAUD:
+                        r = w * cornercol[prim, 0, 0] + u * cornercol[prim, 1, 0] + v * cornercol[prim, 2, 0]
+                        g = w * cornercol[prim, 0, 1] + u * cornercol[prim, 1, 1] + v * cornercol[prim, 2, 1]
+                        b = w * cornercol[prim, 0, 2] + u * cornercol[prim, 1, 2] + v * cornercol[prim, 2, 2]
+                    else:
+                        px, py, pz = hit_point(verts, tris, prim, u, v)
+                        r, g, b, a1, a2 = shade_point(px, py, pz, snx, sny, snz, gx, gy, gz,
+                                                      -dx, -dy, -dz, mat[prim], ka, kd, ks, nexp,
+                                                      emission, lp, ia, model, shadows, bvh)
+                        nl += a1
+                        ns += a2
+                film_add(fsum, fsq, fcount, nonfinite, y, x, r, g, b, 1.0)
+                mx, my, mz = hit_surface(verts, tris, shn, smooth, prim, u, v)
+                nsum[y, x, 0] += sg * mx
+                nsum[y, x, 1] += sg * my
+                nsum[y, x, 2] += sg * mz
+                snsum[y, x, 0] += snx
+                snsum[y, x, 1] += sny
+                snsum[y, x, 2] += snz
+                if s == 0:
+                    depth[y, x] = (t + tmin) * (dx * fwx + dy * fwy + dz * fwz)
+        row_counts[y, 0] += nl
+        row_counts[y, 1] += ns
+
+
+def _flat_at(options):
+    v = options.get("flat_at", "centroid")
+    if v in (None, "centroid", "CENTROID", -1):
+        return -1
+    try:
+        k = int(v)
+    except (TypeError, ValueError):
+        raise ValueError(f"settings.options['flat_at'] = {v!r}: expected 'centroid', 0, 1 or 2") from None
+    if k not in (0, 1, 2):
+        raise ValueError(f"settings.options['flat_at'] = {v!r}: expected 'centroid', 0, 1 or 2")
+    return k
+
+
+class Local:
+    """Integrator object for the render loop (see engine.render)."""
+
+    def __init__(self, ctx):
+        self.ctx = ctx
+        sc, st = ctx.scene, ctx.settings
+        opts = st.options or {}
+        self.model = model_id(st.model)
+        self.shadows = bool(st.shadows)
+        T = sc.triangle_count
+        shading = st.shading
+        self.shading = shading
+        if shading == "FLAT":
+            fmode = np.full(T, FACE_FLAT, np.int8)
+        elif shading == "GOURAUD":
+            fmode = np.full(T, FACE_GOURAUD, np.int8)
+        else:                                   # PHONG, and AUTO (flat faces: face normals)
+            fmode = np.full(T, FACE_PHONG, np.int8)
+        self.fmode = fmode
+        self.shn = sc.shading_normals()
+        if shading in ("AUTO", "FLAT") and sc.normals is not None:
+            self.cn = self.shn
+        else:
+            self.cn = shading_corner_normals(sc, shading, bool(opts.get("smooth_flat", False)),
+                                             opts.get("normal_weighting", "angle"))
+        m = sc.materials
+        ka, kd, ks = m.ka, m.kd, m.ks
+        if opts.get("normalize_coefficients", False):
+            ka, kd, ks = normalize_coefficients(ka, kd, ks)
+        self.ka, self.kd, self.ks = (np.ascontiguousarray(a, np.float64) for a in (ka, kd, ks))
+        self.nexp = np.ascontiguousarray(m.n, np.float64)
+        self.emission = np.ascontiguousarray(m.emission, np.float64)
+        lp = pack_lights(sc.lights)
+        self.lp = np.ascontiguousarray(lp[lp[:, LP_KIND] != LIGHT_AMBIENT]) if len(lp) else lp
+        self.ia = ambient(sc)
+        self.world = np.ascontiguousarray(sc.world, np.float64)
+        self.row_counts = np.zeros((sc.camera.height, 2), np.int64)
+        self.snsum = ctx.film.add_pass("Shading Normal", 3)
+
+        need_faces = shading in ("FLAT", "GOURAUD") and T > 0
+        self.facecol = np.zeros((T if shading == "FLAT" else 1, 3), np.float32)
+        self.cornercol = np.zeros((T if shading == "GOURAUD" else 1, 3, 3), np.float32)
+        face_counts = np.zeros((0, 2), np.int64)
+        if need_faces:
+            face_counts = np.zeros((T, 2), np.int64)
+            _face_pass(sc.vertices, sc.triangles, self.cn, fmode, _flat_at(opts), ctx.cam,
+                       sc.material, self.ka, self.kd, self.ks, self.nexp, self.emission,
+                       self.lp, self.ia, self.model, self.shadows, ctx.bvh.data,
+                       self.facecol, self.cornercol, face_counts)
+        self.face_lights = int(face_counts[:, 0].sum())
+        self.face_shadow_rays = int(face_counts[:, 1].sum())
+        self._left_out()
+        self._update_stats()
+
+    def _left_out(self):
+        sc, lo = self.ctx.scene, self.ctx.left_out
+        lt, m = sc.lights, sc.materials
+        if not self.shadows:
+            lo.append("shadows (LOCAL models no shadow casting; enable settings.shadows)")
+        used = np.unique(sc.material) if sc.triangle_count else np.zeros(0, np.int64)
+        if used.size and (m.mirror[used].max() > 0 or m.transmittance[used].max() > 0
+                          or m.transmission[used].max() > 0):
+            lo.append("mirror/transmission (WHITTED)")
+        if used.size and m.emission[used].max() > 0:
+            lo.append("mesh emission lighting other surfaces (PATH); own emission is shown")
+        if np.any(lt.kind == LIGHT_AREA):
+            lo.append("area light size (LOCAL: a point at the centre with a cosine lobe; DISTRIBUTED)")
+        if np.any(((lt.kind == LIGHT_POINT) | (lt.kind == LIGHT_SPOT)) & (lt.radius > 0)):
+            lo.append("light radius (LOCAL lights are points; soft lights: DISTRIBUTED)")
+        if self.shadows and np.any((lt.kind == LIGHT_SUN) & (lt.angle > 0)):
+            lo.append("sun angular diameter (hard sun shadows; DISTRIBUTED)")
+        if sc.object_motion is not None:
+            lo.append("motion blur (DISTRIBUTED)")
+        lo.append("indirect light (RADIOSITY / PATH; LOCAL's ambient term ka·Ia stands in)")
+
+    def _update_stats(self):
+        rc = self.row_counts.sum(axis=0)
+        self.ctx.stats["local"] = {
+            "shading": self.shading, "model": self.ctx.settings.model, "shadows": self.shadows,
+            "lights": int(self.lp.shape[0]),
+            "lights_evaluated": int(rc[0]) + self.face_lights,
+            "shadow_rays": int(rc[1]) + self.face_shadow_rays,
+            "face_pass_evaluations": self.face_lights,
+        }
+
+    def render_rows(self, y0, y1, s0, s1):
+        c = self.ctx
+        sc, f = c.scene, c.film
+        x0, _, x1, _ = c.region
+        before = int(self.row_counts[y0:y1, 1].sum())
+        _local_rows(c.bvh.data, c.cam, f.table, sc.vertices, sc.triangles, self.cn, self.shn,
+                    sc.smooth, self.fmode, self.facecol, self.cornercol, sc.material,
+                    self.ka, self.kd, self.ks, self.nexp, self.emission, self.lp, self.ia,
+                    self.world, self.model, self.shadows, f.width, x0, x1, y0, y1, s0, s1,
+                    c.settings.seed, f.sum, f.sum_sq, f.count, f.nonfinite, f.depth,
+                    f.normal_sum, self.snsum, self.row_counts)
+        shadow = int(self.row_counts[y0:y1, 1].sum()) - before
+        self._update_stats()
+        return (x1 - x0) * (y1 - y0) * (s1 - s0) + shadow
+
+    def finish(self):
+        self._update_stats()
+
+
+register_mode("LOCAL", Local)
