@@ -34,6 +34,11 @@ _LIGHT_TYPE = {0: None, 1: "SUN", 2: "POINT", 3: "SPOT", 4: "AREA"}
 _AREA_SHAPE = {0: "SQUARE", 1: "RECTANGLE", 2: "DISK", 3: "ELLIPSE"}
 
 
+def blender_version() -> str:
+    import bpy
+    return bpy.app.version_string
+
+
 def scene_key(scene, **settings) -> str:
     """A content hash of everything Cycles would see, plus settings and Blender's version."""
     import bpy

@@ -142,9 +142,8 @@ def _environment():
            "processor": platform.processor() or _cpu_model(), "cores": os.cpu_count(),
            "python": platform.python_version(), "numpy": np.__version__, "numba": numba.__version__}
     try:
-        import bpy
-        env["blender"] = bpy.app.version_string
-    except ImportError:
+        env["blender"] = _cycles().blender_version()
+    except ValueError:
         pass
     return env
 

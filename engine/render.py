@@ -147,6 +147,17 @@ class RenderContext:
     left_out: list                      # strings: features skipped and why
     cancel: Callable[[], bool]
     progress: Callable[[float, str], None]
+    plan: object = None                 # engine.plan.RenderPlan: what the scene can use
+
+    def skip(self, feature):
+        """True when the plan says ``feature`` is not needed; records it in
+        left_out (once) so the user sees what was skipped and why."""
+        if self.plan is None or getattr(self.plan, feature, True):
+            return False
+        why = f"{feature.replace('_', ' ')}: {self.plan.reasons.get(feature, 'not needed')}"
+        if why not in self.left_out:
+            self.left_out.append(why)
+        return True
 
 
 def region_of(cam):
@@ -202,8 +213,13 @@ def render(scene: Scene, settings: RenderSettings | None = None, progress=None, 
     cam = scene.camera
     film = Film(cam.width, cam.height, settings.filter, settings.filter_width)
     region = region_of(cam)
+    from .plan import make_plan
+    t0 = time.perf_counter()
+    plan = make_plan(scene, settings)
+    stats["timings"]["plan"] = time.perf_counter() - t0
+    stats["plan"] = plan.as_dict()
     ctx = RenderContext(scene, settings, bvh, pack_camera(cam), film, region, stats, left_out,
-                        cancel, lambda f, msg: emit(f, "prepare", msg))
+                        cancel, lambda f, msg: emit(f, "prepare", msg), plan)
 
     # ---- mode preparation (e.g. a radiosity solve) ---------------------------
     t0 = time.perf_counter()

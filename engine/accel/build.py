@@ -21,6 +21,7 @@ DEPTH_LIMIT = 64   # below this depth, split by count: bounds the depth (stack)
 COST_NODE = 1.0    # SAH cost of a traversal step, relative to ...
 COST_TRI = 1.0     # ... one ray/triangle test
 PAR_MIN = 65536    # nodes binning at least this many triangles do it in parallel
+ONE_AXIS = False    # SAH along the largest centroid extent only (Wald 2007 option)
 BIN_SAMPLE = 8192  # nodes above 2x this bin a strided sample of about this size
 _BIN_SHRINK = 1.0 - 1e-6
 _INF32 = np.float32(np.inf)
@@ -117,7 +118,7 @@ def _empty_box(b):
 
 
 @njit(cache=True)
-def _bin_range(pb, s, e, stride, cmin, scale, nb, counts, bins):
+def _bin_range(pb, s, e, stride, a0, a1, cmin, scale, nb, counts, bins):
     """Add triangles s, s+stride, ... < e to counts (3, NBINS) and bins (3, NBINS, 6).
 
     An axis with scale 0 (no centroid extent) collects everything in bin 0;
@@ -125,7 +126,7 @@ def _bin_range(pb, s, e, stride, cmin, scale, nb, counts, bins):
     """
     for i in range(s, e, stride):
         b = 6 * i
-        for a in range(3):
+        for a in range(a0, a1):
             k = _bin_of(pb, i, a, cmin[a], scale[a], nb)
             counts[a, k] += 1
             for q in range(3):
@@ -138,7 +139,7 @@ def _bin_range(pb, s, e, stride, cmin, scale, nb, counts, bins):
 
 
 @njit(cache=True, parallel=True)
-def _bin_parallel(pb, s, e, stride, cmin, scale, nb, counts, bins):
+def _bin_parallel(pb, s, e, stride, a0, a1, cmin, scale, nb, counts, bins):
     """_bin_range over chunks in parallel, then reduced into counts, bins."""
     nch = 16
     step = ((e - s + nch - 1) // nch + stride - 1) // stride * stride
@@ -148,8 +149,8 @@ def _bin_parallel(pb, s, e, stride, cmin, scale, nb, counts, bins):
         for a in range(3):
             for k in range(NBINS):
                 _empty_box(pbins[c, a, k])
-        _bin_range(pb, s + c * step, min(e, s + (c + 1) * step), stride, cmin, scale,
-                   nb, pc[c], pbins[c])
+        _bin_range(pb, s + c * step, min(e, s + (c + 1) * step), stride, a0, a1,
+                   cmin, scale, nb, pc[c], pbins[c])
     for c in range(nch):
         for a in range(3):
             for k in range(nb):
@@ -231,6 +232,15 @@ def _build_range(pb, order, buf_f, buf_i, task_i, task_f, node_base, defer, dq_i
                 cmin[a] = cb[a]
                 scale[a] = np.float32(nb * _BIN_SHRINK / ext) if ext > 0 else 0
                 any_valid = any_valid or valid[a]
+            a0, a1 = 0, 3
+            if ONE_AXIS and any_valid:  # bin only the axis of largest centroid extent
+                a0 = 0
+                for a in range(1, 3):
+                    if cb[3 + a] - cb[a] > cb[3 + a0] - cb[a0]:
+                        a0 = a
+                a1 = a0 + 1
+                for a in range(3):
+                    valid[a] = a == a0
             if any_valid:
                 for a in range(3):
                     for k in range(nb):
@@ -240,9 +250,9 @@ def _build_range(pb, order, buf_f, buf_i, task_i, task_f, node_base, defer, dq_i
                 # partition), so large nodes bin a strided sample
                 stride = n // BIN_SAMPLE if n >= 2 * BIN_SAMPLE else 1
                 if n >= PAR_MIN * stride:
-                    _bin_parallel(pb, s, e, stride, cmin, scale, nb, counts, bins)
+                    _bin_parallel(pb, s, e, stride, a0, a1, cmin, scale, nb, counts, bins)
                 else:
-                    _bin_range(pb, s, e, stride, cmin, scale, nb, counts, bins)
+                    _bin_range(pb, s, e, stride, a0, a1, cmin, scale, nb, counts, bins)
                 for a in range(3):
                     if not valid[a]:
                         continue

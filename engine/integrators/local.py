@@ -98,7 +98,7 @@ def shade_point(px, py, pz, nx, ny, nz, gx, gy, gz, vx, vy, vz, m,
 
 
 @nb.njit(cache=True, parallel=True)
-def _face_pass(verts, tris, cn, fmode, flat_at, cam, mat, ka, kd, ks, nexp, emission,
+def _face_pass(verts, tris, gsign, cn, fmode, flat_at, cam, mat, ka, kd, ks, nexp, emission,
                lp, ia, model, shadows, bvh, facecol, cornercol, counts):
     """Per-view evaluations before the pixels: one per FLAT face (facecol) and
     one per corner of each GOURAUD face (cornercol, V towards the camera)."""
@@ -112,6 +112,8 @@ def _face_pass(verts, tris, cn, fmode, flat_at, cam, mat, ka, kd, ks, nexp, emis
             continue
         m = mat[t]
         gx, gy, gz = geometric_normal(verts, tris, t)
+        if gsign[t] < 0:
+            gx, gy, gz = -gx, -gy, -gz
         nl = 0
         ns = 0
         if fm == FACE_FLAT:
@@ -160,7 +162,7 @@ def _face_pass(verts, tris, cn, fmode, flat_at, cam, mat, ka, kd, ks, nexp, emis
 
 
 @nb.njit(cache=True, parallel=True)
-def _local_rows(bvh, cam, table, verts, tris, cn, shn, smooth, fmode, facecol, cornercol,
+def _local_rows(bvh, cam, table, verts, tris, gsign, cn, shn, smooth, fmode, facecol, cornercol,
                 mat, ka, kd, ks, nexp, emission, lp, ia, world, model, shadows,
                 W, x0, x1, y0, y1, s0, s1, seed,
                 fsum, fsq, fcount, nonfinite, depth, nsum, snsum, row_counts):
@@ -183,6 +185,8 @@ def _local_rows(bvh, cam, table, verts, tris, cn, shn, smooth, fmode, facecol, c
                     film_add(fsum, fsq, fcount, nonfinite, y, x, world[0], world[1], world[2], 0.0)
                     continue
                 gx, gy, gz = geometric_normal(verts, tris, prim)
+                if gsign[prim] < 0:
+                    gx, gy, gz = -gx, -gy, -gz
                 sg = 1.0 if gx * dx + gy * dy + gz * dz <= 0.0 else -1.0
                 gx, gy, gz = sg * gx, sg * gy, sg * gz
                 fm = fmode[prim]
@@ -262,6 +266,18 @@ class Local:
         else:
             self.cn = shading_corner_normals(sc, shading, bool(opts.get("smooth_flat", False)),
                                              opts.get("normal_weighting", "angle"))
+        # Faces whose corner normals point against their winding (an exporter
+        # or builder that winds clockwise): their front is the normals' side.
+        if T:
+            fn = sc.face_normals()
+            agree = np.einsum("tj,tkj->t", fn, self.cn)
+            self.gsign = np.where(agree < 0, -1, 1).astype(np.int8)
+        else:
+            self.gsign = np.ones(0, np.int8)
+        flipped = int((self.gsign < 0).sum())
+        if flipped:
+            ctx.stats.setdefault("warnings", []).append(
+                f"LOCAL: {flipped} face(s) wound against their normals; front taken from the normals")
         m = sc.materials
         ka, kd, ks = m.ka, m.kd, m.ks
         if opts.get("normalize_coefficients", False):
@@ -282,7 +298,7 @@ class Local:
         face_counts = np.zeros((0, 2), np.int64)
         if need_faces:
             face_counts = np.zeros((T, 2), np.int64)
-            _face_pass(sc.vertices, sc.triangles, self.cn, fmode, _flat_at(opts), ctx.cam,
+            _face_pass(sc.vertices, sc.triangles, self.gsign, self.cn, fmode, _flat_at(opts), ctx.cam,
                        sc.material, self.ka, self.kd, self.ks, self.nexp, self.emission,
                        self.lp, self.ia, self.model, self.shadows, ctx.bvh.data,
                        self.facecol, self.cornercol, face_counts)
@@ -327,7 +343,7 @@ class Local:
         sc, f = c.scene, c.film
         x0, _, x1, _ = c.region
         before = int(self.row_counts[y0:y1, 1].sum())
-        _local_rows(c.bvh.data, c.cam, f.table, sc.vertices, sc.triangles, self.cn, self.shn,
+        _local_rows(c.bvh.data, c.cam, f.table, sc.vertices, sc.triangles, self.gsign, self.cn, self.shn,
                     sc.smooth, self.fmode, self.facecol, self.cornercol, sc.material,
                     self.ka, self.kd, self.ks, self.nexp, self.emission, self.lp, self.ia,
                     self.world, self.model, self.shadows, f.width, x0, x1, y0, y1, s0, s1,

@@ -1,0 +1,75 @@
+"""Shared helpers of the BSDFs: shading frame, Fresnel terms, luminance.
+
+Every BSDF works in the local shading frame (n = +z).  ``wo`` points towards
+the viewer (the previous vertex), ``wi`` towards the light (the next vertex);
+both unit length.  Values ``f`` never include the cosine factor.
+"""
+import math
+
+import numba as nb
+
+INV_PI = 1.0 / math.pi
+
+
+@nb.njit(cache=True, inline="always")
+def make_frame(nx, ny, nz):
+    """Orthonormal tangents (t, b) of unit n: Duff et al. 2017, "Building an
+    Orthonormal Basis, Revisited" (JCGT 6(1)).  Returns tx..tz, bx..bz."""
+    s = 1.0 if nz >= 0.0 else -1.0
+    a = -1.0 / (s + nz)
+    b = nx * ny * a
+    return 1.0 + s * nx * nx * a, s * b, -s * nx, b, s + ny * ny * a, -ny
+
+
+@nb.njit(cache=True, inline="always")
+def luminance(r, g, b):
+    """Rec.709 luminance (Cycles' default for the linear scene space)."""
+    return 0.2126 * r + 0.7152 * g + 0.0722 * b
+
+
+@nb.njit(cache=True, inline="always")
+def fresnel_dielectric(cos_i, eta):
+    """Unpolarised Fresnel reflectance of a smooth dielectric interface.
+
+    cos_i: cosine between the incident direction and the normal on the side
+    of the incident medium (negative: arriving from the other side, then eta
+    is inverted).  eta = n_transmitted / n_incident for cos_i > 0.
+    Returns 1 under total internal reflection."""
+    if cos_i < 0.0:
+        eta = 1.0 / eta
+        cos_i = -cos_i
+    if cos_i > 1.0:
+        cos_i = 1.0
+    sin2_t = (1.0 - cos_i * cos_i) / (eta * eta)
+    if sin2_t >= 1.0:
+        return 1.0
+    cos_t = math.sqrt(1.0 - sin2_t)
+    r_par = (eta * cos_i - cos_t) / (eta * cos_i + cos_t)
+    r_perp = (cos_i - eta * cos_t) / (cos_i + eta * cos_t)
+    return 0.5 * (r_par * r_par + r_perp * r_perp)
+
+
+@nb.njit(cache=True, inline="always")
+def schlick_weight(cos_i):
+    """(1 − cos)^5 of Schlick's approximation."""
+    m = 1.0 - cos_i
+    if m < 0.0:
+        m = 0.0
+    if m > 1.0:
+        m = 1.0
+    m2 = m * m
+    return m2 * m2 * m
+
+
+@nb.njit(cache=True, inline="always")
+def refract(wox, woy, woz, hx, hy, hz, eta):
+    """Refract wo about the (micro)normal h (on wo's side, wo·h > 0) into a
+    medium of relative index eta.  Returns (ok, wix, wiy, wiz); ok False under
+    total internal reflection."""
+    c = wox * hx + woy * hy + woz * hz
+    sin2_t = max(0.0, 1.0 - c * c) / (eta * eta)
+    if sin2_t >= 1.0:
+        return False, 0.0, 0.0, 0.0
+    cos_t = math.sqrt(1.0 - sin2_t)
+    k = c / eta - cos_t
+    return True, -wox / eta + k * hx, -woy / eta + k * hy, -woz / eta + k * hz

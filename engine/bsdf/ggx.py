@@ -1,0 +1,171 @@
+"""Rough microfacet lobes with the GGX distribution (Walter et al. 2007),
+α = roughness² (Cycles), height-correlated Smith masking-shadowing
+G2 = 1 / (1 + Λ(wo) + Λ(wi)) (Heitz 2014), visible-normal sampling
+(Heitz 2018, "Sampling the GGX Distribution of Visible Normals", JCGT 7(4)).
+
+Single scattering only: Cycles' default MULTI_GGX adds energy from tables
+that are not reproduced here (see shared/CYCLES.md).
+
+Reflection:   f = D(h) G2 F / (4 cosθo cosθi),   pdf = Dwo(h) / (4 wo·h)
+Refraction (pbrt-v4's generalised half vector h ∝ wo + η wi):
+   f = D G2 (1 − F) |wi·h||wo·h| / (cosθo |cosθi| (wi·h + wo·h/η)²) / η²
+   pdf = Dwo(h) |wi·h| / (wi·h + wo·h/η)²
+with Dwo(h) = G1(wo) max(0, wo·h) D(h) / cosθo the visible-normal density.
+"""
+import math
+
+import numba as nb
+
+from .frame import fresnel_dielectric
+
+
+@nb.njit(cache=True, inline="always")
+def ggx_D(hz, alpha):
+    """GGX normal distribution for the microfacet normal's local cosine hz."""
+    if hz <= 0.0:
+        return 0.0
+    a2 = alpha * alpha
+    d = (a2 - 1.0) * hz * hz + 1.0
+    return a2 / (math.pi * d * d)
+
+
+@nb.njit(cache=True, inline="always")
+def ggx_lambda(z, alpha):
+    """Smith Λ for a direction with local cosine z."""
+    z2 = z * z
+    if z2 >= 1.0:
+        return 0.0
+    tan2 = (1.0 - z2) / max(z2, 1e-300)
+    return 0.5 * (-1.0 + math.sqrt(1.0 + alpha * alpha * tan2))
+
+
+@nb.njit(cache=True, inline="always")
+def ggx_G1(z, alpha):
+    return 1.0 / (1.0 + ggx_lambda(z, alpha))
+
+
+@nb.njit(cache=True, inline="always")
+def ggx_G2(zo, zi, alpha):
+    """Height-correlated Smith masking-shadowing."""
+    return 1.0 / (1.0 + ggx_lambda(zo, alpha) + ggx_lambda(zi, alpha))
+
+
+@nb.njit(cache=True)
+def ggx_sample_vndf(wox, woy, woz, alpha, u1, u2):
+    """Visible microfacet normal for wo (woz > 0): Heitz 2018, listing 1."""
+    vx, vy, vz = alpha * wox, alpha * woy, woz
+    ln = math.sqrt(vx * vx + vy * vy + vz * vz)
+    vx, vy, vz = vx / ln, vy / ln, vz / ln
+    lensq = vx * vx + vy * vy
+    if lensq > 0.0:
+        il = 1.0 / math.sqrt(lensq)
+        t1x, t1y, t1z = -vy * il, vx * il, 0.0
+    else:
+        t1x, t1y, t1z = 1.0, 0.0, 0.0
+    t2x = vy * t1z - vz * t1y
+    t2y = vz * t1x - vx * t1z
+    t2z = vx * t1y - vy * t1x
+    r = math.sqrt(u1)
+    phi = 2.0 * math.pi * u2
+    p1 = r * math.cos(phi)
+    p2 = r * math.sin(phi)
+    s = 0.5 * (1.0 + vz)
+    p2 = (1.0 - s) * math.sqrt(max(0.0, 1.0 - p1 * p1)) + s * p2
+    p3 = math.sqrt(max(0.0, 1.0 - p1 * p1 - p2 * p2))
+    nx = p1 * t1x + p2 * t2x + p3 * vx
+    ny = p1 * t1y + p2 * t2y + p3 * vy
+    nz = p1 * t1z + p2 * t2z + p3 * vz
+    hx, hy, hz = alpha * nx, alpha * ny, max(0.0, nz)
+    ln = math.sqrt(hx * hx + hy * hy + hz * hz)
+    if ln == 0.0:
+        return 0.0, 0.0, 1.0
+    return hx / ln, hy / ln, hz / ln
+
+
+@nb.njit(cache=True, inline="always")
+def ggx_vndf_pdf(woz, oh, hz, alpha):
+    """Density of visible normals Dwo(h) (per solid angle of h)."""
+    if oh <= 0.0 or woz <= 0.0:
+        return 0.0
+    return ggx_G1(woz, alpha) * oh * ggx_D(hz, alpha) / woz
+
+
+@nb.njit(cache=True)
+def ggx_reflect_eval(wox, woy, woz, wix, wiy, wiz, alpha):
+    """(D G2 / (4 cosθo cosθi), pdf, wo·h) of GGX reflection without the
+    Fresnel factor (the caller multiplies its own F(wo·h))."""
+    if woz <= 0.0 or wiz <= 0.0:
+        return 0.0, 0.0, 0.0
+    hx, hy, hz = wox + wix, woy + wiy, woz + wiz
+    ln = math.sqrt(hx * hx + hy * hy + hz * hz)
+    if ln == 0.0:
+        return 0.0, 0.0, 0.0
+    hx, hy, hz = hx / ln, hy / ln, hz / ln
+    oh = wox * hx + woy * hy + woz * hz
+    if oh <= 0.0:
+        return 0.0, 0.0, 0.0
+    D = ggx_D(hz, alpha)
+    f = D * ggx_G2(woz, wiz, alpha) / (4.0 * woz * wiz)
+    pdf = ggx_G1(woz, alpha) * D / (4.0 * woz)     # Dwo(h) / (4 wo·h)
+    return f, pdf, oh
+
+
+@nb.njit(cache=True)
+def ggx_reflect_sample(wox, woy, woz, alpha, u1, u2):
+    """Reflected direction about a visible normal: (wix, wiy, wiz, valid)."""
+    hx, hy, hz = ggx_sample_vndf(wox, woy, woz, alpha, u1, u2)
+    oh = wox * hx + woy * hy + woz * hz
+    wix, wiy, wiz = 2.0 * oh * hx - wox, 2.0 * oh * hy - woy, 2.0 * oh * hz - woz
+    return wix, wiy, wiz, wiz > 0.0
+
+
+@nb.njit(cache=True)
+def ggx_glass_eval(wox, woy, woz, wix, wiy, wiz, alpha, eta):
+    """(f_reflect, f_refract, pdf) of a rough dielectric for wo above (woz > 0);
+    f_refract is to be tinted by the caller.  Lobe choice is by the Fresnel
+    term at the sampled microfacet, so pdf covers both lobes."""
+    if woz <= 0.0 or wiz == 0.0:
+        return 0.0, 0.0, 0.0
+    reflect = wiz > 0.0
+    etap = 1.0 if reflect else eta
+    hx, hy, hz = wix * etap + wox, wiy * etap + woy, wiz * etap + woz
+    ln = math.sqrt(hx * hx + hy * hy + hz * hz)
+    if ln == 0.0:
+        return 0.0, 0.0, 0.0
+    hx, hy, hz = hx / ln, hy / ln, hz / ln
+    if hz < 0.0:
+        hx, hy, hz = -hx, -hy, -hz
+    oh = wox * hx + woy * hy + woz * hz
+    ih = wix * hx + wiy * hy + wiz * hz
+    if oh <= 0.0 or ih * wiz <= 0.0:       # back-facing microfacets
+        return 0.0, 0.0, 0.0
+    F = fresnel_dielectric(oh, eta)
+    D = ggx_D(hz, alpha)
+    G = ggx_G2(woz, abs(wiz), alpha)
+    dwo = ggx_vndf_pdf(woz, oh, hz, alpha)
+    if reflect:
+        return D * G * F / (4.0 * woz * wiz), 0.0, dwo / (4.0 * oh) * F
+    denom = ih + oh / eta
+    denom2 = denom * denom
+    if denom2 == 0.0:
+        return 0.0, 0.0, 0.0
+    ft = D * G * (1.0 - F) * abs(ih * oh / (woz * wiz * denom2)) / (eta * eta)
+    return 0.0, ft, dwo * abs(ih) / denom2 * (1.0 - F)
+
+
+@nb.njit(cache=True)
+def ggx_glass_sample(wox, woy, woz, alpha, eta, u1, u2, u3):
+    """(wix, wiy, wiz, valid, is_refraction) for wo above (woz > 0)."""
+    hx, hy, hz = ggx_sample_vndf(wox, woy, woz, alpha, u1, u2)
+    oh = wox * hx + woy * hy + woz * hz
+    F = fresnel_dielectric(oh, eta)
+    if u3 < F:
+        wix, wiy, wiz = 2.0 * oh * hx - wox, 2.0 * oh * hy - woy, 2.0 * oh * hz - woz
+        return wix, wiy, wiz, wiz > 0.0, False
+    sin2_t = max(0.0, 1.0 - oh * oh) / (eta * eta)
+    if sin2_t >= 1.0:
+        return 0.0, 0.0, 1.0, False, True
+    cos_t = math.sqrt(1.0 - sin2_t)
+    k = oh / eta - cos_t
+    wix, wiy, wiz = -wox / eta + k * hx, -woy / eta + k * hy, -woz / eta + k * hz
+    return wix, wiy, wiz, wiz < 0.0, True

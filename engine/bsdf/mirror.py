@@ -1,0 +1,12 @@
+"""Perfect specular reflection (a delta lobe): wi = reflect(wo) about +z.
+
+The integrator multiplies the path throughput by the reflectance (Fresnel
+term of the caller) and skips MIS: a delta lobe has no pdf in solid angle.
+"""
+import numba as nb
+
+
+@nb.njit(cache=True, inline="always")
+def mirror_sample(wox, woy, woz):
+    """The mirror direction of wo about the local normal."""
+    return -wox, -woy, woz

@@ -1,0 +1,241 @@
+"""What the radiosity system starts from: the emitted radiosity E of every
+patch, in W/m² (radiosity units, B = π L for a Lambert surface).
+
+* Emissive materials: radiance Le (two-sided, Cycles' mesh emission) →
+  E = π Le on the patch's front side.
+* Blender lights are not geometry, so they are *shot once*: each patch's
+  direct irradiance H from every light (shadow rays through the BVH at the
+  patch's sample points) enters as the reflected term ρ H of E:
+    - AREA: radiance L = P / (π A) (A = size_x size_y × object scale, × π/4
+      for disk/ellipse), one-sided along local −Z; ``light_samples`` stratified
+      points on the light, H += L cosθ cosθ_l A / (r² n) (the point-to-area
+      estimator).
+    - POINT / SPOT: E = P cosθ / (4π d²) (× Cycles' spot smoothstep); the
+      radius is ignored (a point at the centre).
+    - SUN: E = S cosθ, angle ignored.
+* The world background (uniform radiance Lw) reaches a patch through the
+  directions that escape the scene: H_env = π Lw × (fraction of cosine-
+  distributed rays that miss everything).
+
+``light_irradiance`` is also the HYBRID display's direct-light estimator at a
+shading point.
+"""
+import math
+
+import numba as nb
+import numpy as np
+
+from ..accel.offset import offset_ray_origin
+from ..accel.traverse import any_hit
+from ..lights import LP_INV, LP_SIZE, pack_lights, spot_factor
+from ..scene import AREA_DISK, AREA_ELLIPSE, LIGHT_AREA, LIGHT_POINT, LIGHT_SPOT, LIGHT_SUN
+from ..sampling import mix32, rand
+
+# Extra columns after pack_lights' layout (area light frame).
+LR_U = LP_SIZE          # 3: world half-extent axis x (size_x / 2 along local X)
+LR_V = LP_SIZE + 3      # 3: world half-extent axis y
+LR_RAD = LP_SIZE + 6    # 3: area radiance L = colour · P / (π A)
+LR_DISK = LP_SIZE + 9   # 1 for disk / ellipse shapes
+LR_SIZE = LP_SIZE + 10
+
+
+def pack_radiosity_lights(lights):
+    """(L, LR_SIZE) float64: ``pack_lights`` plus the area-light frame."""
+    base = pack_lights(lights)
+    L = lights.count
+    out = np.zeros((max(L, 1), LR_SIZE))
+    out[:L, :LP_SIZE] = base
+    out[:L, LR_SIZE - 1] = 0
+    for i in range(L):
+        if lights.kind[i] != LIGHT_AREA:
+            continue
+        m = lights.matrix[i, :3, :3]
+        sx = lights.size_x[i]
+        sy = sx if lights.shape[i] in (0, AREA_DISK) else lights.size_y[i]
+        u = m[:, 0] * sx * 0.5
+        v = m[:, 1] * sy * 0.5
+        area = 4.0 * np.linalg.norm(np.cross(u, v))
+        disk = lights.shape[i] in (AREA_DISK, AREA_ELLIPSE)
+        if disk:
+            area *= math.pi / 4.0
+        out[i, LR_U:LR_U + 3] = u
+        out[i, LR_V:LR_V + 3] = v
+        if area > 0:
+            out[i, LR_RAD:LR_RAD + 3] = lights.color[i] * lights.power[i] / (math.pi * area)
+        out[i, LR_DISK] = 1.0 if disk else 0.0
+    if L == 0:
+        out[0, 0] = -1.0
+        return out[:0]
+    return np.ascontiguousarray(out)
+
+
+@nb.njit(cache=True, inline="always")
+def _disk(u1, u2):
+    """Concentric map (Shirley & Chiu 1997) of [0,1)² to the unit disk."""
+    a = 2.0 * u1 - 1.0
+    b = 2.0 * u2 - 1.0
+    if a == 0.0 and b == 0.0:
+        return 0.0, 0.0
+    if abs(a) > abs(b):
+        r = a
+        phi = 0.25 * math.pi * (b / a)
+    else:
+        r = b
+        phi = 0.5 * math.pi - 0.25 * math.pi * (a / b)
+    return r * math.cos(phi), r * math.sin(phi)
+
+
+@nb.njit(cache=True)
+def light_irradiance(bvh, lr, px, py, pz, nx, ny, nz, key, sample, nsamp):
+    """Direct irradiance (W/m², RGB) at p with unit normal n from every light,
+    with shadow rays.  Area lights take ``nsamp`` stratified points (an
+    m x m jittered grid, m = ceil(sqrt(nsamp))) drawn from stream ``key`` at
+    ``sample``."""
+    hr = 0.0
+    hg = 0.0
+    hb = 0.0
+    ox, oy, oz = offset_ray_origin(px, py, pz, nx, ny, nz)
+    for li in range(lr.shape[0]):
+        kind = int(lr[li, 0])
+        if kind == LIGHT_SUN:
+            lx, ly, lz = -lr[li, 7], -lr[li, 8], -lr[li, 9]
+            c = lx * nx + ly * ny + lz * nz
+            if c > 0.0 and not any_hit(bvh, ox, oy, oz, lx, ly, lz, math.inf):
+                hr += lr[li, 1] * c
+                hg += lr[li, 2] * c
+                hb += lr[li, 3] * c
+        elif kind == LIGHT_POINT or kind == LIGHT_SPOT:
+            wx, wy, wz = lr[li, 4] - px, lr[li, 5] - py, lr[li, 6] - pz
+            d2 = wx * wx + wy * wy + wz * wz
+            if d2 <= 0.0:
+                continue
+            d = math.sqrt(d2)
+            c = (wx * nx + wy * ny + wz * nz) / d
+            if c <= 0.0:
+                continue
+            f = c / (4.0 * math.pi * d2)
+            if kind == LIGHT_SPOT:
+                f *= spot_factor(lr, li, -wx, -wy, -wz)
+            if f > 0.0 and not any_hit(bvh, ox, oy, oz, lr[li, 4] - ox, lr[li, 5] - oy,
+                                       lr[li, 6] - oz, 1.0 - 1e-6):
+                hr += lr[li, 1] * f
+                hg += lr[li, 2] * f
+                hb += lr[li, 3] * f
+        elif kind == LIGHT_AREA:
+            m = int(math.ceil(math.sqrt(nsamp)))
+            ns = m * m
+            acc = 0.0
+            dzx, dzy, dzz = lr[li, 7], lr[li, 8], lr[li, 9]      # emission direction
+            ux, uy, uz = lr[li, LR_U], lr[li, LR_U + 1], lr[li, LR_U + 2]
+            vx, vy, vz = lr[li, LR_V], lr[li, LR_V + 1], lr[li, LR_V + 2]
+            cr = uy * vz - uz * vy
+            cg = uz * vx - ux * vz
+            cb = ux * vy - uy * vx
+            area = 4.0 * math.sqrt(cr * cr + cg * cg + cb * cb)
+            if lr[li, LR_DISK] > 0.0:
+                area *= 0.25 * math.pi
+            for s in range(ns):
+                a = (s % m + rand(key, sample, 64 + 2 * li)) / m
+                b = (s // m + rand(key, sample, 65 + 2 * li)) / m
+                if lr[li, LR_DISK] > 0.0:
+                    a, b = _disk(a, b)
+                else:
+                    a, b = 2.0 * a - 1.0, 2.0 * b - 1.0
+                qx = lr[li, 4] + a * ux + b * vx
+                qy = lr[li, 5] + a * uy + b * vy
+                qz = lr[li, 6] + a * uz + b * vz
+                wx, wy, wz = qx - px, qy - py, qz - pz
+                d2 = wx * wx + wy * wy + wz * wz
+                if d2 <= 0.0:
+                    continue
+                d = math.sqrt(d2)
+                c = (wx * nx + wy * ny + wz * nz) / d
+                cl = -(wx * dzx + wy * dzy + wz * dzz) / d   # light faces p: emission dir · (p − q) > 0
+                if c <= 0.0 or cl <= 0.0:
+                    continue
+                if any_hit(bvh, ox, oy, oz, qx - ox, qy - oy, qz - oz, 1.0 - 1e-6):
+                    continue
+                acc += c * cl / d2
+            acc *= area / ns
+            hr += lr[li, LR_RAD] * acc
+            hg += lr[li, LR_RAD + 1] * acc
+            hb += lr[li, LR_RAD + 2] * acc
+    return hr, hg, hb
+
+
+@nb.njit(cache=True, parallel=True)
+def _patch_direct(bvh, lr, pts, nrm, nsamp, seed, out):
+    P = pts.shape[0]
+    k = pts.shape[1]
+    for i in nb.prange(P):
+        r = 0.0
+        g = 0.0
+        b = 0.0
+        key = mix32(np.uint32(i) ^ np.uint32(seed * 0x9E3779B9 & 0xFFFFFFFF))
+        for s in range(k):
+            hr, hg, hb = light_irradiance(bvh, lr, pts[i, s, 0], pts[i, s, 1], pts[i, s, 2],
+                                          nrm[i, 0], nrm[i, 1], nrm[i, 2], key, s, nsamp)
+            r += hr
+            g += hg
+            b += hb
+        out[i, 0] = r / k
+        out[i, 1] = g / k
+        out[i, 2] = b / k
+
+
+def direct_irradiance(scene, bvh, patches, pts, light_samples=16, seed=0):
+    """(P, 3) float64 direct irradiance from the scene's lights, averaged over
+    each patch's sample points ``pts`` (P, k, 3)."""
+    lr = pack_radiosity_lights(scene.lights)
+    out = np.zeros((patches.count, 3))
+    if lr.shape[0] and patches.count:
+        _patch_direct(bvh.data, lr, pts, patches.normal, int(light_samples), int(seed), out)
+    return out
+
+
+@nb.njit(cache=True, parallel=True)
+def _escape_fraction(bvh, pts, nrm, nrays, seed, out):
+    P = pts.shape[0]
+    k = pts.shape[1]
+    for i in nb.prange(P):
+        key = mix32(np.uint32(i) ^ np.uint32((seed + 7) * 0x85EBCA77 & 0xFFFFFFFF))
+        nx, ny, nz = nrm[i, 0], nrm[i, 1], nrm[i, 2]
+        sign = 1.0 if nz >= 0.0 else -1.0
+        a = -1.0 / (sign + nz)
+        b = nx * ny * a
+        tx, ty, tz = 1.0 + sign * nx * nx * a, sign * b, -sign * nx
+        sx, sy, sz = b, sign + ny * ny * a, -ny
+        miss = 0
+        for s in range(nrays):
+            p = pts[i, s % k]
+            ox, oy, oz = offset_ray_origin(p[0], p[1], p[2], nx, ny, nz)
+            dx, dy = _disk(rand(key, s, 0), rand(key, s, 1))      # Malley: cosine-weighted
+            dz = math.sqrt(max(0.0, 1.0 - dx * dx - dy * dy))
+            wx = dx * tx + dy * sx + dz * nx
+            wy = dx * ty + dy * sy + dz * ny
+            wz = dx * tz + dy * sz + dz * nz
+            if not any_hit(bvh, ox, oy, oz, wx, wy, wz, math.inf):
+                miss += 1
+        out[i] = miss / nrays
+
+
+def environment_irradiance(scene, bvh, patches, pts, rays=64, seed=0):
+    """(P, 3) irradiance from the uniform world background: π Lw × escape fraction."""
+    world = np.asarray(scene.world, np.float64)
+    if not np.any(world > 0) or patches.count == 0:
+        return np.zeros((patches.count, 3))
+    frac = np.empty(patches.count)
+    _escape_fraction(bvh.data, pts, patches.normal, int(rays), int(seed), frac)
+    return math.pi * frac[:, None] * world[None, :]
+
+
+def patch_albedo(scene, patches):
+    """(P, 3) diffuse reflectance ρ: base colour × (1 − metallic) × (1 − transmission)."""
+    m = scene.materials
+    rho = m.base_color.astype(np.float64) * ((1.0 - m.metallic) * (1.0 - m.transmission))[:, None]
+    return np.ascontiguousarray(np.clip(rho, 0.0, 1.0)[patches.material])
+
+
+def patch_emission(scene, patches):
+    """(P, 3) emitted radiosity π Le of emissive materials."""
+    return math.pi * scene.materials.emission.astype(np.float64)[patches.material]

@@ -1,0 +1,396 @@
+"""Form factors F_ij: the fraction of the power leaving patch i (diffusely)
+that arrives at patch j.  Two estimators:
+
+* ray-cast area-to-area (Wallace, Elmquist & Haines 1989): stratified point
+  pairs (x on i, y on j), visibility by a shadow ray through the BVH, and the
+  point-to-disk kernel  A_i F_ij ≈ A_i A_j cosθi cosθj / (π r² + Ā)  with Ā
+  the mean of the two patch areas, which stays finite for touching patches
+  (the bare 1/(π r²) kernel diverges there).  Near pairs (r < 4 √max(A))
+  take ``k`` pairs, far pairs one.  A_i F_ij is estimated once per unordered
+  pair and both F_ij and F_ji are written, so reciprocity A_i F_ij = A_j F_ji
+  holds exactly.
+* the hemicube (Cohen & Greenberg 1985), in five steps: (1) put a unit
+  hemicube on patch i's centroid, aligned with its normal; (2) project every
+  patch onto its five faces (top res x res, four sides res x res/2),
+  clipped to the near plane; (3) keep the nearest patch per pixel in a
+  z-buffer (depth 1/z, affine in screen space); (4) give each pixel its
+  delta form factor, top ΔA / (π (x² + y² + 1)²), side y ΔA / (π (x² + y² + 1)²);
+  (5) sum the deltas per patch seen: F_ij.
+
+``normalize_rows`` keeps every row sum <= 1 (point sampling overestimates
+close pairs; a row sum above one makes the Jacobi iteration diverge for
+ρ near 1); ``mode="all"`` rescales every row to one, valid for closed
+enclosures only.
+"""
+import math
+
+import numba as nb
+import numpy as np
+
+from ..accel.offset import offset_ray_origin
+from ..accel.traverse import any_hit
+from ..sampling import mix32, pixel_key, rand
+
+NEAR_FACTOR = 4.0       # pairs closer than this many patch sizes get k samples
+
+
+def sample_points(patches, k, seed=0):
+    """(P, k, 3) float64 stratified points on every patch (jittered sqrt(k)
+    grid on the unit square, mapped to the triangle by the square-root warp)."""
+    m = max(1, int(round(math.sqrt(k))))
+    k = m * m
+    P = patches.count
+    rng = np.random.default_rng(seed)
+    gx, gy = np.meshgrid(np.arange(m), np.arange(m), indexing="ij")
+    u1 = (gx.reshape(-1)[None, :] + rng.random((P, k))) / m
+    u2 = (gy.reshape(-1)[None, :] + rng.random((P, k))) / m
+    su = np.sqrt(u1)
+    b1 = su * (1.0 - u2)
+    b2 = su * u2
+    c = patches.corners
+    pts = c[:, None, 0, :] + b1[..., None] * (c[:, None, 1, :] - c[:, None, 0, :]) \
+        + b2[..., None] * (c[:, None, 2, :] - c[:, None, 0, :])
+    return np.ascontiguousarray(pts)
+
+
+@nb.njit(cache=True, inline="always")
+def _behind(corners, j, cx, cy, cz, nx, ny, nz):
+    """True when all three corners of patch j lie on or behind the plane (c, n)."""
+    for a in range(3):
+        if (corners[j, a, 0] - cx) * nx + (corners[j, a, 1] - cy) * ny + \
+                (corners[j, a, 2] - cz) * nz > 1e-9:
+            return False
+    return True
+
+
+@nb.njit(cache=True)
+def pair_factor(bvh, pts, nrm, area, cen, corners, i, j):
+    """A_i F_ij (= A_j F_ji) by the disk-corrected point-pair kernel (module doc)."""
+    if _behind(corners, j, cen[i, 0], cen[i, 1], cen[i, 2], nrm[i, 0], nrm[i, 1], nrm[i, 2]):
+        return 0.0
+    if _behind(corners, i, cen[j, 0], cen[j, 1], cen[j, 2], nrm[j, 0], nrm[j, 1], nrm[j, 2]):
+        return 0.0
+    k = pts.shape[1]
+    dx = cen[j, 0] - cen[i, 0]
+    dy = cen[j, 1] - cen[i, 1]
+    dz = cen[j, 2] - cen[i, 2]
+    amax = max(area[i], area[j])
+    near = dx * dx + dy * dy + dz * dz < NEAR_FACTOR * NEAR_FACTOR * amax
+    ns = k if near else 1
+    shift = (mix32(np.uint32(i * 7919 + j)) % np.uint32(k)) if k > 1 else 0
+    abar = 0.5 * (area[i] + area[j])
+    acc = 0.0
+    for s in range(ns):
+        si = (s + (0 if near else int(shift))) % k
+        sj = (s * 5 + int(shift) + 1) % k if near else (si + 1 + int(shift)) % k
+        xx, xy, xz = pts[i, si, 0], pts[i, si, 1], pts[i, si, 2]
+        yx, yy, yz = pts[j, sj, 0], pts[j, sj, 1], pts[j, sj, 2]
+        rx, ry, rz = yx - xx, yy - xy, yz - xz
+        d2 = rx * rx + ry * ry + rz * rz
+        ci = nrm[i, 0] * rx + nrm[i, 1] * ry + nrm[i, 2] * rz
+        cj = -(nrm[j, 0] * rx + nrm[j, 1] * ry + nrm[j, 2] * rz)
+        if ci <= 0.0 or cj <= 0.0 or d2 <= 0.0:
+            continue
+        ox, oy, oz = offset_ray_origin(xx, xy, xz, nrm[i, 0], nrm[i, 1], nrm[i, 2])
+        ex, ey, ez = offset_ray_origin(yx, yy, yz, nrm[j, 0], nrm[j, 1], nrm[j, 2])
+        if any_hit(bvh, ox, oy, oz, ex - ox, ey - oy, ez - oz, 1.0):
+            continue
+        acc += (ci * cj / d2) / (math.pi * d2 + abar)
+    return acc * area[i] * area[j] / ns
+
+
+@nb.njit(cache=True, parallel=True)
+def _raycast_rows(bvh, pts, nrm, area, cen, corners, rows, F):
+    """Pairs (i, j > i) for every i in ``rows``; writes F[i, j] and F[j, i]."""
+    P = area.shape[0]
+    for r in nb.prange(rows.shape[0]):
+        i = rows[r]
+        F[i, i] = 0.0
+        for j in range(i + 1, P):
+            f = pair_factor(bvh, pts, nrm, area, cen, corners, i, j)
+            F[i, j] = f / area[i]
+            F[j, i] = f / area[j]
+
+
+def balanced_row_blocks(P, block):
+    """Row blocks for the upper-triangle kernels: rows r and P-1-r travel
+    together so every block holds about the same number of pairs."""
+    order = np.empty(P, np.int64)
+    order[0::2] = np.arange((P + 1) // 2)
+    order[1::2] = P - 1 - np.arange(P // 2)
+    block = max(2, block // 2 * 2)
+    return [order[k:k + block] for k in range(0, P, block)]
+
+
+@nb.njit(cache=True, parallel=True)
+def _raycast_row(bvh, pts, nrm, area, cen, corners, i, out):
+    P = area.shape[0]
+    for j in nb.prange(P):
+        if j == i:
+            out[j] = 0.0
+        else:
+            out[j] = pair_factor(bvh, pts, nrm, area, cen, corners, i, j) / area[i]
+
+
+def raycast_matrix(bvh, patches, pts, progress=None, cancel=None, block=None):
+    """(P, P) float32 form factors F[i, j] = F_ij by ray casting.
+
+    Works through row blocks so ``progress(fraction)`` is called and
+    ``cancel()`` checked between them; a cancel returns None."""
+    P = patches.count
+    F = np.zeros((P, P), np.float32)
+    blocks = balanced_row_blocks(P, block or max(64, P // 50)) if P else []
+    for b, rows in enumerate(blocks):
+        _raycast_rows(bvh.data, pts, patches.normal, patches.area, patches.centroid,
+                      patches.corners, rows, F)
+        if progress is not None:
+            progress((b + 1) / len(blocks))
+        if cancel is not None and cancel():
+            return None
+    return F
+
+
+def raycast_row(bvh, patches, pts, i, out=None):
+    """(P,) float64 row F_i· by ray casting (O(P) memory)."""
+    out = np.empty(patches.count) if out is None else out
+    _raycast_row(bvh.data, pts, patches.normal, patches.area, patches.centroid,
+                 patches.corners, int(i), out)
+    return out
+
+
+# ------------------------------------------------------------------ hemicube
+def hemicube_deltas(res):
+    """(top (res,res), side (res//2, res)) delta form factors; they sum to ~1
+    over the top plus four sides."""
+    h = 2.0 / res
+    c = -1.0 + (np.arange(res) + 0.5) * h
+    X, Y = np.meshgrid(c, c, indexing="xy")
+    top = h * h / (math.pi * (X * X + Y * Y + 1.0) ** 2)
+    cy = (np.arange(res // 2) + 0.5) * h
+    SX, SY = np.meshgrid(c, cy, indexing="xy")
+    side = SY * h * h / (math.pi * (SX * SX + SY * SY + 1.0) ** 2)
+    return top, side
+
+
+@nb.njit(cache=True, inline="always")
+def _raster_tri(ax, ay, az, bx, by, bz, cx, cy, cz, res, rows, y0, idbuf, zbuf, pid):
+    """Rasterise a screen triangle (sx, sy, 1/z per vertex) into the face
+    buffers (rows x res pixels; pixel row r covers sy = y0 + (r + 0.5) 2/res)."""
+    h = 2.0 / res
+    area = (bx - ax) * (cy - ay) - (by - ay) * (cx - ax)
+    if area == 0.0:
+        return
+    if area < 0.0:
+        bx, by, bz, cx, cy, cz = cx, cy, cz, bx, by, bz
+        area = -area
+    px0 = max(0, int(math.floor((min(ax, min(bx, cx)) + 1.0) / h - 0.5)))
+    px1 = min(res - 1, int(math.ceil((max(ax, max(bx, cx)) + 1.0) / h - 0.5)))
+    py0 = max(0, int(math.floor((min(ay, min(by, cy)) - y0) / h - 0.5)))
+    py1 = min(rows - 1, int(math.ceil((max(ay, max(by, cy)) - y0) / h - 0.5)))
+    inv = 1.0 / area
+    for r in range(py0, py1 + 1):
+        sy = y0 + (r + 0.5) * h
+        for q in range(px0, px1 + 1):
+            sx = -1.0 + (q + 0.5) * h
+            w0 = (bx - sx) * (cy - sy) - (by - sy) * (cx - sx)
+            w1 = (cx - sx) * (ay - sy) - (cy - sy) * (ax - sx)
+            w2 = (ax - sx) * (by - sy) - (ay - sy) * (bx - sx)
+            if w0 < 0.0 or w1 < 0.0 or w2 < 0.0:
+                continue
+            iz = (w0 * az + w1 * bz + w2 * cz) * inv
+            if iz > zbuf[r, q]:
+                zbuf[r, q] = iz
+                idbuf[r, q] = pid
+
+
+@nb.njit(cache=True)
+def _project_face(corners, j, ox, oy, oz, R, U, Fw, zn, res, rows, y0, idbuf, zbuf):
+    """Clip patch j (camera frame R, U, Fw at o) to z > zn and rasterise it."""
+    xs = np.empty(3)
+    ys = np.empty(3)
+    zs = np.empty(3)
+    for a in range(3):
+        px = corners[j, a, 0] - ox
+        py = corners[j, a, 1] - oy
+        pz = corners[j, a, 2] - oz
+        xs[a] = R[0] * px + R[1] * py + R[2] * pz
+        ys[a] = U[0] * px + U[1] * py + U[2] * pz
+        zs[a] = Fw[0] * px + Fw[1] * py + Fw[2] * pz
+    # Frustum rejection: all behind the near plane, or all beyond one side.
+    if zs[0] <= zn and zs[1] <= zn and zs[2] <= zn:
+        return
+    if xs[0] > zs[0] and xs[1] > zs[1] and xs[2] > zs[2]:
+        return
+    if xs[0] < -zs[0] and xs[1] < -zs[1] and xs[2] < -zs[2]:
+        return
+    if ys[0] > zs[0] and ys[1] > zs[1] and ys[2] > zs[2]:
+        return
+    if ys[0] < y0 * zs[0] and ys[1] < y0 * zs[1] and ys[2] < y0 * zs[2]:
+        return
+    # Sutherland–Hodgman against z = zn: up to 4 vertices.
+    cx = np.empty(4)
+    cy = np.empty(4)
+    cz = np.empty(4)
+    m = 0
+    for a in range(3):
+        b = (a + 1) % 3
+        ina = zs[a] > zn
+        inb = zs[b] > zn
+        if ina:
+            cx[m] = xs[a]
+            cy[m] = ys[a]
+            cz[m] = zs[a]
+            m += 1
+        if ina != inb:
+            t = (zn - zs[a]) / (zs[b] - zs[a])
+            cx[m] = xs[a] + t * (xs[b] - xs[a])
+            cy[m] = ys[a] + t * (ys[b] - ys[a])
+            cz[m] = zn
+            m += 1
+    for a in range(m):
+        cx[a] = cx[a] / cz[a]
+        cy[a] = cy[a] / cz[a]
+        cz[a] = 1.0 / cz[a]
+    for a in range(1, m - 1):
+        _raster_tri(cx[0], cy[0], cz[0], cx[a], cy[a], cz[a], cx[a + 1], cy[a + 1], cz[a + 1],
+                    res, rows, y0, idbuf, zbuf, j)
+
+
+@nb.njit(cache=True)
+def _frame(nx, ny, nz):
+    """Two unit tangents completing n to a right-handed frame (Frisvad / Duff 2017)."""
+    sign = 1.0 if nz >= 0.0 else -1.0
+    a = -1.0 / (sign + nz)
+    b = nx * ny * a
+    t = np.array([1.0 + sign * nx * nx * a, sign * b, -sign * nx])
+    s = np.array([b, sign + ny * ny * a, -ny])
+    return t, s
+
+
+@nb.njit(cache=True)
+def hemicube_row_kernel(corners, cen, nrm, i, res, top, side, zn, out, idbuf, zbuf):
+    """F_i· by the hemicube (module doc); out (P,) is overwritten.
+    idbuf/zbuf: (res, res) scratch buffers."""
+    P = corners.shape[0]
+    for j in range(P):
+        out[j] = 0.0
+    n = np.array([nrm[i, 0], nrm[i, 1], nrm[i, 2]])
+    t, s = _frame(n[0], n[1], n[2])
+    ox, oy, oz = cen[i, 0], cen[i, 1], cen[i, 2]
+    for f in range(5):
+        if f == 0:
+            R, U, Fw, rows = t, s, n, res
+            y0 = -1.0
+        else:
+            # sides: forward = ±t, ±s; up = n; right = up x forward keeps handedness
+            if f == 1:
+                Fw = t
+            elif f == 2:
+                Fw = -t
+            elif f == 3:
+                Fw = s
+            else:
+                Fw = -s
+            U = n
+            R = np.array([U[1] * Fw[2] - U[2] * Fw[1], U[2] * Fw[0] - U[0] * Fw[2],
+                          U[0] * Fw[1] - U[1] * Fw[0]])
+            rows = res // 2
+            y0 = 0.0
+        for r in range(rows):
+            for q in range(res):
+                idbuf[r, q] = -1
+                zbuf[r, q] = 0.0
+        for j in range(P):
+            if j == i:
+                continue
+            _project_face(corners, j, ox, oy, oz, R, U, Fw, zn, res, rows, y0, idbuf, zbuf)
+        for r in range(rows):
+            for q in range(res):
+                pid = idbuf[r, q]
+                if pid >= 0:
+                    out[pid] += top[r, q] if f == 0 else side[r, q]
+
+
+@nb.njit(cache=True, parallel=True)
+def _hemicube_rows(corners, cen, nrm, res, top, side, zn, rows, F):
+    P = corners.shape[0]
+    for r in nb.prange(rows.shape[0]):
+        i = rows[r]
+        row = np.empty(P)
+        idbuf = np.empty((res, res), np.int32)
+        zbuf = np.empty((res, res))
+        hemicube_row_kernel(corners, cen, nrm, i, res, top, side, zn, row, idbuf, zbuf)
+        for j in range(P):
+            F[i, j] = row[j]
+
+
+def _near(patches):
+    return 1e-6 * max(float(np.sqrt(patches.area.max())) if patches.count else 1.0, 1e-9)
+
+
+def hemicube_matrix(patches, res=128, progress=None, cancel=None, block=None):
+    """(P, P) float32 form factors by the hemicube at resolution ``res``
+    (row blocks, progress and cancel as ``raycast_matrix``)."""
+    res = max(2, int(res) // 2 * 2)
+    top, side = hemicube_deltas(res)
+    P = patches.count
+    F = np.zeros((P, P), np.float32)
+    block = block or max(64, P // 50)
+    starts = list(range(0, P, block))
+    for b, r0 in enumerate(starts):
+        rows = np.arange(r0, min(P, r0 + block), dtype=np.int64)
+        _hemicube_rows(patches.corners, patches.centroid, patches.normal, res, top, side,
+                       _near(patches), rows, F)
+        if progress is not None:
+            progress((b + 1) / len(starts))
+        if cancel is not None and cancel():
+            return None
+    return F
+
+
+class HemicubeRows:
+    """Row-at-a-time hemicube for the O(P) progressive solver."""
+
+    def __init__(self, patches, res=128):
+        self.p = patches
+        self.res = max(2, int(res) // 2 * 2)
+        self.top, self.side = hemicube_deltas(self.res)
+        self.idbuf = np.empty((self.res, self.res), np.int32)
+        self.zbuf = np.empty((self.res, self.res))
+        self.zn = _near(patches)
+
+    def __call__(self, i, out):
+        p = self.p
+        hemicube_row_kernel(p.corners, p.centroid, p.normal, int(i), self.res, self.top,
+                            self.side, self.zn, out, self.idbuf, self.zbuf)
+        return out
+
+
+# ------------------------------------------------------------- conditioning
+def normalize_rows(F, mode="over"):
+    """Rescale rows: mode "over" → rows summing above 1 are scaled to 1;
+    "all" → every non-empty row to 1 (closed enclosures); "none".
+    Returns the number of rows changed.  In place."""
+    if mode == "none":
+        return 0
+    s = F.sum(axis=1, dtype=np.float64)
+    sel = (s > 1.0) if mode == "over" else (s > 0)
+    if sel.any():
+        F[sel] *= (1.0 / s[sel])[:, None].astype(F.dtype)
+    return int(sel.sum())
+
+
+def symmetrize(F, area):
+    """Enforce reciprocity: A_i F_ij and A_j F_ji both become their mean. In place."""
+    a = area.astype(np.float64)
+    G = F * a[:, None]
+    G = 0.5 * (G + G.T)
+    F[:] = (G / a[:, None]).astype(F.dtype)
+    return F
+
+
+def reciprocity_error(F, area):
+    """max |A_i F_ij − A_j F_ji| / max(A_i F_ij) over the matrix."""
+    G = F.astype(np.float64) * area[:, None]
+    m = float(np.abs(G).max()) if G.size else 0.0
+    return float(np.abs(G - G.T).max()) / m if m > 0 else 0.0

@@ -1,0 +1,297 @@
+"""Solvers for the radiosity system (I − ρ F) B = E, per RGB channel.
+
+B (P,3) radiosity W/m², E (P,3) emitted (+ once-shot direct) radiosity,
+ρ (P,3) diffuse reflectance, F (P,P) form factors.  Every solver also
+returns G = F B, the irradiance each patch receives from the other patches
+(B = E + ρ G), which HYBRID displays as its indirect light.
+
+* ``jacobi``: B ← E + ρ (F B); converges when ρ F has spectral radius < 1
+  (row sums ≤ 1 and ρ < 1), the error shrinking by about max ρ per sweep,
+  so ~ ln(1/tol) / (1 − ρ) sweeps.
+* ``gauss_seidel``: in-place sweeps using the newest values, with optional
+  over-relaxation ω (SOR, ω = 1 is plain Gauss–Seidel).
+* ``progressive``: progressive refinement (Cohen, Chen, Wallace & Greenberg
+  1988) — shoot the patch with the largest unshot power ΔB_i A_i (Southwell
+  iteration): ΔB_j += ρ_j F_ji ΔB_i = ρ_j F_ij (A_i / A_j) ΔB_i.  Needs one
+  form-factor row per shot, so it runs with O(P) memory by computing rows on
+  the fly; the display adds Cohen's ambient term ρ · A_mb, the unshot
+  radiosity spread uniformly, A_mb = R̄ Σ ΔB_i A_i / Σ A_i with
+  R̄ = 1 / (1 − ρ̄) for the area-weighted mean reflectance ρ̄.
+
+Stops: ``tol`` on the relative residual (Jacobi/GS: Σ A |E + ρ F B − B| /
+Σ A |E|; progressive: unshot energy Σ A |ΔB| / Σ A |E|), ``max_iter``
+sweeps/shots, ``time_limit`` seconds, or ``cancel()``.  Each returns a
+``Solution`` with its convergence log (iteration, residual, unshot, time).
+"""
+from __future__ import annotations
+
+import time
+from dataclasses import dataclass, field
+
+import numba as nb
+import numpy as np
+
+
+@dataclass
+class Solution:
+    """B (P,3) radiosity, G (P,3) irradiance from patches, E (P,3), rho (P,3),
+    ambient (3,) Cohen's ambient radiosity (progressive, else 0),
+    log: list of {iteration, residual, unshot, time}; halt: why it stopped."""
+    B: np.ndarray
+    G: np.ndarray
+    E: np.ndarray
+    rho: np.ndarray
+    ambient: np.ndarray = field(default_factory=lambda: np.zeros(3))
+    log: list = field(default_factory=list)
+    halt: str = ""
+    iterations: int = 0
+    method: str = ""
+
+
+def _wsum(area, x):
+    return float(np.sum(area[:, None] * np.abs(x)))
+
+
+def _residual(F, rho, E, B, area, norm):
+    return _wsum(area, E + rho * (F @ B) - B) / norm
+
+
+def _halt(it, max_iter, t0, time_limit, cancel):
+    if cancel is not None and cancel():
+        return "cancel"
+    if time_limit and time.perf_counter() - t0 > time_limit:
+        return "time"
+    if it >= max_iter:
+        return "iterations"
+    return ""
+
+
+def jacobi(F, rho, E, area, tol=1e-4, max_iter=10000, time_limit=0.0, cancel=None, log_every=1):
+    """Jacobi iteration (module doc).  F (P,P) float32/64."""
+    t0 = time.perf_counter()
+    rho = np.asarray(rho, np.float64)
+    E = np.asarray(E, np.float64)
+    norm = max(_wsum(area, E), 1e-300)
+    Ff = F.astype(np.float32, copy=False)
+    B = E.copy()
+    log = []
+    it = 0
+    halt = ""
+    while True:
+        G = (Ff @ B.astype(np.float32)).astype(np.float64)
+        Bn = E + rho * G
+        res = _wsum(area, Bn - B) / norm          # = residual of the previous iterate
+        B = Bn
+        it += 1
+        if not np.all(np.isfinite(B)):
+            halt = "diverged"
+            break
+        if it % log_every == 0 or res < tol:
+            log.append({"iteration": it, "residual": res, "unshot": None,
+                        "time": time.perf_counter() - t0})
+        if res < tol:
+            halt = "converged"
+            break
+        if res > 1e30:
+            halt = "diverged"
+            break
+        halt = _halt(it, max_iter, t0, time_limit, cancel)
+        if halt:
+            break
+    G = (Ff @ B.astype(np.float32)).astype(np.float64)
+    return Solution(B=B, G=G, E=E, rho=rho, log=log, halt=halt, iterations=it, method="jacobi")
+
+
+@nb.njit(cache=True)
+def _gs_sweep(F, rho, E, B, omega):
+    """One Gauss–Seidel / SOR sweep in place; returns Σ_i |ΔB_i| per channel sum."""
+    P = F.shape[0]
+    delta = 0.0
+    for i in range(P):
+        g0 = 0.0
+        g1 = 0.0
+        g2 = 0.0
+        for j in range(P):
+            f = F[i, j]
+            if f != 0.0:
+                g0 += f * B[j, 0]
+                g1 += f * B[j, 1]
+                g2 += f * B[j, 2]
+        for c in range(3):
+            g = g0 if c == 0 else (g1 if c == 1 else g2)
+            new = E[i, c] + rho[i, c] * g
+            upd = (1.0 - omega) * B[i, c] + omega * new
+            delta += abs(upd - B[i, c])
+            B[i, c] = upd
+    return delta
+
+
+def gauss_seidel(F, rho, E, area, omega=1.0, tol=1e-4, max_iter=10000, time_limit=0.0, cancel=None):
+    """Gauss–Seidel (omega = 1) or SOR sweeps (module doc)."""
+    t0 = time.perf_counter()
+    rho = np.ascontiguousarray(rho, np.float64)
+    E = np.ascontiguousarray(E, np.float64)
+    norm = max(_wsum(area, E), 1e-300)
+    B = E.copy()
+    log = []
+    it = 0
+    halt = ""
+    check = 1
+    while True:
+        _gs_sweep(F, rho, E, B, float(omega))
+        it += 1
+        if not np.all(np.isfinite(B)):
+            halt = "diverged"
+            break
+        if it % check == 0:
+            res = _residual(F, rho, E, B, area, norm)
+            log.append({"iteration": it, "residual": res, "unshot": None,
+                        "time": time.perf_counter() - t0})
+            if res < tol:
+                halt = "converged"
+                break
+            if res > 1e30:
+                halt = "diverged"
+                break
+            # the residual costs a sweep's worth of work: check less often on slow systems
+            check = 1 if it < 50 else 5
+        halt = _halt(it, max_iter, t0, time_limit, cancel)
+        if halt:
+            break
+    G = (F @ B.astype(F.dtype)).astype(np.float64)
+    return Solution(B=B, G=G, E=E, rho=rho, log=log, halt=halt, iterations=it,
+                    method="gauss_seidel" if omega == 1.0 else f"sor({omega:g})")
+
+
+@nb.njit(cache=True)
+def _shoot_matrix(F, rho, area, B, G, dB, power, nshots, tol_abs):
+    """Up to ``nshots`` Southwell shots with the stored matrix (column i = F_ji).
+    Returns shots taken."""
+    P = F.shape[0]
+    for s in range(nshots):
+        i = 0
+        best = -1.0
+        for j in range(P):
+            if power[j] > best:
+                best = power[j]
+                i = j
+        if best <= tol_abs:
+            return s
+        d0, d1, d2 = dB[i, 0], dB[i, 1], dB[i, 2]
+        dB[i, 0] = 0.0
+        dB[i, 1] = 0.0
+        dB[i, 2] = 0.0
+        power[i] = 0.0
+        for j in range(P):
+            f = F[j, i]
+            if f == 0.0:
+                continue
+            G[j, 0] += f * d0
+            G[j, 1] += f * d1
+            G[j, 2] += f * d2
+            a0 = rho[j, 0] * f * d0
+            a1 = rho[j, 1] * f * d1
+            a2 = rho[j, 2] * f * d2
+            B[j, 0] += a0
+            B[j, 1] += a1
+            B[j, 2] += a2
+            dB[j, 0] += a0
+            dB[j, 1] += a1
+            dB[j, 2] += a2
+            power[j] = (abs(dB[j, 0]) + abs(dB[j, 1]) + abs(dB[j, 2])) * area[j]
+    return nshots
+
+
+@nb.njit(cache=True)
+def _shoot_row(row, i, rho, area, B, G, dB, power):
+    """One shot from patch i given its form-factor row F_i· (F_ji = F_ij A_i / A_j)."""
+    d0, d1, d2 = dB[i, 0], dB[i, 1], dB[i, 2]
+    dB[i, 0] = 0.0
+    dB[i, 1] = 0.0
+    dB[i, 2] = 0.0
+    power[i] = 0.0
+    ai = area[i]
+    for j in range(row.shape[0]):
+        if row[j] == 0.0:
+            continue
+        f = row[j] * ai / area[j]
+        G[j, 0] += f * d0
+        G[j, 1] += f * d1
+        G[j, 2] += f * d2
+        a0 = rho[j, 0] * f * d0
+        a1 = rho[j, 1] * f * d1
+        a2 = rho[j, 2] * f * d2
+        B[j, 0] += a0
+        B[j, 1] += a1
+        B[j, 2] += a2
+        dB[j, 0] += a0
+        dB[j, 1] += a1
+        dB[j, 2] += a2
+        power[j] = (abs(dB[j, 0]) + abs(dB[j, 1]) + abs(dB[j, 2])) * area[j]
+
+
+def ambient_term(rho, area, dB):
+    """Cohen et al. 1988's ambient radiosity (3,) for the unshot dB."""
+    at = float(area.sum())
+    rbar = np.sum(area[:, None] * rho, axis=0) / max(at, 1e-300)
+    R = 1.0 / np.maximum(1.0 - rbar, 1e-6)
+    return R * np.sum(area[:, None] * dB, axis=0) / max(at, 1e-300)
+
+
+def progressive(rho, E, area, F=None, row=None, tol=1e-2, max_iter=None, time_limit=0.0,
+                cancel=None, log_every=None, row_normalize=True):
+    """Progressive refinement, shooting (module doc).
+
+    F: the stored (P,P) matrix, or row(i, out) -> out: a callable filling the
+    (P,) row F_i· on the fly (O(P) memory).  ``row_normalize`` rescales an
+    on-the-fly row whose sum exceeds 1.  tol: unshot energy fraction.
+    """
+    t0 = time.perf_counter()
+    P = area.shape[0]
+    rho = np.ascontiguousarray(rho, np.float64)
+    E = np.ascontiguousarray(E, np.float64)
+    area = np.ascontiguousarray(area, np.float64)
+    max_iter = 50 * P if max_iter is None else int(max_iter)
+    B = E.copy()
+    dB = E.copy()
+    G = np.zeros_like(E)
+    power = np.abs(dB).sum(axis=1) * area
+    norm = max(float(power.sum()), 1e-300)
+    log = []
+    shots = 0
+    halt = ""
+    buf = np.empty(P)
+    log_every = log_every or max(1, min(1000, P // 10))
+    while True:
+        unshot = float(power.sum()) / norm
+        if shots % log_every == 0 or unshot < tol:
+            log.append({"iteration": shots, "residual": None, "unshot": unshot,
+                        "time": time.perf_counter() - t0})
+        if unshot < tol or not np.isfinite(unshot):
+            halt = "converged" if unshot < tol else "diverged"
+            break
+        halt = _halt(shots, max_iter, t0, time_limit, cancel)
+        if halt:
+            break
+        if F is not None:
+            n = min(log_every - shots % log_every, max_iter - shots)
+            # stop the batch when the unshot power reaches tol (absolute per patch bound)
+            done = _shoot_matrix(F, rho, area, B, G, dB, power, n, 0.0)
+            shots += max(done, 1)
+            if done == 0:
+                halt = "converged"
+                break
+        else:
+            i = int(np.argmax(power))
+            row(i, buf)
+            if row_normalize:
+                s = buf.sum()
+                if s > 1.0:
+                    buf /= s
+            _shoot_row(buf, i, rho, area, B, G, dB, power)
+            shots += 1
+    if log[-1]["iteration"] != shots:
+        log.append({"iteration": shots, "residual": None, "unshot": float(power.sum()) / norm,
+                    "time": time.perf_counter() - t0})
+    return Solution(B=B, G=G, E=E, rho=rho, ambient=ambient_term(rho, area, dB), log=log,
+                    halt=halt, iterations=shots, method="progressive")

@@ -1,0 +1,53 @@
+"""The render plan: each feature is left out exactly when the scene cannot use it."""
+import numpy as np
+
+from engine import Camera, Lights, Materials, Scene
+from engine.demo import box, demo_scene, look_at, uv_sphere
+from engine.plan import is_convex_surface, make_plan
+
+
+def sphere_scene(camera_inside=False, **mat):
+    v, t, n = uv_sphere([0, 0, 0], 1.0, 24, 12)
+    eye = [0, 0, 0.2] if camera_inside else [0, -5, 0]
+    cam = Camera(width=8, height=8, matrix=look_at(eye, [0, 1, 0.2] if camera_inside else [0, 0, 0]))
+    return Scene(vertices=v, triangles=t, materials=Materials.make(1, **mat),
+                 lights=Lights.make(["POINT"], position=[[0, -3, 3]]), camera=cam)
+
+
+def test_convexity():
+    v, t = box([0, 0, 0], [1, 2, 3])
+    assert is_convex_surface(v.astype(np.float32), t)
+    sc = demo_scene(8, 8)
+    assert not is_convex_surface(sc.vertices, sc.triangles)
+
+
+def test_lone_sphere_needs_no_shadows_or_interreflection():
+    p = make_plan(sphere_scene())
+    assert p.convex and not p.shadows and not p.interreflection
+    assert not p.reflection and not p.refraction and not p.dof and not p.motion and not p.world_light
+    assert any("convex" in s for s in p.left_out)
+
+
+def test_inside_a_convex_box_interreflection_matters():
+    p = make_plan(sphere_scene(camera_inside=True))
+    assert not p.shadows and p.interreflection
+
+
+def test_demo_box_needs_shadows_and_area_lights():
+    p = make_plan(demo_scene(8, 8))
+    assert p.shadows and p.area_lights and p.interreflection and not p.convex
+    assert p.world_light            # the demo's dim world
+
+
+def test_specular_materials_are_detected():
+    assert make_plan(sphere_scene(mirror=[[1, 1, 1]])).reflection
+    assert make_plan(sphere_scene(transmission=[1.0])).refraction
+    assert make_plan(sphere_scene(metallic=[1.0], roughness=[0.3])).glossy
+    assert not make_plan(sphere_scene(metallic=[1.0], roughness=[0.0])).glossy
+
+
+def test_zero_power_lights_cast_no_shadows():
+    sc = demo_scene(8, 8)
+    sc.lights.power[:] = 0
+    p = make_plan(sc)
+    assert not p.shadows and not p.area_lights
