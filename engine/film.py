@@ -12,7 +12,10 @@ is then the plain sample variance.  Filters (widths in pixels):
   Cycles' default at 1.5 px.
 
 The film never stores a non-finite value: such samples are counted in
-``nonfinite`` and dropped.
+``nonfinite[:, 0]`` and dropped.  Nor does it overflow: a sample channel above
+``SAMPLE_MAX`` (1e15 W/(sr m²), eight orders of magnitude above the sun's
+radiance) is clamped to it and counted in ``nonfinite[:, 1]``, so that the
+float32 sums of values and of squares stay finite for up to 2^24 samples.
 """
 import math
 
@@ -20,6 +23,7 @@ import numba as nb
 import numpy as np
 
 FILTERS = ("BOX", "GAUSSIAN", "BLACKMAN_HARRIS")
+SAMPLE_MAX = 1e15
 TABLE_SIZE = 1024
 
 
@@ -73,7 +77,8 @@ class Film:
     sum (H,W,4) float32: sum of RGBA samples; sum_sq (H,W,3) float32: sum of
     squared RGB samples; count (H,W) int32: samples taken per pixel;
     depth (H,W) float32 (the first sample's camera z-depth, 1e10 for a miss,
-    like Cycles); normal_sum (H,W,3) float32; nonfinite (H,): dropped samples per row.
+    like Cycles); normal_sum (H,W,3) float32; nonfinite (H,2): per row, dropped
+    non-finite samples and clamped over-range samples.
     """
 
     def __init__(self, width, height, filter="BLACKMAN_HARRIS", filter_width=1.5):
@@ -88,7 +93,8 @@ class Film:
         self.depth = np.full((H, W), 1e10, np.float32)
         self.normal_sum = np.zeros((H, W, 3), np.float32)
         self.extra = {}          # mode-specific passes: name -> (H,W,C) float32 sums
-        self.nonfinite = np.zeros(H, np.int64)   # per row: rows are written by one thread each
+        # per row (rows are written by one thread each): [non-finite samples, clamped samples]
+        self.nonfinite = np.zeros((H, 2), np.int64)
 
     def add_pass(self, name, channels):
         self.extra[name] = np.zeros((self.height, self.width, channels), np.float32)
@@ -120,11 +126,17 @@ class Film:
 
 @nb.njit(cache=True, inline="always")
 def film_add(fsum, fsq, fcount, nonfinite, y, x, r, g, b, a):
-    """Add one sample to pixel (y, x); non-finite samples are counted, not stored."""
+    """Add one sample to pixel (y, x); non-finite samples are counted, not
+    stored; channels beyond +-SAMPLE_MAX are clamped and counted."""
     if not (math.isfinite(r) and math.isfinite(g) and math.isfinite(b) and math.isfinite(a)):
-        nonfinite[y] += 1
-        fcount[y, x] += 1     # counted as a black sample: the estimate stays unbiased-ish and finite
+        nonfinite[y, 0] += 1
+        fcount[y, x] += 1     # counted as a black sample: the estimate stays finite
         return
+    if abs(r) > SAMPLE_MAX or abs(g) > SAMPLE_MAX or abs(b) > SAMPLE_MAX:
+        nonfinite[y, 1] += 1
+        r = min(max(r, -SAMPLE_MAX), SAMPLE_MAX)
+        g = min(max(g, -SAMPLE_MAX), SAMPLE_MAX)
+        b = min(max(b, -SAMPLE_MAX), SAMPLE_MAX)
     fsum[y, x, 0] += r
     fsum[y, x, 1] += g
     fsum[y, x, 2] += b

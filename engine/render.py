@@ -279,7 +279,8 @@ def render(scene: Scene, settings: RenderSettings | None = None, progress=None, 
     stats["samples"] = done
     stats["rays"] = rays
     stats["rays_per_second"] = rays / max(t_end - t_render, 1e-9)
-    stats["nonfinite_samples"] = int(film.nonfinite.sum())
+    stats["nonfinite_samples"] = int(film.nonfinite[:, 0].sum())
+    stats["clamped_samples"] = int(film.nonfinite[:, 1].sum())
     stats["left_out"] = left_out
     emit(1.0, "done", "done", done, film)
 

@@ -214,8 +214,9 @@ def test_watertight_test_agrees_with_moller_trumbore(seed):
     np.testing.assert_array_equal((prim >= 0)[clear], hit_ref[clear])
     h = clear & hit_ref
     np.testing.assert_array_equal(prim[h], best[h])
-    # float32: absolute error ~ ulps of the coordinates (~1), not of t
-    np.testing.assert_allclose(t[h], tm_sorted[h, 0], rtol=1e-5, atol=1e-6)
+    # float32: the error is ulps of the coordinates (~1), not of t, and grows
+    # as 1 / cos(angle) for grazing rays
+    np.testing.assert_allclose(t[h], tm_sorted[h, 0], rtol=1e-4, atol=3e-5)
     # barycentrics reproduce the hit point
     p = o + np.where(h, t, 0)[:, None] * d
     tv = v[tris[np.maximum(prim, 0)]].astype(np.float64)
@@ -237,8 +238,9 @@ def test_unnormalised_directions_and_tmax_array():
     tmax = np.where(h, t1 * 1.01, 1.0).astype(np.float32)
     assert np.all(bvh.occluded(o, d, tmax)[h])
     tmax = np.where(h, t1 * 0.99, 1.0).astype(np.float32)
-    t3, _, _, _ = bvh.intersect(o, d, tmax)
-    assert np.all(t3[h] != t1[h]) or np.all(t3[h] < tmax[h])
+    t3, p3, _, _ = bvh.intersect(o, d, tmax)
+    assert np.all((t3 < tmax) | (p3 == -1)) and np.all(np.isinf(t3[p3 == -1]))
+    assert not np.any(t3[h] == t1[h])
 
 
 # --- watertightness ------------------------------------------------------------------

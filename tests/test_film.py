@@ -39,4 +39,12 @@ def test_variance_is_of_the_mean_and_nonfinite_are_dropped():
     assert img[0, 0, 0] == pytest.approx(xs.mean(), rel=1e-5)
     assert film.variance()[0, 0, 0] == pytest.approx(xs.var(ddof=1) / len(xs), rel=1e-3)
     assert np.all(np.isfinite(img)) and np.all(np.isfinite(film.variance()))
-    assert film.nonfinite.sum() == 2 and img[0, 1, 0] == 0.0
+    assert film.nonfinite[:, 0].sum() == 2 and img[0, 1, 0] == 0.0
+
+
+def test_film_never_overflows():
+    film = Film(1, 1, "BOX")
+    for _ in range(1000):
+        film_add(film.sum, film.sum_sq, film.count, film.nonfinite, 0, 0, 3e38, 1e20, 1.0, 1.0)
+    assert np.all(np.isfinite(film.image())) and np.all(np.isfinite(film.variance()))
+    assert film.nonfinite[0, 1] == 1000 and film.image()[0, 0, 0] > 1e14

@@ -44,10 +44,25 @@ def settings(**kw):
     return RenderSettings(**base)
 
 
+def sample_positions(res=RES, seed=0, width=0.01):
+    """Raster positions (fx, fy) (res, res) of sample 0 of every pixel, exactly as
+    the kernels draw them (engine.sampling streams through the GAUSSIAN filter table)."""
+    from engine.film import filter_table
+    from engine.sampling import DIM_FILTER_X, DIM_FILTER_Y, rand_block
+    table = filter_table("GAUSSIAN", width)
+    pix = np.arange(res * res, dtype=np.int64)
+    off = [np.interp(rand_block(seed, pix, 0, dim) * (len(table) - 1), np.arange(len(table)), table)
+           for dim in (DIM_FILTER_X, DIM_FILTER_Y)]
+    ys, xs = np.divmod(pix, res)
+    return (xs + 0.5 + off[0]).reshape(res, res), (ys + 0.5 + off[1]).reshape(res, res)
+
+
 def pixel_points(res=RES):
-    """World points (res, res, 3) at the pixel centres of the ortho camera (rows top first)."""
-    x = -HALF + 2 * HALF * (np.arange(res) + 0.5) / res
-    X, Y = np.meshgrid(x, -x)
+    """World points (res, res, 3) that sample 0 of each pixel hits on z = 0 with
+    the ortho camera (rows top first): pixel centres up to the 0.01 px filter jitter."""
+    fx, fy = sample_positions(res)
+    X = -HALF + 2 * HALF * fx / res
+    Y = HALF - 2 * HALF * fy / res
     return np.stack([X, Y, np.zeros_like(X)], -1)
 
 
@@ -100,7 +115,8 @@ def sun_matrix(direction):
 PROBES = [(0, 0), (3, 12), (8, 8), (7, 9), (15, 15), (12, 2), (5, 6)]
 
 
-def check(img, exp, probes=PROBES, rtol=2e-4, atol=1e-6):
+def check(img, exp, probes=PROBES, rtol=2e-5, atol=1e-6):
+    """Values at the probed pixels (float32 film and hit points: rtol ~ 1e-5)."""
     for y, x in probes:
         np.testing.assert_allclose(img[y, x, :3], exp[y, x], rtol=rtol, atol=atol,
                                    err_msg=f"pixel (row {y}, col {x})")
@@ -128,14 +144,13 @@ def test_point_light_perspective_view_vector(model):
                         lens=30.0)
     out = render(sc, settings(model=model, shading="PHONG"))
     from engine.camera import generate_rays, pack_camera
-    ys, xs = np.mgrid[0:RES, 0:RES]
+    fx, fy = sample_positions()
     n = RES * RES
-    o, d, _, _ = generate_rays(pack_camera(sc.camera), xs.ravel() + 0.5, ys.ravel() + 0.5,
-                               np.zeros(n), np.zeros(n))
+    o, d, _, _ = generate_rays(pack_camera(sc.camera), fx.ravel(), fy.ravel(), np.zeros(n), np.zeros(n))
     P = (o - d * (o[:, 2:3] / d[:, 2:3])).reshape(RES, RES, 3)
     V = -d.reshape(RES, RES, 3)
     Ii, L = point_incident(P, pos, 500.0, np.ones(3))
-    check(out.image, expected(P, Ii, L, V=V, model=model, ia=WORLD), rtol=5e-4)
+    check(out.image, expected(P, Ii, L, V=V, model=model, ia=WORLD))
 
 
 @pytest.mark.parametrize("model", ["PHONG", "BLINN_PHONG"])
@@ -152,7 +167,9 @@ def test_spot_light_exact(model):
     assert exp[8, 8].min() > 0 and exp[0, 0].max() == 0
     edge = [(y, x) for y in range(RES) for x in range(RES) if 0 < exp[y, x, 0] < 0.5 * exp[8, 8, 0]]
     assert edge, "no probe on the smooth edge"
-    check(out.image, exp, PROBES + edge[:5], rtol=1e-3, atol=2e-5)
+    check(out.image, exp, [p for p in PROBES if p not in edge])
+    # on the steep smooth edge float32 hit points (~1e-6 m on this 40 m face) matter
+    check(out.image, exp, edge[:5], rtol=1e-3)
 
 
 @pytest.mark.parametrize("model", ["PHONG", "BLINN_PHONG"])
@@ -272,11 +289,11 @@ def test_extreme_exponents(model):
         sc = triangle_scene(lt, n=n, world=(0, 0, 0))
         img = render(sc, settings(model=model)).image[..., :3]
         assert np.isfinite(img).all() and img.min() >= 0
-        check(img, expected(P, Ii, L, model=model, n=n), rtol=1e-3)
+        check(img, expected(P, Ii, L, model=model, n=n), rtol=1e-4)
     # n = 0: the specular term is ks * Ii everywhere the light is in front
     sc = triangle_scene(lt, n=0.0, world=(0, 0, 0), kd=(0, 0, 0))
     img = render(sc, settings(model=model)).image[..., :3]
-    np.testing.assert_allclose(img, KS * Ii, rtol=1e-4)
+    np.testing.assert_allclose(img, KS * Ii, rtol=2e-5)
     # n = 1e6: the highlight shrinks to the mirror direction (beneath the light,
     # between pixel centres here) -> no pixel centre keeps any specular light
     sc = triangle_scene(lt, n=1e6, world=(0, 0, 0), kd=(0, 0, 0))
@@ -309,7 +326,7 @@ def test_spot_cutoff_extremes():
         assert np.isfinite(img).all() and img.min() >= 0
         if lit_everywhere:      # 180 deg: the whole half space below the light, like a point light
             Ii, L = point_incident(P, pos, 1000.0, np.ones(3))
-            check(img, expected(P, Ii, L), rtol=1e-4)
+            check(img, expected(P, Ii, L))
         else:
             assert img.max() == 0.0
     # blend 1 with size 180 deg is a smooth fall-off to zero at the horizon
@@ -428,3 +445,19 @@ def test_lambert_equals_cycles_direct_light(tmp_path):
         np.save(os.path.join(keep, "ours.npy"), ours)
     assert rel.max() < 5e-3, f"max relative difference {rel.max():.4g}"
     np.testing.assert_allclose(ours.mean(), ref.mean(), rtol=1e-3)
+
+
+def test_sheet_command(tmp_path):
+    """`illum sheet demo` writes one PNG grid with the Mach-band profile."""
+    from engine import sheet
+    out = tmp_path / "sheet.png"
+    assert sheet.main(["demo", "-o", str(out), "--width", "64", "--height", "48", "--samples", "1"]) == 0
+    from PIL import Image
+    im = Image.open(out)
+    assert im.size[0] > 300 and im.size[1] > 400
+    # the flat image really has steps along the chosen scanline
+    from engine.demo import demo_scene
+    res = sheet.render_grid(demo_scene(64, 48), samples=1)
+    flat = res["FLAT", "PHONG"].image
+    row = sheet.steps_row(flat)
+    assert (np.abs(np.diff(flat[row, :, 0])) > 1e-3).sum() >= 3

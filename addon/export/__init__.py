@@ -27,9 +27,15 @@ def _identity(inst):
 def _hidden_for_render(inst, depsgraph):
     # A viewport depsgraph (the CLI loader) still contains objects hidden from
     # renders; a render depsgraph has already dropped them.
+    # Likewise the originals of vertex / face instancing, which renders hide
+    # (Blender's deg_object_hide_original).
     if getattr(depsgraph, "mode", "RENDER") != "VIEWPORT" or inst.is_instance:
         return False
-    return bool(getattr(inst.object.original, "hide_render", False))
+    ob = inst.object.original
+    parent = ob.parent
+    if parent is not None and parent.instance_type in ("VERTS", "FACES"):
+        return True
+    return bool(getattr(ob, "hide_render", False))
 
 
 def _instance_matrices(depsgraph):

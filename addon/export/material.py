@@ -45,8 +45,7 @@ with their weights; roughness, metallic, transmission, specular and ior are
 weight-averaged over the non-emissive lobes.  ``material.illum`` replaces all
 of this when its ``use_node_tree`` is off.
 """
-import math
-
+import bpy
 import numpy as np
 
 MIRROR_ROUGHNESS = 0.05     # below this roughness a lobe is an ideal mirror / refractor
@@ -119,6 +118,13 @@ def combine(weighted):
     row["metallic"] = float(np.clip(row["metallic"], 0, 1))
     row["transmission"] = float(np.clip(row["transmission"], 0, 1))
     return row
+
+
+def uses_nodes(idblock):
+    """Material / world uses its node tree (always from 5.0, where use_nodes is deprecated)."""
+    if bpy.app.version >= (5, 0, 0):
+        return idblock.node_tree is not None
+    return bool(getattr(idblock, "use_nodes", False))
 
 
 # ------------------------------------------------------------ node walking
@@ -233,7 +239,7 @@ def material_row(mat, warnings):
     if ill is not None and not ill.use_node_tree:
         return _row_from_overrides(ill)
     ctx = _Ctx(mat, warnings)
-    tree = mat.node_tree if getattr(mat, "use_nodes", True) else None
+    tree = mat.node_tree if uses_nodes(mat) else None
     if tree is None:
         return combine([(1.0, _fallback_lobe(mat))])
     out_node = _output_node(tree)

@@ -6,12 +6,14 @@ uniform background: its unlinked value is used and a warning is collected.
 """
 import numpy as np
 
+from .material import uses_nodes
+
 
 def export_world(world, warnings):
     """(3,) float32 radiance of ``world`` (None allowed)."""
     if world is None:
         return np.zeros(3, np.float32)
-    tree = world.node_tree if getattr(world, "use_nodes", True) else None
+    tree = world.node_tree if uses_nodes(world) else None
     if tree is None:
         return np.asarray(world.color[:3], np.float32)
     outs = [n for n in tree.nodes if n.type == "OUTPUT_WORLD"]

@@ -1,16 +1,21 @@
 """Binned-SAH BVH construction (numba, iterative).
 
 Top-down build in the manner of Wald 2007 ("On fast Construction of SAH-based
-Bounding Volume Hierarchies"): at each node the primitive centroids are
-binned into NBINS slabs along each axis, the surface area heuristic is swept
-over the bin boundaries, and the primitives are partitioned in place. Nodes
+Bounding Volume Hierarchies"): at each node the triangle centroids are
+binned into up to NBINS slabs along the axis of largest centroid extent (all
+three axes with ONE_AXIS = False), the surface area heuristic is swept over
+the bin boundaries, and the triangles are partitioned in place. Child boxes
+come from the partition pass, so large nodes bin only a strided sample. Nodes
 are emitted depth first (the left child of an inner node is the next node),
 and each node stores the boxes of its two children, so a traversal step reads
 one 64-byte node and tests two boxes (layout in traverse.py).
 
-Work is kept on an explicit stack; the whole build is one numba call. The
-largest nodes (near the root) are binned in parallel over chunks of
-primitives.
+Work is kept on an explicit stack (no recursion). The top of the tree is
+built first, binning its large nodes in parallel; the subtrees below it
+(at most T/128 triangles each) are then built in parallel, one list per
+thread, and packed together. Identical centroids, or a chain of lopsided
+splits reaching DEPTH_LIMIT, fall back to splitting by count, which bounds
+the depth (the traversal stack has 128 entries).
 """
 import numpy as np
 from numba import njit, prange
@@ -21,7 +26,7 @@ DEPTH_LIMIT = 64   # below this depth, split by count: bounds the depth (stack)
 COST_NODE = 1.0    # SAH cost of a traversal step, relative to ...
 COST_TRI = 1.0     # ... one ray/triangle test
 PAR_MIN = 65536    # nodes binning at least this many triangles do it in parallel
-ONE_AXIS = False    # SAH along the largest centroid extent only (Wald 2007 option)
+ONE_AXIS = True    # SAH along the largest centroid extent only (Wald 2007 option)
 BIN_SAMPLE = 8192  # nodes above 2x this bin a strided sample of about this size
 _BIN_SHRINK = 1.0 - 1e-6
 _INF32 = np.float32(np.inf)

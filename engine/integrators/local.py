@@ -260,7 +260,11 @@ class Local:
         else:                                   # PHONG, and AUTO (flat faces: face normals)
             fmode = np.full(T, FACE_PHONG, np.int8)
         self.fmode = fmode
-        self.shn = sc.shading_normals()
+        fn = sc.face_normals()
+        shn = np.repeat(fn[:, None, :], 3, axis=1)        # = Scene.shading_normals(), fn reused
+        if sc.normals is not None:
+            shn[sc.smooth] = sc.normals[sc.smooth]
+        self.shn = np.ascontiguousarray(shn)
         if shading in ("AUTO", "FLAT") and sc.normals is not None:
             self.cn = self.shn
         else:
@@ -269,7 +273,6 @@ class Local:
         # Faces whose corner normals point against their winding (an exporter
         # or builder that winds clockwise): their front is the normals' side.
         if T:
-            fn = sc.face_normals()
             agree = np.einsum("tj,tkj->t", fn, self.cn)
             self.gsign = np.where(agree < 0, -1, 1).astype(np.int8)
         else:

@@ -1,14 +1,16 @@
 """Form factors F_ij: the fraction of the power leaving patch i (diffusely)
 that arrives at patch j.  Two estimators:
 
-* ray-cast area-to-area (Wallace, Elmquist & Haines 1989): stratified point
-  pairs (x on i, y on j), visibility by a shadow ray through the BVH, and the
+* ray-cast area-to-area (Wallace, Elmquist & Haines 1989): far pairs take
+  one point pair (x on i, y on j), a shadow ray through the BVH, and the
   point-to-disk kernel  A_i F_ij ≈ A_i A_j cosθi cosθj / (π r² + Ā)  with Ā
-  the mean of the two patch areas, which stays finite for touching patches
-  (the bare 1/(π r²) kernel diverges there).  Near pairs (r < 4 √max(A))
-  take ``k`` pairs, far pairs one.  A_i F_ij is estimated once per unordered
-  pair and both F_ij and F_ji are written, so reciprocity A_i F_ij = A_j F_ji
-  holds exactly.
+  the mean of the two patch areas, finite for close patches where the bare
+  1/(π r²) kernel diverges.  Near pairs (centroids closer than 4 √max(A))
+  integrate over the other patch exactly instead: Lambert's contour
+  integral from each of k stratified points, clipped to the point's tangent
+  plane, one shadow ray per point, averaged over both directions.  A_i F_ij
+  is estimated once per unordered pair and both F_ij and F_ji are written,
+  so reciprocity A_i F_ij = A_j F_ji holds exactly.
 * the hemicube (Cohen & Greenberg 1985), in five steps: (1) put a unit
   hemicube on patch i's centroid, aligned with its normal; (2) project every
   patch onto its five faces (top res x res, four sides res x res/2),
@@ -64,8 +66,52 @@ def _behind(corners, j, cx, cy, cz, nx, ny, nz):
 
 
 @nb.njit(cache=True)
+def point_polygon_ff(corners, j, px, py, pz, nx, ny, nz):
+    """Exact form factor from a differential area at p (unit normal n) to the
+    part of triangle j in front of p's tangent plane, unoccluded: Lambert's
+    contour integral (1/2π) Σ_e β_e n·γ_e over the edges of the clipped polygon."""
+    vx = np.empty(4)
+    vy = np.empty(4)
+    vz = np.empty(4)
+    m = 0
+    for a in range(3):
+        b = (a + 1) % 3
+        ax, ay, az = corners[j, a, 0] - px, corners[j, a, 1] - py, corners[j, a, 2] - pz
+        bx, by, bz = corners[j, b, 0] - px, corners[j, b, 1] - py, corners[j, b, 2] - pz
+        da = ax * nx + ay * ny + az * nz
+        db = bx * nx + by * ny + bz * nz
+        if da > 0.0:
+            vx[m], vy[m], vz[m] = ax, ay, az
+            m += 1
+        if (da > 0.0) != (db > 0.0):
+            t = da / (da - db)
+            vx[m], vy[m], vz[m] = ax + t * (bx - ax), ay + t * (by - ay), az + t * (bz - az)
+            m += 1
+    if m < 3:
+        return 0.0
+    acc = 0.0
+    for a in range(m):
+        b = (a + 1) % m
+        ax, ay, az = vx[a], vy[a], vz[a]
+        bx, by, bz = vx[b], vy[b], vz[b]
+        la = math.sqrt(ax * ax + ay * ay + az * az)
+        lb = math.sqrt(bx * bx + by * by + bz * bz)
+        if la == 0.0 or lb == 0.0:
+            continue
+        cx = ay * bz - az * by
+        cy = az * bx - ax * bz
+        cz = ax * by - ay * bx
+        lc = math.sqrt(cx * cx + cy * cy + cz * cz)
+        if lc == 0.0:
+            continue
+        ang = math.atan2(lc, ax * bx + ay * by + az * bz)
+        acc += ang * (cx * nx + cy * ny + cz * nz) / lc
+    return abs(acc) / (2.0 * math.pi)
+
+
+@nb.njit(cache=True)
 def pair_factor(bvh, pts, nrm, area, cen, corners, i, j):
-    """A_i F_ij (= A_j F_ji) by the disk-corrected point-pair kernel (module doc)."""
+    """A_i F_ij (= A_j F_ji) for one patch pair (module doc)."""
     if _behind(corners, j, cen[i, 0], cen[i, 1], cen[i, 2], nrm[i, 0], nrm[i, 1], nrm[i, 2]):
         return 0.0
     if _behind(corners, i, cen[j, 0], cen[j, 1], cen[j, 2], nrm[j, 0], nrm[j, 1], nrm[j, 2]):
@@ -75,28 +121,46 @@ def pair_factor(bvh, pts, nrm, area, cen, corners, i, j):
     dy = cen[j, 1] - cen[i, 1]
     dz = cen[j, 2] - cen[i, 2]
     amax = max(area[i], area[j])
-    near = dx * dx + dy * dy + dz * dz < NEAR_FACTOR * NEAR_FACTOR * amax
-    ns = k if near else 1
-    shift = (mix32(np.uint32(i * 7919 + j)) % np.uint32(k)) if k > 1 else 0
+    shift = np.int64(mix32(np.uint32((i * 7919 + j) & 0xFFFFFFFF))) % np.int64(k)
+    if dx * dx + dy * dy + dz * dz < NEAR_FACTOR * NEAR_FACTOR * amax:
+        # near pair: exact point-to-triangle factors from k points on each side,
+        # visibility from one shadow ray per point (to a point of the other patch)
+        acc = 0.0
+        for side in range(2):
+            a = i if side == 0 else j
+            b = j if side == 0 else i
+            sub = 0.0
+            for s in range(k):
+                xx, xy, xz = pts[a, s, 0], pts[a, s, 1], pts[a, s, 2]
+                f = point_polygon_ff(corners, b, xx, xy, xz, nrm[a, 0], nrm[a, 1], nrm[a, 2])
+                if f <= 0.0:
+                    continue
+                sb = np.int64((s + shift) % k)
+                yx, yy, yz = pts[b, sb, 0], pts[b, sb, 1], pts[b, sb, 2]
+                ox, oy, oz = offset_ray_origin(xx, xy, xz, nrm[a, 0], nrm[a, 1], nrm[a, 2])
+                ex, ey, ez = offset_ray_origin(yx, yy, yz, nrm[b, 0], nrm[b, 1], nrm[b, 2])
+                if any_hit(bvh, ox, oy, oz, ex - ox, ey - oy, ez - oz, 1.0):
+                    continue
+                sub += f
+            acc += area[a] * sub / k
+        return 0.5 * acc
+    # far pair: one point pair, disk-corrected kernel
+    si = np.int64(shift)
+    sj = np.int64((shift + 1) % k)
+    xx, xy, xz = pts[i, si, 0], pts[i, si, 1], pts[i, si, 2]
+    yx, yy, yz = pts[j, sj, 0], pts[j, sj, 1], pts[j, sj, 2]
+    rx, ry, rz = yx - xx, yy - xy, yz - xz
+    d2 = rx * rx + ry * ry + rz * rz
+    ci = nrm[i, 0] * rx + nrm[i, 1] * ry + nrm[i, 2] * rz
+    cj = -(nrm[j, 0] * rx + nrm[j, 1] * ry + nrm[j, 2] * rz)
+    if ci <= 0.0 or cj <= 0.0 or d2 <= 0.0:
+        return 0.0
+    ox, oy, oz = offset_ray_origin(xx, xy, xz, nrm[i, 0], nrm[i, 1], nrm[i, 2])
+    ex, ey, ez = offset_ray_origin(yx, yy, yz, nrm[j, 0], nrm[j, 1], nrm[j, 2])
+    if any_hit(bvh, ox, oy, oz, ex - ox, ey - oy, ez - oz, 1.0):
+        return 0.0
     abar = 0.5 * (area[i] + area[j])
-    acc = 0.0
-    for s in range(ns):
-        si = (s + (0 if near else int(shift))) % k
-        sj = (s * 5 + int(shift) + 1) % k if near else (si + 1 + int(shift)) % k
-        xx, xy, xz = pts[i, si, 0], pts[i, si, 1], pts[i, si, 2]
-        yx, yy, yz = pts[j, sj, 0], pts[j, sj, 1], pts[j, sj, 2]
-        rx, ry, rz = yx - xx, yy - xy, yz - xz
-        d2 = rx * rx + ry * ry + rz * rz
-        ci = nrm[i, 0] * rx + nrm[i, 1] * ry + nrm[i, 2] * rz
-        cj = -(nrm[j, 0] * rx + nrm[j, 1] * ry + nrm[j, 2] * rz)
-        if ci <= 0.0 or cj <= 0.0 or d2 <= 0.0:
-            continue
-        ox, oy, oz = offset_ray_origin(xx, xy, xz, nrm[i, 0], nrm[i, 1], nrm[i, 2])
-        ex, ey, ez = offset_ray_origin(yx, yy, yz, nrm[j, 0], nrm[j, 1], nrm[j, 2])
-        if any_hit(bvh, ox, oy, oz, ex - ox, ey - oy, ez - oz, 1.0):
-            continue
-        acc += (ci * cj / d2) / (math.pi * d2 + abar)
-    return acc * area[i] * area[j] / ns
+    return (ci * cj / d2) / (math.pi * d2 + abar) * area[i] * area[j]
 
 
 @nb.njit(cache=True, parallel=True)

@@ -170,6 +170,14 @@ def make_patches(scene, patch_size=None, levels=None, crease_deg=30.0):
         patch_nodes[prow] = pn
         corners[prow] = node_pos[pn]
         tri_of[prow] = np.repeat(ts, ptri.shape[0])
+    # Orient patches by the shading normals where a mesh winds against them
+    # (Cycles shades both sides; one-sided patches must face where the normals do).
+    if scene.normals is not None and T:
+        fn = scene.face_normals().astype(np.float64)
+        flip_t = np.sum(fn * scene.normals.astype(np.float64).mean(axis=1), axis=1) < 0
+        flip = flip_t[tri_of]
+        corners[flip] = corners[flip][:, [0, 2, 1]]
+        patch_nodes[flip] = patch_nodes[flip][:, [0, 2, 1]]
     cr = np.cross(corners[:, 1] - corners[:, 0], corners[:, 2] - corners[:, 0])
     ln = np.linalg.norm(cr, axis=1)
     area = 0.5 * ln

@@ -1,0 +1,118 @@
+"""WHITTED and DISTRIBUTED against Cycles with diffuse_bounces = 0 (the
+"converges to" contracts of shared/DESIGN.md, "Modes").
+
+Tiny scenes (≤ 32 px), both renders, and a statistical comparison
+(engine.stattest.block_test: Z-tests on 2×2 block means with both images'
+variance of the mean, Šidák-corrected): illum's variance from its film
+(out.passes["Variance"]), Cycles' from the spread of 3 seeds.
+
+Material columns are set consistently for both renderers (Cycles reads
+base_color / metallic / roughness / transmission / specular, illum the
+classic columns): Lambert = kd = base colour, ks = ka = 0, specular 0
+(Diffuse BSDF); mirror = mirror 1 ↔ Principled metallic 1, base 1,
+roughness 0; smooth glass = transmittance 1 + options["fresnel"] ↔
+Principled transmission 1, roughness 0, IOR 1.5.  The world is black: with
+diffuse_bounces = 0 Cycles still lights diffuse surfaces by the world with
+occlusion, which the classic ambient term does not model.
+"""
+import math
+
+import numpy as np
+import pytest
+
+bpy = pytest.importorskip("bpy", reason="needs Blender's bpy module (pip install -e '.[blender]')")
+
+from addon.cycles_reference import configure_cycles, render_bpy, render_cycles, scene_to_bpy  # noqa: E402
+from engine import Camera, Lights, Materials, Scene  # noqa: E402
+from engine.demo import look_at, quad, uv_sphere  # noqa: E402
+from engine.render import RenderSettings, render  # noqa: E402
+from engine.stattest import block_test  # noqa: E402
+
+SEEDS = (0, 1, 2)
+
+
+def _assemble(parts, materials, lights, camera, motion=None, times=None):
+    """parts: [(vertices, triangles, corner normals or None, material id)] → Scene."""
+    V, T, N, S, M, O = [], [], [], [], [], []
+    nv = 0
+    for o, (v, t, n, m) in enumerate(parts):
+        V.append(v)
+        T.append(t + nv)
+        fn = np.cross(v[t[:, 1]] - v[t[:, 0]], v[t[:, 2]] - v[t[:, 0]])
+        fn /= np.linalg.norm(fn, axis=1, keepdims=True)
+        N.append(n[t] if n is not None else np.repeat(fn[:, None], 3, axis=1))
+        S.append(np.full(len(t), n is not None))
+        M.append(np.full(len(t), m, np.int32))
+        O.append(np.full(len(t), o, np.int32))
+        nv += len(v)
+    return Scene(vertices=np.concatenate(V), triangles=np.concatenate(T), normals=np.concatenate(N),
+                 smooth=np.concatenate(S), material=np.concatenate(M), object_index=np.concatenate(O),
+                 materials=materials, lights=lights, camera=camera, world=np.zeros(3, np.float32),
+                 object_motion=motion, motion_times=times)
+
+
+def sphere(center, radius, seg=32, rings=16):
+    """engine.demo.uv_sphere wound counter-clockwise from OUTSIDE (demo's winds inward;
+    Cycles needs the geometric normal on the side of the corner normals)."""
+    v, t, n = uv_sphere(center, radius, seg, rings)
+    return v, np.ascontiguousarray(t[:, ::-1]), n
+
+
+def floor(size=3.0, z=0.0):
+    return quad([-size, -size, z], [size, -size, z], [size, size, z], [-size, size, z])
+
+
+MATS = Materials.make(
+    4, kd=[[0.8, 0.8, 0.8], [0, 0, 0], [0, 0, 0], [0.2, 0.5, 0.8]],
+    base_color=[[0.8, 0.8, 0.8], [1, 1, 1], [1, 1, 1], [0.2, 0.5, 0.8]],
+    mirror=[[0, 0, 0], [1, 1, 1], [0, 0, 0], [0, 0, 0]],
+    transmittance=[[0, 0, 0], [0, 0, 0], [1, 1, 1], [0, 0, 0]],
+    metallic=[0, 1, 0, 0], roughness=[0.5, 0.0, 0.0, 0.5], transmission=[0, 0, 1, 0],
+    specular=[0, 0.5, 0.5, 0], ior=[1.5] * 4, names=["lambert", "mirror", "glass", "blue"])
+LAMBERT, MIRROR, GLASS, BLUE = range(4)
+
+
+def compare(out, ref, var_ref, keep=None, k=2):
+    var = out.passes["Variance"]
+    res = block_test(out.image, var, ref, var_ref, k=k)
+    return res
+
+
+def cycles(scene, samples, depth, **kw):
+    return render_cycles(scene, samples=samples, seeds=SEEDS, max_bounces=depth, diffuse_bounces=0,
+                         glossy_bounces=depth, transmission_bounces=depth, **kw)
+
+
+# ----------------------------------------------------------------- WHITTED
+def whitted_scene(res=32):
+    fv, ft = floor()
+    sv, st, sn = sphere([-0.7, 0.0, 0.6], 0.6)
+    gv, gt, gn = sphere([0.75, -0.4, 0.55], 0.55)
+    lights = Lights.make(["POINT", "POINT"], power=[400.0, 150.0],
+                         position=[[1.5, -2.0, 3.0], [-2.5, -1.0, 2.0]], radius=[0.0, 0.0])
+    cam = Camera(width=res, height=res * 3 // 4, matrix=look_at([0, -4.5, 1.8], [0, 0, 0.45]),
+                 lens_mm=35.0)
+    return _assemble([(fv, ft, None, LAMBERT), (sv, st, sn, MIRROR), (gv, gt, gn, GLASS)],
+                     MATS, lights, cam)
+
+
+def test_whitted_mirror_glass_point_lights_match_cycles(keep_images=None):
+    sc = whitted_scene()
+    depth = 8
+    ref, var_ref, _ = cycles(sc, 256, depth, filter="BOX", filter_width=1.0)
+    out = render(sc, RenderSettings(mode="WHITTED", samples=64, max_depth=depth, cutoff=0.0,
+                                    filter="BOX", aa_pattern="RANDOM", options={"fresnel": True}))
+    res = compare(out, ref, var_ref)
+    assert res.passed, str(res)
+    # The scene really has mirror and glass paths.
+    assert out.stats["reflection_rays"] > 0 and out.stats["refraction_rays"] > 0
+
+
+def test_whitted_without_fresnel_differs_from_cycles_glass():
+    # The test has power: constant weights (no Fresnel) on the glass sphere are detected.
+    sc = whitted_scene()
+    depth = 8
+    ref, var_ref, _ = cycles(sc, 256, depth, filter="BOX", filter_width=1.0)
+    out = render(sc, RenderSettings(mode="WHITTED", samples=64, max_depth=depth, cutoff=0.0,
+                                    filter="BOX", aa_pattern="RANDOM", options={"fresnel": False}))
+    assert not compare(out, ref, var_ref).passed

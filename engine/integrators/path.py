@@ -1,0 +1,342 @@
+"""PATH: unidirectional path tracing of the rendering equation (Kajiya 1986).
+
+Per camera sample, an explicit loop (no recursion, no allocation):
+closest hit → analytic lights met on the way (lights are transparent to rays,
+as in Cycles) → emission of the surface hit → next-event estimation (one
+light sample, power heuristic MIS with the BSDF, Veach 1997) → BSDF sample
+→ bounce limits → Russian roulette.
+
+Conventions that match Cycles 5.0 (shared/CYCLES.md):
+
+* lights are invisible to camera rays (``options["lights_visible_camera"]``
+  turns that on, for lamps with ``visible_camera``), seen by every other ray;
+* mesh emission is two-sided; the world is a uniform radiance seen by camera
+  rays; alpha is 1 for every sample (Cycles without a transparent film;
+  ``options["film_transparent"]`` writes alpha 0 where camera rays miss);
+* bounce limits as Cycles' path_state_next: ``settings.max_depth`` is the total
+  (max_bounces), ``options`` "diffuse_bounces", "glossy_bounces",
+  "transmission_bounces" (default: max_depth) count reflections by lobe
+  (glossy includes delta reflection, transmission every refraction).  A path
+  past its limit still collects the emission its last ray finds, so
+  max_depth 0 is direct light with MIS;
+* point lights radius 0 and suns of angle 0 are delta lights: NEE only.
+
+Options (``settings.options``):
+  mis: "mis" (default) | "bsdf" (no NEE: delta lights then add nothing) | "light"
+    (NEE only; emitters hit by BSDF rays count only after delta bounces);
+  sampler: "random" (default, engine.sampling streams) | "sobol" (Owen-scrambled
+    Sobol' for filter/lens and (BSDF, light) pairs per bounce, path_sampler.py);
+  rr_depth: bounces before Russian roulette (3); survival probability
+    min(1, max(throughput)), throughput divided by it (unbiased);
+  clamp: 0 = off (default); else each sample's RGB is scaled so that its
+    largest component is at most clamp;
+  bsdf: "PRINCIPLED" (default) | "PHONG" | "BLINN_PHONG" (engine.bsdf);
+  diffuse_bounces / glossy_bounces / transmission_bounces, lights_visible_camera,
+  film_transparent: see above.
+
+Passes: Combined, Depth, Normal (first-hit shading normal facing the camera),
+Albedo (first-hit base colour), Variance (film).
+"""
+import math
+
+import numba as nb
+import numpy as np
+
+from ..accel.offset import offset_ray_origin
+from ..accel.traverse import any_hit, closest_hit
+from ..bsdf import (LOBE_DELTA, LOBE_DIFFUSE, LOBE_TRANSMIT, MT_BASE, MT_EMIT, MT_KD, MT_TYPE,
+                    BSDF_PHONG, bsdf_eval, bsdf_sample, make_frame, pack_materials)
+from ..camera import camera_forward, camera_ray
+from ..film import film_add, filter_sample
+from ..lightsample import INF, light_hit, pack_light_set, sample_light
+from ..render import register_mode
+from ..sampling import DIM_BOUNCE, DIMS_PER_BOUNCE, pixel_key, rand
+from .common import geometric_normal, hit_point, hit_surface
+from .path_sampler import SOBOL_V, dims4
+
+MIS_BOTH, MIS_BSDF, MIS_LIGHT = 0, 1, 2
+_MIS = {"mis": MIS_BOTH, "bsdf": MIS_BSDF, "light": MIS_LIGHT}
+# params (int64) layout
+P_MAX_DEPTH, P_DIFFUSE, P_GLOSSY, P_TRANSMIT, P_RR, P_MIS, P_SOBOL, P_VIS_CAM, P_TRANSPARENT = range(9)
+P_SIZE = 9
+
+
+@nb.njit(cache=True, inline="always")
+def _power(a, b):
+    """Power heuristic weight of the strategy with pdf a against pdf b."""
+    a2 = a * a
+    d = a2 + b * b
+    return a2 / d if d > 0.0 else 0.0
+
+
+@nb.njit(cache=True, inline="always")
+def _hit_weight(mode, prev_delta, prev_pdf, light_pdf):
+    """MIS weight of emission found by a BSDF-sampled ray."""
+    if prev_delta or mode == MIS_BSDF:
+        return 1.0
+    if mode == MIS_LIGHT:
+        return 0.0
+    return _power(prev_pdf, light_pdf)
+
+
+@nb.njit(cache=True)
+def _trace_sample(bvh, cam, table, verts, tris, shn, smooth, mat, mt, ltab, ekind, eidx, ecdf,
+                  tri_sel, tri_area, world, params, clamp, key, s, x, y, fwx, fwy, fwz):
+    """One camera sample of pixel (x, y): (r, g, b, alpha, rays, depth, nx, ny, nz, ar, ag, ab)."""
+    V = SOBOL_V
+    sob = params[P_SOBOL] != 0
+    mode = params[P_MIS]
+    max_depth = params[P_MAX_DEPTH]
+    u0, u1, u2, u3 = dims4(V, sob, key, s, 0, 0)
+    fx = x + 0.5 + filter_sample(table, u0)
+    fy = y + 0.5 + filter_sample(table, u1)
+    ox, oy, oz, dx, dy, dz, tmin, tmax = camera_ray(cam, fx, fy, u2, u3)
+    ox += dx * tmin
+    oy += dy * tmin
+    oz += dz * tmin
+    tlim = tmax - tmin
+    br = bg = bb = 1.0
+    Lr = Lg = Lb = 0.0
+    alpha = 1.0
+    depth = 1e10
+    pnx = pny = pnz = 0.0
+    ar = ag = ab = 0.0
+    rays = 0
+    bounce = 0
+    nd = ngl = ntr = 0
+    prev_pdf = 0.0
+    prev_delta = True
+    camera = True
+    terminate = False
+    nl = ltab.shape[0]
+    while True:
+        t, prim, hu, hv = closest_hit(bvh, ox, oy, oz, dx, dy, dz, tlim)
+        rays += 1
+        tsurf = np.float64(t) if prim >= 0 else INF
+        if not camera or params[P_VIS_CAM] != 0:
+            for i in range(nl):
+                tl, er, eg, eb, lpdf = light_hit(ltab, i, ox, oy, oz, dx, dy, dz, tsurf)
+                if tl > 0.0:
+                    w = 1.0 if camera else _hit_weight(mode, prev_delta, prev_pdf, lpdf)
+                    Lr += br * er * w
+                    Lg += bg * eg * w
+                    Lb += bb * eb * w
+        if prim < 0:
+            if world[0] > 0.0 or world[1] > 0.0 or world[2] > 0.0:
+                w = 1.0 if camera else _hit_weight(mode, prev_delta, prev_pdf, world[3] / (4.0 * math.pi))
+                Lr += br * world[0] * w
+                Lg += bg * world[1] * w
+                Lb += bb * world[2] * w
+            if camera and params[P_TRANSPARENT] != 0:
+                alpha = 0.0
+            break
+        px, py, pz = hit_point(verts, tris, prim, hu, hv)
+        gx, gy, gz = geometric_normal(verts, tris, prim)
+        nx, ny, nz = hit_surface(verts, tris, shn, smooth, prim, hu, hv)
+        cos_g = -(gx * dx + gy * dy + gz * dz)
+        front = cos_g >= 0.0
+        if not front:
+            gx, gy, gz, nx, ny, nz = -gx, -gy, -gz, -nx, -ny, -nz
+        if -(nx * dx + ny * dy + nz * dz) <= 1e-7:
+            nx, ny, nz = gx, gy, gz               # shading normal faces away: use the geometric one
+        m = mat[prim]
+        if camera:
+            depth = t * (dx * fwx + dy * fwy + dz * fwz) + tmin
+            pnx, pny, pnz = nx, ny, nz
+            if int(mt[m, MT_TYPE]) >= BSDF_PHONG:
+                ar, ag, ab = mt[m, MT_KD], mt[m, MT_KD + 1], mt[m, MT_KD + 2]
+            else:
+                ar, ag, ab = mt[m, MT_BASE], mt[m, MT_BASE + 1], mt[m, MT_BASE + 2]
+        er, eg, eb = mt[m, MT_EMIT], mt[m, MT_EMIT + 1], mt[m, MT_EMIT + 2]
+        if er > 0.0 or eg > 0.0 or eb > 0.0:
+            if camera:
+                w = 1.0
+            else:
+                lpdf = tri_sel[prim] * t * t / (max(abs(cos_g), 1e-12) * tri_area[prim])
+                w = _hit_weight(mode, prev_delta, prev_pdf, lpdf)
+            Lr += br * er * w
+            Lg += bg * eg * w
+            Lb += bb * eb * w
+        if terminate:
+            break
+        # local shading frame
+        tx, ty, tz, bx, by, bz = make_frame(nx, ny, nz)
+        wox, woy, woz = -(dx * tx + dy * ty + dz * tz), -(dx * bx + dy * by + dz * bz), \
+            -(dx * nx + dy * ny + dz * nz)
+        base = DIM_BOUNCE + DIMS_PER_BOUNCE * bounce
+        ua, ub, uc, ud = dims4(V, sob, key, s, bounce + 1, base)
+        # ---- next-event estimation
+        if mode != MIS_BSDF and ekind.shape[0] > 0:
+            wx, wy, wz, dist, ler, leg, leb, lpdf, ldelta = sample_light(
+                ltab, ekind, eidx, ecdf, tri_sel, tri_area, world, verts, tris, mat, mt,
+                px, py, pz, rand(key, s, base + 5), uc, ud)
+            if lpdf > 0.0 and (ler > 0.0 or leg > 0.0 or leb > 0.0):
+                wiz = wx * nx + wy * ny + wz * nz
+                cgl = wx * gx + wy * gy + wz * gz
+                if (wiz > 0.0) == (cgl > 0.0) and wiz != 0.0:
+                    wix = wx * tx + wy * ty + wz * tz
+                    wiy = wx * bx + wy * by + wz * bz
+                    fr, fg, fb, bpdf = bsdf_eval(mt, m, front, wox, woy, woz, wix, wiy, wiz)
+                    if fr > 0.0 or fg > 0.0 or fb > 0.0:
+                        w = 1.0 if (ldelta or mode == MIS_LIGHT) else _power(lpdf, bpdf)
+                        k = abs(wiz) * w / lpdf
+                        cr, cg, cb = br * fr * ler * k, bg * fg * leg * k, bb * fb * leb * k
+                        if cr > 0.0 or cg > 0.0 or cb > 0.0:
+                            if cgl > 0.0:
+                                sx, sy, sz = offset_ray_origin(px, py, pz, gx, gy, gz)
+                            else:
+                                sx, sy, sz = offset_ray_origin(px, py, pz, -gx, -gy, -gz)
+                            smax = dist * (1.0 - 1e-4) if dist < INF else INF
+                            rays += 1
+                            if not any_hit(bvh, sx, sy, sz, wx, wy, wz, smax):
+                                Lr += cr
+                                Lg += cg
+                                Lb += cb
+        # ---- BSDF sampling
+        wix, wiy, wiz, wr, wg, wb, pdf, flags = bsdf_sample(mt, m, front, wox, woy, woz, ua, ub,
+                                                            rand(key, s, base + 4))
+        if flags == 0:
+            break
+        ndx = wix * tx + wiy * bx + wiz * nx
+        ndy = wix * ty + wiy * by + wiz * ny
+        ndz = wix * tz + wiy * bz + wiz * nz
+        ln = math.sqrt(ndx * ndx + ndy * ndy + ndz * ndz)
+        ndx, ndy, ndz = ndx / ln, ndy / ln, ndz / ln
+        cgl = ndx * gx + ndy * gy + ndz * gz
+        if (wiz > 0.0) != (cgl > 0.0):
+            break                                # the sample crosses the geometric surface wrongly
+        if bounce >= max_depth:
+            terminate = True
+        if flags & LOBE_TRANSMIT:
+            if ntr >= params[P_TRANSMIT]:
+                terminate = True
+            ntr += 1
+        elif flags & LOBE_DIFFUSE:
+            if nd >= params[P_DIFFUSE]:
+                terminate = True
+            nd += 1
+        else:
+            if ngl >= params[P_GLOSSY]:
+                terminate = True
+            ngl += 1
+        bounce += 1
+        br *= wr
+        bg *= wg
+        bb *= wb
+        prev_pdf = pdf
+        prev_delta = (flags & LOBE_DELTA) != 0
+        camera = False
+        q = max(br, max(bg, bb))
+        if q <= 0.0:
+            break
+        if bounce >= params[P_RR] and not terminate and q < 1.0:
+            if rand(key, s, base + 6) >= q:
+                break
+            br /= q
+            bg /= q
+            bb /= q
+        if cgl > 0.0:
+            ox, oy, oz = offset_ray_origin(px, py, pz, gx, gy, gz)
+        else:
+            ox, oy, oz = offset_ray_origin(px, py, pz, -gx, -gy, -gz)
+        dx, dy, dz = ndx, ndy, ndz
+        tlim = INF
+    if clamp > 0.0:
+        c = max(Lr, max(Lg, Lb))
+        if c > clamp:
+            Lr, Lg, Lb = Lr * clamp / c, Lg * clamp / c, Lb * clamp / c
+    return Lr, Lg, Lb, alpha, rays, depth, pnx, pny, pnz, ar, ag, ab
+
+
+@nb.njit(cache=True, parallel=True)
+def _path_rows(bvh, cam, table, verts, tris, shn, smooth, mat, mt, ltab, ekind, eidx, ecdf,
+               tri_sel, tri_area, world, params, clamp, W, x0, x1, y0, y1, s0, s1, seed,
+               fsum, fsq, fcount, nonfinite, depthbuf, nsum, albedo, rays_row):
+    fwx, fwy, fwz = camera_forward(cam)
+    for y in nb.prange(y0, y1):
+        nr = 0
+        for x in range(x0, x1):
+            key = pixel_key(seed, y * W + x)
+            for s in range(s0, s1):
+                r, g, b, a, rays, dep, nx, ny, nz, ar, ag, ab = _trace_sample(
+                    bvh, cam, table, verts, tris, shn, smooth, mat, mt, ltab, ekind, eidx, ecdf,
+                    tri_sel, tri_area, world, params, clamp, key, s, x, y, fwx, fwy, fwz)
+                nr += rays
+                film_add(fsum, fsq, fcount, nonfinite, y, x, r, g, b, a)
+                nsum[y, x, 0] += nx
+                nsum[y, x, 1] += ny
+                nsum[y, x, 2] += nz
+                albedo[y, x, 0] += ar
+                albedo[y, x, 1] += ag
+                albedo[y, x, 2] += ab
+                if s == 0:
+                    depthbuf[y, x] = dep
+        rays_row[y] += nr
+
+
+def _int_option(opts, name, default):
+    v = opts.get(name, default)
+    if int(v) != v or v < 0:
+        raise ValueError(f"settings.options[{name!r}] = {v!r}: must be an integer >= 0")
+    return int(v)
+
+
+class Path:
+    """Integrator object for the render loop (see engine.render and the module doc)."""
+
+    def __init__(self, ctx):
+        self.ctx = ctx
+        sc, st = ctx.scene, ctx.settings
+        opts = dict(st.options or {})
+        mis = str(opts.get("mis", "mis")).lower()
+        if mis not in _MIS:
+            raise ValueError(f"settings.options['mis'] = {mis!r}: expected one of {sorted(_MIS)}")
+        sampler = str(opts.get("sampler", "random")).lower()
+        if sampler not in ("random", "sobol"):
+            raise ValueError(f"settings.options['sampler'] = {sampler!r}: expected 'random' or 'sobol'")
+        clamp = float(opts.get("clamp", 0.0) or 0.0)
+        if not math.isfinite(clamp) or clamp < 0:
+            raise ValueError(f"settings.options['clamp'] = {clamp}: must be >= 0")
+        self.clamp = clamp
+        p = np.zeros(P_SIZE, np.int64)
+        p[P_MAX_DEPTH] = st.max_depth
+        p[P_DIFFUSE] = _int_option(opts, "diffuse_bounces", st.max_depth)
+        p[P_GLOSSY] = _int_option(opts, "glossy_bounces", st.max_depth)
+        p[P_TRANSMIT] = _int_option(opts, "transmission_bounces", st.max_depth)
+        p[P_RR] = _int_option(opts, "rr_depth", 3)
+        p[P_MIS] = _MIS[mis]
+        p[P_SOBOL] = sampler == "sobol"
+        p[P_VIS_CAM] = bool(opts.get("lights_visible_camera", False))
+        p[P_TRANSPARENT] = bool(opts.get("film_transparent", False))
+        self.params = p
+        self.mt = pack_materials(sc.materials, opts.get("bsdf", "PRINCIPLED"))
+        self.lights = pack_light_set(sc, self.mt)
+        self.shn = sc.shading_normals()
+        self.albedo = ctx.film.add_pass("Albedo", 3)
+        self.rays_row = np.zeros(ctx.film.height, np.int64)
+        lo = ctx.left_out
+        lo.extend(self.lights.skipped)
+        lo.append("GGX multiple scattering (Cycles MULTI_GGX): single-scatter GGX only")
+        if np.any((sc.materials.roughness > 0) & (sc.materials.specular == 0)
+                  & (sc.materials.metallic == 0) & (sc.materials.transmission == 0)):
+            lo.append("Diffuse BSDF roughness (Oren-Nayar): Lambert is used")
+        if sc.object_motion is not None:
+            lo.append("motion blur: PATH renders the frame-time geometry")
+        ctx.stats["path"] = {"mis": mis, "sampler": sampler, "emitters": self.lights.count,
+                             "rr_depth": int(p[P_RR])}
+
+    def render_rows(self, y0, y1, s0, s1):
+        c = self.ctx
+        sc, f = c.scene, c.film
+        x0, _, x1, _ = c.region
+        before = int(self.rays_row.sum())
+        ls = self.lights
+        _path_rows(c.bvh.data, c.cam, f.table, sc.vertices, sc.triangles, self.shn, sc.smooth,
+                   sc.material, self.mt, ls.ltab, ls.ekind, ls.eidx, ls.ecdf, ls.tri_sel,
+                   ls.tri_area, ls.world, self.params, self.clamp, f.width, x0, x1, y0, y1, s0, s1,
+                   c.settings.seed, f.sum, f.sum_sq, f.count, f.nonfinite, f.depth, f.normal_sum,
+                   self.albedo, self.rays_row)
+        return int(self.rays_row.sum()) - before
+
+
+register_mode("PATH", Path)

@@ -1,0 +1,105 @@
+"""RADIOSITY and HYBRID modes (the pipeline lives in engine/radiosity/).
+
+Prepare (the constructor) solves — or reuses a cached solution — and puts
+its timings, memory, convergence log ("radiosity_log") and whether it was
+reused into ctx.stats; render_rows displays.  Passes: "Patch Index" (1,
+the patch under the pixel centre, -1 for the world) and "Radiosity" (3,
+the unshaded flat patch radiosity B in W/m²).
+"""
+import math
+
+import numpy as np
+
+from ..radiosity import options_from, solve_scene
+from ..radiosity.display import hybrid_rows, radiosity_rows
+from ..radiosity.emission import pack_radiosity_lights
+from ..render import register_mode
+
+
+class _Base:
+    def _solve(self, ctx):
+        self.ctx = ctx
+        sc = ctx.scene
+        opt = options_from(ctx.settings.options)
+        self.shn = sc.shading_normals()
+
+        def prog(f, msg):
+            ctx.progress(f, msg)
+        sol = solve_scene(sc, ctx.bvh, opt, prog, ctx.cancel)
+        if sol is None:
+            raise KeyboardInterrupt("radiosity cancelled during form factors")
+        self.sol = sol
+        st = sol.stats
+        ctx.stats["radiosity_log"] = list(st["log"])
+        ctx.stats["radiosity"] = {k: v for k, v in st.items() if k not in ("log", "timings", "warnings")}
+        ctx.stats["radiosity_reused"] = bool(st.get("reused"))
+        for k, v in st["timings"].items():
+            ctx.stats["timings"]["radiosity_" + k] = v
+        ctx.stats["warnings"].extend(st["warnings"])
+        p = sol.patches
+        self.grid = (p.tri_level, p.tri_patch0, p.tri_node0, p.node_map)
+
+
+class Radiosity(_Base):
+    """Radiosity with Gouraud display (view-independent diffuse GI)."""
+
+    def __init__(self, ctx):
+        self._solve(ctx)
+        self.node_rad = np.ascontiguousarray(self.sol.node_radiance())
+        self.patch_B = np.ascontiguousarray(self.sol.display_B())
+        self.pidx = ctx.film.add_pass("Patch Index", 1)
+        self.rad = ctx.film.add_pass("Radiosity", 3)
+        m = ctx.scene.materials
+        if np.any(m.metallic > 0) or np.any(m.transmission > 0) or np.any(m.mirror > 0):
+            ctx.left_out.append("specular reflection/refraction (RADIOSITY is diffuse only; use HYBRID)")
+        ctx.left_out.append("back faces show their front's radiosity (one-sided patches)")
+
+    def render_rows(self, y0, y1, s0, s1):
+        c = self.ctx
+        sc, f = c.scene, c.film
+        x0, _, x1, _ = c.region
+        radiosity_rows(c.bvh.data, c.cam, f.table, *self.grid, self.node_rad, self.patch_B,
+                       sc.world, f.width, x0, x1, y0, y1, s0, s1, c.settings.seed,
+                       f.sum, f.sum_sq, f.count, f.nonfinite, f.depth, f.normal_sum,
+                       sc.vertices, sc.triangles, self.shn, sc.smooth, self.pidx, self.rad)
+        return (x1 - x0) * (y1 - y0) * (s1 - s0 + 1)
+
+
+class Hybrid(_Base):
+    """Radiosity for diffuse indirect light + ray-traced direct light and
+    ideal specular paths (engine/radiosity/display.py)."""
+
+    def __init__(self, ctx):
+        self._solve(ctx)
+        sc = ctx.scene
+        m = sc.materials
+        self.node_G = np.ascontiguousarray(self.sol.node_indirect())
+        bc = m.base_color.astype(np.float64)
+        self.rho_m = np.ascontiguousarray(np.clip(bc * ((1 - m.metallic) * (1 - m.transmission))[:, None], 0, 1))
+        self.emit_m = np.ascontiguousarray(m.emission.astype(np.float64))
+        self.mirror_m = np.ascontiguousarray(np.clip(m.mirror.astype(np.float64)
+                                                     + bc * m.metallic[:, None], 0, 1))
+        self.trans_m = np.ascontiguousarray(m.transmission.astype(np.float64))
+        self.ior_m = np.ascontiguousarray(m.ior.astype(np.float64))
+        self.lr = pack_radiosity_lights(sc.lights)
+        self.light_samples = int(ctx.settings.options.get("hybrid_light_samples", 4))
+        if np.any((m.roughness > 0.05) & ((m.metallic > 0) | (m.transmission > 0))):
+            ctx.left_out.append("glossy roughness (HYBRID traces ideal mirror/glass paths)")
+        ctx.left_out.append("lamps seen in mirrors; mesh emitters' direct light comes from the "
+                            "radiosity solution (patch resolution)")
+
+    def render_rows(self, y0, y1, s0, s1):
+        c = self.ctx
+        sc, f = c.scene, c.film
+        x0, _, x1, _ = c.region
+        hybrid_rows(c.bvh.data, c.cam, f.table, *self.grid, self.node_G, sc.material,
+                    self.rho_m, self.emit_m, self.mirror_m, self.trans_m, self.ior_m, self.lr,
+                    self.light_samples, c.settings.max_depth, sc.world, f.width,
+                    x0, x1, y0, y1, s0, s1, c.settings.seed,
+                    f.sum, f.sum_sq, f.count, f.nonfinite, f.depth, f.normal_sum,
+                    sc.vertices, sc.triangles, self.shn, sc.smooth)
+        return (x1 - x0) * (y1 - y0) * (s1 - s0)
+
+
+register_mode("RADIOSITY", Radiosity)
+register_mode("HYBRID", Hybrid)

@@ -1,0 +1,216 @@
+"""Radiosity: diffuse interreflection on patches (Goral et al. 1984, Cohen &
+Greenberg 1985, Cohen et al. 1988), view independent, shown with Gouraud
+interpolation; the RADIOSITY and HYBRID modes (engine/integrators/radiosity.py).
+
+Units: radiosity B, emission E and irradiances H, G are W/m² (radiosity,
+not radiance); a Lambert surface shows radiance B / π.
+
+``solve_scene(scene, bvh, options)`` runs the whole pipeline — patches, the
+lights shot once, form factors (ray cast or hemicube; a stored matrix while
+it fits ``ff_memory_mb``, else rows on the fly), the solver — and returns a
+``RadiositySolution``.  Options (``RenderSettings.options``), with defaults:
+
+  patch_size      None → a tenth of the scene's largest extent (m)
+  ff_method       "raycast" | "hemicube"
+  ff_samples      4      point pairs for near patch pairs (ray cast; square numbers)
+  hemicube_res    128    pixels across the hemicube's top face
+  normalize       "over" rows summing above 1 are rescaled ("all": closed scenes; "none")
+  symmetrize      False  average A_i F_ij and A_j F_ji (hemicube)
+  solver          "auto" | "jacobi" | "gauss_seidel" | "sor" | "progressive"
+                  (auto: Gauss–Seidel with a stored matrix, else progressive)
+  omega           1.0 (1.5 for "sor")
+  tol             1e-4 residual (Jacobi/GS), 1e-2 unshot energy (progressive)
+  max_iter        None → 10000 sweeps / 50 P shots
+  solve_time_limit 0 (s, 0 = none)
+  ff_memory_mb    2048   the largest matrix stored (float32 P² bytes)
+  light_samples   16     area-light samples per patch point when shooting lamps
+  env_rays        64     rays per patch for the world's irradiance
+  refine          0      adaptive refinement passes (split where node values jump)
+  refine_threshold 0.15
+  cache           True   reuse a solution while geometry/materials/lights match
+"""
+from __future__ import annotations
+
+import math
+import time
+from dataclasses import dataclass, field
+
+import numpy as np
+
+from . import cache as _cache
+from . import emission as _em
+from . import formfactors as _ff
+from . import solvers as _sol
+from .display import bake_vertex_colors  # noqa: F401
+from .patches import Patches, make_patches, refine_levels  # noqa: F401
+
+DEFAULTS = {
+    "patch_size": None, "ff_method": "raycast", "ff_samples": 4, "hemicube_res": 128,
+    "normalize": "over", "symmetrize": False, "solver": "auto", "omega": None, "tol": None,
+    "max_iter": None, "solve_time_limit": 0.0, "ff_memory_mb": 2048, "light_samples": 16,
+    "env_rays": 64, "refine": 0, "refine_threshold": 0.15, "cache": True,
+}
+
+
+def options_from(settings_options):
+    """The radiosity options (DEFAULTS updated by the known keys given)."""
+    opt = dict(DEFAULTS)
+    for k, v in (settings_options or {}).items():
+        if k in opt:
+            opt[k] = v
+    return opt
+
+
+@dataclass
+class RadiositySolution:
+    """A solved scene.  patches: ``Patches``; solution: ``solvers.Solution``;
+    H_direct (P,3) irradiance from the lamps, H_env (P,3) from the world;
+    stats: timings (s), memory (MB), convergence log, counts."""
+    patches: Patches
+    solution: _sol.Solution
+    H_direct: np.ndarray
+    H_env: np.ndarray
+    stats: dict = field(default_factory=dict)
+    _node_rad: np.ndarray | None = None
+    _node_ind: np.ndarray | None = None
+
+    @property
+    def B(self):
+        return self.solution.B
+
+    def display_B(self):
+        """(P,3) radiosity with Cohen's ambient term added (progressive)."""
+        s = self.solution
+        return s.B + s.rho * s.ambient[None, :]
+
+    def node_radiance(self):
+        """(nodes,3) radiance B / π at the grid nodes (RADIOSITY's display)."""
+        if self._node_rad is None:
+            self._node_rad = self.patches.node_values(self.display_B()) / math.pi
+        return self._node_rad
+
+    def node_indirect(self):
+        """(nodes,3) indirect irradiance G + H_env + ambient at the nodes (HYBRID)."""
+        if self._node_ind is None:
+            s = self.solution
+            self._node_ind = self.patches.node_values(s.G + self.H_env + s.ambient[None, :])
+        return self._node_ind
+
+
+def _solve_once(scene, bvh, opt, patches, progress, cancel, stats):
+    t0 = time.perf_counter()
+    k = max(1, int(round(math.sqrt(max(1, int(opt["ff_samples"])))))) ** 2
+    pts = _ff.sample_points(patches, k)
+    rho = _em.patch_albedo(scene, patches)
+    H_dir = _em.direct_irradiance(scene, bvh, patches, pts, opt["light_samples"])
+    H_env = _em.environment_irradiance(scene, bvh, patches, pts, opt["env_rays"])
+    E = _em.patch_emission(scene, patches) + rho * (H_dir + H_env)
+    stats["timings"]["emission"] = time.perf_counter() - t0
+    P = patches.count
+    matrix_mb = P * P * 4 / 2 ** 20
+    stats["matrix_mb"] = matrix_mb
+    store = matrix_mb <= float(opt["ff_memory_mb"])
+    solver = opt["solver"]
+    if solver == "auto":
+        solver = "gauss_seidel" if store else "progressive"
+    if not store and solver != "progressive":
+        stats["warnings"].append(f"{P} patches need {matrix_mb:.0f} MB > ff_memory_mb: "
+                                 f"{solver} replaced by progressive refinement on the fly")
+        solver = "progressive"
+    stats["solver"] = solver
+    stats["ff_method"] = opt["ff_method"]
+    stats["ff_stored"] = bool(store)
+    area = patches.area
+    F = None
+    t0 = time.perf_counter()
+    if store:
+        prog = (lambda f: progress(0.1 + 0.6 * f, f"form factors {100 * f:.0f} %")) if progress else None
+        if opt["ff_method"] == "hemicube":
+            F = _ff.hemicube_matrix(patches, opt["hemicube_res"], prog, cancel)
+        else:
+            F = _ff.raycast_matrix(bvh, patches, pts, prog, cancel)
+        if F is None:
+            return None
+        if opt["symmetrize"]:
+            _ff.symmetrize(F, area)
+        stats["rows_normalized"] = _ff.normalize_rows(F, opt["normalize"])
+        rs = F.sum(axis=1)
+        stats["row_sum"] = {"min": float(rs.min()), "max": float(rs.max()), "mean": float(rs.mean())}
+        stats["peak_matrix_mb"] = F.nbytes / 2 ** 20
+    else:
+        stats["peak_matrix_mb"] = 0.0
+    stats["timings"]["form_factors"] = time.perf_counter() - t0
+    t0 = time.perf_counter()
+    tol = opt["tol"]
+    max_iter = opt["max_iter"]
+    tl = float(opt["solve_time_limit"] or 0.0)
+    if solver == "jacobi":
+        sol = _sol.jacobi(F, rho, E, area, tol or 1e-4, max_iter or 10000, tl, cancel)
+    elif solver in ("gauss_seidel", "sor"):
+        omega = opt["omega"] or (1.5 if solver == "sor" else 1.0)
+        sol = _sol.gauss_seidel(F, rho, E, area, float(omega), tol or 1e-4, max_iter or 10000, tl, cancel)
+    elif solver == "progressive":
+        if store:
+            sol = _sol.progressive(rho, E, area, F=F, tol=tol or 1e-2, max_iter=max_iter,
+                                   time_limit=tl, cancel=cancel)
+        else:
+            if opt["ff_method"] == "hemicube":
+                row = _ff.HemicubeRows(patches, opt["hemicube_res"])
+            else:
+                def row(i, out):
+                    return _ff.raycast_row(bvh, patches, pts, i, out)
+            sol = _sol.progressive(rho, E, area, row=row, tol=tol or 1e-2, max_iter=max_iter,
+                                   time_limit=tl, cancel=cancel,
+                                   row_normalize=opt["normalize"] != "none")
+            stats["timings"]["form_factors"] = float("nan")   # inside the solve
+    else:
+        raise ValueError(f"options.solver = {solver!r}: expected auto, jacobi, gauss_seidel, "
+                         "sor or progressive")
+    stats["timings"]["solve"] = time.perf_counter() - t0
+    stats["iterations"] = sol.iterations
+    stats["halt"] = sol.halt
+    if sol.halt == "diverged" or not np.all(np.isfinite(sol.B)):
+        raise FloatingPointError(f"radiosity solver {solver} diverged (row sums "
+                                 f"{stats.get('row_sum')}, max rho {float(rho.max()):.3f})")
+    return RadiositySolution(patches=patches, solution=sol, H_direct=H_dir, H_env=H_env, stats=stats)
+
+
+def solve_scene(scene, bvh=None, options=None, progress=None, cancel=None):
+    """Patches → emission → form factors → solve (module doc).  Returns a
+    ``RadiositySolution``, or None when ``cancel()`` fired during the form
+    factors.  Uses and fills the module cache when options["cache"]."""
+    opt = options_from(options)
+    key = _cache.scene_key(scene, {k: v for k, v in opt.items() if k != "cache"})
+    if opt["cache"]:
+        hit = _cache.get(key)
+        if hit is not None:
+            hit.stats["reused"] = True
+            return hit
+    if bvh is None:
+        from ..accel import build_bvh
+        bvh = build_bvh(scene.vertices, scene.triangles)
+    stats = {"timings": {}, "warnings": [], "reused": False, "log": []}
+    t0 = time.perf_counter()
+    patches = make_patches(scene, opt["patch_size"])
+    stats["timings"]["patches"] = time.perf_counter() - t0
+    result = None
+    for rpass in range(int(opt["refine"]) + 1):
+        stats["patches"] = patches.count
+        if progress:
+            progress(0.05, f"{patches.count} patches")
+        result = _solve_once(scene, bvh, opt, patches, progress, cancel, stats)
+        if result is None:
+            return None
+        stats["log"].extend(dict(r, refine_pass=rpass) for r in result.solution.log)
+        if rpass == int(opt["refine"]):
+            break
+        lev, changed = refine_levels(patches, patches.node_values(result.display_B()),
+                                     float(opt["refine_threshold"]))
+        stats.setdefault("refined_triangles", []).append(changed)
+        if changed == 0:
+            break
+        patches = make_patches(scene, opt["patch_size"], levels=lev)
+    stats["patch_size"] = patches.patch_size
+    if opt["cache"]:
+        _cache.put(key, result)
+    return result
