@@ -101,6 +101,7 @@ def main(argv=None):
         "scene": {"triangles": int(sc.triangle_count), "width": a.width, "height": a.height,
                   "shading": a.shading, "model": a.model, "scene_build_s": t_build},
         "seconds_per_frame": best["render_s"],
+        "seconds_per_frame_median": float(np.median([r["render_s"] for r in warm])),
         "seconds_per_frame_with_bvh": best["total_s"],
         "mpixels_per_second": mpix / best["render_s"],
         "target_seconds_per_frame": 2.0,
@@ -108,7 +109,7 @@ def main(argv=None):
         "runs": runs,
         "stats_local": out.stats.get("local"),
         "note": "seconds_per_frame = the render loop (camera rays, traversal, shading, film) of the "
-                "best warm run; seconds_per_frame_with_bvh adds the BVH build and LOCAL's preparation.",
+                "best warm run (median of the warm runs beside it: the 2-core machine is shared, timings vary by ~30 %); seconds_per_frame_with_bvh adds the BVH build and LOCAL's preparation.",
     }
     os.makedirs(os.path.dirname(a.output), exist_ok=True)
     with open(a.output, "w") as f:

@@ -161,9 +161,12 @@ def _camera_outside_convex(scene):
     c = np.asarray(scene.camera.matrix)[:3, 3]
     centroid = v[np.unique(t)].mean(axis=0)
     # the camera is outside if it is on the far side of some face plane from the centroid
+    n = n / np.maximum(np.linalg.norm(n, axis=1, keepdims=True), 1e-300)
     side_c = np.einsum("tk,tk->t", c - a, n)
     side_m = np.einsum("tk,tk->t", centroid - a, n)
-    return bool(np.any(side_c * side_m < 0))
+    tol = 1e-9 * max(float(np.ptp(v, axis=0).max()), 1e-30)
+    # outside: beyond some face plane from the centroid, or off the plane of a flat set
+    return bool(np.any((side_c * side_m < 0) | ((np.abs(side_m) <= tol) & (np.abs(side_c) > tol))))
 
 
 def light_kind_names(kinds):

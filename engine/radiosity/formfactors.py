@@ -112,6 +112,8 @@ def point_polygon_ff(corners, j, px, py, pz, nx, ny, nz):
 @nb.njit(cache=True)
 def pair_factor(bvh, pts, nrm, area, cen, corners, i, j):
     """A_i F_ij (= A_j F_ji) for one patch pair (module doc)."""
+    i = np.int64(i)
+    j = np.int64(j)
     if _behind(corners, j, cen[i, 0], cen[i, 1], cen[i, 2], nrm[i, 0], nrm[i, 1], nrm[i, 2]):
         return 0.0
     if _behind(corners, i, cen[j, 0], cen[j, 1], cen[j, 2], nrm[j, 0], nrm[j, 1], nrm[j, 2]):
