@@ -116,3 +116,67 @@ def test_whitted_without_fresnel_differs_from_cycles_glass():
     out = render(sc, RenderSettings(mode="WHITTED", samples=64, max_depth=depth, cutoff=0.0,
                                     filter="BOX", aa_pattern="RANDOM", options={"fresnel": False}))
     assert not compare(out, ref, var_ref).passed
+
+
+# ----------------------------------------------------------------- DISTRIBUTED
+def box(lo, hi):
+    """Closed box, faces wound counter-clockwise from outside."""
+    x0, y0, z0 = lo
+    x1, y1, z1 = hi
+    v = np.array([[x0, y0, z0], [x1, y0, z0], [x1, y1, z0], [x0, y1, z0],
+                  [x0, y0, z1], [x1, y0, z1], [x1, y1, z1], [x0, y1, z1]], np.float64)
+    t = np.array([[0, 2, 1], [0, 3, 2], [4, 5, 6], [4, 6, 7], [0, 1, 5], [0, 5, 4],
+                  [1, 2, 6], [1, 6, 5], [2, 3, 7], [2, 7, 6], [3, 0, 4], [3, 4, 7]], np.int32)
+    return v, t
+
+
+def area_light_matrix(pos, target):
+    return look_at(pos, target)          # emits along local -Z, i.e. towards target
+
+
+def soft_scene(res=32, aperture=0.0, focus=4.0):
+    fv, ft = floor()
+    bv, bt = box([-0.9, -0.4, 0.0], [-0.2, 0.3, 0.8])
+    sv, st, sn = sphere([0.6, -0.2, 0.45], 0.45)
+    lights = Lights.make(["AREA", "AREA", "POINT"], power=[300.0, 150.0, 80.0],
+                         matrix=[area_light_matrix([1.0, -1.0, 2.5], [0, 0, 0]),
+                                 area_light_matrix([-2.0, -0.5, 1.8], [0, 0, 0.3]),
+                                 np.eye(4)],
+                         shape=["RECTANGLE", "DISK", "SQUARE"], size_x=[1.2, 0.8, 1.0],
+                         size_y=[0.5, 0.8, 1.0], radius=[0.0, 0.0, 0.3])
+    lights.matrix[2, :3, 3] = (0.3, 1.5, 2.0)
+    cam = Camera(width=res, height=res * 3 // 4, matrix=look_at([0, -4.0, 2.0], [0, 0, 0.4]),
+                 lens_mm=35.0, aperture_radius=aperture, focus_distance=focus)
+    return _assemble([(fv, ft, None, LAMBERT), (bv, bt, None, BLUE), (sv, st, sn, LAMBERT)],
+                     MATS, lights, cam)
+
+
+def distributed(sc, samples=32, **options):
+    options.setdefault("shadow_samples", 16)
+    return render(sc, RenderSettings(mode="DISTRIBUTED", samples=samples, max_depth=4,
+                                     filter="BOX", aa_pattern="JITTERED", options=options))
+
+
+def test_distributed_area_and_soft_point_lights_match_cycles():
+    sc = soft_scene()
+    ref, var_ref, _ = cycles(sc, 256, 4, filter="BOX", filter_width=1.0)
+    out = distributed(sc)
+    res = compare(out, ref, var_ref)
+    assert res.passed, str(res)
+    assert out.stats["shadow_rays"] > out.stats["camera_rays"] * 16
+
+
+def test_distributed_without_soft_shadows_differs_from_cycles():
+    # Power check: WHITTED's point approximation of the same lights is detected.
+    sc = soft_scene()
+    ref, var_ref, _ = cycles(sc, 256, 4, filter="BOX", filter_width=1.0)
+    out = render(sc, RenderSettings(mode="WHITTED", samples=32, max_depth=4, filter="BOX"))
+    assert not compare(out, ref, var_ref).passed
+
+
+def test_distributed_depth_of_field_matches_cycles():
+    sc = soft_scene(aperture=0.12, focus=3.0)
+    ref, var_ref, _ = cycles(sc, 256, 4, filter="BOX", filter_width=1.0)
+    out = distributed(sc, samples=64, shadow_samples=4)
+    res = compare(out, ref, var_ref)
+    assert res.passed, str(res)

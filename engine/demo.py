@@ -28,10 +28,11 @@ def uv_sphere(center, radius, segments=48, rings=24):
             b = i * segments + (j + 1) % segments
             c = (i + 1) * segments + j
             d = (i + 1) * segments + (j + 1) % segments
+            # counter-clockwise seen from outside: e_theta x e_phi = e_r
             if i != 0:
-                tris.append([a, b, d])       # CCW seen from outside
+                tris.append([a, d, b])
             if i != rings - 1:
-                tris.append([a, d, c])
+                tris.append([a, c, d])
     return v, np.array(tris, np.int32), n
 
 

@@ -7,9 +7,9 @@ every sample has weight 1 and stays in its own pixel — the variance per pixel
 is then the plain sample variance.  Filters (widths in pixels):
 
 * BOX — 1 px (Cycles forces box to 1 px);
-* GAUSSIAN — exp(-2 (6 v / width)^2) on [-width/2, width/2] (Cycles' form);
-* BLACKMAN_HARRIS — the 4-term Blackman–Harris window over the width,
-  Cycles' default at 1.5 px.
+* GAUSSIAN — Cycles' exp(-2 (6 v / s)^2) over a span s = 3 x width;
+* BLACKMAN_HARRIS — the 4-term Blackman–Harris window over a span
+  s = 2 x width: Cycles' default "1.5 px" covers 3 px (scene/film.cpp).
 
 The film never stores a non-finite value: such samples are counted in
 ``nonfinite[:, 0]`` and dropped.  Nor does it overflow: a sample channel above
@@ -27,18 +27,32 @@ SAMPLE_MAX = 1e15
 TABLE_SIZE = 1024
 
 
+def filter_support(kind: str, width: float) -> float:
+    """Total span in pixels of the filter of nominal ``width``, as Cycles
+    builds its table (scene/film.cpp): box 1 px, Gaussian 3 x width,
+    Blackman-Harris 2 x width (Cycles' default "1.5 px" spans 3 px)."""
+    if kind == "BOX":
+        return 1.0
+    if kind == "GAUSSIAN":
+        return 3.0 * width
+    if kind == "BLACKMAN_HARRIS":
+        return 2.0 * width
+    raise ValueError(f"filter {kind!r}: expected one of {FILTERS}")
+
+
 def filter_function(kind: str, width: float):
-    """The 1-D filter profile f(v) for v in [-width/2, width/2] (vectorised)."""
+    """The 1-D filter profile f(v) on [-support/2, support/2] (vectorised),
+    Cycles' functions evaluated with its widened width."""
+    span = filter_support(kind, width)
     if kind == "BOX":
         return lambda v: np.ones_like(v)
     if kind == "GAUSSIAN":
-        return lambda v: np.exp(-2.0 * (v * 6.0 / width) ** 2)
-    if kind == "BLACKMAN_HARRIS":
-        def bh(v):
-            x = 2.0 * np.pi * (v / width + 0.5)
-            return 0.35875 - 0.48829 * np.cos(x) + 0.14128 * np.cos(2 * x) - 0.01168 * np.cos(3 * x)
-        return bh
-    raise ValueError(f"filter {kind!r}: expected one of {FILTERS}")
+        return lambda v: np.exp(-2.0 * (v * 6.0 / span) ** 2)
+
+    def bh(v):
+        x = 2.0 * np.pi * (v / span + 0.5)
+        return 0.35875 - 0.48829 * np.cos(x) + 0.14128 * np.cos(2 * x) - 0.01168 * np.cos(3 * x)
+    return bh
 
 
 def filter_table(kind: str, width: float) -> np.ndarray:
@@ -46,16 +60,15 @@ def filter_table(kind: str, width: float) -> np.ndarray:
     offset in pixels (the sampling ``filter_sample`` does)."""
     if kind not in FILTERS:
         raise ValueError(f"filter {kind!r}: expected one of {FILTERS}")
-    if kind == "BOX":
-        width = 1.0
     if not (np.isfinite(width) and width > 0):
         raise ValueError(f"filter width {width}: must be a positive number of pixels")
+    span = filter_support(kind, width)
     n = 4096
-    v = (np.arange(n) + 0.5) / n * width - width / 2
+    v = (np.arange(n) + 0.5) / n * span - span / 2
     f = np.maximum(filter_function(kind, width)(v), 0.0)
     cdf = np.concatenate([[0.0], np.cumsum(f)])
     cdf /= cdf[-1]
-    edges = np.linspace(-width / 2, width / 2, n + 1)
+    edges = np.linspace(-span / 2, span / 2, n + 1)
     u = np.linspace(0.0, 1.0, TABLE_SIZE)
     return np.interp(u, cdf, edges).astype(np.float64)
 

@@ -77,7 +77,7 @@ def _range(name, a, lo, hi):
 def _per_row(name, value, n, default, dtype, tail=()):
     """A per-row table column: ``None`` → ``default`` broadcast to n rows."""
     if value is None:
-        value = np.broadcast_to(np.asarray(default, dtype=dtype), (n,) + tail)
+        value = np.array(np.broadcast_to(np.asarray(default, dtype=dtype), (n,) + tail))  # writable copy
     a = _arr(name, value, dtype, tail)
     if a.shape[0] != n:
         raise ValueError(f"{name}: has {a.shape[0]} rows but the table has {n}")

@@ -4,7 +4,7 @@
 
 For every case: build the scene in bpy (scenes/_common helpers), configure
 Cycles for comparability (shared/CYCLES.md: CPU, denoising and adaptive
-sampling off, no clamping, blur_glossy 0, light threshold 0, Gaussian 0.01 px
+sampling off, no clamping, blur_glossy 0, light threshold 0, the test's pixel
 filter, max bounces as the test), render SEEDS seeds of SAMPLES spp to 32-bit
 EXR, and store the mean, the per-pixel variance of the mean (spread over the
 seeds / SEEDS) and the camera / light world matrices in tests/data/cycles/NAME.npz.
@@ -107,7 +107,8 @@ def make(name):
     imgs = []
     t0 = time.time()
     for seed in range(SEEDS):
-        configure_cycles(scene, SAMPLES, T.MAX_BOUNCES, seed, T.SIZE, T.SIZE)
+        configure_cycles(scene, SAMPLES, T.MAX_BOUNCES, seed, T.SIZE, T.SIZE,
+                         filter_type=T.FILTER[0], filter_width=T.FILTER[1])
         imgs.append(render_exr(scene)[..., :3].astype(np.float64))
     imgs = np.stack(imgs)
     out = dict(mean=imgs.mean(0).astype(np.float32),

@@ -9,7 +9,7 @@ from engine.integrators.auto import choose
 from engine.plan import make_plan
 from engine.render import available_modes
 from engine.stattest import block_test
-from tests.stability.cases import closed_box, lit_plane
+from stability.cases import closed_box, lit_plane
 
 pytestmark = pytest.mark.skipif(not {"PATH", "LOCAL", "HYBRID"} <= set(available_modes()),
                                 reason="AUTO chooses among LOCAL, HYBRID and PATH: not all built yet")

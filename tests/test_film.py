@@ -3,7 +3,7 @@ estimate is the variance of the pixel mean; non-finite samples never land."""
 import numpy as np
 import pytest
 
-from engine.film import Film, film_add, filter_function, filter_sample, filter_table
+from engine.film import Film, film_add, filter_function, filter_sample, filter_support, filter_table
 
 
 @pytest.mark.parametrize("kind, width", [("BOX", 1.0), ("BOX", 3.0), ("GAUSSIAN", 1.5), ("BLACKMAN_HARRIS", 1.5)])
@@ -11,11 +11,11 @@ def test_sampled_offsets_follow_the_filter(kind, width):
     table = filter_table(kind, width)
     u = (np.arange(200000) + 0.5) / 200000
     x = np.array([filter_sample(table, ui) for ui in u[::10]])
-    w = 1.0 if kind == "BOX" else width
+    w = filter_support(kind, width)          # Cycles' spans: BH 2 x width, Gaussian 3 x width
     assert x.min() >= -w / 2 - 1e-9 and x.max() <= w / 2 + 1e-9
     hist, edges = np.histogram(x, bins=30, range=(-w / 2, w / 2), density=True)
     c = 0.5 * (edges[1:] + edges[:-1])
-    f = filter_function(kind, w)(c)
+    f = filter_function(kind, width)(c)
     f = f / (f.sum() * (edges[1] - edges[0]))
     assert np.max(np.abs(hist - f)) < 0.03 * f.max() + 0.02
 

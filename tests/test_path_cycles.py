@@ -2,7 +2,9 @@
 
 Each case is a diffuse plane (albedo 0.8) with a diffuse cube, lit by one
 emitter (point, soft point, spot, sun with angle, area rectangle, area disk,
-emissive mesh, world), 24x24 px, Gaussian 0.01 px filter (pixel centres),
+emissive mesh, world), 24x24 px, Gaussian 0.01 px filter (pixel centres; the
+camera is placed off any symmetry, and silhouette pixels are left out: their
+coverage hinges on sub-ulp edge positions),
 max bounces 1 (direct light + one diffuse bounce).  The Cycles reference
 (``tests/make_cycles_refs.py``, cached in tests/data/cycles/NAME.npz) is the
 mean of 4 seeds with its per-pixel variance of the mean; illum renders the
@@ -23,6 +25,7 @@ DATA = pathlib.Path(__file__).parent / "data" / "cycles"
 SIZE = 24
 BLOCK = 4
 MAX_BOUNCES = 1
+FILTER = ("GAUSSIAN", 0.01)
 
 PLANE = np.array([[-5, -5, 0], [5, -5, 0], [5, 5, 0], [-5, 5, 0]], np.float64)
 CUBE_LO, CUBE_HI = np.array([-0.5, -0.5, 0.0]), np.array([0.5, 0.5, 1.0])
@@ -43,7 +46,7 @@ CASES = {
     "mesh": dict(emission=8.0),
     "world": dict(world=0.6),
 }
-CAM_EYE, CAM_TARGET = (0.0, -6.0, 4.0), (0.0, 0.0, 0.4)
+CAM_EYE, CAM_TARGET = (0.137, -6.0, 4.031), (0.05, 0.0, 0.43)
 
 
 def cube_geometry():
@@ -91,11 +94,29 @@ def engine_scene(name, ref):
                  camera=cam, material=np.concatenate(mat).astype(np.int32), world=world)
 
 
-def blocks(img, var):
+def silhouette_mask(depth):
+    """True for pixels away from depth discontinuities (3x3 neighbourhood jump < 5 %)."""
+    d = np.pad(np.minimum(depth, 1e6), 1, mode="edge")
+    H, W = depth.shape
+    jump = np.zeros((H, W))
+    for dy in (-1, 0, 1):
+        for dx in (-1, 0, 1):
+            n = d[1 + dy:1 + dy + H, 1 + dx:1 + dx + W]
+            jump = np.maximum(jump, np.abs(n - depth) / np.minimum(n, depth))
+    return jump < 0.05
+
+
+def blocks(img, var, mask=None):
+    """Block means and their variances over the pixels in ``mask``."""
     H, W = img.shape[:2]
-    b = img[:H // BLOCK * BLOCK, :W // BLOCK * BLOCK].reshape(H // BLOCK, BLOCK, W // BLOCK, BLOCK, -1)
-    v = var[:H // BLOCK * BLOCK, :W // BLOCK * BLOCK].reshape(H // BLOCK, BLOCK, W // BLOCK, BLOCK, -1)
-    return b.mean(axis=(1, 3)), v.sum(axis=(1, 3)) / BLOCK ** 4
+    if mask is None:
+        mask = np.ones((H, W), bool)
+    sh = (H // BLOCK, BLOCK, W // BLOCK, BLOCK)
+    m = mask[:H // BLOCK * BLOCK, :W // BLOCK * BLOCK].reshape(sh)[..., None].astype(float)
+    b = img[:H // BLOCK * BLOCK, :W // BLOCK * BLOCK].reshape(sh + (-1,))
+    v = var[:H // BLOCK * BLOCK, :W // BLOCK * BLOCK].reshape(sh + (-1,))
+    n = np.maximum(m.sum(axis=(1, 3)), 1)
+    return (b * m).sum(axis=(1, 3)) / n, (v * m).sum(axis=(1, 3)) / n ** 2
 
 
 @pytest.mark.parametrize("name", list(CASES))
@@ -106,12 +127,15 @@ def test_path_matches_cycles(name, keep_images):
     ref = np.load(path)
     sc = engine_scene(name, ref)
     out = render(sc, RenderSettings(mode="PATH", samples=512, max_depth=MAX_BOUNCES, seed=1,
-                                    filter="GAUSSIAN", filter_width=0.01))
+                                    filter=FILTER[0], filter_width=FILTER[1]))
     img = out.image[..., :3].astype(np.float64)
     var = out.passes["Variance"].astype(np.float64)
     keep_images(f"{name}_illum", out.image, ref["mean"])
-    bi, vi = blocks(img, var)
-    bc, vc = blocks(ref["mean"].astype(np.float64), ref["var"].astype(np.float64))
+    # Silhouette pixels are left out: with a pixel-centre filter their coverage
+    # hinges on float rounding of edge positions, which no two tracers share.
+    mask = silhouette_mask(out.passes["Depth"][..., 0].astype(np.float64))
+    bi, vi = blocks(img, var, mask)
+    bc, vc = blocks(ref["mean"].astype(np.float64), ref["var"].astype(np.float64), mask)
     z = (bi - bc) / np.sqrt(vi + vc + 1e-12)
     assert bc.mean() > 1e-3, "reference is black"
     assert np.max(np.abs(z)) < 4.5, (name, np.max(np.abs(z)), bi.mean(), bc.mean())

@@ -118,12 +118,14 @@ def test_coaxial_disks_match_closed_form():
 def inside_cube(size=1.0):
     """The six faces of a cube, normals pointing in."""
     a = size
-    return [quad([0, 0, 0], [0, a, 0], [a, a, 0], [a, 0, 0]),     # floor, +z
-            quad([0, 0, a], [a, 0, a], [a, a, a], [0, a, a]),     # ceiling, -z
-            quad([0, 0, 0], [a, 0, 0], [a, 0, a], [0, 0, a]),     # y = 0, +y
-            quad([0, a, 0], [0, a, a], [a, a, a], [a, a, 0]),     # y = a, -y
-            quad([0, 0, 0], [0, 0, a], [0, a, a], [0, a, 0]),     # x = 0, +x
-            quad([a, 0, 0], [a, a, 0], [a, a, a], [a, 0, a])]     # x = a, -x
+    # listed with outward winding; flipped below so that the normals point in
+    faces = [quad([0, 0, 0], [0, a, 0], [a, a, 0], [a, 0, 0]),    # floor
+             quad([0, 0, a], [a, 0, a], [a, a, a], [0, a, a]),
+             quad([0, 0, 0], [a, 0, 0], [a, 0, a], [0, 0, a]),
+             quad([0, a, 0], [0, a, a], [a, a, a], [a, a, 0]),
+             quad([0, 0, 0], [0, 0, a], [0, a, a], [0, a, 0]),
+             quad([a, 0, 0], [a, a, 0], [a, a, a], [a, 0, a])]
+    return [(v, t[:, [0, 2, 1]]) for v, t in faces]
 
 
 def test_closed_cube_rows_sum_to_one_and_reciprocity():
@@ -157,7 +159,7 @@ def furnace_F():
     p = make_patches(s, 0.34)
     F = ff.raycast_matrix(build_bvh(s.vertices, s.triangles), p, ff.sample_points(p, 4))
     ff.normalize_rows(F, "all")                # closed enclosure: every row sums to 1
-    return p, F
+    return p, F.astype(np.float64)
 
 
 @pytest.mark.parametrize("rho", [0.5, 0.9, 0.99, 0.999])
@@ -168,7 +170,9 @@ def test_furnace_gives_E_over_one_minus_rho(furnace_F, rho, record_property):
     R = np.full((P, 3), rho)
     exact = 1.0 / (1.0 - rho)
     tol = 1e-7
-    theory = math.log(tol) / math.log(rho)          # sweeps for ρ^k < tol
+    # relative residual of Jacobi on a uniform furnace: B_k = E Σ_{m<=k} ρ^m, so
+    # |B_{k+1} − B_k| / |B_k| ≈ ρ^{k+1} (1 − ρ): the count is ln(tol / (1 − ρ)) / ln ρ
+    theory = math.log(tol / (1 - rho)) / math.log(rho)
     counts = {}
     for name, sol in (("jacobi", solvers.jacobi(F, R, E, p.area, tol=tol, max_iter=100000)),
                       ("gauss_seidel", solvers.gauss_seidel(F, R, E, p.area, tol=tol, max_iter=100000)),
@@ -177,17 +181,18 @@ def test_furnace_gives_E_over_one_minus_rho(furnace_F, rho, record_property):
         assert np.all(np.isfinite(sol.B))
         assert np.allclose(sol.B, exact, rtol=1e-4), (name, sol.B.min(), sol.B.max(), exact)
         counts[name] = sol.iterations
-    # Jacobi on a uniform furnace: B_k = E Σ_{m<=k} ρ^m, so the count is ln(tol)/ln(ρ) exactly
-    assert abs(counts["jacobi"] - theory) <= 2
+    print(f"furnace rho={rho}: {counts}, theory {theory:.0f}, 1/(1-rho)={1 / (1 - rho):.0f}")
+    assert abs(counts["jacobi"] - theory) <= 2 + 0.01 * theory
     assert counts["gauss_seidel"] <= counts["jacobi"]
-    # progressive + Cohen's ambient term: the displayed radiosity is exact long before
-    # the unshot energy is gone
-    pr = solvers.progressive(R, E, p.area, F=F, tol=0.5, max_iter=200 * P)
+    # progressive + Cohen's ambient term: with 5 % of the energy unshot the display
+    # is within 2 % (without the ambient term it would be short by up to 5 % · ρ/(1-ρ))
+    pr = solvers.progressive(R, E, p.area, F=F, tol=0.05, max_iter=10000 * P)
     shown = pr.B + R * pr.ambient
+    assert pr.halt == "converged"
     assert np.all(np.isfinite(shown)) and np.allclose(shown, exact, rtol=0.02)
+    assert np.abs(shown - exact).max() <= np.abs(pr.B - exact).max()
     record_property("iterations", dict(counts, theory_1_over_1_minus_rho=1 / (1 - rho),
                                        theory_sweeps=theory, progressive_shots=pr.iterations))
-    print(f"furnace rho={rho}: {counts}, ln(tol)/ln(rho)={theory:.0f}, 1/(1-rho)={1 / (1 - rho):.0f}")
 
 
 def test_unnormalised_point_sampling_can_exceed_one_and_normalising_fixes_jacobi():

@@ -476,6 +476,8 @@ def trace_tree(bvh, blist, mats, nmov, verts, tris, shn, smooth, mat, mt, lp, lx
         sg = 1.0 if front else -1.0
         gx, gy, gz = sg * gx, sg * gy, sg * gz
         nx, ny, nz = sg * nx, sg * ny, sg * nz
+        if nx * gx + ny * gy + nz * gz < 0.0:     # corner normals wound against the face
+            nx, ny, nz = -nx, -ny, -nz
         m = mat[prim]
         # -- emission, ambient, lights -----------------------------------
         lr = mt[m, MT_EMIT] + mt[m, MT_KA] * ia[0]

@@ -19,7 +19,7 @@ returns G = F B, the irradiance each patch receives from the other patches
   R̄ = 1 / (1 − ρ̄) for the area-weighted mean reflectance ρ̄.
 
 Stops: ``tol`` on the relative residual (Jacobi/GS: Σ A |E + ρ F B − B| /
-Σ A |E|; progressive: unshot energy Σ A |ΔB| / Σ A |E|), ``max_iter``
+Σ A |B|; progressive: unshot energy Σ A |ΔB| / Σ A |E|), ``max_iter``
 sweeps/shots, ``time_limit`` seconds, or ``cancel()``.  Each returns a
 ``Solution`` with its convergence log (iteration, residual, unshot, time).
 """
@@ -52,8 +52,8 @@ def _wsum(area, x):
     return float(np.sum(area[:, None] * np.abs(x)))
 
 
-def _residual(F, rho, E, B, area, norm):
-    return _wsum(area, E + rho * (F @ B) - B) / norm
+def _residual(F, rho, E, B, area):
+    return _wsum(area, E + rho * (F @ B.astype(F.dtype)) - B) / max(_wsum(area, B), 1e-300)
 
 
 def _halt(it, max_iter, t0, time_limit, cancel):
@@ -71,16 +71,15 @@ def jacobi(F, rho, E, area, tol=1e-4, max_iter=10000, time_limit=0.0, cancel=Non
     t0 = time.perf_counter()
     rho = np.asarray(rho, np.float64)
     E = np.asarray(E, np.float64)
-    norm = max(_wsum(area, E), 1e-300)
-    Ff = F.astype(np.float32, copy=False)
+    Ff = F            # products in F's precision (float32 for the big matrices)
     B = E.copy()
     log = []
     it = 0
     halt = ""
     while True:
-        G = (Ff @ B.astype(np.float32)).astype(np.float64)
+        G = (Ff @ B.astype(Ff.dtype)).astype(np.float64)
         Bn = E + rho * G
-        res = _wsum(area, Bn - B) / norm          # = residual of the previous iterate
+        res = _wsum(area, Bn - B) / max(_wsum(area, B), 1e-300)   # residual of the previous iterate
         B = Bn
         it += 1
         if not np.all(np.isfinite(B)):
@@ -98,7 +97,7 @@ def jacobi(F, rho, E, area, tol=1e-4, max_iter=10000, time_limit=0.0, cancel=Non
         halt = _halt(it, max_iter, t0, time_limit, cancel)
         if halt:
             break
-    G = (Ff @ B.astype(np.float32)).astype(np.float64)
+    G = (Ff @ B.astype(Ff.dtype)).astype(np.float64)
     return Solution(B=B, G=G, E=E, rho=rho, log=log, halt=halt, iterations=it, method="jacobi")
 
 
@@ -131,7 +130,6 @@ def gauss_seidel(F, rho, E, area, omega=1.0, tol=1e-4, max_iter=10000, time_limi
     t0 = time.perf_counter()
     rho = np.ascontiguousarray(rho, np.float64)
     E = np.ascontiguousarray(E, np.float64)
-    norm = max(_wsum(area, E), 1e-300)
     B = E.copy()
     log = []
     it = 0
@@ -144,7 +142,7 @@ def gauss_seidel(F, rho, E, area, omega=1.0, tol=1e-4, max_iter=10000, time_limi
             halt = "diverged"
             break
         if it % check == 0:
-            res = _residual(F, rho, E, B, area, norm)
+            res = _residual(F, rho, E, B, area)
             log.append({"iteration": it, "residual": res, "unshot": None,
                         "time": time.perf_counter() - t0})
             if res < tol:
