@@ -7,11 +7,21 @@ import zipfile
 import pytest
 
 ROOT = os.path.dirname(os.path.dirname(os.path.abspath(__file__)))
-sys.path.insert(0, os.path.join(ROOT, "addon"))
+
+
+def _build_module():
+    # Loaded by path: putting addon/ on sys.path would shadow the `engine` package
+    # with addon/engine.py for every later test.
+    import importlib.util
+    spec = importlib.util.spec_from_file_location("illum_addon_build",
+                                                  os.path.join(ROOT, "addon", "build.py"))
+    mod = importlib.util.module_from_spec(spec)
+    spec.loader.exec_module(mod)
+    return mod
 
 
 def test_legacy_zip_and_extension(tmp_path):
-    import build
+    build = _build_module()
     legacy, ext, wheels = build.build(str(tmp_path / "dist"), wheels=False)
     names = zipfile.ZipFile(legacy).namelist()
     assert "illum/__init__.py" in names and "illum/blender_manifest.toml" in names
@@ -24,7 +34,7 @@ def test_legacy_zip_and_extension(tmp_path):
 
 def test_installed_zip_registers_with_vendored_engine(tmp_path):
     pytest.importorskip("bpy", reason="bpy (Blender as a Python module) is not installed")
-    import build
+    build = _build_module()
     legacy, _, _ = build.build(str(tmp_path / "dist"), wheels=False)
     zipfile.ZipFile(legacy).extractall(tmp_path / "addons")
     code = f"""
@@ -55,7 +65,7 @@ def test_manifest_validates_with_blender_ext(tmp_path):
         d = os.path.dirname(d)
     if tool is None:
         pytest.skip("this bpy has no bl_pkg/cli/blender_ext.py")
-    import build
+    build = _build_module()
     _, ext, _ = build.build(str(tmp_path / "dist"), wheels=False)
     src = tmp_path / "src"
     zipfile.ZipFile(ext).extractall(src)

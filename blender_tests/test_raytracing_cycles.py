@@ -52,10 +52,12 @@ def _assemble(parts, materials, lights, camera, motion=None, times=None):
 
 
 def sphere(center, radius, seg=32, rings=16):
-    """engine.demo.uv_sphere wound counter-clockwise from OUTSIDE (demo's winds inward;
-    Cycles needs the geometric normal on the side of the corner normals)."""
+    """engine.demo.uv_sphere with every triangle wound counter-clockwise from OUTSIDE
+    (Cycles needs the geometric normal on the side of the corner normals)."""
     v, t, n = uv_sphere(center, radius, seg, rings)
-    return v, np.ascontiguousarray(t[:, ::-1]), n
+    fn = np.cross(v[t[:, 1]] - v[t[:, 0]], v[t[:, 2]] - v[t[:, 0]])
+    inward = (fn * n[t].sum(axis=1)).sum(axis=1) < 0
+    return v, np.ascontiguousarray(np.where(inward[:, None], t[:, ::-1], t)), n
 
 
 def floor(size=3.0, z=0.0):
@@ -180,3 +182,72 @@ def test_distributed_depth_of_field_matches_cycles():
     out = distributed(sc, samples=64, shadow_samples=4)
     res = compare(out, ref, var_ref)
     assert res.passed, str(res)
+
+
+def _cycles_with_moving_box(static, box_v, box_t, velocity, samples, depth):
+    """Cycles' image of ``static`` plus a box moving along +x at ``velocity`` m/frame,
+    shutter 0.5 frames centred on frame 10 (cycles_reference converts no motion, so
+    the moving object is added in bpy: two LINEAR keyframes one frame either side)."""
+    import os
+    import sys
+    root = os.path.dirname(os.path.dirname(os.path.abspath(__file__)))
+    if root not in sys.path:
+        sys.path.insert(0, root)
+    from scenes.motion_blur import _fcurves
+    bscene = scene_to_bpy(static)
+    me = bpy.data.meshes.new("moving")
+    me.from_pydata(box_v.tolist(), [], box_t.tolist())
+    me.update(calc_edges=True)
+    me.materials.append(bpy.data.materials[MATS.names[BLUE]])
+    ob = bpy.data.objects.new("moving", me)
+    bscene.collection.objects.link(ob)
+    f = 10
+    for frame, dx in ((f - 1, -velocity), (f + 1, velocity)):
+        ob.location = (dx, 0.0, 0.0)
+        ob.keyframe_insert("location", index=0, frame=frame)
+    for fc in _fcurves(ob.animation_data.action, ob):
+        for kp in fc.keyframe_points:
+            kp.interpolation = "LINEAR"
+        fc.update()
+    bscene.frame_set(f)
+    bscene.render.use_motion_blur = True
+    bscene.render.motion_blur_shutter = 0.5
+    images = []
+    for s in SEEDS:
+        configure_cycles(bscene, samples, seed=s, max_bounces=depth, diffuse_bounces=0,
+                         glossy_bounces=depth, transmission_bounces=depth, filter="BOX",
+                         filter_width=1.0)
+        bscene.render.use_motion_blur = True
+        images.append(render_bpy(bscene))
+    st = np.stack(images)
+    return st.mean(0), st[..., :3].var(0, ddof=1) / len(SEEDS)
+
+
+def test_distributed_motion_blur_matches_cycles():
+    sc = soft_scene()
+    v = 1.2                                              # m per frame: 0.6 m streak in the shutter
+    keep = sc.object_index != 1
+    bv, bt = box([-0.9, -0.4, 0.0], [-0.2, 0.3, 0.8])
+    static = Scene(vertices=sc.vertices, triangles=sc.triangles[keep], normals=sc.normals[keep],
+                   smooth=sc.smooth[keep], material=sc.material[keep], materials=sc.materials,
+                   lights=sc.lights, camera=sc.camera, world=sc.world)
+    ref, var_ref = _cycles_with_moving_box(static, bv, bt, v, 128, 4)
+    times = np.array([-0.25, 0.0, 0.25])
+    motion = np.broadcast_to(np.eye(4), (3, 3, 4, 4)).copy()
+    motion[1, :, 0, 3] = v * times
+    cam = sc.camera
+    cam.shutter = (-0.25, 0.25)
+    moving = Scene(vertices=sc.vertices, triangles=sc.triangles, normals=sc.normals, smooth=sc.smooth,
+                   material=sc.material, object_index=sc.object_index, materials=sc.materials,
+                   lights=sc.lights, camera=cam, world=sc.world, object_motion=motion,
+                   motion_times=times)
+    out = distributed(moving, samples=64, shadow_samples=4)
+    assert out.stats["raytree"]["moving_objects"] == 1
+    res = compare(out, ref, var_ref)
+    assert res.passed, str(res)
+    # Power: the same box at rest is detected.
+    still = distributed(static.__class__(vertices=sc.vertices, triangles=sc.triangles,
+                                         normals=sc.normals, smooth=sc.smooth, material=sc.material,
+                                         materials=sc.materials, lights=sc.lights,
+                                         camera=sc.camera, world=sc.world), samples=64, shadow_samples=4)
+    assert not compare(still, ref, var_ref).passed

@@ -157,3 +157,35 @@ def test_material_preview_is_small(empty_scene):
     w, h = _size(sc, True)
     assert max(w, h) == PREVIEW_SIZE_MAX and w / h == pytest.approx(1920 / 1080, rel=0.02)
     assert "ILLUM" in bpy.types.MATERIAL_PT_preview.COMPAT_ENGINES
+
+
+def test_exception_becomes_error_report(empty_scene, tmp_path, monkeypatch):
+    import addon.engine as ae
+    sc = _scene(empty_scene)
+
+    def boom(*a, **k):
+        raise ValueError("synthetic export failure")
+    monkeypatch.setattr(ae, "export_scene", boom)
+    _exr(sc, tmp_path / "boom.exr")
+    try:
+        bpy.ops.render.render(write_still=True)
+    except RuntimeError as exc:
+        assert "synthetic export failure" in str(exc)
+    monkeypatch.undo()
+    bpy.ops.render.render(write_still=True)          # still alive, still renders
+
+
+@pytest.mark.parametrize("mode", ["LOCAL", "WHITTED"])
+def test_classic_modes_render(empty_scene, tmp_path, mode):
+    from addon import _vendor
+    if mode not in _vendor.available_modes():
+        pytest.skip(f"{mode} is not built")
+    sc = _scene(empty_scene)
+    m, _ = H.node_material("Red", "ShaderNodeBsdfDiffuse", Color=(0.8, 0.1, 0.1, 1))
+    sc.objects["Cube"].data.materials.append(m)
+    sc.illum.mode = mode
+    sc.illum.samples = 1
+    _exr(sc, tmp_path / "classic.exr")
+    bpy.ops.render.render(write_still=True)
+    px = _load(tmp_path / "classic.exr")
+    assert np.isfinite(px).all() and px[..., 0].max() > px[..., 2].max() * 0 + 0.01

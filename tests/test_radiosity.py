@@ -330,3 +330,19 @@ def test_gouraud_is_continuous_across_a_quad_diagonal_and_stops_at_creases():
     for nd, sf in zip(p.node_map, surf_of_node):
         owners.setdefault(nd, set()).add(sf)
     assert max(len(v) for v in owners.values()) == 1
+
+
+def test_cancel_during_the_form_factors_returns_a_cancelled_render():
+    s = small_box()
+    out = engine.render(s, RenderSettings(mode="RADIOSITY", samples=1,
+                                          options={"patch_size": 0.1, "cache": False}),
+                        cancel=lambda: True)
+    assert out.cancelled and out.stats.get("radiosity_cancelled")
+
+
+def test_adaptive_refinement_splits_where_the_radiosity_varies():
+    s = small_box()
+    sol = solve_scene(s, options={"patch_size": 0.34, "cache": False, "refine": 1,
+                                  "refine_threshold": 0.3})
+    assert sum(sol.stats["refined_triangles"]) > 0
+    assert sol.patches.count > make_patches(s, 0.34).count

@@ -34,9 +34,11 @@ def build(parts, materials, lights=None, camera=None, world=(0, 0, 0)):
 
 
 def sphere(center, radius, seg=32, rings=16):
-    """engine.demo.uv_sphere wound counter-clockwise from outside (the demo's winds inward)."""
+    """engine.demo.uv_sphere with every triangle wound counter-clockwise from outside."""
     v, t, n = uv_sphere(center, radius, seg, rings)
-    return v, np.ascontiguousarray(t[:, ::-1]), n
+    fn = np.cross(v[t[:, 1]] - v[t[:, 0]], v[t[:, 2]] - v[t[:, 0]])
+    inward = (fn * n[t].sum(axis=1)).sum(axis=1) < 0
+    return v, np.ascontiguousarray(np.where(inward[:, None], t[:, ::-1], t)), n
 
 
 def ortho(eye, target, up, width, height, scale):
@@ -184,8 +186,10 @@ def test_shadow_rays_at_grazing_angles_leave_no_acne():
     d2 = X ** 2 + Y ** 2 + h * h
     expect = kd * P / (4 * math.pi ** 2 * d2) * (h / np.sqrt(d2))
     assert np.all(img > 0)                                   # no shadow acne anywhere
-    far = d2 > 0.15 ** 2          # near the light the 0.01 px filter jitter alone moves 1/d^3
-    np.testing.assert_allclose(img[far], expect[far], rtol=2e-3)
+    # Near the light the Gaussian filter's tiny jitter (0.03 px span) alone moves 1/d^3.
+    far = d2 > 0.15 ** 2
+    np.testing.assert_allclose(img[far], expect[far], rtol=6e-3)
+    np.testing.assert_allclose(np.median(img[far] / expect[far]), 1.0, rtol=1e-4)
 
 
 def test_hard_shadow_edge_is_where_the_ray_to_the_light_meets_the_occluder():

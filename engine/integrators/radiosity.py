@@ -26,9 +26,10 @@ class _Base:
         def prog(f, msg):
             ctx.progress(f, msg)
         sol = solve_scene(sc, ctx.bvh, opt, prog, ctx.cancel)
-        if sol is None:
-            raise KeyboardInterrupt("radiosity cancelled during form factors")
         self.sol = sol
+        if sol is None:          # cancelled during the form factors: display nothing
+            ctx.stats["radiosity_cancelled"] = True
+            return False
         st = sol.stats
         ctx.stats["radiosity_log"] = list(st["log"])
         ctx.stats["radiosity"] = {k: v for k, v in st.items() if k not in ("log", "timings", "warnings")}
@@ -38,13 +39,15 @@ class _Base:
         ctx.stats["warnings"].extend(st["warnings"])
         p = sol.patches
         self.grid = (p.tri_level, p.tri_patch0, p.tri_node0, p.node_map)
+        return True
 
 
 class Radiosity(_Base):
     """Radiosity with Gouraud display (view-independent diffuse GI)."""
 
     def __init__(self, ctx):
-        self._solve(ctx)
+        if not self._solve(ctx):
+            return
         self.node_rad = np.ascontiguousarray(self.sol.node_radiance())
         self.patch_B = np.ascontiguousarray(self.sol.display_B())
         self.pidx = ctx.film.add_pass("Patch Index", 1)
@@ -55,6 +58,8 @@ class Radiosity(_Base):
         ctx.left_out.append("back faces show their front's radiosity (one-sided patches)")
 
     def render_rows(self, y0, y1, s0, s1):
+        if self.sol is None:
+            return 0
         c = self.ctx
         sc, f = c.scene, c.film
         x0, _, x1, _ = c.region
@@ -70,7 +75,8 @@ class Hybrid(_Base):
     ideal specular paths (engine/radiosity/display.py)."""
 
     def __init__(self, ctx):
-        self._solve(ctx)
+        if not self._solve(ctx):
+            return
         sc = ctx.scene
         m = sc.materials
         self.node_G = np.ascontiguousarray(self.sol.node_indirect())
@@ -89,6 +95,8 @@ class Hybrid(_Base):
                             "radiosity solution (patch resolution)")
 
     def render_rows(self, y0, y1, s0, s1):
+        if self.sol is None:
+            return 0
         c = self.ctx
         sc, f = c.scene, c.film
         x0, _, x1, _ = c.region

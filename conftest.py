@@ -1,11 +1,11 @@
-"""Shared fixtures for the engine tests (no bpy needed)."""
+"""Fixtures shared by tests/ and blender_tests/ (no bpy needed here)."""
 import os
 import pathlib
 
 import numpy as np
 import pytest
 
-FAILURES = pathlib.Path(__file__).parent / "_failures"
+FAILURES = pathlib.Path(__file__).parent / "tests" / "_failures"
 
 
 @pytest.fixture

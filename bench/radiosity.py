@@ -1,0 +1,142 @@
+"""Radiosity benchmark → bench/results/radiosity.json.
+
+1. Scaling on the Cornell box (the cached Cycles reference scene): patches,
+   form factors (ray cast; hemicube at 1k), solve (Gauss–Seidel with the
+   stored matrix) and the matrix memory for ~1k and ~10k patches; ~100k
+   patches with the O(n) progressive solver computing form-factor rows on
+   the fly, to 1 % unshot energy or the time cap (default 300 s).
+2. HYBRID vs Cycles, time to error on the same Cornell box at 64 x 64
+   (error: relative mean |image − reference| / mean(reference), the
+   reference being Cycles at 1024 spp from tests/data/cycles/), both in this
+   run.  Targets (issue #6): 10k patches ≤ 30 s; 100k to 1 % unshot ≤ 5 min.
+
+    python bench/radiosity.py [--cap 300] [--quick]
+"""
+import argparse
+import datetime
+import json
+import os
+import pathlib
+import platform
+import resource
+import sys
+import time
+
+import numpy as np
+
+ROOT = pathlib.Path(__file__).resolve().parents[1]
+sys.path.insert(0, str(ROOT / "tests"))
+sys.path.insert(0, str(ROOT))
+
+from test_radiosity_reference import OUT, engine_scene  # noqa: E402
+
+import engine  # noqa: E402
+from engine.accel import build_bvh  # noqa: E402
+from engine.radiosity import solve_scene  # noqa: E402
+from engine.render import RenderSettings  # noqa: E402
+
+
+def rss_mb():
+    return resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024.0
+
+
+def scaling(scene, bvh, patch, opts, label):
+    t0 = time.perf_counter()
+    sol = solve_scene(scene, bvh, dict({"patch_size": patch, "cache": False}, **opts))
+    wall = time.perf_counter() - t0
+    st = sol.stats
+    log = st["log"]
+    row = {"label": label, "patches": st["patches"], "patch_size": patch, "wall_s": wall,
+           "timings": st["timings"], "solver": st["solver"], "ff_method": st["ff_method"],
+           "ff_stored": st["ff_stored"], "matrix_mb": st["matrix_mb"],
+           "peak_matrix_mb": st["peak_matrix_mb"], "iterations": st["iterations"],
+           "halt": st["halt"], "final_residual": log[-1]["residual"],
+           "final_unshot": log[-1]["unshot"], "peak_rss_mb": rss_mb()}
+    print(json.dumps(row), flush=True)
+    return row
+
+
+def cycles_time_to_error(ref, spps):
+    import bpy  # noqa: F401
+    from test_radiosity_reference import make
+    rows = []
+    for spp in spps:
+        path = pathlib.Path("/tmp/illum_bench_cycles_%d.npz" % spp)
+        make(spp=spp, size=ref["image"].shape[0], out=path)
+        r = dict(np.load(path))
+        err = float(np.abs(r["image"] - ref["image"]).mean() / ref["image"].mean())
+        rows.append({"renderer": "cycles", "spp": spp, "seconds": float(r["seconds"]),
+                     "rel_mean_error": err})
+        print(json.dumps(rows[-1]), flush=True)
+    return rows
+
+
+def hybrid_time_to_error(scene, ref, spps, patch):
+    rows = []
+    for spp in spps:
+        t0 = time.perf_counter()
+        out = engine.render(scene, RenderSettings(mode="HYBRID", samples=spp, filter="GAUSSIAN",
+                                                  filter_width=0.01,
+                                                  options={"patch_size": patch, "cache": False}))
+        sec = time.perf_counter() - t0
+        err = float(np.abs(out.image[..., :3] - ref["image"]).mean() / ref["image"].mean())
+        rows.append({"renderer": "illum HYBRID", "spp": spp, "patch_size": patch, "seconds": sec,
+                     "prepare_s": out.stats["timings"]["prepare"], "rel_mean_error": err})
+        print(json.dumps(rows[-1]), flush=True)
+    out = engine.render(scene, RenderSettings(mode="RADIOSITY", samples=1, filter="GAUSSIAN",
+                                              filter_width=0.01,
+                                              options={"patch_size": patch, "cache": False}))
+    err = float(np.abs(out.image[..., :3] - ref["image"]).mean() / ref["image"].mean())
+    rows.append({"renderer": "illum RADIOSITY", "spp": 1, "patch_size": patch,
+                 "seconds": out.stats["timings"]["total"], "rel_mean_error": err})
+    print(json.dumps(rows[-1]), flush=True)
+    return rows
+
+
+def main():
+    ap = argparse.ArgumentParser()
+    ap.add_argument("--cap", type=float, default=300.0, help="time cap of the 100k solve, s")
+    ap.add_argument("--quick", action="store_true", help="skip the 100k run")
+    a = ap.parse_args()
+    ref = dict(np.load(OUT))
+    scene = engine_scene(ref)
+    bvh = build_bvh(scene.vertices, scene.triangles)
+    import numba
+    res = {"machine": {"platform": platform.platform(), "cpu_count": os.cpu_count(),
+                       "numba_threads": numba.get_num_threads(),
+                       "processor": platform.processor()},
+           "date": datetime.datetime.now().isoformat(timespec="seconds"),
+           "versions": {"python": platform.python_version(), "numpy": np.__version__,
+                        "numba": numba.__version__},
+           "scene": "Cornell box (scenes/cornell_box.py default, area lamp), 64x64",
+           "targets": {"10k_patches_s": 30, "100k_patches_to_1pct_unshot_s": 300}}
+    # warm the JIT so compile time is not timed
+    solve_scene(scene, bvh, {"patch_size": 0.2, "cache": False})
+    solve_scene(scene, bvh, {"patch_size": 0.2, "cache": False, "ff_method": "hemicube"})
+    solve_scene(scene, bvh, {"patch_size": 0.2, "cache": False, "ff_memory_mb": 0, "tol": 0.5})
+    sc = []
+    sc.append(scaling(scene, bvh, 0.07, {}, "1k raycast + Gauss-Seidel"))
+    sc.append(scaling(scene, bvh, 0.07, {"ff_method": "hemicube", "hemicube_res": 128},
+                      "1k hemicube(128) + Gauss-Seidel"))
+    sc.append(scaling(scene, bvh, 0.07, {"solver": "jacobi"}, "1k raycast + Jacobi"))
+    sc.append(scaling(scene, bvh, 0.02, {}, "10k raycast + Gauss-Seidel"))
+    if not a.quick:
+        sc.append(scaling(scene, bvh, 0.0063, {"ff_memory_mb": 0, "tol": 0.01,
+                                                 "solve_time_limit": a.cap},
+                          "100k progressive, rows on the fly (raycast)"))
+    res["scaling"] = sc
+    tte = hybrid_time_to_error(scene, ref, [4, 16, 64], 0.05)
+    try:
+        tte += cycles_time_to_error(ref, [16, 64, 256])
+    except ImportError as exc:
+        tte.append({"renderer": "cycles", "skipped": str(exc)})
+    res["time_to_error"] = tte
+    res["reference"] = {"renderer": "Cycles", "spp": int(ref["spp"]), "seconds": float(ref["seconds"]),
+                        "blender": str(ref["blender"])}
+    out = ROOT / "bench" / "results" / "radiosity.json"
+    out.write_text(json.dumps(res, indent=1, default=float))
+    print("wrote", out)
+
+
+if __name__ == "__main__":
+    main()

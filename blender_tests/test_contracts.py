@@ -1,0 +1,125 @@
+"""The modes' Cycles contracts (DESIGN.md, "Modes"), checked by statistics.
+
+Each test renders one small scene with illum and with Cycles (configured for
+comparability by addon.cycles_reference, 8 seeds for Cycles' variance) and
+runs engine.stattest.block_test: 4×4 block means, per-block Z-tests with both
+images' variances, Šidák-corrected, passing when ≥ 99.75 % of blocks pass.
+On failure the rendered, reference and error images are kept under
+tests/_failures/.  A deliberately biased render (a light 10 % too bright)
+must fail the same comparison, which shows the test has the power to see it.
+"""
+import numpy as np
+import pytest
+
+bpy = pytest.importorskip("bpy", reason="needs Blender's bpy module (pip install -e '.[blender]')")
+
+from addon.cycles_reference import render_cycles  # noqa: E402
+from engine import Camera, Lights, Materials, RenderSettings, Scene, render  # noqa: E402
+from engine.demo import demo_scene, look_at, quad, uv_sphere  # noqa: E402
+from engine.render import available_modes  # noqa: E402
+from engine.stattest import block_test  # noqa: E402
+
+SEEDS = tuple(range(1, 9))
+FILTER = dict(filter="BLACKMAN_HARRIS", filter_width=1.5)
+
+
+def needs(mode):
+    return pytest.mark.skipif(mode not in available_modes(), reason=f"mode {mode} is not built")
+
+
+def lambert_box(w=32, h=24):
+    """The demo box with every material pure Lambert (a diffuse-only Cornell-style box)."""
+    sc = demo_scene(w, h)
+    m = sc.materials
+    m.specular[:] = 0.0
+    m.ks[:] = 0.0
+    m.metallic[:] = 0.0
+    m.roughness[:] = 1.0
+    return sc
+
+
+def sphere_on_plane(material, lights=None, world=(0.3, 0.3, 0.35), camera=None, w=32, h=24):
+    """A sphere of ``material`` (a dict of Materials columns) on a Lambert floor."""
+    fv, ft = quad([-3, -3, 0], [3, -3, 0], [3, 3, 0], [-3, 3, 0])
+    sv, st, sn = uv_sphere([0, 0, 0.7], 0.7, 32, 16)
+    v = np.concatenate([fv, sv]).astype(np.float32)
+    t = np.concatenate([ft, st + len(fv)])
+    fn = np.repeat(np.array([[[0, 0, 1]] * 3], np.float32), 2, axis=0)
+    normals = np.concatenate([fn, sn[st].astype(np.float32)])
+    smooth = np.concatenate([np.zeros(2, bool), np.ones(len(st), bool)])
+    cols = {"kd": [[0.7, 0.7, 0.7], [0.8, 0.8, 0.8]], "specular": [0.0, 0.5], "roughness": [1.0, 0.5]}
+    for k, val in material.items():
+        base = Materials.make(1).__dict__[k][0]
+        cols[k] = [cols[k][0] if k in cols else base, val]
+    if lights is None:
+        lm = np.eye(4)
+        lm[:3, 3] = (1.5, -1.0, 3.0)
+        lights = Lights.make(["AREA"], power=[300.0], matrix=[lm], size_x=[1.0], size_y=[1.0])
+    cam = camera or Camera(width=w, height=h, matrix=look_at([0, -4.5, 2.2], [0, 0, 0.6]), lens_mm=40,
+                           clip_start=0.05, clip_end=100)
+    return Scene(vertices=v, triangles=t, normals=normals, smooth=smooth,
+                 material=np.concatenate([np.zeros(2, np.int32), np.ones(len(st), np.int32)]),
+                 materials=Materials.make(2, **cols), lights=lights, camera=cam,
+                 world=np.array(world, np.float32), name="sphere_on_plane")
+
+
+def compare(scene, mode, samples, cycles_samples, keep_images, depth=8, cycles=None, **kw):
+    out = render(scene, RenderSettings(mode=mode, samples=samples, max_depth=depth, **FILTER, **kw))
+    ref, var, _ = render_cycles(scene, samples=cycles_samples, seeds=SEEDS, **FILTER,
+                                **(cycles or dict(max_bounces=depth)))
+    keep_images(f"{scene.name}_{mode}", out.image, ref)
+    return out, ref, var, block_test(out.image, out.passes["Variance"], ref, var, k=4)
+
+
+@needs("PATH")
+def test_path_cornell_box_matches_cycles(keep_images):
+    _, _, _, r = compare(lambert_box(), "PATH", 256, 128, keep_images)
+    assert r.passed, str(r)
+
+
+@needs("PATH")
+def test_a_light_ten_percent_too_bright_fails(keep_images):
+    sc = lambert_box()
+    ref, var, _ = render_cycles(sc, samples=128, seeds=SEEDS, max_bounces=8, **FILTER)
+    sc.lights.power[0] *= 1.1                   # the biased illum image
+    out = render(sc, RenderSettings(mode="PATH", samples=256, max_depth=8, **FILTER))
+    r = block_test(out.image, out.passes["Variance"], ref, var, k=4)
+    assert not r.passed, f"a 10 % brighter light went unnoticed: {r}"
+
+
+@needs("PATH")
+@pytest.mark.parametrize("name, material", [
+    ("mirror", dict(metallic=1.0, roughness=0.0, base_color=[1.0, 1.0, 1.0], kd=[1, 1, 1], specular=0.5)),
+    ("rough_glossy", dict(metallic=1.0, roughness=0.4, base_color=[0.9, 0.6, 0.3], kd=[0.9, 0.6, 0.3])),
+    ("glass", dict(transmission=1.0, roughness=0.0, ior=1.5, base_color=[1, 1, 1], kd=[1, 1, 1])),
+    ("principled", dict(roughness=0.3, specular=0.5, base_color=[0.2, 0.4, 0.8], kd=[0.2, 0.4, 0.8])),
+    ("emission", dict(emission=[2.0, 1.0, 0.5], specular=0.0)),
+])
+def test_path_materials_match_cycles(name, material, keep_images):
+    sc = sphere_on_plane(material)
+    sc.name = f"sphere_{name}"
+    _, _, _, r = compare(sc, "PATH", 512, 256, keep_images)
+    assert r.passed, str(r)
+
+
+@needs("PATH")
+def test_path_world_light_and_dof_match_cycles(keep_images):
+    cam = Camera(width=32, height=24, matrix=look_at([0, -4.5, 2.2], [0, 0, 0.6]), lens_mm=40,
+                 clip_start=0.05, clip_end=100, aperture_radius=0.15, focus_distance=3.0)
+    sc = sphere_on_plane({}, lights=Lights.empty(), world=(0.8, 0.9, 1.0), camera=cam)
+    sc.name = "world_dof"
+    _, _, _, r = compare(sc, "PATH", 256, 128, keep_images)
+    assert r.passed, str(r)
+
+
+@needs("HYBRID")
+def test_hybrid_cornell_box_within_discretisation(keep_images):
+    """HYBRID converges to full GI minus discretisation error: the bias is
+    bounded (mean relative error of 4×4 blocks), not zero."""
+    sc = lambert_box()
+    out, ref, var, _ = compare(sc, "HYBRID", 64, 128, keep_images)
+    from engine.stattest import blocks
+    a = blocks(out.image[..., :3], 4)
+    b = blocks(ref[..., :3], 4)
+    rel = float(np.mean(np.abs(a - b)) / np.mean(b))
+    assert rel < 0.10, f"HYBRID's mean block error {100 * rel:.1f} % exceeds the 10 % discretisation budget"
