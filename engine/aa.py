@@ -68,7 +68,7 @@ def samples_for(pattern, n):
     return n
 
 
-@nb.njit(cache=True, inline="always")
+@nb.njit(cache=True, inline="always", error_model="numpy")
 def _isqrt_ceil(n):
     m = int(math.sqrt(n))
     while m * m < n:
@@ -78,14 +78,14 @@ def _isqrt_ceil(n):
     return m
 
 
-@nb.njit(cache=True, inline="always")
+@nb.njit(cache=True, inline="always", error_model="numpy")
 def _gcd(a, b):
     while b:
         a, b = b, a % b
     return a
 
 
-@nb.njit(cache=True)
+@nb.njit(cache=True, error_model="numpy")
 def aa_sample(pattern, n, s, key):
     """Position (ux, uy) in [0,1)² of sample s of n in the pixel with stream ``key``."""
     if pattern == AA_GRID:
@@ -114,14 +114,14 @@ def aa_sample(pattern, n, s, key):
     return (s + r1) / n, (sy + r2) / n
 
 
-@nb.njit(cache=True, inline="always")
+@nb.njit(cache=True, inline="always", error_model="numpy")
 def differs(r0, g0, b0, r1, g1, b1, threshold):
     """Whitted's subdivision criterion: max channel |difference| > threshold."""
     d = max(abs(r0 - r1), max(abs(g0 - g1), abs(b0 - b1)))
     return d > threshold or not (d == d)
 
 
-@nb.njit(cache=True)
+@nb.njit(cache=True, error_model="numpy")
 def pattern_points(pattern, n, seed, pixel):
     """(n, 2) sample positions of one pixel (tests, plots)."""
     key = pixel_key(seed, pixel)

@@ -104,7 +104,7 @@ class MotionSet:
         return out
 
 
-@nb.njit(cache=True)
+@nb.njit(cache=True, error_model="numpy")
 def _inverse_affine(a, out, o):
     """Inverse of the 3×4 affine a[0:12] into out[o:o+12] (identity if singular)."""
     m00, m01, m02, m03 = a[0], a[1], a[2], a[3]
@@ -139,7 +139,7 @@ def _inverse_affine(a, out, o):
     out[o + 11] = -(i20 * m03 + i21 * m13 + i22 * m23)
 
 
-@nb.njit(cache=True)
+@nb.njit(cache=True, error_model="numpy")
 def motion_matrices(deltas, times, t, out):
     """Linearly interpolated deltas at time t and their inverses (module doc)."""
     M = deltas.shape[0]
@@ -161,21 +161,21 @@ def motion_matrices(deltas, times, t, out):
         _inverse_affine(out[k], out[k], 12)
 
 
-@nb.njit(cache=True, inline="always")
+@nb.njit(cache=True, inline="always", error_model="numpy")
 def xform_point(m, o, x, y, z):
     return (m[o] * x + m[o + 1] * y + m[o + 2] * z + m[o + 3],
             m[o + 4] * x + m[o + 5] * y + m[o + 6] * z + m[o + 7],
             m[o + 8] * x + m[o + 9] * y + m[o + 10] * z + m[o + 11])
 
 
-@nb.njit(cache=True, inline="always")
+@nb.njit(cache=True, inline="always", error_model="numpy")
 def xform_vector(m, o, x, y, z):
     return (m[o] * x + m[o + 1] * y + m[o + 2] * z,
             m[o + 4] * x + m[o + 5] * y + m[o + 6] * z,
             m[o + 8] * x + m[o + 9] * y + m[o + 10] * z)
 
 
-@nb.njit(cache=True, inline="always")
+@nb.njit(cache=True, inline="always", error_model="numpy")
 def xform_normal(m, x, y, z):
     """Normal through the delta: inverse transpose = transpose of the inverse (m[12:24]), renormalised."""
     nx = m[12] * x + m[16] * y + m[20] * z
@@ -187,7 +187,7 @@ def xform_normal(m, x, y, z):
     return nx / ln, ny / ln, nz / ln
 
 
-@nb.njit(cache=True)
+@nb.njit(cache=True, error_model="numpy")
 def scene_closest(bvh, blist, mats, nmov, ox, oy, oz, dx, dy, dz, tmax):
     """Nearest hit over the static BVH and the moving objects at the time of ``mats``.
 
@@ -207,7 +207,7 @@ def scene_closest(bvh, blist, mats, nmov, ox, oy, oz, dx, dy, dz, tmax):
     return t, prim, u, v, k_hit
 
 
-@nb.njit(cache=True)
+@nb.njit(cache=True, error_model="numpy")
 def scene_any(bvh, blist, mats, nmov, ox, oy, oz, dx, dy, dz, tmax):
     """True when the static scene or a moving object (at the time of ``mats``) blocks the segment."""
     if any_hit(bvh, ox, oy, oz, dx, dy, dz, tmax):

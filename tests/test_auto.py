@@ -29,5 +29,6 @@ def test_auto_local_agrees_with_path():
     auto = render(sc, RenderSettings(mode="AUTO", samples=4, filter="GAUSSIAN", filter_width=0.01))
     assert auto.stats["auto"]["mode"] == "LOCAL"
     path = render(sc, RenderSettings(mode="PATH", samples=64, filter="GAUSSIAN", filter_width=0.01, max_depth=1))
-    r = block_test(auto.image, None, path.image, path.passes["Variance"], k=2)
+    # both vary only through the sub-pixel positions of their samples
+    r = block_test(auto.image, auto.passes["Variance"], path.image, path.passes["Variance"], k=2)
     assert r.passed, str(r)

@@ -250,7 +250,6 @@ def test_shading_normal_pass_unit_and_flat_normals():
     """Phong-shaded normals (interpolated, renormalised) have unit length."""
     from engine.demo import uv_sphere
     v, t, n = uv_sphere((0, 0, 0), 1.5, 24, 12)
-    t = t[:, ::-1].copy()                     # CCW from outside
     mats = Materials.make(kd=[(0.8, 0.8, 0.8)])
     cam = Camera(width=24, height=24, kind=CAMERA_ORTHO, matrix=cam_matrix(), ortho_scale=4.0)
     sc = Scene(vertices=v.astype(np.float32), triangles=t, normals=n[t].astype(np.float32),
@@ -435,8 +434,14 @@ def test_lambert_equals_cycles_direct_light(tmp_path):
                      spot_size=[np.radians(45), 0.8], spot_blend=[0.15, 0.3])
     lt.matrix[0, :3, 3] = (0.3, -0.2, 2.0)
     sc = triangle_scene(lt, kd=(0.8, 0.6, 0.4), ka=(0, 0, 0), ks=(0, 0, 0), world=(0, 0, 0))
-    ours = render(sc, settings(shading="AUTO", shadows=True)).image[..., :3]
-    rel = np.abs(ours - ref) / np.maximum(ref, 1e-3)
+    # 64 filter samples like the Cycles render: both average the same 0.03 px Gaussian footprint
+    out = render(sc, settings(shading="AUTO", shadows=True, samples=64))
+    ours = out.image[..., :3]
+    # Where the spot's edge is steep, the 64 sub-pixel positions of each
+    # renderer differ: allow 4 standard errors of that footprint sampling
+    # (both renders have about the same) on top of the 0.5 % agreement.
+    sigma = np.sqrt(2.0 * out.passes["Variance"])
+    rel = np.maximum(np.abs(ours - ref) - 4.0 * sigma, 0.0) / np.maximum(ref, 1e-3)
     if rel.max() > 5e-3:
         np.save(tmp_path / "ours.npy", ours)
         keep = os.environ.get("ILLUM_KEEP", "/tmp/illum_test_local")

@@ -59,7 +59,7 @@ import numpy as np
 
 from ..aa import ADAPTIVE_MAX_DEPTH, AD_C, AD_CC, AD_LEVEL, AD_SIZE, AD_SIZEOF, AD_X, AD_Y, aa_sample, differs
 from ..accel.offset import offset_ray_origin
-from ..camera import C_SHUTTER0, C_SHUTTER1, camera_forward, camera_ray
+from ..camera import C_APERTURE, C_SHUTTER0, C_SHUTTER1, camera_forward, camera_ray
 from ..film import film_add, filter_sample
 from ..lights import LP_DIR, LP_KIND, LP_POS, LP_RGB, light_incident, spot_factor
 from ..materials.models import classic_factors
@@ -143,7 +143,7 @@ def pack_light_shapes(lights):
 
 
 # ------------------------------------------------------------ small helpers
-@nb.njit(cache=True, inline="always")
+@nb.njit(cache=True, inline="always", error_model="numpy")
 def onb(nx, ny, nz):
     """Two unit tangents completing n (Duff et al. 2017, branchless ONB)."""
     sign = 1.0 if nz >= 0.0 else -1.0
@@ -153,7 +153,7 @@ def onb(nx, ny, nz):
             b, sign + ny * ny * a, -ny)
 
 
-@nb.njit(cache=True, inline="always")
+@nb.njit(cache=True, inline="always", error_model="numpy")
 def phong_lobe_dir(ax, ay, az, n, u1, u2):
     """Direction about unit axis a with pdf (n+1)/(2π) cos^n α (cos α = u1^(1/(n+1)))."""
     c = u1 ** (1.0 / (n + 1.0))
@@ -165,7 +165,7 @@ def phong_lobe_dir(ax, ay, az, n, u1, u2):
     return (c * ax + cp * t1x + sp * t2x, c * ay + cp * t1y + sp * t2y, c * az + cp * t1z + sp * t2z)
 
 
-@nb.njit(cache=True, inline="always")
+@nb.njit(cache=True, inline="always", error_model="numpy")
 def concentric_disk(u1, u2):
     """Shirley–Chiu concentric map of [0,1)² onto the unit disk."""
     a = 2.0 * u1 - 1.0
@@ -181,7 +181,7 @@ def concentric_disk(u1, u2):
     return r * math.cos(phi), r * math.sin(phi)
 
 
-@nb.njit(cache=True)
+@nb.njit(cache=True, error_model="numpy")
 def fresnel_dielectric(cos_i, cos_t, n1, n2):
     """Unpolarised Fresnel reflectance (rs² + rp²)/2 of a smooth dielectric
     (cos_t of the refracted direction; the caller handles total internal reflection)."""
@@ -190,7 +190,7 @@ def fresnel_dielectric(cos_i, cos_t, n1, n2):
     return 0.5 * (rs * rs + rp * rp)
 
 
-@nb.njit(cache=True, inline="always")
+@nb.njit(cache=True, inline="always", error_model="numpy")
 def refract(dx, dy, dz, nx, ny, nz, eta):
     """Snell refraction of unit d through unit n (n facing the incident side),
     eta = η1/η2.  Returns (tx, ty, tz, cos_i, cos_t, ok); ok False = TIR."""
@@ -205,18 +205,18 @@ def refract(dx, dy, dz, nx, ny, nz, eta):
     return eta * dx + k * nx, eta * dy + k * ny, eta * dz + k * nz, cos_i, cos_t, True
 
 
-@nb.njit(cache=True, inline="always")
+@nb.njit(cache=True, inline="always", error_model="numpy")
 def node_key(key, nid):
     return mix32(key ^ mix32(np.uint32(nid & 0xFFFFFFFF) + np.uint32(0x632BE5AB)))
 
 
-@nb.njit(cache=True, inline="always")
+@nb.njit(cache=True, inline="always", error_model="numpy")
 def child_id(nid, branch):
     return np.int64(mix32(np.uint32((nid * 4 + branch + 1) & 0xFFFFFFFF)))
 
 
 # ------------------------------------------------------------ light sampling
-@nb.njit(cache=True)
+@nb.njit(cache=True, error_model="numpy")
 def light_is_soft(lp, lx, i):
     """Whether light i has extent (an area, a radius, a sun angle)."""
     kind = int(lp[i, LP_KIND])
@@ -229,7 +229,7 @@ def light_is_soft(lp, lx, i):
     return False
 
 
-@nb.njit(cache=True)
+@nb.njit(cache=True, error_model="numpy")
 def sample_light(lp, lx, i, px, py, pz, u1, u2):
     """One sample of light i seen from P: (Ir, Ig, Ib, wx, wy, wz, dist).
 
@@ -330,7 +330,7 @@ def sample_light(lp, lx, i, px, py, pz, u1, u2):
     return r * s, g * s, b * s, wx, wy, wz, tq
 
 
-@nb.njit(cache=True, inline="always")
+@nb.njit(cache=True, inline="always", error_model="numpy")
 def _cone_dir(ax, ay, az, cmax, u1, u2):
     """Uniform direction in the cone of cos half-angle cmax about unit a."""
     c = 1.0 - u1 * (1.0 - cmax)
@@ -342,7 +342,7 @@ def _cone_dir(ax, ay, az, cmax, u1, u2):
     return (c * ax + cp * t1x + sp * t2x, c * ay + cp * t1y + sp * t2y, c * az + cp * t1z + sp * t2z)
 
 
-@nb.njit(cache=True, inline="always")
+@nb.njit(cache=True, inline="always", error_model="numpy")
 def _record(rec, rpos, slot, ox, oy, oz, dx, dy, dz, tmax):
     j = rpos[slot]
     if j < rec.shape[0]:
@@ -353,7 +353,7 @@ def _record(rec, rpos, slot, ox, oy, oz, dx, dy, dz, tmax):
 
 
 # ------------------------------------------------------------ direct light
-@nb.njit(cache=True)
+@nb.njit(cache=True, error_model="numpy")
 def direct_light(bvh, blist, mats, nmov, lp, lx, prm, mt, m, px, py, pz,
                  nx, ny, nz, gx, gy, gz, vx, vy, vz, nkey, s, cnt, rec_a, rpos):
     """Σ over lights of Ii·(kd (L·N) + ks spec) where the shadow ray is free.
@@ -401,7 +401,7 @@ def direct_light(bvh, blist, mats, nmov, lp, lx, prm, mt, m, px, py, pz,
 
 
 # ------------------------------------------------------------ the tree
-@nb.njit(cache=True, inline="always")
+@nb.njit(cache=True, inline="always", error_model="numpy")
 def _push(stf, sti, sp, cnt, ox, oy, oz, dx, dy, dz, wr, wg, wb, depth, nid, kind, maxd, cutoff):
     """Push a child ray unless a termination rule cuts it (counted)."""
     c = max(wr, max(wg, wb))
@@ -421,7 +421,7 @@ def _push(stf, sti, sp, cnt, ox, oy, oz, dx, dy, dz, wr, wg, wb, depth, nid, kin
     return sp + 1
 
 
-@nb.njit(cache=True)
+@nb.njit(cache=True, error_model="numpy")
 def trace_tree(bvh, blist, mats, nmov, verts, tris, shn, smooth, mat, mt, lp, lx, ia, world, prm,
                ox, oy, oz, dx, dy, dz, tmax, key, s, stf, sti, cnt, rec_c, rec_a, rpos):
     """Radiance of one camera ray through its whole ray tree.
@@ -555,7 +555,7 @@ def trace_tree(bvh, blist, mats, nmov, verts, tris, shn, smooth, mat, mt, lp, lx
 
 
 # ------------------------------------------------------------ camera side
-@nb.njit(cache=True)
+@nb.njit(cache=True, error_model="numpy")
 def trace_camera(bvh, blist, mdeltas, mtimes, mats, nmov, cam, verts, tris, shn, smooth, mat, mt,
                  lp, lx, ia, world, prm, fx, fy, key, s, stf, sti, cnt, rec_c, rec_a, rpos):
     """One camera sample at raster (fx, fy): lens (DIM_LENS_*), time (DIM_TIME) and its tree."""
@@ -564,8 +564,12 @@ def trace_camera(bvh, blist, mdeltas, mtimes, mats, nmov, cam, verts, tris, shn,
     if nmov > 0:
         time = t0 + (t1 - t0) * rand(key, s, DIM_TIME) if t1 > t0 else t0
         motion_matrices(mdeltas, mtimes, time, mats)
-    ox, oy, oz, dx, dy, dz, tmin, tmax = camera_ray(cam, fx, fy, rand(key, s, DIM_LENS_U),
-                                                    rand(key, s, DIM_LENS_V))
+    lu = 0.5
+    lv = 0.5
+    if cam[C_APERTURE] > 0.0:
+        lu = rand(key, s, DIM_LENS_U)
+        lv = rand(key, s, DIM_LENS_V)
+    ox, oy, oz, dx, dy, dz, tmin, tmax = camera_ray(cam, fx, fy, lu, lv)
     ox += dx * tmin
     oy += dy * tmin
     oz += dz * tmin
@@ -575,7 +579,7 @@ def trace_camera(bvh, blist, mdeltas, mtimes, mats, nmov, cam, verts, tris, shn,
     return r, g, b, tf + tmin, dx, dy, dz
 
 
-@nb.njit(cache=True)
+@nb.njit(cache=True, error_model="numpy")
 def adaptive_pixel(bvh, blist, mdeltas, mtimes, mats, nmov, cam, verts, tris, shn, smooth, mat,
                    mt, lp, lx, ia, world, prm, x, y, key, stf, sti, cnt, rec_c, rec_a, rpos, ast, lat):
     """Whitted's adaptive supersampling of pixel (x, y) (engine/aa.py).  Scratch:
@@ -663,7 +667,7 @@ def adaptive_pixel(bvh, blist, mdeltas, mtimes, mats, nmov, cam, verts, tris, sh
     return pr, pg, pb, nr
 
 
-@nb.njit(cache=True, parallel=True)
+@nb.njit(cache=True, parallel=True, error_model="numpy")
 def tree_rows(bvh, blist, mdeltas, mtimes, nmov, cam, table, verts, tris, shn, smooth, mat, mt,
               lp, lx, ia, world, prm, W, x0, x1, y0, y1, s0, s1, seed,
               fsum, fsq, fcount, nonfinite, depth, nsum, aa_pass, counts, rec_c, rec_a, rec_off):
