@@ -7,8 +7,9 @@ the engine.Scene is built here from the same constants, the bpy scene by its
 build()), the same camera matrix (read back from bpy), max 8 bounces (all
 kinds), the default Blackman-Harris 1.5 px filter, and Cycles is configured
 per shared/CYCLES.md (tests/make_cycles_refs.py: denoising / adaptive
-sampling / clamping / light threshold off).  The lamp is visible to the camera
-in both (cornell_box sets visible_camera; PATH's lights_visible_camera).
+sampling / clamping / light threshold off).  The lamp is shown to the camera
+by neither: cornell_box sets visible_camera, but Cycles 5.0 renders the area lamp
+invisible to camera rays regardless (checked: no lamp pixels in the reference).
 
 Reference: Cycles at 4096 spp, cached in bench/results/ref_cornell_128.npz.
 Then illum and Cycles each render 4, 16, 64, 256, 1024 spp in this run; for
@@ -90,7 +91,7 @@ def cycles_render(scene, spp, seed=0):
 
 def illum_render(sc, spp, seed=0):
     s = RenderSettings(mode="PATH", samples=spp, max_depth=MAX_BOUNCES, seed=seed,
-                       options={"lights_visible_camera": True})
+                       options={"lights_visible_camera": False})
     t0 = time.perf_counter()
     out = render(sc, s)
     return out.image[..., :3], time.perf_counter() - t0, out
@@ -112,9 +113,12 @@ def time_to(runs, target):
         return float(t[0])
     # extrapolate with the last two points' slope
     s = (math.log(e[-1]) - math.log(e[-2])) / (math.log(t[-1]) - math.log(t[-2]))
-    if s >= 0:
+    if s > -0.1:                      # not converging towards the reference (bias floor)
         return None
-    return float(math.exp(math.log(t[-1]) + (math.log(target) - math.log(e[-1])) / s))
+    try:
+        return float(math.exp(math.log(t[-1]) + (math.log(target) - math.log(e[-1])) / s))
+    except OverflowError:
+        return None
 
 
 def main():

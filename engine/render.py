@@ -213,9 +213,10 @@ def render(scene: Scene, settings: RenderSettings | None = None, progress=None, 
     cam = scene.camera
     film = Film(cam.width, cam.height, settings.filter, settings.filter_width)
     region = region_of(cam)
-    from .plan import make_plan
+    from .plan import RenderPlan, make_plan
     t0 = time.perf_counter()
-    plan = make_plan(scene, settings)
+    # options["prune"] = False renders with every feature on (for comparisons)
+    plan = make_plan(scene, settings) if settings.options.get("prune", True) else RenderPlan()
     stats["timings"]["plan"] = time.perf_counter() - t0
     stats["plan"] = plan.as_dict()
     ctx = RenderContext(scene, settings, bvh, pack_camera(cam), film, region, stats, left_out,

@@ -51,3 +51,16 @@ def test_zero_power_lights_cast_no_shadows():
     sc.lights.power[:] = 0
     p = make_plan(sc)
     assert not p.shadows and not p.area_lights
+
+
+def test_pruned_shadows_give_the_same_image_bit_for_bit():
+    """LOCAL with shadow rays on a lone sphere: the plan skips them (nothing
+    can block a light) and the image is identical to the unpruned render."""
+    from engine import RenderSettings, render
+    sc = sphere_scene()
+    pruned = render(sc, RenderSettings(mode="LOCAL", samples=2, shadows=True))
+    assert pruned.stats["local"]["shadow_rays"] == 0
+    assert any("shadows" in s and "convex" in s for s in pruned.stats["left_out"])
+    full = render(sc, RenderSettings(mode="LOCAL", samples=2, shadows=True, options={"prune": False}))
+    assert full.stats["local"]["shadow_rays"] > 0 and not full.stats["plan"]["convex"]
+    assert np.array_equal(pruned.image, full.image)

@@ -249,7 +249,9 @@ class Local:
         sc, st = ctx.scene, ctx.settings
         opts = st.options or {}
         self.model = model_id(st.model)
-        self.shadows = bool(st.shadows)
+        # The plan knows when no light can be blocked (one convex surface): then
+        # shadow rays are skipped and the image is unchanged, bit for bit.
+        self.shadows = bool(st.shadows) and not ctx.skip("shadows")
         T = sc.triangle_count
         shading = st.shading
         self.shading = shading
