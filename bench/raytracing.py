@@ -72,8 +72,8 @@ def whitted_throughput():
     # Same rays, traversal alone.
     integ, ctx = make_integrator(sc, st)
     integ.render_rows(ctx.region[1], ctx.region[3], 0, 4)
-    t0 = time.perf_counter()
     integ2, ctx2 = make_integrator(sc, st)
+    t0 = time.perf_counter()
     integ2.render_rows(ctx2.region[1], ctx2.region[3], 0, 4)
     t_kernel = time.perf_counter() - t0           # one kernel call over the image, like the traversal
     rc, ra = integ.record_rays(4)

@@ -14,6 +14,7 @@ from __future__ import annotations
 
 from dataclasses import dataclass, field
 
+import numba as nb
 import numpy as np
 
 # ---------------------------------------------------------------- light kinds
@@ -31,6 +32,52 @@ AREA_SHAPES = {"SQUARE": AREA_SQUARE, "RECTANGLE": AREA_RECTANGLE,
 
 CAMERA_PERSP, CAMERA_ORTHO = 0, 1
 SENSOR_FITS = ("AUTO", "HORIZONTAL", "VERTICAL")
+
+
+# ------------------------------------------------------------------ kernels
+# Validation of a million triangles must cost a fraction of a second (the
+# export budget is 1 s per million), so the per-triangle checks are numba loops.
+@nb.njit(cache=True, parallel=True)
+def _nondegenerate(v, t):
+    """(T,) bool: |(v1-v0) x (v2-v0)| > 1e-12 x the longest squared edge (float64)."""
+    keep = np.empty(t.shape[0], np.bool_)
+    for i in nb.prange(t.shape[0]):
+        a, b, c = t[i, 0], t[i, 1], t[i, 2]
+        e1 = np.empty(3)
+        e2 = np.empty(3)
+        e3 = np.empty(3)
+        for k in range(3):
+            e1[k] = np.float64(v[b, k]) - v[a, k]
+            e2[k] = np.float64(v[c, k]) - v[a, k]
+            e3[k] = np.float64(v[c, k]) - v[b, k]
+        cx = e1[1] * e2[2] - e1[2] * e2[1]
+        cy = e1[2] * e2[0] - e1[0] * e2[2]
+        cz = e1[0] * e2[1] - e1[1] * e2[0]
+        area2 = np.sqrt(cx * cx + cy * cy + cz * cz)
+        l1 = e1[0] * e1[0] + e1[1] * e1[1] + e1[2] * e1[2]
+        l2 = e2[0] * e2[0] + e2[1] * e2[1] + e2[2] * e2[2]
+        l3 = e3[0] * e3[0] + e3[1] * e3[1] + e3[2] * e3[2]
+        keep[i] = area2 > 1e-12 * max(l1, l2, l3)
+    return keep
+
+
+@nb.njit(cache=True, parallel=True)
+def _normalize_corners(n):
+    """Normalise (T,3,3) corner normals in place (float64 arithmetic); returns
+    a (T,) array with the first zero-length corner per row, or -1."""
+    bad = np.full(n.shape[0], -1, np.int64)
+    for i in nb.prange(n.shape[0]):
+        for j in range(3):
+            x, y, z = np.float64(n[i, j, 0]), np.float64(n[i, j, 1]), np.float64(n[i, j, 2])
+            ln = np.sqrt(x * x + y * y + z * z)
+            if not (ln >= 1e-12):
+                if bad[i] < 0:
+                    bad[i] = j
+                continue
+            n[i, j, 0] = x / ln
+            n[i, j, 1] = y / ln
+            n[i, j, 2] = z / ln
+    return bad
 
 
 # ------------------------------------------------------------------ helpers
@@ -488,16 +535,17 @@ class Scene:
                 f"object{i}" for i in range(len(self.object_names), n_obj)]
 
         if self.normals is not None:
+            given = self.normals
             self.normals = _arr("normals", self.normals, np.float32, (3, 3))
             if self.normals.shape[0] != T:
                 raise ValueError(f"normals: has {self.normals.shape[0]} rows for {T} triangles")
             _finite("normals", self.normals)
-            ln = np.linalg.norm(self.normals.astype(np.float64), axis=2)
-            bad = ln < 1e-12
-            if bad.any():
-                i, j = np.argwhere(bad)[0]
-                raise ValueError(f"normals[{i}, {j}] has zero length")
-            self.normals = (self.normals / ln[..., None]).astype(np.float32)
+            if self.normals is given or not self.normals.flags.writeable:
+                self.normals = self.normals.copy()      # normalised in place: never the caller's array
+            bad = _normalize_corners(self.normals)
+            if np.any(bad >= 0):
+                i = int(np.argmax(bad >= 0))
+                raise ValueError(f"normals[{i}, {bad[i]}] has zero length")
 
         self.world = _arr("world", np.asarray(self.world).reshape(3), np.float32, None)
         _finite("world", self.world)
@@ -526,14 +574,8 @@ class Scene:
         T = self.triangles.shape[0]
         if T == 0:
             return
-        v = self.vertices.astype(np.float64)
-        t = self.triangles
-        cr = np.cross(v[t[:, 1]] - v[t[:, 0]], v[t[:, 2]] - v[t[:, 0]])
-        area2 = np.linalg.norm(cr, axis=1)
         # Relative to the edge lengths so that tiny but well-shaped triangles survive.
-        scale = np.maximum.reduce([np.sum((v[t[:, a]] - v[t[:, b]]) ** 2, axis=1)
-                                   for a, b in ((0, 1), (1, 2), (2, 0))])
-        keep = area2 > 1e-12 * scale
+        keep = _nondegenerate(self.vertices, self.triangles)
         dropped = int(T - keep.sum())
         if dropped:
             self.dropped_degenerate += dropped

@@ -36,14 +36,21 @@ class MeshData:
         """
         m = np.asarray(matrix, np.float64)
         a = m[:3, :3]
+        if np.array_equal(m, np.eye(4)):      # the common case of a large mesh: nothing to do
+            return self.co, self.tris, self.normals
         v = (self.co.astype(np.float64) @ a.T + m[:3, 3]).astype(np.float32)
         try:
             nmat = np.linalg.inv(a)          # row vectors: n' = n · A⁻¹  ==  A⁻ᵀ n
         except np.linalg.LinAlgError:
             nmat = np.eye(3)
-        n = self.normals.astype(np.float64) @ nmat
-        ln = np.linalg.norm(n, axis=2, keepdims=True)
-        n = (n / np.where(ln > 0, ln, 1.0)).astype(np.float32)
+        gram = nmat @ nmat.T
+        if np.allclose(gram, gram[0, 0] * np.eye(3), rtol=1e-9, atol=0):
+            # rotation times uniform scale: unit normals stay unit after one rescale
+            n = self.normals @ (nmat / np.sqrt(gram[0, 0])).astype(np.float32)
+        else:
+            n = self.normals.astype(np.float64) @ nmat
+            ln = np.linalg.norm(n, axis=2, keepdims=True)
+            n = (n / np.where(ln > 0, ln, 1.0)).astype(np.float32)
         t = self.tris
         if np.linalg.det(a) < 0:
             t = t[:, [0, 2, 1]]
@@ -90,19 +97,24 @@ def _read(me, obj, material_table):
         me.calc_normals_split()
         me.loops.foreach_get("normal", ln)
     normals = ln.reshape(-1, 3)[loops].reshape(T, 3, 3)
-    # Zero-length corner normals (degenerate faces) → face normal, so validation passes.
-    c = co.reshape(-1, 3).astype(np.float64)
     t3 = tri.reshape(T, 3)
-    fn = np.cross(c[t3[:, 1]] - c[t3[:, 0]], c[t3[:, 2]] - c[t3[:, 0]])
-    fl = np.linalg.norm(fn, axis=1, keepdims=True)
-    fn = np.where(fl > 0, fn / np.where(fl > 0, fl, 1), np.array([0.0, 0.0, 1.0]))
-    bad = np.linalg.norm(normals, axis=2) < 1e-12
-    if bad.any():
-        normals[bad] = np.broadcast_to(fn[:, None, :], normals.shape)[bad]
+    # Zero-length corner normals (degenerate faces) → face normal, so validation passes.
+    bad_rows = np.nonzero((np.einsum("tck,tck->tc", normals, normals) < 1e-24).any(axis=1))[0]
+    if bad_rows.size:
+        c = co.reshape(-1, 3).astype(np.float64)
+        tb = t3[bad_rows]
+        fn = np.cross(c[tb[:, 1]] - c[tb[:, 0]], c[tb[:, 2]] - c[tb[:, 0]])
+        fl = np.linalg.norm(fn, axis=1, keepdims=True)
+        fn = np.where(fl > 0, fn / np.where(fl > 0, fl, 1), np.array([0.0, 0.0, 1.0]))
+        sub = normals[bad_rows]
+        zero = np.einsum("tck,tck->tc", sub, sub) < 1e-24
+        sub[zero] = np.broadcast_to(fn[:, None, :], sub.shape)[zero]
+        normals[bad_rows] = sub
 
     slots = [s.material for s in obj.material_slots] or [None]
     if not any(m is not None for m in slots) and len(me.materials):
         slots = list(me.materials)
     ids = np.array([material_table.index(m) for m in slots], np.int32)
     material = ids[np.clip(mat_idx, 0, len(ids) - 1)]
-    return MeshData(co.reshape(V, 3), t3.copy(), normals.astype(np.float32), smooth, material)
+    return MeshData(co.reshape(V, 3), np.ascontiguousarray(t3), np.ascontiguousarray(normals, np.float32),
+                    smooth, material)
