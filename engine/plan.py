@@ -6,13 +6,16 @@ the reason it was decided, and the list ``left_out`` that ends up in
 ``stats["left_out"]`` and Blender's stats line.  Every decision is exact (a
 pruned render equals the unpruned one), never a guess from sampling:
 
-* **shadow rays** — unnecessary when no segment from a surface point to a
-  light can be blocked.  That is certain when all geometry lies on one convex
-  surface (every vertex on one side of every triangle's plane): a segment from
-  a point on a convex surface towards a light it faces leaves through the
-  outside half-space of the point's own plane, and a segment between two
-  points inside a convex set stays inside (the furnace, a closed box, a lone
-  sphere).  Lights of zero power are never shadow-tested.
+* **shadow rays** — replaced by an exact test without rays when all geometry
+  lies on one convex surface (every vertex on one side of every triangle's
+  plane): a segment from a point towards a light in front of the point's own
+  plane leaves through the outside half-space and cannot be blocked, and a
+  segment between two points inside a convex set stays inside.  For a CLOSED
+  convex surface (a lone sphere, a box, the furnace) a light behind the face's
+  plane is blocked by the far side, so "blocked ⟺ behind the geometric plane"
+  (shading normals may still face the light at a smooth terminator: the test
+  keeps the ray-traced answer there too).  For an open convex surface this
+  only holds when it is flat-shaded.  Lights of zero power are never tested.
 * **reflection / refraction rays** — only where a material that a triangle
   uses has mirror reflectance / transmittance (classic modes) or metallic /
   specular / transmission (physically based modes).
@@ -49,6 +52,8 @@ class RenderPlan:
     motion: bool = True
     interreflection: bool = True
     convex: bool = False
+    closed: bool = False
+    shadow_test: str = "rays"      # "rays", or "side": blocked iff the light is behind the geometric plane
     max_useful_depth: int = 64
     reasons: dict = field(default_factory=dict)
     left_out: list = field(default_factory=list)
@@ -61,28 +66,78 @@ class RenderPlan:
     def as_dict(self):
         return {k: getattr(self, k) for k in ("shadows", "reflection", "refraction", "glossy", "area_lights",
                                               "emissive_meshes", "world_light", "dof", "motion",
-                                              "interreflection", "convex", "max_useful_depth")}
+                                              "interreflection", "convex", "closed", "max_useful_depth")}
 
 
-def is_convex_surface(vertices, triangles, rel_tol=1e-6):
-    """True when every vertex lies on one side of every triangle's plane
-    (within rel_tol of the scene size): the triangles bound a convex set."""
+def convex_orientation(vertices, triangles, rel_tol=1e-6):
+    """'out' when every vertex lies behind (or on) every triangle's plane — the
+    triangles bound a convex set and face away from it; 'in' when every vertex
+    lies in front (convex, facing into it: a room seen from inside); 'flat'
+    when all geometry lies in one plane; None otherwise.  Orientation matters: two parallel triangles facing the same
+    way are 'one side' of each other's planes yet one shadows the other."""
     T = triangles.shape[0]
     if T == 0:
-        return True
+        return None
     used = np.unique(triangles)
     P = vertices[used].astype(np.float64)
     v = vertices.astype(np.float64)
-    a, b, c = v[triangles[:, 0]], v[triangles[:, 1]], v[triangles[:, 2]]
-    n = np.cross(b - a, c - a)
+    a = v[triangles[:, 0]]
+    n = np.cross(v[triangles[:, 1]] - a, v[triangles[:, 2]] - a)
     n /= np.maximum(np.linalg.norm(n, axis=1, keepdims=True), 1e-300)
-    size = float(np.ptp(P, axis=0).max()) or 1.0
-    tol = rel_tol * size
+    tol = rel_tol * (float(np.ptp(P, axis=0).max()) or 1.0)
+    out = inside = True
     for s in range(0, T, 512):
         d = np.einsum("tvk,tk->tv", P[None, :, :] - a[s:s + 512, None, :], n[s:s + 512])
-        if np.any((d.max(axis=1) > tol) & (d.min(axis=1) < -tol)):
-            return False
-    return True
+        out = out and bool(np.all(d <= tol))
+        inside = inside and bool(np.all(d >= -tol))
+        if not (out or inside):
+            return None
+    if out and inside:
+        return "flat"          # all geometry in one plane
+    return "out" if out else "in"
+
+
+def is_convex_surface(vertices, triangles, rel_tol=1e-6):
+    """True when the triangles bound a convex set with consistent orientation."""
+    return convex_orientation(vertices, triangles, rel_tol) is not None
+
+
+def _front_of_some_face(scene, point):
+    """Is ``point`` strictly in front of at least one triangle's plane?  (For a
+    closed 'out' surface: is it outside the convex body.)"""
+    v = scene.vertices.astype(np.float64)
+    t = scene.triangles
+    a = v[t[:, 0]]
+    n = np.cross(v[t[:, 1]] - a, v[t[:, 2]] - a)
+    n /= np.maximum(np.linalg.norm(n, axis=1, keepdims=True), 1e-300)
+    tol = 1e-9 * max(float(np.ptp(v, axis=0).max()), 1e-30)
+    return bool(np.any(np.einsum("tk,tk->t", np.asarray(point, np.float64) - a, n) > tol))
+
+
+def _inside_all_faces(scene, point):
+    v = scene.vertices.astype(np.float64)
+    t = scene.triangles
+    a = v[t[:, 0]]
+    n = np.cross(v[t[:, 1]] - a, v[t[:, 2]] - a)
+    n /= np.maximum(np.linalg.norm(n, axis=1, keepdims=True), 1e-300)
+    tol = 1e-9 * max(float(np.ptp(v, axis=0).max()), 1e-30)
+    return bool(np.all(np.einsum("tk,tk->t", np.asarray(point, np.float64) - a, n) > tol))
+
+
+def is_closed_surface(vertices, triangles):
+    """True when every edge (vertices welded by exact position) is shared by
+    exactly two triangles: the surface bounds a volume."""
+    if triangles.shape[0] == 0:
+        return False
+    # weld by position to a grid of 1e-7 of the size: seams and poles of
+    # tessellated surfaces repeat vertices at (nearly) the same place
+    v = np.asarray(vertices, np.float64)
+    q = np.round((v - v.min(axis=0)) / (max(float(np.ptp(v, axis=0).max()), 1e-30) * 1e-7))
+    _, weld = np.unique(q, axis=0, return_inverse=True)
+    t = weld.reshape(-1)[triangles]
+    e = np.sort(np.concatenate([t[:, [0, 1]], t[:, [1, 2]], t[:, [2, 0]]]), axis=1)
+    _, counts = np.unique(e, axis=0, return_counts=True)
+    return bool(np.all(counts == 2))
 
 
 def _used_materials(scene):
@@ -106,11 +161,29 @@ def make_plan(scene, settings=None) -> RenderPlan:
     shadowing = [i for i in range(lt.count) if lt.kind[i] != LIGHT_AMBIENT and power[i] > 0]
 
     # -- shadows --------------------------------------------------------------
-    p.convex = scene.triangle_count <= CONVEXITY_LIMIT and is_convex_surface(scene.vertices, scene.triangles)
+    orient = convex_orientation(scene.vertices, scene.triangles) if scene.triangle_count <= CONVEXITY_LIMIT else None
+    p.convex = orient is not None
+    p.closed = p.convex and is_closed_surface(scene.vertices, scene.triangles)
+    cam_pos = np.asarray(scene.camera.matrix)[:3, 3]
+    positional = [i for i in shadowing if lt.kind[i] != LIGHT_SUN]
+    lights_outside = all(lt.kind[i] == LIGHT_SUN or _front_of_some_face(scene, lt.matrix[i, :3, 3])
+                         for i in shadowing)
+    seen_from_outside = p.closed and _front_of_some_face(scene, cam_pos) and lights_outside
     if not shadowing:
         p.leave_out("shadows", "no light with power casts shadows")
-    elif p.convex:
-        p.leave_out("shadows", "all geometry lies on one convex surface: nothing can block a light")
+    elif orient == "flat":
+        p.leave_out("shadows", "all geometry lies in one plane: nothing can block a light")
+    elif orient == "in" and len(positional) == len(shadowing) and \
+            all(_inside_all_faces(scene, lt.matrix[i, :3, 3]) for i in shadowing):
+        p.leave_out("shadows", "a convex interior with every light inside: every segment from a surface "
+                               "to a light stays inside, nothing can block it")
+    elif orient == "out" and seen_from_outside:
+        p.shadow_test = "side"
+        p.leave_out("shadows", "one closed convex body seen and lit from outside: a light is blocked exactly "
+                               "when it is behind the face's plane (tested without rays)")
+    elif orient == "out" and not scene.smooth.any() and _front_of_some_face(scene, cam_pos):
+        p.leave_out("shadows", "one flat-shaded convex surface facing outwards: a light in front of a face "
+                               "cannot be blocked, one behind it gives no light")
 
     # -- specular materials ---------------------------------------------------
     mu = used
@@ -141,32 +214,16 @@ def make_plan(scene, settings=None) -> RenderPlan:
         p.leave_out("motion", "nothing moves within the shutter")
 
     # -- interreflection ------------------------------------------------------
-    if p.convex and _camera_outside_convex(scene):
-        p.leave_out("interreflection", "one convex surface seen from outside: no surface sees another")
+    if orient == "flat":
+        p.leave_out("interreflection", "all geometry lies in one plane: no surface sees another")
+    elif orient == "out" and seen_from_outside:
+        p.leave_out("interreflection", "one closed convex body seen and lit from outside: no lit, visible "
+                                       "surface sees another")
     specular_depth = 64 if (refl or refr) else 1
     p.max_useful_depth = specular_depth if not p.interreflection else 64
     if settings is not None:
         p.max_useful_depth = min(p.max_useful_depth, int(settings.max_depth))
     return p
-
-
-def _camera_outside_convex(scene):
-    """Is the camera outside the convex set bounded by the scene's triangles?"""
-    if scene.triangle_count == 0:
-        return True
-    v = scene.vertices.astype(np.float64)
-    t = scene.triangles
-    a = v[t[:, 0]]
-    n = np.cross(v[t[:, 1]] - a, v[t[:, 2]] - a)
-    c = np.asarray(scene.camera.matrix)[:3, 3]
-    centroid = v[np.unique(t)].mean(axis=0)
-    # the camera is outside if it is on the far side of some face plane from the centroid
-    n = n / np.maximum(np.linalg.norm(n, axis=1, keepdims=True), 1e-300)
-    side_c = np.einsum("tk,tk->t", c - a, n)
-    side_m = np.einsum("tk,tk->t", centroid - a, n)
-    tol = 1e-9 * max(float(np.ptp(v, axis=0).max()), 1e-30)
-    # outside: beyond some face plane from the centroid, or off the plane of a flat set
-    return bool(np.any((side_c * side_m < 0) | ((np.abs(side_m) <= tol) & (np.abs(side_c) > tol))))
 
 
 def light_kind_names(kinds):

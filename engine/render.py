@@ -149,6 +149,15 @@ class RenderContext:
     progress: Callable[[float, str], None]
     plan: object = None                 # engine.plan.RenderPlan: what the scene can use
 
+    def shadow_mode(self):
+        """How to test visibility to lights: 1 = shadow rays; 0 = nothing can
+        block a light; 2 = one closed convex body seen and lit from outside:
+        blocked exactly when the light is behind the viewer-facing geometric
+        plane (no ray needed).  Records what was skipped in left_out."""
+        if self.skip("shadows"):
+            return 2 if getattr(self.plan, "shadow_test", "rays") == "side" else 0
+        return 1
+
     def skip(self, feature):
         """True when the plan says ``feature`` is not needed; records it in
         left_out (once) so the user sees what was skipped and why."""

@@ -23,14 +23,14 @@ def test_convexity():
 
 def test_lone_sphere_needs_no_shadows_or_interreflection():
     p = make_plan(sphere_scene())
-    assert p.convex and not p.shadows and not p.interreflection
+    assert p.convex and p.closed and not p.shadows and p.shadow_test == "side" and not p.interreflection
     assert not p.reflection and not p.refraction and not p.dof and not p.motion and not p.world_light
     assert any("convex" in s for s in p.left_out)
 
 
-def test_inside_a_convex_box_interreflection_matters():
+def test_inside_a_closed_sphere_lit_from_outside_needs_shadows():
     p = make_plan(sphere_scene(camera_inside=True))
-    assert not p.shadows and p.interreflection
+    assert p.shadows and p.interreflection
 
 
 def test_demo_box_needs_shadows_and_area_lights():
@@ -64,3 +64,27 @@ def test_pruned_shadows_give_the_same_image_bit_for_bit():
     full = render(sc, RenderSettings(mode="LOCAL", samples=2, shadows=True, options={"prune": False}))
     assert full.stats["local"]["shadow_rays"] > 0 and not full.stats["plan"]["convex"]
     assert np.array_equal(pruned.image, full.image)
+
+
+def test_parallel_faces_facing_the_same_way_are_not_convex():
+    """Two stacked triangles both facing up: every vertex is on one side of
+    each plane, yet the upper one shadows the lower — orientation decides."""
+    v = np.array([[-20, -20, 0], [20, -20, 0], [0, 20, 0], [-0.5, -0.5, 1.5], [0.5, -0.5, 1.5], [0, 0.5, 1.5]],
+                 np.float32)
+    sc = Scene(vertices=v, triangles=np.array([[0, 1, 2], [3, 5, 4]], np.int32), materials=Materials.make(1),
+               lights=Lights.make(["POINT"], position=[[0, 0, 3]]),
+               camera=Camera(width=8, height=8, matrix=look_at([0, -6, 6], [0, 0, 0])))
+    p = make_plan(sc)
+    assert p.shadows and p.interreflection
+
+
+def test_furnace_interior_with_light_inside_needs_no_shadow_test():
+    v, t = box([-1, -1, -1], [1, 1, 1])
+    t = t[:, ::-1].copy()
+    sc = Scene(vertices=v.astype(np.float32), triangles=t, materials=Materials.make(1),
+               lights=Lights.make(["POINT"], position=[[0, 0, 0.5]]),
+               camera=Camera(width=8, height=8, matrix=look_at([0, -0.5, 0], [0, 1, 0]), clip_start=1e-3))
+    p = make_plan(sc)
+    assert not p.shadows and p.shadow_test == "rays" and p.interreflection
+    sc.lights.matrix[0, :3, 3] = (0, 0, 3.0)           # the light outside the room: walls block it
+    assert make_plan(sc).shadows

@@ -84,7 +84,12 @@ def shade_point(px, py, pz, nx, ny, nz, gx, gy, gz, vx, vy, vz, m,
         dfac, sfac = classic_factors(model, n, lx, ly, lz, nx, ny, nz, vx, vy, vz)
         if dfac == 0.0 and sfac == 0.0:
             continue
-        if shadows:
+        if shadows == 2:
+            # closed convex geometry (the plan proved it): the light is blocked
+            # exactly when it lies behind the geometric plane, no ray needed
+            if gx * lx + gy * ly + gz * lz < 0.0:
+                continue
+        elif shadows == 1:
             side = 1.0 if (gx * lx + gy * ly + gz * lz) >= 0.0 else -1.0
             ox, oy, oz = offset_ray_origin(px, py, pz, side * gx, side * gy, side * gz)
             ns += 1
@@ -251,7 +256,9 @@ class Local:
         self.model = model_id(st.model)
         # The plan knows when no light can be blocked (one convex surface): then
         # shadow rays are skipped and the image is unchanged, bit for bit.
-        self.shadows = bool(st.shadows) and not ctx.skip("shadows")
+        # 0: no shadows, 1: shadow rays, 2: the plan's exact replacement for
+        # shadow rays on closed convex geometry (light behind the face plane)
+        self.shadows = ctx.shadow_mode() if st.shadows else 0
         T = sc.triangle_count
         shading = st.shading
         self.shading = shading
@@ -315,7 +322,7 @@ class Local:
     def _left_out(self):
         sc, lo = self.ctx.scene, self.ctx.left_out
         lt, m = sc.lights, sc.materials
-        if not self.shadows:
+        if self.shadows == 0:
             lo.append("shadows (LOCAL models no shadow casting; enable settings.shadows)")
         used = np.unique(sc.material) if sc.triangle_count else np.zeros(0, np.int64)
         if used.size and (m.mirror[used].max() > 0 or m.transmittance[used].max() > 0
@@ -336,7 +343,7 @@ class Local:
     def _update_stats(self):
         rc = self.row_counts.sum(axis=0)
         self.ctx.stats["local"] = {
-            "shading": self.shading, "model": self.ctx.settings.model, "shadows": self.shadows,
+            "shading": self.shading, "model": self.ctx.settings.model, "shadows": bool(self.shadows), "shadow_mode": int(self.shadows),
             "lights": int(self.lp.shape[0]),
             "lights_evaluated": int(rc[0]) + self.face_lights,
             "shadow_rays": int(rc[1]) + self.face_shadow_rays,
