@@ -23,7 +23,7 @@ bl_info = {
     "category": "Render",
 }
 
-from . import properties, ui, engine  # noqa: E402
+from . import properties, ui, engine, operators  # noqa: E402
 
 _registered = False
 
@@ -35,6 +35,7 @@ def register():
         return
     properties.register()
     engine.register()
+    operators.register()
     ui.register()
     _registered = True
 
@@ -45,6 +46,7 @@ def unregister():
     if not _registered:
         return
     ui.unregister()
+    operators.unregister()
     engine.unregister()
     properties.unregister()
     _registered = False

@@ -76,13 +76,6 @@ class ILLUM_PT_render(IllumPanel, bpy.types.Panel):
             layout.label(text=f"{s.mode}: (not built) — rendering is refused", icon='ERROR')
         if built:
             layout.label(text="Built: " + ", ".join(built), icon='INFO')
-        col = layout.column()
-        col.prop(s, "shading")
-        col.prop(s, "reflection_model")
-        if s.mode == "LOCAL":
-            col.prop(s, "use_shadows")
-        if s.mode in ("RADIOSITY", "HYBRID"):
-            col.prop(s, "patch_size")
 
 
 class ILLUM_PT_sampling(IllumPanel, bpy.types.Panel):
@@ -100,7 +93,6 @@ class ILLUM_PT_sampling(IllumPanel, bpy.types.Panel):
         col.prop(s, "preview_samples")
         col.prop(s, "aa_pattern")
         col.prop(s, "max_depth")
-        col.prop(s, "cutoff")
         col.prop(s, "noise_threshold")
         col.prop(s, "time_limit")
         col.prop(s, "seed")
@@ -120,6 +112,161 @@ class ILLUM_PT_film(IllumPanel, bpy.types.Panel):
         row = layout.row()
         row.enabled = s.filter_type != "BOX"
         row.prop(s, "filter_width")
+
+
+class IllumModePanel(IllumPanel):
+    """A sub-panel of the render panel shown only for the modes in ``MODES_SHOWN``."""
+    bl_context = "render"
+    bl_parent_id = "ILLUM_PT_render"
+    MODES_SHOWN = ()
+
+    @classmethod
+    def poll(cls, context):
+        return (context.engine in cls.COMPAT_ENGINES and context.scene is not None
+                and context.scene.illum.mode in cls.MODES_SHOWN)
+
+    def _layout(self):
+        layout = self.layout
+        layout.use_property_split = True
+        layout.use_property_decorate = False
+        return layout
+
+
+class ILLUM_PT_local(IllumModePanel, bpy.types.Panel):
+    bl_label = "Local Illumination"
+    MODES_SHOWN = ("LOCAL", "AUTO")
+
+    def draw(self, context):
+        s = context.scene.illum
+        col = self._layout().column()
+        col.prop(s, "shading")
+        col.prop(s, "reflection_model")
+        col.prop(s, "use_shadows")
+        sub = col.column()
+        sub.active = s.shading == "FLAT"
+        sub.prop(s, "flat_at")
+        col.prop(s, "normalize_coefficients")
+        sub = col.column()
+        sub.active = s.shading in ("GOURAUD", "PHONG")
+        sub.prop(s, "smooth_flat")
+        row = sub.row()
+        row.active = s.smooth_flat
+        row.prop(s, "normal_weighting")
+
+
+class ILLUM_PT_raytree(IllumModePanel, bpy.types.Panel):
+    bl_label = "Ray Tracing"
+    MODES_SHOWN = ("WHITTED", "DISTRIBUTED")
+
+    def draw(self, context):
+        s = context.scene.illum
+        col = self._layout().column()
+        col.prop(s, "reflection_model")
+        col.prop(s, "cutoff")
+        col.prop(s, "rt_fresnel")
+        col.prop(s, "rt_adaptive")
+        sub = col.column()
+        sub.active = s.rt_adaptive
+        sub.prop(s, "rt_adaptive_threshold")
+        sub.prop(s, "rt_adaptive_depth")
+        if s.mode == "DISTRIBUTED":
+            col.separator()
+            col.prop(s, "dist_shadow_samples")
+            col.prop(s, "dist_glossy")
+            sub = col.column()
+            sub.active = s.dist_glossy
+            sub.prop(s, "dist_glossy_ks")
+            col.prop(s, "dist_motion_blur")
+
+
+class ILLUM_PT_radiosity(IllumModePanel, bpy.types.Panel):
+    bl_label = "Radiosity"
+    MODES_SHOWN = ("RADIOSITY", "HYBRID", "AUTO")
+
+    def draw(self, context):
+        s = context.scene.illum
+        layout = self._layout()
+        col = layout.column()
+        col.prop(s, "patch_size")
+        col.prop(s, "rad_refine")
+        sub = col.column()
+        sub.active = s.rad_refine > 0
+        sub.prop(s, "refine_threshold")
+        col.prop(s, "rad_light_samples")
+        col.prop(s, "env_rays")
+        if s.mode in ("HYBRID", "AUTO"):
+            col.prop(s, "hybrid_light_samples")
+        col.prop(s, "rad_cache")
+        layout.operator("illum.bake_radiosity", icon='GROUP_VCOL')
+
+
+class ILLUM_PT_radiosity_formfactors(IllumModePanel, bpy.types.Panel):
+    bl_label = "Form Factors"
+    bl_parent_id = "ILLUM_PT_radiosity"
+    bl_options = {'DEFAULT_CLOSED'}
+    MODES_SHOWN = ILLUM_PT_radiosity.MODES_SHOWN
+
+    def draw(self, context):
+        s = context.scene.illum
+        col = self._layout().column()
+        col.prop(s, "ff_method")
+        sub = col.column()
+        sub.active = s.ff_method == "RAYCAST"
+        sub.prop(s, "ff_samples")
+        sub = col.column()
+        sub.active = s.ff_method == "HEMICUBE"
+        sub.prop(s, "hemicube_res")
+        col.prop(s, "ff_normalize")
+        col.prop(s, "ff_symmetrize")
+        col.prop(s, "ff_memory_mb")
+
+
+class ILLUM_PT_radiosity_solver(IllumModePanel, bpy.types.Panel):
+    bl_label = "Solver"
+    bl_parent_id = "ILLUM_PT_radiosity"
+    bl_options = {'DEFAULT_CLOSED'}
+    MODES_SHOWN = ILLUM_PT_radiosity.MODES_SHOWN
+
+    def draw(self, context):
+        s = context.scene.illum
+        col = self._layout().column()
+        col.prop(s, "rad_solver")
+        sub = col.column()
+        sub.active = s.rad_solver in ("AUTO", "GAUSS_SEIDEL", "SOR")
+        sub.prop(s, "rad_omega")
+        col.prop(s, "rad_tol")
+        col.prop(s, "rad_max_iter")
+        col.prop(s, "solve_time_limit")
+
+
+class ILLUM_PT_path(IllumModePanel, bpy.types.Panel):
+    bl_label = "Path Tracing"
+    MODES_SHOWN = ("PATH", "AUTO")
+
+    def draw(self, context):
+        s = context.scene.illum
+        col = self._layout().column()
+        col.prop(s, "path_mis")
+        col.prop(s, "path_sampler")
+        col.prop(s, "path_bsdf")
+        col.prop(s, "rr_depth")
+        col.prop(s, "path_clamp")
+        col.prop(s, "lights_visible_camera")
+        col.prop(context.scene.render, "film_transparent", text="Transparent Film")
+
+
+class ILLUM_PT_path_bounces(IllumModePanel, bpy.types.Panel):
+    bl_label = "Light Paths"
+    bl_parent_id = "ILLUM_PT_path"
+    MODES_SHOWN = ILLUM_PT_path.MODES_SHOWN
+
+    def draw(self, context):
+        s = context.scene.illum
+        col = self._layout().column(align=True)
+        col.prop(s, "max_depth", text="Total")
+        col.prop(s, "diffuse_bounces")
+        col.prop(s, "glossy_bounces")
+        col.prop(s, "transmission_bounces")
 
 
 class ILLUM_PT_material(IllumPanel, bpy.types.Panel):
@@ -166,7 +313,12 @@ class ILLUM_PT_world(IllumPanel, bpy.types.Panel):
             layout.prop(w, "color")
 
 
-_classes = (ILLUM_PT_render, ILLUM_PT_sampling, ILLUM_PT_film, ILLUM_PT_material, ILLUM_PT_world)
+_classes = (ILLUM_PT_render, ILLUM_PT_sampling, ILLUM_PT_film,
+            ILLUM_PT_local, ILLUM_PT_raytree, ILLUM_PT_radiosity, ILLUM_PT_radiosity_formfactors,
+            ILLUM_PT_radiosity_solver, ILLUM_PT_path, ILLUM_PT_path_bounces,
+            ILLUM_PT_material, ILLUM_PT_world)
+# Mode sub-panels, for tests: {panel: modes it is shown for}
+MODE_PANELS = {c.__name__: c.MODES_SHOWN for c in _classes if issubclass(c, IllumModePanel)}
 
 
 def register():

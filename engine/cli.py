@@ -76,6 +76,17 @@ def cmd_render(args):
             fields[name] = v
     if args.shadows:
         fields["shadows"] = True
+    if args.option:
+        opts = dict(fields.get("options") or {})
+        for item in args.option:
+            if "=" not in item:
+                raise ValueError(f"--option {item!r}: expected KEY=VALUE")
+            k, v = item.split("=", 1)
+            try:
+                opts[k.strip()] = json.loads(v)
+            except json.JSONDecodeError:
+                opts[k.strip()] = v
+        fields["options"] = opts
     settings = RenderSettings(**{k: v for k, v in fields.items() if k in RenderSettings.__dataclass_fields__})
     cancelled = {"flag": False}
 
@@ -167,6 +178,9 @@ def build_parser():
     r.add_argument("--width", type=int)
     r.add_argument("--height", type=int)
     r.add_argument("--percent", type=int, help="resolution percentage")
+    r.add_argument("--option", action="append", default=[], metavar="KEY=VALUE",
+                   help="a mode option (settings.options), e.g. --option fresnel=true --option sampler=sobol; "
+                        "values are parsed as JSON where possible, else kept as text")
     r.add_argument("--json", help="write stats (timings, rays, rays/s, convergence log) to this file")
     r.add_argument("-q", "--quiet", action="store_true", help="no progress bar")
     sub.add_parser("modes", help="list the modes and whether each is built")

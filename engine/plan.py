@@ -32,11 +32,12 @@ from __future__ import annotations
 
 from dataclasses import dataclass, field
 
+import numba as nb
 import numpy as np
 
 from .scene import LIGHT_AMBIENT, LIGHT_AREA, LIGHT_POINT, LIGHT_SPOT, LIGHT_SUN
 
-CONVEXITY_LIMIT = 20000     # triangles; beyond this the O(T·V) test is not run (assume concave)
+CONVEXITY_LIMIT = 4e8       # triangle x vertex pairs; beyond this the O(T·V) test is not run (assume concave)
 
 
 @dataclass
@@ -69,32 +70,50 @@ class RenderPlan:
                                               "interreflection", "convex", "closed", "max_useful_depth")}
 
 
+@nb.njit(cache=True, parallel=True)
+def _orientation_flags(P, a, n, tol):
+    """Per triangle: bit 1 = some vertex in front of its plane, bit 2 = some
+    vertex behind it (early exit once both are seen)."""
+    T = a.shape[0]
+    flags = np.zeros(T, np.int8)
+    for t in nb.prange(T):
+        f = 0
+        for j in range(P.shape[0]):
+            d = (P[j, 0] - a[t, 0]) * n[t, 0] + (P[j, 1] - a[t, 1]) * n[t, 1] + (P[j, 2] - a[t, 2]) * n[t, 2]
+            if d > tol:
+                f |= 1
+            elif d < -tol:
+                f |= 2
+            if f == 3:
+                break
+        flags[t] = f
+    return flags
+
+
 def convex_orientation(vertices, triangles, rel_tol=1e-6):
     """'out' when every vertex lies behind (or on) every triangle's plane — the
     triangles bound a convex set and face away from it; 'in' when every vertex
     lies in front (convex, facing into it: a room seen from inside); 'flat'
-    when all geometry lies in one plane; None otherwise.  Orientation matters: two parallel triangles facing the same
-    way are 'one side' of each other's planes yet one shadows the other."""
+    when all geometry lies in one plane; None otherwise.  Orientation matters:
+    two parallel triangles facing the same way are 'one side' of each other's
+    planes yet one shadows the other."""
     T = triangles.shape[0]
     if T == 0:
         return None
     used = np.unique(triangles)
     P = vertices[used].astype(np.float64)
     v = vertices.astype(np.float64)
-    a = v[triangles[:, 0]]
+    a = np.ascontiguousarray(v[triangles[:, 0]])
     n = np.cross(v[triangles[:, 1]] - a, v[triangles[:, 2]] - a)
-    n /= np.maximum(np.linalg.norm(n, axis=1, keepdims=True), 1e-300)
+    n = np.ascontiguousarray(n / np.maximum(np.linalg.norm(n, axis=1, keepdims=True), 1e-300))
     tol = rel_tol * (float(np.ptp(P, axis=0).max()) or 1.0)
-    out = inside = True
-    for s in range(0, T, 512):
-        d = np.einsum("tvk,tk->tv", P[None, :, :] - a[s:s + 512, None, :], n[s:s + 512])
-        out = out and bool(np.all(d <= tol))
-        inside = inside and bool(np.all(d >= -tol))
-        if not (out or inside):
-            return None
-    if out and inside:
+    flags = _orientation_flags(P, a, n, tol)
+    front, behind = bool(np.any(flags & 1)), bool(np.any(flags & 2))
+    if front and behind:
+        return None
+    if not front and not behind:
         return "flat"          # all geometry in one plane
-    return "out" if out else "in"
+    return "in" if front else "out"
 
 
 def is_convex_surface(vertices, triangles, rel_tol=1e-6):
@@ -161,7 +180,8 @@ def make_plan(scene, settings=None) -> RenderPlan:
     shadowing = [i for i in range(lt.count) if lt.kind[i] != LIGHT_AMBIENT and power[i] > 0]
 
     # -- shadows --------------------------------------------------------------
-    orient = convex_orientation(scene.vertices, scene.triangles) if scene.triangle_count <= CONVEXITY_LIMIT else None
+    pairs = float(scene.triangle_count) * float(scene.vertices.shape[0])
+    orient = convex_orientation(scene.vertices, scene.triangles) if pairs <= CONVEXITY_LIMIT else None
     p.convex = orient is not None
     p.closed = p.convex and is_closed_surface(scene.vertices, scene.triangles)
     cam_pos = np.asarray(scene.camera.matrix)[:3, 3]

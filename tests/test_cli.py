@@ -32,6 +32,16 @@ def test_render_demo_png_and_json(tmp_path):
     assert report["log"] and report["settings"]["mode"] == "PREVIEW"
 
 
+def test_mode_options_reach_the_settings(tmp_path):
+    rep = tmp_path / "r.json"
+    r = run("render", "-o", str(tmp_path / "o.png"), "--mode", "preview", "--samples", "1", "--width", "8",
+            "--height", "8", "-q", "--option", "sampler=sobol", "--option", "clamp=2.5", "--json", str(rep))
+    assert r.returncode == 0, r.stderr
+    assert json.loads(rep.read_text())["settings"]["options"] == {"sampler": "sobol", "clamp": 2.5}
+    bad = run("render", "--mode", "preview", "--option", "oops", cwd=tmp_path)
+    assert bad.returncode == 2 and "KEY=VALUE" in bad.stderr
+
+
 def test_render_exr_is_linear_with_passes(tmp_path):
     out = tmp_path / "d.exr"
     r = run("render", "-o", str(out), "--mode", "preview", "--samples", "1", "--width", "32", "--height", "24", "-q")

@@ -32,7 +32,28 @@ Options (``settings.options``):
     largest component is at most clamp;
   bsdf: "PRINCIPLED" (default) | "PHONG" | "BLINN_PHONG" (engine.bsdf);
   diffuse_bounces / glossy_bounces / transmission_bounces, lights_visible_camera,
-  film_transparent: see above.
+  film_transparent: see above;
+  spectral: False (default) | True — hero-wavelength spectral rendering (a
+    separate kernel, _trace_sample_spectral; the RGB kernel is unchanged).  Each
+    camera sample carries 4 wavelengths (engine.spectral: hero λ uniform in
+    [380, 720] nm plus 3 rotated by Δ/4) with a throughput β_k each.  Every RGB
+    quantity (base colour / BSDF weights, emission, light and world colours) is
+    upsampled at λ_k by engine.spectral's linear basis, which commutes with the
+    BSDFs (affine in the base colour).  At a vertex on a dispersive material the
+    companions stop (their refracted directions would differ, so their pdf for
+    the hero's direction is 0 for delta lobes): from there on only the hero
+    continues, β_0 ×= 4, so the hero alone carries the estimate 4·(1/4)·f(λ_h)/p;
+    what the companions collected before that vertex stays.  This happens before
+    NEE at that vertex (NEE, BSDF sampling, Fresnel all use η(λ_h)).  The film
+    gets RGB = (Δ/4) Σ_k L_k rgb̄(λ_k) (engine.spectral.RGB_BAR: CIE 1931 CMFs,
+    Bradford E → D65, XYZ → linear Rec.709; a constant-1 spectrum is (1, 1, 1)),
+    so a scene without dispersion renders the RGB image's mean wherever light
+    interacts with at most one coloured surface (colour products differ, as they
+    should, for inter-reflections between coloured surfaces);
+  dispersion: (spectral only) a scalar Abbe number V_d for every material with
+    transmission > 0, or {material_index: V_d}; n(λ) = Cauchy A + B/λ² with
+    n(587.56 nm) = the material's ior (engine.spectral.cauchy_coefficients);
+    the Principled specular level is applied to n(λ) as to ior.
 
 Passes: Combined, Depth, Normal (first-hit shading normal facing the camera),
 Albedo (first-hit base colour), Variance (film).
@@ -44,13 +65,16 @@ import numpy as np
 
 from ..accel.offset import offset_ray_origin
 from ..accel.traverse import any_hit, closest_hit
-from ..bsdf import (LOBE_DELTA, LOBE_DIFFUSE, LOBE_TRANSMIT, MT_BASE, MT_EMIT, MT_KD, MT_TYPE,
+from ..bsdf import (LOBE_DELTA, LOBE_DIFFUSE, LOBE_TRANSMIT, MT_BASE, MT_EMIT, MT_ETA, MT_F0, MT_KD,
+                    MT_TYPE,
                     BSDF_PHONG, bsdf_eval, bsdf_sample, make_frame, pack_materials)
 from ..camera import camera_forward, camera_ray
 from ..film import film_add, filter_sample
 from ..lightsample import INF, light_hit, pack_light_set, sample_light
 from ..render import register_mode
 from ..sampling import DIM_BOUNCE, DIMS_PER_BOUNCE, pixel_key, rand
+from ..spectral import (BASIS, LAMBDA_RANGE, N_LAMBDA, RGB_BAR, dispersion_table, eta_at,
+                        table_lookup, upsample, wavelength)
 from .common import geometric_normal, hit_point, hit_surface
 from .path_sampler import SOBOL_V, dims4
 
@@ -274,6 +298,243 @@ def _path_rows(bvh, cam, table, verts, tris, shn, smooth, mat, mt, ltab, ekind, 
         rays_row[y] += nr
 
 
+# ---------------------------------------------------------------- spectral variant
+# A separate kernel (options["spectral"]): the RGB kernel above is untouched.
+DIM_WAVELENGTH = 7        # free camera dimension (engine.sampling: 0..6 are named)
+
+
+@nb.njit(cache=True, inline="always")
+def _add_spectral(sp, nlam, basis, r, g, b, w):
+    """L_k += β_k · S_rgb(λ_k) · w for the live wavelengths."""
+    for k in range(nlam):
+        sp[2, k] += sp[1, k] * upsample(basis, sp[0, k], r, g, b) * w
+
+
+@nb.njit(cache=True)
+def _trace_sample_spectral(bvh, cam, table, verts, tris, shn, smooth, mat, mt, mtl, disp, basis,
+                           rgbbar, sp, ltab, ekind, eidx, ecdf, tri_sel, tri_area, world, params,
+                           clamp, key, s, x, y, fwx, fwy, fwz):
+    """_trace_sample with 4 hero wavelengths (see Path's doc); same return tuple."""
+    V = SOBOL_V
+    sob = params[P_SOBOL] != 0
+    mode = params[P_MIS]
+    max_depth = params[P_MAX_DEPTH]
+    u0, u1, u2, u3 = dims4(V, sob, key, s, 0, 0)
+    fx = x + 0.5 + filter_sample(table, u0)
+    fy = y + 0.5 + filter_sample(table, u1)
+    ox, oy, oz, dx, dy, dz, tmin, tmax = camera_ray(cam, fx, fy, u2, u3)
+    ox += dx * tmin
+    oy += dy * tmin
+    oz += dz * tmin
+    tlim = tmax - tmin
+    ulam = rand(key, s, DIM_WAVELENGTH)
+    for k in range(N_LAMBDA):
+        sp[0, k] = wavelength(ulam, k)
+        sp[1, k] = 1.0
+        sp[2, k] = 0.0
+    nlam = N_LAMBDA
+    alpha = 1.0
+    depth = 1e10
+    pnx = pny = pnz = 0.0
+    ar = ag = ab = 0.0
+    rays = 0
+    bounce = 0
+    nd = ngl = ntr = 0
+    prev_pdf = 0.0
+    prev_delta = True
+    camera = True
+    terminate = False
+    nl = ltab.shape[0]
+    while True:
+        t, prim, hu, hv = closest_hit(bvh, ox, oy, oz, dx, dy, dz, tlim)
+        rays += 1
+        tsurf = np.float64(t) if prim >= 0 else INF
+        if not camera or params[P_VIS_CAM] != 0:
+            for i in range(nl):
+                tl, er, eg, eb, lpdf = light_hit(ltab, i, ox, oy, oz, dx, dy, dz, tsurf)
+                if tl > 0.0:
+                    w = 1.0 if camera else _hit_weight(mode, prev_delta, prev_pdf, lpdf)
+                    _add_spectral(sp, nlam, basis, er, eg, eb, w)
+        if prim < 0:
+            if world[0] > 0.0 or world[1] > 0.0 or world[2] > 0.0:
+                w = 1.0 if camera else _hit_weight(mode, prev_delta, prev_pdf, world[3] / (4.0 * math.pi))
+                _add_spectral(sp, nlam, basis, world[0], world[1], world[2], w)
+            if camera and params[P_TRANSPARENT] != 0:
+                alpha = 0.0
+            break
+        px, py, pz = hit_point(verts, tris, prim, hu, hv)
+        gx, gy, gz = geometric_normal(verts, tris, prim)
+        nx, ny, nz = hit_surface(verts, tris, shn, smooth, prim, hu, hv)
+        cos_g = -(gx * dx + gy * dy + gz * dz)
+        front = cos_g >= 0.0
+        if not front:
+            gx, gy, gz, nx, ny, nz = -gx, -gy, -gz, -nx, -ny, -nz
+        if -(nx * dx + ny * dy + nz * dz) <= 1e-7:
+            nx, ny, nz = gx, gy, gz
+        m = mat[prim]
+        if camera:
+            depth = t * (dx * fwx + dy * fwy + dz * fwz) + tmin
+            pnx, pny, pnz = nx, ny, nz
+            if int(mt[m, MT_TYPE]) >= BSDF_PHONG:
+                ar, ag, ab = mt[m, MT_KD], mt[m, MT_KD + 1], mt[m, MT_KD + 2]
+            else:
+                ar, ag, ab = mt[m, MT_BASE], mt[m, MT_BASE + 1], mt[m, MT_BASE + 2]
+        er, eg, eb = mt[m, MT_EMIT], mt[m, MT_EMIT + 1], mt[m, MT_EMIT + 2]
+        if er > 0.0 or eg > 0.0 or eb > 0.0:
+            if camera:
+                w = 1.0
+            else:
+                lpdf = tri_sel[prim] * t * t / (max(abs(cos_g), 1e-12) * tri_area[prim])
+                w = _hit_weight(mode, prev_delta, prev_pdf, lpdf)
+            _add_spectral(sp, nlam, basis, er, eg, eb, w)
+        if terminate:
+            break
+        if disp[m, 1] != 0.0:
+            # dispersive: the companions' directions would differ -> hero only, ×N_LAMBDA
+            if nlam > 1:
+                sp[1, 0] *= N_LAMBDA
+                nlam = 1
+            eta, f0 = eta_at(disp[m, 0], disp[m, 1], disp[m, 2], sp[0, 0])
+            mtl[m, MT_ETA] = eta
+            mtl[m, MT_F0] = f0
+        tx, ty, tz, bx, by, bz = make_frame(nx, ny, nz)
+        wox, woy, woz = -(dx * tx + dy * ty + dz * tz), -(dx * bx + dy * by + dz * bz), \
+            -(dx * nx + dy * ny + dz * nz)
+        base = DIM_BOUNCE + DIMS_PER_BOUNCE * bounce
+        ua, ub, uc, ud = dims4(V, sob, key, s, bounce + 1, base)
+        # ---- next-event estimation
+        if mode != MIS_BSDF and ekind.shape[0] > 0:
+            wx, wy, wz, dist, ler, leg, leb, lpdf, ldelta = sample_light(
+                ltab, ekind, eidx, ecdf, tri_sel, tri_area, world, verts, tris, mat, mt,
+                px, py, pz, rand(key, s, base + 5), uc, ud)
+            if lpdf > 0.0 and (ler > 0.0 or leg > 0.0 or leb > 0.0):
+                wiz = wx * nx + wy * ny + wz * nz
+                cgl = wx * gx + wy * gy + wz * gz
+                if (wiz > 0.0) == (cgl > 0.0) and wiz != 0.0:
+                    wix = wx * tx + wy * ty + wz * tz
+                    wiy = wx * bx + wy * by + wz * bz
+                    fr, fg, fb, bpdf = bsdf_eval(mtl, m, front, wox, woy, woz, wix, wiy, wiz)
+                    if fr != 0.0 or fg != 0.0 or fb != 0.0:
+                        w = 1.0 if (ldelta or mode == MIS_LIGHT) else _power(lpdf, bpdf)
+                        kf = abs(wiz) * w / lpdf
+                        c0 = c1 = c2 = c3 = 0.0
+                        for k in range(nlam):
+                            lam = sp[0, k]
+                            c = sp[1, k] * upsample(basis, lam, fr, fg, fb) \
+                                * upsample(basis, lam, ler, leg, leb) * kf
+                            if k == 0:
+                                c0 = c
+                            elif k == 1:
+                                c1 = c
+                            elif k == 2:
+                                c2 = c
+                            else:
+                                c3 = c
+                        if c0 != 0.0 or c1 != 0.0 or c2 != 0.0 or c3 != 0.0:
+                            if cgl > 0.0:
+                                sx, sy, sz = offset_ray_origin(px, py, pz, gx, gy, gz)
+                            else:
+                                sx, sy, sz = offset_ray_origin(px, py, pz, -gx, -gy, -gz)
+                            smax = dist * (1.0 - 1e-4) if dist < INF else INF
+                            rays += 1
+                            if not any_hit(bvh, sx, sy, sz, wx, wy, wz, smax):
+                                sp[2, 0] += c0
+                                sp[2, 1] += c1
+                                sp[2, 2] += c2
+                                sp[2, 3] += c3
+        # ---- BSDF sampling
+        wix, wiy, wiz, wr, wg, wb, pdf, flags = bsdf_sample(mtl, m, front, wox, woy, woz, ua, ub,
+                                                            rand(key, s, base + 4))
+        if flags == 0:
+            break
+        ndx = wix * tx + wiy * bx + wiz * nx
+        ndy = wix * ty + wiy * by + wiz * ny
+        ndz = wix * tz + wiy * bz + wiz * nz
+        ln = math.sqrt(ndx * ndx + ndy * ndy + ndz * ndz)
+        ndx, ndy, ndz = ndx / ln, ndy / ln, ndz / ln
+        cgl = ndx * gx + ndy * gy + ndz * gz
+        if (wiz > 0.0) != (cgl > 0.0):
+            break
+        if bounce >= max_depth:
+            terminate = True
+        if flags & LOBE_TRANSMIT:
+            if ntr >= params[P_TRANSMIT]:
+                terminate = True
+            ntr += 1
+        elif flags & LOBE_DIFFUSE:
+            if nd >= params[P_DIFFUSE]:
+                terminate = True
+            nd += 1
+        else:
+            if ngl >= params[P_GLOSSY]:
+                terminate = True
+            ngl += 1
+        bounce += 1
+        q = 0.0
+        for k in range(nlam):
+            sp[1, k] *= upsample(basis, sp[0, k], wr, wg, wb)
+            q = max(q, abs(sp[1, k]))
+        prev_pdf = pdf
+        prev_delta = (flags & LOBE_DELTA) != 0
+        camera = False
+        if q <= 0.0:
+            break
+        if bounce >= params[P_RR] and not terminate and q < 1.0:
+            if rand(key, s, base + 6) >= q:
+                break
+            for k in range(nlam):
+                sp[1, k] /= q
+        if cgl > 0.0:
+            ox, oy, oz = offset_ray_origin(px, py, pz, gx, gy, gz)
+        else:
+            ox, oy, oz = offset_ray_origin(px, py, pz, -gx, -gy, -gz)
+        dx, dy, dz = ndx, ndy, ndz
+        tlim = INF
+    # film: RGB = (Δ / N) Σ_k L_k rgb̄(λ_k)  (uniform λ_k, pdf 1/Δ)
+    Lr = Lg = Lb = 0.0
+    for k in range(N_LAMBDA):
+        lam = sp[0, k]
+        v = sp[2, k] * (LAMBDA_RANGE / N_LAMBDA)
+        Lr += v * table_lookup(rgbbar, lam, 0)
+        Lg += v * table_lookup(rgbbar, lam, 1)
+        Lb += v * table_lookup(rgbbar, lam, 2)
+    if clamp > 0.0:
+        c = max(Lr, max(Lg, Lb))
+        if c > clamp:
+            Lr, Lg, Lb = Lr * clamp / c, Lg * clamp / c, Lb * clamp / c
+    return Lr, Lg, Lb, alpha, rays, depth, pnx, pny, pnz, ar, ag, ab
+
+
+@nb.njit(cache=True, parallel=True)
+def _path_rows_spectral(bvh, cam, table, verts, tris, shn, smooth, mat, mt, disp, basis, rgbbar,
+                        ltab, ekind, eidx, ecdf, tri_sel, tri_area, world, params, clamp, W,
+                        x0, x1, y0, y1, s0, s1, seed, fsum, fsq, fcount, nonfinite, depthbuf, nsum,
+                        albedo, rays_row):
+    fwx, fwy, fwz = camera_forward(cam)
+    for y in nb.prange(y0, y1):
+        nr = 0
+        mtl = mt.copy()                       # per-row table: η of dispersive glass at λ_hero
+        sp = np.zeros((3, N_LAMBDA))          # λ_k, β_k, L_k
+        for x in range(x0, x1):
+            key = pixel_key(seed, y * W + x)
+            for s in range(s0, s1):
+                r, g, b, a, rays, dep, nx, ny, nz, ar, ag, ab = _trace_sample_spectral(
+                    bvh, cam, table, verts, tris, shn, smooth, mat, mt, mtl, disp, basis, rgbbar,
+                    sp, ltab, ekind, eidx, ecdf, tri_sel, tri_area, world, params, clamp, key, s,
+                    x, y, fwx, fwy, fwz)
+                nr += rays
+                film_add(fsum, fsq, fcount, nonfinite, y, x, r, g, b, a)
+                nsum[y, x, 0] += nx
+                nsum[y, x, 1] += ny
+                nsum[y, x, 2] += nz
+                albedo[y, x, 0] += ar
+                albedo[y, x, 1] += ag
+                albedo[y, x, 2] += ab
+                if s == 0:
+                    depthbuf[y, x] = dep
+        rays_row[y] += nr
+
+
 def _int_option(opts, name, default):
     v = opts.get(name, default)
     if int(v) != v or v < 0:
@@ -310,6 +571,11 @@ class Path:
         p[P_TRANSPARENT] = bool(opts.get("film_transparent", False))
         self.params = p
         self.mt = pack_materials(sc.materials, opts.get("bsdf", "PRINCIPLED"))
+        self.spectral = bool(opts.get("spectral", False))
+        disp = opts.get("dispersion", None)
+        if disp is not None and not self.spectral:
+            raise ValueError("settings.options['dispersion'] needs settings.options['spectral'] = True")
+        self.disp = dispersion_table(sc.materials, disp) if self.spectral else None
         self.lights = pack_light_set(sc, self.mt)
         self.shn = sc.shading_normals()
         self.albedo = ctx.film.add_pass("Albedo", 3)
@@ -324,6 +590,9 @@ class Path:
             lo.append("motion blur: PATH renders the frame-time geometry")
         ctx.stats["path"] = {"mis": mis, "sampler": sampler, "emitters": self.lights.count,
                              "rr_depth": int(p[P_RR])}
+        if self.spectral:
+            ctx.stats["path"]["spectral"] = {"wavelengths": N_LAMBDA,
+                                             "dispersive_materials": int(np.sum(self.disp[:, 1] != 0))}
 
     def render_rows(self, y0, y1, s0, s1):
         c = self.ctx
@@ -331,6 +600,14 @@ class Path:
         x0, _, x1, _ = c.region
         before = int(self.rays_row.sum())
         ls = self.lights
+        if self.spectral:
+            _path_rows_spectral(
+                c.bvh.data, c.cam, f.table, sc.vertices, sc.triangles, self.shn, sc.smooth,
+                sc.material, self.mt, self.disp, BASIS, RGB_BAR, ls.ltab, ls.ekind, ls.eidx, ls.ecdf,
+                ls.tri_sel, ls.tri_area, ls.world, self.params, self.clamp, f.width, x0, x1, y0, y1,
+                s0, s1, c.settings.seed, f.sum, f.sum_sq, f.count, f.nonfinite, f.depth,
+                f.normal_sum, self.albedo, self.rays_row)
+            return int(self.rays_row.sum()) - before
         _path_rows(c.bvh.data, c.cam, f.table, sc.vertices, sc.triangles, self.shn, sc.smooth,
                    sc.material, self.mt, ls.ltab, ls.ekind, ls.eidx, ls.ecdf, ls.tri_sel,
                    ls.tri_area, ls.world, self.params, self.clamp, f.width, x0, x1, y0, y1, s0, s1,

@@ -19,8 +19,9 @@ it fits ``ff_memory_mb``, else rows on the fly), the solver — and returns a
   solver          "auto" | "jacobi" | "gauss_seidel" | "sor" | "progressive"
                   (auto: Gauss–Seidel with a stored matrix, else progressive)
   omega           1.0 (1.5 for "sor")
-  tol             1e-4 residual (Jacobi/GS), 1e-2 unshot energy (progressive)
-  max_iter        None → 10000 sweeps / 50 P shots
+  tol             1e-4 relative error (Jacobi/GS: the residual must reach tol·(1 − ‖ρF‖∞),
+                  since error ≤ residual / (1 − ‖ρF‖∞)), 1e-2 unshot energy (progressive)
+  max_iter        None → max(10000, 2 ln(1/tol)/(1 − ‖ρF‖∞)) sweeps / 50 P shots
   solve_time_limit 0 (s, 0 = none)
   ff_memory_mb    2048   the largest matrix stored (float32 P² bytes)
   light_samples   16     area-light samples per patch point when shooting lamps
@@ -143,6 +144,23 @@ def _solve_once(scene, bvh, opt, patches, progress, cancel, stats):
     t0 = time.perf_counter()
     tol = opt["tol"]
     max_iter = opt["max_iter"]
+    if store and solver in ("jacobi", "gauss_seidel", "sor") and F is not None:
+        # The error of an iterate is bounded by residual / (1 − ‖ρF‖∞): on a stiff
+        # system (ρ → 1 in a closed room) a small residual is not a small error.
+        # tol is made to bound the relative ERROR: the residual must reach tol·(1 − ‖ρF‖∞).
+        contraction = float(np.max(rho.max(axis=1) * F.sum(axis=1)))
+        stats["contraction"] = contraction
+        if contraction < 1.0 - 1e-9:
+            tol = (tol or 1e-4) * (1.0 - contraction)
+            if max_iter is None:
+                # Jacobi needs about ln(1/tol)/(1 − ρ) sweeps; give it twice that
+                max_iter = int(min(1e6, max(10000, 2 * math.log(1.0 / tol) / (1.0 - contraction))))
+        else:
+            # ρ = 1 in a closed room: (I − ρF) is singular, B grows without bound;
+            # the sweeps stop at max_iter (default 10000) and the result says so
+            stats["warnings"].append(f"‖ρF‖ = {contraction:.6f} >= 1: no finite radiosity solution; "
+                                     "stopped at the iteration cap")
+        stats["residual_tolerance"] = tol
     tl = float(opt["solve_time_limit"] or 0.0)
     if solver == "jacobi":
         sol = _sol.jacobi(F, rho, E, area, tol or 1e-4, max_iter or 10000, tl, cancel)

@@ -253,9 +253,19 @@ CASES = [
     Case("ior_10", "glass of IOR 10", lambda: material_scene(ior=10.0, transmittance=[1.0] * 3, transmission=1.0, roughness=0.0), None),
     Case("roughness_0", "metal of roughness 0", lambda: material_scene(roughness=0.0, metallic=1.0, mirror=[1.0] * 3), None),
     Case("roughness_1", "metal of roughness 1", lambda: material_scene(roughness=1.0, metallic=1.0), None),
-    Case("albedo_1_box", "closed box, albedo 1, emission 1, depth 8", lambda: closed_box(1.0),
-         furnace_check(1.0 - 1e-9, depth=8)),
-    Case("albedo_0.9_box", "closed box, albedo 0.9, emission 1", lambda: closed_box(0.9), furnace_check(0.9, depth=64),
-         max_depth=64, samples=16),
+    Case("albedo_1_box", "closed box, albedo 1, emission 1, depth 8 (radiosity: 1 m patches, capped sweeps)",
+         lambda: closed_box(1.0), furnace_check(1.0 - 1e-9, depth=8), options={"patch_size": 1.0}),
+    Case("albedo_0.9_box", "closed box, albedo 0.9, emission 1 (radiosity rows normalised: a closed scene)",
+         lambda: closed_box(0.9), furnace_check(0.9, depth=64), max_depth=64, samples=16,
+         options={"normalize": "all"}),
+    # Stiff radiosity: Gauss-Seidel on 1 m patches, rows normalised (a closed scene); the
+    # solver's stop bounds the error, so the sweeps grow like ln(1/tol)/(1 − ρ).
+    Case("stiff_0.99_box", "closed box, albedo 0.99", lambda: closed_box(0.99), furnace_check(0.99, depth=64),
+         max_depth=64, samples=16, options={"normalize": "all", "patch_size": 1.0, "solver": "gauss_seidel"}),
+    Case("stiff_0.999_box", "closed box, albedo 0.999", lambda: closed_box(0.999), furnace_check(0.999, depth=64),
+         max_depth=64, samples=16, options={"normalize": "all", "patch_size": 1.0, "solver": "gauss_seidel"}),
+    Case("stiff_0.9999_box", "closed box, albedo 0.9999", lambda: closed_box(0.9999),
+         furnace_check(0.9999, depth=64), max_depth=64, samples=16,
+         options={"normalize": "all", "patch_size": 1.0, "solver": "gauss_seidel"}),
     Case("film_overflow", "emission 1e30 in a closed box", huge_emission, overflow_check),
 ]
