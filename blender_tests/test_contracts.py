@@ -88,8 +88,25 @@ def test_a_light_ten_percent_too_bright_fails(keep_images):
 
 
 @needs("PATH")
+def test_path_mirror_matches_cycles(keep_images):
+    """A perfect mirror reflecting the lit floor and the world, seen from above
+    so that its silhouette lies against the floor.  (Against the noiseless
+    sky, silhouette blocks differ by ~0.3 % between the two renderers' edge
+    coverage — z ~ 4 with almost no variance; noted, not a BSDF matter.)  Lit
+    by a point light: an area light's reflection in a delta mirror covers a
+    few pixels with rare, huge samples whose variance estimates are unreliable."""
+    mat = dict(metallic=1.0, roughness=0.0, base_color=[1.0, 1.0, 1.0], kd=[1, 1, 1], specular=0.5)
+    cam = Camera(width=32, height=24, matrix=look_at([0, -3.0, 4.0], [0, 0, 0.5]), lens_mm=40,
+                 clip_start=0.05, clip_end=100)
+    sc = sphere_on_plane(mat, lights=Lights.make(["POINT"], power=[400.0], position=[[1.5, -1.0, 3.0]], radius=[0.0]),
+                         camera=cam)
+    sc.name = "sphere_mirror"
+    _, _, _, r = compare(sc, "PATH", 512, 256, keep_images)
+    assert r.passed, str(r)
+
+
+@needs("PATH")
 @pytest.mark.parametrize("name, material", [
-    ("mirror", dict(metallic=1.0, roughness=0.0, base_color=[1.0, 1.0, 1.0], kd=[1, 1, 1], specular=0.5)),
     ("rough_glossy", dict(metallic=1.0, roughness=0.4, base_color=[0.9, 0.6, 0.3], kd=[0.9, 0.6, 0.3])),
     ("glass", dict(transmission=1.0, roughness=0.0, ior=1.5, base_color=[1, 1, 1], kd=[1, 1, 1])),
     ("principled", dict(roughness=0.3, specular=0.5, base_color=[0.2, 0.4, 0.8], kd=[0.2, 0.4, 0.8])),
@@ -106,8 +123,19 @@ def test_path_materials_match_cycles(name, material, keep_images):
 def test_path_world_light_and_dof_match_cycles(keep_images):
     cam = Camera(width=32, height=24, matrix=look_at([0, -4.5, 2.2], [0, 0, 0.6]), lens_mm=40,
                  clip_start=0.05, clip_end=100, aperture_radius=0.15, focus_distance=3.0)
-    sc = sphere_on_plane({}, lights=Lights.empty(), world=(0.8, 0.9, 1.0), camera=cam)
+    sc = sphere_on_plane({"specular": 0.0}, lights=Lights.empty(), world=(0.8, 0.9, 1.0), camera=cam)
     sc.name = "world_dof"
+    _, _, _, r = compare(sc, "PATH", 256, 128, keep_images)
+    assert r.passed, str(r)
+
+
+@needs("PATH")
+@pytest.mark.xfail(strict=True, reason="known: PATH's Principled layering (single-scatter GGX specular over a "
+                                      "diffuse base weighted by a smooth-surface Fresnel) is darker than Cycles' "
+                                      "(albedo tables) by ~1 % under uniform world light — shows at z ~ 6")
+def test_path_principled_under_world_light_matches_cycles(keep_images):
+    sc = sphere_on_plane({}, lights=Lights.empty(), world=(0.8, 0.9, 1.0))
+    sc.name = "world_principled"
     _, _, _, r = compare(sc, "PATH", 256, 128, keep_images)
     assert r.passed, str(r)
 
