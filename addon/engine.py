@@ -26,6 +26,20 @@ from .properties import settings_dict
 ENGINE_ID = "ILLUM"
 PREVIEW_SIZE_MAX = 128          # material previews: longest side in pixels
 PASSES = (("Depth", 1, "Z", "VALUE"), ("Normal", 3, "XYZ", "VECTOR"))
+# The passes each mode writes beside Combined/Depth/Normal (engine RenderOutput.passes names).
+MODE_PASSES = {
+    "LOCAL": (("Shading Normal", 3, "XYZ", "VECTOR"),),
+    "PATH": (("Albedo", 3, "RGB", "COLOR"),),
+    "RADIOSITY": (("Patch Index", 1, "X", "VALUE"), ("Radiosity", 3, "RGB", "COLOR")),
+    "HYBRID": (("Patch Index", 1, "X", "VALUE"), ("Radiosity", 3, "RGB", "COLOR")),
+    "WHITTED": (), "DISTRIBUTED": (), "PREVIEW": (), "AUTO": (),
+}
+VARIANCE_PASS = ("Variance", 3, "RGB", "COLOR")
+
+
+def mode_passes(mode):
+    """Extra passes for ``mode`` (the Variance estimate comes with every mode)."""
+    return tuple(MODE_PASSES.get(mode, ())) + (VARIANCE_PASS,)
 
 # What the last final render wrote: {"passes": {name: (channels, finite, mean)},
 # "stats": engine stats, "warnings": [...]}.  For tests and the CLI; Blender
@@ -79,6 +93,9 @@ class IllumRenderEngine(bpy.types.RenderEngine):
             self.register_pass(scene, renderlayer, "Depth", 1, "Z", 'VALUE')
         if vl is None or getattr(vl, "use_pass_normal", True):
             self.register_pass(scene, renderlayer, "Normal", 3, "XYZ", 'VECTOR')
+        mode = getattr(getattr(scene, "illum", None), "mode", "AUTO") if scene is not None else "AUTO"
+        for name, channels, chan_id, kind in mode_passes(mode):
+            self.register_pass(scene, renderlayer, name, channels, chan_id, kind)
 
     # -- render ---------------------------------------------------------------
     def render(self, depsgraph):
@@ -118,7 +135,8 @@ class IllumRenderEngine(bpy.types.RenderEngine):
 
         x0, y0, w, h = region
         # Depth and Normal always come along (Cycles' names and channel ids).
-        for name, channels, chan_id, _ in PASSES:
+        extra = () if self.is_preview else mode_passes(d["mode"])
+        for name, channels, chan_id, _ in PASSES + extra:
             self.add_pass(name, channels, chan_id)
         last = [0.0]
 

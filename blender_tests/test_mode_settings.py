@@ -336,3 +336,38 @@ def test_unregister_register_is_clean(tiny):
     assert hasattr(bpy.types.Scene, "illum")
     assert getattr(bpy.types, "ILLUM_OT_bake_radiosity", None) is not None
     assert bpy.context.scene.illum.rad_solver == "AUTO"
+
+
+@pytest.mark.parametrize("mode, names", [("LOCAL", {"Shading Normal"}), ("PATH", {"Albedo"}),
+                                         ("RADIOSITY", {"Patch Index", "Radiosity"})])
+def test_mode_passes_reach_the_render_result(mode, names, tmp_path):
+    """Each mode's own passes (and the Variance estimate) are in Blender's render result."""
+    import bpy
+    import addon
+    from addon import engine as ae
+    addon.register()
+    bpy.ops.wm.read_factory_settings(use_empty=True)
+    addon.register()
+    sc = bpy.context.scene
+    sc.render.engine = "ILLUM"
+    sc.render.resolution_x, sc.render.resolution_y, sc.render.resolution_percentage = 16, 12, 100
+    bpy.ops.mesh.primitive_plane_add(size=4)
+    bpy.ops.object.light_add(type="POINT", location=(0, 0, 2))
+    bpy.ops.object.camera_add(location=(0, 0, 5))
+    sc.camera = bpy.context.object
+    sc.illum.mode = mode
+    sc.illum.samples = 2
+    sc.render.filepath = str(tmp_path / "out.exr")
+    seen = []
+
+    orig = ae.IllumRenderEngine._fill
+
+    def spy(self, result, images, *a, **k):
+        seen.extend(rp.name for rp in result.layers[0].passes)
+        return orig(self, result, images, *a, **k)
+    ae.IllumRenderEngine._fill = spy
+    try:
+        bpy.ops.render.render(write_still=True)
+    finally:
+        ae.IllumRenderEngine._fill = orig
+    assert names | {"Variance", "Combined", "Depth", "Normal"} <= set(seen), seen
