@@ -92,8 +92,8 @@ def main():
            "machine": {"cores": os.cpu_count(), "load_average": os.getloadavg(), "python": platform.python_version(),
                        "numba": numba.__version__},
            "pruning": pruning(),
-           "auto_vs_path": [auto_vs_path(lone_sphere(160, 120), 0.01, 1024, [1, 4, 16, 64, 256]),
-                            auto_vs_path(box, 0.05, 1024, [1, 4, 16, 64, 256])]}
+           "auto_vs_path": [auto_vs_path(lone_sphere(160, 120), 0.03, 1024, [1, 4, 16, 64, 256]),
+                            auto_vs_path(box, 0.1, 4096, [1, 4, 16, 64, 256])]}
     with open(os.path.join(ROOT, "bench", "results", "plan.json"), "w") as f:
         json.dump(out, f, indent=2)
 
