@@ -35,6 +35,11 @@ def main(path="docs/stability.md"):
                     extra.append(f"{out.stats['nonfinite_samples']} NaN/Inf samples dropped")
                 if out.stats.get("clamped_samples"):
                     extra.append(f"{out.stats['clamped_samples']} samples clamped")
+                rad = out.stats.get("radiosity") or {}
+                if rad.get("iterations"):
+                    c = rad.get("contraction")
+                    extra.append(f"{rad['iterations']} {rad.get('solver', '')} sweeps, {rad.get('halt')}"
+                                 + (f"; ‖ρF‖ = {c:.6f}, 1/(1−‖ρF‖) = {1 / max(1 - c, 1e-300):.4g}" if c else ""))
                 if scene.dropped_degenerate:
                     extra.append(f"{scene.dropped_degenerate} degenerate triangles dropped")
                 detail = "; ".join([detail] + extra)
