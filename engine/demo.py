@@ -102,7 +102,7 @@ def demo_scene(width=320, height=240):
         names=["white", "red", "green", "glossy"])
     light_m = np.eye(4)
     light_m[:3, 3] = (0.0, 1.0, 1.98)      # emits along local -Z = down
-    lights = Lights.make(["AREA", "POINT"], power=[120.0, 40.0],
+    lights = Lights.make(["AREA", "POINT"], power=[30.0, 10.0],
                          matrix=[light_m, np.eye(4)], shape=[AREA_RECTANGLE, 0],
                          size_x=[0.5, 1], size_y=[0.4, 1], radius=[0.0, 0.05],
                          names=["ceiling_light", "fill"])
