@@ -3,6 +3,23 @@ import math
 
 import numba as nb
 
+from ..camera import camera_ray
+from ..film import filter_sample
+from ..sampling import DIM_FILTER_X, DIM_FILTER_Y, DIM_LENS_U, DIM_LENS_V, rand
+
+
+@nb.njit(cache=True, inline="always")
+def primary_ray(cam, table, key, x, y, s):
+    """Camera ray of sample ``s`` of pixel (x, y): the film's importance-sampled
+    filter offset, the lens sample, and the origin moved to the near clip
+    plane.  Returns (ox, oy, oz, dx, dy, dz, tmin, tmax) with the ray's
+    extent tmax − tmin from that origin (d unit length)."""
+    fx = x + 0.5 + filter_sample(table, rand(key, s, DIM_FILTER_X))
+    fy = y + 0.5 + filter_sample(table, rand(key, s, DIM_FILTER_Y))
+    ox, oy, oz, dx, dy, dz, tmin, tmax = camera_ray(
+        cam, fx, fy, rand(key, s, DIM_LENS_U), rand(key, s, DIM_LENS_V))
+    return ox + dx * tmin, oy + dy * tmin, oz + dz * tmin, dx, dy, dz, tmin, tmax
+
 
 @nb.njit(cache=True, inline="always")
 def geometric_normal(verts, tris, prim):

@@ -51,15 +51,15 @@ import numpy as np
 
 from ..accel.offset import offset_ray_origin
 from ..accel.traverse import any_hit, closest_hit
-from ..camera import C_KIND, C_MAT, camera_forward, camera_ray
-from ..film import film_add, filter_sample
+from ..camera import C_KIND, C_MAT, camera_forward
+from ..film import film_add
 from ..lights import LP_KIND, ambient, light_incident, pack_lights
 from ..materials.models import classic_factors, model_id, normalize_coefficients
 from ..render import register_mode
-from ..sampling import DIM_FILTER_X, DIM_FILTER_Y, DIM_LENS_U, DIM_LENS_V, pixel_key, rand
+from ..sampling import pixel_key
 from ..scene import LIGHT_AMBIENT, LIGHT_AREA, LIGHT_POINT, LIGHT_SPOT, LIGHT_SUN
 from ..shading import shading_corner_normals
-from .common import geometric_normal, hit_point, hit_surface
+from .common import geometric_normal, hit_point, hit_surface, primary_ray
 
 FACE_FLAT, FACE_GOURAUD, FACE_PHONG = 0, 1, 2
 SHADOW_EPS = 1e-6
@@ -178,13 +178,7 @@ def _local_rows(bvh, cam, table, verts, tris, gsign, cn, shn, smooth, fmode, fac
         for x in range(x0, x1):
             key = pixel_key(seed, y * W + x)
             for s in range(s0, s1):
-                fx = x + 0.5 + filter_sample(table, rand(key, s, DIM_FILTER_X))
-                fy = y + 0.5 + filter_sample(table, rand(key, s, DIM_FILTER_Y))
-                ox, oy, oz, dx, dy, dz, tmin, tmax = camera_ray(
-                    cam, fx, fy, rand(key, s, DIM_LENS_U), rand(key, s, DIM_LENS_V))
-                ox += dx * tmin
-                oy += dy * tmin
-                oz += dz * tmin
+                ox, oy, oz, dx, dy, dz, tmin, tmax = primary_ray(cam, table, key, x, y, s)
                 t, prim, u, v = closest_hit(bvh, ox, oy, oz, dx, dy, dz, tmax - tmin)
                 if prim < 0:
                     film_add(fsum, fsq, fcount, nonfinite, y, x, world[0], world[1], world[2], 0.0)

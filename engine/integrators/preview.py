@@ -8,11 +8,11 @@ camera ray -> closest hit -> shade -> film, all streams deterministic.
 import numba as nb
 
 from ..accel.traverse import closest_hit
-from ..camera import camera_ray, camera_forward
-from ..film import film_add, filter_sample
+from ..camera import camera_forward
+from ..film import film_add
 from ..render import register_mode
-from ..sampling import DIM_FILTER_X, DIM_FILTER_Y, DIM_LENS_U, DIM_LENS_V, pixel_key, rand
-from .common import hit_surface
+from ..sampling import pixel_key
+from .common import hit_surface, primary_ray
 
 
 @nb.njit(cache=True, parallel=True)
@@ -24,13 +24,7 @@ def _preview_rows(bvh, cam, table, verts, tris, shn, smooth, mat, base_color, wo
         for x in range(x0, x1):
             key = pixel_key(seed, y * W + x)
             for s in range(s0, s1):
-                fx = x + 0.5 + filter_sample(table, rand(key, s, DIM_FILTER_X))
-                fy = y + 0.5 + filter_sample(table, rand(key, s, DIM_FILTER_Y))
-                ox, oy, oz, dx, dy, dz, tmin, tmax = camera_ray(
-                    cam, fx, fy, rand(key, s, DIM_LENS_U), rand(key, s, DIM_LENS_V))
-                ox += dx * tmin
-                oy += dy * tmin
-                oz += dz * tmin
+                ox, oy, oz, dx, dy, dz, tmin, tmax = primary_ray(cam, table, key, x, y, s)
                 t, prim, u, v = closest_hit(bvh, ox, oy, oz, dx, dy, dz, tmax - tmin)
                 if prim < 0:
                     film_add(fsum, fsq, fcount, nonfinite, y, x, world[0], world[1], world[2], 0.0)

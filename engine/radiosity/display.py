@@ -23,9 +23,9 @@ import numpy as np
 from ..accel.offset import offset_ray_origin
 from ..accel.traverse import closest_hit
 from ..camera import camera_forward, camera_ray
-from ..film import film_add, filter_sample
-from ..integrators.common import geometric_normal, hit_point, hit_surface
-from ..sampling import DIM_BOUNCE, DIM_FILTER_X, DIM_FILTER_Y, DIM_LENS_U, DIM_LENS_V, pixel_key, rand
+from ..film import film_add
+from ..integrators.common import geometric_normal, hit_point, hit_surface, primary_ray
+from ..sampling import DIM_BOUNCE, pixel_key, rand
 from .emission import light_irradiance
 
 
@@ -86,13 +86,7 @@ def radiosity_rows(bvh, cam, table, tri_level, tri_patch0, tri_node0, node_map, 
                 pid = float(grid_lookup(tri_level, tri_patch0, tri_node0, node_map, prim, u, v)[0])
             pidx_pass[y, x, 0] += pid * (s1 - s0)
             for s in range(s0, s1):
-                fx = x + 0.5 + filter_sample(table, rand(key, s, DIM_FILTER_X))
-                fy = y + 0.5 + filter_sample(table, rand(key, s, DIM_FILTER_Y))
-                ox, oy, oz, dx, dy, dz, tmin, tmax = camera_ray(
-                    cam, fx, fy, rand(key, s, DIM_LENS_U), rand(key, s, DIM_LENS_V))
-                ox += dx * tmin
-                oy += dy * tmin
-                oz += dz * tmin
+                ox, oy, oz, dx, dy, dz, tmin, tmax = primary_ray(cam, table, key, x, y, s)
                 t, prim, u, v = closest_hit(bvh, ox, oy, oz, dx, dy, dz, tmax - tmin)
                 if prim < 0:
                     film_add(fsum, fsq, fcount, nonfinite, y, x, world[0], world[1], world[2], 0.0)
@@ -138,13 +132,7 @@ def hybrid_rows(bvh, cam, table, tri_level, tri_patch0, tri_node0, node_map, nod
         for x in range(x0, x1):
             key = pixel_key(seed, y * W + x)
             for s in range(s0, s1):
-                fx = x + 0.5 + filter_sample(table, rand(key, s, DIM_FILTER_X))
-                fy = y + 0.5 + filter_sample(table, rand(key, s, DIM_FILTER_Y))
-                ox, oy, oz, dx, dy, dz, tmin, tmax = camera_ray(
-                    cam, fx, fy, rand(key, s, DIM_LENS_U), rand(key, s, DIM_LENS_V))
-                ox += dx * tmin
-                oy += dy * tmin
-                oz += dz * tmin
+                ox, oy, oz, dx, dy, dz, tmin, tmax = primary_ray(cam, table, key, x, y, s)
                 tlim = tmax - tmin
                 cr, cg, cb = 0.0, 0.0, 0.0        # radiance gathered along the path
                 tr, tg, tb = 1.0, 1.0, 1.0        # path throughput
