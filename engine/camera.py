@@ -21,6 +21,7 @@ import math
 import numba as nb
 import numpy as np
 
+from .sampling import concentric_disk
 from .scene import CAMERA_ORTHO, Camera
 
 # Layout of the packed camera array.
@@ -99,22 +100,6 @@ def pack_camera(cam: Camera) -> np.ndarray:
 
 
 @nb.njit(cache=True, inline="always")
-def _concentric_disk(u1, u2):
-    """Shirley–Chiu concentric map of [0,1)^2 to the unit disk."""
-    a = 2.0 * u1 - 1.0
-    b = 2.0 * u2 - 1.0
-    if a == 0.0 and b == 0.0:
-        return 0.0, 0.0
-    if abs(a) > abs(b):
-        r = a
-        phi = (math.pi / 4.0) * (b / a)
-    else:
-        r = b
-        phi = (math.pi / 2.0) - (math.pi / 4.0) * (a / b)
-    return r * math.cos(phi), r * math.sin(phi)
-
-
-@nb.njit(cache=True, inline="always")
 def _polygon_lens(blades, rotation, u1, u2):
     """Uniform point in a regular polygon of ``blades`` sides, circumradius 1."""
     corner = math.floor(u1 * blades)
@@ -154,7 +139,7 @@ def camera_ray(cam, fx, fy, lu, lv):
         if cam[C_BLADES] >= 3.0:
             ax, ay = _polygon_lens(cam[C_BLADES], cam[C_ROT], lu, lv)
         else:
-            ax, ay = _concentric_disk(lu, lv)
+            ax, ay = concentric_disk(lu, lv)
         ax = ax * cam[C_APERTURE] / cam[C_RATIO]
         ay = ay * cam[C_APERTURE]
         # Point on the focus plane z = -focus along the pinhole ray, then re-aim.

@@ -43,6 +43,7 @@ import numba as nb
 import numpy as np
 
 from .bsdf.frame import make_frame
+from .sampling import concentric_disk
 from .bsdf.layout import MT_EMIT
 from .scene import (AREA_DISK, AREA_ELLIPSE, LIGHT_AREA, LIGHT_POINT, LIGHT_SPOT,
                     LIGHT_SUN)
@@ -282,22 +283,6 @@ def _cone_dir(ax, ay, az, one_minus_cos, u1, u2):
     return x * tx + y * bx + cos_t * ax, x * ty + y * by + cos_t * ay, x * tz + y * bz + cos_t * az, cos_t
 
 
-@nb.njit(cache=True, inline="always")
-def _disk(u1, u2):
-    """Shirley–Chiu concentric map of [0,1)^2 to the unit disk."""
-    a = 2.0 * u1 - 1.0
-    b = 2.0 * u2 - 1.0
-    if a == 0.0 and b == 0.0:
-        return 0.0, 0.0
-    if abs(a) > abs(b):
-        r = a
-        phi = (math.pi / 4.0) * (b / a)
-    else:
-        r = b
-        phi = (math.pi / 2.0) - (math.pi / 4.0) * (a / b)
-    return r * math.cos(phi), r * math.sin(phi)
-
-
 @nb.njit(cache=True)
 def _sample_analytic(ltab, i, px, py, pz, u1, u2):
     """(wx, wy, wz, dist, Lr, Lg, Lb, pdf_geometric, delta) for light row i."""
@@ -314,7 +299,7 @@ def _sample_analytic(ltab, i, px, py, pz, u1, u2):
     cx, cy, cz = ltab[i, LT_POS], ltab[i, LT_POS + 1], ltab[i, LT_POS + 2]
     if k == LIGHT_AREA:
         if ltab[i, LT_ELLIPSE] > 0.0:
-            a, b = _disk(u1, u2)
+            a, b = concentric_disk(u1, u2)
             a *= 0.5
             b *= 0.5
         else:
@@ -353,7 +338,7 @@ def _sample_analytic(ltab, i, px, py, pz, u1, u2):
     if ltab[i, LT_SOFT] > 0.0:
         # disk of radius r through the centre, facing the shading point
         tx, ty, tz, bx, by, bz = make_frame(ax, ay, az)
-        a, b = _disk(u1, u2)
+        a, b = concentric_disk(u1, u2)
         qx = cx + r * (a * tx + b * bx)
         qy = cy + r * (a * ty + b * by)
         qz = cz + r * (a * tz + b * bz)

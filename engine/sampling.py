@@ -9,6 +9,8 @@ The hash is the PCG-style integer mixer "lowbias32" (C. Wellons, 2020), applied
 to a combination of the inputs; the 32-bit result maps to [0, 1) with 24 bits
 (exactly representable in float32 and never 1.0).
 """
+import math
+
 import numba as nb
 import numpy as np
 
@@ -57,3 +59,20 @@ def rand_block(seed, pixels, sample, dim):
     for i in range(pixels.shape[0]):
         out[i] = rand(pixel_key(seed, pixels[i]), sample, dim)
     return out
+
+
+@nb.njit(cache=True, inline="always")
+def concentric_disk(u1, u2):
+    """Shirley–Chiu 1997 concentric map of [0,1)^2 onto the unit disk (area
+    preserving, low distortion): lens apertures, disk lights, soft-light cones."""
+    a = 2.0 * u1 - 1.0
+    b = 2.0 * u2 - 1.0
+    if a == 0.0 and b == 0.0:
+        return 0.0, 0.0
+    if abs(a) > abs(b):
+        r = a
+        phi = (math.pi / 4.0) * (b / a)
+    else:
+        r = b
+        phi = (math.pi / 2.0) - (math.pi / 4.0) * (a / b)
+    return r * math.cos(phi), r * math.sin(phi)

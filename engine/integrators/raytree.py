@@ -64,7 +64,7 @@ from ..film import film_add, filter_sample
 from ..lights import LP_DIR, LP_KIND, LP_POS, LP_RGB, light_incident, spot_factor
 from ..materials.models import classic_factors
 from ..motion import motion_matrices, scene_any, scene_closest, xform_normal, xform_point
-from ..sampling import DIM_LENS_U, DIM_LENS_V, DIM_TIME, mix32, pixel_key, rand
+from ..sampling import DIM_LENS_U, DIM_LENS_V, DIM_TIME, concentric_disk, mix32, pixel_key, rand
 from ..scene import (AREA_DISK, AREA_ELLIPSE, LIGHT_AREA, LIGHT_POINT, LIGHT_SPOT,
                      LIGHT_SUN)
 from .common import geometric_normal, hit_point, hit_surface
@@ -163,22 +163,6 @@ def phong_lobe_dir(ax, ay, az, n, u1, u2):
     cp = s * math.cos(phi)
     sp = s * math.sin(phi)
     return (c * ax + cp * t1x + sp * t2x, c * ay + cp * t1y + sp * t2y, c * az + cp * t1z + sp * t2z)
-
-
-@nb.njit(cache=True, inline="always", error_model="numpy")
-def concentric_disk(u1, u2):
-    """Shirley–Chiu concentric map of [0,1)² onto the unit disk."""
-    a = 2.0 * u1 - 1.0
-    b = 2.0 * u2 - 1.0
-    if a == 0.0 and b == 0.0:
-        return 0.0, 0.0
-    if abs(a) > abs(b):
-        r = a
-        phi = (math.pi / 4.0) * (b / a)
-    else:
-        r = b
-        phi = (math.pi / 2.0) - (math.pi / 4.0) * (a / b)
-    return r * math.cos(phi), r * math.sin(phi)
 
 
 @nb.njit(cache=True, error_model="numpy")

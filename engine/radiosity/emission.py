@@ -29,7 +29,7 @@ from ..accel.offset import offset_ray_origin
 from ..accel.traverse import any_hit
 from ..lights import LP_INV, LP_SIZE, pack_lights, spot_factor
 from ..scene import AREA_DISK, AREA_ELLIPSE, LIGHT_AREA, LIGHT_POINT, LIGHT_SPOT, LIGHT_SUN
-from ..sampling import mix32, rand
+from ..sampling import concentric_disk, mix32, rand
 
 # Extra columns after pack_lights' layout (area light frame).
 LR_U = LP_SIZE          # 3: world half-extent axis x (size_x / 2 along local X)
@@ -67,22 +67,6 @@ def pack_radiosity_lights(lights):
         out[0, 0] = -1.0
         return out[:0]
     return np.ascontiguousarray(out)
-
-
-@nb.njit(cache=True, inline="always")
-def _disk(u1, u2):
-    """Concentric map (Shirley & Chiu 1997) of [0,1)² to the unit disk."""
-    a = 2.0 * u1 - 1.0
-    b = 2.0 * u2 - 1.0
-    if a == 0.0 and b == 0.0:
-        return 0.0, 0.0
-    if abs(a) > abs(b):
-        r = a
-        phi = 0.25 * math.pi * (b / a)
-    else:
-        r = b
-        phi = 0.5 * math.pi - 0.25 * math.pi * (a / b)
-    return r * math.cos(phi), r * math.sin(phi)
 
 
 @nb.njit(cache=True)
@@ -138,7 +122,7 @@ def light_irradiance(bvh, lr, px, py, pz, nx, ny, nz, key, sample, nsamp):
                 a = (s % m + rand(key, sample, 64 + 2 * li)) / m
                 b = (s // m + rand(key, sample, 65 + 2 * li)) / m
                 if lr[li, LR_DISK] > 0.0:
-                    a, b = _disk(a, b)
+                    a, b = concentric_disk(a, b)
                 else:
                     a, b = 2.0 * a - 1.0, 2.0 * b - 1.0
                 qx = lr[li, 4] + a * ux + b * vx
@@ -209,7 +193,7 @@ def _escape_fraction(bvh, pts, nrm, nrays, seed, out):
         for s in range(nrays):
             p = pts[i, s % k]
             ox, oy, oz = offset_ray_origin(p[0], p[1], p[2], nx, ny, nz)
-            dx, dy = _disk(rand(key, s, 0), rand(key, s, 1))      # Malley: cosine-weighted
+            dx, dy = concentric_disk(rand(key, s, 0), rand(key, s, 1))      # Malley: cosine-weighted
             dz = math.sqrt(max(0.0, 1.0 - dx * dx - dy * dy))
             wx = dx * tx + dy * sx + dz * nx
             wy = dx * ty + dy * sy + dz * ny
