@@ -161,6 +161,25 @@ def gauss_seidel(F, rho, E, area, omega=1.0, tol=1e-4, max_iter=10000, time_limi
                     method="gauss_seidel" if omega == 1.0 else f"sor({omega:g})")
 
 
+@nb.njit(cache=True, inline="always")
+def _receive(j, f, d0, d1, d2, rho, area, B, G, dB, power):
+    """Patch j receives f·ΔB from a shooter: gathered G, radiosity B, unshot ΔB
+    and unshot power all grow by the reflected part (Cohen et al. 1988)."""
+    G[j, 0] += f * d0
+    G[j, 1] += f * d1
+    G[j, 2] += f * d2
+    a0 = rho[j, 0] * f * d0
+    a1 = rho[j, 1] * f * d1
+    a2 = rho[j, 2] * f * d2
+    B[j, 0] += a0
+    B[j, 1] += a1
+    B[j, 2] += a2
+    dB[j, 0] += a0
+    dB[j, 1] += a1
+    dB[j, 2] += a2
+    power[j] = (abs(dB[j, 0]) + abs(dB[j, 1]) + abs(dB[j, 2])) * area[j]
+
+
 @nb.njit(cache=True)
 def _shoot_matrix(F, rho, area, B, G, dB, power, nshots, tol_abs):
     """Up to ``nshots`` Southwell shots with the stored matrix (column i = F_ji).
@@ -184,19 +203,7 @@ def _shoot_matrix(F, rho, area, B, G, dB, power, nshots, tol_abs):
             f = F[j, i]
             if f == 0.0:
                 continue
-            G[j, 0] += f * d0
-            G[j, 1] += f * d1
-            G[j, 2] += f * d2
-            a0 = rho[j, 0] * f * d0
-            a1 = rho[j, 1] * f * d1
-            a2 = rho[j, 2] * f * d2
-            B[j, 0] += a0
-            B[j, 1] += a1
-            B[j, 2] += a2
-            dB[j, 0] += a0
-            dB[j, 1] += a1
-            dB[j, 2] += a2
-            power[j] = (abs(dB[j, 0]) + abs(dB[j, 1]) + abs(dB[j, 2])) * area[j]
+            _receive(j, f, d0, d1, d2, rho, area, B, G, dB, power)
     return nshots
 
 
@@ -213,19 +220,7 @@ def _shoot_row(row, i, rho, area, B, G, dB, power):
         if row[j] == 0.0:
             continue
         f = row[j] * ai / area[j]
-        G[j, 0] += f * d0
-        G[j, 1] += f * d1
-        G[j, 2] += f * d2
-        a0 = rho[j, 0] * f * d0
-        a1 = rho[j, 1] * f * d1
-        a2 = rho[j, 2] * f * d2
-        B[j, 0] += a0
-        B[j, 1] += a1
-        B[j, 2] += a2
-        dB[j, 0] += a0
-        dB[j, 1] += a1
-        dB[j, 2] += a2
-        power[j] = (abs(dB[j, 0]) + abs(dB[j, 1]) + abs(dB[j, 2])) * area[j]
+        _receive(j, f, d0, d1, d2, rho, area, B, G, dB, power)
 
 
 def ambient_term(rho, area, dB):
