@@ -121,26 +121,29 @@ def is_convex_surface(vertices, triangles, rel_tol=1e-6):
     return convex_orientation(vertices, triangles, rel_tol) is not None
 
 
-def _front_of_some_face(scene, point):
-    """Is ``point`` strictly in front of at least one triangle's plane?  (For a
-    closed 'out' surface: is it outside the convex body.)"""
-    v = scene.vertices.astype(np.float64)
-    t = scene.triangles
-    a = v[t[:, 0]]
-    n = np.cross(v[t[:, 1]] - a, v[t[:, 2]] - a)
-    n /= np.maximum(np.linalg.norm(n, axis=1, keepdims=True), 1e-300)
-    tol = 1e-9 * max(float(np.ptp(v, axis=0).max()), 1e-30)
-    return bool(np.any(np.einsum("tk,tk->t", np.asarray(point, np.float64) - a, n) > tol))
+class _FacePlanes:
+    """The triangles' planes (point a, unit normal n), computed once per plan,
+    for the side-of-plane questions the convexity decisions ask."""
 
+    def __init__(self, scene):
+        v = scene.vertices.astype(np.float64)
+        t = scene.triangles
+        self.a = v[t[:, 0]]
+        n = np.cross(v[t[:, 1]] - self.a, v[t[:, 2]] - self.a)
+        self.n = n / np.maximum(np.linalg.norm(n, axis=1, keepdims=True), 1e-300)
+        self.tol = 1e-9 * max(float(np.ptp(v, axis=0).max()), 1e-30)
 
-def _inside_all_faces(scene, point):
-    v = scene.vertices.astype(np.float64)
-    t = scene.triangles
-    a = v[t[:, 0]]
-    n = np.cross(v[t[:, 1]] - a, v[t[:, 2]] - a)
-    n /= np.maximum(np.linalg.norm(n, axis=1, keepdims=True), 1e-300)
-    tol = 1e-9 * max(float(np.ptp(v, axis=0).max()), 1e-30)
-    return bool(np.all(np.einsum("tk,tk->t", np.asarray(point, np.float64) - a, n) > tol))
+    def _side(self, point):
+        return np.einsum("tk,tk->t", np.asarray(point, np.float64) - self.a, self.n)
+
+    def front_of_some(self, point):
+        """Strictly in front of at least one plane (for a closed 'out' surface:
+        outside the convex body)."""
+        return bool(np.any(self._side(point) > self.tol))
+
+    def inside_all(self, point):
+        """Strictly in front of every plane (inside an 'in' convex interior)."""
+        return bool(np.all(self._side(point) > self.tol))
 
 
 def is_closed_surface(vertices, triangles):
@@ -186,22 +189,22 @@ def make_plan(scene, settings=None) -> RenderPlan:
     p.closed = p.convex and is_closed_surface(scene.vertices, scene.triangles)
     cam_pos = np.asarray(scene.camera.matrix)[:3, 3]
     positional = [i for i in shadowing if lt.kind[i] != LIGHT_SUN]
-    lights_outside = all(lt.kind[i] == LIGHT_SUN or _front_of_some_face(scene, lt.matrix[i, :3, 3])
-                         for i in shadowing)
-    seen_from_outside = p.closed and _front_of_some_face(scene, cam_pos) and lights_outside
+    planes = _FacePlanes(scene) if p.convex else None      # only convex scenes ask side questions
+    seen_from_outside = p.closed and planes.front_of_some(cam_pos) and \
+        all(lt.kind[i] == LIGHT_SUN or planes.front_of_some(lt.matrix[i, :3, 3]) for i in shadowing)
     if not shadowing:
         p.leave_out("shadows", "no light with power casts shadows")
     elif orient == "flat":
         p.leave_out("shadows", "all geometry lies in one plane: nothing can block a light")
     elif orient == "in" and len(positional) == len(shadowing) and \
-            all(_inside_all_faces(scene, lt.matrix[i, :3, 3]) for i in shadowing):
+            all(planes.inside_all(lt.matrix[i, :3, 3]) for i in shadowing):
         p.leave_out("shadows", "a convex interior with every light inside: every segment from a surface "
                                "to a light stays inside, nothing can block it")
     elif orient == "out" and seen_from_outside:
         p.shadow_test = "side"
         p.leave_out("shadows", "one closed convex body seen and lit from outside: a light is blocked exactly "
                                "when it is behind the face's plane (tested without rays)")
-    elif orient == "out" and not scene.smooth.any() and _front_of_some_face(scene, cam_pos):
+    elif orient == "out" and not scene.smooth.any() and planes.front_of_some(cam_pos):
         p.leave_out("shadows", "one flat-shaded convex surface facing outwards: a light in front of a face "
                                "cannot be blocked, one behind it gives no light")
 
