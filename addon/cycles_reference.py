@@ -16,7 +16,9 @@ Material mapping (what Cycles sees of a Materials row):
 * metallic = transmission = specular = 0 → Diffuse BSDF (exact Lambert);
 * otherwise a Principled BSDF with base colour, roughness, metallic, IOR,
   Specular IOR Level = specular, Transmission Weight = transmission,
-  distribution GGX (single scatter, matchable without Cycles' tables).
+  distribution GGX (single scatter), or Multiscatter GGX where the row's
+  ``multiscatter`` is 1 (illum compensates its metal and specular lobes as
+  Cycles does; see engine/bsdf/principled.py).
 """
 from __future__ import annotations
 
@@ -47,8 +49,11 @@ def scene_key(scene, **settings) -> str:
               scene.normals if scene.normals is not None else np.zeros(0)):
         h.update(np.ascontiguousarray(a).tobytes())
     m, lt, c = scene.materials, scene.lights, scene.camera
+    ms = getattr(m, "multiscatter", None)
+    # only where used, so that single-scatter scenes keep their cached references
+    extra = (ms,) if ms is not None and np.any(ms > 0) else ()
     for a in (m.base_color, m.roughness, m.metallic, m.specular, m.transmission, m.ior, m.emission,
-              lt.kind, lt.color, lt.power, lt.matrix, lt.radius, lt.soft_falloff, lt.spot_size,
+              *extra, lt.kind, lt.color, lt.power, lt.matrix, lt.radius, lt.soft_falloff, lt.spot_size,
               lt.spot_blend, lt.angle, lt.shape, lt.size_x, lt.size_y, lt.spread):
         h.update(np.ascontiguousarray(a).tobytes())
     cam = {k: (v.tolist() if isinstance(v, np.ndarray) else v) for k, v in vars(c).items()}
@@ -73,14 +78,14 @@ def _material(bpy, name, row):
     for n in list(nt.nodes):
         nt.nodes.remove(n)
     out = nt.nodes.new("ShaderNodeOutputMaterial")
-    base, rough, metal, spec, trans, ior, emis = row
+    base, rough, metal, spec, trans, ior, emis, ms = row
     if metal == 0 and trans == 0 and spec == 0:
         bsdf = nt.nodes.new("ShaderNodeBsdfDiffuse")
         bsdf.inputs["Color"].default_value = (*base, 1.0)
         bsdf.inputs["Roughness"].default_value = 0.0
     else:
         bsdf = nt.nodes.new("ShaderNodeBsdfPrincipled")
-        bsdf.distribution = "GGX"
+        bsdf.distribution = "MULTI_GGX" if ms > 0.5 else "GGX"
         bsdf.inputs["Base Color"].default_value = (*base, 1.0)
         bsdf.inputs["Roughness"].default_value = float(rough)
         bsdf.inputs["Metallic"].default_value = float(metal)
@@ -126,7 +131,8 @@ def scene_to_bpy(scene, bscene=None):
     m = scene.materials
     for i in range(m.count):
         row = (tuple(map(float, m.base_color[i])), m.roughness[i], m.metallic[i], m.specular[i],
-               m.transmission[i], m.ior[i], tuple(map(float, m.emission[i])))
+               m.transmission[i], m.ior[i], tuple(map(float, m.emission[i])),
+               float(m.multiscatter[i]) if getattr(m, "multiscatter", None) is not None else 0.0)
         me.materials.append(_material(bpy, m.names[i], row))
     obj = bpy.data.objects.new(scene.name, me)
     bscene.collection.objects.link(obj)

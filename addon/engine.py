@@ -29,7 +29,7 @@ PASSES = (("Depth", 1, "Z", "VALUE"), ("Normal", 3, "XYZ", "VECTOR"))
 # The passes each mode writes beside Combined/Depth/Normal (engine RenderOutput.passes names).
 MODE_PASSES = {
     "LOCAL": (("Shading Normal", 3, "XYZ", "VECTOR"),),
-    "PATH": (("Albedo", 3, "RGB", "COLOR"),),
+    "PATH": (("Albedo", 3, "RGB", "COLOR"), ("Sample Count", 1, "X", "VALUE")),
     "RADIOSITY": (("Patch Index", 1, "X", "VALUE"), ("Radiosity", 3, "RGB", "COLOR")),
     "HYBRID": (("Patch Index", 1, "X", "VALUE"), ("Radiosity", 3, "RGB", "COLOR")),
     "WHITTED": (), "DISTRIBUTED": (), "PREVIEW": (), "AUTO": (),

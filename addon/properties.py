@@ -62,8 +62,12 @@ class IllumSceneSettings(bpy.types.PropertyGroup):
     seed: IntProperty(name="Seed", default=0, min=0, description="Random seed")
     time_limit: _f("Time Limit", "Stop after this many seconds (0 = no limit)", 0.0, 0.0, 86400.0,
                    unit='TIME_ABSOLUTE')
-    noise_threshold: _f("Noise Threshold", "Stop a pixel when its relative error falls below "
-                        "this (0 = off)", 0.0, 0.0, 1.0, precision=4)
+    noise_threshold: _f("Noise Threshold", "Adaptive sampling: stop a pixel when its error estimate "
+                        "falls below this, as Cycles' Noise Threshold (PATH; other modes stop the whole "
+                        "image at this relative error; 0 = off)", 0.0, 0.0, 1.0, precision=4)
+    adaptive_min_samples: IntProperty(name="Min Samples", default=0, min=0, soft_max=4096,
+                                      description="Samples every pixel takes before adaptive sampling "
+                                                  "may stop it (0 = automatic from the threshold)")
     filter_type: EnumProperty(
         name="Filter", default="BLACKMAN_HARRIS",
         items=(("BLACKMAN_HARRIS", "Blackman-Harris", "Cycles' default"),
@@ -94,6 +98,14 @@ class IllumSceneSettings(bpy.types.PropertyGroup):
     dist_motion_blur: BoolProperty(name="Motion Blur", default=True,
                                    description="DISTRIBUTED: sample time over the shutter "
                                                "(when the scene's motion blur is on)")
+
+    # -- spectral (PATH, WHITTED, DISTRIBUTED; engine/spectral.py) -------------------
+    spectral: BoolProperty(name="Spectral", default=False,
+                           description="Hero-wavelength spectral rendering: colours upsampled to "
+                                       "spectra, wavelength-dependent glass")
+    dispersion: _f("Dispersion (Abbe)", "Abbe number V_d of every transmissive material "
+                   "(Cauchy n(λ) through the material's IOR; smaller = stronger; 0 = none). "
+                   "Spectral only", 0.0, 0.0, 1000.0, soft_max=100.0)
 
     # -- RADIOSITY / HYBRID (engine/radiosity/__init__.py DEFAULTS) ------------------
     patch_size: _f("Patch Size", "Radiosity: target patch edge length (0 = a tenth of the "
@@ -214,6 +226,7 @@ def settings_dict(s, preview=False):
         "seed": int(s.seed),
         "time_limit": _fl(s.time_limit),
         "noise_threshold": _fl(s.noise_threshold),
+        "adaptive_min_samples": int(s.adaptive_min_samples),
         "filter": s.filter_type,
         "filter_width": _fl(s.filter_width),
         "shading": s.shading,
@@ -248,6 +261,9 @@ def mode_options(s):
         "glossy": bool(s.dist_glossy),
         "glossy_ks": bool(s.dist_glossy_ks),
         "motion_blur": bool(s.dist_motion_blur),
+        # PATH / WHITTED / DISTRIBUTED: dispersion only with spectral on (0 = none)
+        "spectral": bool(s.spectral),
+        "dispersion": _fl(s.dispersion) if (s.spectral and s.dispersion > 0) else None,
         # RADIOSITY / HYBRID
         "patch_size": _or_none(_fl(s.patch_size)),
         "ff_method": s.ff_method.lower(),

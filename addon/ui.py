@@ -94,6 +94,9 @@ class ILLUM_PT_sampling(IllumPanel, bpy.types.Panel):
         col.prop(s, "aa_pattern")
         col.prop(s, "max_depth")
         col.prop(s, "noise_threshold")
+        sub = col.column()
+        sub.active = s.noise_threshold > 0
+        sub.prop(s, "adaptive_min_samples")
         col.prop(s, "time_limit")
         col.prop(s, "seed")
 
@@ -177,6 +180,15 @@ class ILLUM_PT_raytree(IllumModePanel, bpy.types.Panel):
             sub.active = s.dist_glossy
             sub.prop(s, "dist_glossy_ks")
             col.prop(s, "dist_motion_blur")
+        _draw_spectral(col, s)
+
+
+def _draw_spectral(col, s):
+    col.separator()
+    col.prop(s, "spectral")
+    sub = col.column()
+    sub.active = s.spectral
+    sub.prop(s, "dispersion")
 
 
 class ILLUM_PT_radiosity(IllumModePanel, bpy.types.Panel):
@@ -253,6 +265,7 @@ class ILLUM_PT_path(IllumModePanel, bpy.types.Panel):
         col.prop(s, "path_clamp")
         col.prop(s, "lights_visible_camera")
         col.prop(context.scene.render, "film_transparent", text="Transparent Film")
+        _draw_spectral(col, s)
 
 
 class ILLUM_PT_path_bounces(IllumModePanel, bpy.types.Panel):

@@ -15,7 +15,10 @@ Reference: Cycles at 4096 spp, cached in bench/results/ref_cornell_128.npz.
 Then illum and Cycles each render 4, 16, 64, 256, 1024 spp in this run; for
 each: wall time, RMSE against the reference (all pixels, RGB), paths/s; and the
 time each needs to reach RMSE 0.0137 (log-log interpolation between runs).
-Target: illum's time <= 2x Cycles'.
+Target: illum's time <= 2x Cycles'.  Then both with adaptive sampling at the
+same Noise Threshold (0.2 … 0.01, capped at 4096 spp; Cycles' automatic min
+samples, illum's engine.render.adaptive_min_samples): time, RMSE, and the
+time to the same RMSE from those curves.
 """
 import datetime
 import json
@@ -44,6 +47,8 @@ MAX_BOUNCES = 8
 REF_SPP = 4096
 SPPS = [4, 16, 64, 256, 1024]
 TARGET_RMSE = 0.0137
+THRESHOLDS = [0.2, 0.1, 0.05, 0.02, 0.01]     # adaptive sampling runs (both renderers)
+ADAPTIVE_CAP = 4096
 REF = ROOT / "bench" / "results" / "ref_cornell_128.npz"
 OUT = ROOT / "bench" / "results" / "path.json"
 
@@ -89,9 +94,23 @@ def cycles_render(scene, spp, seed=0):
     return img, time.perf_counter() - t0
 
 
-def illum_render(sc, spp, seed=0):
+def cycles_adaptive(scene, threshold, cap=ADAPTIVE_CAP, seed=0):
+    """Cycles with its own adaptive sampling (Noise Threshold, automatic Min Samples)."""
+    configure_cycles(scene, cap, MAX_BOUNCES, seed, SIZE, SIZE, filter_width=1.5,
+                     filter_type="BLACKMAN_HARRIS")
+    scene.cycles.use_adaptive_sampling = True
+    scene.cycles.adaptive_threshold = threshold
+    scene.cycles.adaptive_min_samples = 0
+    t0 = time.perf_counter()
+    img = render_exr(scene)[..., :3]
+    dt = time.perf_counter() - t0
+    scene.cycles.use_adaptive_sampling = False
+    return img, dt
+
+
+def illum_render(sc, spp, seed=0, **kw):
     s = RenderSettings(mode="PATH", samples=spp, max_depth=MAX_BOUNCES, seed=seed,
-                       options={"lights_visible_camera": False})
+                       options={"lights_visible_camera": False}, **kw)
     t0 = time.perf_counter()
     out = render(sc, s)
     return out.image[..., :3], time.perf_counter() - t0, out
@@ -147,6 +166,19 @@ def main():
         print(spp, runs["cycles"][-1], runs["illum"][-1], flush=True)
     t_i = time_to(runs["illum"], TARGET_RMSE)
     t_c = time_to(runs["cycles"], TARGET_RMSE)
+    # adaptive sampling: the same Noise Threshold in both renderers
+    adaptive = {"illum": [], "cycles": []}
+    for thr in (THRESHOLDS[:2] if quick else THRESHOLDS):
+        img, dt = cycles_adaptive(scene, thr)
+        adaptive["cycles"].append(dict(threshold=thr, time_s=dt, rmse=rmse(img, ref)))
+        img, dt, out = illum_render(sc, ADAPTIVE_CAP, noise_threshold=thr)
+        ad = out.stats["adaptive"]
+        adaptive["illum"].append(dict(threshold=thr, time_s=dt, rmse=rmse(img, ref),
+                                      mean_spp=ad["mean_samples"], min_spp=ad["min_pixel_samples"],
+                                      max_spp=ad["max_pixel_samples"], halt=out.stats["halt"]))
+        print("adaptive", thr, adaptive["cycles"][-1], adaptive["illum"][-1], flush=True)
+    ta_i = time_to(adaptive["illum"], TARGET_RMSE)
+    ta_c = time_to(adaptive["cycles"], TARGET_RMSE)
     import numba
     res = dict(
         benchmark="PATH vs Cycles, Cornell box 128x128, max 8 bounces, Blackman-Harris 1.5 px",
@@ -163,6 +195,10 @@ def main():
         ratio_illum_over_cycles=(t_i / t_c) if (t_i and t_c) else None,
         target="illum time to RMSE 0.0137 <= 2x Cycles'",
         met=bool(t_i and t_c and t_i <= 2 * t_c),
+        adaptive=dict(runs=adaptive, cap_spp=ADAPTIVE_CAP,
+                      time_to_target_s=dict(illum=ta_i, cycles=ta_c),
+                      ratio_illum_over_cycles=(ta_i / ta_c) if (ta_i and ta_c) else None,
+                      illum_adaptive_over_fixed=(ta_i / t_i) if (ta_i and t_i) else None),
     )
     OUT.write_text(json.dumps(res, indent=2))
     print(json.dumps({k: res[k] for k in ("time_to_target_s", "ratio_illum_over_cycles", "met")}))

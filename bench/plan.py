@@ -1,8 +1,9 @@
 """Leaving out what a scene does not need: pruned vs unpruned, AUTO vs PATH.
 
-1. Pruning: LOCAL with shadow rays on a lone sphere (the plan proves no light
-   can be blocked) against the same render with options["prune"] = False —
-   the images must be bit-identical, the pruned one faster.
+1. Pruning, per mode, on a lone sphere (the plan proves no light can be
+   blocked and no bounce ray leaving the body can meet geometry) against the
+   same render with options["prune"] = False — the images must be
+   bit-identical, the pruned one faster.
 2. AUTO vs PATH, each against a converged PATH reference, on a scene where
    AUTO picks LOCAL (a lone Lambert sphere under a point light) and one where
    it picks HYBRID (a diffuse box): time for each to reach a target RMSE.
@@ -43,24 +44,44 @@ def timed(scene, **kw):
     return out, time.perf_counter() - t0
 
 
-def pruning():
-    sc = lone_sphere()
-    timed(sc, mode="LOCAL", samples=1, shadows=True)                      # compile
-    timed(sc, mode="LOCAL", samples=1, shadows=True, options={"prune": False})
+def lit_lone_sphere(w=160, h=120):
+    """The lone sphere, glossy Principled, under a point light with radius and
+    a dim world: PATH's NEE and bounce rays are what the plan removes."""
+    sc = lone_sphere(w, h)
+    sc.materials = Materials.make(1, base_color=[[0.8, 0.7, 0.6]], kd=[[0.8, 0.7, 0.6]], specular=[0.5],
+                                  roughness=[0.4])
+    sc.lights.radius[:] = 0.3
+    sc.world = np.array([0.2, 0.25, 0.3], np.float32)
+    return sc
+
+
+def pruning(label, sc, counter, **kw):
+    """Median render time pruned vs options["prune"] = False (5 alternating runs)."""
+    timed(sc, **dict(kw, samples=1))                                      # compile
+    timed(sc, **dict(kw, samples=1, options={"prune": False}))
     tp, tu = [], []
     for _ in range(5):
-        a, dt = timed(sc, mode="LOCAL", samples=4, shadows=True)
+        a, dt = timed(sc, **kw)
         tp.append(a.stats["timings"]["render"])
-        b, dt = timed(sc, mode="LOCAL", samples=4, shadows=True, options={"prune": False})
+        b, dt = timed(sc, **dict(kw, options={"prune": False}))
         tu.append(b.stats["timings"]["render"])
     same = bool(np.array_equal(a.image, b.image))
-    row = {"scene": "lone_sphere 320x240, LOCAL + shadows, 4 spp", "pruned_render_s": statistics.median(tp),
+    row = {"scene": label, "pruned_render_s": statistics.median(tp),
            "unpruned_render_s": statistics.median(tu), "speedup": statistics.median(tu) / statistics.median(tp),
            "bit_identical": same, "left_out": a.stats["left_out"],
-           "shadow_rays_pruned": a.stats["local"]["shadow_rays"], "shadow_rays_unpruned": b.stats["local"]["shadow_rays"]}
-    print(f"pruning: {row['unpruned_render_s']:.3f} s -> {row['pruned_render_s']:.3f} s "
-          f"(x{row['speedup']:.2f}), bit-identical {same}")
+           "rays_pruned": counter(a.stats), "rays_unpruned": counter(b.stats)}
+    print(f"pruning {label}: {row['unpruned_render_s']:.3f} s -> {row['pruned_render_s']:.3f} s "
+          f"(x{row['speedup']:.2f}), bit-identical {same}, rays {row['rays_unpruned']} -> {row['rays_pruned']}")
     return row
+
+
+def pruning_rows():
+    return [
+        pruning("lone_sphere 320x240, LOCAL + shadows, 4 spp (shadow rays)", lone_sphere(),
+                lambda st: st["local"]["shadow_rays"], mode="LOCAL", samples=4, shadows=True),
+        pruning("lone_sphere 160x120, PATH glossy, point light r 0.3 + world, 16 spp (all rays)",
+                lit_lone_sphere(), lambda st: st["rays"], mode="PATH", samples=16),
+    ]
 
 
 def auto_vs_path(scene, target, ref_spp, spps):
@@ -91,7 +112,7 @@ def main():
     out = {"date": time.strftime("%Y-%m-%d %H:%M:%S"),
            "machine": {"cores": os.cpu_count(), "load_average": os.getloadavg(), "python": platform.python_version(),
                        "numba": numba.__version__},
-           "pruning": pruning(),
+           "pruning": pruning_rows(),
            "auto_vs_path": [auto_vs_path(lone_sphere(160, 120), 0.03, 1024, [1, 4, 16, 64, 256]),
                             auto_vs_path(box, 0.1, 4096, [1, 4, 16, 64, 256])]}
     with open(os.path.join(ROOT, "bench", "results", "plan.json"), "w") as f:

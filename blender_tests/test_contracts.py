@@ -14,8 +14,8 @@ import pytest
 bpy = pytest.importorskip("bpy", reason="needs Blender's bpy module (pip install -e '.[blender]')")
 
 from addon.cycles_reference import render_cycles  # noqa: E402
-from engine import Camera, Lights, Materials, RenderSettings, Scene, render  # noqa: E402
-from engine.demo import demo_scene, look_at, quad, uv_sphere  # noqa: E402
+from engine import Camera, Lights, RenderSettings, render  # noqa: E402
+from engine.demo import demo_scene, look_at, sphere_on_plane  # noqa: E402
 from engine.render import available_modes  # noqa: E402
 from engine.stattest import block_test  # noqa: E402
 
@@ -36,31 +36,6 @@ def lambert_box(w=32, h=24):
     m.metallic[:] = 0.0
     m.roughness[:] = 1.0
     return sc
-
-
-def sphere_on_plane(material, lights=None, world=(0.3, 0.3, 0.35), camera=None, w=32, h=24):
-    """A sphere of ``material`` (a dict of Materials columns) on a Lambert floor."""
-    fv, ft = quad([-3, -3, 0], [3, -3, 0], [3, 3, 0], [-3, 3, 0])
-    sv, st, sn = uv_sphere([0, 0, 0.7], 0.7, 32, 16)
-    v = np.concatenate([fv, sv]).astype(np.float32)
-    t = np.concatenate([ft, st + len(fv)])
-    fn = np.repeat(np.array([[[0, 0, 1]] * 3], np.float32), 2, axis=0)
-    normals = np.concatenate([fn, sn[st].astype(np.float32)])
-    smooth = np.concatenate([np.zeros(2, bool), np.ones(len(st), bool)])
-    cols = {"kd": [[0.7, 0.7, 0.7], [0.8, 0.8, 0.8]], "specular": [0.0, 0.5], "roughness": [1.0, 0.5]}
-    for k, val in material.items():
-        base = Materials.make(1).__dict__[k][0]
-        cols[k] = [cols[k][0] if k in cols else base, val]
-    if lights is None:
-        lm = np.eye(4)
-        lm[:3, 3] = (1.5, -1.0, 3.0)
-        lights = Lights.make(["AREA"], power=[300.0], matrix=[lm], size_x=[1.0], size_y=[1.0])
-    cam = camera or Camera(width=w, height=h, matrix=look_at([0, -4.5, 2.2], [0, 0, 0.6]), lens_mm=40,
-                           clip_start=0.05, clip_end=100)
-    return Scene(vertices=v, triangles=t, normals=normals, smooth=smooth,
-                 material=np.concatenate([np.zeros(2, np.int32), np.ones(len(st), np.int32)]),
-                 materials=Materials.make(2, **cols), lights=lights, camera=cam,
-                 world=np.array(world, np.float32), name="sphere_on_plane")
 
 
 def compare(scene, mode, samples, cycles_samples, keep_images, depth=8, cycles=None, **kw):
@@ -130,12 +105,28 @@ def test_path_world_light_and_dof_match_cycles(keep_images):
 
 
 @needs("PATH")
-@pytest.mark.xfail(strict=True, reason="known: PATH's Principled layering (single-scatter GGX specular over a "
-                                      "diffuse base weighted by a smooth-surface Fresnel) is darker than Cycles' "
-                                      "(albedo tables) by ~1 % under uniform world light — shows at z ~ 6")
 def test_path_principled_under_world_light_matches_cycles(keep_images):
+    """Uniform light shows the layering: the diffuse base is weighted by one
+    minus the rough specular layer's directional albedo (Cycles' albedo
+    scaling, engine/bsdf/principled.py).  With the smooth-surface Fresnel in
+    its place illum was ~1 % darker (91.7 % of blocks, z ~ 6)."""
     sc = sphere_on_plane({}, lights=Lights.empty(), world=(0.8, 0.9, 1.0))
     sc.name = "world_principled"
+    _, _, _, r = compare(sc, "PATH", 256, 128, keep_images)
+    assert r.passed, str(r)
+
+
+@needs("PATH")
+@pytest.mark.parametrize("name, material", [
+    ("metal", dict(metallic=1.0, roughness=0.7, base_color=[0.9, 0.6, 0.3], kd=[0.9, 0.6, 0.3])),
+    ("principled", dict(roughness=0.6)),
+])
+def test_path_multiscatter_ggx_matches_cycles(name, material, keep_images):
+    """Cycles' Multiscatter GGX (the node default) against illum's energy
+    compensation of the metal and specular lobes, under world light.  Single
+    scattering makes the rough metal ~21 % darker (z ~ 42)."""
+    sc = sphere_on_plane(dict(material, multiscatter=1.0), lights=Lights.empty(), world=(0.8, 0.9, 1.0))
+    sc.name = f"world_multiscatter_{name}"
     _, _, _, r = compare(sc, "PATH", 256, 128, keep_images)
     assert r.passed, str(r)
 

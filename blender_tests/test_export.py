@@ -138,7 +138,7 @@ def _row(s, name):
     m = s.materials
     return {k: getattr(m, k)[i] for k in ("ka", "kd", "ks", "n", "mirror", "transmittance", "ior",
                                           "emission", "base_color", "roughness", "metallic",
-                                          "specular", "transmission")}
+                                          "specular", "transmission", "multiscatter")}
 
 
 def _material_scene(mat):
@@ -161,6 +161,14 @@ def test_principled_mapping(empty_scene):
     assert r["n"] == pytest.approx(2 / alpha ** 2 - 2, rel=1e-6)
     assert (r["roughness"], r["metallic"], r["specular"]) == pytest.approx((0.5, 0.25, 0.5))
     assert not r["mirror"].any() and not r["transmittance"].any()
+
+
+def test_principled_distribution_sets_multiscatter(empty_scene):
+    m, node = H.node_material("MS", "ShaderNodeBsdfPrincipled")
+    assert node.distribution == "MULTI_GGX"          # Blender's default
+    assert _row(_material_scene(m), "MS")["multiscatter"] == 1.0
+    node.distribution = "GGX"
+    assert _row(_material_scene(m), "MS")["multiscatter"] == 0.0
 
 
 def test_principled_specular_zero_is_lambert(empty_scene):

@@ -43,6 +43,7 @@ def test_every_mode_option_has_the_engine_default(tiny):
     assert o["adaptive_threshold"] == aa.ADAPTIVE_THRESHOLD
     assert o["adaptive_depth"] == aa.ADAPTIVE_DEPTH
     assert o["shadow_samples"] == 16
+    assert o["spectral"] is False and o["dispersion"] is None       # RGB, no dispersion
     # PATH (bounces default to max_depth in the engine)
     md = engine.RenderSettings().max_depth
     assert (o["mis"], o["sampler"], o["rr_depth"], o["clamp"], o["bsdf"]) == \
@@ -68,6 +69,8 @@ CHANGES = [
     ("dist_glossy", False, "glossy", False),
     ("dist_glossy_ks", False, "glossy_ks", False),
     ("dist_motion_blur", False, "motion_blur", False),
+    ("spectral", True, "spectral", True),
+    ("dispersion", 40.0, "dispersion", 40.0),         # after spectral: only sent with it on
     ("patch_size", 0.5, "patch_size", 0.5),
     ("ff_method", "HEMICUBE", "ff_method", "hemicube"),
     ("ff_samples", 9, "ff_samples", 9),
@@ -128,6 +131,36 @@ def test_engine_accepts_changed_options(tiny):
     assert (opt["solver"], opt["ff_method"]) == ("progressive", "hemicube")
 
 
+def test_spectral_properties_reach_the_engine(tiny):
+    """scene.illum.spectral / dispersion → options the integrators' parser accepts;
+    a dispersion left set while spectral is off is not sent (no ValueError)."""
+    from engine.spectral import spectral_options
+    s = tiny.illum
+    s.dispersion = 25.0
+    o = _settings(s).options
+    assert (o["spectral"], o["dispersion"]) == (False, None)
+    assert spectral_options(o) == (False, None)
+    s.spectral = True
+    o = _settings(s).options
+    assert spectral_options(o) == (True, 25.0)
+    s.dispersion = 0.0
+    assert _settings(s).options["dispersion"] is None
+
+
+def test_distributed_render_uses_spectral(tiny, tmp_path):
+    from addon.engine import LAST_RENDER
+    _need("DISTRIBUTED")
+    sc = _open_scene(tiny)
+    s = sc.illum
+    s.mode, s.samples, s.dist_shadow_samples = "DISTRIBUTED", 2, 1
+    s.spectral, s.dispersion = True, 30.0
+    _exr(sc, tmp_path / "spectral.exr")
+    bpy.ops.render.render(write_still=True)
+    px = _load(tmp_path / "spectral.exr")
+    assert px.shape == (12, 16, 4) and np.isfinite(px).all() and px[..., :3].max() > 0.01
+    assert LAST_RENDER["stats"]["raytree"]["spectral"]["wavelengths"] == 3
+
+
 # ---------------------------------------------------------------- panels
 def test_mode_panels_show_for_their_modes(tiny):
     assert set(ui.MODE_PANELS) >= {"ILLUM_PT_local", "ILLUM_PT_raytree", "ILLUM_PT_radiosity",
@@ -170,7 +203,7 @@ def test_mode_panels_show_for_their_modes(tiny):
                 classes[name].draw(panel, ctx)
     own = {p.identifier for p in properties.IllumSceneSettings.bl_rna.properties} - {"rna_type", "name"}
     general = {"mode", "samples", "preview_samples", "aa_pattern", "seed", "time_limit",
-               "noise_threshold", "filter_type", "filter_width"}
+               "noise_threshold", "adaptive_min_samples", "filter_type", "filter_width"}
     assert own - general - drawn == set()          # every mode setting has a place in a panel
     assert "illum.bake_radiosity" in drawn
     assert "AUTO" in ui.MODE_PANELS["ILLUM_PT_path"]
@@ -338,23 +371,29 @@ def test_unregister_register_is_clean(tiny):
     assert bpy.context.scene.illum.rad_solver == "AUTO"
 
 
-@pytest.mark.parametrize("mode, names", [("LOCAL", {"Shading Normal"}), ("PATH", {"Albedo"}),
-                                         ("RADIOSITY", {"Patch Index", "Radiosity"})])
-def test_mode_passes_reach_the_render_result(mode, names, tmp_path):
-    """Each mode's own passes (and the Variance estimate) are in Blender's render result."""
+def _lit_plane(w, h):
+    """A fresh ILLUM scene: a 4 m plane under a point light, seen from above."""
     import bpy
     import addon
-    from addon import engine as ae
     addon.register()
     bpy.ops.wm.read_factory_settings(use_empty=True)
     addon.register()
     sc = bpy.context.scene
     sc.render.engine = "ILLUM"
-    sc.render.resolution_x, sc.render.resolution_y, sc.render.resolution_percentage = 16, 12, 100
+    sc.render.resolution_x, sc.render.resolution_y, sc.render.resolution_percentage = w, h, 100
     bpy.ops.mesh.primitive_plane_add(size=4)
     bpy.ops.object.light_add(type="POINT", location=(0, 0, 2))
     bpy.ops.object.camera_add(location=(0, 0, 5))
     sc.camera = bpy.context.object
+    return sc
+
+
+@pytest.mark.parametrize("mode, names", [("LOCAL", {"Shading Normal"}), ("PATH", {"Albedo", "Sample Count"}),
+                                         ("RADIOSITY", {"Patch Index", "Radiosity"})])
+def test_mode_passes_reach_the_render_result(mode, names, tmp_path):
+    """Each mode's own passes (and the Variance estimate) are in Blender's render result."""
+    from addon import engine as ae
+    sc = _lit_plane(16, 12)
     sc.illum.mode = mode
     sc.illum.samples = 2
     sc.render.filepath = str(tmp_path / "out.exr")
@@ -371,3 +410,19 @@ def test_mode_passes_reach_the_render_result(mode, names, tmp_path):
     finally:
         ae.IllumRenderEngine._fill = orig
     assert names | {"Variance", "Combined", "Depth", "Normal"} <= set(seen), seen
+
+
+def test_adaptive_sampling_from_blender(tmp_path):
+    """Noise Threshold and Min Samples reach PATH: pixels of a plain lit plane
+    under a black sky stop early, and the Sample Count pass shows it."""
+    from addon import engine as ae
+    sc = _lit_plane(24, 16)
+    s = sc.illum
+    s.mode, s.samples, s.noise_threshold, s.adaptive_min_samples = "PATH", 512, 0.05, 8
+    sc.render.filepath = str(tmp_path / "out.exr")
+    bpy.ops.render.render(write_still=True)
+    st = ae.LAST_RENDER["stats"]
+    assert st["adaptive"]["threshold"] == pytest.approx(0.05) and st["adaptive"]["min_samples"] == 8
+    assert st["adaptive"]["mean_samples"] < 512
+    channels, finite, mean = ae.LAST_RENDER["passes"]["Sample Count"]
+    assert finite and mean == pytest.approx(st["adaptive"]["mean_samples"], rel=1e-5)

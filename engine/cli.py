@@ -69,8 +69,8 @@ def cmd_render(args):
     scene, file_settings = _load_scene(args.scene, args.frame, args.width, args.height, args.percent)
     t_load = time.perf_counter() - t0
     fields = dict(file_settings)
-    for name in ("mode", "samples", "max_depth", "seed", "time_limit", "filter", "threads",
-                 "shading", "model"):
+    for name in ("mode", "samples", "max_depth", "seed", "time_limit", "noise_threshold",
+                 "adaptive_min_samples", "filter", "threads", "shading", "model"):
         v = getattr(args, name, None)
         if v is not None:
             fields[name] = v
@@ -169,6 +169,11 @@ def build_parser():
     r.add_argument("--max-depth", dest="max_depth", type=int)
     r.add_argument("--seed", type=int)
     r.add_argument("--time-limit", dest="time_limit", type=float)
+    r.add_argument("--noise-threshold", dest="noise_threshold", type=float,
+                   help="adaptive sampling: a pixel stops when its error estimate falls below this "
+                        "(PATH; other modes stop the whole image)")
+    r.add_argument("--adaptive-min-samples", dest="adaptive_min_samples", type=int,
+                   help="samples before adaptive sampling may stop a pixel (0 = automatic)")
     r.add_argument("--filter", type=str.upper)
     r.add_argument("--shading", type=str.upper)
     r.add_argument("--model", type=str.upper)

@@ -113,3 +113,30 @@ def demo_scene(width=320, height=240):
                  normals=np.concatenate(normals).astype(np.float32), smooth=np.concatenate(smooth),
                  material=np.concatenate(mats), materials=materials, lights=lights, camera=cam,
                  world=np.array([0.02, 0.02, 0.025], np.float32), name="demo")
+
+
+def sphere_on_plane(material, lights=None, world=(0.3, 0.3, 0.35), camera=None, w=32, h=24):
+    """A sphere of ``material`` (a dict of Materials columns) on a Lambert floor
+    (the scene of the PATH contracts against Cycles): an area light unless
+    ``lights`` are given, a uniform ``world``."""
+    fv, ft = quad([-3, -3, 0], [3, -3, 0], [3, 3, 0], [-3, 3, 0])
+    sv, st, sn = uv_sphere([0, 0, 0.7], 0.7, 32, 16)
+    v = np.concatenate([fv, sv]).astype(np.float32)
+    t = np.concatenate([ft, st + len(fv)])
+    fn = np.repeat(np.array([[[0, 0, 1]] * 3], np.float32), 2, axis=0)
+    normals = np.concatenate([fn, sn[st].astype(np.float32)])
+    smooth = np.concatenate([np.zeros(2, bool), np.ones(len(st), bool)])
+    cols = {"kd": [[0.7, 0.7, 0.7], [0.8, 0.8, 0.8]], "specular": [0.0, 0.5], "roughness": [1.0, 0.5]}
+    for k, val in material.items():
+        base = Materials.make(1).__dict__[k][0]
+        cols[k] = [cols[k][0] if k in cols else base, val]
+    if lights is None:
+        lm = np.eye(4)
+        lm[:3, 3] = (1.5, -1.0, 3.0)
+        lights = Lights.make(["AREA"], power=[300.0], matrix=[lm], size_x=[1.0], size_y=[1.0])
+    cam = camera or Camera(width=w, height=h, matrix=look_at([0, -4.5, 2.2], [0, 0, 0.6]), lens_mm=40,
+                           clip_start=0.05, clip_end=100)
+    return Scene(vertices=v, triangles=t, normals=normals, smooth=smooth,
+                 material=np.concatenate([np.zeros(2, np.int32), np.ones(len(st), np.int32)]),
+                 materials=Materials.make(2, **cols), lights=lights, camera=cam,
+                 world=np.array(world, np.float32), name="sphere_on_plane")

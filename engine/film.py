@@ -108,6 +108,9 @@ class Film:
         self.extra = {}          # mode-specific passes: name -> (H,W,C) float32 sums
         # per row (rows are written by one thread each): [non-finite samples, clamped samples]
         self.nonfinite = np.zeros((H, 2), np.int64)
+        # per-pixel adaptive sampling: 1 = still sampling, 0 = converged (see
+        # adaptive_error); integrators that honour it skip converged pixels
+        self.active = np.ones((H, W), np.uint8)
 
     def add_pass(self, name, channels):
         self.extra[name] = np.zeros((self.height, self.width, channels), np.float32)
@@ -128,10 +131,26 @@ class Film:
         var = np.maximum(self.sum_sq / n - mean * mean, 0.0)
         return var * n / np.maximum(n - 1, 1) / n
 
+    def adaptive_error(self):
+        """(H,W) float32 per-pixel error estimate for adaptive sampling, in the
+        form of Cycles' convergence test (kernel/film/adaptive_sampling.h):
+        e = Σ_c |Î_c − Â_c| / (1e-4 + sqrt(Σ_c Î_c)), with Î the pixel mean.
+        Cycles measures |Î − Â| against a second buffer holding half the
+        samples; here its expectation comes from the variance estimate
+        instead: Î − Â has standard deviation σ/√n per channel, and
+        E|N(0, s²)| = s·sqrt(2/π), so e = sqrt(2/π) Σ_c σ̂_c/√n / (1e-4 +
+        sqrt(Σ_c Î_c)) — the same threshold means the same noise level."""
+        n = self._n()[..., 0]
+        mean = self.sum[..., :3] / n[..., None]
+        se = np.sqrt(self.variance()).sum(axis=2)
+        norm = np.sqrt(np.maximum(mean.sum(axis=2), 0.0))
+        return (math.sqrt(2.0 / math.pi) * se / (1e-4 + norm)).astype(np.float32)
+
     def passes(self):
         out = {"Depth": self.depth[..., None].copy(),
                "Normal": self.normal_sum / self._n(),
-               "Variance": self.variance()}
+               "Variance": self.variance(),
+               "Sample Count": self.count[..., None].astype(np.float32)}
         for name, buf in self.extra.items():
             out[name] = buf / self._n()
         return out

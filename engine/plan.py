@@ -15,7 +15,10 @@ pruned render equals the unpruned one), never a guess from sampling:
   plane is blocked by the far side, so "blocked ⟺ behind the geometric plane"
   (shading normals may still face the light at a smooth terminator: the test
   keeps the ray-traced answer there too).  For an open convex surface this
-  only holds when it is flat-shaded.  Lights of zero power are never tested.
+  only holds when it is flat-shaded (and opaque: light behind a face would
+  pass a transmissive one).  Lights of zero power are never tested.  A world
+  of non-zero radiance and emissive meshes are emitters too (PATH samples
+  them): a convex interior keeps its shadow rays when the world is lit.
 * **reflection / refraction rays** — only where a material that a triangle
   uses has mirror reflectance / transmittance (classic modes) or metallic /
   specular / transmission (physically based modes).
@@ -54,6 +57,7 @@ class RenderPlan:
     interreflection: bool = True
     convex: bool = False
     closed: bool = False
+    orientation: str | None = None  # convex_orientation(): "out", "in", "flat" or None
     shadow_test: str = "rays"      # "rays", or "side": blocked iff the light is behind the geometric plane
     max_useful_depth: int = 64
     reasons: dict = field(default_factory=dict)
@@ -182,34 +186,8 @@ def make_plan(scene, settings=None) -> RenderPlan:
     power = lt.power * lt.color.max(axis=1) if lt.count else np.zeros(0)
     shadowing = [i for i in range(lt.count) if lt.kind[i] != LIGHT_AMBIENT and power[i] > 0]
 
-    # -- shadows --------------------------------------------------------------
-    pairs = float(scene.triangle_count) * float(scene.vertices.shape[0])
-    orient = convex_orientation(scene.vertices, scene.triangles) if pairs <= CONVEXITY_LIMIT else None
-    p.convex = orient is not None
-    p.closed = p.convex and is_closed_surface(scene.vertices, scene.triangles)
-    cam_pos = np.asarray(scene.camera.matrix)[:3, 3]
-    positional = [i for i in shadowing if lt.kind[i] != LIGHT_SUN]
-    planes = _FacePlanes(scene) if p.convex else None      # only convex scenes ask side questions
-    seen_from_outside = p.closed and planes.front_of_some(cam_pos) and \
-        all(lt.kind[i] == LIGHT_SUN or planes.front_of_some(lt.matrix[i, :3, 3]) for i in shadowing)
-    if not shadowing:
-        p.leave_out("shadows", "no light with power casts shadows")
-    elif orient == "flat":
-        p.leave_out("shadows", "all geometry lies in one plane: nothing can block a light")
-    elif orient == "in" and len(positional) == len(shadowing) and \
-            all(planes.inside_all(lt.matrix[i, :3, 3]) for i in shadowing):
-        p.leave_out("shadows", "a convex interior with every light inside: every segment from a surface "
-                               "to a light stays inside, nothing can block it")
-    elif orient == "out" and seen_from_outside:
-        p.shadow_test = "side"
-        p.leave_out("shadows", "one closed convex body seen and lit from outside: a light is blocked exactly "
-                               "when it is behind the face's plane (tested without rays)")
-    elif orient == "out" and not scene.smooth.any() and planes.front_of_some(cam_pos):
-        p.leave_out("shadows", "one flat-shaded convex surface facing outwards: a light in front of a face "
-                               "cannot be blocked, one behind it gives no light")
-
-    # -- specular materials ---------------------------------------------------
     mu = used
+    # -- specular materials ---------------------------------------------------
     refl = bool(np.any(m.mirror[mu] > 0) or np.any(m.metallic[mu] > 0)) if mu.size else False
     refr = bool(np.any(m.transmittance[mu] > 0) or np.any(m.transmission[mu] > 0)) if mu.size else False
     if not refl:
@@ -220,6 +198,37 @@ def make_plan(scene, settings=None) -> RenderPlan:
     rough = (m.roughness[mu] > 0) & (m.roughness[mu] < 1) if mu.size else np.zeros(0, bool)
     if not np.any(spec & rough):
         p.leave_out("glossy", "no rough specular lobe in use")
+
+    # -- shadows --------------------------------------------------------------
+    # Whatever emits can be shadowed: lights with power, emissive meshes in use
+    # (PATH samples them) and a non-black world (PATH samples its directions).
+    world_on = bool(np.any(scene.world > 0))
+    emissive_on = bool(mu.size and np.any(m.emission[mu] > 0))
+    pairs = float(scene.triangle_count) * float(scene.vertices.shape[0])
+    orient = convex_orientation(scene.vertices, scene.triangles) if pairs <= CONVEXITY_LIMIT else None
+    p.convex = orient is not None
+    p.orientation = orient
+    p.closed = p.convex and is_closed_surface(scene.vertices, scene.triangles)
+    cam_pos = np.asarray(scene.camera.matrix)[:3, 3]
+    positional = [i for i in shadowing if lt.kind[i] != LIGHT_SUN]
+    planes = _FacePlanes(scene) if p.convex else None      # only convex scenes ask side questions
+    seen_from_outside = p.closed and planes.front_of_some(cam_pos) and \
+        all(lt.kind[i] == LIGHT_SUN or planes.front_of_some(lt.matrix[i, :3, 3]) for i in shadowing)
+    if not shadowing and not world_on and not emissive_on:
+        p.leave_out("shadows", "nothing emits: no light with power, no emissive surface, a black world")
+    elif orient == "flat":
+        p.leave_out("shadows", "all geometry lies in one plane: nothing can block a light")
+    elif orient == "in" and not world_on and len(positional) == len(shadowing) and \
+            all(planes.inside_all(lt.matrix[i, :3, 3]) for i in shadowing):
+        p.leave_out("shadows", "a convex interior with every light inside and a black world: every "
+                               "segment from a surface to a light stays inside, nothing can block it")
+    elif orient == "out" and seen_from_outside:
+        p.shadow_test = "side"
+        p.leave_out("shadows", "one closed convex body seen and lit from outside: a light is blocked exactly "
+                               "when it is behind the face's plane (tested without rays)")
+    elif orient == "out" and not scene.smooth.any() and not refr and planes.front_of_some(cam_pos):
+        p.leave_out("shadows", "one flat-shaded opaque convex surface facing outwards: a light in front of "
+                               "a face cannot be blocked, one behind it gives no light")
 
     # -- lights ---------------------------------------------------------------
     if not any(lt.kind[i] == LIGHT_AREA for i in shadowing):

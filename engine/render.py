@@ -27,6 +27,7 @@ from .camera import pack_camera
 from .film import FILTERS, Film
 from .scene import Scene
 
+ADAPTIVE_STEP = 16      # samples between two adaptive convergence checks
 MODES = ("PREVIEW", "LOCAL", "WHITTED", "DISTRIBUTED", "RADIOSITY", "HYBRID", "PATH", "AUTO")
 _REGISTRY: dict[str, Callable] = {}
 
@@ -63,8 +64,15 @@ class RenderSettings:
     mode: one of MODES.  samples: samples per pixel (the halt count).
     max_depth: ray-tree / path depth.  seed: stream seed (images are a pure
     function of scene, settings and seed).  time_limit: seconds, 0 = none.
-    noise_threshold: stop a pass early when the estimated relative error of
-    the image falls below it (0 = off).  filter / filter_width: pixel filter.
+    noise_threshold: adaptive sampling (0 = off).  In modes that sample per
+    pixel adaptively (PATH; the integrator's ``adaptive`` attribute) a pixel
+    stops once its error estimate (Film.adaptive_error, the form of Cycles'
+    test) falls below the threshold, after adaptive_min_samples (0 = auto:
+    max(4, ceil(16 / threshold^0.3)), 64 at 0.01) and checked every
+    ADAPTIVE_STEP samples; a converged pixel's unconverged neighbours keep
+    it sampling (a 3×3 dilation of the unconverged set), and the render halts
+    ("noise") when no pixel is left.  In the other modes the whole image
+    stops when the estimated relative RMSE falls below it.  filter / filter_width: pixel filter.
     threads: numba threads (0 = all).  shading: AUTO/FLAT/GOURAUD/PHONG;
     model: PHONG/BLINN_PHONG (classic modes).  shadows: shadow rays in LOCAL.
     aa_pattern: GRID/RANDOM/JITTERED.  cutoff: ray-tree contribution cut-off.
@@ -76,6 +84,7 @@ class RenderSettings:
     seed: int = 0
     time_limit: float = 0.0
     noise_threshold: float = 0.0
+    adaptive_min_samples: int = 0
     filter: str = "BLACKMAN_HARRIS"
     filter_width: float = 1.5
     threads: int = 0
@@ -96,6 +105,9 @@ class RenderSettings:
         if int(self.max_depth) != self.max_depth or self.max_depth < 0:
             raise ValueError(f"settings.max_depth = {self.max_depth}: must be an integer >= 0")
         self.max_depth = int(self.max_depth)
+        if int(self.adaptive_min_samples) != self.adaptive_min_samples or self.adaptive_min_samples < 0:
+            raise ValueError(f"settings.adaptive_min_samples = {self.adaptive_min_samples}: must be an integer >= 0")
+        self.adaptive_min_samples = int(self.adaptive_min_samples)
         for name in ("time_limit", "noise_threshold", "cutoff"):
             v = float(getattr(self, name))
             if not math.isfinite(v) or v < 0:
@@ -248,7 +260,14 @@ def render(scene: Scene, settings: RenderSettings | None = None, progress=None, 
     cancelled = False
     chunk_rows = max(2, min(rows, 8))
     pass_size = 1
+    adaptive = bool(settings.noise_threshold) and bool(getattr(integrator, "adaptive", False))
+    min_adaptive = adaptive_min_samples(settings) if adaptive else 0
+    if adaptive:
+        stats["adaptive"] = {"threshold": settings.noise_threshold, "min_samples": min_adaptive,
+                             "step": ADAPTIVE_STEP}
     while done < total and not cancelled:
+        if adaptive:        # passes end at the minimum and then every ADAPTIVE_STEP samples
+            pass_size = min(pass_size, min_adaptive - done) if done < min_adaptive else ADAPTIVE_STEP
         s0, s1 = done, min(total, done + pass_size)
         y = y0
         while y < y1:
@@ -270,8 +289,17 @@ def render(scene: Scene, settings: RenderSettings | None = None, progress=None, 
         done = s1
         elapsed = time.perf_counter() - t_render
         err = _rmse_estimate(film, region)
-        log.append({"time": elapsed, "samples": done, "rays": rays, "rmse_estimate": err})
-        if settings.noise_threshold and done >= 4 and err is not None:
+        row = {"time": elapsed, "samples": done, "rays": rays, "rmse_estimate": err}
+        if adaptive:
+            if done >= min_adaptive:
+                update_active(film, region, settings.noise_threshold)
+            row["active_pixels"] = float(film.active[y0:y1, x0:x1].mean())
+        log.append(row)
+        if adaptive:
+            if row["active_pixels"] == 0.0:
+                stats["halt"] = "noise"
+                break
+        elif settings.noise_threshold and done >= 4 and err is not None:
             mean = float(np.mean(film.image()[y0:y1, x0:x1, :3]))
             if mean > 0 and err / mean < settings.noise_threshold:
                 stats["halt"] = "noise"
@@ -287,6 +315,11 @@ def render(scene: Scene, settings: RenderSettings | None = None, progress=None, 
     stats["timings"]["render"] = t_end - t_render
     stats["timings"]["total"] = t_end - t_start
     stats["samples"] = done
+    if adaptive:
+        n = film.count[y0:y1, x0:x1]
+        stats["adaptive"].update(mean_samples=float(n.mean()), min_pixel_samples=int(n.min()),
+                                 max_pixel_samples=int(n.max()),
+                                 converged_pixels=float(1.0 - film.active[y0:y1, x0:x1].mean()))
     stats["rays"] = rays
     stats["rays_per_second"] = rays / max(t_end - t_render, 1e-9)
     stats["nonfinite_samples"] = int(film.nonfinite[:, 0].sum())
@@ -297,6 +330,27 @@ def render(scene: Scene, settings: RenderSettings | None = None, progress=None, 
     image = film.image()
     # Outside the render border the image is transparent black, as in Blender.
     return RenderOutput(image=image, passes=film.passes(), stats=stats, log=log, cancelled=cancelled)
+
+
+def adaptive_min_samples(settings):
+    """The samples every pixel takes before its first convergence check."""
+    if settings.adaptive_min_samples:
+        return settings.adaptive_min_samples
+    return max(4, math.ceil(16.0 / settings.noise_threshold ** 0.3))
+
+
+def update_active(film, region, threshold):
+    """Mark converged pixels of ``region`` inactive: error below ``threshold``
+    and no unconverged pixel among the 8 neighbours.  Pixels never come back."""
+    x0, y0, x1, y1 = region
+    bad = film.adaptive_error()[y0:y1, x0:x1] >= threshold
+    grown = bad.copy()
+    grown[1:, :] |= bad[:-1, :]
+    grown[:-1, :] |= bad[1:, :]
+    g2 = grown.copy()
+    g2[:, 1:] |= grown[:, :-1]
+    g2[:, :-1] |= grown[:, 1:]
+    film.active[y0:y1, x0:x1] &= g2.astype(np.uint8)
 
 
 def _rmse_estimate(film, region):

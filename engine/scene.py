@@ -143,7 +143,10 @@ class Materials:
     Physically based parameters for the Monte Carlo modes:
       base_color (M,3), roughness (M,) in [0,1] (GGX alpha = roughness^2),
       metallic (M,) in [0,1], specular (M,) Principled "Specular IOR Level"
-      (0.5 = IOR-derived F0), transmission (M,) weight in [0,1].
+      (0.5 = IOR-derived F0), transmission (M,) weight in [0,1],
+      multiscatter (M,) 0 or 1: Cycles' "Multiscatter GGX" energy compensation
+      of the metal and specular lobes (1; the exporter reads the node's
+      distribution, Cycles' default) or single-scatter GGX (0, the default here).
     emission (M,3): emitted radiance W/(sr m^2) (Blender's colour x strength),
       two-sided like Cycles' mesh emission.
     names: for messages.
@@ -161,6 +164,7 @@ class Materials:
     metallic: np.ndarray
     specular: np.ndarray
     transmission: np.ndarray
+    multiscatter: np.ndarray = None
     names: list = field(default_factory=list)
 
     @property
@@ -170,12 +174,14 @@ class Materials:
     @classmethod
     def make(cls, count=None, *, kd=None, ka=None, ks=None, n=None, mirror=None,
              transmittance=None, ior=None, emission=None, base_color=None,
-             roughness=None, metallic=None, specular=None, transmission=None, names=None):
+             roughness=None, metallic=None, specular=None, transmission=None, multiscatter=None,
+             names=None):
         """Build and validate a material table; omitted columns take defaults.
 
         Defaults: kd = base_color = 0.8 grey, ka = ks = mirror = transmittance = 0,
         n = 32, ior = 1.5, roughness = 0.5, metallic = transmission = 0,
-        specular = 0.5, emission = 0.  ``kd`` or ``base_color`` alone fills both.
+        specular = 0.5, emission = 0, multiscatter = 0.  ``kd`` or ``base_color``
+        alone fills both.
         """
         if count is None:
             for v in (kd, base_color, emission, ks):
@@ -203,6 +209,7 @@ class Materials:
             metallic=_per_row("materials.metallic", metallic, count, 0.0, f32),
             specular=_per_row("materials.specular", specular, count, 0.5, f32),
             transmission=_per_row("materials.transmission", transmission, count, 0.0, f32),
+            multiscatter=_per_row("materials.multiscatter", multiscatter, count, 0.0, f32),
             names=list(names) if names is not None else [f"material{i}" for i in range(count)],
         )
         m.validate()
@@ -212,7 +219,9 @@ class Materials:
         for name in ("ka", "kd", "ks", "n", "mirror", "transmittance", "emission",
                      "base_color", "specular"):
             _nonneg(f"materials.{name}", getattr(self, name))
-        for name in ("roughness", "metallic", "transmission"):
+        if self.multiscatter is None:
+            self.multiscatter = np.zeros(self.count, np.float32)
+        for name in ("roughness", "metallic", "transmission", "multiscatter"):
             _range(f"materials.{name}", getattr(self, name), 0.0, 1.0)
         bad = self.ior <= 0
         if bad.any():

@@ -1,4 +1,4 @@
-"""Spectral rendering helpers for PATH (issue #10 item 4).
+"""Spectral rendering helpers for PATH and the ray trees (issue #10 item 4).
 
 Wavelengths
 -----------
@@ -10,7 +10,9 @@ wavelength λ_h uniform in [LAMBDA_MIN, LAMBDA_MAX] = [380, 720] nm (pdf 1/Δ,
     λ_k = 380 + ((λ_h − 380 + k Δ / 4) mod Δ),   k = 0..3,
 
 each marginally uniform, so every one of them alone is an unbiased estimator
-and their average is too (a stratified 4-point spectral estimate).
+and their average is too (a stratified 4-point spectral estimate).  The ray
+trees (WHITTED / DISTRIBUTED) carry 3 (their weight channels), rotated by
+Δ/3 (``rotated``).
 
 Spectrum → colour
 -----------------
@@ -200,12 +202,38 @@ def abbe_number(n_of_lambda):
     return (n_of_lambda(LAMBDA_D) - 1.0) / (n_of_lambda(LAMBDA_F) - n_of_lambda(LAMBDA_C))
 
 
-def dispersion_table(materials, dispersion):
+def spectral_options(opts):
+    """(spectral, dispersion) of settings.options, validated for PATH and the ray trees.
+
+    ``spectral``: a bool (default False).  ``dispersion``: None (default), a
+    scalar Abbe number > 0, or {material_index: Abbe number > 0}; it needs
+    spectral = True.  Anything else raises ValueError naming the option."""
+    sp = opts.get("spectral", False)
+    if isinstance(sp, str) or sp not in (True, False):
+        raise ValueError(f"settings.options['spectral'] = {sp!r}: expected True or False")
+    disp = opts.get("dispersion", None)
+    if disp is None:
+        return bool(sp), None
+    if not sp:
+        raise ValueError("settings.options['dispersion'] needs settings.options['spectral'] = True")
+    for v in (disp.values() if isinstance(disp, dict) else (disp,)):
+        try:
+            ok = math.isfinite(float(v)) and float(v) > 0 and not isinstance(v, (bool, str))
+        except (TypeError, ValueError):
+            ok = False
+        if not ok:
+            raise ValueError(f"settings.options['dispersion'] = {disp!r}: Abbe numbers must be "
+                             "finite and > 0 (leave the option out for no dispersion)")
+    return True, disp
+
+
+def dispersion_table(materials, dispersion, transmissive=None):
     """(M, 3) float64 [A, B, 2·specular] per material for the spectral kernel;
     B = 0 marks a non-dispersive material.
 
     ``dispersion``: None / 0 (none), a scalar Abbe number (every material with
-    transmission > 0), or a dict {material_index: abbe_number}."""
+    ``transmissive`` (M,) bool, default transmission > 0), or a dict
+    {material_index: abbe_number}."""
     M = materials.count
     tab = np.zeros((max(M, 1), 3), np.float64)
     if M == 0 or dispersion is None:
@@ -218,7 +246,9 @@ def dispersion_table(materials, dispersion):
                 raise ValueError(f"settings.options['dispersion']: material {k} out of range 0..{M - 1}")
             V[k] = float(v)
     else:
-        V[:] = np.where(np.asarray(materials.transmission) > 0, float(dispersion), 0.0)
+        if transmissive is None:
+            transmissive = np.asarray(materials.transmission) > 0
+        V[:] = np.where(transmissive, float(dispersion), 0.0)
     if np.any(~np.isfinite(V)) or np.any(V < 0):
         raise ValueError("settings.options['dispersion']: Abbe numbers must be finite and >= 0, "
                          f"got {dispersion!r}")
@@ -263,9 +293,24 @@ def wavelength(u, k):
 
 
 @nb.njit(cache=True, inline="always")
+def rotated(lam, k, n):
+    """λ_k (nm) of a hero set of n wavelengths: lam rotated by k·Δ/n inside [380, 720)."""
+    x = lam - LAMBDA_MIN + k * (LAMBDA_RANGE / n)
+    if x >= LAMBDA_RANGE:
+        x -= LAMBDA_RANGE
+    return LAMBDA_MIN + x
+
+
+@nb.njit(cache=True, inline="always")
+def cauchy_n(A, B, lam):
+    """Cauchy index of refraction A + B/λ² at lam (nm)."""
+    return A + B / (lam * lam)
+
+
+@nb.njit(cache=True, inline="always")
 def eta_at(A, B, spec2, lam):
     """(η, F0) of the Principled specular-level adjustment at λ (see bsdf.adjusted_eta)."""
-    n = A + B / (lam * lam)
+    n = cauchy_n(A, B, lam)
     f0 = ((n - 1.0) / (n + 1.0)) ** 2 * spec2
     f0 = min(max(f0, 0.0), 0.9999)
     s = math.sqrt(f0)

@@ -8,7 +8,7 @@ that do not graze an edge).
 """
 import numpy as np
 import pytest
-from hypothesis import HealthCheck, given, settings
+from hypothesis import HealthCheck, example, given, settings
 from hypothesis import strategies as st
 from numba import njit
 
@@ -18,12 +18,12 @@ from engine.accel.traverse import any_hit, closest_hit
 from engine.accel.triangle import intersect_triangle, ray_setup
 
 # derandomize: the same 40 examples on every run, so CI cannot flake on a
-# newly drawn case.  A known one, kept out of the random stream and documented
-# here: seed=3892, kind="coplanar" — a ray starting 1 float32 ulp above a sheet
-# at z = 0.5 hits it at Woop t = 1.43e-7 with tmax = 1.505e-7, while the box
-# test culls by the exact plane distance 1.51e-7: the absolute float32 error of
-# t near its origin (~ulp(0.5)/|d_z|) is not covered by the box test's
-# relative widening.  Offset ray origins (offset_ray_origin) never start there.
+# newly drawn case.  Cases found by random runs are kept as explicit examples:
+# seed=3892, kind="coplanar" — a ray starting 1 float32 ulp above a sheet at
+# z = 0.5 hits it at Woop t = 1.43e-7 with tmax = 1.505e-7, while the box's
+# exact plane distance is 1.51e-7: the absolute float32 error of t near the
+# origin (~ulp(0.5)/|d_z|) is beyond the relative widening of the box test;
+# traverse.origin_slack covers it.
 SETTINGS = settings(max_examples=40, deadline=None, derandomize=True,
                     suppress_health_check=[HealthCheck.too_slow])
 
@@ -154,6 +154,7 @@ KINDS = ["soup", "duplicates", "coplanar", "scales"]
 
 @SETTINGS
 @given(seed=st.integers(0, 2**32 - 1), kind=st.sampled_from(KINDS))
+@example(seed=3892, kind="coplanar")
 def test_closest_hit_matches_brute_force(seed, kind):
     """BVH closest hit = minimum over all triangles of the same watertight test."""
     rng = np.random.default_rng(seed)
@@ -178,6 +179,7 @@ def test_closest_hit_matches_brute_force(seed, kind):
 
 @SETTINGS
 @given(seed=st.integers(0, 2**32 - 1), kind=st.sampled_from(KINDS))
+@example(seed=3892, kind="coplanar")
 def test_any_hit_matches_brute_force(seed, kind):
     """occluded(tmax) iff some triangle is hit with t < tmax."""
     rng = np.random.default_rng(seed)

@@ -162,6 +162,9 @@ CASES = [
     ("glass_r1_grazing", dict(transmission=1.0, roughness=1.0), 80, "n"),
     ("glass_r005_normal", dict(transmission=1.0, roughness=0.05, ior=1.33), 0, "n"),
     ("mixed", dict(metallic=0.3, transmission=0.5, roughness=0.4, specular=1.0), 50, "n"),
+    ("principled_ms", dict(roughness=0.7, multiscatter=1.0), 60, "n"),
+    ("metal_ms_r05", dict(metallic=1.0, roughness=0.5, base_color=(0.9, 0.6, 0.3), multiscatter=1.0), 45, "m"),
+    ("mixed_ms", dict(metallic=0.4, transmission=0.3, roughness=0.6, multiscatter=1.0), 30, "n"),
 ]
 
 
@@ -187,7 +190,8 @@ def test_chi2_classic_lobes(model, n, theta):
 
 
 @pytest.mark.parametrize("kw,theta", [(dict(roughness=0.5), 30), (dict(metallic=1, roughness=0.2), 60),
-                                      (dict(transmission=1, roughness=0.4), 50)])
+                                      (dict(transmission=1, roughness=0.4), 50),
+                                      (dict(metallic=0.5, roughness=0.6, multiscatter=1), 40)])
 def test_sample_weight_matches_eval(kw, theta):
     mt = _mat(**kw)
     wo = _dir(theta)

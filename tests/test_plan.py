@@ -49,6 +49,8 @@ def test_specular_materials_are_detected():
 def test_zero_power_lights_cast_no_shadows():
     sc = demo_scene(8, 8)
     sc.lights.power[:] = 0
+    assert make_plan(sc).shadows and not make_plan(sc).area_lights   # the demo's dim world still lights it
+    sc.world[:] = 0
     p = make_plan(sc)
     assert not p.shadows and not p.area_lights
 
@@ -87,4 +89,88 @@ def test_furnace_interior_with_light_inside_needs_no_shadow_test():
     p = make_plan(sc)
     assert not p.shadows and p.shadow_test == "rays" and p.interreflection
     sc.lights.matrix[0, :3, 3] = (0, 0, 3.0)           # the light outside the room: walls block it
+    assert make_plan(sc).shadows
+
+
+def _path_pair(sc, samples=8, **kw):
+    from engine import RenderSettings, render
+    pruned = render(sc, RenderSettings(mode="PATH", samples=samples, **kw))
+    full = render(sc, RenderSettings(mode="PATH", samples=samples, options={"prune": False}, **kw))
+    return pruned, full
+
+
+def _lit_sphere(**mat):
+    sc = sphere_scene(**mat)
+    sc.camera = Camera(width=24, height=24, matrix=look_at([0, -5, 1], [0, 0, 0]))
+    m = np.eye(4)
+    m[:3, 3] = (2.0, -2.0, 2.5)
+    m[:3, :3] = look_at([2.0, -2.0, 2.5], [0, 0, 0])[:3, :3]
+    sc.lights = Lights.make(["POINT", "AREA"], power=[300.0, 200.0], position=[[-2, -3, 2], [0, 0, 0]],
+                            radius=[0.3, 0.0], matrix=[np.eye(4), m], size_x=[0.0, 1.0], size_y=[0.0, 1.0])
+    sc.lights.matrix[0, :3, 3] = (-2, -3, 2)
+    sc.world = np.array([0.2, 0.25, 0.3], np.float32)
+    return sc
+
+
+def test_path_on_a_lone_sphere_skips_shadow_and_bounce_rays_bit_for_bit():
+    """PATH consumes the plan: on one closed convex body seen and lit from
+    outside, NEE uses the side-of-plane test and bounce rays leaving the body
+    are not traced — the image is identical, with far fewer rays."""
+    for mat in ({"specular": [0.5], "roughness": [0.4]}, {"transmission": [1.0], "roughness": [0.0], "ior": [1.5]}):
+        pruned, full = _path_pair(_lit_sphere(**mat))
+        assert np.array_equal(pruned.image, full.image), mat
+        if "transmission" in mat:     # rays inside the glass are still traced
+            assert pruned.stats["rays"] < full.stats["rays"]
+        else:                         # only camera rays: NEE and every bounce need none
+            assert pruned.stats["rays"] == 24 * 24 * 8 < full.stats["rays"]
+        assert any("bounce rays" in s for s in pruned.stats["left_out"])
+        assert not any("bounce rays" in s for s in full.stats["left_out"])
+
+
+def test_path_on_one_plane_traces_only_camera_rays():
+    from engine.demo import quad
+    v, t = quad([-2, -2, 0], [2, -2, 0], [2, 2, 0], [-2, 2, 0])
+    sc = Scene(vertices=v.astype(np.float32), triangles=t, materials=Materials.make(1),
+               lights=Lights.make(["POINT"], position=[[0.5, 0, 2]], radius=[0.2], power=[200.0]),
+               camera=Camera(width=16, height=16, matrix=look_at([0, -3, 3], [0, 0, 0])),
+               world=np.array([0.3, 0.3, 0.3], np.float32))
+    pruned, full = _path_pair(sc)
+    assert np.array_equal(pruned.image, full.image)
+    assert pruned.stats["rays"] == 16 * 16 * 8           # camera rays only
+    assert full.stats["rays"] > 2 * pruned.stats["rays"]
+
+
+def test_path_inside_a_convex_room_needs_no_shadow_rays():
+    v, t = box([-1, -1, -1], [1, 1, 1])
+    t = t[:, ::-1].copy()
+    sc = Scene(vertices=v.astype(np.float32), triangles=t, materials=Materials.make(1),
+               lights=Lights.make(["POINT"], position=[[0, 0, 0.5]], radius=[0.1], power=[50.0]),
+               camera=Camera(width=12, height=12, matrix=look_at([0, -0.5, 0], [0, 1, 0]), clip_start=1e-3))
+    pruned, full = _path_pair(sc, samples=4)
+    assert np.array_equal(pruned.image, full.image)
+    assert pruned.stats["rays"] < full.stats["rays"]
+
+
+def test_world_light_and_emissive_meshes_cast_shadows():
+    """With no lamp at all, a lit world or an emissive surface still needs
+    shadow rays (PATH samples them): a sphere on a floor under the sky."""
+    from engine.demo import sphere_on_plane
+    sc = sphere_on_plane({}, lights=Lights.empty(), world=(0.8, 0.9, 1.0))
+    assert make_plan(sc).shadows
+    sc.world[:] = 0
+    assert not make_plan(sc).shadows
+    sc.materials.emission[1] = (2.0, 2.0, 2.0)
+    assert make_plan(sc).shadows
+    sc.materials.emission[1] = 0
+    sc.world[:] = 0.5
+    pruned, full = _path_pair(sc, samples=4)
+    assert np.array_equal(pruned.image, full.image)
+
+
+def test_a_convex_room_under_a_lit_world_keeps_its_shadow_rays():
+    v, t = box([-1, -1, -1], [1, 1, 1])
+    sc = Scene(vertices=v.astype(np.float32), triangles=t[:, ::-1].copy(), materials=Materials.make(1),
+               lights=Lights.make(["POINT"], position=[[0, 0, 0.5]]),
+               camera=Camera(width=8, height=8, matrix=look_at([0, -0.5, 0], [0, 1, 0]), clip_start=1e-3),
+               world=np.array([1.0, 1.0, 1.0], np.float32))
     assert make_plan(sc).shadows

@@ -16,10 +16,11 @@ node               physically based parameters
 Principled BSDF    base_color, metallic, roughness, ior, specular = Specular
                    IOR Level (3.x: Specular), transmission = Transmission
                    Weight (3.x: Transmission), emission = Emission Color ×
-                   Emission Strength
+                   Emission Strength, multiscatter = (distribution is
+                   Multiscatter GGX, the node's default)
 Diffuse BSDF       base_color = Color, specular = 0 (Lambert)
-Glossy BSDF        base_color = Color, metallic = 1, roughness
-Glass BSDF         base_color = Color, transmission = 1, roughness, ior
+Glossy BSDF        base_color = Color, metallic = 1, roughness, multiscatter
+Glass BSDF         base_color = Color, transmission = 1, roughness, ior, multiscatter
 Emission           emission = Color × Strength, base_color = 0
 Mix Shader         lobes of both inputs, weights (1 − Fac, Fac)
 Add Shader         lobes of both inputs, weights (1, 1)
@@ -41,8 +42,8 @@ Classic coefficients of one lobe (α = max(roughness², 0.01)):
 * emission = emission colour × strength (radiance, two-sided)
 
 Combined lobes: kd, ks, mirror, transmittance, emission, base_color add up
-with their weights; roughness, metallic, transmission, specular and ior are
-weight-averaged over the non-emissive lobes.  ``material.illum`` replaces all
+with their weights; roughness, metallic, transmission, specular, ior and
+multiscatter (then rounded to 0 / 1) are weight-averaged over the non-emissive lobes.  ``material.illum`` replaces all
 of this when its ``use_node_tree`` is off.
 """
 import bpy
@@ -56,16 +57,22 @@ _INPUT_ALIASES = {          # 4.0 renamed Principled inputs (shared/CYCLES.md)
 }
 
 DEFAULT_ROW = dict(base_color=(0.8, 0.8, 0.8), roughness=0.5, metallic=0.0, specular=0.5,
-                   transmission=0.0, ior=1.5, emission=(0.0, 0.0, 0.0))
+                   transmission=0.0, ior=1.5, emission=(0.0, 0.0, 0.0), multiscatter=0.0)
 
 
 def _lobe(base_color=(0.8, 0.8, 0.8), roughness=0.5, metallic=0.0, specular=0.5,
-          transmission=0.0, ior=1.5, emission=(0.0, 0.0, 0.0)):
+          transmission=0.0, ior=1.5, emission=(0.0, 0.0, 0.0), multiscatter=0.0):
     return dict(base_color=np.clip(np.asarray(base_color[:3], np.float64), 0, None),
                 roughness=float(np.clip(roughness, 0, 1)), metallic=float(np.clip(metallic, 0, 1)),
                 specular=max(float(specular), 0.0), transmission=float(np.clip(transmission, 0, 1)),
                 ior=max(float(ior), 1e-3),
-                emission=np.clip(np.asarray(emission[:3], np.float64), 0, None))
+                emission=np.clip(np.asarray(emission[:3], np.float64), 0, None),
+                multiscatter=float(bool(multiscatter)))
+
+
+def _multiscatter(node):
+    """1.0 where the node's microfacet distribution is Cycles' Multiscatter GGX."""
+    return float(getattr(node, "distribution", "") == "MULTI_GGX")
 
 
 def classic_from_lobe(lb):
@@ -90,7 +97,7 @@ def combine(weighted):
     """[(weight, lobe)] → one material row (classic + physically based)."""
     row = {k: np.zeros(3) for k in ("ka", "kd", "ks", "mirror", "transmittance", "emission",
                                     "base_color")}
-    scal = {k: 0.0 for k in ("roughness", "metallic", "specular", "transmission", "ior")}
+    scal = {k: 0.0 for k in ("roughness", "metallic", "specular", "transmission", "ior", "multiscatter")}
     n_num = n_den = wsum = 0.0
     for w, lb in weighted:
         if w <= 0:
@@ -117,6 +124,7 @@ def combine(weighted):
     row["roughness"] = float(np.clip(row["roughness"], 0, 1))
     row["metallic"] = float(np.clip(row["metallic"], 0, 1))
     row["transmission"] = float(np.clip(row["transmission"], 0, 1))
+    row["multiscatter"] = float(row["multiscatter"] >= 0.5)
     return row
 
 
@@ -194,16 +202,18 @@ def _walk(sock, weight, ctx, out, depth=0):
                                   metallic=v("Metallic", 0.0), roughness=v("Roughness", 0.5),
                                   ior=v("IOR", 1.5), specular=v("Specular IOR Level", 0.5),
                                   transmission=v("Transmission Weight", 0.0),
-                                  emission=np.asarray(col[:3]) * strength)))
+                                  emission=np.asarray(col[:3]) * strength,
+                                  multiscatter=_multiscatter(node))))
     elif t == "BSDF_DIFFUSE":
         out.append((weight, _lobe(base_color=v("Color", (0.8, 0.8, 0.8, 1.0)),
                                   roughness=1.0, specular=0.0)))
     elif t in ("BSDF_GLOSSY", "BSDF_ANISOTROPIC"):
         out.append((weight, _lobe(base_color=v("Color", (0.8, 0.8, 0.8, 1.0)), metallic=1.0,
-                                  roughness=v("Roughness", 0.5))))
+                                  roughness=v("Roughness", 0.5), multiscatter=_multiscatter(node))))
     elif t == "BSDF_GLASS":
         out.append((weight, _lobe(base_color=v("Color", (1.0, 1.0, 1.0, 1.0)), transmission=1.0,
-                                  roughness=v("Roughness", 0.0), ior=v("IOR", 1.45))))
+                                  roughness=v("Roughness", 0.0), ior=v("IOR", 1.45),
+                                  multiscatter=_multiscatter(node))))
     elif t == "EMISSION":
         col = v("Color", (1.0, 1.0, 1.0, 1.0))
         out.append((weight, _lobe(base_color=(0.0, 0.0, 0.0), specular=0.0,
@@ -265,11 +275,11 @@ def _row_from_overrides(ill):
                 n=float(ill.n), mirror=np.asarray(ill.mirror, np.float64), transmittance=tr,
                 ior=float(ill.ior), emission=np.asarray(ill.emission, np.float64),
                 base_color=kd, roughness=float(ill.roughness), metallic=float(ill.metallic),
-                specular=0.5, transmission=float(np.clip(tr.max(), 0, 1)))
+                specular=0.5, transmission=float(np.clip(tr.max(), 0, 1)), multiscatter=0.0)
 
 
 _COLUMNS = ("ka", "kd", "ks", "n", "mirror", "transmittance", "ior", "emission",
-            "base_color", "roughness", "metallic", "specular", "transmission")
+            "base_color", "roughness", "metallic", "specular", "transmission", "multiscatter")
 
 
 class MaterialTable:

@@ -19,6 +19,14 @@ float32 rounding never culls a box the ray truly enters. A 0 * inf = NaN
 (origin on a slab plane, direction parallel to it) is ignored, which keeps the
 test conservative. Children are visited nearest entry first; popped subtrees
 whose entry lies beyond the current closest hit are skipped.
+
+Near the ray origin the relative widening is not enough: the watertight
+triangle test computes t from vertices translated by the origin, so its
+absolute error is about ulp(|o|) / |d_k| (k the dominant axis), and a
+triangle on a box face can report t just below tmax while the box's exact
+entry distance lies just above it.  Boxes are therefore culled against
+tmax·(1 + 2γ) + ``origin_slack`` (8 ε |o|∞ / |d|∞), never against tmax
+itself; the triangle test still decides t < tmax exactly.
 """
 import numpy as np
 from numba import njit, prange
@@ -32,6 +40,7 @@ _GAMMA4 = 4 * _EPS32 / (1 - 4 * _EPS32)
 # multiplying it into 1/d once per ray instead of into every t_far.
 ROBUST_FAR = np.float32(np.nextafter(np.float32(1 + 2 * _GAMMA4), np.float32(2)))
 NO_REF = -1          # empty child / "pop the stack"
+_SLACK = np.float32(8 * _EPS32)
 CHUNK = 256          # rays per parallel work item in the batch kernels
 
 
@@ -59,6 +68,18 @@ def _slab(nf, b, ox, oy, oz, ix, iy, iz, fx, fy, fz, nx, ny, nz, tbest):
     if t1 < tf:
         tf = t1
     return tn, tn <= tf
+
+
+@njit(cache=True, inline="always", error_model="numpy")
+def origin_slack(ox, oy, oz, dx, dy, dz):
+    """Absolute widening of box culling distances for float32 error near the origin."""
+    return _SLACK * max(abs(ox), max(abs(oy), abs(oz))) / max(abs(dx), max(abs(dy), abs(dz)))
+
+
+@njit(cache=True, inline="always", error_model="numpy")
+def _cull(t, slack):
+    """The distance boxes are culled against when the nearest allowed hit is t."""
+    return t * ROBUST_FAR + slack
 
 
 @njit(cache=True, inline="always", error_model="numpy")
@@ -90,6 +111,7 @@ def closest_hit(data, ox, oy, oz, dx, dy, dz, tmax):
     if not ok:
         return F32_INF, np.int32(-1), F32_ZERO, F32_ZERO
     okx, oky, okz = _pick(kx, ky, kz, ox, oy, oz)
+    slack = origin_slack(ox, oy, oz, dx, dy, dz)
     ix = F32_ONE / dx
     iy = F32_ONE / dy
     iz = F32_ONE / dz
@@ -108,8 +130,9 @@ def closest_hit(data, ox, oy, oz, dx, dy, dz, tmax):
     node = 0
     while True:
         b = node << 4
-        tn0, h0 = _slab(nf, b, ox, oy, oz, ix, iy, iz, fx, fy, fz, nx, ny, nz, tbest)
-        tn1, h1 = _slab(nf, b + 6, ox, oy, oz, ix, iy, iz, fx, fy, fz, nx, ny, nz, tbest)
+        tc = _cull(tbest, slack)
+        tn0, h0 = _slab(nf, b, ox, oy, oz, ix, iy, iz, fx, fy, fz, nx, ny, nz, tc)
+        tn1, h1 = _slab(nf, b + 6, ox, oy, oz, ix, iy, iz, fx, fy, fz, nx, ny, nz, tc)
         r0 = ni[b + 12]
         r1 = ni[b + 13]
         if h0 and h1:
@@ -141,7 +164,7 @@ def closest_hit(data, ox, oy, oz, dx, dy, dz, tmax):
             cur = NO_REF
             while sp > 0:
                 sp -= 1
-                if st_t[sp] <= tbest:
+                if st_t[sp] <= _cull(tbest, slack):
                     cur = st_ref[sp]
                     break
             if cur == NO_REF:
@@ -166,6 +189,7 @@ def any_hit(data, ox, oy, oz, dx, dy, dz, tmax):
     if not ok:
         return False
     okx, oky, okz = _pick(kx, ky, kz, ox, oy, oz)
+    slack = origin_slack(ox, oy, oz, dx, dy, dz)
     ix = F32_ONE / dx
     iy = F32_ONE / dy
     iz = F32_ONE / dz
@@ -178,10 +202,11 @@ def any_hit(data, ox, oy, oz, dx, dy, dz, tmax):
     st_ref = stack_i32()
     sp = 0
     node = 0
+    tc = _cull(tlim, slack)
     while True:
         b = node << 4
-        tn0, h0 = _slab(nf, b, ox, oy, oz, ix, iy, iz, fx, fy, fz, nx, ny, nz, tlim)
-        tn1, h1 = _slab(nf, b + 6, ox, oy, oz, ix, iy, iz, fx, fy, fz, nx, ny, nz, tlim)
+        tn0, h0 = _slab(nf, b, ox, oy, oz, ix, iy, iz, fx, fy, fz, nx, ny, nz, tc)
+        tn1, h1 = _slab(nf, b + 6, ox, oy, oz, ix, iy, iz, fx, fy, fz, nx, ny, nz, tc)
         r0 = ni[b + 12]
         r1 = ni[b + 13]
         if h0 and h1:

@@ -13,6 +13,8 @@ metallic                weight of the metal lobe
 specular                Principled "Specular IOR Level": dielectric
                         F0 = ((ior−1)/(ior+1))² · 2 · specular, η from F0
 transmission            weight of the glass lobe (of the non-metal part)
+multiscatter            1: Multiscatter GGX energy compensation of the metal
+                        and specular lobes (``principled`` module doc)
 ior                     index of refraction (inside over outside)
 emission                emitted radiance, two-sided (integrator)
 kd, ks, n               only with model "PHONG" / "BLINN_PHONG": Lambert kd
@@ -42,7 +44,7 @@ from .frame import INV_PI, luminance, make_frame  # noqa: F401
 from .lambert import cosine_hemisphere, lambert_eval
 from .layout import (BSDF_BLINN_PHONG, BSDF_LAMBERT, BSDF_PHONG, BSDF_PRINCIPLED,  # noqa: F401
                      DELTA_ALPHA2, MT_ALPHA, MT_BASE, MT_DELTA, MT_EMIT, MT_ETA, MT_F0, MT_KD,
-                     MT_KS, MT_METAL, MT_N, MT_SIZE, MT_TRANS, MT_TYPE)
+                     MT_KS, MT_METAL, MT_MS, MT_N, MT_SIZE, MT_TRANS, MT_TYPE)
 from .phong import blinn_eval, blinn_sample, phong_eval, phong_sample
 from .principled import (LOBE_DELTA, LOBE_DIFFUSE, LOBE_GLOSSY, LOBE_TRANSMIT,  # noqa: F401
                          principled_eval, principled_sample)
@@ -84,6 +86,8 @@ def pack_materials(materials, model="PRINCIPLED"):
     mt[:, MT_KS:MT_KS + 3] = materials.ks
     mt[:, MT_N] = np.maximum(materials.n, 0.0)
     mt[:, MT_EMIT:MT_EMIT + 3] = materials.emission
+    ms = getattr(materials, "multiscatter", None)
+    mt[:, MT_MS] = 0.0 if ms is None else np.asarray(ms) > 0.5
     if model == "PRINCIPLED":
         lam = (materials.metallic == 0) & (materials.transmission == 0) & (f0 == 0)
         mt[:, MT_TYPE] = np.where(lam, BSDF_LAMBERT, BSDF_PRINCIPLED)

@@ -3,8 +3,9 @@
 G2 = 1 / (1 + Λ(wo) + Λ(wi)) (Heitz 2014), visible-normal sampling
 (Heitz 2018, "Sampling the GGX Distribution of Visible Normals", JCGT 7(4)).
 
-Single scattering only: Cycles' default MULTI_GGX adds energy from tables
-that are not reproduced here (see shared/CYCLES.md).
+These are the single-scattering lobes; Cycles' default MULTI_GGX energy
+compensation (from albedo tables, ``albedo.py``) is applied on top by the
+Principled BSDF for its metal and specular lobes (``principled.py``).
 
 Reflection:   f = D(h) G2 F / (4 cosθo cosθi),   pdf = Dwo(h) / (4 wo·h)
 Refraction (pbrt-v4's generalised half vector h ∝ wo + η wi):

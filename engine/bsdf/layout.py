@@ -11,7 +11,8 @@ MT_KD = 10         # 3: classic diffuse kd (PHONG / BLINN types)
 MT_KS = 13         # 3: classic specular ks
 MT_N = 16          # classic exponent n
 MT_EMIT = 17       # 3: emitted radiance (two-sided)
-MT_SIZE = 20
+MT_MS = 20         # 1: multiple-scattering energy compensation (Cycles' Multiscatter GGX)
+MT_SIZE = 21
 
 BSDF_LAMBERT = 0
 BSDF_PRINCIPLED = 1

@@ -1,25 +1,47 @@
-"""Principled BSDF (Cycles 4.x/5.0 "v2") as far as single scattering allows.
+"""Principled BSDF (Cycles 4.x/5.0 "v2"), lobes layered as Cycles layers them.
 
-Lobes and weights (m = metallic, t = transmission, base = base colour):
+Lobes and weights (m = metallic, t = transmission, base = base colour,
+W = (1−m)(1−t), μ = cosθo of the view direction wo, r = roughness):
 
-* metal,        weight m:             GGX reflection, F = Schlick(base, wo·h)
+* metal,    weight m:        GGX reflection, F = Schlick(base, wo·h)
   (v2's F82-tint model with the default white tint is plain Schlick);
-* glass,        weight (1−m) t:       GGX rough dielectric, exact Fresnel with
-  the adjusted η, reflection white, refraction tinted by base;
-* specular,     weight (1−m)(1−t):    GGX reflection, exact Fresnel with the
-  adjusted η (v2's generalised Schlick with a negative exponent and a white
-  tint is exactly the dielectric Fresnel of that η);
-* diffuse,      weight (1−m)(1−t)(1 − Fs(cosθo)) · base / π: Lambert under the
-  specular layer, "albedo scaling" as Cycles does, with the smooth-surface
-  Fresnel Fs(cosθo) standing in for Cycles' tabulated rough albedo.
+* glass,    weight (1−m) t:  GGX rough dielectric, exact Fresnel with the
+  adjusted η, reflection white, refraction tinted by base;
+* specular, weight W:        GGX reflection, exact Fresnel with the adjusted η
+  (v2's generalised Schlick with a negative exponent and a white tint is
+  exactly the dielectric Fresnel of that η);
+* diffuse,  weight W · clamp(1 − d · A(μ), 0, 1) · base / π: Lambert under the
+  specular layer by "albedo scaling" (Cycles' ``closure_layering_weight``
+  with ``bsdf_albedo`` of the specular closure, ``kernel/svm/closure.h``):
+  A(μ) = F0 + (1 − F0) s(r, μ, η) is the specular layer's directional albedo
+  estimate, s the tabulated Fresnel interpolation factor (``albedo.py``), and
+  d the multiple-scattering "darkening" below (1 without it).
+
+Multiple scattering (MT_MS = 1, Cycles' default "Multiscatter GGX"; Cycles'
+``microfacet_ggx_preserve_energy`` in ``kernel/closure/bsdf_microfacet.h``,
+after Kulla & Conty 2017, "Revisiting Physically Based Shading at
+Imageworks", appendix): with E = E(r, μ) the single-scatter albedo of white
+GGX, E_avg(r) its cosine-weighted mean and F_ss the lobe's average Fresnel,
+
+    F_ms = F_ss E_avg / (1 − F_ss (1 − E_avg)),
+    f    = f_single · (1 + F_ms (1 − E) / E),
+    d    = E + F_ms (1 − E)        (the closure weight's factor, which
+                                     Cycles' albedo estimate A includes),
+
+per channel, with F_ss = F0 + (1 − F0)/21 for the (Schlick) metal, and
+F_ss = clamp(F_avg(η), F0, 1), the hemispherical average of the dielectric
+Fresnel, for the specular.  A white metal (F0 = 1, F_ms = 1) gets f_single/E:
+directional albedo 1 up to the tables' interpolation.  The factor depends on
+wo only (like Cycles, not reciprocal).  The glass lobe is single scattering
+(Cycles compensates it from further tables, not reproduced here).  Delta
+lobes (α² ≤ 1e-7, Cycles' threshold) need no compensation.
 
 Adjusted η: F0 = ((ior − 1)/(ior + 1))² · 2 · specular_level, η = (1 + √F0)/(1 − √F0)
 (specular 0.5 → η = ior; specular 0 → η = 1: no specular at all → exact Lambert).
-α = roughness²; α² ≤ 1e-7 (Cycles' threshold) makes every specular lobe a
-delta (mirror / smooth dielectric).
+α = roughness².
 
-Sampling picks one lobe with probabilities ∝ (m, (1−m) t, (1−m)(1−t) Fs,
-(1−m)(1−t)(1−Fs) lum(base)); the pdf of a direction is the mixture of the
+Sampling picks one lobe with probabilities ∝ (m, (1−m) t, W d A(μ),
+W (1 − d A(μ)) lum(base)); the pdf of a direction is the mixture of the
 non-delta lobes, so eval / pdf / sample agree (one-sample MIS over lobes).
 """
 import math
@@ -27,6 +49,7 @@ import math
 import numba as nb
 
 from . import layout as L
+from .albedo import fresnel_avg, ggx_E, ggx_Eavg, spec_s
 from .frame import INV_PI, fresnel_dielectric, luminance, schlick_weight
 from .ggx import (ggx_glass_eval, ggx_glass_sample, ggx_reflect_eval, ggx_reflect_sample)
 from .lambert import cosine_hemisphere
@@ -39,20 +62,55 @@ LOBE_DELTA = 8
 
 
 @nb.njit(cache=True, inline="always")
+def _fms(fss, eavg):
+    """Kulla–Conty multiple-scattering Fresnel (one F_ss cancelled, as Cycles)."""
+    return fss * eavg / (1.0 - fss * (1.0 - eavg))
+
+
+@nb.njit(cache=True, inline="always")
 def _probs(mt, m, woz):
-    """(p_metal, p_glass, p_spec, p_diff, Fs) lobe-selection probabilities."""
+    """(p_metal, p_glass, p_spec, p_diff, diffuse weight, specular MS factor,
+    (1 − E)/E, E_avg): lobe-selection probabilities and the layering terms."""
     metal = mt[m, L.MT_METAL]
     trans = mt[m, L.MT_TRANS]
     layer = (1.0 - metal) * (1.0 - trans)
-    Fs = fresnel_dielectric(woz, mt[m, L.MT_ETA]) if mt[m, L.MT_F0] > 0.0 else 0.0
+    f0 = mt[m, L.MT_F0]
+    eta = mt[m, L.MT_ETA]
+    rough = math.sqrt(mt[m, L.MT_ALPHA])
+    missing = 0.0
+    eavg = 1.0
+    ms_s = 1.0
+    dark = 1.0
+    if mt[m, L.MT_MS] > 0.0 and mt[m, L.MT_DELTA] == 0.0:
+        E = ggx_E(rough, woz)
+        eavg = ggx_Eavg(rough)
+        if E > 0.0:
+            missing = (1.0 - E) / E
+            if f0 > 0.0:
+                fss = min(max(fresnel_avg(eta), f0), 1.0)
+                ms_s = 1.0 + _fms(fss, eavg) * missing
+                dark = ms_s * E
+    A = 0.0
+    if f0 > 0.0:
+        A = min(dark * (f0 + (1.0 - f0) * spec_s(rough, woz, eta)), 1.0)
+    kdw = 1.0 - A
     pm = metal
     pg = (1.0 - metal) * trans
-    ps = layer * Fs
-    pd = layer * (1.0 - Fs) * luminance(mt[m, L.MT_BASE], mt[m, L.MT_BASE + 1], mt[m, L.MT_BASE + 2])
+    ps = layer * A
+    pd = layer * kdw * luminance(mt[m, L.MT_BASE], mt[m, L.MT_BASE + 1], mt[m, L.MT_BASE + 2])
     tot = pm + pg + ps + pd
     if tot <= 0.0:
-        return 0.0, 0.0, 0.0, 0.0, Fs
-    return pm / tot, pg / tot, ps / tot, pd / tot, Fs
+        return 0.0, 0.0, 0.0, 0.0, kdw, ms_s, missing, eavg
+    return pm / tot, pg / tot, ps / tot, pd / tot, kdw, ms_s, missing, eavg
+
+
+@nb.njit(cache=True, inline="always")
+def _metal_ms(c, missing, eavg):
+    """MS factor of the Schlick metal channel with F0 = c."""
+    if missing == 0.0:
+        return 1.0
+    c = min(c, 1.0)
+    return 1.0 + _fms(c + (1.0 - c) * (1.0 / 21.0), eavg) * missing
 
 
 @nb.njit(cache=True)
@@ -60,7 +118,7 @@ def principled_eval(mt, m, front, wox, woy, woz, wix, wiy, wiz):
     """(fr, fg, fb, pdf) of the non-delta lobes; wo above the surface."""
     if woz <= 0.0:
         return 0.0, 0.0, 0.0, 0.0
-    pm, pg, ps, pd, Fs = _probs(mt, m, woz)
+    pm, pg, ps, pd, kdw, ms_s, missing, eavg = _probs(mt, m, woz)
     alpha = mt[m, L.MT_ALPHA]
     delta = mt[m, L.MT_DELTA] > 0.0
     metal = mt[m, L.MT_METAL]
@@ -70,7 +128,7 @@ def principled_eval(mt, m, front, wox, woy, woz, wix, wiy, wiz):
     fr = fg = fb = pdf = 0.0
     if wiz > 0.0:
         if pd > 0.0:
-            k = layer * (1.0 - Fs) * INV_PI
+            k = layer * kdw * INV_PI
             fr += k * br
             fg += k * bg
             fb += k * bb
@@ -81,12 +139,12 @@ def principled_eval(mt, m, front, wox, woy, woz, wix, wiy, wiz):
                 if pm > 0.0:
                     w = schlick_weight(oh)
                     k = metal * f0
-                    fr += k * (br + (1.0 - br) * w)
-                    fg += k * (bg + (1.0 - bg) * w)
-                    fb += k * (bb + (1.0 - bb) * w)
+                    fr += k * (br + (1.0 - br) * w) * _metal_ms(br, missing, eavg)
+                    fg += k * (bg + (1.0 - bg) * w) * _metal_ms(bg, missing, eavg)
+                    fb += k * (bb + (1.0 - bb) * w) * _metal_ms(bb, missing, eavg)
                     pdf += pm * p0
                 if ps > 0.0:
-                    k = layer * f0 * fresnel_dielectric(oh, mt[m, L.MT_ETA])
+                    k = layer * f0 * fresnel_dielectric(oh, mt[m, L.MT_ETA]) * ms_s
                     fr += k
                     fg += k
                     fb += k
@@ -110,7 +168,7 @@ def principled_sample(mt, m, front, wox, woy, woz, u1, u2, u3):
     a delta lobe; flags 0 (and zero weight) when no direction was produced."""
     if woz <= 0.0:
         return 0.0, 0.0, 1.0, 0.0, 0.0, 0.0, 0.0, 0
-    pm, pg, ps, pd, Fs = _probs(mt, m, woz)
+    pm, pg, ps, pd, _kdw, _ms, _miss, _eavg = _probs(mt, m, woz)
     delta = mt[m, L.MT_DELTA] > 0.0
     alpha = mt[m, L.MT_ALPHA]
     metal = mt[m, L.MT_METAL]

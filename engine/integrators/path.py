@@ -50,7 +50,7 @@ Options (``settings.options``):
     so a scene without dispersion renders the RGB image's mean wherever light
     interacts with at most one coloured surface (colour products differ, as they
     should, for inter-reflections between coloured surfaces);
-  dispersion: (spectral only) a scalar Abbe number V_d for every material with
+  dispersion: (spectral only) a scalar Abbe number V_d > 0 for every material with
     transmission > 0, or {material_index: V_d}; n(λ) = Cauchy A + B/λ² with
     n(587.56 nm) = the material's ior (engine.spectral.cauchy_coefficients);
     the Principled specular level is applied to n(λ) as to ior.
@@ -74,15 +74,48 @@ from ..lightsample import INF, light_hit, pack_light_set, sample_light
 from ..render import register_mode
 from ..sampling import DIM_BOUNCE, DIMS_PER_BOUNCE, pixel_key, rand
 from ..spectral import (BASIS, LAMBDA_RANGE, N_LAMBDA, RGB_BAR, dispersion_table, eta_at,
-                        table_lookup, upsample, wavelength)
+                        spectral_options, table_lookup, upsample, wavelength)
 from .common import geometric_normal, hit_point, hit_surface
 from .path_sampler import SOBOL_V, dims4
 
 MIS_BOTH, MIS_BSDF, MIS_LIGHT = 0, 1, 2
 _MIS = {"mis": MIS_BOTH, "bsdf": MIS_BSDF, "light": MIS_LIGHT}
 # params (int64) layout
-P_MAX_DEPTH, P_DIFFUSE, P_GLOSSY, P_TRANSMIT, P_RR, P_MIS, P_SOBOL, P_VIS_CAM, P_TRANSPARENT = range(9)
-P_SIZE = 9
+P_MAX_DEPTH, P_DIFFUSE, P_GLOSSY, P_TRANSMIT, P_RR, P_MIS, P_SOBOL, P_VIS_CAM, P_TRANSPARENT, \
+    P_SHADOW, P_ESCAPE = range(11)
+P_SIZE = 11
+# P_SHADOW (the render plan's shadow test): 1 shadow rays; 0 nothing can block a
+# light; 2 one closed convex body lit from outside: a light is visible exactly
+# when it lies outside the face's plane.  P_ESCAPE (plan: no interreflection):
+# 0 trace every bounce; 1 all geometry in one plane: no bounce ray can hit it
+# again; 2 one closed convex body: a ray leaving it outwards cannot hit it again.
+ESCAPE_NONE, ESCAPE_FLAT, ESCAPE_CONVEX = 0, 1, 2
+
+
+@nb.njit(cache=True, inline="always")
+def _light_visible(bvh, shadow, front, cgl, px, py, pz, gx, gy, gz, wx, wy, wz, dist):
+    """(visible, rays traced) for a light sample in direction w at ``dist``
+    from the hit point; g is the geometric normal facing the incoming ray
+    (``front``: the ray arrived on the winding's side), cgl = w·g."""
+    if shadow == 0:
+        return True, 0
+    if shadow == 2:
+        return (cgl > 0.0) == front, 0      # outside the face's own (outward) plane
+    if cgl > 0.0:
+        sx, sy, sz = offset_ray_origin(px, py, pz, gx, gy, gz)
+    else:
+        sx, sy, sz = offset_ray_origin(px, py, pz, -gx, -gy, -gz)
+    smax = dist * (1.0 - 1e-4) if dist < INF else INF
+    return not any_hit(bvh, sx, sy, sz, wx, wy, wz, smax), 1
+
+
+@nb.njit(cache=True, inline="always")
+def _escapes(escape, front, cgl):
+    """True when the plan proves the next ray (cgl = its direction · g) cannot
+    hit any geometry, so it is not traced."""
+    if escape == ESCAPE_FLAT:
+        return True
+    return escape == ESCAPE_CONVEX and (cgl > 0.0) == front
 
 
 @nb.njit(cache=True, inline="always")
@@ -133,9 +166,13 @@ def _trace_sample(bvh, cam, table, verts, tris, shn, smooth, mat, mt, ltab, ekin
     camera = True
     terminate = False
     nl = ltab.shape[0]
+    escaped = False
     while True:
-        t, prim, hu, hv = closest_hit(bvh, ox, oy, oz, dx, dy, dz, tlim)
-        rays += 1
+        if escaped:                          # the plan proved this ray meets no geometry
+            t, prim, hu, hv = np.float32(np.inf), np.int32(-1), np.float32(0.0), np.float32(0.0)
+        else:
+            t, prim, hu, hv = closest_hit(bvh, ox, oy, oz, dx, dy, dz, tlim)
+            rays += 1
         tsurf = np.float64(t) if prim >= 0 else INF
         if not camera or params[P_VIS_CAM] != 0:
             for i in range(nl):
@@ -206,13 +243,10 @@ def _trace_sample(bvh, cam, table, verts, tris, shn, smooth, mat, mt, ltab, ekin
                         k = abs(wiz) * w / lpdf
                         cr, cg, cb = br * fr * ler * k, bg * fg * leg * k, bb * fb * leb * k
                         if cr > 0.0 or cg > 0.0 or cb > 0.0:
-                            if cgl > 0.0:
-                                sx, sy, sz = offset_ray_origin(px, py, pz, gx, gy, gz)
-                            else:
-                                sx, sy, sz = offset_ray_origin(px, py, pz, -gx, -gy, -gz)
-                            smax = dist * (1.0 - 1e-4) if dist < INF else INF
-                            rays += 1
-                            if not any_hit(bvh, sx, sy, sz, wx, wy, wz, smax):
+                            vis, nray = _light_visible(bvh, params[P_SHADOW], front, cgl, px, py, pz,
+                                                       gx, gy, gz, wx, wy, wz, dist)
+                            rays += nray
+                            if vis:
                                 Lr += cr
                                 Lg += cg
                                 Lb += cb
@@ -259,6 +293,7 @@ def _trace_sample(bvh, cam, table, verts, tris, shn, smooth, mat, mt, ltab, ekin
             br /= q
             bg /= q
             bb /= q
+        escaped = _escapes(params[P_ESCAPE], front, cgl)
         if cgl > 0.0:
             ox, oy, oz = offset_ray_origin(px, py, pz, gx, gy, gz)
         else:
@@ -272,29 +307,39 @@ def _trace_sample(bvh, cam, table, verts, tris, shn, smooth, mat, mt, ltab, ekin
     return Lr, Lg, Lb, alpha, rays, depth, pnx, pny, pnz, ar, ag, ab
 
 
+@nb.njit(cache=True, inline="always")
+def _accumulate(fsum, fsq, fcount, nonfinite, depthbuf, nsum, albedo, y, x, s,
+                r, g, b, a, dep, nx, ny, nz, ar, ag, ab):
+    """One camera sample into the film and the Normal, Albedo and Depth passes."""
+    film_add(fsum, fsq, fcount, nonfinite, y, x, r, g, b, a)
+    nsum[y, x, 0] += nx
+    nsum[y, x, 1] += ny
+    nsum[y, x, 2] += nz
+    albedo[y, x, 0] += ar
+    albedo[y, x, 1] += ag
+    albedo[y, x, 2] += ab
+    if s == 0:
+        depthbuf[y, x] = dep
+
+
 @nb.njit(cache=True, parallel=True)
 def _path_rows(bvh, cam, table, verts, tris, shn, smooth, mat, mt, ltab, ekind, eidx, ecdf,
                tri_sel, tri_area, world, params, clamp, W, x0, x1, y0, y1, s0, s1, seed,
-               fsum, fsq, fcount, nonfinite, depthbuf, nsum, albedo, rays_row):
+               fsum, fsq, fcount, nonfinite, depthbuf, nsum, albedo, rays_row, active):
     fwx, fwy, fwz = camera_forward(cam)
     for y in nb.prange(y0, y1):
         nr = 0
         for x in range(x0, x1):
+            if active[y, x] == 0:         # converged (adaptive sampling)
+                continue
             key = pixel_key(seed, y * W + x)
             for s in range(s0, s1):
                 r, g, b, a, rays, dep, nx, ny, nz, ar, ag, ab = _trace_sample(
                     bvh, cam, table, verts, tris, shn, smooth, mat, mt, ltab, ekind, eidx, ecdf,
                     tri_sel, tri_area, world, params, clamp, key, s, x, y, fwx, fwy, fwz)
                 nr += rays
-                film_add(fsum, fsq, fcount, nonfinite, y, x, r, g, b, a)
-                nsum[y, x, 0] += nx
-                nsum[y, x, 1] += ny
-                nsum[y, x, 2] += nz
-                albedo[y, x, 0] += ar
-                albedo[y, x, 1] += ag
-                albedo[y, x, 2] += ab
-                if s == 0:
-                    depthbuf[y, x] = dep
+                _accumulate(fsum, fsq, fcount, nonfinite, depthbuf, nsum, albedo, y, x, s,
+                            r, g, b, a, dep, nx, ny, nz, ar, ag, ab)
         rays_row[y] += nr
 
 
@@ -345,9 +390,13 @@ def _trace_sample_spectral(bvh, cam, table, verts, tris, shn, smooth, mat, mt, m
     camera = True
     terminate = False
     nl = ltab.shape[0]
+    escaped = False
     while True:
-        t, prim, hu, hv = closest_hit(bvh, ox, oy, oz, dx, dy, dz, tlim)
-        rays += 1
+        if escaped:                          # the plan proved this ray meets no geometry
+            t, prim, hu, hv = np.float32(np.inf), np.int32(-1), np.float32(0.0), np.float32(0.0)
+        else:
+            t, prim, hu, hv = closest_hit(bvh, ox, oy, oz, dx, dy, dz, tlim)
+            rays += 1
         tsurf = np.float64(t) if prim >= 0 else INF
         if not camera or params[P_VIS_CAM] != 0:
             for i in range(nl):
@@ -431,13 +480,10 @@ def _trace_sample_spectral(bvh, cam, table, verts, tris, shn, smooth, mat, mt, m
                             else:
                                 c3 = c
                         if c0 != 0.0 or c1 != 0.0 or c2 != 0.0 or c3 != 0.0:
-                            if cgl > 0.0:
-                                sx, sy, sz = offset_ray_origin(px, py, pz, gx, gy, gz)
-                            else:
-                                sx, sy, sz = offset_ray_origin(px, py, pz, -gx, -gy, -gz)
-                            smax = dist * (1.0 - 1e-4) if dist < INF else INF
-                            rays += 1
-                            if not any_hit(bvh, sx, sy, sz, wx, wy, wz, smax):
+                            vis, nray = _light_visible(bvh, params[P_SHADOW], front, cgl, px, py, pz,
+                                                       gx, gy, gz, wx, wy, wz, dist)
+                            rays += nray
+                            if vis:
                                 sp[2, 0] += c0
                                 sp[2, 1] += c1
                                 sp[2, 2] += c2
@@ -484,6 +530,7 @@ def _trace_sample_spectral(bvh, cam, table, verts, tris, shn, smooth, mat, mt, m
                 break
             for k in range(nlam):
                 sp[1, k] /= q
+        escaped = _escapes(params[P_ESCAPE], front, cgl)
         if cgl > 0.0:
             ox, oy, oz = offset_ray_origin(px, py, pz, gx, gy, gz)
         else:
@@ -509,13 +556,15 @@ def _trace_sample_spectral(bvh, cam, table, verts, tris, shn, smooth, mat, mt, m
 def _path_rows_spectral(bvh, cam, table, verts, tris, shn, smooth, mat, mt, disp, basis, rgbbar,
                         ltab, ekind, eidx, ecdf, tri_sel, tri_area, world, params, clamp, W,
                         x0, x1, y0, y1, s0, s1, seed, fsum, fsq, fcount, nonfinite, depthbuf, nsum,
-                        albedo, rays_row):
+                        albedo, rays_row, active):
     fwx, fwy, fwz = camera_forward(cam)
     for y in nb.prange(y0, y1):
         nr = 0
         mtl = mt.copy()                       # per-row table: η of dispersive glass at λ_hero
         sp = np.zeros((3, N_LAMBDA))          # λ_k, β_k, L_k
         for x in range(x0, x1):
+            if active[y, x] == 0:
+                continue
             key = pixel_key(seed, y * W + x)
             for s in range(s0, s1):
                 r, g, b, a, rays, dep, nx, ny, nz, ar, ag, ab = _trace_sample_spectral(
@@ -523,15 +572,8 @@ def _path_rows_spectral(bvh, cam, table, verts, tris, shn, smooth, mat, mt, disp
                     sp, ltab, ekind, eidx, ecdf, tri_sel, tri_area, world, params, clamp, key, s,
                     x, y, fwx, fwy, fwz)
                 nr += rays
-                film_add(fsum, fsq, fcount, nonfinite, y, x, r, g, b, a)
-                nsum[y, x, 0] += nx
-                nsum[y, x, 1] += ny
-                nsum[y, x, 2] += nz
-                albedo[y, x, 0] += ar
-                albedo[y, x, 1] += ag
-                albedo[y, x, 2] += ab
-                if s == 0:
-                    depthbuf[y, x] = dep
+                _accumulate(fsum, fsq, fcount, nonfinite, depthbuf, nsum, albedo, y, x, s,
+                            r, g, b, a, dep, nx, ny, nz, ar, ag, ab)
         rays_row[y] += nr
 
 
@@ -542,8 +584,32 @@ def _int_option(opts, name, default):
     return int(v)
 
 
+def _plan_flags(ctx):
+    """(P_SHADOW, P_ESCAPE) from the render plan, each exact (see the P_ constants).
+    The side-of-plane shadow test is only used without emissive meshes: a
+    segment between two points of the convex surface itself is never blocked."""
+    plan = ctx.plan
+    shadow = ctx.shadow_mode()
+    if shadow == 2 and plan.emissive_meshes:
+        shadow = 1
+    escape = ESCAPE_NONE
+    if plan is not None and not plan.interreflection:
+        orient = getattr(plan, "orientation", None)
+        if orient == "flat":
+            escape = ESCAPE_FLAT
+        elif orient == "out" and plan.closed:
+            escape = ESCAPE_CONVEX
+        if escape != ESCAPE_NONE:
+            ctx.skip("interreflection")
+            ctx.left_out.append("bounce rays leaving the surface are not traced: the plan proves they "
+                                "meet no geometry (only lights and the world)")
+    return shadow, escape
+
+
 class Path:
     """Integrator object for the render loop (see engine.render and the module doc)."""
+
+    adaptive = True         # honours film.active: per-pixel adaptive sampling (noise_threshold)
 
     def __init__(self, ctx):
         self.ctx = ctx
@@ -569,12 +635,10 @@ class Path:
         p[P_SOBOL] = sampler == "sobol"
         p[P_VIS_CAM] = bool(opts.get("lights_visible_camera", False))
         p[P_TRANSPARENT] = bool(opts.get("film_transparent", False))
+        p[P_SHADOW], p[P_ESCAPE] = _plan_flags(ctx)
         self.params = p
         self.mt = pack_materials(sc.materials, opts.get("bsdf", "PRINCIPLED"))
-        self.spectral = bool(opts.get("spectral", False))
-        disp = opts.get("dispersion", None)
-        if disp is not None and not self.spectral:
-            raise ValueError("settings.options['dispersion'] needs settings.options['spectral'] = True")
+        self.spectral, disp = spectral_options(opts)
         self.disp = dispersion_table(sc.materials, disp) if self.spectral else None
         self.lights = pack_light_set(sc, self.mt)
         self.shn = sc.shading_normals()
@@ -582,7 +646,10 @@ class Path:
         self.rays_row = np.zeros(ctx.film.height, np.int64)
         lo = ctx.left_out
         lo.extend(self.lights.skipped)
-        lo.append("GGX multiple scattering (Cycles MULTI_GGX): single-scatter GGX only")
+        ms = getattr(sc.materials, "multiscatter", None)
+        if ms is not None and np.any((ms > 0.5) & (sc.materials.transmission > 0) & (sc.materials.roughness > 0)):
+            lo.append("GGX multiple scattering of rough glass (Cycles MULTI_GGX): single scatter "
+                      "(metal and specular lobes are compensated)")
         if np.any((sc.materials.roughness > 0) & (sc.materials.specular == 0)
                   & (sc.materials.metallic == 0) & (sc.materials.transmission == 0)):
             lo.append("Diffuse BSDF roughness (Oren-Nayar): Lambert is used")
@@ -606,13 +673,13 @@ class Path:
                 sc.material, self.mt, self.disp, BASIS, RGB_BAR, ls.ltab, ls.ekind, ls.eidx, ls.ecdf,
                 ls.tri_sel, ls.tri_area, ls.world, self.params, self.clamp, f.width, x0, x1, y0, y1,
                 s0, s1, c.settings.seed, f.sum, f.sum_sq, f.count, f.nonfinite, f.depth,
-                f.normal_sum, self.albedo, self.rays_row)
+                f.normal_sum, self.albedo, self.rays_row, f.active)
             return int(self.rays_row.sum()) - before
         _path_rows(c.bvh.data, c.cam, f.table, sc.vertices, sc.triangles, self.shn, sc.smooth,
                    sc.material, self.mt, ls.ltab, ls.ekind, ls.eidx, ls.ecdf, ls.tri_sel,
                    ls.tri_area, ls.world, self.params, self.clamp, f.width, x0, x1, y0, y1, s0, s1,
                    c.settings.seed, f.sum, f.sum_sq, f.count, f.nonfinite, f.depth, f.normal_sum,
-                   self.albedo, self.rays_row)
+                   self.albedo, self.rays_row, f.active)
         return int(self.rays_row.sum()) - before
 
 
