@@ -146,6 +146,50 @@ def test_spectral_matches_rgb_without_dispersion():
     np.testing.assert_allclose(m_spc / m_spc[1], m_rgb / m_rgb[1], rtol=0.03)
 
 
+class Parts:
+    """Triangles gathered part by part, one material index per part."""
+
+    def __init__(self):
+        self.verts, self.tris, self.mats = [], [], []
+
+    def add(self, vs, ts, m):
+        off = sum(len(x) for x in self.verts)
+        self.verts.append(np.asarray(vs, np.float64))
+        self.tris.append(np.asarray(ts, np.int32) + off)
+        self.mats.append(np.full(len(ts), m, np.int32))
+
+    def scene(self, **kw):
+        return Scene(vertices=np.concatenate(self.verts), triangles=np.concatenate(self.tris),
+                     material=np.concatenate(self.mats), lights=Lights.empty(), **kw)
+
+
+def prism_triangles(pv):
+    """(8, 3) triangles of a triangular prism with vertices pv (6, 3): 0..2 one
+    end, 3..5 the other; wound so that every face's normal points outwards
+    (front faces mean "entering")."""
+    pt = [(0, 2, 1), (3, 4, 5)]
+    for i in range(3):
+        j = (i + 1) % 3
+        pt += [(i, j, j + 3), (i, j + 3, i + 3)]
+    pt = np.asarray(pt)
+    cen = pv.mean(axis=0)
+    for k, (i, j, l) in enumerate(pt):
+        if np.dot(np.cross(pv[j] - pv[i], pv[l] - pv[i]), pv[i] - cen) < 0:
+            pt[k] = (i, l, j)
+    return pt
+
+
+def face_normals(P):
+    """Outward unit normals of the faces P0–P2 and P1–P2 of the 2D triangle P."""
+    cen = sum(P) / 3
+
+    def outward(p, q):
+        e = q - p
+        nn = np.array([e[1], -e[0]]) / np.linalg.norm(e)
+        return nn if nn @ (p - cen) > 0 else -nn
+    return outward(P[0], P[2]), outward(P[1], P[2])
+
+
 def prism_scene(abbe=20.0, n_d=1.5, width=64, height=8, slit=0.04, apex_deg=60.0, dispersion=True):
     """A glass prism (apex ``apex_deg``, extruded along z) between the camera and
     a narrow white emissive slit, at minimum deviation for 550 nm; world black.
@@ -161,24 +205,9 @@ def prism_scene(abbe=20.0, n_d=1.5, width=64, height=8, slit=0.04, apex_deg=60.0
     P = [(-a, 0.0), (a, 0.0), (0.0, h)]                          # (u, v)
     w3 = lambda u, v, z: (v, u, z)                               # noqa: E731  (u, v) -> world
     zl, zh = -2.0, 2.0
-    verts, tris, mats = [], [], []
-
-    def add(vs, ts, m):
-        off = sum(len(x) for x in verts)
-        verts.append(np.asarray(vs, np.float64))
-        tris.append(np.asarray(ts, np.int32) + off)
-        mats.append(np.full(len(ts), m, np.int32))
-    pv = [w3(u, v, z) for z in (zl, zh) for (u, v) in P]         # 0..2 bottom, 3..5 top
-    pt = [(0, 2, 1), (3, 4, 5)]
-    for i in range(3):
-        j = (i + 1) % 3
-        pt += [(i, j, j + 3), (i, j + 3, i + 3)]
-    pv, pt = np.asarray(pv), np.asarray(pt)
-    cen = pv.mean(axis=0)                        # outward normals: front faces mean "entering"
-    for k, (i, j, l) in enumerate(pt):
-        if np.dot(np.cross(pv[j] - pv[i], pv[l] - pv[i]), pv[i] - cen) < 0:
-            pt[k] = (i, l, j)
-    add(pv, pt, 0)
+    add = (parts := Parts()).add
+    pv = np.asarray([w3(u, v, z) for z in (zl, zh) for (u, v) in P])   # 0..2 bottom, 3..5 top
+    add(pv, prism_triangles(pv), 0)
     # camera: towards the middle of the entry face (from P0 to P2), 5 m back
     mid_in = np.array([(P[0][0] + P[2][0]) / 2, (P[0][1] + P[2][1]) / 2])
     d_in = np.array([math.cos(tilt), math.sin(tilt)])
@@ -196,8 +225,7 @@ def prism_scene(abbe=20.0, n_d=1.5, width=64, height=8, slit=0.04, apex_deg=60.0
     m = Materials.make(2, base_color=[(1, 1, 1), (0, 0, 0)], roughness=[0.0, 0.5],
                        transmission=[1.0, 0.0], ior=[n_d, 1.5], specular=[0.5, 0.0],
                        emission=[(0, 0, 0), (20.0, 20.0, 20.0)])
-    sc = Scene(vertices=np.concatenate(verts), triangles=np.concatenate(tris), materials=m,
-               lights=Lights.empty(), camera=cam, material=np.concatenate(mats))
+    sc = parts.scene(materials=m, camera=cam)
     opts = dict(spectral=True)
     if dispersion:
         opts["dispersion"] = {0: abbe}
@@ -252,13 +280,7 @@ def _prism_prediction(sc, info, lam, n_d=1.5, abbe=20.0, slit=0.04, apex_deg=60.
     al = math.radians(apex_deg)
     h = a / math.tan(al / 2)
     P = [np.array(p) for p in [(-a, 0.0), (a, 0.0), (0.0, h)]]
-    cen = sum(P) / 3
-
-    def outward(p, q):
-        e = q - p
-        nn = np.array([e[1], -e[0]]) / np.linalg.norm(e)
-        return nn if nn @ (p - cen) > 0 else -nn
-    n1, n2 = outward(P[0], P[2]), outward(P[1], P[2])
+    n1, n2 = face_normals(P)
     do = info["d_out"]
     sl0 = info["slit_centre"] - np.array([-do[1], do[0]]) * 1.0
     sl1 = info["slit_centre"] + np.array([-do[1], do[0]]) * 1.0
@@ -289,11 +311,9 @@ def _prism_prediction(sc, info, lam, n_d=1.5, abbe=20.0, slit=0.04, apex_deg=60.
     return out
 
 
-def test_prism_disperses_white_slit(keep_images):
-    sc, opts, info = prism_scene()
-    st = dict(mode="PATH", max_depth=8, filter="GAUSSIAN", filter_width=0.01)
-    out = render(sc, RenderSettings(samples=256, options=opts, **st))
-    keep_images("prism", out.image)
+def check_dispersed_slit(sc, info, out, out0):
+    """The prism scene's band (``out``, with dispersion) against Snell's law, and
+    the same slit without dispersion (``out0``) white and narrow; returns the band."""
     assert np.all(np.isfinite(out.image))
     cols, hue, col = _band_hues(out.image)
     assert len(cols) >= 8, cols
@@ -321,12 +341,20 @@ def test_prism_disperses_white_slit(keep_images):
     z = (col - pred)[cols] / np.sqrt(se[cols] ** 2 + (0.01 * pred.max()) ** 2)
     assert np.mean(z * z) < 3.0, z
     # without dispersion the same slit is white and narrow
-    sc0, opts0, _ = prism_scene(dispersion=False)
-    out0 = render(sc0, RenderSettings(samples=64, options=opts0, **st))
     cols0, _, col0 = _band_hues(out0.image)
     assert len(cols0) <= 3, (cols0, cols)
     s0 = col0[cols0].sum(axis=0)
     assert np.all(np.abs(s0 / s0.mean() - 1) < 0.05), s0
+    return cols, col, pred
+
+
+def test_prism_disperses_white_slit(keep_images):
+    sc, opts, info = prism_scene()
+    st = dict(mode="PATH", max_depth=8, filter="GAUSSIAN", filter_width=0.01)
+    out = render(sc, RenderSettings(samples=256, options=opts, **st))
+    keep_images("prism", out.image)
+    sc0, opts0, _ = prism_scene(dispersion=False)
+    check_dispersed_slit(sc, info, out, render(sc0, RenderSettings(samples=64, options=opts0, **st)))
 
 
 def test_dispersion_option_forms():

@@ -25,7 +25,8 @@ diffuse_bounces = 0 on diffuse scenes with area lights, depth of field and
 motion blur (blender_tests/test_raytracing_cycles.py).
 
 Options: shadow_samples, glossy (True), glossy_ks (True), motion_blur
-(True), fresnel, adaptive, adaptive_threshold, adaptive_depth.
+(True), fresnel, adaptive, adaptive_threshold, adaptive_depth, spectral
+and dispersion (hero-wavelength spectral trees, Cauchy glass: raytree.py).
 """
 from ..render import register_mode
 from .raytree import RayTreeIntegrator

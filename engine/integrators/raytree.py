@@ -37,6 +37,24 @@ Cook, Porter & Carpenter (1984) distribute the same rays (``glossy``,
   samples is the shadow's strength, and diffuse surfaces get exactly Cycles'
   direct light (area: by area with pdf 1/A, radiance P/(πA), cosines, 1/r²).
 
+Spectral mode (``options["spectral"]``, both modes): hero-wavelength sampling
+(Wilkie et al. 2014, engine/spectral.py) with the tree's three weight
+channels as three wavelengths — per camera sample a hero λ_0 uniform in
+[380, 720] nm (DIM_WAVELENGTH) and λ_1, λ_2 rotated by Δ/3 (``rotated``).
+Every RGB quantity the tree reads (kd, ks, ka, mirror, transmittance,
+emission, light colours, ambient, world) goes through ``chan3``: itself in RGB
+mode (lam = 0, so RGB images are bit-identical to the RGB-only kernel), its
+linear upsampled spectrum at λ_k otherwise; the camera sample's channel
+radiances become RGB = (Δ/3) Σ_k L_k rgb̄(λ_k) (``hero_rgb``).  With
+``options["dispersion"]`` (an Abbe number > 0 for every material with
+transmittance, or {material: V_d}) a dispersive material refracts with the
+Cauchy n(λ_0) through its ior (engine.spectral.cauchy_n, Fresnel and total
+internal reflection at n(λ_0) too); its children carry the hero alone —
+weight (3 w_0, 0, 0), the stack's hero flag set, as path.py's rule — and
+their contribution cut-off compares w_0 (3 w_0 / 3) against ``cutoff``.  Its
+own local terms keep all three wavelengths.  Shadow rays stop at glass
+(no caustics), so dispersion shows in what is seen through glass.
+
 Adaptive depth control (Hall & Greenberg 1983): a child ray whose weight —
 the product of the reflectances from the pixel down, i.e. its largest
 possible contribution to the pixel — is below ``cutoff`` is not traced
@@ -45,8 +63,8 @@ possible contribution to the pixel — is below ``cutoff`` is not traced
 max_depth is shaded (Cycles' max_bounces = max_depth gives the same tree).
 
 No recursion and no allocation per ray: the stack is a (STACK, 10) float64
-array (origin, direction, weight, tmax) plus (STACK, 3) int64 (depth, node
-id, kind) allocated once per image row; depth-first order keeps at most
+array (origin, direction, weight, tmax) plus (STACK, 4) int64 (depth, node
+id, kind, hero-only flag) allocated once per image row; depth-first order keeps at most
 2·depth + 1 entries live (3·depth + 1 with glossy ks rays), STACK covers
 MAX_DEPTH = 64.  Random numbers of a tree node come from the pixel's stream
 re-keyed by the node id (a hash of the path of branches), so the reflected
@@ -67,6 +85,8 @@ from ..motion import motion_matrices, scene_any, scene_closest, xform_normal, xf
 from ..sampling import DIM_LENS_U, DIM_LENS_V, DIM_TIME, concentric_disk, mix32, pixel_key, rand
 from ..scene import (AREA_DISK, AREA_ELLIPSE, LIGHT_AREA, LIGHT_POINT, LIGHT_SPOT,
                      LIGHT_SUN)
+from ..spectral import (BASIS, LAMBDA_MIN, LAMBDA_RANGE, RGB_BAR, cauchy_n, dispersion_table,
+                        rotated, spectral_options, table_lookup, upsample)
 from .common import geometric_normal, hit_point, hit_surface
 
 MAX_DEPTH = 64
@@ -84,7 +104,7 @@ LX_RADIUS, LX_SOFT, LX_ANGLE, LX_SHAPE, LX_AX, LX_AY, LX_AREA, LX_NORMAL, LX_SPR
     0, 1, 2, 3, 4, 7, 10, 11, 14, 16
 # Parameters (RayTreeParams.pack).
 P_MAXD, P_CUTOFF, P_FRESNEL, P_GLOSSY, P_SOFT, P_SHADOW_M, P_MODEL, P_AA, P_AA_N, \
-    P_ADAPTIVE, P_AD_THR, P_AD_DEPTH, P_RECORD, P_GLOSSY_KS, P_SIZE = range(15)
+    P_ADAPTIVE, P_AD_THR, P_AD_DEPTH, P_RECORD, P_GLOSSY_KS, P_SPECTRAL, P_SIZE = range(16)
 # Per-row counters.
 C_CAMERA, C_REFLECT, C_REFRACT, C_GLOSSY, C_SHADOW, C_CUT_DEPTH, C_CUT_CONTRIB, C_TIR, \
     C_MISS, C_AA_MAX, C_SIZE = range(11)
@@ -94,6 +114,13 @@ COUNTER_NAMES = ("camera_rays", "reflection_rays", "refraction_rays", "glossy_ra
 REC_SIZE = 7                     # recorded ray: origin, direction, tmax (float32)
 
 INV_PI = 1.0 / math.pi
+
+# Spectral mode (options["spectral"]): the three weight channels of the tree
+# hold three wavelengths; SPD = [B_r B_g B_b | r̄ ḡ b̄] on engine.spectral's 1 nm grid.
+NL = 3
+DIM_WAVELENGTH = 7               # free camera dimension (as path.py's)
+SPD = np.ascontiguousarray(np.hstack([BASIS, RGB_BAR]))
+SPD.setflags(write=False)
 
 
 # ------------------------------------------------------------------ packing
@@ -197,6 +224,31 @@ def node_key(key, nid):
 @nb.njit(cache=True, inline="always", error_model="numpy")
 def child_id(nid, branch):
     return np.int64(mix32(np.uint32((nid * 4 + branch + 1) & 0xFFFFFFFF)))
+
+
+@nb.njit(cache=True, inline="always", error_model="numpy")
+def chan3(spd, lam, r, g, b):
+    """The three channels of an RGB quantity: (r, g, b) itself when lam = 0 (RGB
+    mode), else its upsampled spectrum at the hero set λ_k = rotated(lam, k, NL)."""
+    if lam == 0.0:
+        return r, g, b
+    return (upsample(spd, lam, r, g, b), upsample(spd, rotated(lam, 1, NL), r, g, b),
+            upsample(spd, rotated(lam, 2, NL), r, g, b))
+
+
+@nb.njit(cache=True, inline="always", error_model="numpy")
+def hero_rgb(spd, lam, l0, l1, l2):
+    """Linear RGB (Δ/NL) Σ_k L_k rgb̄(λ_k) of the channel radiances L_k (λ_k uniform, pdf 1/Δ)."""
+    r = 0.0
+    g = 0.0
+    b = 0.0
+    for k in range(NL):
+        lk = lam if k == 0 else rotated(lam, k, NL)
+        v = (l0 if k == 0 else (l1 if k == 1 else l2)) * (LAMBDA_RANGE / NL)
+        r += v * table_lookup(spd, lk, 3)
+        g += v * table_lookup(spd, lk, 4)
+        b += v * table_lookup(spd, lk, 5)
+    return r, g, b
 
 
 # ------------------------------------------------------------ light sampling
@@ -338,19 +390,19 @@ def _record(rec, rpos, slot, ox, oy, oz, dx, dy, dz, tmax):
 
 # ------------------------------------------------------------ direct light
 @nb.njit(cache=True, error_model="numpy")
-def direct_light(bvh, blist, mats, nmov, lp, lx, prm, mt, m, px, py, pz,
+def direct_light(bvh, blist, mats, nmov, lp, lx, prm, spd, lam, mt, m, px, py, pz,
                  nx, ny, nz, gx, gy, gz, vx, vy, vz, nkey, s, cnt, rec_a, rpos):
     """Σ over lights of Ii·(kd (L·N) + ks spec) where the shadow ray is free.
 
     N (shading) and Ng (geometric) face the viewer.  Soft lights (with
-    prm[P_SOFT]) take m² jittered samples, delta lights one."""
+    prm[P_SOFT]) take m² jittered samples, delta lights one.  Channels as chan3."""
     soft = prm[P_SOFT] > 0.0
     sm = int(prm[P_SHADOW_M])
     model = int(prm[P_MODEL])
     record = prm[P_RECORD] > 0.0
     nexp = mt[m, MT_N]
-    kdr, kdg, kdb = mt[m, MT_KD], mt[m, MT_KD + 1], mt[m, MT_KD + 2]
-    ksr, ksg, ksb = mt[m, MT_KS], mt[m, MT_KS + 1], mt[m, MT_KS + 2]
+    kdr, kdg, kdb = chan3(spd, lam, mt[m, MT_KD], mt[m, MT_KD + 1], mt[m, MT_KD + 2])
+    ksr, ksg, ksb = chan3(spd, lam, mt[m, MT_KS], mt[m, MT_KS + 1], mt[m, MT_KS + 2])
     r = 0.0
     g = 0.0
     b = 0.0
@@ -378,6 +430,7 @@ def direct_light(bvh, blist, mats, nmov, lp, lx, prm, mt, m, px, py, pz,
                 _record(rec_a, rpos, 1, ox, oy, oz, lx_, ly_, lz_, tmax)
             if scene_any(bvh, blist, mats, nmov, ox, oy, oz, lx_, ly_, lz_, tmax):
                 continue
+            ir, ig, ib = chan3(spd, lam, ir, ig, ib)
             r += inv * ir * (kdr * dfac + ksr * sfac)
             g += inv * ig * (kdg * dfac + ksg * sfac)
             b += inv * ib * (kdb * dfac + ksb * sfac)
@@ -386,7 +439,8 @@ def direct_light(bvh, blist, mats, nmov, lp, lx, prm, mt, m, px, py, pz,
 
 # ------------------------------------------------------------ the tree
 @nb.njit(cache=True, inline="always", error_model="numpy")
-def _push(stf, sti, sp, cnt, ox, oy, oz, dx, dy, dz, wr, wg, wb, depth, nid, kind, maxd, cutoff):
+def _push(stf, sti, sp, cnt, ox, oy, oz, dx, dy, dz, wr, wg, wb, depth, nid, kind, hero, maxd,
+          cutoff):
     """Push a child ray unless a termination rule cuts it (counted)."""
     c = max(wr, max(wg, wb))
     if not (c > 0.0):
@@ -401,15 +455,18 @@ def _push(stf, sti, sp, cnt, ox, oy, oz, dx, dy, dz, wr, wg, wb, depth, nid, kin
     stf[sp, 3], stf[sp, 4], stf[sp, 5] = dx, dy, dz
     stf[sp, 6], stf[sp, 7], stf[sp, 8] = wr, wg, wb
     stf[sp, 9] = math.inf
-    sti[sp, 0], sti[sp, 1], sti[sp, 2] = depth, nid, kind
+    sti[sp, 0], sti[sp, 1], sti[sp, 2], sti[sp, 3] = depth, nid, kind, hero
     return sp + 1
 
 
 @nb.njit(cache=True, error_model="numpy")
 def trace_tree(bvh, blist, mats, nmov, verts, tris, shn, smooth, mat, mt, lp, lx, ia, world, prm,
-               ox, oy, oz, dx, dy, dz, tmax, key, s, stf, sti, cnt, rec_c, rec_a, rpos):
+               spd, disp, lam, ox, oy, oz, dx, dy, dz, tmax, key, s, stf, sti, cnt, rec_c, rec_a,
+               rpos):
     """Radiance of one camera ray through its whole ray tree.
 
+    lam = 0: RGB; else the hero wavelength (nm) and the three channels are the
+    radiances at rotated(lam, k, NL) (chan3; disp (M, 3) Cauchy table).
     Returns (r, g, b, t_first) with t_first the camera ray's hit distance (inf on a miss)."""
     maxd = int(prm[P_MAXD])
     cutoff = prm[P_CUTOFF]
@@ -426,7 +483,7 @@ def trace_tree(bvh, blist, mats, nmov, verts, tris, shn, smooth, mat, mt, lp, lx
     stf[0, 3], stf[0, 4], stf[0, 5] = dx, dy, dz
     stf[0, 6], stf[0, 7], stf[0, 8] = 1.0, 1.0, 1.0
     stf[0, 9] = tmax
-    sti[0, 0], sti[0, 1], sti[0, 2] = 0, 0, KIND_CAMERA
+    sti[0, 0], sti[0, 1], sti[0, 2], sti[0, 3] = 0, 0, KIND_CAMERA, 0
     sp = 1
     while sp > 0:
         sp -= 1
@@ -437,15 +494,17 @@ def trace_tree(bvh, blist, mats, nmov, verts, tris, shn, smooth, mat, mt, lp, lx
         depth = sti[sp, 0]
         nid = sti[sp, 1]
         kind = sti[sp, 2]
+        hero = sti[sp, 3]                       # 1: only the hero wavelength is left
         cnt[kind] += 1                          # C_CAMERA .. C_GLOSSY share the kind ids
         if record:
             _record(rec_c, rpos, 0, rox, roy, roz, rdx, rdy, rdz, rtmax)
         t, prim, u, v, k = scene_closest(bvh, blist, mats, nmov, rox, roy, roz, rdx, rdy, rdz, rtmax)
         if prim < 0:
             cnt[C_MISS] += 1
-            ar += wr * world[0]
-            ag += wg * world[1]
-            ab += wb * world[2]
+            er, eg, eb = chan3(spd, lam, world[0], world[1], world[2])
+            ar += wr * er
+            ag += wg * eg
+            ab += wb * eb
             continue
         if kind == KIND_CAMERA:
             t_first = t
@@ -464,13 +523,16 @@ def trace_tree(bvh, blist, mats, nmov, verts, tris, shn, smooth, mat, mt, lp, lx
             nx, ny, nz = -nx, -ny, -nz
         m = mat[prim]
         # -- emission, ambient, lights -----------------------------------
-        lr = mt[m, MT_EMIT] + mt[m, MT_KA] * ia[0]
-        lg = mt[m, MT_EMIT + 1] + mt[m, MT_KA + 1] * ia[1]
-        lb = mt[m, MT_EMIT + 2] + mt[m, MT_KA + 2] * ia[2]
+        er, eg, eb = chan3(spd, lam, mt[m, MT_EMIT], mt[m, MT_EMIT + 1], mt[m, MT_EMIT + 2])
+        kar, kag, kab = chan3(spd, lam, mt[m, MT_KA], mt[m, MT_KA + 1], mt[m, MT_KA + 2])
+        iar, iag, iab = chan3(spd, lam, ia[0], ia[1], ia[2])
+        lr = er + kar * iar
+        lg = eg + kag * iag
+        lb = eb + kab * iab
         nkey = node_key(key, nid)
         if (mt[m, MT_KD] + mt[m, MT_KD + 1] + mt[m, MT_KD + 2] + mt[m, MT_KS] + mt[m, MT_KS + 1]
                 + mt[m, MT_KS + 2]) > 0.0:
-            dr, dg, db = direct_light(bvh, blist, mats, nmov, lp, lx, prm, mt, m, px, py, pz,
+            dr, dg, db = direct_light(bvh, blist, mats, nmov, lp, lx, prm, spd, lam, mt, m, px, py, pz,
                                       nx, ny, nz, gx, gy, gz, -rdx, -rdy, -rdz, nkey, s, cnt,
                                       rec_a, rpos)
             lr += dr
@@ -488,6 +550,18 @@ def trace_tree(bvh, blist, mats, nmov, verts, tris, shn, smooth, mat, mt, lp, lx
         has_g = glossy and glossy_ks and ksr + ksg + ksb > 0.0
         if not (has_t or has_r or has_g):
             continue
+        krr, krg, krb = chan3(spd, lam, krr, krg, krb)
+        ktr, ktg, ktb = chan3(spd, lam, ktr, ktg, ktb)
+        ksr, ksg, ksb = chan3(spd, lam, ksr, ksg, ksb)
+        ior = mt[m, MT_IOR]
+        if lam > 0.0 and disp[m, 1] != 0.0:
+            # Dispersive (Cauchy n(λ)): the companions' refracted rays would part, so
+            # below this node only the hero goes on, with NL × its weight (as path.py)
+            ior = cauchy_n(disp[m, 0], disp[m, 1], lam)
+            if hero == 0:
+                wr, wg, wb = NL * wr, 0.0, 0.0
+                hero = 1
+        cut = cutoff * NL if hero != 0 else cutoff   # the pixel share of a hero weight is 1/NL
         cos_i = -(rdx * nx + rdy * ny + rdz * nz)
         if cos_i < 0.0:                          # shading normal turned away: use the face's
             nx, ny, nz = gx, gy, gz
@@ -499,7 +573,6 @@ def trace_tree(bvh, blist, mats, nmov, verts, tris, shn, smooth, mat, mt, lp, lx
         nexp = mt[m, MT_N]
         d1 = depth + 1
         if has_t:
-            ior = mt[m, MT_IOR]
             n1 = 1.0 if front else ior
             n2 = ior if front else 1.0
             tx, ty, tz, ci, ct, ok = refract(rdx, rdy, rdz, nx, ny, nz, n1 / n2)
@@ -521,7 +594,7 @@ def trace_tree(bvh, blist, mats, nmov, verts, tris, shn, smooth, mat, mt, lp, lx
                 if tx * gx + ty * gy + tz * gz < 0.0:
                     qx, qy, qz = offset_ray_origin(px, py, pz, -gx, -gy, -gz)
                     sp = _push(stf, sti, sp, cnt, qx, qy, qz, tx, ty, tz, wr * ktr, wg * ktg,
-                               wb * ktb, d1, child_id(nid, 1), KIND_REFRACT, maxd, cutoff)
+                               wb * ktb, d1, child_id(nid, 1), KIND_REFRACT, hero, maxd, cut)
         qx, qy, qz = offset_ray_origin(px, py, pz, gx, gy, gz)
         if has_r:
             ex, ey, ez = rx, ry, rz
@@ -529,20 +602,22 @@ def trace_tree(bvh, blist, mats, nmov, verts, tris, shn, smooth, mat, mt, lp, lx
                 ex, ey, ez = phong_lobe_dir(rx, ry, rz, nexp, rand(nkey, s, 0), rand(nkey, s, 1))
             if ex * gx + ey * gy + ez * gz > 0.0:
                 sp = _push(stf, sti, sp, cnt, qx, qy, qz, ex, ey, ez, wr * krr, wg * krg, wb * krb,
-                           d1, child_id(nid, 0), KIND_REFLECT, maxd, cutoff)
+                           d1, child_id(nid, 0), KIND_REFLECT, hero, maxd, cut)
         if has_g:
             ex, ey, ez = phong_lobe_dir(rx, ry, rz, nexp, rand(nkey, s, 4), rand(nkey, s, 5))
             if ex * gx + ey * gy + ez * gz > 0.0:
                 sp = _push(stf, sti, sp, cnt, qx, qy, qz, ex, ey, ez, wr * ksr, wg * ksg, wb * ksb,
-                           d1, child_id(nid, 2), KIND_GLOSSY, maxd, cutoff)
+                           d1, child_id(nid, 2), KIND_GLOSSY, hero, maxd, cut)
     return ar, ag, ab, t_first
 
 
 # ------------------------------------------------------------ camera side
 @nb.njit(cache=True, error_model="numpy")
 def trace_camera(bvh, blist, mdeltas, mtimes, mats, nmov, cam, verts, tris, shn, smooth, mat, mt,
-                 lp, lx, ia, world, prm, fx, fy, key, s, stf, sti, cnt, rec_c, rec_a, rpos):
-    """One camera sample at raster (fx, fy): lens (DIM_LENS_*), time (DIM_TIME) and its tree."""
+                 lp, lx, ia, world, prm, spd, disp, fx, fy, key, s, stf, sti, cnt, rec_c, rec_a,
+                 rpos):
+    """One camera sample at raster (fx, fy): lens (DIM_LENS_*), time (DIM_TIME),
+    hero wavelength (DIM_WAVELENGTH, spectral mode) and its tree; linear RGB."""
     t0 = cam[C_SHUTTER0]
     t1 = cam[C_SHUTTER1]
     if nmov > 0:
@@ -557,15 +632,21 @@ def trace_camera(bvh, blist, mdeltas, mtimes, mats, nmov, cam, verts, tris, shn,
     ox += dx * tmin
     oy += dy * tmin
     oz += dz * tmin
+    lam = 0.0
+    if prm[P_SPECTRAL] > 0.0:
+        lam = LAMBDA_MIN + LAMBDA_RANGE * rand(key, s, DIM_WAVELENGTH)
     r, g, b, tf = trace_tree(bvh, blist, mats, nmov, verts, tris, shn, smooth, mat, mt, lp, lx,
-                             ia, world, prm, ox, oy, oz, dx, dy, dz, tmax - tmin, key, s,
-                             stf, sti, cnt, rec_c, rec_a, rpos)
+                             ia, world, prm, spd, disp, lam, ox, oy, oz, dx, dy, dz, tmax - tmin,
+                             key, s, stf, sti, cnt, rec_c, rec_a, rpos)
+    if lam > 0.0:
+        r, g, b = hero_rgb(spd, lam, r, g, b)
     return r, g, b, tf + tmin, dx, dy, dz
 
 
 @nb.njit(cache=True, error_model="numpy")
 def adaptive_pixel(bvh, blist, mdeltas, mtimes, mats, nmov, cam, verts, tris, shn, smooth, mat,
-                   mt, lp, lx, ia, world, prm, x, y, key, stf, sti, cnt, rec_c, rec_a, rpos, ast, lat):
+                   mt, lp, lx, ia, world, prm, spd, disp, x, y, key, stf, sti, cnt, rec_c, rec_a,
+                   rpos, ast, lat):
     """Whitted's adaptive supersampling of pixel (x, y) (engine/aa.py).  Scratch:
     ``ast`` (3·depth+4, AD_SIZEOF) square stack, ``lat`` (3,3,3) lattice.
     Returns (r, g, b, rays)."""
@@ -579,7 +660,8 @@ def adaptive_pixel(bvh, blist, mdeltas, mtimes, mats, nmov, cam, verts, tris, sh
         uy = 0.5 if c == 4 else float(c // 2)
         r, g, b, tf, _, _, _ = trace_camera(bvh, blist, mdeltas, mtimes, mats, nmov, cam, verts,
                                             tris, shn, smooth, mat, mt, lp, lx, ia, world, prm,
-                                            x + ux, y + uy, key, nr, stf, sti, cnt, rec_c, rec_a, rpos)
+                                            spd, disp, x + ux, y + uy, key, nr, stf, sti, cnt,
+                                            rec_c, rec_a, rpos)
         nr += 1
         o = AD_CC if c == 4 else AD_C + 3 * c
         ast[0, o], ast[0, o + 1], ast[0, o + 2] = r, g, b
@@ -622,7 +704,7 @@ def adaptive_pixel(bvh, blist, mdeltas, mtimes, mats, nmov, cam, verts, tris, sh
         for (i, j) in ((1, 0), (0, 1), (2, 1), (1, 2)):
             r, g, b, tf, _, _, _ = trace_camera(bvh, blist, mdeltas, mtimes, mats, nmov, cam, verts,
                                                 tris, shn, smooth, mat, mt, lp, lx, ia, world, prm,
-                                                x + sx + i * h, y + sy + j * h, key, nr, stf, sti,
+                                                spd, disp, x + sx + i * h, y + sy + j * h, key, nr, stf, sti,
                                                 cnt, rec_c, rec_a, rpos)
             nr += 1
             lat[j, i, 0], lat[j, i, 1], lat[j, i, 2] = r, g, b
@@ -643,7 +725,7 @@ def adaptive_pixel(bvh, blist, mdeltas, mtimes, mats, nmov, cam, verts, tris, sh
             e = base + q
             r, g, b, tf, _, _, _ = trace_camera(bvh, blist, mdeltas, mtimes, mats, nmov, cam, verts,
                                                 tris, shn, smooth, mat, mt, lp, lx, ia, world, prm,
-                                                x + ast[e, AD_X] + 0.5 * h, y + ast[e, AD_Y] + 0.5 * h,
+                                                spd, disp, x + ast[e, AD_X] + 0.5 * h, y + ast[e, AD_Y] + 0.5 * h,
                                                 key, nr, stf, sti, cnt, rec_c, rec_a, rpos)
             nr += 1
             ast[e, AD_CC], ast[e, AD_CC + 1], ast[e, AD_CC + 2] = r, g, b
@@ -653,7 +735,7 @@ def adaptive_pixel(bvh, blist, mdeltas, mtimes, mats, nmov, cam, verts, tris, sh
 
 @nb.njit(cache=True, parallel=True, error_model="numpy")
 def tree_rows(bvh, blist, mdeltas, mtimes, nmov, cam, table, verts, tris, shn, smooth, mat, mt,
-              lp, lx, ia, world, prm, W, x0, x1, y0, y1, s0, s1, seed,
+              lp, lx, ia, world, prm, spd, disp, W, x0, x1, y0, y1, s0, s1, seed,
               fsum, fsq, fcount, nonfinite, depth, nsum, aa_pass, counts, rec_c, rec_a, rec_off):
     """Rows [y0, y1) × columns [x0, x1) for samples [s0, s1) into the film.
 
@@ -665,7 +747,7 @@ def tree_rows(bvh, blist, mdeltas, mtimes, nmov, cam, table, verts, tris, shn, s
     fwx, fwy, fwz = camera_forward(cam)
     for y in nb.prange(y0, y1):
         stf = np.empty((STACK, 10))
-        sti = np.empty((STACK, 3), np.int64)
+        sti = np.empty((STACK, 4), np.int64)
         mats = np.zeros((max(nmov, 1), 24))
         ast = np.empty((3 * ADAPTIVE_CAP + 4, AD_SIZEOF))
         lat = np.empty((3, 3, 3))
@@ -676,7 +758,7 @@ def tree_rows(bvh, blist, mdeltas, mtimes, nmov, cam, table, verts, tris, shn, s
             if adaptive:
                 r, g, b, nr = adaptive_pixel(bvh, blist, mdeltas, mtimes, mats, nmov, cam, verts,
                                              tris, shn, smooth, mat, mt, lp, lx, ia, world, prm,
-                                             x, y, key, stf, sti, cnt, rec_c, rec_a, rpos, ast, lat)
+                                             spd, disp, x, y, key, stf, sti, cnt, rec_c, rec_a, rpos, ast, lat)
                 film_add(fsum, fsq, fcount, nonfinite, y, x, r, g, b, 1.0)
                 aa_pass[y, x, 0] += nr
                 if nr > cnt[C_AA_MAX]:
@@ -688,7 +770,7 @@ def tree_rows(bvh, blist, mdeltas, mtimes, nmov, cam, table, verts, tris, shn, s
                 fy = y + 0.5 + filter_sample(table, uy)
                 r, g, b, tf, dx, dy, dz = trace_camera(bvh, blist, mdeltas, mtimes, mats, nmov, cam,
                                                        verts, tris, shn, smooth, mat, mt, lp, lx, ia,
-                                                       world, prm, fx, fy, key, s, stf, sti, cnt,
+                                                       world, prm, spd, disp, fx, fy, key, s, stf, sti, cnt,
                                                        rec_c, rec_a, rpos)
                 film_add(fsum, fsq, fcount, nonfinite, y, x, r, g, b, 1.0 if tf < math.inf else 0.0)
                 if s == 0 and tf < math.inf:
@@ -702,8 +784,11 @@ class RayTreeIntegrator:
 
     Subclasses set ``mode`` and ``distributed``.  Options (settings.options):
     fresnel (bool, False), adaptive (bool), adaptive_threshold (0.05),
-    adaptive_depth (3, ≤ 8); DISTRIBUTED also shadow_samples (16, rounded up
-    to a square), glossy (True), glossy_ks (True), motion_blur (True).
+    adaptive_depth (3, ≤ 8), spectral (bool, False), dispersion (Abbe number
+    > 0 or {material: V_d}; spectral only — see the module doc); DISTRIBUTED
+    also shadow_samples (16, rounded up to a square), glossy (True), glossy_ks
+    (True), motion_blur (True).  stats["raytree"]["spectral"] = {wavelengths,
+    dispersive_materials} in spectral mode.
     """
     mode = "WHITTED"
     distributed = False
@@ -753,6 +838,12 @@ class RayTreeIntegrator:
         prm[P_ADAPTIVE] = 1.0 if self.adaptive else 0.0
         prm[P_AD_THR] = float(opts.get("adaptive_threshold", ADAPTIVE_THRESHOLD))
         prm[P_AD_DEPTH] = min(int(opts.get("adaptive_depth", ADAPTIVE_DEPTH)), ADAPTIVE_CAP)
+        self.spectral, disp = spectral_options(opts)
+        prm[P_SPECTRAL] = 1.0 if self.spectral else 0.0
+        # Cauchy table for every material with transmittance (the trees' refraction weight)
+        self.disp = dispersion_table(sc.materials, disp if self.spectral else None,
+                                     transmissive=np.asarray(sc.materials.transmittance).max(axis=1) > 0
+                                     if sc.materials.count else None)
         self.prm = prm
         H = sc.camera.height
         self.counts = np.zeros((H, C_SIZE), np.int64)
@@ -790,6 +881,9 @@ class RayTreeIntegrator:
         if np.any(sc.world > 0):
             lo.append("world light on diffuse surfaces is ka·Ia, unoccluded (Cycles: occluded by geometry)")
         lo.append("shadow rays are blocked by transmissive surfaces (as Cycles without caustics)")
+        if self.spectral and np.any(self.disp[:, 1] != 0):
+            lo.append("dispersion shows in what is seen through glass only: no dispersed caustics "
+                      "on surfaces (shadow rays stop at glass; PATH traces them)")
 
     def _update_stats(self):
         tot = self.counts.sum(axis=0)
@@ -801,6 +895,9 @@ class RayTreeIntegrator:
                  aa_pattern=self.ctx.settings.aa_pattern, samples_per_pixel=self.samples_per_pixel,
                  shadow_samples=int(self.prm[P_SHADOW_M]) ** 2 if self.distributed else 1,
                  moving_objects=self.motion.count)
+        if self.spectral:
+            d["spectral"] = {"wavelengths": NL,
+                             "dispersive_materials": int(np.sum(self.disp[:, 1] != 0))}
         x0, y0, x1, y1 = self.ctx.region
         npix = max(1, (x1 - x0) * (y1 - y0))
         d["aa_rays_per_pixel"] = d["camera_rays"] / npix
@@ -817,7 +914,7 @@ class RayTreeIntegrator:
         mo = self.motion
         tree_rows(self.bvh_data, mo.blist, mo.deltas, mo.times, mo.count, c.cam, film.table,
                   sc.vertices, sc.triangles, self.shn, sc.smooth, sc.material, self.mt, self.lp,
-                  self.lx, self.ia, self.world, self.prm, film.width, x0, x1, y0, y1, s0, s1,
+                  self.lx, self.ia, self.world, self.prm, SPD, self.disp, film.width, x0, x1, y0, y1, s0, s1,
                   c.settings.seed, film.sum, film.sum_sq, film.count, film.nonfinite, film.depth,
                   film.normal_sum, self.aa_pass, self.counts, self.rec_c, self.rec_a, self.rec_off)
 

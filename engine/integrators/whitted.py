@@ -11,7 +11,8 @@ reflection) weighted by ``materials.transmittance``; ``options["fresnel"]``
 Fresnel ones.  The tree kernel, its stack and its termination rules are in
 engine/integrators/raytree.py; the anti-aliasing patterns in engine/aa.py
 (settings.aa_pattern, settings.samples; ``options["adaptive"]`` for Whitted's
-adaptive subdivision, with an "AA Rays" pass).
+adaptive subdivision, with an "AA Rays" pass).  ``options["spectral"]`` /
+``["dispersion"]``: spectral trees with Cauchy glass (raytree.py's doc).
 
 Lights are delta lights: point / spot from their centre, the sun as a
 direction, area lights as a point with a cosine lobe (engine.lights); their
