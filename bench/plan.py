@@ -55,6 +55,14 @@ def lit_lone_sphere(w=160, h=120):
     return sc
 
 
+def mirror_lone_sphere(w=160, h=120):
+    """The lone sphere with a glossy classic mirror (ks, n, mirror reflectance)."""
+    sc = lit_lone_sphere(w, h)
+    sc.materials = Materials.make(1, kd=[[0.6, 0.5, 0.4]], ks=[[0.3, 0.3, 0.3]], n=[40.0],
+                                  mirror=[[0.3, 0.3, 0.3]], roughness=[0.3])
+    return sc
+
+
 def pruning(label, sc, counter, **kw):
     """Median render time pruned vs options["prune"] = False (5 alternating runs)."""
     timed(sc, **dict(kw, samples=1))                                      # compile
@@ -81,6 +89,8 @@ def pruning_rows():
                 lambda st: st["local"]["shadow_rays"], mode="LOCAL", samples=4, shadows=True),
         pruning("lone_sphere 160x120, PATH glossy, point light r 0.3 + world, 16 spp (all rays)",
                 lit_lone_sphere(), lambda st: st["rays"], mode="PATH", samples=16),
+        pruning("lone_sphere 160x120, DISTRIBUTED glossy mirror, point light r 0.3, 16 spp (all rays)",
+                mirror_lone_sphere(), lambda st: st["rays"], mode="DISTRIBUTED", samples=16),
     ]
 
 

@@ -205,7 +205,11 @@ def make_plan(scene, settings=None) -> RenderPlan:
     world_on = bool(np.any(scene.world > 0))
     emissive_on = bool(mu.size and np.any(m.emission[mu] > 0))
     pairs = float(scene.triangle_count) * float(scene.vertices.shape[0])
-    orient = convex_orientation(scene.vertices, scene.triangles) if pairs <= CONVEXITY_LIMIT else None
+    # Convexity proofs are about the frame-time geometry: objects moving within
+    # the shutter (relative to each other) void them.
+    moving = _moves(scene) and scene.camera.shutter[1] > scene.camera.shutter[0]
+    orient = convex_orientation(scene.vertices, scene.triangles) \
+        if pairs <= CONVEXITY_LIMIT and not moving else None
     p.convex = orient is not None
     p.orientation = orient
     p.closed = p.convex and is_closed_surface(scene.vertices, scene.triangles)
@@ -242,7 +246,7 @@ def make_plan(scene, settings=None) -> RenderPlan:
     # -- camera ---------------------------------------------------------------
     if scene.camera.aperture_radius <= 0:
         p.leave_out("dof", "aperture 0 (pinhole camera)")
-    if not _moves(scene) or scene.camera.shutter[1] <= scene.camera.shutter[0]:
+    if not moving:
         p.leave_out("motion", "nothing moves within the shutter")
 
     # -- interreflection ------------------------------------------------------

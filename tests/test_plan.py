@@ -1,5 +1,6 @@
 """The render plan: each feature is left out exactly when the scene cannot use it."""
 import numpy as np
+import pytest
 
 from engine import Camera, Lights, Materials, Scene
 from engine.demo import box, demo_scene, look_at, uv_sphere
@@ -174,3 +175,34 @@ def test_a_convex_room_under_a_lit_world_keeps_its_shadow_rays():
                camera=Camera(width=8, height=8, matrix=look_at([0, -0.5, 0], [0, 1, 0]), clip_start=1e-3),
                world=np.array([1.0, 1.0, 1.0], np.float32))
     assert make_plan(sc).shadows
+
+
+@pytest.mark.parametrize("mode", ["WHITTED", "DISTRIBUTED"])
+def test_ray_trees_on_a_lone_sphere_skip_shadow_and_escaping_rays_bit_for_bit(mode):
+    """WHITTED and DISTRIBUTED consume the plan too: the side-of-plane shadow
+    test and children that leave the body outwards are not traced — identical
+    images; mirror rays only camera rays, glass still traces its inside."""
+    from engine import RenderSettings, render
+    for mat in ({"ks": [[0.5, 0.5, 0.5]], "mirror": [[0.3, 0.3, 0.3]]},
+                {"transmittance": [[0.9, 0.9, 0.9]], "ior": [1.5]}):
+        sc = _lit_sphere(**mat)
+        pruned = render(sc, RenderSettings(mode=mode, samples=4))
+        full = render(sc, RenderSettings(mode=mode, samples=4, options={"prune": False}))
+        assert np.array_equal(pruned.image, full.image), mat
+        assert any("shadows" in s for s in pruned.stats["left_out"])
+        if "mirror" in mat:
+            assert pruned.stats["rays"] == 24 * 24 * 4 < full.stats["rays"]
+        else:
+            assert 24 * 24 * 4 < pruned.stats["rays"] < full.stats["rays"]
+
+
+def test_moving_objects_void_the_convexity_proofs():
+    sc = _lit_sphere()
+    assert make_plan(sc).convex
+    sc.object_index = np.zeros(sc.triangle_count, np.int32)
+    d = np.repeat(np.eye(4)[None, None], 2, axis=1)
+    d[0, 1, :3, 3] = (0.5, 0, 0)
+    sc.object_motion, sc.motion_times = d, np.array([-0.5, 0.5])
+    sc.camera.shutter = (-0.5, 0.5)
+    p = make_plan(sc)
+    assert p.motion and not p.convex and p.shadows and p.interreflection

@@ -67,3 +67,44 @@ def hit_point(verts, tris, prim, u, v):
     py = w * verts[i0, 1] + u * verts[i1, 1] + v * verts[i2, 1]
     pz = w * verts[i0, 2] + u * verts[i1, 2] + v * verts[i2, 2]
     return px, py, pz
+
+
+ESCAPE_NONE, ESCAPE_FLAT, ESCAPE_CONVEX = 0, 1, 2
+
+
+@nb.njit(cache=True, inline="always")
+def escapes(escape, front, cgl):
+    """True when the plan proves the next ray (cgl = its direction · g) cannot
+    hit any geometry, so it is not traced."""
+    if escape == ESCAPE_FLAT:
+        return True
+    return escape == ESCAPE_CONVEX and (cgl > 0.0) == front
+
+
+def plan_flags(ctx):
+    """(shadow test, escape rule) from the render plan, each exact.
+
+    shadow: 1 shadow rays; 0 nothing can block a light; 2 one closed convex
+    body lit from outside: a light is visible exactly when it lies outside the
+    face's own (outward) plane.  escape (the plan: no interreflection):
+    ESCAPE_NONE trace every bounce; ESCAPE_FLAT all geometry in one plane: no
+    bounce ray can hit it again; ESCAPE_CONVEX one closed convex body: a ray
+    leaving it outwards cannot hit it again.
+    The side-of-plane shadow test is only used without emissive meshes: a
+    segment between two points of the convex surface itself is never blocked."""
+    plan = ctx.plan
+    shadow = ctx.shadow_mode()
+    if shadow == 2 and plan.emissive_meshes:
+        shadow = 1
+    escape = ESCAPE_NONE
+    if plan is not None and not plan.interreflection:
+        orient = getattr(plan, "orientation", None)
+        if orient == "flat":
+            escape = ESCAPE_FLAT
+        elif orient == "out" and plan.closed:
+            escape = ESCAPE_CONVEX
+        if escape != ESCAPE_NONE:
+            ctx.skip("interreflection")
+            ctx.left_out.append("bounce rays leaving the surface are not traced: the plan proves they "
+                                "meet no geometry (only lights and the world)")
+    return shadow, escape

@@ -75,7 +75,7 @@ from ..render import register_mode
 from ..sampling import DIM_BOUNCE, DIMS_PER_BOUNCE, pixel_key, rand
 from ..spectral import (BASIS, LAMBDA_RANGE, N_LAMBDA, RGB_BAR, dispersion_table, eta_at,
                         spectral_options, table_lookup, upsample, wavelength)
-from .common import geometric_normal, hit_point, hit_surface
+from .common import escapes, geometric_normal, hit_point, hit_surface, plan_flags
 from .path_sampler import SOBOL_V, dims4
 
 MIS_BOTH, MIS_BSDF, MIS_LIGHT = 0, 1, 2
@@ -84,12 +84,8 @@ _MIS = {"mis": MIS_BOTH, "bsdf": MIS_BSDF, "light": MIS_LIGHT}
 P_MAX_DEPTH, P_DIFFUSE, P_GLOSSY, P_TRANSMIT, P_RR, P_MIS, P_SOBOL, P_VIS_CAM, P_TRANSPARENT, \
     P_SHADOW, P_ESCAPE = range(11)
 P_SIZE = 11
-# P_SHADOW (the render plan's shadow test): 1 shadow rays; 0 nothing can block a
-# light; 2 one closed convex body lit from outside: a light is visible exactly
-# when it lies outside the face's plane.  P_ESCAPE (plan: no interreflection):
-# 0 trace every bounce; 1 all geometry in one plane: no bounce ray can hit it
-# again; 2 one closed convex body: a ray leaving it outwards cannot hit it again.
-ESCAPE_NONE, ESCAPE_FLAT, ESCAPE_CONVEX = 0, 1, 2
+# P_SHADOW, P_ESCAPE: the render plan's shadow test and escaping bounce rays
+# (integrators/common.py: plan_flags).
 
 
 @nb.njit(cache=True, inline="always")
@@ -107,15 +103,6 @@ def _light_visible(bvh, shadow, front, cgl, px, py, pz, gx, gy, gz, wx, wy, wz, 
         sx, sy, sz = offset_ray_origin(px, py, pz, -gx, -gy, -gz)
     smax = dist * (1.0 - 1e-4) if dist < INF else INF
     return not any_hit(bvh, sx, sy, sz, wx, wy, wz, smax), 1
-
-
-@nb.njit(cache=True, inline="always")
-def _escapes(escape, front, cgl):
-    """True when the plan proves the next ray (cgl = its direction · g) cannot
-    hit any geometry, so it is not traced."""
-    if escape == ESCAPE_FLAT:
-        return True
-    return escape == ESCAPE_CONVEX and (cgl > 0.0) == front
 
 
 @nb.njit(cache=True, inline="always")
@@ -293,7 +280,7 @@ def _trace_sample(bvh, cam, table, verts, tris, shn, smooth, mat, mt, ltab, ekin
             br /= q
             bg /= q
             bb /= q
-        escaped = _escapes(params[P_ESCAPE], front, cgl)
+        escaped = escapes(params[P_ESCAPE], front, cgl)
         if cgl > 0.0:
             ox, oy, oz = offset_ray_origin(px, py, pz, gx, gy, gz)
         else:
@@ -530,7 +517,7 @@ def _trace_sample_spectral(bvh, cam, table, verts, tris, shn, smooth, mat, mt, m
                 break
             for k in range(nlam):
                 sp[1, k] /= q
-        escaped = _escapes(params[P_ESCAPE], front, cgl)
+        escaped = escapes(params[P_ESCAPE], front, cgl)
         if cgl > 0.0:
             ox, oy, oz = offset_ray_origin(px, py, pz, gx, gy, gz)
         else:
@@ -584,28 +571,6 @@ def _int_option(opts, name, default):
     return int(v)
 
 
-def _plan_flags(ctx):
-    """(P_SHADOW, P_ESCAPE) from the render plan, each exact (see the P_ constants).
-    The side-of-plane shadow test is only used without emissive meshes: a
-    segment between two points of the convex surface itself is never blocked."""
-    plan = ctx.plan
-    shadow = ctx.shadow_mode()
-    if shadow == 2 and plan.emissive_meshes:
-        shadow = 1
-    escape = ESCAPE_NONE
-    if plan is not None and not plan.interreflection:
-        orient = getattr(plan, "orientation", None)
-        if orient == "flat":
-            escape = ESCAPE_FLAT
-        elif orient == "out" and plan.closed:
-            escape = ESCAPE_CONVEX
-        if escape != ESCAPE_NONE:
-            ctx.skip("interreflection")
-            ctx.left_out.append("bounce rays leaving the surface are not traced: the plan proves they "
-                                "meet no geometry (only lights and the world)")
-    return shadow, escape
-
-
 class Path:
     """Integrator object for the render loop (see engine.render and the module doc)."""
 
@@ -635,7 +600,7 @@ class Path:
         p[P_SOBOL] = sampler == "sobol"
         p[P_VIS_CAM] = bool(opts.get("lights_visible_camera", False))
         p[P_TRANSPARENT] = bool(opts.get("film_transparent", False))
-        p[P_SHADOW], p[P_ESCAPE] = _plan_flags(ctx)
+        p[P_SHADOW], p[P_ESCAPE] = plan_flags(ctx)
         self.params = p
         self.mt = pack_materials(sc.materials, opts.get("bsdf", "PRINCIPLED"))
         self.spectral, disp = spectral_options(opts)

@@ -87,7 +87,7 @@ from ..scene import (AREA_DISK, AREA_ELLIPSE, LIGHT_AREA, LIGHT_POINT, LIGHT_SPO
                      LIGHT_SUN)
 from ..spectral import (BASIS, LAMBDA_MIN, LAMBDA_RANGE, RGB_BAR, cauchy_n, dispersion_table,
                         rotated, spectral_options, table_lookup, upsample)
-from .common import geometric_normal, hit_point, hit_surface
+from .common import ESCAPE_NONE, escapes, geometric_normal, hit_point, hit_surface, plan_flags
 
 MAX_DEPTH = 64
 ADAPTIVE_CAP = ADAPTIVE_MAX_DEPTH
@@ -104,7 +104,10 @@ LX_RADIUS, LX_SOFT, LX_ANGLE, LX_SHAPE, LX_AX, LX_AY, LX_AREA, LX_NORMAL, LX_SPR
     0, 1, 2, 3, 4, 7, 10, 11, 14, 16
 # Parameters (RayTreeParams.pack).
 P_MAXD, P_CUTOFF, P_FRESNEL, P_GLOSSY, P_SOFT, P_SHADOW_M, P_MODEL, P_AA, P_AA_N, \
-    P_ADAPTIVE, P_AD_THR, P_AD_DEPTH, P_RECORD, P_GLOSSY_KS, P_SPECTRAL, P_SIZE = range(16)
+    P_ADAPTIVE, P_AD_THR, P_AD_DEPTH, P_RECORD, P_GLOSSY_KS, P_SPECTRAL, P_VIS, P_ESCAPE, \
+    P_SIZE = range(18)
+# P_VIS / P_ESCAPE: the render plan's shadow test and escaping child rays
+# (integrators/common.py: plan_flags)
 # Per-row counters.
 C_CAMERA, C_REFLECT, C_REFRACT, C_GLOSSY, C_SHADOW, C_CUT_DEPTH, C_CUT_CONTRIB, C_TIR, \
     C_MISS, C_AA_MAX, C_SIZE = range(11)
@@ -391,11 +394,15 @@ def _record(rec, rpos, slot, ox, oy, oz, dx, dy, dz, tmax):
 # ------------------------------------------------------------ direct light
 @nb.njit(cache=True, error_model="numpy")
 def direct_light(bvh, blist, mats, nmov, lp, lx, prm, spd, lam, mt, m, px, py, pz,
-                 nx, ny, nz, gx, gy, gz, vx, vy, vz, nkey, s, cnt, rec_a, rpos):
+                 nx, ny, nz, gx, gy, gz, sg, vx, vy, vz, nkey, s, cnt, rec_a, rpos):
     """Σ over lights of Ii·(kd (L·N) + ks spec) where the shadow ray is free.
 
-    N (shading) and Ng (geometric) face the viewer.  Soft lights (with
-    prm[P_SOFT]) take m² jittered samples, delta lights one.  Channels as chan3."""
+    N (shading) and Ng (geometric) face the viewer; sg = +1 when that is the
+    winding's side (sg·Ng is the face's own normal).  Soft lights (with
+    prm[P_SOFT]) take m² jittered samples, delta lights one.  Channels as
+    chan3.  prm[P_VIS] is the plan's shadow test (0: nothing can block a
+    light, 2: blocked exactly when behind the face's own plane, 1: rays)."""
+    vis = int(prm[P_VIS])
     soft = prm[P_SOFT] > 0.0
     sm = int(prm[P_SHADOW_M])
     model = int(prm[P_MODEL])
@@ -423,13 +430,17 @@ def direct_light(bvh, blist, mats, nmov, lp, lx, prm, spd, lam, mt, m, px, py, p
             if dfac == 0.0 and sfac == 0.0:
                 continue
             side = 1.0 if (gx * lx_ + gy * ly_ + gz * lz_) >= 0.0 else -1.0
-            ox, oy, oz = offset_ray_origin(px, py, pz, side * gx, side * gy, side * gz)
-            tmax = dist * (1.0 - SHADOW_EPS) if dist < math.inf else math.inf
-            cnt[C_SHADOW] += 1
-            if record:
-                _record(rec_a, rpos, 1, ox, oy, oz, lx_, ly_, lz_, tmax)
-            if scene_any(bvh, blist, mats, nmov, ox, oy, oz, lx_, ly_, lz_, tmax):
-                continue
+            if vis == 2:
+                if side * sg < 0.0:
+                    continue
+            elif vis == 1:
+                ox, oy, oz = offset_ray_origin(px, py, pz, side * gx, side * gy, side * gz)
+                tmax = dist * (1.0 - SHADOW_EPS) if dist < math.inf else math.inf
+                cnt[C_SHADOW] += 1
+                if record:
+                    _record(rec_a, rpos, 1, ox, oy, oz, lx_, ly_, lz_, tmax)
+                if scene_any(bvh, blist, mats, nmov, ox, oy, oz, lx_, ly_, lz_, tmax):
+                    continue
             ir, ig, ib = chan3(spd, lam, ir, ig, ib)
             r += inv * ir * (kdr * dfac + ksr * sfac)
             g += inv * ig * (kdg * dfac + ksg * sfac)
@@ -459,6 +470,14 @@ def _push(stf, sti, sp, cnt, ox, oy, oz, dx, dy, dz, wr, wg, wb, depth, nid, kin
     return sp + 1
 
 
+@nb.njit(cache=True, inline="always", error_model="numpy")
+def _mark_escape(stf, sp0, sp, escape, front, cgl):
+    """A child just pushed (sp > sp0) that the plan proves meets no geometry
+    gets tmax -1: popped as a miss without tracing."""
+    if sp > sp0 and escape != ESCAPE_NONE and escapes(escape, front, cgl):
+        stf[sp - 1, 9] = -1.0
+
+
 @nb.njit(cache=True, error_model="numpy")
 def trace_tree(bvh, blist, mats, nmov, verts, tris, shn, smooth, mat, mt, lp, lx, ia, world, prm,
                spd, disp, lam, ox, oy, oz, dx, dy, dz, tmax, key, s, stf, sti, cnt, rec_c, rec_a,
@@ -474,6 +493,7 @@ def trace_tree(bvh, blist, mats, nmov, verts, tris, shn, smooth, mat, mt, lp, lx
     glossy = prm[P_GLOSSY] > 0.0
     glossy_ks = prm[P_GLOSSY_KS] > 0.0
     record = prm[P_RECORD] > 0.0
+    escape = int(prm[P_ESCAPE])
     ar = 0.0
     ag = 0.0
     ab = 0.0
@@ -495,10 +515,13 @@ def trace_tree(bvh, blist, mats, nmov, verts, tris, shn, smooth, mat, mt, lp, lx
         nid = sti[sp, 1]
         kind = sti[sp, 2]
         hero = sti[sp, 3]                       # 1: only the hero wavelength is left
-        cnt[kind] += 1                          # C_CAMERA .. C_GLOSSY share the kind ids
-        if record:
-            _record(rec_c, rpos, 0, rox, roy, roz, rdx, rdy, rdz, rtmax)
-        t, prim, u, v, k = scene_closest(bvh, blist, mats, nmov, rox, roy, roz, rdx, rdy, rdz, rtmax)
+        if rtmax < 0.0:                         # the plan proved it meets no geometry: not traced
+            t, prim, u, v, k = math.inf, -1, 0.0, 0.0, -1
+        else:
+            cnt[kind] += 1                      # C_CAMERA .. C_GLOSSY share the kind ids
+            if record:
+                _record(rec_c, rpos, 0, rox, roy, roz, rdx, rdy, rdz, rtmax)
+            t, prim, u, v, k = scene_closest(bvh, blist, mats, nmov, rox, roy, roz, rdx, rdy, rdz, rtmax)
         if prim < 0:
             cnt[C_MISS] += 1
             er, eg, eb = chan3(spd, lam, world[0], world[1], world[2])
@@ -533,7 +556,7 @@ def trace_tree(bvh, blist, mats, nmov, verts, tris, shn, smooth, mat, mt, lp, lx
         if (mt[m, MT_KD] + mt[m, MT_KD + 1] + mt[m, MT_KD + 2] + mt[m, MT_KS] + mt[m, MT_KS + 1]
                 + mt[m, MT_KS + 2]) > 0.0:
             dr, dg, db = direct_light(bvh, blist, mats, nmov, lp, lx, prm, spd, lam, mt, m, px, py, pz,
-                                      nx, ny, nz, gx, gy, gz, -rdx, -rdy, -rdz, nkey, s, cnt,
+                                      nx, ny, nz, gx, gy, gz, sg, -rdx, -rdy, -rdz, nkey, s, cnt,
                                       rec_a, rpos)
             lr += dr
             lg += dg
@@ -591,23 +614,32 @@ def trace_tree(bvh, blist, mats, nmov, verts, tris, shn, smooth, mat, mt, lp, lx
                     has_r = True
                 if rough:
                     tx, ty, tz = phong_lobe_dir(tx, ty, tz, nexp, rand(nkey, s, 2), rand(nkey, s, 3))
-                if tx * gx + ty * gy + tz * gz < 0.0:
+                cgl = tx * gx + ty * gy + tz * gz
+                if cgl < 0.0:
                     qx, qy, qz = offset_ray_origin(px, py, pz, -gx, -gy, -gz)
+                    sp0 = sp
                     sp = _push(stf, sti, sp, cnt, qx, qy, qz, tx, ty, tz, wr * ktr, wg * ktg,
                                wb * ktb, d1, child_id(nid, 1), KIND_REFRACT, hero, maxd, cut)
+                    _mark_escape(stf, sp0, sp, escape, front, cgl)
         qx, qy, qz = offset_ray_origin(px, py, pz, gx, gy, gz)
         if has_r:
             ex, ey, ez = rx, ry, rz
             if rough:
                 ex, ey, ez = phong_lobe_dir(rx, ry, rz, nexp, rand(nkey, s, 0), rand(nkey, s, 1))
-            if ex * gx + ey * gy + ez * gz > 0.0:
+            cgl = ex * gx + ey * gy + ez * gz
+            if cgl > 0.0:
+                sp0 = sp
                 sp = _push(stf, sti, sp, cnt, qx, qy, qz, ex, ey, ez, wr * krr, wg * krg, wb * krb,
                            d1, child_id(nid, 0), KIND_REFLECT, hero, maxd, cut)
+                _mark_escape(stf, sp0, sp, escape, front, cgl)
         if has_g:
             ex, ey, ez = phong_lobe_dir(rx, ry, rz, nexp, rand(nkey, s, 4), rand(nkey, s, 5))
-            if ex * gx + ey * gy + ez * gz > 0.0:
+            cgl = ex * gx + ey * gy + ez * gz
+            if cgl > 0.0:
+                sp0 = sp
                 sp = _push(stf, sti, sp, cnt, qx, qy, qz, ex, ey, ez, wr * ksr, wg * ksg, wb * ksb,
                            d1, child_id(nid, 2), KIND_GLOSSY, hero, maxd, cut)
+                _mark_escape(stf, sp0, sp, escape, front, cgl)
     return ar, ag, ab, t_first
 
 
@@ -840,6 +872,7 @@ class RayTreeIntegrator:
         prm[P_AD_DEPTH] = min(int(opts.get("adaptive_depth", ADAPTIVE_DEPTH)), ADAPTIVE_CAP)
         self.spectral, disp = spectral_options(opts)
         prm[P_SPECTRAL] = 1.0 if self.spectral else 0.0
+        prm[P_VIS], prm[P_ESCAPE] = plan_flags(ctx)
         # Cauchy table for every material with transmittance (the trees' refraction weight)
         self.disp = dispersion_table(sc.materials, disp if self.spectral else None,
                                      transmissive=np.asarray(sc.materials.transmittance).max(axis=1) > 0
