@@ -148,6 +148,23 @@ class IllumSceneSettings(bpy.types.PropertyGroup):
                                           "compute rows on the fly")
     rad_light_samples: IntProperty(name="Light Samples", default=16, min=1, soft_max=256,
                                    description="Area-light samples per patch point when shooting lamps")
+    rad_area_lights: EnumProperty(
+        name="Area Lights", default="PATCHES",
+        items=(("PATCHES", "Patches", "Area lights become emitting patches in the solve "
+                "(a spread below 180° is still shot once)"),
+               ("DIRECT", "Direct", "Area lights are shot once as direct light")),
+        description="How area lights enter the radiosity solution")
+    rad_shoot_from: EnumProperty(
+        name="Shoot From", default="AUTO",
+        items=(("AUTO", "Auto", "Coarse patches when the matrix does not fit Matrix Memory"),
+               ("PATCHES", "Patches", "Substructuring: coarse patches shoot to all elements (Cohen 1986)"),
+               ("ELEMENTS", "Elements", "Every patch shoots")),
+        description="Progressive refinement: which patches shoot")
+    rad_substructure: IntProperty(name="Elements per Patch Edge", default=0, min=0, soft_max=16,
+                                  description="Substructuring: a coarse patch holds k x k elements "
+                                              "(0 = auto: about Shooters coarse patches)")
+    rad_shooters: IntProperty(name="Shooters", default=1500, min=1, soft_max=100000,
+                              description="Substructuring, auto: the coarse shooter count aimed at")
     env_rays: IntProperty(name="World Rays", default=64, min=0, soft_max=1024,
                           description="Rays per patch for the world's irradiance")
     rad_refine: IntProperty(name="Refine Passes", default=0, min=0, max=8,
@@ -278,6 +295,10 @@ def mode_options(s):
         "solve_time_limit": _fl(s.solve_time_limit),
         "ff_memory_mb": int(s.ff_memory_mb),
         "light_samples": int(s.rad_light_samples),
+        "area_lights": s.rad_area_lights.lower(),
+        "shoot_from": s.rad_shoot_from.lower(),
+        "substructure": int(s.rad_substructure),
+        "shooters": int(s.rad_shooters),
         "env_rays": int(s.env_rays),
         "refine": int(s.rad_refine),
         "refine_threshold": _fl(s.refine_threshold),

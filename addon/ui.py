@@ -204,6 +204,7 @@ class ILLUM_PT_radiosity(IllumModePanel, bpy.types.Panel):
         sub = col.column()
         sub.active = s.rad_refine > 0
         sub.prop(s, "refine_threshold")
+        col.prop(s, "rad_area_lights")
         col.prop(s, "rad_light_samples")
         col.prop(s, "env_rays")
         if s.mode in ("HYBRID", "AUTO"):
@@ -249,6 +250,13 @@ class ILLUM_PT_radiosity_solver(IllumModePanel, bpy.types.Panel):
         col.prop(s, "rad_tol")
         col.prop(s, "rad_max_iter")
         col.prop(s, "solve_time_limit")
+        sub = col.column()
+        sub.active = s.rad_solver in ("AUTO", "PROGRESSIVE")
+        sub.prop(s, "rad_shoot_from")
+        sub2 = sub.column()
+        sub2.active = s.rad_shoot_from != "ELEMENTS"
+        sub2.prop(s, "rad_substructure")
+        sub2.prop(s, "rad_shooters")
 
 
 class ILLUM_PT_path(IllumModePanel, bpy.types.Panel):

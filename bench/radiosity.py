@@ -3,14 +3,20 @@
 1. Scaling on the Cornell box (the cached Cycles reference scene): patches,
    form factors (ray cast; hemicube at 1k), solve (Gauss–Seidel with the
    stored matrix) and the matrix memory for ~1k and ~10k patches; ~100k
-   patches with the O(n) progressive solver computing form-factor rows on
-   the fly, to 1 % unshot energy or the time cap (default 300 s).
+   elements with substructured progressive refinement (solver "auto" when
+   the matrix does not fit: ~1.7k coarse shooters of 8 x 8 elements, element-
+   to-patch rows on the fly), to 1 % unshot energy or the time cap (default
+   300 s), with its unshot-energy log against time.
 2. HYBRID vs Cycles, time to error on the same Cornell box at 64 x 64
    (error: relative mean |image − reference| / mean(reference), the
    reference being Cycles at 1024 spp from tests/data/cycles/), both in this
    run.  Targets (issue #6): 10k patches ≤ 30 s; 100k to 1 % unshot ≤ 5 min.
 
-    python bench/radiosity.py [--cap 300] [--quick]
+    python bench/radiosity.py [--cap 300] [--quick] [--only-100k]
+
+--only-100k runs the 100k row alone (in a fresh process, so its peak RSS is
+its own) and merges it into the existing bench/results/radiosity.json
+(keeping up to the last two earlier 100k rows under "previous_100k").
 """
 import argparse
 import datetime
@@ -52,7 +58,16 @@ def scaling(scene, bvh, patch, opts, label):
            "peak_matrix_mb": st["peak_matrix_mb"], "iterations": st["iterations"],
            "halt": st["halt"], "final_residual": log[-1]["residual"],
            "final_unshot": log[-1]["unshot"], "peak_rss_mb": rss_mb()}
-    print(json.dumps(row), flush=True)
+    if "substructure" in st:
+        row["substructure"] = st["substructure"]
+        row["light_patches"] = st.get("light_patches")
+        # unshot energy against time (every logged point, at most ~1 per second)
+        row["unshot_log"] = [{"time": r["time"], "shots": r["iteration"], "unshot": r["unshot"]}
+                             for r in log]
+        hit = [r for r in log if r["unshot"] is not None and r["unshot"] < 0.01]
+        row["time_to_1pct_unshot_s"] = hit[0]["time"] if hit else None
+        row["loadavg_start_end"] = [LOAD0, list(os.getloadavg())]
+    print(json.dumps({k: v for k, v in row.items() if k != "unshot_log"}), flush=True)
     return row
 
 
@@ -93,11 +108,45 @@ def hybrid_time_to_error(scene, ref, spps, patch):
     return rows
 
 
+LOAD0 = list(os.getloadavg())
+ROW_100K = "100k substructured progressive (auto: coarse shooters, element rows on the fly)"
+
+
+def run_100k(scene, bvh, cap):
+    return scaling(scene, bvh, 0.0063, {"ff_memory_mb": 0, "tol": 0.01, "solve_time_limit": cap},
+                   ROW_100K)
+
+
+def only_100k(cap):
+    ref = dict(np.load(OUT))
+    scene = engine_scene(ref)
+    bvh = build_bvh(scene.vertices, scene.triangles)
+    solve_scene(scene, bvh, {"patch_size": 0.2, "cache": False, "ff_memory_mb": 0, "tol": 0.5,
+                             "shoot_from": "patches", "substructure": 2})      # warm the JIT
+    row = run_100k(scene, bvh, cap)
+    out = ROOT / "bench" / "results" / "radiosity.json"
+    res = json.loads(out.read_text()) if out.exists() else {"scaling": []}
+    sc = res.setdefault("scaling", [])
+    prev = [r for r in sc if str(r.get("label", "")).startswith("100k")]
+    keep = [r for r in sc if not str(r.get("label", "")).startswith("100k")]
+    row["date"] = datetime.datetime.now().isoformat(timespec="seconds")
+    res["scaling"] = keep + [row]
+    hist = res.get("previous_100k", []) + [{k: v for k, v in r.items() if k != "unshot_log"} for r in prev]
+    res["previous_100k"] = hist[-2:]
+    out.write_text(json.dumps(res, indent=1, default=float))
+    print("merged into", out)
+
+
 def main():
     ap = argparse.ArgumentParser()
     ap.add_argument("--cap", type=float, default=300.0, help="time cap of the 100k solve, s")
     ap.add_argument("--quick", action="store_true", help="skip the 100k run")
+    ap.add_argument("--only-100k", action="store_true",
+                    help="run only the 100k row and merge it into the existing json")
     a = ap.parse_args()
+    if a.only_100k:
+        only_100k(a.cap)
+        return
     ref = dict(np.load(OUT))
     scene = engine_scene(ref)
     bvh = build_bvh(scene.vertices, scene.triangles)
@@ -114,6 +163,8 @@ def main():
     solve_scene(scene, bvh, {"patch_size": 0.2, "cache": False})
     solve_scene(scene, bvh, {"patch_size": 0.2, "cache": False, "ff_method": "hemicube"})
     solve_scene(scene, bvh, {"patch_size": 0.2, "cache": False, "ff_memory_mb": 0, "tol": 0.5})
+    solve_scene(scene, bvh, {"patch_size": 0.2, "cache": False, "ff_memory_mb": 0, "tol": 0.5,
+                             "shoot_from": "patches", "substructure": 2})
     sc = []
     sc.append(scaling(scene, bvh, 0.07, {}, "1k raycast + Gauss-Seidel"))
     sc.append(scaling(scene, bvh, 0.07, {"ff_method": "hemicube", "hemicube_res": 128},
@@ -121,9 +172,7 @@ def main():
     sc.append(scaling(scene, bvh, 0.07, {"solver": "jacobi"}, "1k raycast + Jacobi"))
     sc.append(scaling(scene, bvh, 0.02, {}, "10k raycast + Gauss-Seidel"))
     if not a.quick:
-        sc.append(scaling(scene, bvh, 0.0063, {"ff_memory_mb": 0, "tol": 0.01,
-                                                 "solve_time_limit": a.cap},
-                          "100k progressive, rows on the fly (raycast)"))
+        sc.append(run_100k(scene, bvh, a.cap))
     res["scaling"] = sc
     tte = hybrid_time_to_error(scene, ref, [4, 16, 64], 0.05)
     try:

@@ -321,9 +321,12 @@ def test_gouraud_is_continuous_across_a_quad_diagonal_and_stops_at_creases():
     # the two triangles of each wall share the diagonal's nodes: fewer welded nodes than local
     assert p.node_count < p.node_map.shape[0]
     # six walls meet at 90° creases: six surface groups of two triangles
-    assert len(np.unique(p.surface)) == 6
+    # (the area lamp's two triangles, appended after the scene's, are a seventh)
+    assert p.scene_triangles == s.triangle_count
+    assert len(np.unique(p.surface[:s.triangle_count])) == 6
+    assert len(np.unique(p.surface)) == 7
     # no welded node belongs to two surfaces
-    tri_of_node = np.repeat(np.arange(s.triangle_count),
+    tri_of_node = np.repeat(np.arange(p.tri_level.shape[0]),
                             (p.tri_level.astype(int) + 1) * (p.tri_level + 2) // 2)
     surf_of_node = p.surface[tri_of_node]
     owners = {}

@@ -59,3 +59,23 @@ def test_hybrid_cornell_box_matches_cycles(ref, keep_images):
     keep_images("hybrid", out.image, ref["image"])
     print("HYBRID vs Cycles:", e, ratio)
     assert e < 0.07 and abs(ratio - 1) < 0.03
+
+
+def test_area_light_patches_and_substructuring_match_cycles(ref, record_property):
+    """The lamp as emitting patches (default), the lamp shot once ("direct"), and
+    substructured progressive refinement (k = 2, rows on the fly) all against
+    the same converged Cycles render, 0.05 m patches.  Measured: patches 4.7 %,
+    direct 4.8 %, substructured 4.9 % relative mean error, mean within 1 %."""
+    s = engine_scene(ref)
+    errs = {}
+    for name, opt in (("patches", {"area_lights": "patches"}), ("direct", {"area_lights": "direct"}),
+                      ("substructured", {"shoot_from": "patches", "substructure": 2, "tol": 1e-3})):
+        out = engine.render(s, RenderSettings(mode="RADIOSITY", samples=1, filter="GAUSSIAN",
+                                              filter_width=0.01,
+                                              options=dict({"patch_size": 0.05, "cache": False}, **opt)))
+        errs[name] = _err(out.image[..., :3], ref["image"])
+    record_property("relative_mean_error", errs)
+    print("RADIOSITY vs Cycles by lamp handling / solver (rel. mean error, mean ratio):", errs)
+    for name, (e, ratio) in errs.items():
+        assert e < 0.07 and abs(ratio - 1) < 0.03, name
+    assert abs(errs["patches"][0] - errs["direct"][0]) < 0.01

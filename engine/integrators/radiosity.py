@@ -32,11 +32,13 @@ class _Base:
             return False
         st = sol.stats
         ctx.stats["radiosity_log"] = list(st["log"])
-        ctx.stats["radiosity"] = {k: v for k, v in st.items() if k not in ("log", "timings", "warnings")}
+        ctx.stats["radiosity"] = {k: v for k, v in st.items()
+                                  if k not in ("log", "timings", "warnings", "left_out")}
         ctx.stats["radiosity_reused"] = bool(st.get("reused"))
         for k, v in st["timings"].items():
             ctx.stats["timings"]["radiosity_" + k] = v
         ctx.stats["warnings"].extend(st["warnings"])
+        ctx.left_out.extend(x for x in st.get("left_out", []) if x not in ctx.left_out)
         p = sol.patches
         self.grid = (p.tri_level, p.tri_patch0, p.tri_node0, p.node_map)
         return True

@@ -5,8 +5,9 @@ interpolation; the RADIOSITY and HYBRID modes (engine/integrators/radiosity.py).
 Units: radiosity B, emission E and irradiances H, G are W/m² (radiosity,
 not radiance); a Lambert surface shows radiance B / π.
 
-``solve_scene(scene, bvh, options)`` runs the whole pipeline — patches, the
-lights shot once, form factors (ray cast or hemicube; a stored matrix while
+``solve_scene(scene, bvh, options)`` runs the whole pipeline — patches (area
+lights become emitting patches), the other lights shot once, form factors
+(ray cast or hemicube; a stored matrix while
 it fits ``ff_memory_mb``, else rows on the fly), the solver — and returns a
 ``RadiositySolution``.  Options (``RenderSettings.options``), with defaults:
 
@@ -17,7 +18,19 @@ it fits ``ff_memory_mb``, else rows on the fly), the solver — and returns a
   normalize       "over" rows summing above 1 are rescaled ("all": closed scenes; "none")
   symmetrize      False  average A_i F_ij and A_j F_ji (hemicube)
   solver          "auto" | "jacobi" | "gauss_seidel" | "sor" | "progressive"
-                  (auto: Gauss–Seidel with a stored matrix, else progressive)
+                  (auto: Gauss–Seidel with a stored matrix, else progressive,
+                  substructured when shoot_from allows; shoot_from "patches" → progressive)
+  shoot_from      "auto"  progressive shooters: "elements" (every patch shoots),
+                  "patches" (substructuring, Cohen et al. 1986: coarse patches of
+                  about k² elements shoot to all elements, rows on the fly), "auto"
+                  (patches when the matrix does not fit ff_memory_mb and k > 1)
+  substructure    0      k, elements per coarse-patch edge; 0 = auto: k =
+                  round(sqrt(P / shooters)) in 1..8
+  shooters        1500   the coarse shooter count auto substructuring aims at
+  area_lights     "patches" | "direct": area lights become emitting patches
+                  (E = colour·P/A, ρ = 0, one-sided, invisible to the camera like
+                  Cycles' default) or are shot once as direct light; a spread < 180°
+                  is always shot once (stats["left_out"] says so)
   omega           1.0 (1.5 for "sor")
   tol             1e-4 relative error (Jacobi/GS: the residual must reach tol·(1 − ‖ρF‖∞),
                   since error ≤ residual / (1 − ‖ρF‖∞)), 1e-2 unshot energy (progressive)
@@ -43,13 +56,15 @@ from . import emission as _em
 from . import formfactors as _ff
 from . import solvers as _sol
 from .display import bake_vertex_colors  # noqa: F401
-from .patches import Patches, make_patches, refine_levels  # noqa: F401
+from .patches import (Patches, default_patch_size, light_geometry, make_patches,  # noqa: F401
+                      parent_of, refine_levels, substructure_levels)
 
 DEFAULTS = {
     "patch_size": None, "ff_method": "raycast", "ff_samples": 4, "hemicube_res": 128,
     "normalize": "over", "symmetrize": False, "solver": "auto", "omega": None, "tol": None,
     "max_iter": None, "solve_time_limit": 0.0, "ff_memory_mb": 2048, "light_samples": 16,
     "env_rays": 64, "refine": 0, "refine_threshold": 0.15, "cache": True,
+    "area_lights": "patches", "shoot_from": "auto", "substructure": 0, "shooters": 1500,
 }
 
 
@@ -65,12 +80,15 @@ def options_from(settings_options):
 @dataclass
 class RadiositySolution:
     """A solved scene.  patches: ``Patches``; solution: ``solvers.Solution``;
-    H_direct (P,3) irradiance from the lamps, H_env (P,3) from the world;
+    H_direct (P,3) irradiance from the lamps shot once, H_env (P,3) from the
+    world, H_light_patches (P,3) the part of G that came straight from
+    area-light patches (direct light, which HYBRID traces itself);
     stats: timings (s), memory (MB), convergence log, counts."""
     patches: Patches
     solution: _sol.Solution
     H_direct: np.ndarray
     H_env: np.ndarray
+    H_light_patches: np.ndarray | None = None
     stats: dict = field(default_factory=dict)
     _node_rad: np.ndarray | None = None
     _node_ind: np.ndarray | None = None
@@ -91,35 +109,124 @@ class RadiositySolution:
         return self._node_rad
 
     def node_indirect(self):
-        """(nodes,3) indirect irradiance G + H_env + ambient at the nodes (HYBRID)."""
+        """(nodes,3) indirect irradiance G − H_light_patches + H_env + ambient at
+        the nodes (HYBRID)."""
         if self._node_ind is None:
             s = self.solution
-            self._node_ind = self.patches.node_values(s.G + self.H_env + s.ambient[None, :])
+            g = s.G if self.H_light_patches is None else s.G - self.H_light_patches
+            self._node_ind = self.patches.node_values(np.maximum(g, 0.0) + self.H_env + s.ambient[None, :])
         return self._node_ind
 
 
-def _solve_once(scene, bvh, opt, patches, progress, cancel, stats):
+def _substructure_k(opt, P):
+    """Elements per coarse-patch edge for substructured shooting (0/None: auto)."""
+    k = opt["substructure"]
+    if k:
+        return max(1, int(k))
+    # auto: P / k² ≈ opt["shooters"] coarse shooters, k in 1 .. 8
+    return int(min(8, max(1, round(math.sqrt(P / max(1.0, float(opt["shooters"])))))))
+
+
+def _no_lamps(patches):
+    """Patches whose area-light patches are collapsed to a point, so the
+    hemicube's z-buffer does not let a (transparent) lamp hide what is behind it."""
+    if patches.light is None or not np.any(patches.light >= 0):
+        return patches
+    import dataclasses
+    c = patches.corners.copy()
+    lp = patches.light >= 0
+    c[lp] = patches.centroid[lp][:, None, :]
+    return dataclasses.replace(patches, corners=c)
+
+
+def _light_columns(F, patches, FL, light_ids):
+    """The area-light patches' part of a stored F: zeroes their rows and
+    columns (so that row normalisation sees the scene only: a lamp is
+    transparent, a patch sees the wall behind it as well as the lamp) and
+    returns (lp, col) for ``F[:, lp] = col`` afterwards, col = F_jl =
+    F_jL A_l / A_L from the accurate light factors FL (P, n).  Their rows stay
+    0: light patches receive nothing."""
+    lp = np.flatnonzero(patches.light >= 0) if patches.light is not None else np.zeros(0, np.int64)
+    if lp.size == 0:
+        return None
+    pos = {int(L): i for i, L in enumerate(light_ids)}
+    Li = np.array([pos[int(L)] for L in patches.light[lp]], np.int64)
+    AL = np.bincount(patches.light[lp], weights=patches.area[lp])[patches.light[lp]]
+    col = FL[:, Li] * (patches.area[lp] / AL)[None, :]           # (P, nlp) F_jl
+    col[lp] = 0.0
+    F[:, lp] = 0.0
+    F[lp, :] = 0.0
+    return lp, col.astype(F.dtype)
+
+
+def _light_patch_irradiance(patches, FL, light_ids, sol, F):
+    """(P,3) irradiance the area-light patches delivered (their shot part):
+    what HYBRID subtracts from G because it ray traces the lamps itself."""
+    out = np.zeros((patches.count, 3))
+    if patches.light is None or not np.any(patches.light >= 0):
+        return out
+    lp = np.flatnonzero(patches.light >= 0)
+    shot = sol.E[lp] - (sol.unshot[lp] if sol.unshot is not None else 0.0)
+    if F is not None:
+        return (F[:, lp].astype(np.float64) @ shot)
+    for i, L in enumerate(light_ids):
+        sel = patches.light[lp] == L
+        a = patches.area[lp][sel]
+        mean = (a[:, None] * shot[sel]).sum(axis=0) / a.sum()
+        out += FL[:, i:i + 1] * mean[None, :]
+    return out
+
+
+def _solve_once(scene, bvh, opt, patches, progress, cancel, stats, light_geo=None):
     t0 = time.perf_counter()
-    k = max(1, int(round(math.sqrt(max(1, int(opt["ff_samples"])))))) ** 2
-    pts = _ff.sample_points(patches, k)
-    rho = _em.patch_albedo(scene, patches)
-    H_dir = _em.direct_irradiance(scene, bvh, patches, pts, opt["light_samples"])
-    H_env = _em.environment_irradiance(scene, bvh, patches, pts, opt["env_rays"])
-    E = _em.patch_emission(scene, patches) + rho * (H_dir + H_env)
-    stats["timings"]["emission"] = time.perf_counter() - t0
     P = patches.count
     matrix_mb = P * P * 4 / 2 ** 20
     stats["matrix_mb"] = matrix_mb
     store = matrix_mb <= float(opt["ff_memory_mb"])
     solver = opt["solver"]
     if solver == "auto":
-        solver = "gauss_seidel" if store else "progressive"
+        solver = "gauss_seidel" if store and opt["shoot_from"] != "patches" else "progressive"
     if not store and solver != "progressive":
         stats["warnings"].append(f"{P} patches need {matrix_mb:.0f} MB > ff_memory_mb: "
                                  f"{solver} replaced by progressive refinement on the fly")
         solver = "progressive"
-    stats["solver"] = solver
-    stats["ff_method"] = opt["ff_method"]
+    if solver not in ("jacobi", "gauss_seidel", "sor", "progressive"):
+        raise ValueError(f"options.solver = {solver!r}: expected auto, jacobi, gauss_seidel, "
+                         "sor or progressive")
+    shoot_from = opt["shoot_from"]
+    if shoot_from not in ("auto", "patches", "elements"):
+        raise ValueError(f"options.shoot_from = {shoot_from!r}: expected auto, patches or elements")
+    coarse = parent = None
+    if solver == "progressive" and (shoot_from == "patches" or (shoot_from == "auto" and not store)):
+        k = _substructure_k(opt, P)
+        if k > 1 or shoot_from == "patches":
+            lev_c, lev_f = substructure_levels(patches.tri_level, k)
+            patches = make_patches(scene, patches.patch_size, levels=lev_f, lights=light_geo)
+            coarse = make_patches(scene, patches.patch_size, levels=lev_c, lights=light_geo)
+            parent = parent_of(patches, coarse)
+            store = False
+            P = patches.count
+            stats["patches"] = P
+            stats["matrix_mb"] = matrix_mb = P * P * 4 / 2 ** 20
+            stats["substructure"] = {"k": int(k), "shooters": int(coarse.count), "elements": int(P)}
+    stats["timings"]["patches"] = stats["timings"].get("patches", 0.0) + time.perf_counter() - t0
+    t0 = time.perf_counter()
+    k = max(1, int(round(math.sqrt(max(1, int(opt["ff_samples"])))))) ** 2
+    pts = _ff.sample_points(patches, k)
+    rho = _em.patch_albedo(scene, patches)
+    pmask, _ = _em.patch_lights(scene, opt["area_lights"])
+    light_ids = np.unique(patches.light[patches.light >= 0]) if patches.light is not None else np.zeros(0, int)
+    H_dir = _em.direct_irradiance(scene, bvh, patches, pts, opt["light_samples"], mask=~pmask)
+    H_env = _em.environment_irradiance(scene, bvh, patches, pts, opt["env_rays"])
+    E = _em.patch_emission(scene, patches) + rho * (H_dir + H_env)
+    FL = _em.light_patch_factors(scene, bvh, patches, pts, light_ids, opt["light_samples"])
+    stats["timings"]["emission"] = time.perf_counter() - t0
+    stats["area_lights"] = opt["area_lights"]
+    stats["light_patches"] = int(np.sum(patches.light >= 0)) if patches.light is not None else 0
+    stats["light_power_w"] = float(np.sum(patches.area[:, None] * E * (patches.light >= 0)[:, None])) \
+        if patches.light is not None else 0.0
+    stats["solver"] = solver + ("" if coarse is None else " (substructured)")
+    stats["ff_method"] = opt["ff_method"] if coarse is None else "raycast (element to patch)"
     stats["ff_stored"] = bool(store)
     area = patches.area
     F = None
@@ -127,14 +234,17 @@ def _solve_once(scene, bvh, opt, patches, progress, cancel, stats):
     if store:
         prog = (lambda f: progress(0.1 + 0.6 * f, f"form factors {100 * f:.0f} %")) if progress else None
         if opt["ff_method"] == "hemicube":
-            F = _ff.hemicube_matrix(patches, opt["hemicube_res"], prog, cancel)
+            F = _ff.hemicube_matrix(_no_lamps(patches), opt["hemicube_res"], prog, cancel)
         else:
             F = _ff.raycast_matrix(bvh, patches, pts, prog, cancel)
         if F is None:
             return None
         if opt["symmetrize"]:
             _ff.symmetrize(F, area)
+        lcols = _light_columns(F, patches, FL, light_ids)
         stats["rows_normalized"] = _ff.normalize_rows(F, opt["normalize"])
+        if lcols is not None:
+            F[:, lcols[0]] = lcols[1]
         rs = F.sum(axis=1)
         stats["row_sum"] = {"min": float(rs.min()), "max": float(rs.max()), "mean": float(rs.mean())}
         stats["peak_matrix_mb"] = F.nbytes / 2 ** 20
@@ -167,30 +277,49 @@ def _solve_once(scene, bvh, opt, patches, progress, cancel, stats):
     elif solver in ("gauss_seidel", "sor"):
         omega = opt["omega"] or (1.5 if solver == "sor" else 1.0)
         sol = _sol.gauss_seidel(F, rho, E, area, float(omega), tol or 1e-4, max_iter or 10000, tl, cancel)
-    elif solver == "progressive":
-        if store:
-            sol = _sol.progressive(rho, E, area, F=F, tol=tol or 1e-2, max_iter=max_iter,
-                                   time_limit=tl, cancel=cancel)
-        else:
-            if opt["ff_method"] == "hemicube":
-                row = _ff.HemicubeRows(patches, opt["hemicube_res"])
-            else:
-                def row(i, out):
-                    return _ff.raycast_row(bvh, patches, pts, i, out)
-            sol = _sol.progressive(rho, E, area, row=row, tol=tol or 1e-2, max_iter=max_iter,
-                                   time_limit=tl, cancel=cancel,
-                                   row_normalize=opt["normalize"] != "none")
-            stats["timings"]["form_factors"] = float("nan")   # inside the solve
+    elif coarse is not None:
+        rows = _ff.CoarseRows(bvh, patches, pts, coarse, parent, FL, light_ids)
+        sol = _sol.progressive_substructured(rho, E, area, parent, coarse.area, rows, tol=tol or 1e-2,
+                                             max_iter=max_iter, time_limit=tl, cancel=cancel,
+                                             row_normalize={"none": False, "all": "all"}.get(
+                                                 opt["normalize"], True))
+        stats["timings"]["form_factors"] = float("nan")   # inside the solve
+    elif store:
+        sol = _sol.progressive(rho, E, area, F=F, tol=tol or 1e-2, max_iter=max_iter,
+                               time_limit=tl, cancel=cancel)
     else:
-        raise ValueError(f"options.solver = {solver!r}: expected auto, jacobi, gauss_seidel, "
-                         "sor or progressive")
+        if opt["ff_method"] == "hemicube":
+            base = _ff.HemicubeRows(_no_lamps(patches), opt["hemicube_res"])
+        else:
+            def base(i, out):
+                return _ff.raycast_row(bvh, patches, pts, i, out)
+        lpos = {int(L): j for j, L in enumerate(light_ids)}
+        AL = np.bincount(np.maximum(patches.light, 0), weights=area * (patches.light >= 0)) \
+            if patches.light is not None else None
+
+        is_light = patches.light >= 0 if patches.light is not None else np.zeros(P, bool)
+
+        def row(i, out):
+            L = int(patches.light[i]) if patches.light is not None else -1
+            if L >= 0:              # an area-light patch: its accurate row, F_ij = A_j F_jL / A_L
+                np.multiply(area, FL[:, lpos[L]] / AL[L], out=out)
+                return out
+            base(i, out)
+            out[is_light] = 0.0     # light patches receive nothing (transparent lamps)
+            return out
+        sol = _sol.progressive(rho, E, area, row=row, tol=tol or 1e-2, max_iter=max_iter,
+                               time_limit=tl, cancel=cancel,
+                               row_normalize=opt["normalize"] != "none")
+        stats["timings"]["form_factors"] = float("nan")   # inside the solve
     stats["timings"]["solve"] = time.perf_counter() - t0
     stats["iterations"] = sol.iterations
     stats["halt"] = sol.halt
     if sol.halt == "diverged" or not np.all(np.isfinite(sol.B)):
         raise FloatingPointError(f"radiosity solver {solver} diverged (row sums "
                                  f"{stats.get('row_sum')}, max rho {float(rho.max()):.3f})")
-    return RadiositySolution(patches=patches, solution=sol, H_direct=H_dir, H_env=H_env, stats=stats)
+    H_lp = _light_patch_irradiance(patches, FL, light_ids, sol, F)
+    return RadiositySolution(patches=patches, solution=sol, H_direct=H_dir, H_env=H_env,
+                             H_light_patches=H_lp, stats=stats)
 
 
 def solve_scene(scene, bvh=None, options=None, progress=None, cancel=None):
@@ -207,18 +336,23 @@ def solve_scene(scene, bvh=None, options=None, progress=None, cancel=None):
     if bvh is None:
         from ..accel import build_bvh
         bvh = build_bvh(scene.vertices, scene.triangles)
-    stats = {"timings": {}, "warnings": [], "reused": False, "log": []}
+    stats = {"timings": {}, "warnings": [], "left_out": [], "reused": False, "log": []}
     t0 = time.perf_counter()
-    patches = make_patches(scene, opt["patch_size"])
+    pmask, notes = _em.patch_lights(scene, opt["area_lights"])
+    stats["left_out"].extend(notes)
+    light_geo = light_geometry(scene.lights, pmask) if pmask.any() else None
+    patch_size = opt["patch_size"] if opt["patch_size"] else default_patch_size(scene)
+    patches = make_patches(scene, patch_size, lights=light_geo)
     stats["timings"]["patches"] = time.perf_counter() - t0
     result = None
     for rpass in range(int(opt["refine"]) + 1):
         stats["patches"] = patches.count
         if progress:
             progress(0.05, f"{patches.count} patches")
-        result = _solve_once(scene, bvh, opt, patches, progress, cancel, stats)
+        result = _solve_once(scene, bvh, opt, patches, progress, cancel, stats, light_geo)
         if result is None:
             return None
+        patches = result.patches
         stats["log"].extend(dict(r, refine_pass=rpass) for r in result.solution.log)
         if rpass == int(opt["refine"]):
             break
@@ -227,7 +361,7 @@ def solve_scene(scene, bvh=None, options=None, progress=None, cancel=None):
         stats.setdefault("refined_triangles", []).append(changed)
         if changed == 0:
             break
-        patches = make_patches(scene, opt["patch_size"], levels=lev)
+        patches = make_patches(scene, patch_size, levels=lev, lights=light_geo)
     stats["patch_size"] = patches.patch_size
     if opt["cache"]:
         _cache.put(key, result)

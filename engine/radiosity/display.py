@@ -221,8 +221,9 @@ def bake_vertex_colors(scene, solution):
     """
     p = solution.patches
     node_rad = solution.node_radiance()
-    n = p.tri_level.astype(np.int64)
-    base = p.tri_node0
+    T = p.scene_triangles if p.scene_triangles >= 0 else p.tri_level.shape[0]
+    n = p.tri_level[:T].astype(np.int64)          # area-light triangles follow the scene's
+    base = p.tri_node0[:T]
     # local nodes (0,0), (n,0), (0,n): rows 0 and n of the grid
     c0 = p.node_map[base]
     c1 = p.node_map[base + n]

@@ -3,7 +3,14 @@ patch, in W/m² (radiosity units, B = π L for a Lambert surface).
 
 * Emissive materials: radiance Le (two-sided, Cycles' mesh emission) →
   E = π Le on the patch's front side.
-* Blender lights are not geometry, so they are *shot once*: each patch's
+* Area lights (``area_lights="patches"``, the default) are patches
+  (patches.light_geometry): emission E = π L = colour · P / A, reflectance 0,
+  one-sided along the light's −Z.  Their form factors to every patch come
+  from ``light_patch_factors`` (exact unoccluded point-to-polygon factor ×
+  a cosine-weighted visibility ratio from ``light_samples`` shadow rays), the
+  accuracy of the old direct shot at the same ray count.  A spread below
+  180° cannot be emitted by a diffuse patch: such lights are shot once.
+* The other Blender lights are not geometry, so they are *shot once*: each patch's
   direct irradiance H from every light (shadow rays through the BVH at the
   patch's sample points) enters as the reflected term ρ H of E:
     - AREA: radiance L = P / (π A) (A = size_x size_y × object scale, × π/4
@@ -30,6 +37,7 @@ from ..accel.traverse import any_hit
 from ..lights import LP_INV, LP_SIZE, pack_lights, spot_factor
 from ..scene import AREA_DISK, AREA_ELLIPSE, LIGHT_AREA, LIGHT_POINT, LIGHT_SPOT, LIGHT_SUN
 from ..sampling import concentric_disk, mix32, rand
+from .formfactors import point_polygon_ff
 
 # Extra columns after pack_lights' layout (area light frame).
 LR_U = LP_SIZE          # 3: world half-extent axis x (size_x / 2 along local X)
@@ -167,10 +175,12 @@ def _patch_direct(bvh, lr, pts, nrm, nsamp, seed, out):
         out[i, 2] = b / k
 
 
-def direct_irradiance(scene, bvh, patches, pts, light_samples=16, seed=0):
-    """(P, 3) float64 direct irradiance from the scene's lights, averaged over
-    each patch's sample points ``pts`` (P, k, 3)."""
+def direct_irradiance(scene, bvh, patches, pts, light_samples=16, seed=0, mask=None):
+    """(P, 3) float64 direct irradiance from the scene's lights (``mask`` (L,)
+    bool: only those), averaged over each patch's sample points ``pts`` (P, k, 3)."""
     lr = pack_radiosity_lights(scene.lights)
+    if mask is not None and lr.shape[0]:
+        lr = np.ascontiguousarray(lr[np.asarray(mask, bool)])
     out = np.zeros((patches.count, 3))
     if lr.shape[0] and patches.count:
         _patch_direct(bvh.data, lr, pts, patches.normal, int(light_samples), int(seed), out)
@@ -214,12 +224,135 @@ def environment_irradiance(scene, bvh, patches, pts, rays=64, seed=0):
 
 
 def patch_albedo(scene, patches):
-    """(P, 3) diffuse reflectance ρ: base colour × (1 − metallic) × (1 − transmission)."""
+    """(P, 3) diffuse reflectance ρ: base colour × (1 − metallic) × (1 − transmission);
+    0 on area-light patches."""
     m = scene.materials
     rho = m.base_color.astype(np.float64) * ((1.0 - m.metallic) * (1.0 - m.transmission))[:, None]
-    return np.ascontiguousarray(np.clip(rho, 0.0, 1.0)[patches.material])
+    out = np.clip(rho, 0.0, 1.0)[patches.material]
+    if patches.light is not None:
+        out[patches.light >= 0] = 0.0
+    return np.ascontiguousarray(out)
 
 
 def patch_emission(scene, patches):
-    """(P, 3) emitted radiosity π Le of emissive materials."""
-    return math.pi * scene.materials.emission.astype(np.float64)[patches.material]
+    """(P, 3) emitted radiosity: π Le of emissive materials; colour · P / A
+    (= π L) on area-light patches."""
+    E = math.pi * scene.materials.emission.astype(np.float64)[patches.material]
+    if patches.light is not None and np.any(patches.light >= 0):
+        lt = scene.lights
+        sel = patches.light >= 0
+        li = patches.light[sel]
+        A = np.bincount(patches.light[sel], weights=patches.area[sel], minlength=lt.count)
+        E[sel] = lt.color[li].astype(np.float64) * (lt.power[li] / A[li])[:, None]
+    return E
+
+
+def patch_lights(scene, mode="patches"):
+    """(L,) bool: the area lights that become patches for ``mode`` ("patches" |
+    "direct"), and a list of notes for the lights kept as direct light."""
+    lt = scene.lights
+    mask = np.zeros(lt.count, bool)
+    notes = []
+    if mode not in ("patches", "direct"):
+        raise ValueError(f"options.area_lights = {mode!r}: expected 'patches' or 'direct'")
+    if mode == "direct":
+        return mask, notes
+    for i in range(lt.count):
+        if lt.kind[i] != LIGHT_AREA or lt.power[i] <= 0:
+            continue
+        if lt.spread[i] < math.pi - 1e-6:
+            notes.append(f"area light {lt.names[i]!r}: spread {math.degrees(lt.spread[i]):.0f}° < 180° "
+                         "cannot be a diffuse patch; shot once as direct light (spread treated as 180°)")
+            continue
+        mask[i] = True
+    return mask, notes
+
+
+@nb.njit(cache=True, parallel=True)
+def _light_patch_ff(bvh, lr, tri_c, tri0, pts, nrm, plight, lid, nvis, seed, out):
+    P = pts.shape[0]
+    k = pts.shape[1]
+    nL = lr.shape[0]
+    m = int(math.ceil(math.sqrt(nvis)))
+    ns = m * m
+    for j in nb.prange(P):
+        key = mix32(np.uint32(j) ^ np.uint32((seed + 3) * 0x27D4EB2F & 0xFFFFFFFF))
+        nx, ny, nz = nrm[j, 0], nrm[j, 1], nrm[j, 2]
+        for L in range(nL):
+            out[j, L] = 0.0
+            if plight[j] >= 0:
+                continue                         # light patches receive nothing
+            cxl, cyl, czl = lr[L, 4], lr[L, 5], lr[L, 6]
+            dzx, dzy, dzz = lr[L, 7], lr[L, 8], lr[L, 9]
+            ux, uy, uz = lr[L, LR_U], lr[L, LR_U + 1], lr[L, LR_U + 2]
+            vx, vy, vz = lr[L, LR_V], lr[L, LR_V + 1], lr[L, LR_V + 2]
+            acc = 0.0
+            for s in range(k):
+                px, py, pz = pts[j, s, 0], pts[j, s, 1], pts[j, s, 2]
+                if (px - cxl) * dzx + (py - cyl) * dzy + (pz - czl) * dzz <= 0.0:
+                    continue                     # behind the one-sided light
+                f = 0.0
+                for t in range(tri0[L], tri0[L + 1]):
+                    f += point_polygon_ff(tri_c, t, px, py, pz, nx, ny, nz)
+                if f <= 0.0:
+                    continue
+                ox, oy, oz = offset_ray_origin(px, py, pz, nx, ny, nz)
+                wsum = 0.0
+                wvis = 0.0
+                for q in range(ns):
+                    a = (q % m + rand(key, s * ns + q, 2 * L)) / m
+                    b = (q // m + rand(key, s * ns + q, 2 * L + 1)) / m
+                    if lr[L, LR_DISK] > 0.0:
+                        a, b = concentric_disk(a, b)
+                    else:
+                        a, b = 2.0 * a - 1.0, 2.0 * b - 1.0
+                    qx = cxl + a * ux + b * vx
+                    qy = cyl + a * uy + b * vy
+                    qz = czl + a * uz + b * vz
+                    wx, wy, wz = qx - px, qy - py, qz - pz
+                    d2 = wx * wx + wy * wy + wz * wz
+                    if d2 <= 0.0:
+                        continue
+                    c = wx * nx + wy * ny + wz * nz
+                    cl = -(wx * dzx + wy * dzy + wz * dzz)
+                    if c <= 0.0 or cl <= 0.0:
+                        continue
+                    w = c * cl / (d2 * d2)
+                    wsum += w
+                    if not any_hit(bvh, ox, oy, oz, qx - ox, qy - oy, qz - oz, 1.0 - 1e-6):
+                        wvis += w
+                if wsum > 0.0:
+                    acc += f * wvis / wsum
+            out[j, L] = acc / k
+
+
+def light_patch_factors(scene, bvh, patches, pts, light_ids, light_samples=16, seed=0):
+    """(P, n) float64 form factors F_{j,L} from every scene patch j to the whole
+    of each area light L in ``light_ids`` (n,) (0 for light patches: they
+    emit and receive nothing, being transparent like Cycles' lamps): at each of j's sample points the
+    exact unoccluded point-to-polygon factor of the light's triangles (only
+    in front of the one-sided light) times a cosine-weighted visibility ratio
+    Σ w V / Σ w over ``light_samples`` stratified shadow rays,
+    w = cosθ cosθ_l / r².  Lights are not occluders (not in the BVH)."""
+    from .patches import light_geometry
+    light_ids = np.asarray(light_ids, np.int64)
+    out = np.zeros((patches.count, light_ids.shape[0]))
+    if light_ids.shape[0] == 0 or patches.count == 0:
+        return out
+    mask = np.zeros(scene.lights.count, bool)
+    mask[light_ids] = True
+    lv, lt, lof, _ = light_geometry(scene.lights, mask)
+    order = np.argsort(lof, kind="stable")
+    lt, lof = lt[order], lof[order]
+    tri_c = np.ascontiguousarray(lv[lt])
+    tri0 = np.searchsorted(lof, light_ids, side="left")
+    tri0 = np.append(tri0, lof.shape[0]).astype(np.int64)
+    # every light's triangles are contiguous: light_ids ascending
+    if np.any(np.diff(light_ids) <= 0):
+        raise ValueError("light_patch_factors: light_ids must be ascending")
+    tri0[:-1] = np.searchsorted(lof, light_ids)
+    lr = np.ascontiguousarray(pack_radiosity_lights(scene.lights)[light_ids])
+    plight = patches.light if patches.light is not None else np.full(patches.count, -1, np.int32)
+    _light_patch_ff(bvh.data, lr, tri_c, tri0, pts, patches.normal, plight.astype(np.int64),
+                    light_ids, int(light_samples), int(seed), out)
+    return out

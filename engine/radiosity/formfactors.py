@@ -460,3 +460,127 @@ def reciprocity_error(F, area):
     G = F.astype(np.float64) * area[:, None]
     m = float(np.abs(G).max()) if G.size else 0.0
     return float(np.abs(G - G.T).max()) / m if m > 0 else 0.0
+
+
+# ------------------------------------------------------ substructuring rows
+@nb.njit(cache=True, inline="always")
+def _edge_term(ax, ay, az, bx, by, bz, nx, ny, nz):
+    la = math.sqrt(ax * ax + ay * ay + az * az)
+    lb = math.sqrt(bx * bx + by * by + bz * bz)
+    if la == 0.0 or lb == 0.0:
+        return 0.0
+    cx = ay * bz - az * by
+    cy = az * bx - ax * bz
+    cz = ax * by - ay * bx
+    lc = math.sqrt(cx * cx + cy * cy + cz * cz)
+    if lc == 0.0:
+        return 0.0
+    return math.atan2(lc, ax * bx + ay * by + az * bz) * (cx * nx + cy * ny + cz * nz) / lc
+
+
+@nb.njit(cache=True)
+def point_triangle_ff(corners, c, px, py, pz, nx, ny, nz):
+    """``point_polygon_ff`` without allocation when triangle c lies wholly in
+    front of p's tangent plane (the common case); clipped cases fall back."""
+    ax, ay, az = corners[c, 0, 0] - px, corners[c, 0, 1] - py, corners[c, 0, 2] - pz
+    bx, by, bz = corners[c, 1, 0] - px, corners[c, 1, 1] - py, corners[c, 1, 2] - pz
+    cx, cy, cz = corners[c, 2, 0] - px, corners[c, 2, 1] - py, corners[c, 2, 2] - pz
+    da = ax * nx + ay * ny + az * nz
+    db = bx * nx + by * ny + bz * nz
+    dc = cx * nx + cy * ny + cz * nz
+    if da <= 0.0 and db <= 0.0 and dc <= 0.0:
+        return 0.0
+    if da > 0.0 and db > 0.0 and dc > 0.0:
+        acc = _edge_term(ax, ay, az, bx, by, bz, nx, ny, nz)
+        acc += _edge_term(bx, by, bz, cx, cy, cz, nx, ny, nz)
+        acc += _edge_term(cx, cy, cz, ax, ay, az, nx, ny, nz)
+        return abs(acc) / (2.0 * math.pi)
+    return point_polygon_ff(corners, c, px, py, pz, nx, ny, nz)
+
+
+@nb.njit(cache=True, parallel=True)
+def _coarse_row(bvh, ccorn, ccen, cnrm, carea, c, pts, ecen, enrm, parent, elight, shot, out):
+    """out[j] = F_jc, element j to coarse patch c: the exact unoccluded point-
+    to-triangle factor at j's centroid (at its k sample points when j is near
+    c) × one shadow ray per point to a random point of c.  Area-light
+    elements (elight >= 0) receive nothing."""
+    P = ecen.shape[0]
+    k = pts.shape[1]
+    near2 = NEAR_FACTOR * NEAR_FACTOR * carea[c]
+    cx, cy, cz = ccen[c, 0], ccen[c, 1], ccen[c, 2]
+    mx, my, mz = cnrm[c, 0], cnrm[c, 1], cnrm[c, 2]
+    ax, ay, az = ccorn[c, 0, 0], ccorn[c, 0, 1], ccorn[c, 0, 2]
+    ux, uy, uz = ccorn[c, 1, 0] - ax, ccorn[c, 1, 1] - ay, ccorn[c, 1, 2] - az
+    vx, vy, vz = ccorn[c, 2, 0] - ax, ccorn[c, 2, 1] - ay, ccorn[c, 2, 2] - az
+    skey = mix32(np.uint32(shot & 0xFFFFFFFF) ^ np.uint32(0x68E31DA4))
+    for j in nb.prange(P):
+        out[j] = 0.0
+        if parent[j] == c or elight[j] >= 0:
+            continue
+        dx, dy, dz = ecen[j, 0] - cx, ecen[j, 1] - cy, ecen[j, 2] - cz
+        nx, ny, nz = enrm[j, 0], enrm[j, 1], enrm[j, 2]
+        near = dx * dx + dy * dy + dz * dz < near2
+        npt = k if near else 1
+        acc = 0.0
+        key = mix32(np.uint32(j & 0xFFFFFFFF) ^ skey)
+        for s in range(npt):
+            if near:
+                px, py, pz = pts[j, s, 0], pts[j, s, 1], pts[j, s, 2]
+            else:
+                px, py, pz = ecen[j, 0], ecen[j, 1], ecen[j, 2]
+            if (px - cx) * mx + (py - cy) * my + (pz - cz) * mz <= 0.0:
+                continue                     # behind the one-sided shooter
+            f = point_triangle_ff(ccorn, c, px, py, pz, nx, ny, nz)
+            if f <= 0.0:
+                continue
+            r1 = math.sqrt(rand(key, s, 0))
+            r2 = rand(key, s, 1)
+            b1 = r1 * (1.0 - r2)
+            b2 = r1 * r2
+            qx = ax + b1 * ux + b2 * vx
+            qy = ay + b1 * uy + b2 * vy
+            qz = az + b1 * uz + b2 * vz
+            ox, oy, oz = offset_ray_origin(px, py, pz, nx, ny, nz)
+            ex, ey, ez = offset_ray_origin(qx, qy, qz, mx, my, mz)
+            if any_hit(bvh, ox, oy, oz, ex - ox, ey - oy, ez - oz, 1.0):
+                continue
+            acc += f
+        out[j] = acc / npt
+
+
+class CoarseRows:
+    """Element-to-patch rows F_jc for substructured progressive refinement:
+    ``rows(c, out)`` fills out (P,) for coarse patch c.  Shooters on an area
+    light take the light's factors ``light_ff`` (P, n) (emission.
+    light_patch_factors) split by area: F_jc = F_jL A_c / A_L."""
+
+    def __init__(self, bvh, elements, pts, coarse, parent, light_ff=None, light_ids=None):
+        self.bvh = bvh
+        self.e = elements
+        self.c = coarse
+        self.pts = pts
+        self.parent = np.ascontiguousarray(parent, np.int64)
+        self.light_ff = light_ff
+        self.col = {}
+        if light_ff is not None and coarse.light is not None:
+            lid = list(np.asarray(light_ids).tolist())
+            sel = coarse.light >= 0
+            A = np.bincount(coarse.light[sel], weights=coarse.area[sel],
+                            minlength=int(coarse.light.max()) + 1)
+            self.col = {int(L): (lid.index(int(L)), float(A[L])) for L in np.unique(coarse.light[sel])}
+        self.elight = np.ascontiguousarray(elements.light if elements.light is not None
+                                           else np.full(elements.count, -1), np.int32)
+        self.shots = 0
+
+    def __call__(self, c, out):
+        L = int(self.c.light[c]) if self.c.light is not None else -1
+        if L >= 0 and L in self.col:
+            k, AL = self.col[L]
+            np.multiply(self.light_ff[:, k], self.c.area[c] / AL, out=out)
+            out[self.parent == c] = 0.0
+        else:
+            e, cc = self.e, self.c
+            _coarse_row(self.bvh.data, cc.corners, cc.centroid, cc.normal, cc.area, int(c), self.pts,
+                        e.centroid, e.normal, self.parent, self.elight, self.shots, out)
+        self.shots += 1
+        return out

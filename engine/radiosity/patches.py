@@ -14,6 +14,20 @@ share an edge, have the same material and meet at less than ``crease_deg``
 (30° by default).  A node's value is the area-weighted mean of the patches
 around it on that surface only, so light never bleeds across a crease or a
 material boundary (Cohen & Wallace 1993, §8.2).
+
+Area lights as patches: ``light_geometry`` turns Blender area lights into
+triangles (square/rectangle: two; disk/ellipse: a 32-gon fan whose area is
+exactly π/4 · size_x · size_y) wound so their front faces the light's −Z;
+``make_patches(..., lights=)`` appends them after the scene's triangles
+(``Patches.scene_triangles`` of them come from the scene, ``Patches.light``
+names the light of every patch, −1 for scene patches).  They are not in the
+BVH: the display never hits them (Cycles' lamps are invisible to the camera
+by default) and they cast no shadows (Cycles' lamps are transparent to rays).
+
+Substructuring (Cohen, Greenberg, Immel & Brock 1986): ``substructure_levels``
+gives nested levels — coarse level n_c and element level m·n_c per triangle —
+so that every element lies inside one coarse patch; ``parent_of`` maps
+elements to their coarse patch.
 """
 from __future__ import annotations
 
@@ -38,6 +52,9 @@ class Patches:
     node_count: welded nodes.  surface (T,) int32 surface group of a triangle.
     node_weights: (nodes x patches) scipy CSR, rows summing to 1 (area weights).
     patch_size: the target size used, m.
+    light (P,) int32: the area light a patch belongs to, −1 for scene patches.
+    scene_triangles: triangles 0 .. scene_triangles−1 are the scene's; the
+      rest (area lights) follow them.
     """
     corners: np.ndarray
     centroid: np.ndarray
@@ -53,6 +70,8 @@ class Patches:
     surface: np.ndarray
     node_weights: object
     patch_size: float
+    light: np.ndarray | None = None
+    scene_triangles: int = -1
 
     @property
     def count(self):
@@ -75,6 +94,93 @@ def _weld(points, tol):
     q = np.round(points / tol).astype(np.int64)
     _, inv = np.unique(q, axis=0, return_inverse=True)
     return inv.reshape(-1)
+
+
+class _Geom:
+    """The triangles patches are cut from: a scene's, plus area-light polygons."""
+
+    def __init__(self, scene, lights=None):
+        self.vertices = scene.vertices.astype(np.float64)
+        self.triangles = scene.triangles.astype(np.int64)
+        self.material = scene.material.astype(np.int64)
+        self.normals = scene.normals
+        self.scene_triangles = scene.triangle_count
+        self.light = np.full(scene.triangle_count, -1, np.int32)
+        self._bounds = scene.bounds()
+        if lights is not None and lights[1].shape[0]:
+            lv, lt, lof = lights[:3]
+            V = self.vertices.shape[0]
+            self.vertices = np.concatenate([self.vertices, lv])
+            self.triangles = np.concatenate([self.triangles, lt + V])
+            m0 = int(scene.materials.count)
+            self.material = np.concatenate([self.material, m0 + lof])   # never welds to the scene
+            self.light = np.concatenate([self.light, lof.astype(np.int32)])
+            if self.normals is not None:
+                fn = self.face_normals()[self.scene_triangles:]
+                self.normals = np.concatenate([self.normals.astype(np.float64),
+                                               np.repeat(fn[:, None, :], 3, axis=1)])
+
+    @property
+    def triangle_count(self):
+        return self.triangles.shape[0]
+
+    def face_normals(self):
+        v, t = self.vertices, self.triangles
+        n = np.cross(v[t[:, 1]] - v[t[:, 0]], v[t[:, 2]] - v[t[:, 0]])
+        ln = np.linalg.norm(n, axis=1, keepdims=True)
+        return n / np.where(ln > 0, ln, 1.0)
+
+    def bounds(self):
+        return self._bounds
+
+
+def light_geometry(lights, mask=None, segments=32):
+    """Area lights as triangles: (vertices (V,3) float64, triangles (T,3)
+    int64, light index per triangle (T,), area per light (L,)).
+
+    ``mask`` (L,) bool selects the lights (default: every AREA light).  The
+    frame is pack_radiosity_lights': half-extent axes u = X size_x/2,
+    v = Y size_y/2 of the world matrix (object scale included); disks and
+    ellipses become a ``segments``-gon fan scaled to the exact area
+    π |u × v|.  Triangles face the emission direction (local −Z)."""
+    from ..scene import AREA_DISK, AREA_ELLIPSE, LIGHT_AREA
+    L = lights.count
+    mask = (lights.kind == LIGHT_AREA) if mask is None else np.asarray(mask, bool) & (lights.kind == LIGHT_AREA)
+    verts, tris, owner = [], [], []
+    areas = np.zeros(L)
+    nv = 0
+    direction = lights.direction
+    for i in np.flatnonzero(mask):
+        m = lights.matrix[i, :3, :3]
+        c = lights.matrix[i, :3, 3].astype(np.float64)
+        sx = lights.size_x[i]
+        sy = sx if lights.shape[i] in (0, AREA_DISK) else lights.size_y[i]
+        u = m[:, 0] * sx * 0.5
+        v = m[:, 1] * sy * 0.5
+        if lights.shape[i] in (AREA_DISK, AREA_ELLIPSE):
+            k = int(segments)
+            scale = math.sqrt(math.pi / (0.5 * k * math.sin(2 * math.pi / k)))
+            ang = 2 * math.pi * np.arange(k) / k
+            ring = c + scale * (np.cos(ang)[:, None] * u + np.sin(ang)[:, None] * v)
+            pv = np.concatenate([c[None, :], ring])
+            pt = np.stack([np.zeros(k, np.int64), 1 + np.arange(k), 1 + (np.arange(k) + 1) % k], axis=1)
+        else:
+            pv = np.stack([c - u - v, c + u - v, c + u + v, c - u + v])
+            pt = np.array([[0, 1, 2], [0, 2, 3]], np.int64)
+        nrm = np.cross(pv[pt[:, 1]] - pv[pt[:, 0]], pv[pt[:, 2]] - pv[pt[:, 0]])
+        a = 0.5 * np.linalg.norm(nrm, axis=1)
+        if a.sum() <= 0:
+            continue
+        if np.sum(nrm.sum(axis=0) * direction[i]) < 0:
+            pt = pt[:, [0, 2, 1]]
+        areas[i] = float(a.sum())
+        verts.append(pv)
+        tris.append(pt + nv)
+        owner.append(np.full(pt.shape[0], i, np.int64))
+        nv += pv.shape[0]
+    if not tris:
+        return np.zeros((0, 3)), np.zeros((0, 3), np.int64), np.zeros(0, np.int64), areas
+    return np.concatenate(verts), np.concatenate(tris), np.concatenate(owner), areas
 
 
 def surface_groups(scene, crease_deg=30.0):
@@ -129,15 +235,18 @@ def _template(n):
     return np.array(tris, np.int64).reshape(-1, 3), np.array(nodes, np.float64).reshape(-1, 2)
 
 
-def make_patches(scene, patch_size=None, levels=None, crease_deg=30.0):
+def make_patches(scene, patch_size=None, levels=None, crease_deg=30.0, lights=None):
     """Cut every scene triangle into patches (module docstring).
 
     patch_size: target size in metres (default ``default_patch_size``).
     levels: optional (T,) int levels overriding the size rule (adaptive
-    refinement passes them in).  Returns ``Patches``.
+    refinement passes them in; T counts the light triangles too).
+    lights: optional ``light_geometry(...)`` result, appended as patches.
+    Returns ``Patches``.
     """
     if patch_size is None or patch_size <= 0:
         patch_size = default_patch_size(scene)
+    scene = _Geom(scene, lights)
     T = scene.triangle_count
     lev = triangle_levels(scene, patch_size) if levels is None else \
         np.clip(np.asarray(levels, np.int64), 1, 4096).astype(np.int32)
@@ -194,11 +303,46 @@ def make_patches(scene, patch_size=None, levels=None, crease_deg=30.0):
     w = sp.csr_matrix((np.repeat(area, 3), (rows, cols)), shape=(n_nodes, P))
     s = np.asarray(w.sum(axis=1)).reshape(-1)
     w = sp.diags(1.0 / np.where(s > 0, s, 1.0)) @ w
+    light = scene.light[tri_of]
+    material = np.where(light >= 0, 0, scene.material[tri_of]).astype(np.int32)
     return Patches(corners=corners, centroid=corners.mean(axis=1), normal=normal, area=area,
-                   material=scene.material[tri_of].astype(np.int32), tri=tri_of,
+                   material=material, tri=tri_of,
                    tri_level=lev, tri_patch0=tri_patch0, tri_node0=tri_node0,
                    node_map=node_map, node_count=n_nodes, surface=surface,
-                   node_weights=w.tocsr(), patch_size=float(patch_size))
+                   node_weights=w.tocsr(), patch_size=float(patch_size),
+                   light=light.astype(np.int32), scene_triangles=int(scene.scene_triangles))
+
+
+def substructure_levels(levels, k):
+    """Nested levels for substructuring: (coarse (T,), elements (T,)) with
+    coarse = ceil(n / k) and elements = coarse · ceil(n / coarse) >= n, so a
+    coarse patch holds about k² elements (never fewer than the size rule asks)."""
+    n = np.maximum(np.asarray(levels, np.int64), 1)
+    k = max(1, int(k))
+    nc = -(-n // k)
+    m = -(-n // nc)
+    return nc.astype(np.int32), (nc * m).astype(np.int32)
+
+
+def parent_of(elements, coarse):
+    """(P,) int64 coarse patch holding each element (nested levels: every
+    triangle's element level is a multiple of its coarse level)."""
+    nf = elements.tri_level.astype(np.int64)
+    nc = coarse.tri_level.astype(np.int64)
+    if nf.shape != nc.shape or np.any(nf % nc):
+        raise ValueError("parent_of: element levels must be multiples of the coarse levels")
+    out = np.empty(elements.count, np.int64)
+    for f, c in set(zip(nf.tolist(), nc.tolist())):
+        ts = np.flatnonzero((nf == f) & (nc == c))
+        ptri, pij = _template(int(f))
+        g = pij[ptri].mean(axis=1) / (f // c)              # element centroid, coarse grid units
+        I = np.floor(g[:, 0]).astype(np.int64)
+        J = np.floor(g[:, 1]).astype(np.int64)
+        down = (g[:, 0] - I) + (g[:, 1] - J) > 1.0
+        local = 2 * c * J - J * J + 2 * I + down
+        rows = (elements.tri_patch0[ts][:, None] + np.arange(f * f)[None, :]).reshape(-1)
+        out[rows] = (coarse.tri_patch0[ts][:, None] + local[None, :]).reshape(-1)
+    return out
 
 
 def refine_levels(patches, node_vals, threshold=0.15, max_level=256):

@@ -18,6 +18,18 @@ returns G = F B, the irradiance each patch receives from the other patches
   radiosity spread uniformly, A_mb = R̄ Σ ΔB_i A_i / Σ A_i with
   R̄ = 1 / (1 − ρ̄) for the area-weighted mean reflectance ρ̄.
 
+* ``progressive_substructured``: progressive refinement with patches and
+  elements (Cohen, Greenberg, Immel & Brock 1986).  Shooters are coarse
+  patches, each holding about k² elements; a coarse patch's unshot power is
+  the sum over its elements, ΔB̄_c = Σ_e A_e ΔB_e / A_c, and a shot sends it
+  to every element j with the element-to-patch factor F_jc (computed per
+  shot on the fly: ``shoot(c, out)``): ΔB_j += ρ_j F_jc ΔB̄_c.  The number of
+  shots scales with the coarse count, the resolution with the elements.  The
+  shooter's unshot radiosity is taken as uniform over the patch (the bias of
+  substructuring: it vanishes as k → 1).  Each shot removes A_c ΔB̄_c and
+  adds Σ_j A_j ρ_j F_jc ΔB̄_c ≤ max ρ · A_c ΔB̄_c (rows normalised to ≤ 1), so
+  the unshot energy decreases monotonically.
+
 Stops: ``tol`` on the relative residual (Jacobi/GS: Σ A |E + ρ F B − B| /
 Σ A |B|; progressive: unshot energy Σ A |ΔB| / Σ A |E|), ``max_iter``
 sweeps/shots, ``time_limit`` seconds, or ``cancel()``.  Each returns a
@@ -46,6 +58,7 @@ class Solution:
     halt: str = ""
     iterations: int = 0
     method: str = ""
+    unshot: np.ndarray | None = None      # (P,3) ΔB left unshot (progressive), else None
 
 
 def _wsum(area, x):
@@ -287,4 +300,135 @@ def progressive(rho, E, area, F=None, row=None, tol=1e-2, max_iter=None, time_li
         log.append({"iteration": shots, "residual": None, "unshot": float(power.sum()) / norm,
                     "time": time.perf_counter() - t0})
     return Solution(B=B, G=G, E=E, rho=rho, ambient=ambient_term(rho, area, dB), log=log,
-                    halt=halt, iterations=shots, method="progressive")
+                    halt=halt, iterations=shots, method="progressive", unshot=dB)
+
+
+ROW_SLACK = 0.05     # substructured rows: quadrature scatter tolerated above 1
+
+
+@nb.njit(cache=True)
+def _gather_shooter(c, members, offsets, area, dB, carea):
+    """ΔB̄_c (area mean of the members' unshot radiosity); zeroes the members' ΔB."""
+    d0 = 0.0
+    d1 = 0.0
+    d2 = 0.0
+    for q in range(offsets[c], offsets[c + 1]):
+        e = members[q]
+        a = area[e]
+        d0 += a * dB[e, 0]
+        d1 += a * dB[e, 1]
+        d2 += a * dB[e, 2]
+        dB[e, 0] = 0.0
+        dB[e, 1] = 0.0
+        dB[e, 2] = 0.0
+    inv = 1.0 / carea[c]
+    return d0 * inv, d1 * inv, d2 * inv
+
+
+@nb.njit(cache=True)
+def _shoot_coarse(row, d0, d1, d2, rho, area, parent, B, G, dB, cpower):
+    """Every element j receives F_jc ΔB̄_c (row[j] = F_jc); the coarse unshot
+    power of its parent grows by what it reflects.  Returns the power added."""
+    added = 0.0
+    for j in range(row.shape[0]):
+        f = row[j]
+        if f == 0.0:
+            continue
+        G[j, 0] += f * d0
+        G[j, 1] += f * d1
+        G[j, 2] += f * d2
+        a0 = rho[j, 0] * f * d0
+        a1 = rho[j, 1] * f * d1
+        a2 = rho[j, 2] * f * d2
+        B[j, 0] += a0
+        B[j, 1] += a1
+        B[j, 2] += a2
+        dB[j, 0] += a0
+        dB[j, 1] += a1
+        dB[j, 2] += a2
+        w = (abs(a0) + abs(a1) + abs(a2)) * area[j]
+        cpower[parent[j]] += w
+        added += w
+    return added
+
+
+def progressive_substructured(rho, E, area, parent, coarse_area, shoot, tol=1e-2, max_iter=None,
+                              time_limit=0.0, cancel=None, log_every=None, row_normalize=True,
+                              log_seconds=1.0):
+    """Substructured progressive refinement (module doc).
+
+    rho, E (P,3), area (P,): the elements; parent (P,) int: the coarse patch of
+    each element; coarse_area (C,); shoot(c, out) fills out (P,) with the
+    element-to-patch factors F_jc (0 for c's own elements).  row_normalize:
+    True / "over" rescales a shot whose Σ_j A_j F_jc exceeds (1 + ROW_SLACK) A_c
+    or whose reflected power Σ_j A_j ρ_j F_jc would exceed its own, "all"
+    every shot to exactly A_c (closed enclosures), False / "none" none.  tol: unshot
+    energy fraction Σ A |ΔB| / Σ A |E|.  The log gets a row every
+    ``log_every`` shots and at least every ``log_seconds``."""
+    t0 = time.perf_counter()
+    P = area.shape[0]
+    rho = np.ascontiguousarray(rho, np.float64)
+    E = np.ascontiguousarray(E, np.float64)
+    area = np.ascontiguousarray(area, np.float64)
+    parent = np.ascontiguousarray(parent, np.int64)
+    carea = np.ascontiguousarray(coarse_area, np.float64)
+    C = carea.shape[0]
+    members = np.argsort(parent, kind="stable").astype(np.int64)
+    offsets = np.searchsorted(parent[members], np.arange(C + 1)).astype(np.int64)
+    max_iter = 50 * C if max_iter is None else int(max_iter)
+    B = E.copy()
+    dB = E.copy()
+    G = np.zeros_like(E)
+    cpower = np.bincount(parent, weights=np.abs(dB).sum(axis=1) * area, minlength=C).astype(np.float64)
+    norm = max(float(cpower.sum()), 1e-300)
+    log = []
+    shots = 0
+    halt = ""
+    buf = np.empty(P)
+    log_every = log_every or max(1, min(1000, C // 10))
+    t_log = t0
+    total = float(cpower.sum())
+    ar = area[:, None] * rho                      # (P,3) A_j ρ_j
+    while True:
+        now = time.perf_counter()
+        unshot = total / norm
+        if shots % log_every == 0 or now - t_log >= log_seconds or unshot < tol:
+            log.append({"iteration": shots, "residual": None, "unshot": unshot, "time": now - t0})
+            t_log = now
+        if unshot < tol or not np.isfinite(unshot):
+            halt = "converged" if unshot < tol else "diverged"
+            break
+        halt = _halt(shots, max_iter, t0, time_limit, cancel)
+        if halt:
+            break
+        c = int(np.argmax(cpower))
+        shoot(c, buf)
+        if row_normalize:
+            s = float(np.dot(buf, area)) / carea[c]
+            if row_normalize == "all":
+                if s > 0.0:
+                    buf /= s
+            elif s > 0.0:
+                # the row is a quadrature of Σ_j A_j F_jc = A_c (reciprocity) that scatters
+                # about ±2 % around it: rescaling every row above 1 would lose energy on
+                # every bounce.  Rescale above 1 + ROW_SLACK, or where the shot would
+                # reflect more power than it takes away (monotone unshot energy).
+                sr = float(np.max(buf @ ar)) / carea[c]
+                f = min(1.0, (1.0 + ROW_SLACK) / s, (1.0 - 1e-3) / sr if sr > 0 else 1.0)
+                if f < 1.0:
+                    buf *= f
+        d0, d1, d2 = _gather_shooter(c, members, offsets, area, dB, carea)
+        total -= cpower[c]
+        cpower[c] = 0.0
+        total += _shoot_coarse(buf, d0, d1, d2, rho, area, parent, B, G, dB, cpower)
+        shots += 1
+        if shots % log_every == 0:
+            # the running sums drift by rounding over thousands of shots: refresh them
+            cpower[:] = np.bincount(parent, weights=np.abs(dB).sum(axis=1) * area, minlength=C)
+            total = float(cpower.sum())
+    unshot = float(np.sum(np.abs(dB).sum(axis=1) * area)) / norm
+    if log[-1]["iteration"] != shots:
+        log.append({"iteration": shots, "residual": None, "unshot": unshot,
+                    "time": time.perf_counter() - t0})
+    return Solution(B=B, G=G, E=E, rho=rho, ambient=ambient_term(rho, area, dB), log=log,
+                    halt=halt, iterations=shots, method="progressive_substructured", unshot=dB)
