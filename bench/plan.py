@@ -27,6 +27,7 @@ from engine import Camera, Lights, Materials, RenderSettings, Scene, render  # n
 from engine.demo import look_at, uv_sphere  # noqa: E402
 from engine.metrics import rmse, time_to_error  # noqa: E402
 from stability.cases import closed_box  # noqa: E402
+from test_plan import convex_room  # noqa: E402
 
 
 def lone_sphere(w=320, h=240):
@@ -63,16 +64,19 @@ def mirror_lone_sphere(w=160, h=120):
     return sc
 
 
-def pruning(label, sc, counter, **kw):
-    """Median render time pruned vs options["prune"] = False (5 alternating runs)."""
-    timed(sc, **dict(kw, samples=1))                                      # compile
-    timed(sc, **dict(kw, samples=1, options={"prune": False}))
+def pruning(label, sc, counter, timing="render", runs=5, **kw):
+    """Median time (stats["timings"][timing]) pruned vs options["prune"] = False
+    (``runs`` alternating runs)."""
+    o = dict(kw.get("options", {}))
+    timed(sc, **dict(kw, samples=1, options=dict(o)))                      # compile
+    timed(sc, **dict(kw, samples=1, options=dict(o, prune=False)))
     tp, tu = [], []
-    for _ in range(5):
-        a, dt = timed(sc, **kw)
-        tp.append(a.stats["timings"]["render"])
-        b, dt = timed(sc, **dict(kw, options={"prune": False}))
-        tu.append(b.stats["timings"]["render"])
+    opts = kw.pop("options", {})
+    for _ in range(runs):
+        a, dt = timed(sc, **dict(kw, options=dict(opts)))
+        tp.append(a.stats["timings"][timing])
+        b, dt = timed(sc, **dict(kw, options=dict(opts, prune=False)))
+        tu.append(b.stats["timings"][timing])
     same = bool(np.array_equal(a.image, b.image))
     row = {"scene": label, "pruned_render_s": statistics.median(tp),
            "unpruned_render_s": statistics.median(tu), "speedup": statistics.median(tu) / statistics.median(tp),
@@ -91,6 +95,10 @@ def pruning_rows():
                 lit_lone_sphere(), lambda st: st["rays"], mode="PATH", samples=16),
         pruning("lone_sphere 160x120, DISTRIBUTED glossy mirror, point light r 0.3, 16 spp (all rays)",
                 mirror_lone_sphere(), lambda st: st["rays"], mode="DISTRIBUTED", samples=16),
+        pruning("convex room (lights inside, black world), RADIOSITY 0.1 m patches, solve + display "
+                "(total time; counter: patches)", convex_room(), lambda st: st["radiosity"]["patches"],
+                timing="total", runs=3, mode="RADIOSITY", samples=4,
+                options={"patch_size": 0.1, "cache": False}),
     ]
 
 

@@ -206,3 +206,38 @@ def test_moving_objects_void_the_convexity_proofs():
     sc.camera.shutter = (-0.5, 0.5)
     p = make_plan(sc)
     assert p.motion and not p.convex and p.shadows and p.interreflection
+
+
+def convex_room():
+    """A closed box seen from inside, a point and an area light inside, black world."""
+    v, t = box([-1, -1, -1], [1, 1, 1])
+    lm = np.eye(4)
+    lm[:3, 3] = (0, 0, 0.9)
+    lm[:3, :3] = np.diag([1, -1, -1])
+    sc = Scene(vertices=v.astype(np.float32), triangles=t[:, ::-1].copy(),
+               materials=Materials.make(1, kd=[[0.7, 0.6, 0.5]], base_color=[[0.7, 0.6, 0.5]], specular=[0.0]),
+               lights=Lights.make(["POINT", "AREA"], power=[50.0, 80.0], radius=[0.0, 0.0],
+                                  matrix=[np.eye(4), lm], size_x=[0.0, 0.5], size_y=[0.0, 0.5]),
+               camera=Camera(width=24, height=24, matrix=look_at([0, -0.9, 0], [0, 1, 0]), clip_start=1e-3))
+    sc.lights.matrix[0, :3, 3] = (0.3, 0.2, 0.3)
+    return sc
+
+
+@pytest.mark.parametrize("mode", ["RADIOSITY", "HYBRID"])
+def test_radiosity_in_a_convex_room_traces_no_visibility_rays_bit_for_bit(mode):
+    """Inside a convex room with the lights inside and a black world, no
+    segment between surfaces or to a light can be blocked: the form factors,
+    the lamps' shot and HYBRID's shadow rays skip their rays — same image."""
+    from engine import RenderSettings, render
+    sc = convex_room()
+    o = {"patch_size": 0.1, "cache": False}
+    pruned = render(sc, RenderSettings(mode=mode, samples=2, options=dict(o)))
+    full = render(sc, RenderSettings(mode=mode, samples=2, options=dict(o, prune=False)))
+    assert np.array_equal(pruned.image, full.image)
+    assert any("patch-to-patch visibility" in s for s in pruned.stats["left_out"])
+    assert not any("patch-to-patch visibility" in s for s in full.stats["left_out"])
+    # a light outside the room: the walls block it, the rays come back
+    sc.lights.matrix[0, :3, 3] = (0.3, 0.2, 3.0)
+    again = render(sc, RenderSettings(mode=mode, samples=2, options=dict(o)))
+    assert any("patch-to-patch visibility" in s for s in again.stats["left_out"])
+    assert not any("visibility rays to lights" in s for s in again.stats["left_out"])

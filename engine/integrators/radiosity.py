@@ -16,6 +16,15 @@ from ..radiosity.emission import pack_radiosity_lights
 from ..render import register_mode
 
 
+def _unoccluded(ctx):
+    """(surfaces, lights) the render plan proves unblockable: patch-to-patch
+    segments inside a convex interior or on one plane; segments to lights and
+    the world when the plan's shadow test is 0."""
+    plan = ctx.plan
+    surfaces = plan is not None and getattr(plan, "orientation", None) in ("in", "flat")
+    return bool(surfaces), ctx.shadow_mode() == 0
+
+
 class _Base:
     def _solve(self, ctx):
         self.ctx = ctx
@@ -25,7 +34,8 @@ class _Base:
 
         def prog(f, msg):
             ctx.progress(f, msg)
-        sol = solve_scene(sc, ctx.bvh, opt, prog, ctx.cancel)
+        self.unoccluded = _unoccluded(ctx)
+        sol = solve_scene(sc, ctx.bvh, opt, prog, ctx.cancel, self.unoccluded)
         self.sol = sol
         if sol is None:          # cancelled during the form factors: display nothing
             ctx.stats["radiosity_cancelled"] = True
@@ -91,6 +101,10 @@ class Hybrid(_Base):
         self.ior_m = np.ascontiguousarray(m.ior.astype(np.float64))
         self.lr = pack_radiosity_lights(sc.lights)
         self.light_samples = int(ctx.settings.options.get("hybrid_light_samples", 4))
+        self.light_vis = ctx.bvh
+        if self.unoccluded[1]:          # the plan: nothing can block a lamp
+            from ..accel import build_bvh
+            self.light_vis = build_bvh(np.zeros((0, 3), np.float32), np.zeros((0, 3), np.int32))
         if np.any((m.roughness > 0.05) & ((m.metallic > 0) | (m.transmission > 0))):
             ctx.left_out.append("glossy roughness (HYBRID traces ideal mirror/glass paths)")
         ctx.left_out.append("lamps seen in mirrors; mesh emitters' direct light comes from the "
@@ -102,7 +116,7 @@ class Hybrid(_Base):
         c = self.ctx
         sc, f = c.scene, c.film
         x0, _, x1, _ = c.region
-        hybrid_rows(c.bvh.data, c.cam, f.table, *self.grid, self.node_G, sc.material,
+        hybrid_rows(c.bvh.data, self.light_vis.data, c.cam, f.table, *self.grid, self.node_G, sc.material,
                     self.rho_m, self.emit_m, self.mirror_m, self.trans_m, self.ior_m, self.lr,
                     self.light_samples, c.settings.max_depth, sc.world, f.width,
                     x0, x1, y0, y1, s0, s1, c.settings.seed,

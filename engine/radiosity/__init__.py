@@ -177,7 +177,11 @@ def _light_patch_irradiance(patches, FL, light_ids, sol, F):
     return out
 
 
-def _solve_once(scene, bvh, opt, patches, progress, cancel, stats, light_geo=None):
+def _solve_once(scene, bvh, opt, patches, progress, cancel, stats, light_geo=None, light_bvh=None):
+    """One solve on ``patches``.  ``bvh`` answers patch-to-patch visibility,
+    ``light_bvh`` (default: the same) visibility to lights and the world — an
+    empty BVH where the render plan proves nothing can block."""
+    light_bvh = bvh if light_bvh is None else light_bvh
     t0 = time.perf_counter()
     P = patches.count
     matrix_mb = P * P * 4 / 2 ** 20
@@ -216,10 +220,10 @@ def _solve_once(scene, bvh, opt, patches, progress, cancel, stats, light_geo=Non
     rho = _em.patch_albedo(scene, patches)
     pmask, _ = _em.patch_lights(scene, opt["area_lights"])
     light_ids = np.unique(patches.light[patches.light >= 0]) if patches.light is not None else np.zeros(0, int)
-    H_dir = _em.direct_irradiance(scene, bvh, patches, pts, opt["light_samples"], mask=~pmask)
-    H_env = _em.environment_irradiance(scene, bvh, patches, pts, opt["env_rays"])
+    H_dir = _em.direct_irradiance(scene, light_bvh, patches, pts, opt["light_samples"], mask=~pmask)
+    H_env = _em.environment_irradiance(scene, light_bvh, patches, pts, opt["env_rays"])
     E = _em.patch_emission(scene, patches) + rho * (H_dir + H_env)
-    FL = _em.light_patch_factors(scene, bvh, patches, pts, light_ids, opt["light_samples"])
+    FL = _em.light_patch_factors(scene, light_bvh, patches, pts, light_ids, opt["light_samples"])
     stats["timings"]["emission"] = time.perf_counter() - t0
     stats["area_lights"] = opt["area_lights"]
     stats["light_patches"] = int(np.sum(patches.light >= 0)) if patches.light is not None else 0
@@ -322,21 +326,34 @@ def _solve_once(scene, bvh, opt, patches, progress, cancel, stats, light_geo=Non
                              H_light_patches=H_lp, stats=stats)
 
 
-def solve_scene(scene, bvh=None, options=None, progress=None, cancel=None):
+def solve_scene(scene, bvh=None, options=None, progress=None, cancel=None, unoccluded=(False, False)):
     """Patches → emission → form factors → solve (module doc).  Returns a
     ``RadiositySolution``, or None when ``cancel()`` fired during the form
-    factors.  Uses and fills the module cache when options["cache"]."""
+    factors.  Uses and fills the module cache when options["cache"].
+
+    unoccluded = (surfaces, lights): what the render plan proved cannot be
+    blocked — patch-to-patch segments (a convex interior, or all geometry in
+    one plane) and segments to lights and the world (the plan's shadow test
+    0); those visibility rays are then not traced (an empty BVH answers)."""
     opt = options_from(options)
-    key = _cache.scene_key(scene, {k: v for k, v in opt.items() if k != "cache"})
+    key = _cache.scene_key(scene, dict({k: v for k, v in opt.items() if k != "cache"},
+                                       unoccluded=tuple(bool(u) for u in unoccluded)))
     if opt["cache"]:
         hit = _cache.get(key)
         if hit is not None:
             hit.stats["reused"] = True
             return hit
+    from ..accel import build_bvh
     if bvh is None:
-        from ..accel import build_bvh
         bvh = build_bvh(scene.vertices, scene.triangles)
+    empty = build_bvh(np.zeros((0, 3), np.float32), np.zeros((0, 3), np.int32)) if any(unoccluded) else None
+    surf_bvh = empty if unoccluded[0] else bvh
+    light_bvh = empty if unoccluded[1] else bvh
     stats = {"timings": {}, "warnings": [], "left_out": [], "reused": False, "log": []}
+    if unoccluded[0]:
+        stats["left_out"].append("patch-to-patch visibility rays: the plan proves no surface can block another")
+    if unoccluded[1]:
+        stats["left_out"].append("visibility rays to lights and the world: the plan proves nothing can block them")
     t0 = time.perf_counter()
     pmask, notes = _em.patch_lights(scene, opt["area_lights"])
     stats["left_out"].extend(notes)
@@ -349,7 +366,7 @@ def solve_scene(scene, bvh=None, options=None, progress=None, cancel=None):
         stats["patches"] = patches.count
         if progress:
             progress(0.05, f"{patches.count} patches")
-        result = _solve_once(scene, bvh, opt, patches, progress, cancel, stats, light_geo)
+        result = _solve_once(scene, surf_bvh, opt, patches, progress, cancel, stats, light_geo, light_bvh)
         if result is None:
             return None
         patches = result.patches

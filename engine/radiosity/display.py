@@ -121,11 +121,13 @@ def _fresnel_dielectric(cosi, eta):
 
 
 @nb.njit(cache=True, parallel=True)
-def hybrid_rows(bvh, cam, table, tri_level, tri_patch0, tri_node0, node_map, node_G, mat,
+def hybrid_rows(bvh, lvis, cam, table, tri_level, tri_patch0, tri_node0, node_map, node_G, mat,
                 rho_m, emit_m, mirror_m, trans_m, ior_m, lr, light_samples, max_depth,
                 world, W, x0, x1, y0, y1, s0, s1, seed,
                 fsum, fsq, fcount, nonfinite, depth, nsum, verts, tris, shn, smooth):
-    """HYBRID display (module doc) into the film."""
+    """HYBRID display (module doc) into the film; ``lvis`` answers the shadow
+    rays to lamps (``bvh`` itself, or an empty BVH where the plan proves
+    nothing can block a light)."""
     fwx, fwy, fwz = camera_forward(cam)
     inv_pi = 1.0 / math.pi
     for y in nb.prange(y0, y1):
@@ -164,7 +166,7 @@ def hybrid_rows(bvh, cam, table, tri_level, tri_patch0, tri_node0, node_map, nod
                         nx, ny, nz = -nx, -ny, -nz
                     px, py, pz = hit_point(verts, tris, prim, u, v)
                     if rho_m[m, 0] + rho_m[m, 1] + rho_m[m, 2] > 0.0:
-                        hr, hg, hb = light_irradiance(bvh, lr, px, py, pz, nx, ny, nz, key,
+                        hr, hg, hb = light_irradiance(lvis, lr, px, py, pz, nx, ny, nz, key,
                                                       s, light_samples)
                         p, n0, n1, n2, w0, w1, w2 = grid_lookup(tri_level, tri_patch0, tri_node0,
                                                                 node_map, prim, u, v)
