@@ -336,8 +336,8 @@ def solve_scene(scene, bvh=None, options=None, progress=None, cancel=None, unocc
     one plane) and segments to lights and the world (the plan's shadow test
     0); those visibility rays are then not traced (an empty BVH answers)."""
     opt = options_from(options)
-    key = _cache.scene_key(scene, dict({k: v for k, v in opt.items() if k != "cache"},
-                                       unoccluded=tuple(bool(u) for u in unoccluded)))
+    # unoccluded is not part of the key: skipping rays that cannot hit gives the same solution
+    key = _cache.scene_key(scene, {k: v for k, v in opt.items() if k != "cache"})
     if opt["cache"]:
         hit = _cache.get(key)
         if hit is not None:
