@@ -44,6 +44,7 @@ def blender_version() -> str:
 def scene_key(scene, **settings) -> str:
     """A content hash of everything Cycles would see, plus settings and Blender's version."""
     import bpy
+    scene = scene.flattened() if getattr(scene, "instances", None) is not None else scene
     h = hashlib.sha256()
     for a in (scene.vertices, scene.triangles, scene.material, scene.smooth, scene.world,
               scene.normals if scene.normals is not None else np.zeros(0)):
@@ -106,9 +107,12 @@ def _material(bpy, name, row):
 
 
 def scene_to_bpy(scene, bscene=None):
-    """Build ``scene`` into a fresh bpy scene (the current data is reset)."""
+    """Build ``scene`` into a fresh bpy scene (the current data is reset).
+    Instances are flattened (Scene.flattened()): one mesh, as for every scene."""
     import bpy
     from mathutils import Matrix
+    if getattr(scene, "instances", None) is not None:
+        scene = scene.flattened()
     if bscene is None:
         bpy.ops.wm.read_factory_settings(use_empty=True)
         bscene = bpy.context.scene

@@ -126,7 +126,7 @@ class ILLUM_OT_bake_radiosity(bpy.types.Operator):
             _vendor.load_engine()
             rad = importlib.import_module("engine.radiosity")
             depsgraph = context.evaluated_depsgraph_get()
-            sc = export_scene(depsgraph)
+            sc = export_scene(depsgraph, instancing=False)   # patches are per instance
             if sc.triangle_count == 0:
                 self.report({'ERROR'}, "Illum: nothing to bake (the scene has no triangles)")
                 return {'CANCELLED'}

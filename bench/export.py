@@ -6,6 +6,15 @@ addon.export.export_scene on the evaluated depsgraph (median of 3, after one
 warm-up that pays for imports), with Blender's own depsgraph evaluation timed
 separately, as the peer cost in the same run.  Writes bench/results/export.json.
 
+Instancing (``instancing`` rows): 10,000 vertex instances of a 20,000-triangle
+mesh, exported as instances (one prototype + matrices) and rendered (PREVIEW,
+small image): export, BVH build (two levels), render time and peak traced
+memory (tracemalloc: numpy arrays, which hold all mesh and BVH data).  The
+flattened peer runs in the same process on the same mesh, but its 200M
+triangles (> 16 GB) do not fit this machine, so it runs at FLAT_INSTANCES
+instances with ``export_scene(instancing=False)`` and its numbers are also
+given scaled linearly to 10,000 instances (marked ``extrapolated``).
+
     .venv/bin/python bench/export.py
 """
 import json
@@ -46,8 +55,83 @@ def bench(name, target):
     return row
 
 
+INSTANCES = 10_000
+FLAT_INSTANCES = 100
+PROTO_GRID = 100          # 100 x 100 quads = 20,000 triangles
+
+
+def _instancing_scene(n_instances):
+    """n_instances vertex instances of a 20k-triangle wavy tile; a sun; a camera."""
+    import numpy as np
+    from scenes import _common as C
+    scene = C.begin(None, "instancing_bench")
+    C.set_render(scene, 64, 48)
+    side = int(round(n_instances ** 0.5))
+    c = (np.arange(side) - (side - 1) / 2) * 0.12
+    X, Y = np.meshgrid(c, c)
+    pts = np.stack([X, Y, 0.02 * np.sin(7 * X) * np.cos(5 * Y)], -1).reshape(-1, 3)[:n_instances]
+    me = bpy.data.meshes.new("points")
+    me.vertices.add(len(pts))
+    me.vertices.foreach_set("co", pts.astype(np.float32).ravel())
+    me.update()
+    holder = C.link(scene, bpy.data.objects.new("instancer", me))
+    holder.instance_type = "VERTS"
+    gv, gf = C.grid(PROTO_GRID, PROTO_GRID, 0.1, 0.1, height=lambda x, y: 0.01 * np.sin(60 * x) * np.cos(50 * y))
+    tile = C.mesh_object(scene, "tile", gv, gf, [C.diffuse("tile", (0.7, 0.6, 0.5))], smooth=True)
+    tile.parent = holder
+    C.light(scene, "SUN", "sun", (0.0, 0.0, 5.0), target=(0.3, 0.2, 0.0), energy=3.0, angle=0.0)
+    f = side / 100.0                      # the camera frames the field alike at every size
+    C.camera(scene, (0.0, -10.0 * f, 8.0 * f), (0.0, 0.0, 0.0), lens=40.0)
+    bpy.context.view_layer.update()
+    return scene
+
+
+def _instancing_run(n_instances, instancing):
+    import tracemalloc
+    from engine import RenderSettings, render
+    _instancing_scene(n_instances)
+    dg = bpy.context.evaluated_depsgraph_get()
+    dg.update()
+    export_scene(dg, instancing=instancing)               # warm-up (imports)
+    tracemalloc.start()
+    t0 = time.perf_counter()
+    sc = export_scene(dg, instancing=instancing)
+    t_export = time.perf_counter() - t0
+    out = render(sc, RenderSettings(mode="PREVIEW", samples=1))
+    _, peak = tracemalloc.get_traced_memory()
+    tracemalloc.stop()
+    tm = out.stats["timings"]
+    return {"instances": n_instances, "as_instances": instancing, "stored_triangles": int(sc.triangle_count),
+            "rendered_triangles": int(sc.flattened_triangle_count), "export_seconds": t_export,
+            "bvh_seconds": tm["bvh"], "render_seconds": tm["render"], "peak_traced_bytes": int(peak),
+            "pixels_hit": float((out.image[..., 3] > 0).mean()),
+            "image": "64x48 PREVIEW 1 spp"}
+
+
+def bench_instancing():
+    from engine import RenderSettings, render
+    _instancing_scene(4)
+    render(export_scene(bpy.context.evaluated_depsgraph_get()), RenderSettings(mode="PREVIEW", samples=1))
+    render(export_scene(bpy.context.evaluated_depsgraph_get(), instancing=False),
+           RenderSettings(mode="PREVIEW", samples=1))                  # compile both paths untraced
+    inst = _instancing_run(INSTANCES, True)
+    flat = _instancing_run(FLAT_INSTANCES, False)
+    k = INSTANCES / FLAT_INSTANCES
+    extra = {"instances": INSTANCES, "as_instances": False, "extrapolated": True,
+             "rendered_triangles": flat["rendered_triangles"] * k,
+             **{f: flat[f] * k for f in ("export_seconds", "bvh_seconds", "peak_traced_bytes")}}
+    for r in (inst, flat, extra):
+        print(f"instancing {r['instances']:>6d} {'instances' if r['as_instances'] else 'flattened'}"
+              f"{' (extrapolated)' if r.get('extrapolated') else ''}: "
+              f"{r['rendered_triangles'] / 1e6:.1f}M triangles, export {r['export_seconds']:.3f} s, "
+              f"BVH {r['bvh_seconds']:.3f} s, render {r.get('render_seconds', float('nan')):.3f} s, "
+              f"peak {r['peak_traced_bytes'] / 1e6:.0f} MB")
+    return {"scene": "instancing", "instanced": inst, "flattened": flat, "flattened_extrapolated": extra,
+            "peak_memory_ratio_flattened_over_instanced": extra["peak_traced_bytes"] / inst["peak_traced_bytes"]}
+
+
 def main():
-    rows = [bench("large_mesh", 1.0), bench("instances", 2.0)]
+    rows = [bench("large_mesh", 1.0), bench("instances", 2.0), bench_instancing()]
     cpu = next((ln.split(":", 1)[1].strip() for ln in open("/proc/cpuinfo") if ln.startswith("model name")), "")
     out = {"date": time.strftime("%Y-%m-%d %H:%M:%S"), "machine": {"cpu": cpu, "cores": os.cpu_count(),
            "load_average": os.getloadavg()}, "versions": {"python": platform.python_version(),

@@ -45,3 +45,20 @@ def test_sun_irradiance_and_world():
     # direct sun ρ/π·E plus the uniform world reflected by a plane: ρ · L_world
     expect = 0.8 / math.pi * 3.0 + 0.8 * 0.5
     np.testing.assert_allclose(img[8, 8, :3].mean(), expect, rtol=0.03)
+
+
+def test_instanced_scene_is_built_flattened():
+    """An engine.Scene with instances becomes one flattened mesh for Cycles, and
+    its cache key is that of the flattened scene."""
+    from addon.cycles_reference import scene_key, scene_to_bpy
+    from engine import Instances
+    base = plane_scene(Lights.make(["POINT"], power=[100.0], position=[[0, 0, 2]]))
+    m2 = np.eye(4)
+    m2[:3, 3] = (0, 0, 1)
+    sc = Scene(vertices=base.vertices, triangles=base.triangles, materials=base.materials,
+               lights=base.lights, camera=base.camera, name="inst",
+               instances=Instances.make(object=[0, 0], matrix=[np.eye(4), np.diag([-1.0, 1, 1, 1]) @ m2]))
+    bscene = scene_to_bpy(sc)
+    me = [o for o in bscene.objects if o.type == "MESH"][0].data
+    assert len(me.polygons) == sc.flattened().triangle_count == 4
+    assert scene_key(sc) == scene_key(sc.flattened())

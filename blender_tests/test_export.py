@@ -94,7 +94,9 @@ def test_collection_instance_transforms(empty_scene):
         e.location, e.rotation_euler, e.scale = loc, (0, 0, rot), (sc, sc, sc)
         H.link(e)
         mats.append(e)
-    s = H.export()
+    inst = H.export()
+    assert inst.triangle_count == 12 and inst.instances.count == 3     # one prototype, 3 matrices
+    s = inst.flattened()
     assert s.triangle_count == 3 * 12
     assert len(set(s.object_index.tolist())) == 3
     bpy.context.view_layer.update()
@@ -118,8 +120,41 @@ def test_mesh_read_once_for_many_instances(empty_scene, monkeypatch):
     src.parent = grid
     grid.instance_type = "VERTS"
     s = H.export()
-    assert s.triangle_count == 20 * 12
+    assert s.triangle_count == 12 and s.flattened_triangle_count == 20 * 12
     assert calls.count("Dot") == 1
+
+
+def test_export_can_flatten_instances(empty_scene):
+    H.camera()
+    grid = H.mesh_object("Grid", [(x, y, 0) for x in range(3) for y in range(2)], [])
+    src = H.cube("Dot", size=0.2)
+    src.parent = grid
+    grid.instance_type = "VERTS"
+    from addon.export import export_scene
+    bpy.context.view_layer.update()
+    s = export_scene(bpy.context.evaluated_depsgraph_get(), instancing=False)
+    assert s.instances is None and s.triangle_count == 6 * 12
+
+
+def test_instances_scene_exports_one_prototype_and_the_depsgraph_matrices():
+    """scenes/instances.py: 10,000 vertex instances of one cube → the cube's
+    vertices once, one instance row per depsgraph instance with its matrix."""
+    from scenes import catalogue
+    from addon.export import export_scene
+    catalogue.build("instances")
+    dg = bpy.context.evaluated_depsgraph_get()
+    want = [np.array(i.matrix_world, np.float64) for i in dg.object_instances
+            if i.is_instance and i.object.type == "MESH"]
+    cube = bpy.data.objects["cube"]
+    ground = bpy.data.objects["ground"]
+    s = export_scene(dg)
+    assert s.instances.count == len(want) == 10_000
+    assert s.vertices.shape[0] == len(cube.data.vertices) + len(ground.data.vertices)
+    proto = s.object_names.index("cube")
+    assert np.all(s.instances.object == proto)
+    got = s.instances.matrix
+    np.testing.assert_allclose(got, np.array(want), atol=1e-6)
+    assert s.flattened_triangle_count == s.triangle_count - 12 + 12 * 10_000
 
 
 def test_mirrored_instance_keeps_front_side(empty_scene):
@@ -130,6 +165,28 @@ def test_mirrored_instance_keeps_front_side(empty_scene):
     fn = s.face_normals()
     assert np.allclose(fn[:, 2], 1.0, atol=1e-6)   # still facing +Z
     assert np.allclose(s.normals[:, :, 2], 1.0, atol=1e-6)
+
+
+def test_mirrored_instances_flatten_to_the_front_side(empty_scene):
+    """Two instances, one mirrored: Scene.flattened() keeps the front side (+Z) like
+    the exporter's own flattening of a single mirrored object."""
+    H.camera()
+    coll = bpy.data.collections.new("Src")
+    bpy.context.scene.collection.children.link(coll)
+    src = H.plane("P")
+    bpy.context.scene.collection.objects.unlink(src)
+    coll.objects.link(src)
+    bpy.context.view_layer.layer_collection.children["Src"].exclude = True
+    for i, sx in enumerate((1.0, -1.0)):
+        e = bpy.data.objects.new(f"I{i}", None)
+        e.instance_type, e.instance_collection = "COLLECTION", coll
+        e.location, e.scale = (3 * i, 0, 0), (sx, 1, 1)
+        H.link(e)
+    s = H.export()
+    assert s.instances.count == 2 and np.linalg.det(s.instances.matrix[1, :3, :3]) < 0
+    f = s.flattened()
+    assert np.allclose(f.face_normals()[:, 2], 1.0, atol=1e-6)
+    assert np.allclose(f.normals[:, :, 2], 1.0, atol=1e-6)
 
 
 # ------------------------------------------------------------------- materials

@@ -28,14 +28,14 @@ are mapped back with the delta (normals with its inverse transpose).
 ``motion_matrices(deltas, times, t, out)`` fills out (M, 24): row k holds the
 3×4 delta of moving object k at time t (12, row-major) and its inverse (12).
 """
-import math
-
 import numba as nb
 import numpy as np
 from numba.typed import List
 
 from .accel import build_bvh
+from .accel.instance import closest, object_ray, occluded
 from .accel.traverse import any_hit, closest_hit
+from .accel.xform import inverse_affine, xform_normal, xform_point, xform_vector  # noqa: F401
 
 MOTION_EPS = 1e-12
 
@@ -43,7 +43,9 @@ MOTION_EPS = 1e-12
 class MotionSet:
     """Moving objects of a scene and the BVHs the kernels intersect.
 
-    bvh: main BVH (static triangles only when something moves).
+    bvh: the static scene's ``SceneAccel`` (engine/accel/instance.py: base
+      triangles — without the moving ones — and instances); ``bvh.data`` is
+      the first argument of ``scene_closest`` / ``scene_any``.
     blist: numba.typed.List of BVH.data tuples, one per moving object.
     deltas (M, K, 4, 4) float64, times (K,) float64.
     moving_objects: their object ids; moving_triangles: count.
@@ -65,9 +67,10 @@ class MotionSet:
     def build(cls, scene, bvh=None, enable=True):
         """Split ``scene`` into the static BVH and per-object moving BVHs.
 
-        ``bvh``: the render loop's BVH over all triangles, reused when nothing
-        moves.  enable=False: treat every object as static (frame time).
+        ``bvh``: the render loop's ``SceneAccel``, reused when nothing moves.
+        enable=False: treat every object as static (frame time).
         """
+        from .accel.instance import SceneAccel
         om = scene.object_motion
         moving = []
         if enable and om is not None and scene.triangle_count:
@@ -77,17 +80,14 @@ class MotionSet:
                 if o < om.shape[0] and np.abs(om[o] - eye).max() > MOTION_EPS:
                     moving.append(int(o))
         if bvh is None or moving:
-            tris = scene.triangles.copy()
-            mov_mask = np.isin(scene.object_index, moving)
-            tris[mov_mask] = 0                          # degenerate: left out of the tree
-            bvh = build_bvh(scene.vertices, tris)
+            bvh = SceneAccel.build(scene, exclude=moving)   # moving triangles left out of the tree
         blist = List()
         for o in moving:
             tris = scene.triangles.copy()
             tris[scene.object_index != o] = 0
             blist.append(build_bvh(scene.vertices, tris).data)
         if not moving:
-            blist = List.empty_list(nb.typeof(bvh.data))
+            blist = List.empty_list(nb.typeof(bvh.base.data))
             deltas = np.broadcast_to(np.eye(4), (1, 1, 4, 4)).copy()
             times = np.zeros(1)
             n_tri = 0
@@ -102,41 +102,6 @@ class MotionSet:
         out = np.zeros((max(self.count, 1), 24))
         motion_matrices(self.deltas, self.times, float(t), out)
         return out
-
-
-@nb.njit(cache=True, error_model="numpy")
-def _inverse_affine(a, out, o):
-    """Inverse of the 3×4 affine a[0:12] into out[o:o+12] (identity if singular)."""
-    m00, m01, m02, m03 = a[0], a[1], a[2], a[3]
-    m10, m11, m12, m13 = a[4], a[5], a[6], a[7]
-    m20, m21, m22, m23 = a[8], a[9], a[10], a[11]
-    c00 = m11 * m22 - m12 * m21
-    c01 = m12 * m20 - m10 * m22
-    c02 = m10 * m21 - m11 * m20
-    det = m00 * c00 + m01 * c01 + m02 * c02
-    if abs(det) < 1e-300:
-        for k in range(12):
-            out[o + k] = 0.0
-        out[o + 0] = 1.0
-        out[o + 5] = 1.0
-        out[o + 10] = 1.0
-        return
-    inv = 1.0 / det
-    i00 = c00 * inv
-    i01 = (m02 * m21 - m01 * m22) * inv
-    i02 = (m01 * m12 - m02 * m11) * inv
-    i10 = c01 * inv
-    i11 = (m00 * m22 - m02 * m20) * inv
-    i12 = (m02 * m10 - m00 * m12) * inv
-    i20 = c02 * inv
-    i21 = (m01 * m20 - m00 * m21) * inv
-    i22 = (m00 * m11 - m01 * m10) * inv
-    out[o + 0], out[o + 1], out[o + 2] = i00, i01, i02
-    out[o + 4], out[o + 5], out[o + 6] = i10, i11, i12
-    out[o + 8], out[o + 9], out[o + 10] = i20, i21, i22
-    out[o + 3] = -(i00 * m03 + i01 * m13 + i02 * m23)
-    out[o + 7] = -(i10 * m03 + i11 * m13 + i12 * m23)
-    out[o + 11] = -(i20 * m03 + i21 * m13 + i22 * m23)
 
 
 @nb.njit(cache=True, error_model="numpy")
@@ -158,48 +123,24 @@ def motion_matrices(deltas, times, t, out):
         for r in range(3):
             for c in range(4):
                 out[k, 4 * r + c] = (1.0 - f) * deltas[k, j, r, c] + f * deltas[k, j1, r, c]
-        _inverse_affine(out[k], out[k], 12)
-
-
-@nb.njit(cache=True, inline="always", error_model="numpy")
-def xform_point(m, o, x, y, z):
-    return (m[o] * x + m[o + 1] * y + m[o + 2] * z + m[o + 3],
-            m[o + 4] * x + m[o + 5] * y + m[o + 6] * z + m[o + 7],
-            m[o + 8] * x + m[o + 9] * y + m[o + 10] * z + m[o + 11])
-
-
-@nb.njit(cache=True, inline="always", error_model="numpy")
-def xform_vector(m, o, x, y, z):
-    return (m[o] * x + m[o + 1] * y + m[o + 2] * z,
-            m[o + 4] * x + m[o + 5] * y + m[o + 6] * z,
-            m[o + 8] * x + m[o + 9] * y + m[o + 10] * z)
-
-
-@nb.njit(cache=True, inline="always", error_model="numpy")
-def xform_normal(m, x, y, z):
-    """Normal through the delta: inverse transpose = transpose of the inverse (m[12:24]), renormalised."""
-    nx = m[12] * x + m[16] * y + m[20] * z
-    ny = m[13] * x + m[17] * y + m[21] * z
-    nz = m[14] * x + m[18] * y + m[22] * z
-    ln = math.sqrt(nx * nx + ny * ny + nz * nz)
-    if ln == 0.0:
-        return x, y, z
-    return nx / ln, ny / ln, nz / ln
+        inverse_affine(out[k], out[k], 12)
 
 
 @nb.njit(cache=True, error_model="numpy")
-def scene_closest(bvh, blist, mats, nmov, ox, oy, oz, dx, dy, dz, tmax):
-    """Nearest hit over the static BVH and the moving objects at the time of ``mats``.
+def scene_closest(acc, blist, mats, nmov, ox, oy, oz, dx, dy, dz, tmax):
+    """Nearest hit over the static scene (``SceneAccel.data``: base geometry and
+    instances) and the moving objects at the time of ``mats``.
 
-    Returns (t, prim, u, v, k): k = -1 for a static hit, else the moving
-    object's slot (its delta is mats[k]); prim is the global triangle index.
+    Returns (t, prim, u, v, k): the hit's transform slot (``hit_matrix``):
+    k = -1 static non-instanced, 0 <= k < nmov the moving object's slot (its
+    delta is mats[k]), k >= nmov instance k - nmov.  A moving object is an
+    instance whose matrix is re-interpolated per ray time; prim is the global
+    triangle index.
     """
-    t, prim, u, v = closest_hit(bvh, ox, oy, oz, dx, dy, dz, tmax)
-    k_hit = -1
+    t, prim, u, v, inst = closest(acc, ox, oy, oz, dx, dy, dz, tmax)
+    k_hit = -1 if inst < 0 else nmov + inst
     for k in range(nmov):
-        m = mats[k]
-        lox, loy, loz = xform_point(m, 12, ox, oy, oz)
-        ldx, ldy, ldz = xform_vector(m, 12, dx, dy, dz)
+        lox, loy, loz, ldx, ldy, ldz = object_ray(mats[k], ox, oy, oz, dx, dy, dz)
         lim = t if t < tmax else tmax
         t2, p2, u2, v2 = closest_hit(blist[k], lox, loy, loz, ldx, ldy, ldz, lim)
         if p2 >= 0 and t2 < t:
@@ -208,14 +149,24 @@ def scene_closest(bvh, blist, mats, nmov, ox, oy, oz, dx, dy, dz, tmax):
 
 
 @nb.njit(cache=True, error_model="numpy")
-def scene_any(bvh, blist, mats, nmov, ox, oy, oz, dx, dy, dz, tmax):
-    """True when the static scene or a moving object (at the time of ``mats``) blocks the segment."""
-    if any_hit(bvh, ox, oy, oz, dx, dy, dz, tmax):
+def scene_any(acc, blist, mats, nmov, ox, oy, oz, dx, dy, dz, tmax):
+    """True when the static scene (base and instances) or a moving object (at
+    the time of ``mats``) blocks the segment."""
+    if occluded(acc, ox, oy, oz, dx, dy, dz, tmax):
         return True
     for k in range(nmov):
-        m = mats[k]
-        lox, loy, loz = xform_point(m, 12, ox, oy, oz)
-        ldx, ldy, ldz = xform_vector(m, 12, dx, dy, dz)
+        lox, loy, loz, ldx, ldy, ldz = object_ray(mats[k], ox, oy, oz, dx, dy, dz)
         if any_hit(blist[k], lox, loy, loz, ldx, ldy, ldz, tmax):
             return True
     return False
+
+
+@nb.njit(cache=True, inline="always", error_model="numpy")
+def hit_matrix(acc, mats, nmov, k):
+    """The (24,) transform row of slot k (scene_closest): a moving object's
+    delta at the ray's time or an instance's matrix (mats[0], unused, for k = -1)."""
+    if k < 0:
+        return mats[0]
+    if k < nmov:
+        return mats[k]
+    return acc[3][k - nmov]

@@ -33,6 +33,7 @@ pruned render equals the unpruned one), never a guess from sampling:
 """
 from __future__ import annotations
 
+import math
 from dataclasses import dataclass, field
 
 import numba as nb
@@ -177,9 +178,47 @@ def _moves(scene):
     return bool(np.any(np.abs(om - np.eye(4)) > 1e-12))
 
 
+INSTANCED_FLATTEN_LIMIT = 200_000   # flattened triangles up to which geometric proofs expand instances
+
+
+def flatten_reason(scene, settings, mode):
+    """Why ``mode`` must render ``scene``'s instances flattened (Scene.flattened()),
+    or None when it traces them as instances.  The reasons are per-instance data
+    a mode keeps per triangle: radiosity patches, light-sampling tables of
+    emissive triangles, LOCAL's per-face / per-corner colours and world-space
+    vertex-normal averaging."""
+    if getattr(scene, "instances", None) is None:
+        return None
+    if mode in ("RADIOSITY", "HYBRID"):
+        return f"{mode} patches and form factors are per instance"
+    m = scene.materials
+    proto = scene.prototype_mask()
+    if mode == "PATH" and np.any(m.emission[scene.material[proto]] > 0):
+        return "PATH samples emissive instanced triangles as lights, one table row per instance"
+    if mode == "LOCAL":
+        shading = getattr(settings, "shading", "AUTO")
+        if shading in ("FLAT", "GOURAUD"):
+            return f"LOCAL {shading} shading evaluates lights per face / corner of every instance"
+        opts = getattr(settings, "options", None) or {}
+        if (scene.normals is None and np.any(scene.smooth[proto])) or \
+                (opts.get("smooth_flat", False) and shading == "PHONG"):
+            return "LOCAL averages vertex normals in world space (per instance)"
+    return None
+
+
 def make_plan(scene, settings=None) -> RenderPlan:
-    """Decide what ``scene`` needs (see the module docstring)."""
+    """Decide what ``scene`` needs (see the module docstring).  With instances
+    the geometric proofs (convexity, closedness) run on the flattened scene up
+    to INSTANCED_FLATTEN_LIMIT triangles and are not attempted beyond it."""
     p = RenderPlan()
+    geo = scene
+    if getattr(scene, "instances", None) is not None:
+        ins = scene.instances
+        nv = scene.vertices.shape[0] + sum(
+            np.unique(scene.triangles[scene.object_index == o]).size * int(np.sum(ins.object == o))
+            for o in np.unique(ins.object))
+        ft = scene.flattened_triangle_count
+        geo = scene.flattened() if ft <= INSTANCED_FLATTEN_LIMIT and ft * nv <= CONVEXITY_LIMIT else None
     lt = scene.lights
     m = scene.materials
     used = _used_materials(scene)
@@ -204,18 +243,18 @@ def make_plan(scene, settings=None) -> RenderPlan:
     # (PATH samples them) and a non-black world (PATH samples its directions).
     world_on = bool(np.any(scene.world > 0))
     emissive_on = bool(mu.size and np.any(m.emission[mu] > 0))
-    pairs = float(scene.triangle_count) * float(scene.vertices.shape[0])
+    pairs = float(geo.triangle_count) * float(geo.vertices.shape[0]) if geo is not None else math.inf
     # Convexity proofs are about the frame-time geometry: objects moving within
     # the shutter (relative to each other) void them.
     moving = _moves(scene) and scene.camera.shutter[1] > scene.camera.shutter[0]
-    orient = convex_orientation(scene.vertices, scene.triangles) \
+    orient = convex_orientation(geo.vertices, geo.triangles) \
         if pairs <= CONVEXITY_LIMIT and not moving else None
     p.convex = orient is not None
     p.orientation = orient
-    p.closed = p.convex and is_closed_surface(scene.vertices, scene.triangles)
+    p.closed = p.convex and is_closed_surface(geo.vertices, geo.triangles)
     cam_pos = np.asarray(scene.camera.matrix)[:3, 3]
     positional = [i for i in shadowing if lt.kind[i] != LIGHT_SUN]
-    planes = _FacePlanes(scene) if p.convex else None      # only convex scenes ask side questions
+    planes = _FacePlanes(geo) if p.convex else None      # only convex scenes ask side questions
     seen_from_outside = p.closed and planes.front_of_some(cam_pos) and \
         all(lt.kind[i] == LIGHT_SUN or planes.front_of_some(lt.matrix[i, :3, 3]) for i in shadowing)
     if not shadowing and not world_on and not emissive_on:
@@ -230,7 +269,7 @@ def make_plan(scene, settings=None) -> RenderPlan:
         p.shadow_test = "side"
         p.leave_out("shadows", "one closed convex body seen and lit from outside: a light is blocked exactly "
                                "when it is behind the face's plane (tested without rays)")
-    elif orient == "out" and not scene.smooth.any() and not refr and planes.front_of_some(cam_pos):
+    elif orient == "out" and not geo.smooth.any() and not refr and planes.front_of_some(cam_pos):
         p.leave_out("shadows", "one flat-shaded opaque convex surface facing outwards: a light in front of "
                                "a face cannot be blocked, one behind it gives no light")
 

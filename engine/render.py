@@ -160,6 +160,15 @@ class RenderContext:
     cancel: Callable[[], bool]
     progress: Callable[[float, str], None]
     plan: object = None                 # engine.plan.RenderPlan: what the scene can use
+    accel: object = None                # engine.accel.instance.SceneAccel (base BVH + instances)
+
+    def scene_accel(self):
+        """The SceneAccel of the scene (built from ``bvh`` when a caller made the
+        context without one, as the benchmarks do)."""
+        if self.accel is None:
+            from .accel.instance import SceneAccel
+            self.accel = SceneAccel.build(self.scene, base=self.bvh)
+        return self.accel
 
     def shadow_mode(self):
         """How to test visibility to lights: 1 = shadow rays; 0 = nothing can
@@ -224,24 +233,41 @@ def render(scene: Scene, settings: RenderSettings | None = None, progress=None, 
         if progress is not None:
             progress(ProgressEvent(float(min(max(fraction, 0.0), 1.0)), phase, message, samples, film))
 
+    # ---- instancing: traced as instances unless the mode needs per-instance data
+    from .plan import RenderPlan, flatten_reason, make_plan
+    prune = settings.options.get("prune", True)     # False renders with every feature on (comparisons)
+    t0 = time.perf_counter()
+    plan = make_plan(scene, settings) if prune else RenderPlan()
+    if scene.instances is not None:
+        effective = mode
+        if mode == "AUTO" and "AUTO" in _REGISTRY:
+            from .integrators.auto import choose
+            effective = choose(scene, plan)[0]
+        why = flatten_reason(scene, settings, effective)
+        stats["instances"] = {"count": scene.instances.count, "flattened": why is not None,
+                              "flattened_triangles": scene.flattened_triangle_count}
+        if why is not None:
+            left_out.append(f"instancing: {why}, so the instances were flattened "
+                            f"({scene.flattened_triangle_count} triangles)")
+            scene = scene.flattened()
+            stats["triangles"] = scene.triangle_count
+            plan = make_plan(scene, settings) if prune else RenderPlan()
+    stats["timings"]["plan"] = time.perf_counter() - t0
+    stats["plan"] = plan.as_dict()
+
     # ---- acceleration structure ---------------------------------------------
     emit(0.0, "bvh", "building BVH")
     t0 = time.perf_counter()
-    from .accel import build_bvh
-    bvh = build_bvh(scene.vertices, scene.triangles)
+    from .accel.instance import SceneAccel
+    accel = SceneAccel.build(scene)
+    bvh = accel.base
     stats["timings"]["bvh"] = time.perf_counter() - t0
 
     cam = scene.camera
     film = Film(cam.width, cam.height, settings.filter, settings.filter_width)
     region = region_of(cam)
-    from .plan import RenderPlan, make_plan
-    t0 = time.perf_counter()
-    # options["prune"] = False renders with every feature on (for comparisons)
-    plan = make_plan(scene, settings) if settings.options.get("prune", True) else RenderPlan()
-    stats["timings"]["plan"] = time.perf_counter() - t0
-    stats["plan"] = plan.as_dict()
     ctx = RenderContext(scene, settings, bvh, pack_camera(cam), film, region, stats, left_out,
-                        cancel, lambda f, msg: emit(f, "prepare", msg), plan)
+                        cancel, lambda f, msg: emit(f, "prepare", msg), plan, accel)
 
     # ---- mode preparation (e.g. a radiosity solve) ---------------------------
     t0 = time.perf_counter()

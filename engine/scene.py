@@ -5,6 +5,14 @@ Rec.709 RGB, right-handed world with +Z up, cameras looking down their local -Z
 with +Y up.  Geometry is in world space at the frame time; objects that move
 inside the shutter carry delta transforms (see ``Scene.object_motion``).
 
+Instancing (``Scene.instances``): the triangles of a PROTOTYPE object are
+stored once, in the prototype's own frame, and are drawn only through its
+instances — (N,) prototype object ids with (N,4,4) object-to-world matrices.
+``Scene.flattened()`` expands them into plain world-space triangles (the
+exporter's flattening rule: normals by the inverse transpose, winding flipped
+for a mirroring matrix), for modes that need per-instance data and as the
+test oracle.
+
 Construction validates every array and raises ``ValueError`` naming the field
 and the first bad index (NaN/Inf, index out of range, negative power, zero
 resolution, zero-length normals, ...).  Degenerate (zero-area) triangles are
@@ -438,6 +446,54 @@ class Camera:
         self.border = tuple(float(x) for x in b)
 
 
+# ---------------------------------------------------------------- instances
+@dataclass
+class Instances:
+    """Instances of prototype objects (two-level instancing).
+
+    object (N,) int32: prototype object id (``Scene.object_index``) per instance.
+    matrix (N,4,4) float64: maps the prototype's STORED geometry to world space
+      (affine: bottom row 0 0 0 1; invertible).
+    names: per instance, for messages (default "<prototype>[i]").
+    """
+    object: np.ndarray
+    matrix: np.ndarray
+    names: list = field(default_factory=list)
+
+    @property
+    def count(self):
+        return self.object.shape[0]
+
+    @classmethod
+    def make(cls, object, matrix, names=None):
+        """Build an instance table (validated against a scene by ``Scene``)."""
+        return cls(object=object, matrix=matrix, names=list(names) if names is not None else [])
+
+    def validate(self):
+        self.object = _arr("instances.object", self.object, np.int32, ())
+        N = self.object.shape[0]
+        self.matrix = _arr("instances.matrix", self.matrix, np.float64, (4, 4))
+        if self.matrix.shape[0] != N:
+            raise ValueError(f"instances.matrix: has {self.matrix.shape[0]} rows for {N} instances")
+        _finite("instances.matrix", self.matrix)
+        if N:
+            bad = np.abs(self.matrix[:, 3] - np.array([0.0, 0.0, 0.0, 1.0])).max(axis=1) > 1e-9
+            if bad.any():
+                i = int(np.argmax(bad))
+                raise ValueError(f"instances.matrix[{i}]: bottom row {self.matrix[i, 3].tolist()} "
+                                 "is not (0, 0, 0, 1): only affine matrices")
+            a = self.matrix[:, :3, :3]
+            det = np.linalg.det(a)
+            scale = np.abs(a).max(axis=(1, 2))
+            bad = ~(np.abs(det) > 1e-12 * scale ** 3) | ~(np.abs(det) > 1e-300)
+            if bad.any():
+                i = int(np.argmax(bad))
+                raise ValueError(f"instances.matrix[{i}] is singular (det {det[i]:g}): "
+                                 "an instance needs an invertible matrix")
+        if self.names and len(self.names) != N:
+            raise ValueError(f"instances.names: has {len(self.names)} names for {N} instances")
+
+
 # -------------------------------------------------------------------- scene
 @dataclass
 class Scene:
@@ -454,6 +510,9 @@ class Scene:
     object_motion: None, or (O,K,4,4) float64 delta transforms: world position
       at shutter sample k = object_motion[o, k] @ frame-time world position.
     motion_times (K,) float64 in frames relative to the frame, increasing.
+    instances: None, or an ``Instances`` table: the objects it names are
+      prototypes, drawn only through their instances (module doc); they may
+      not move (``object_motion`` of a prototype must be the identity).
     world (3,) float32: uniform world background radiance (Blender World colour
       x strength); also the ambient Ia of the classic models.
     """
@@ -470,6 +529,7 @@ class Scene:
     object_motion: np.ndarray | None = None
     motion_times: np.ndarray | None = None
     world: np.ndarray = field(default_factory=lambda: np.zeros(3, np.float32))
+    instances: Instances | None = None
     name: str = "scene"
     dropped_degenerate: int = 0
     warnings: list = field(default_factory=list)
@@ -491,11 +551,116 @@ class Scene:
         return (n / np.where(ln > 0, ln, 1.0)).astype(np.float32)
 
     def bounds(self):
-        """((3,), (3,)) world bounds of the geometry; zeros when empty."""
+        """((3,), (3,)) world bounds of the geometry (instances included); zeros when empty."""
         if self.vertices.shape[0] == 0 or self.triangles.shape[0] == 0:
             return np.zeros(3), np.zeros(3)
-        used = self.vertices[np.unique(self.triangles)]
-        return used.min(axis=0).astype(np.float64), used.max(axis=0).astype(np.float64)
+        if self.instances is None:
+            used = self.vertices[np.unique(self.triangles)]
+            return used.min(axis=0).astype(np.float64), used.max(axis=0).astype(np.float64)
+        boxes = [b for b in (self._box(self.triangles[~self.prototype_mask()]),) if b is not None]
+        wb = self.instance_bounds()
+        if wb.shape[0]:
+            boxes.append((wb[:, 0].min(axis=0), wb[:, 1].max(axis=0)))
+        if not boxes:
+            return np.zeros(3), np.zeros(3)
+        return (np.min([b[0] for b in boxes], axis=0), np.max([b[1] for b in boxes], axis=0))
+
+    def _box(self, tris):
+        if tris.shape[0] == 0:
+            return None
+        used = self.vertices[np.unique(tris)].astype(np.float64)
+        return used.min(axis=0), used.max(axis=0)
+
+    # -- instancing -------------------------------------------------------
+    def prototype_mask(self):
+        """(T,) bool: triangles of prototype objects (drawn only through instances)."""
+        if self.instances is None:
+            return np.zeros(self.triangle_count, np.bool_)
+        return np.isin(self.object_index, np.unique(self.instances.object))
+
+    def prototype_bounds(self):
+        """{object id: ((3,), (3,))} float64 bounds of each prototype's stored geometry."""
+        out = {}
+        if self.instances is None:
+            return out
+        for o in np.unique(self.instances.object):
+            out[int(o)] = self._box(self.triangles[self.object_index == o])
+        return out
+
+    def instance_bounds(self):
+        """(N, 2, 3) float64 world boxes of the instances (the prototype box's 8 corners mapped)."""
+        if self.instances is None:
+            return np.zeros((0, 2, 3))
+        ins = self.instances
+        pb = self.prototype_bounds()
+        lo = np.array([pb[int(o)][0] for o in ins.object]).reshape(-1, 3)
+        hi = np.array([pb[int(o)][1] for o in ins.object]).reshape(-1, 3)
+        corners = np.stack([np.where(np.array([(c >> k) & 1 for k in range(3)], bool), hi, lo)
+                            for c in range(8)], axis=1)                    # (N, 8, 3)
+        a = ins.matrix[:, :3, :3]
+        w = np.einsum("nij,nkj->nki", a, corners) + ins.matrix[:, None, :3, 3]
+        return np.stack([w.min(axis=1), w.max(axis=1)], axis=1)
+
+    @property
+    def flattened_triangle_count(self):
+        """Triangles the scene would have with every instance expanded."""
+        if self.instances is None:
+            return self.triangle_count
+        per = np.bincount(self.object_index, minlength=int(self.instances.object.max()) + 1)
+        return int((~self.prototype_mask()).sum() + per[self.instances.object].sum())
+
+    def flattened(self):
+        """This scene with every instance expanded into world-space triangles.
+
+        Non-instanced triangles keep their order; instance i's triangles follow,
+        as a new object (id ``len(object_names) + i``).  Per instance: vertices by
+        the matrix A, corner normals by A^-T (renormalised), winding and corner
+        order flipped when det A < 0 — exactly addon/export/mesh.MeshData.transformed.
+        Returns ``self`` when there are no instances.
+        """
+        if self.instances is None:
+            return self
+        ins = self.instances
+        proto = self.prototype_mask()
+        n_obj = len(self.object_names)
+        vparts, tparts, nparts, sparts, mparts, oparts = [self.vertices], [self.triangles[~proto]], \
+            [], [self.smooth[~proto]], [self.material[~proto]], [self.object_index[~proto]]
+        if self.normals is not None:
+            nparts.append(self.normals[~proto])
+        per_proto = {}
+        for o in np.unique(ins.object):
+            sel = np.flatnonzero(self.object_index == o)
+            used, inv = np.unique(self.triangles[sel], return_inverse=True)
+            per_proto[int(o)] = (sel, used, inv.reshape(-1, 3).astype(np.int32))
+        nv = self.vertices.shape[0]
+        names = list(self.object_names)
+        for i in range(ins.count):
+            o = int(ins.object[i])
+            sel, used, local = per_proto[o]
+            m = ins.matrix[i]
+            a = m[:3, :3]
+            vparts.append((self.vertices[used].astype(np.float64) @ a.T + m[:3, 3]).astype(np.float32))
+            flip = np.linalg.det(a) < 0
+            tparts.append((local[:, [0, 2, 1]] if flip else local) + nv)
+            if self.normals is not None:
+                n = self.normals[sel].astype(np.float64) @ np.linalg.inv(a)
+                n /= np.maximum(np.linalg.norm(n, axis=2, keepdims=True), 1e-300)
+                nparts.append((n[:, [0, 2, 1]] if flip else n).astype(np.float32))
+            sparts.append(self.smooth[sel])
+            mparts.append(self.material[sel])
+            oparts.append(np.full(sel.shape[0], n_obj + i, np.int32))
+            names.append(ins.names[i] if ins.names else f"{self.object_names[o]}[{i}]")
+            nv += used.shape[0]
+        om = self.object_motion
+        if om is not None:
+            om = np.concatenate([om[:n_obj], np.broadcast_to(np.eye(4), (ins.count,) + om.shape[1:])])
+        return Scene(vertices=np.concatenate(vparts), triangles=np.concatenate(tparts),
+                     materials=self.materials, lights=self.lights, camera=self.camera,
+                     normals=np.concatenate(nparts) if self.normals is not None else None,
+                     smooth=np.concatenate(sparts), material=np.concatenate(mparts),
+                     object_index=np.concatenate(oparts), object_names=names, object_motion=om,
+                     motion_times=self.motion_times, world=self.world, name=self.name,
+                     dropped_degenerate=self.dropped_degenerate, warnings=list(self.warnings))
 
     # -- validation -------------------------------------------------------
     def _validate(self):
@@ -577,6 +742,27 @@ class Scene:
                 raise ValueError("motion_times: must be strictly increasing")
 
         self._drop_degenerate()
+        if self.instances is not None:
+            self._validate_instances()
+
+    def _validate_instances(self):
+        ins = self.instances
+        if not isinstance(ins, Instances):
+            raise ValueError("instances: expected an engine.scene.Instances table")
+        ins.validate()
+        present = np.unique(self.object_index)
+        bad = ~np.isin(ins.object, present)
+        if bad.any():
+            i = int(np.argmax(bad))
+            raise ValueError(f"instances.object[{i}] = {ins.object[i]} names no object with triangles")
+        if self.object_motion is not None:
+            eye = np.eye(4)
+            for o in np.unique(ins.object):
+                if np.abs(self.object_motion[o] - eye).max() > 1e-12:
+                    raise ValueError(f"object_motion[{o}]: object {self.object_names[o]!r} is an "
+                                     "instance prototype and cannot move (flatten moving instances)")
+        if ins.count == 0:
+            self.instances = None
 
     def _drop_degenerate(self):
         """Remove zero-area triangles (they can never be hit, and break normals)."""

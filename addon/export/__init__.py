@@ -4,7 +4,15 @@ One module per datablock (mesh, material, light, camera, world, motion), as in
 Cycles' ``blender/`` sync code.  ``export_scene`` walks
 ``depsgraph.object_instances`` once: matrices are copied while iterating
 (the instance objects are only valid inside the iteration), each unique
-evaluated mesh is read once and transformed per instance in numpy.
+evaluated mesh is read once.
+
+Instancing: a mesh drawn by 2 or more depsgraph entries (collection, vertex /
+face, particle and geometry-nodes instances of one object) becomes ONE
+prototype object in the scene — its object-space triangles stored once — and
+one ``engine.Scene.instances`` row (prototype id, world matrix) per entry; no
+per-instance vertex arrays.  A mesh drawn once is flattened into world space
+as before.  ``instancing=False`` flattens everything (the old behaviour); so
+does motion blur, whose per-object deltas are per flattened object.
 """
 import numpy as np
 
@@ -47,12 +55,14 @@ def _instance_matrices(depsgraph):
 
 
 def export_scene(depsgraph, *, frame_set=None, width=None, height=None, name=None,
-                 motion_samples=_motion.MOTION_SAMPLES):
+                 motion_samples=_motion.MOTION_SAMPLES, instancing=True):
     """Build an ``engine.Scene`` of the evaluated ``depsgraph``.
 
     frame_set(frame, subframe): how to move the depsgraph in time for motion
       blur (RenderEngine.frame_set in a render; scene.frame_set otherwise).
     width/height: override the output resolution (material previews).
+    instancing: meshes drawn 2+ times become prototypes + instance matrices
+      (module doc); False flattens every instance into world space.
     Export warnings (unsupported nodes, ...) are in ``scene.warnings``.
     """
     engine = _vendor.load_engine()
@@ -62,6 +72,7 @@ def export_scene(depsgraph, *, frame_set=None, width=None, height=None, name=Non
     meshes = {}                                   # unique evaluated mesh → MeshData (or None)
     parts_v, parts_t, parts_n, parts_s, parts_m, parts_o = [], [], [], [], [], []
     object_names, keys, light_rows = [], [], []
+    entries = []                                  # (mesh key, world matrix, identity, name) per drawn mesh
     n_verts = 0
 
     for inst in depsgraph.object_instances:
@@ -84,11 +95,20 @@ def export_scene(depsgraph, *, frame_set=None, width=None, height=None, name=Non
         if md is None:
             continue
         m = np.array(inst.matrix_world, np.float64)
-        v, tri, nrm = md.transformed(m)
-        oid = len(object_names)
-        object_names.append(obj.name if not inst.is_instance else
-                            f"{inst.parent.name if inst.parent else ''}/{obj.name}[{len(keys)}]")
-        keys.append((_identity(inst), m))
+        name_i = (obj.name if not inst.is_instance else
+                  f"{inst.parent.name if inst.parent else ''}/{obj.name}[{len(entries)}]")
+        entries.append((key, m, _identity(inst), name_i))
+
+    counts = {}
+    for e in entries:
+        counts[e[0]] = counts.get(e[0], 0) + 1
+    moving_blur = scene.render.use_motion_blur and len(_motion.sample_times(scene, motion_samples)) > 1
+    instanced = {k for k, c in counts.items() if c >= 2} if instancing and not moving_blur else set()
+    proto_id = {}
+    inst_obj, inst_mat, inst_names = [], [], []
+
+    def add_part(md, v, tri, nrm, oid):
+        nonlocal n_verts
         parts_v.append(v)
         parts_t.append(tri + n_verts)
         parts_n.append(nrm)
@@ -96,6 +116,23 @@ def export_scene(depsgraph, *, frame_set=None, width=None, height=None, name=Non
         parts_m.append(md.material)
         parts_o.append(np.full(len(tri), oid, np.int32))
         n_verts += len(v)
+
+    for key, m, ident, name_i in entries:
+        md = meshes[key]
+        if key in instanced:
+            if key not in proto_id:                # the prototype: object-space data, once
+                proto_id[key] = len(object_names)
+                object_names.append(key[0])
+                add_part(md, md.co, md.tris, md.normals, proto_id[key])
+            inst_obj.append(proto_id[key])
+            inst_mat.append(m)
+            inst_names.append(name_i)
+            continue
+        v, tri, nrm = md.transformed(m)
+        oid = len(object_names)
+        object_names.append(name_i)
+        keys.append((ident, m))
+        add_part(md, v, tri, nrm, oid)
 
     cam = _camera.export_camera(engine, depsgraph, scene, width, height)
     world_rgb = _world.export_world(scene.world, warnings)
@@ -112,6 +149,10 @@ def export_scene(depsgraph, *, frame_set=None, width=None, height=None, name=Non
               material=cat(parts_m, (0,), np.int32),
               object_index=cat(parts_o, (0,), np.int32))
 
+    if inst_obj:
+        kw["instances"] = engine.Instances.make(object=np.array(inst_obj, np.int32),
+                                                      matrix=np.array(inst_mat, np.float64),
+                                                      names=inst_names)
     if scene.render.use_motion_blur and keys:
         times = _motion.sample_times(scene, motion_samples)
         if len(times) > 1:

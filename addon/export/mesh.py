@@ -2,10 +2,11 @@
 
 Every unique evaluated mesh is read ONCE with ``foreach_get`` (loop triangles,
 vertex positions, corner normals, smooth flags, material slots) into
-``MeshData`` in object space; each instance of it is then transformed in
-numpy (``MeshData.transformed``), so collection instances, particle and
-geometry-nodes instances cost one matrix product each, never Python per
-vertex.
+``MeshData`` in object space.  A mesh drawn once is transformed to world
+space in numpy (``MeshData.transformed``); a mesh drawn 2+ times (collection,
+particle, geometry-nodes instances) is stored once in object space as an
+instance prototype and each instance is one matrix (export/__init__.py), never
+Python per vertex.
 """
 from dataclasses import dataclass
 

@@ -3,6 +3,7 @@ import math
 
 import numba as nb
 
+from ..accel.xform import xform_normal, xform_point
 from ..camera import camera_ray
 from ..film import filter_sample
 from ..sampling import DIM_FILTER_X, DIM_FILTER_Y, DIM_LENS_U, DIM_LENS_V, rand
@@ -67,6 +68,66 @@ def hit_point(verts, tris, prim, u, v):
     py = w * verts[i0, 1] + u * verts[i1, 1] + v * verts[i2, 1]
     pz = w * verts[i0, 2] + u * verts[i1, 2] + v * verts[i2, 2]
     return px, py, pz
+
+
+@nb.njit(cache=True, inline="always")
+def interp_corners(cn, prim, u, v, m, inst):
+    """Corner vectors cn[prim] (3,3) interpolated at (u, v), NOT normalised.
+    inst >= 0: each corner is first taken to world space through the inverse
+    transpose of the row ``m`` and renormalised — the order of
+    Scene.flattened(), so a non-uniformly scaled instance shades like its
+    flattened copy."""
+    w = 1.0 - u - v
+    if inst < 0:
+        return (w * cn[prim, 0, 0] + u * cn[prim, 1, 0] + v * cn[prim, 2, 0],
+                w * cn[prim, 0, 1] + u * cn[prim, 1, 1] + v * cn[prim, 2, 1],
+                w * cn[prim, 0, 2] + u * cn[prim, 1, 2] + v * cn[prim, 2, 2])
+    ax, ay, az = xform_normal(m, cn[prim, 0, 0], cn[prim, 0, 1], cn[prim, 0, 2])
+    bx, by, bz = xform_normal(m, cn[prim, 1, 0], cn[prim, 1, 1], cn[prim, 1, 2])
+    cx, cy, cz = xform_normal(m, cn[prim, 2, 0], cn[prim, 2, 1], cn[prim, 2, 2])
+    return w * ax + u * bx + v * cx, w * ay + u * by + v * cy, w * az + u * bz + v * cz
+
+
+@nb.njit(cache=True, inline="always")
+def _instanced_shading(shn, smooth, prim, u, v, m, inst, gx, gy, gz):
+    """World shading normal of an instanced hit (interp_corners); (gx, gy, gz):
+    the world geometric normal, used on flat faces."""
+    if not smooth[prim]:
+        return gx, gy, gz
+    nx, ny, nz = interp_corners(shn, prim, u, v, m, inst)
+    ln = math.sqrt(nx * nx + ny * ny + nz * nz)
+    if ln < 1e-20:
+        return gx, gy, gz
+    return nx / ln, ny / ln, nz / ln
+
+
+@nb.njit(cache=True, inline="always")
+def hit_frame(verts, tris, shn, smooth, prim, u, v, m, inst):
+    """World hit point, unit geometric normal (counter-clockwise front) and unit
+    shading normal of a hit on ``prim`` at barycentrics (u, v).
+
+    inst < 0: the triangle is in world space (``m`` unused); inst >= 0: the
+    triangle is in an object's frame and ``m`` is its (24,) transform row
+    (engine/accel/xform.py): the point through the matrix, normals through its
+    inverse transpose.  For a mirroring matrix the object-frame winding normal
+    maps to the world normal of the flipped winding Scene.flattened() stores,
+    so "front" agrees with the flattened scene."""
+    px, py, pz = hit_point(verts, tris, prim, u, v)
+    gx, gy, gz = geometric_normal(verts, tris, prim)
+    if inst < 0:
+        nx, ny, nz = hit_surface(verts, tris, shn, smooth, prim, u, v)
+        return px, py, pz, gx, gy, gz, nx, ny, nz
+    px, py, pz = xform_point(m, 0, px, py, pz)
+    gx, gy, gz = xform_normal(m, gx, gy, gz)
+    nx, ny, nz = _instanced_shading(shn, smooth, prim, u, v, m, inst, gx, gy, gz)
+    return px, py, pz, gx, gy, gz, nx, ny, nz
+
+
+@nb.njit(cache=True, inline="always")
+def instance_row(acc, inst):
+    """The (24,) transform row of instance ``inst`` of ``SceneAccel.data``
+    (row 0, unused, for the base geometry's inst = -1)."""
+    return acc[3][max(inst, 0)]
 
 
 ESCAPE_NONE, ESCAPE_FLAT, ESCAPE_CONVEX = 0, 1, 2

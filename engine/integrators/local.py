@@ -50,7 +50,7 @@ import numba as nb
 import numpy as np
 
 from ..accel.offset import offset_ray_origin
-from ..accel.traverse import any_hit, closest_hit
+from ..accel.instance import closest, occluded
 from ..camera import C_KIND, C_MAT, camera_forward
 from ..film import film_add
 from ..lights import LP_KIND, ambient, light_incident, pack_lights
@@ -59,7 +59,7 @@ from ..render import register_mode
 from ..sampling import pixel_key
 from ..scene import LIGHT_AMBIENT, LIGHT_AREA, LIGHT_POINT, LIGHT_SPOT, LIGHT_SUN
 from ..shading import shading_corner_normals
-from .common import geometric_normal, hit_point, hit_surface, primary_ray
+from .common import geometric_normal, hit_frame, instance_row, interp_corners, primary_ray
 
 FACE_FLAT, FACE_GOURAUD, FACE_PHONG = 0, 1, 2
 SHADOW_EPS = 1e-6
@@ -67,7 +67,7 @@ SHADOW_EPS = 1e-6
 
 @nb.njit(cache=True)
 def shade_point(px, py, pz, nx, ny, nz, gx, gy, gz, vx, vy, vz, m,
-                ka, kd, ks, nexp, emission, lp, ia, model, shadows, bvh):
+                ka, kd, ks, nexp, emission, lp, ia, model, shadows, acc):
     """The classic model at one point.  N (shading) and Ng (geometric) must
     already face the viewer.  Returns (r, g, b, lights evaluated, shadow rays)."""
     r = emission[m, 0] + ka[m, 0] * ia[0]
@@ -94,7 +94,7 @@ def shade_point(px, py, pz, nx, ny, nz, gx, gy, gz, vx, vy, vz, m,
             ox, oy, oz = offset_ray_origin(px, py, pz, side * gx, side * gy, side * gz)
             ns += 1
             tmax = dist * (1.0 - SHADOW_EPS) if dist < math.inf else math.inf
-            if any_hit(bvh, ox, oy, oz, lx, ly, lz, tmax):
+            if occluded(acc, ox, oy, oz, lx, ly, lz, tmax):
                 continue
         r += ir * (kd[m, 0] * dfac + ks[m, 0] * sfac)
         g += ig * (kd[m, 1] * dfac + ks[m, 1] * sfac)
@@ -104,14 +104,16 @@ def shade_point(px, py, pz, nx, ny, nz, gx, gy, gz, vx, vy, vz, m,
 
 @nb.njit(cache=True, parallel=True)
 def _face_pass(verts, tris, gsign, cn, fmode, flat_at, cam, mat, ka, kd, ks, nexp, emission,
-               lp, ia, model, shadows, bvh, facecol, cornercol, counts):
+               lp, ia, model, shadows, acc, facecol, cornercol, counts):
     """Per-view evaluations before the pixels: one per FLAT face (facecol) and
     one per corner of each GOURAUD face (cornercol, V towards the camera)."""
     ortho = cam[C_KIND] == 1.0
     cx, cy, cz = cam[C_MAT + 3], cam[C_MAT + 7], cam[C_MAT + 11]
     fx, fy, fz = camera_forward(cam)
     T = tris.shape[0]
+    base, top, protos, imats, iproto = acc       # parfors cannot pass nested tuples: unpack
     for t in nb.prange(T):
+        acc = (base, top, protos, imats, iproto)
         fm = fmode[t]
         if fm == FACE_PHONG:
             continue
@@ -139,7 +141,7 @@ def _face_pass(verts, tris, gsign, cn, fmode, flat_at, cam, mat, ka, kd, ks, nex
             sg = 1.0 if gx * vx + gy * vy + gz * vz >= 0.0 else -1.0
             r, g, b, a1, a2 = shade_point(px, py, pz, sg * gx, sg * gy, sg * gz,
                                           sg * gx, sg * gy, sg * gz, vx, vy, vz, m,
-                                          ka, kd, ks, nexp, emission, lp, ia, model, shadows, bvh)
+                                          ka, kd, ks, nexp, emission, lp, ia, model, shadows, acc)
             facecol[t, 0], facecol[t, 1], facecol[t, 2] = r, g, b
             nl += a1
             ns += a2
@@ -158,7 +160,7 @@ def _face_pass(verts, tris, gsign, cn, fmode, flat_at, cam, mat, ka, kd, ks, nex
                 r, g, b, a1, a2 = shade_point(px, py, pz, sg * cn[t, k, 0], sg * cn[t, k, 1],
                                               sg * cn[t, k, 2], sg * gx, sg * gy, sg * gz,
                                               vx, vy, vz, m, ka, kd, ks, nexp, emission, lp, ia,
-                                              model, shadows, bvh)
+                                              model, shadows, acc)
                 cornercol[t, k, 0], cornercol[t, k, 1], cornercol[t, k, 2] = r, g, b
                 nl += a1
                 ns += a2
@@ -167,23 +169,27 @@ def _face_pass(verts, tris, gsign, cn, fmode, flat_at, cam, mat, ka, kd, ks, nex
 
 
 @nb.njit(cache=True, parallel=True)
-def _local_rows(bvh, cam, table, verts, tris, gsign, cn, shn, smooth, fmode, facecol, cornercol,
+def _local_rows(acc, cam, table, verts, tris, gsign, cn, shn, smooth, fmode, facecol, cornercol,
                 mat, ka, kd, ks, nexp, emission, lp, ia, world, model, shadows,
                 W, x0, x1, y0, y1, s0, s1, seed,
                 fsum, fsq, fcount, nonfinite, depth, nsum, snsum, row_counts):
     fwx, fwy, fwz = camera_forward(cam)
+    base, top, protos, imats, iproto = acc       # parfors cannot pass nested tuples: unpack
     for y in nb.prange(y0, y1):
+        acc = (base, top, protos, imats, iproto)
         nl = 0
         ns = 0
         for x in range(x0, x1):
             key = pixel_key(seed, y * W + x)
             for s in range(s0, s1):
                 ox, oy, oz, dx, dy, dz, tmin, tmax = primary_ray(cam, table, key, x, y, s)
-                t, prim, u, v = closest_hit(bvh, ox, oy, oz, dx, dy, dz, tmax - tmin)
+                t, prim, u, v, inst = closest(acc, ox, oy, oz, dx, dy, dz, tmax - tmin)
                 if prim < 0:
                     film_add(fsum, fsq, fcount, nonfinite, y, x, world[0], world[1], world[2], 0.0)
                     continue
-                gx, gy, gz = geometric_normal(verts, tris, prim)
+                row = instance_row(acc, inst)
+                px, py, pz, gx, gy, gz, mx, my, mz = hit_frame(verts, tris, shn, smooth, prim, u, v,
+                                                               row, inst)
                 if gsign[prim] < 0:
                     gx, gy, gz = -gx, -gy, -gz
                 sg = 1.0 if gx * dx + gy * dy + gz * dz <= 0.0 else -1.0
@@ -194,9 +200,7 @@ def _local_rows(bvh, cam, table, verts, tris, gsign, cn, shn, smooth, fmode, fac
                     snx, sny, snz = gx, gy, gz
                 else:
                     w = 1.0 - u - v
-                    snx = w * cn[prim, 0, 0] + u * cn[prim, 1, 0] + v * cn[prim, 2, 0]
-                    sny = w * cn[prim, 0, 1] + u * cn[prim, 1, 1] + v * cn[prim, 2, 1]
-                    snz = w * cn[prim, 0, 2] + u * cn[prim, 1, 2] + v * cn[prim, 2, 2]
+                    snx, sny, snz = interp_corners(cn, prim, u, v, row, inst)
                     ln = math.sqrt(snx * snx + sny * sny + snz * snz)
                     if ln < 1e-20:
                         snx, sny, snz = gx, gy, gz
@@ -207,14 +211,12 @@ def _local_rows(bvh, cam, table, verts, tris, gsign, cn, shn, smooth, fmode, fac
                         g = w * cornercol[prim, 0, 1] + u * cornercol[prim, 1, 1] + v * cornercol[prim, 2, 1]
                         b = w * cornercol[prim, 0, 2] + u * cornercol[prim, 1, 2] + v * cornercol[prim, 2, 2]
                     else:
-                        px, py, pz = hit_point(verts, tris, prim, u, v)
                         r, g, b, a1, a2 = shade_point(px, py, pz, snx, sny, snz, gx, gy, gz,
                                                       -dx, -dy, -dz, mat[prim], ka, kd, ks, nexp,
-                                                      emission, lp, ia, model, shadows, bvh)
+                                                      emission, lp, ia, model, shadows, acc)
                         nl += a1
                         ns += a2
                 film_add(fsum, fsq, fcount, nonfinite, y, x, r, g, b, 1.0)
-                mx, my, mz = hit_surface(verts, tris, shn, smooth, prim, u, v)
                 nsum[y, x, 0] += sg * mx
                 nsum[y, x, 1] += sg * my
                 nsum[y, x, 2] += sg * mz
@@ -306,7 +308,7 @@ class Local:
             face_counts = np.zeros((T, 2), np.int64)
             _face_pass(sc.vertices, sc.triangles, self.gsign, self.cn, fmode, _flat_at(opts), ctx.cam,
                        sc.material, self.ka, self.kd, self.ks, self.nexp, self.emission,
-                       self.lp, self.ia, self.model, self.shadows, ctx.bvh.data,
+                       self.lp, self.ia, self.model, self.shadows, ctx.scene_accel().data,
                        self.facecol, self.cornercol, face_counts)
         self.face_lights = int(face_counts[:, 0].sum())
         self.face_shadow_rays = int(face_counts[:, 1].sum())
@@ -349,7 +351,7 @@ class Local:
         sc, f = c.scene, c.film
         x0, _, x1, _ = c.region
         before = int(self.row_counts[y0:y1, 1].sum())
-        _local_rows(c.bvh.data, c.cam, f.table, sc.vertices, sc.triangles, self.gsign, self.cn, self.shn,
+        _local_rows(c.scene_accel().data, c.cam, f.table, sc.vertices, sc.triangles, self.gsign, self.cn, self.shn,
                     sc.smooth, self.fmode, self.facecol, self.cornercol, sc.material,
                     self.ka, self.kd, self.ks, self.nexp, self.emission, self.lp, self.ia,
                     self.world, self.model, self.shadows, f.width, x0, x1, y0, y1, s0, s1,

@@ -64,7 +64,7 @@ import numba as nb
 import numpy as np
 
 from ..accel.offset import offset_ray_origin
-from ..accel.traverse import any_hit, closest_hit
+from ..accel.instance import closest, occluded
 from ..bsdf import (LOBE_DELTA, LOBE_DIFFUSE, LOBE_TRANSMIT, MT_BASE, MT_EMIT, MT_ETA, MT_F0, MT_KD,
                     MT_TYPE,
                     BSDF_PHONG, bsdf_eval, bsdf_sample, make_frame, pack_materials)
@@ -75,7 +75,7 @@ from ..render import register_mode
 from ..sampling import DIM_BOUNCE, DIMS_PER_BOUNCE, pixel_key, rand
 from ..spectral import (BASIS, LAMBDA_RANGE, N_LAMBDA, RGB_BAR, dispersion_table, eta_at,
                         spectral_options, table_lookup, upsample, wavelength)
-from .common import escapes, geometric_normal, hit_point, hit_surface, plan_flags
+from .common import escapes, hit_frame, instance_row, plan_flags
 from .path_sampler import SOBOL_V, dims4
 
 MIS_BOTH, MIS_BSDF, MIS_LIGHT = 0, 1, 2
@@ -102,7 +102,7 @@ def _light_visible(bvh, shadow, front, cgl, px, py, pz, gx, gy, gz, wx, wy, wz, 
     else:
         sx, sy, sz = offset_ray_origin(px, py, pz, -gx, -gy, -gz)
     smax = dist * (1.0 - 1e-4) if dist < INF else INF
-    return not any_hit(bvh, sx, sy, sz, wx, wy, wz, smax), 1
+    return not occluded(bvh, sx, sy, sz, wx, wy, wz, smax), 1
 
 
 @nb.njit(cache=True, inline="always")
@@ -156,9 +156,10 @@ def _trace_sample(bvh, cam, table, verts, tris, shn, smooth, mat, mt, ltab, ekin
     escaped = False
     while True:
         if escaped:                          # the plan proved this ray meets no geometry
-            t, prim, hu, hv = np.float32(np.inf), np.int32(-1), np.float32(0.0), np.float32(0.0)
+            t, prim, hu, hv, inst = np.float32(np.inf), np.int32(-1), np.float32(0.0), np.float32(0.0), \
+                np.int32(-1)
         else:
-            t, prim, hu, hv = closest_hit(bvh, ox, oy, oz, dx, dy, dz, tlim)
+            t, prim, hu, hv, inst = closest(bvh, ox, oy, oz, dx, dy, dz, tlim)
             rays += 1
         tsurf = np.float64(t) if prim >= 0 else INF
         if not camera or params[P_VIS_CAM] != 0:
@@ -178,9 +179,8 @@ def _trace_sample(bvh, cam, table, verts, tris, shn, smooth, mat, mt, ltab, ekin
             if camera and params[P_TRANSPARENT] != 0:
                 alpha = 0.0
             break
-        px, py, pz = hit_point(verts, tris, prim, hu, hv)
-        gx, gy, gz = geometric_normal(verts, tris, prim)
-        nx, ny, nz = hit_surface(verts, tris, shn, smooth, prim, hu, hv)
+        px, py, pz, gx, gy, gz, nx, ny, nz = hit_frame(verts, tris, shn, smooth, prim, hu, hv,
+                                                       instance_row(bvh, inst), inst)
         cos_g = -(gx * dx + gy * dy + gz * dz)
         front = cos_g >= 0.0
         if not front:
@@ -314,7 +314,9 @@ def _path_rows(bvh, cam, table, verts, tris, shn, smooth, mat, mt, ltab, ekind, 
                tri_sel, tri_area, world, params, clamp, W, x0, x1, y0, y1, s0, s1, seed,
                fsum, fsq, fcount, nonfinite, depthbuf, nsum, albedo, rays_row, active):
     fwx, fwy, fwz = camera_forward(cam)
+    b0, b1, b2, b3, b4 = bvh                 # parfors cannot pass nested tuples: unpack
     for y in nb.prange(y0, y1):
+        bvh = (b0, b1, b2, b3, b4)
         nr = 0
         for x in range(x0, x1):
             if active[y, x] == 0:         # converged (adaptive sampling)
@@ -380,9 +382,10 @@ def _trace_sample_spectral(bvh, cam, table, verts, tris, shn, smooth, mat, mt, m
     escaped = False
     while True:
         if escaped:                          # the plan proved this ray meets no geometry
-            t, prim, hu, hv = np.float32(np.inf), np.int32(-1), np.float32(0.0), np.float32(0.0)
+            t, prim, hu, hv, inst = np.float32(np.inf), np.int32(-1), np.float32(0.0), np.float32(0.0), \
+                np.int32(-1)
         else:
-            t, prim, hu, hv = closest_hit(bvh, ox, oy, oz, dx, dy, dz, tlim)
+            t, prim, hu, hv, inst = closest(bvh, ox, oy, oz, dx, dy, dz, tlim)
             rays += 1
         tsurf = np.float64(t) if prim >= 0 else INF
         if not camera or params[P_VIS_CAM] != 0:
@@ -398,9 +401,8 @@ def _trace_sample_spectral(bvh, cam, table, verts, tris, shn, smooth, mat, mt, m
             if camera and params[P_TRANSPARENT] != 0:
                 alpha = 0.0
             break
-        px, py, pz = hit_point(verts, tris, prim, hu, hv)
-        gx, gy, gz = geometric_normal(verts, tris, prim)
-        nx, ny, nz = hit_surface(verts, tris, shn, smooth, prim, hu, hv)
+        px, py, pz, gx, gy, gz, nx, ny, nz = hit_frame(verts, tris, shn, smooth, prim, hu, hv,
+                                                       instance_row(bvh, inst), inst)
         cos_g = -(gx * dx + gy * dy + gz * dz)
         front = cos_g >= 0.0
         if not front:
@@ -545,7 +547,9 @@ def _path_rows_spectral(bvh, cam, table, verts, tris, shn, smooth, mat, mt, disp
                         x0, x1, y0, y1, s0, s1, seed, fsum, fsq, fcount, nonfinite, depthbuf, nsum,
                         albedo, rays_row, active):
     fwx, fwy, fwz = camera_forward(cam)
+    b0, b1, b2, b3, b4 = bvh                 # parfors cannot pass nested tuples: unpack
     for y in nb.prange(y0, y1):
+        bvh = (b0, b1, b2, b3, b4)
         nr = 0
         mtl = mt.copy()                       # per-row table: η of dispersive glass at λ_hero
         sp = np.zeros((3, N_LAMBDA))          # λ_k, β_k, L_k
@@ -634,13 +638,13 @@ class Path:
         ls = self.lights
         if self.spectral:
             _path_rows_spectral(
-                c.bvh.data, c.cam, f.table, sc.vertices, sc.triangles, self.shn, sc.smooth,
+                c.scene_accel().data, c.cam, f.table, sc.vertices, sc.triangles, self.shn, sc.smooth,
                 sc.material, self.mt, self.disp, BASIS, RGB_BAR, ls.ltab, ls.ekind, ls.eidx, ls.ecdf,
                 ls.tri_sel, ls.tri_area, ls.world, self.params, self.clamp, f.width, x0, x1, y0, y1,
                 s0, s1, c.settings.seed, f.sum, f.sum_sq, f.count, f.nonfinite, f.depth,
                 f.normal_sum, self.albedo, self.rays_row, f.active)
             return int(self.rays_row.sum()) - before
-        _path_rows(c.bvh.data, c.cam, f.table, sc.vertices, sc.triangles, self.shn, sc.smooth,
+        _path_rows(c.scene_accel().data, c.cam, f.table, sc.vertices, sc.triangles, self.shn, sc.smooth,
                    sc.material, self.mt, ls.ltab, ls.ekind, ls.eidx, ls.ecdf, ls.tri_sel,
                    ls.tri_area, ls.world, self.params, self.clamp, f.width, x0, x1, y0, y1, s0, s1,
                    c.settings.seed, f.sum, f.sum_sq, f.count, f.nonfinite, f.depth, f.normal_sum,

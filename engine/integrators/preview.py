@@ -7,29 +7,32 @@ camera ray -> closest hit -> shade -> film, all streams deterministic.
 """
 import numba as nb
 
-from ..accel.traverse import closest_hit
+from ..accel.instance import closest
 from ..camera import camera_forward
 from ..film import film_add
 from ..render import register_mode
 from ..sampling import pixel_key
-from .common import hit_surface, primary_ray
+from .common import hit_frame, instance_row, primary_ray
 
 
 @nb.njit(cache=True, parallel=True)
-def _preview_rows(bvh, cam, table, verts, tris, shn, smooth, mat, base_color, world,
+def _preview_rows(acc, cam, table, verts, tris, shn, smooth, mat, base_color, world,
                   W, x0, x1, y0, y1, s0, s1, seed,
                   fsum, fsq, fcount, nonfinite, depth, nsum):
     fwx, fwy, fwz = camera_forward(cam)
+    base, top, protos, imats, iproto = acc       # parfors cannot pass nested tuples: unpack
     for y in nb.prange(y0, y1):
+        acc = (base, top, protos, imats, iproto)
         for x in range(x0, x1):
             key = pixel_key(seed, y * W + x)
             for s in range(s0, s1):
                 ox, oy, oz, dx, dy, dz, tmin, tmax = primary_ray(cam, table, key, x, y, s)
-                t, prim, u, v = closest_hit(bvh, ox, oy, oz, dx, dy, dz, tmax - tmin)
+                t, prim, u, v, inst = closest(acc, ox, oy, oz, dx, dy, dz, tmax - tmin)
                 if prim < 0:
                     film_add(fsum, fsq, fcount, nonfinite, y, x, world[0], world[1], world[2], 0.0)
                     continue
-                nx, ny, nz = hit_surface(verts, tris, shn, smooth, prim, u, v)
+                _, _, _, _, _, _, nx, ny, nz = hit_frame(verts, tris, shn, smooth, prim, u, v,
+                                                         instance_row(acc, inst), inst)
                 c = abs(nx * dx + ny * dy + nz * dz)
                 m = mat[prim]
                 film_add(fsum, fsq, fcount, nonfinite, y, x, base_color[m, 0] * c,
@@ -54,7 +57,7 @@ class Preview:
         c = self.ctx
         sc, f = c.scene, c.film
         x0, _, x1, _ = c.region
-        _preview_rows(c.bvh.data, c.cam, f.table, sc.vertices, sc.triangles, self.shn, sc.smooth,
+        _preview_rows(c.scene_accel().data, c.cam, f.table, sc.vertices, sc.triangles, self.shn, sc.smooth,
                       sc.material, sc.materials.base_color, sc.world, f.width, x0, x1, y0, y1,
                       s0, s1, c.settings.seed, f.sum, f.sum_sq, f.count, f.nonfinite, f.depth,
                       f.normal_sum)

@@ -81,13 +81,13 @@ from ..camera import C_APERTURE, C_SHUTTER0, C_SHUTTER1, camera_forward, camera_
 from ..film import film_add, filter_sample
 from ..lights import LP_DIR, LP_KIND, LP_POS, LP_RGB, light_incident, spot_factor
 from ..materials.models import classic_factors
-from ..motion import motion_matrices, scene_any, scene_closest, xform_normal, xform_point
+from ..motion import hit_matrix, motion_matrices, scene_any, scene_closest
 from ..sampling import DIM_LENS_U, DIM_LENS_V, DIM_TIME, concentric_disk, mix32, pixel_key, rand
 from ..scene import (AREA_DISK, AREA_ELLIPSE, LIGHT_AREA, LIGHT_POINT, LIGHT_SPOT,
                      LIGHT_SUN)
 from ..spectral import (BASIS, LAMBDA_MIN, LAMBDA_RANGE, RGB_BAR, cauchy_n, dispersion_table,
                         rotated, spectral_options, table_lookup, upsample)
-from .common import ESCAPE_NONE, escapes, geometric_normal, hit_point, hit_surface, plan_flags
+from .common import ESCAPE_NONE, escapes, hit_frame, plan_flags
 
 MAX_DEPTH = 64
 ADAPTIVE_CAP = ADAPTIVE_MAX_DEPTH
@@ -531,13 +531,8 @@ def trace_tree(bvh, blist, mats, nmov, verts, tris, shn, smooth, mat, mt, lp, lx
             continue
         if kind == KIND_CAMERA:
             t_first = t
-        gx, gy, gz = geometric_normal(verts, tris, prim)
-        nx, ny, nz = hit_surface(verts, tris, shn, smooth, prim, u, v)
-        px, py, pz = hit_point(verts, tris, prim, u, v)
-        if k >= 0:
-            px, py, pz = xform_point(mats[k], 0, px, py, pz)
-            gx, gy, gz = xform_normal(mats[k], gx, gy, gz)
-            nx, ny, nz = xform_normal(mats[k], nx, ny, nz)
+        px, py, pz, gx, gy, gz, nx, ny, nz = hit_frame(verts, tris, shn, smooth, prim, u, v,
+                                                       hit_matrix(bvh, mats, nmov, k), k)
         front = rdx * gx + rdy * gy + rdz * gz < 0.0
         sg = 1.0 if front else -1.0
         gx, gy, gz = sg * gx, sg * gy, sg * gz
@@ -771,13 +766,18 @@ def tree_rows(bvh, blist, mdeltas, mtimes, nmov, cam, table, verts, tris, shn, s
               fsum, fsq, fcount, nonfinite, depth, nsum, aa_pass, counts, rec_c, rec_a, rec_off):
     """Rows [y0, y1) × columns [x0, x1) for samples [s0, s1) into the film.
 
+    bvh: ``SceneAccel.data`` of the static scene (base triangles + instances);
+    blist / mdeltas / mtimes / nmov: the moving objects (engine/motion.py).
+
     counts (H, C_SIZE) int64 per-row counters; aa_pass (H,W,1) camera rays of
     an adaptive pixel; rec_* recorded rays when prm[P_RECORD] (benchmarks)."""
     pattern = int(prm[P_AA])
     n_aa = int(prm[P_AA_N])
     adaptive = prm[P_ADAPTIVE] > 0.0
     fwx, fwy, fwz = camera_forward(cam)
+    base, top, protos, imats, iproto = bvh       # parfors cannot pass nested tuples: unpack
     for y in nb.prange(y0, y1):
+        bvh = (base, top, protos, imats, iproto)
         stf = np.empty((STACK, 10))
         sti = np.empty((STACK, 4), np.int64)
         mats = np.zeros((max(nmov, 1), 24))
@@ -841,7 +841,7 @@ class RayTreeIntegrator:
             maxd = MAX_DEPTH
         self.max_depth = maxd
         want_motion = self.distributed and bool(opts.get("motion_blur", True))
-        self.motion = MotionSet.build(sc, ctx.bvh, enable=want_motion)
+        self.motion = MotionSet.build(sc, ctx.scene_accel(), enable=want_motion)
         self.bvh_data = self.motion.bvh.data
         self.shn = sc.shading_normals()
         self.mt = pack_materials(sc.materials)

@@ -1,0 +1,339 @@
+"""Two-level instancing (engine/accel/instance.py, Scene.instances).
+
+The oracle is always the same scene flattened (Scene.flattened(): every
+instance expanded to world-space triangles, the exporter's rule).  Hits are
+computed in the instance's frame (the ray through the inverse matrix, in
+float32), so they are not bit-identical to the flattened ones; deterministic
+images must agree per pixel to float rounding, except where a ray passes
+within rounding of a triangle edge or silhouette and lands on the other side
+(a handful of pixels, bounded below).
+"""
+import numpy as np
+import pytest
+
+from engine import Camera, Lights, Materials, RenderSettings, Scene, render
+from engine.accel.instance import SceneAccel, closest_batch, occluded_batch
+from engine.demo import box, look_at, quad, uv_sphere
+from engine.scene import Instances
+from engine.stattest import block_test
+
+
+def rot(axis, ang):
+    a = np.asarray(axis, np.float64)
+    a = a / np.linalg.norm(a)
+    K = np.array([[0, -a[2], a[1]], [a[2], 0, -a[0]], [-a[1], a[0], 0]])
+    m = np.eye(4)
+    m[:3, :3] = np.eye(3) + np.sin(ang) * K + (1 - np.cos(ang)) * K @ K
+    return m
+
+
+def trs(t=(0, 0, 0), r=None, s=(1, 1, 1)):
+    m = np.eye(4)
+    m[:3, 3] = t
+    if r is not None:
+        m = m @ rot(*r)
+    return m @ np.diag(list(s) + [1.0])
+
+
+# instance transforms: translation, rotation, non-uniform scale, mirroring (det < 0)
+TRANSFORMS = [
+    trs((-1.2, 0.3, 0.45)),
+    trs((0.0, 0.6, 0.5), r=((0.3, 1.0, 0.2), 0.9)),
+    trs((1.2, 0.2, 0.35), r=((0, 0, 1), 0.5), s=(1.4, 0.6, 0.8)),
+    trs((0.4, -0.8, 0.35), r=((1, 0, 0), 0.3), s=(-0.7, 0.9, 0.7)),       # mirrored
+    trs((-0.6, -0.6, 0.3), s=(0.5, 0.5, -0.6)),                           # mirrored
+]
+
+
+def instanced_scene(w=48, h=36, transforms=TRANSFORMS, emissive_floor=False, lights=None):
+    """Floor (object 0, not instanced), a smooth sphere prototype (object 1)
+    and a flat box prototype (object 2), each instanced with every transform;
+    the prototypes' stored geometry sits away from the origin so a wrong
+    transform cannot look right."""
+    fv, ft = quad([-3, -3, 0], [3, -3, 0], [3, 3, 0], [-3, 3, 0])
+    sv, st, sn = uv_sphere([0.1, -0.2, 0.05], 0.4, 24, 12)
+    bv, bt = box([-0.25, -0.2, -0.3], [0.3, 0.25, 0.2])
+    v = np.concatenate([fv, sv, bv]).astype(np.float32)
+    t = np.concatenate([ft, st + len(fv), bt + len(fv) + len(sv)]).astype(np.int32)
+    nf = np.repeat(np.array([[[0, 0, 1]] * 3], np.float32), len(ft), axis=0)
+    sb = Scene(vertices=bv, triangles=bt, materials=Materials.make(1), lights=Lights.empty(),
+               camera=Camera(width=2, height=2))
+    nb_ = np.repeat(sb.face_normals()[:, None, :], 3, axis=1)
+    normals = np.concatenate([nf, sn[st].astype(np.float32), nb_])
+    smooth = np.concatenate([np.zeros(len(ft), bool), np.ones(len(st), bool), np.zeros(len(bt), bool)])
+    obj = np.concatenate([np.zeros(len(ft)), np.ones(len(st)), np.full(len(bt), 2)]).astype(np.int32)
+    mat = obj.copy()
+    n = len(transforms)
+    ins = Instances.make(object=[1] * n + [2] * n,
+                         matrix=list(transforms) + [m @ trs((0.0, 0.0, 0.1)) @ rot((0, 0, 1), 0.7)
+                                                    for m in transforms])
+    if lights is None:
+        lights = Lights.make(["POINT", "SUN"], power=[400.0, 1.5], position=[[1.5, -2.0, 3.0], [0, 0, 0]],
+                             matrix=[trs((1.5, -2.0, 3.0)), rot((1, 0.3, 0), 0.6)])
+    mats = Materials.make(3, kd=[[0.6, 0.6, 0.6], [0.8, 0.3, 0.2], [0.2, 0.5, 0.8]],
+                          ks=[[0, 0, 0], [0.3, 0.3, 0.3], [0, 0, 0]], n=[1, 40, 1],
+                          specular=[0.0, 0.5, 0.0], roughness=[1.0, 0.4, 1.0],
+                          emission=[[0.5, 0.5, 0.5] if emissive_floor else [0, 0, 0], [0, 0, 0], [0, 0, 0]])
+    cam = Camera(width=w, height=h, matrix=look_at([0.3, -4.0, 2.6], [0, 0, 0.35]), lens_mm=38,
+                 clip_start=0.05, clip_end=100)
+    return Scene(vertices=v, triangles=t, normals=normals, smooth=smooth, material=mat,
+                 object_index=obj, object_names=["floor", "sphere", "box"], materials=mats,
+                 lights=lights, camera=cam, world=np.array([0.05, 0.05, 0.06], np.float32),
+                 instances=ins, name="instances")
+
+
+# ------------------------------------------------------------------ scene
+def test_flattened_expands_every_instance_once():
+    sc = instanced_scene()
+    fl = sc.flattened()
+    per = np.bincount(sc.object_index)
+    n = len(TRANSFORMS)
+    assert fl.instances is None
+    assert fl.triangle_count == per[0] + n * (per[1] + per[2]) == sc.flattened_triangle_count
+    assert sc.flattened() is not sc and fl.flattened() is fl
+    lo, hi = sc.bounds()
+    flo, fhi = fl.bounds()
+    assert np.all(lo <= flo + 1e-6) and np.all(hi >= fhi - 1e-6)
+
+
+@pytest.mark.parametrize("field, value, msg", [
+    ("object", [5], r"instances.object\[0\] = 5"),
+    ("matrix", [np.diag([1.0, 0.0, 1.0, 1.0])], r"instances.matrix\[0\] is singular"),
+    ("matrix", [np.full((4, 4), np.nan)], r"instances.matrix\[0, 0, 0\] is not finite"),
+    ("matrix", [np.ones((4, 4))], r"instances.matrix\[0\]: bottom row"),
+])
+def test_bad_instances_name_field_and_index(field, value, msg):
+    sc = instanced_scene()
+    kw = {"object": [1], "matrix": [np.eye(4)]}
+    kw[field] = value
+    with pytest.raises(ValueError, match=msg):
+        Scene(vertices=sc.vertices, triangles=sc.triangles, object_index=sc.object_index,
+              materials=sc.materials, lights=sc.lights, camera=sc.camera,
+              instances=Instances.make(**kw))
+
+
+# ------------------------------------------------------------------ traversal
+def _rays(sc, n, seed):
+    rng = np.random.default_rng(seed)
+    lo, hi = sc.bounds()
+    c = 0.5 * (lo + hi)
+    o = c + rng.normal(size=(n, 3)) * 3.0
+    target = lo + rng.random((n, 3)) * (hi - lo)
+    d = target - o
+    d *= rng.uniform(0.3, 3.0, size=(n, 1))               # non-unit directions: t in units of |d|
+    return np.ascontiguousarray(o), np.ascontiguousarray(d)
+
+
+def test_closest_and_any_hit_match_brute_force_over_flattened_triangles():
+    sc = instanced_scene()
+    fl = sc.flattened()
+    acc = SceneAccel.build(sc)
+    assert acc.instance_count == 2 * len(TRANSFORMS)
+    o, d = _rays(sc, 4000, 1)
+    n = len(o)
+    tmax = np.full(n, np.inf, np.float32)
+    t, prim, u, v, inst = (np.empty(n, np.float32), np.empty(n, np.int32), np.empty(n, np.float32),
+                           np.empty(n, np.float32), np.empty(n, np.int32))
+    closest_batch(acc.data, o, d, tmax, t, prim, u, v, inst)
+    # brute force in float64 over the flattened world triangles
+    V = fl.vertices.astype(np.float64)[fl.triangles]                      # (T,3,3)
+    e1, e2 = V[:, 1] - V[:, 0], V[:, 2] - V[:, 0]
+    pv = np.cross(d[:, None, :], e2[None])                                # (N,T,3)
+    det = np.einsum("tk,ntk->nt", e1, pv)
+    with np.errstate(divide="ignore", invalid="ignore"):
+        s = o[:, None, :] - V[None, :, 0]
+        bu = np.einsum("ntk,ntk->nt", s, pv) / det
+        q = np.cross(s, e1[None])
+        bv = np.einsum("nk,ntk->nt", d, q) / det
+        bt = np.einsum("tk,ntk->nt", e2, q) / det
+    ok = (bu >= 0) & (bv >= 0) & (bu + bv <= 1) & (bt > 0) & np.isfinite(bt)
+    tb = np.where(ok, bt, np.inf).min(axis=1)
+    hit = np.isfinite(tb)
+    assert hit.mean() > 0.3
+    # misses agree except for rays that graze an edge (t within rounding of a neighbour's edge)
+    agree = (prim >= 0) == hit
+    assert agree.mean() > 0.998, agree.mean()
+    both = hit & (prim >= 0)
+    np.testing.assert_allclose(t[both], tb[both], rtol=2e-5, atol=1e-5)
+    # the instance id is right: the hit point lies on that instance's world triangle
+    on = both & (inst >= 0)
+    assert on.sum() > 100
+    p_obj = ((1 - u - v)[:, None] * sc.vertices[sc.triangles[prim, 0]] + u[:, None] *
+             sc.vertices[sc.triangles[prim, 1]] + v[:, None] * sc.vertices[sc.triangles[prim, 2]])
+    M = sc.instances.matrix[np.maximum(inst, 0)]
+    p_world = np.einsum("nij,nj->ni", M[:, :3, :3], p_obj) + M[:, :3, 3]
+    np.testing.assert_allclose(p_world[on], (o + t[:, None] * d)[on], atol=2e-4)
+    assert np.all(sc.object_index[prim[both & (inst < 0)]] == 0)      # base hits are the floor
+    # any hit with tmax just below / above the brute-force distance
+    for scale, expect in ((0.999, False), (1.001, True)):
+        tm = np.where(hit, tb * scale, np.inf).astype(np.float32)
+        occ = np.empty(n, np.bool_)
+        occluded_batch(acc.data, o, d, tm, occ)
+        sel = hit & agree
+        assert (occ[sel] == expect).mean() > 0.998
+    occ = np.empty(n, np.bool_)
+    occluded_batch(acc.data, o, d, tmax, occ)
+    assert np.all(occ[hit & agree] == hit[hit & agree]) and not occ[~hit & agree].any()
+
+
+def test_mirrored_instance_normals_face_outwards():
+    """det < 0: the object-frame winding normal through the inverse transpose is the
+    outward normal of the flattened (winding-flipped) triangle."""
+    from engine.integrators.common import hit_frame
+    from engine.accel.xform import pack_affine
+    sc = instanced_scene()
+    fl = sc.flattened()
+    fn = fl.face_normals()
+    shn = sc.shading_normals()
+    m = sc.instances.matrix[3]
+    row = pack_affine(m[None])[0]
+    sel = np.flatnonzero(sc.object_index == 2)
+    first = sc.triangle_count - len(sc.triangles[sc.object_index > 0]) + 0
+    # the flattened box of instance 3 + n: its triangles in the same order
+    n = len(TRANSFORMS)
+    off = int((sc.object_index == 0).sum()) + n * int((sc.object_index == 1).sum()) + 3 * len(sel)
+    for j, p in enumerate(sel):
+        *_, gx, gy, gz, nx, ny, nz = hit_frame(sc.vertices, sc.triangles, shn, sc.smooth, p, 0.2, 0.3,
+                                               pack_affine(sc.instances.matrix[n + 3][None])[0], 1)
+        np.testing.assert_allclose([gx, gy, gz], fn[off + j], atol=1e-5)
+    assert first >= 0 and row.shape == (24,)
+
+
+# ------------------------------------------------------------------ renders
+# Deterministic modes: the same camera rays hit the same surfaces; values differ
+# by float rounding of the object-frame intersection (relative ~1e-6, shading
+# amplifies it through N·L and highlight exponents to ~1e-4 at most) — except
+# where a ray passes within rounding of an edge or silhouette and lands on the
+# other side, a few pixels of the image (bounded by EDGE_PIXELS).
+TOL = 2e-4
+EDGE_PIXELS = 3
+
+
+def _agree(a, b, tol=TOL, edge=EDGE_PIXELS):
+    d = np.abs(a.image[..., :3] - b.image[..., :3]).max(axis=2)
+    scale = np.maximum(np.abs(b.image[..., :3]).max(axis=2), 1e-3)
+    bad = d > tol * np.maximum(scale, 1.0)
+    assert bad.sum() <= edge, (bad.sum(), d.max())
+    return bad
+
+
+@pytest.mark.parametrize("mode, kw", [
+    ("PREVIEW", {}),
+    ("LOCAL", {"shadows": True, "shading": "PHONG"}),
+    ("WHITTED", {}),
+])
+def test_deterministic_modes_render_instances_like_the_flattened_scene(mode, kw):
+    sc = instanced_scene()
+    st = RenderSettings(mode=mode, samples=1, filter="BOX", filter_width=1.0, **kw)
+    a = render(sc, st)
+    b = render(sc.flattened(), st)
+    assert a.stats["instances"]["flattened"] is False
+    assert a.stats["triangles"] == sc.triangle_count < b.stats["triangles"]
+    _agree(a, b)
+    assert np.abs(a.image[..., :3] - b.image[..., :3]).mean() < 1e-5
+
+
+def test_path_renders_instances_like_the_flattened_scene():
+    """Monte Carlo: per-block Z-test of the two means with both variances."""
+    sc = instanced_scene(40, 30)
+    st = RenderSettings(mode="PATH", samples=64, max_depth=4, seed=3)
+    a = render(sc, st)
+    b = render(sc.flattened(), RenderSettings(mode="PATH", samples=64, max_depth=4, seed=4))
+    assert a.stats["instances"]["flattened"] is False
+    r = block_test(a.image, a.passes["Variance"], b.image, b.passes["Variance"], k=2)
+    assert r.passed, str(r)
+
+
+@pytest.mark.parametrize("mode, settings, why", [
+    ("PATH", {}, "emissive instanced triangles"),
+    ("RADIOSITY", {}, "patches"),
+    ("LOCAL", {"shading": "GOURAUD"}, "GOURAUD"),
+])
+def test_modes_needing_per_instance_data_flatten_and_say_so(mode, settings, why):
+    from engine.plan import flatten_reason
+    sc = instanced_scene(8, 6, emissive_floor=False)
+    if mode == "PATH":       # make the sphere prototype emissive
+        m = sc.materials
+        sc = Scene(vertices=sc.vertices, triangles=sc.triangles, normals=sc.normals, smooth=sc.smooth,
+                   material=sc.material, object_index=sc.object_index,
+                   materials=Materials.make(3, kd=m.kd, emission=[[0, 0, 0], [2, 2, 2], [0, 0, 0]]),
+                   lights=sc.lights, camera=sc.camera, instances=sc.instances)
+    st = RenderSettings(mode=mode, **settings)
+    assert why in flatten_reason(sc, st, mode)
+    assert flatten_reason(sc.flattened(), st, mode) is None
+    assert flatten_reason(instanced_scene(8, 6), RenderSettings(mode="WHITTED"), "WHITTED") is None
+
+
+def _field_scene(n_side=100, segments=142, rings=72, w=32, h=24):
+    """n_side² instances of a ~20k-triangle smooth sphere on a ground quad."""
+    fv, ft = quad([-30, -30, 0], [30, -30, 0], [30, 30, 0], [-30, 30, 0])
+    sv, st, sn = uv_sphere([0, 0, 0], 0.2, segments, rings)
+    v = np.concatenate([fv, sv]).astype(np.float32)
+    t = np.concatenate([ft, st + len(fv)]).astype(np.int32)
+    normals = np.concatenate([np.repeat(np.array([[[0, 0, 1]] * 3], np.float32), 2, axis=0),
+                              sn[st].astype(np.float32)])
+    rng = np.random.default_rng(0)
+    c = (np.arange(n_side) - (n_side - 1) / 2) * 0.5
+    X, Y = np.meshgrid(c, c)
+    mats = np.tile(np.eye(4), (n_side * n_side, 1, 1))
+    s = rng.uniform(0.6, 1.4, size=(n_side * n_side, 3))
+    mats[:, 0, 0], mats[:, 1, 1], mats[:, 2, 2] = s[:, 0], s[:, 1], s[:, 2]
+    mats[:, 0, 3], mats[:, 1, 3], mats[:, 2, 3] = X.ravel(), Y.ravel(), 0.2 * s[:, 2]
+    obj = np.concatenate([np.zeros(2, np.int32), np.ones(len(st), np.int32)])
+    cam = Camera(width=w, height=h, matrix=look_at([0, -32, 14], [0, 0, 0]), lens_mm=35, clip_end=500)
+    return Scene(vertices=v, triangles=t, normals=normals, smooth=obj == 1, material=obj, object_index=obj,
+                 materials=Materials.make(2), lights=Lights.empty(), camera=cam,
+                 instances=Instances.make(object=np.ones(n_side * n_side, np.int32), matrix=mats))
+
+
+def test_ten_thousand_instances_of_a_20k_triangle_mesh_render_in_little_memory():
+    """200M triangles flattened (≥ 16 GB as BVH triangles + indices + normals);
+    the instanced scene stores one sphere: BVHs and render stay within ~100 MB."""
+    import tracemalloc
+    sc = _field_scene()
+    assert sc.instances.count == 10_000 and 19_000 < sc.triangle_count - 2 < 21_000
+    flat_bytes = sc.flattened_triangle_count * (36 + 12 + 36)       # BVH triangle, indices, normals
+    assert flat_bytes > 16e9
+    render(_field_scene(2, 8, 4, 4, 3), RenderSettings(mode="PREVIEW", samples=1))  # compile untraced
+    tracemalloc.start()
+    out = render(sc, RenderSettings(mode="PREVIEW", samples=1))
+    _, peak = tracemalloc.get_traced_memory()
+    tracemalloc.stop()
+    assert out.stats["instances"] == {"count": 10_000, "flattened": False,
+                                      "flattened_triangles": sc.flattened_triangle_count}
+    assert peak < 100e6, peak
+    assert peak < flat_bytes / 100
+    hit = out.image[..., 3] > 0
+    assert hit.mean() > 0.5 and np.isfinite(out.image).all()
+
+
+def test_a_flattening_mode_says_so_in_left_out_and_renders_the_flattened_scene():
+    sc = instanced_scene(12, 9)
+    st = RenderSettings(mode="LOCAL", shading="GOURAUD", samples=1, filter="BOX", filter_width=1.0)
+    a = render(sc, st)
+    b = render(sc.flattened(), st)
+    assert a.stats["instances"]["flattened"] is True
+    assert any(s.startswith("instancing: LOCAL GOURAUD") for s in a.stats["left_out"])
+    np.testing.assert_array_equal(a.image, b.image)
+
+
+def test_distributed_with_a_moving_object_maps_instance_and_motion_slots_apart():
+    """Moving objects and instances share scene_closest's slots (k < nmov: motion,
+    k >= nmov: instance k - nmov); a moving floor beside instances must render
+    like the flattened scene with the same streams (same seed)."""
+    base = instanced_scene(24, 18)
+    times = np.array([-0.5, 0.0, 0.5])
+    om = np.tile(np.eye(4), (3, 3, 1, 1))
+    om[0, :, 2, 3] = [-0.05, 0.0, 0.05]            # the floor moves up through the shutter
+    cam = base.camera
+    cam.shutter = (-0.5, 0.5)
+    sc = Scene(vertices=base.vertices, triangles=base.triangles, normals=base.normals, smooth=base.smooth,
+               material=base.material, object_index=base.object_index, object_names=base.object_names,
+               materials=base.materials, lights=base.lights, camera=cam, world=base.world,
+               object_motion=om, motion_times=times, instances=base.instances)
+    st = RenderSettings(mode="DISTRIBUTED", samples=4, filter="BOX", filter_width=1.0, seed=1)
+    a = render(sc, st)
+    b = render(sc.flattened(), st)
+    assert a.stats["raytree"]["moving_objects"] == 1 == b.stats["raytree"]["moving_objects"]
+    assert a.stats["instances"]["flattened"] is False
+    _agree(a, b, edge=6)
