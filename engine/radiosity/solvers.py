@@ -175,9 +175,9 @@ def gauss_seidel(F, rho, E, area, omega=1.0, tol=1e-4, max_iter=10000, time_limi
 
 
 @nb.njit(cache=True, inline="always")
-def _receive(j, f, d0, d1, d2, rho, area, B, G, dB, power):
-    """Patch j receives f·ΔB from a shooter: gathered G, radiosity B, unshot ΔB
-    and unshot power all grow by the reflected part (Cohen et al. 1988)."""
+def _reflect(j, f, d0, d1, d2, rho, B, G, dB):
+    """Patch j receives f·ΔB from a shooter: gathered G grows by it, radiosity
+    B and unshot ΔB by the reflected part (Cohen et al. 1988), returned."""
     G[j, 0] += f * d0
     G[j, 1] += f * d1
     G[j, 2] += f * d2
@@ -190,6 +190,13 @@ def _receive(j, f, d0, d1, d2, rho, area, B, G, dB, power):
     dB[j, 0] += a0
     dB[j, 1] += a1
     dB[j, 2] += a2
+    return a0, a1, a2
+
+
+@nb.njit(cache=True, inline="always")
+def _receive(j, f, d0, d1, d2, rho, area, B, G, dB, power):
+    """_reflect, and patch j's unshot power updated."""
+    _reflect(j, f, d0, d1, d2, rho, B, G, dB)
     power[j] = (abs(dB[j, 0]) + abs(dB[j, 1]) + abs(dB[j, 2])) * area[j]
 
 
@@ -334,18 +341,7 @@ def _shoot_coarse(row, d0, d1, d2, rho, area, parent, B, G, dB, cpower):
         f = row[j]
         if f == 0.0:
             continue
-        G[j, 0] += f * d0
-        G[j, 1] += f * d1
-        G[j, 2] += f * d2
-        a0 = rho[j, 0] * f * d0
-        a1 = rho[j, 1] * f * d1
-        a2 = rho[j, 2] * f * d2
-        B[j, 0] += a0
-        B[j, 1] += a1
-        B[j, 2] += a2
-        dB[j, 0] += a0
-        dB[j, 1] += a1
-        dB[j, 2] += a2
+        a0, a1, a2 = _reflect(j, f, d0, d1, d2, rho, B, G, dB)
         w = (abs(a0) + abs(a1) + abs(a2)) * area[j]
         cpower[parent[j]] += w
         added += w
