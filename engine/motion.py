@@ -33,7 +33,7 @@ import numpy as np
 from numba.typed import List
 
 from .accel import build_bvh
-from .accel.instance import closest, object_ray, occluded
+from .accel.instance import closest, instance_row, object_ray, occluded
 from .accel.traverse import any_hit, closest_hit
 from .accel.xform import inverse_affine, xform_normal, xform_point, xform_vector  # noqa: F401
 
@@ -169,4 +169,4 @@ def hit_matrix(acc, mats, nmov, k):
         return mats[0]
     if k < nmov:
         return mats[k]
-    return acc[3][k - nmov]
+    return instance_row(acc, k - nmov)

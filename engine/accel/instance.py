@@ -15,7 +15,7 @@ instances) makes
 * ``imats`` (N, 24) float64 rows (engine/accel/xform.py layout) and
   ``iproto`` (N,) int32: instance → slot in ``protos``.
 
-``SceneAccel.data`` = (base, top, protos, imats, iproto) is the one argument
+``SceneAccel.data`` = (base, top, protos, imats, iproto, ninst) is the one argument
 of the njit traversals ``closest`` / ``occluded``.  A ray enters an instance
 through the inverse matrix with its direction NOT renormalised, so hit
 distances are comparable across instances and the base geometry; the hit is
@@ -35,13 +35,15 @@ import time
 
 import numba as nb
 import numpy as np
+from numba.core import types
+from numba.extending import overload
 from numba.typed import List
 
 from . import build as _build
 from .bvh import _aligned_node_buffer, build_bvh
 from .intrinsics import stack_f32, stack_i32
-from .traverse import (NO_REF, _cull, any_hit, box_setup, closest_hit, origin_slack, pop_within,
-                       visit_node)
+from .traverse import (NO_REF, _cull, any_hit, any_hit_inline, box_setup, closest_hit,
+                       closest_hit_inline, origin_slack, pop_within, visit_node)
 from .triangle import F32_INF, F32_ZERO
 from .xform import pack_affine, xform_point, xform_vector
 
@@ -70,7 +72,12 @@ class SceneAccel:
 
     @property
     def data(self):
-        return (self.base.data, self.top_data, self.protos, self.imats, self.iproto)
+        # Without instances the instance members are None, so that the njit
+        # traversals compile to the base BVH's alone (closest, occluded).
+        if self.iproto.shape[0] == 0:
+            return (self.base.data, None, None, None, None, np.int64(0))
+        return (self.base.data, self.top_data, self.protos, self.imats, self.iproto,
+                np.int64(self.iproto.shape[0]))
 
     @property
     def instance_count(self):
@@ -192,23 +199,42 @@ def _instances_closest(top, protos, imats, iproto, ox, oy, oz, dx, dy, dz, t, pr
         node = cur
 
 
-@nb.njit(cache=True, error_model="numpy")
+def _no_instances(acc):
+    """At typing time: ``acc`` is SceneAccel.data of a scene without instances
+    (its instance members are None) — the traversal is then the base BVH's alone."""
+    return isinstance(acc.types[1], types.NoneType)
+
+
 def closest(acc, ox, oy, oz, dx, dy, dz, tmax):
-    """Nearest hit with 0 < t < tmax over the base geometry and every instance.
+    """Nearest hit with 0 < t < tmax over the base geometry and every instance
+    (njit code only; the implementation is chosen by acc's type below).
 
     Returns (t float32 (inf on a miss), prim int32 global triangle (-1: miss),
     u, v float32 barycentrics in the prototype's triangle, instance int32
     (-1: base geometry))."""
-    base, top, protos, imats, iproto = acc
-    t, prim, u, v = closest_hit(base, ox, oy, oz, dx, dy, dz, tmax)
-    if iproto.shape[0] == 0:
-        return t, prim, u, v, np.int32(-1)
-    tl = t if prim >= 0 else np.float32(tmax)
-    t2, p2, u2, v2, inst = _instances_closest(top, protos, imats, iproto, ox, oy, oz, dx, dy, dz,
-                                              tl, prim, u, v)
-    if p2 < 0:
-        return F32_INF, np.int32(-1), F32_ZERO, F32_ZERO, np.int32(-1)
-    return t2, p2, u2, v2, inst
+    raise NotImplementedError("closest is for njit code; use closest_batch")
+
+
+@overload(closest, inline="always", jit_options={"error_model": "numpy"})
+def _closest_impl(acc, ox, oy, oz, dx, dy, dz, tmax):
+    # Without instances the base traversal is inlined and nothing else of acc
+    # is touched: reading any array of the tuple in a hot loop costs NRT
+    # reference counts worth a whole small-scene traversal (measured 2x).
+    if _no_instances(acc):
+        def base_only(acc, ox, oy, oz, dx, dy, dz, tmax):
+            t, prim, u, v = closest_hit_inline(acc[0], ox, oy, oz, dx, dy, dz, tmax)
+            return t, prim, u, v, np.int32(-1)
+        return base_only
+
+    def with_instances(acc, ox, oy, oz, dx, dy, dz, tmax):
+        t, prim, u, v = closest_hit_inline(acc[0], ox, oy, oz, dx, dy, dz, tmax)
+        tl = t if prim >= 0 else np.float32(tmax)
+        t2, p2, u2, v2, inst = _instances_closest(acc[1], acc[2], acc[3], acc[4], ox, oy, oz, dx, dy,
+                                                  dz, tl, prim, u, v)
+        if p2 < 0:
+            return F32_INF, np.int32(-1), F32_ZERO, F32_ZERO, np.int32(-1)
+        return t2, p2, u2, v2, inst
+    return with_instances
 
 
 @nb.njit(cache=True, error_model="numpy")
@@ -245,23 +271,54 @@ def _instances_any(top, protos, imats, iproto, ox, oy, oz, dx, dy, dz, tmax):
         node = cur
 
 
-@nb.njit(cache=True, error_model="numpy")
 def occluded(acc, ox, oy, oz, dx, dy, dz, tmax):
-    """True when the base geometry or some instance is hit with 0 < t < tmax."""
-    base, top, protos, imats, iproto = acc
-    if any_hit(base, ox, oy, oz, dx, dy, dz, tmax):
-        return True
-    if iproto.shape[0] == 0:
-        return False
-    return _instances_any(top, protos, imats, iproto, ox, oy, oz, dx, dy, dz, tmax)
+    """True when the base geometry or some instance is hit with 0 < t < tmax
+    (njit code only, like closest)."""
+    raise NotImplementedError("occluded is for njit code; use occluded_batch")
+
+
+@overload(occluded, inline="always", jit_options={"error_model": "numpy"})
+def _occluded_impl(acc, ox, oy, oz, dx, dy, dz, tmax):
+    if _no_instances(acc):
+        def base_only(acc, ox, oy, oz, dx, dy, dz, tmax):
+            return any_hit_inline(acc[0], ox, oy, oz, dx, dy, dz, tmax)
+        return base_only
+
+    def with_instances(acc, ox, oy, oz, dx, dy, dz, tmax):
+        if any_hit_inline(acc[0], ox, oy, oz, dx, dy, dz, tmax):
+            return True
+        return _instances_any(acc[1], acc[2], acc[3], acc[4], ox, oy, oz, dx, dy, dz, tmax)
+    return with_instances
+
+
+def instance_row(acc, inst):
+    """The (24,) transform row of instance ``inst`` of SceneAccel.data (a
+    constant row, unused, for the base geometry's inst = -1 and for scenes
+    without instances).  njit code only."""
+    raise NotImplementedError("instance_row is for njit code")
+
+
+_NO_ROW = np.zeros(24)
+
+
+@overload(instance_row, inline="always")
+def _instance_row_impl(acc, inst):
+    if _no_instances(acc):
+        return lambda acc, inst: _NO_ROW
+
+    def row(acc, inst):
+        if inst < 0:
+            return _NO_ROW
+        return acc[3][inst]
+    return row
 
 
 @nb.njit(cache=True, parallel=True, error_model="numpy")
 def closest_batch(acc, o, d, tmax, t_out, prim_out, u_out, v_out, inst_out):
     """closest for rays o[i] + t d[i], t < tmax[i] (tests, benchmarks)."""
-    base, top, protos, imats, iproto = acc       # parfors cannot pass nested tuples: unpack
+    base, top, protos, imats, iproto, ninst = acc       # parfors cannot pass nested tuples: unpack
     for i in nb.prange(o.shape[0]):
-        t, p, u, v, k = closest((base, top, protos, imats, iproto), o[i, 0], o[i, 1], o[i, 2], d[i, 0], d[i, 1], d[i, 2], tmax[i])
+        t, p, u, v, k = closest((base, top, protos, imats, iproto, ninst), o[i, 0], o[i, 1], o[i, 2], d[i, 0], d[i, 1], d[i, 2], tmax[i])
         t_out[i] = t
         prim_out[i] = p
         u_out[i] = u
@@ -272,6 +329,6 @@ def closest_batch(acc, o, d, tmax, t_out, prim_out, u_out, v_out, inst_out):
 @nb.njit(cache=True, parallel=True, error_model="numpy")
 def occluded_batch(acc, o, d, tmax, out):
     """occluded for rays o[i] + t d[i], t < tmax[i]."""
-    base, top, protos, imats, iproto = acc
+    base, top, protos, imats, iproto, ninst = acc
     for i in nb.prange(o.shape[0]):
-        out[i] = occluded((base, top, protos, imats, iproto), o[i, 0], o[i, 1], o[i, 2], d[i, 0], d[i, 1], d[i, 2], tmax[i])
+        out[i] = occluded((base, top, protos, imats, iproto, ninst), o[i, 0], o[i, 1], o[i, 2], d[i, 0], d[i, 1], d[i, 2], tmax[i])

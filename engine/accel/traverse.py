@@ -140,6 +140,22 @@ def pop_within(st_ref, st_t, sp, tc):
 
 @njit(cache=True, error_model="numpy")
 def closest_hit(data, ox, oy, oz, dx, dy, dz, tmax):
+    """Nearest triangle hit with 0 < t < tmax (closest_hit_inline, as a call)."""
+    return closest_hit_inline(data, ox, oy, oz, dx, dy, dz, tmax)
+
+
+@njit(cache=True, error_model="numpy")
+def any_hit(data, ox, oy, oz, dx, dy, dz, tmax):
+    """True when some triangle is hit with 0 < t < tmax (any_hit_inline, as a call)."""
+    return any_hit_inline(data, ox, oy, oz, dx, dy, dz, tmax)
+
+
+# The traversals are written once, inline: callers that reach the BVH through
+# a bigger tuple (engine/accel/instance.py) inline them so that no array of
+# the tuple is handed to a call — NRT reference counts on shared arrays cost
+# as much as the traversal of a small scene when paid on every ray.
+@njit(cache=True, inline="always", error_model="numpy")
+def closest_hit_inline(data, ox, oy, oz, dx, dy, dz, tmax):
     """Nearest triangle hit with 0 < t < tmax along o + t d.
 
     Scalars in (any float type; traced in float32). Returns (t, prim, u, v):
@@ -221,8 +237,8 @@ def closest_hit(data, ox, oy, oz, dx, dy, dz, tmax):
         node = cur
 
 
-@njit(cache=True, error_model="numpy")
-def any_hit(data, ox, oy, oz, dx, dy, dz, tmax):
+@njit(cache=True, inline="always", error_model="numpy")
+def any_hit_inline(data, ox, oy, oz, dx, dy, dz, tmax):
     """True when some triangle is hit with 0 < t < tmax along o + t d."""
     nf, ni, tri, pmap = data
     ox = np.float32(ox)

@@ -2,7 +2,9 @@
 import math
 
 import numba as nb
+import numpy as np
 
+from ..accel.instance import instance_row  # noqa: F401  (re-exported for the integrators)
 from ..accel.xform import xform_normal, xform_point
 from ..camera import camera_ray
 from ..film import filter_sample
@@ -121,13 +123,6 @@ def hit_frame(verts, tris, shn, smooth, prim, u, v, m, inst):
     gx, gy, gz = xform_normal(m, gx, gy, gz)
     nx, ny, nz = _instanced_shading(shn, smooth, prim, u, v, m, inst, gx, gy, gz)
     return px, py, pz, gx, gy, gz, nx, ny, nz
-
-
-@nb.njit(cache=True, inline="always")
-def instance_row(acc, inst):
-    """The (24,) transform row of instance ``inst`` of ``SceneAccel.data``
-    (row 0, unused, for the base geometry's inst = -1)."""
-    return acc[3][max(inst, 0)]
 
 
 ESCAPE_NONE, ESCAPE_FLAT, ESCAPE_CONVEX = 0, 1, 2

@@ -111,9 +111,9 @@ def _face_pass(verts, tris, gsign, cn, fmode, flat_at, cam, mat, ka, kd, ks, nex
     cx, cy, cz = cam[C_MAT + 3], cam[C_MAT + 7], cam[C_MAT + 11]
     fx, fy, fz = camera_forward(cam)
     T = tris.shape[0]
-    base, top, protos, imats, iproto = acc       # parfors cannot pass nested tuples: unpack
+    base, top, protos, imats, iproto, ninst = acc       # parfors cannot pass nested tuples: unpack
     for t in nb.prange(T):
-        acc = (base, top, protos, imats, iproto)
+        acc = (base, top, protos, imats, iproto, ninst)
         fm = fmode[t]
         if fm == FACE_PHONG:
             continue
@@ -174,9 +174,9 @@ def _local_rows(acc, cam, table, verts, tris, gsign, cn, shn, smooth, fmode, fac
                 W, x0, x1, y0, y1, s0, s1, seed,
                 fsum, fsq, fcount, nonfinite, depth, nsum, snsum, row_counts):
     fwx, fwy, fwz = camera_forward(cam)
-    base, top, protos, imats, iproto = acc       # parfors cannot pass nested tuples: unpack
+    base, top, protos, imats, iproto, ninst = acc       # parfors cannot pass nested tuples: unpack
     for y in nb.prange(y0, y1):
-        acc = (base, top, protos, imats, iproto)
+        acc = (base, top, protos, imats, iproto, ninst)
         nl = 0
         ns = 0
         for x in range(x0, x1):

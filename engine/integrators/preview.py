@@ -20,9 +20,9 @@ def _preview_rows(acc, cam, table, verts, tris, shn, smooth, mat, base_color, wo
                   W, x0, x1, y0, y1, s0, s1, seed,
                   fsum, fsq, fcount, nonfinite, depth, nsum):
     fwx, fwy, fwz = camera_forward(cam)
-    base, top, protos, imats, iproto = acc       # parfors cannot pass nested tuples: unpack
+    base, top, protos, imats, iproto, ninst = acc       # parfors cannot pass nested tuples: unpack
     for y in nb.prange(y0, y1):
-        acc = (base, top, protos, imats, iproto)
+        acc = (base, top, protos, imats, iproto, ninst)
         for x in range(x0, x1):
             key = pixel_key(seed, y * W + x)
             for s in range(s0, s1):
