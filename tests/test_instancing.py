@@ -337,3 +337,20 @@ def test_distributed_with_a_moving_object_maps_instance_and_motion_slots_apart()
     assert a.stats["raytree"]["moving_objects"] == 1 == b.stats["raytree"]["moving_objects"]
     assert a.stats["instances"]["flattened"] is False
     _agree(a, b, edge=6)
+
+
+@pytest.mark.parametrize("mode", ["PREVIEW", "LOCAL", "WHITTED", "PATH"])
+def test_axis_parallel_rays_render(mode):
+    """An orthographic camera looking straight down −Z: every camera ray has
+    d = (0, 0, −1) exactly, so the slab test divides by zero.  The traversal
+    is inlined into the integrators, which therefore use numba's numpy error
+    model (1/0 = inf); under the Python model this raised ZeroDivisionError."""
+    from engine import Camera, Lights, Materials, RenderSettings, Scene, render
+    from engine.demo import look_at, quad
+    v, t = quad([-5, -5, 0], [5, -5, 0], [5, 5, 0], [-5, 5, 0])
+    cam = Camera(width=8, height=8, kind=1, ortho_scale=4.0, matrix=look_at([0, 0, 5], [0, 0, 0], (0, 1, 0)))
+    assert abs(cam.matrix[0, 2]) == 0.0 and abs(cam.matrix[1, 2]) == 0.0
+    sc = Scene(vertices=v.astype(np.float32), triangles=t, materials=Materials.make(1, specular=[0.0]),
+               lights=Lights.make(["POINT"], position=[[0, 0, 3]], power=[100.0]), camera=cam)
+    out = render(sc, RenderSettings(mode=mode, samples=2, filter="BOX", shadows=True))
+    assert np.isfinite(out.image).all() and out.image[..., :3].mean() > 0

@@ -220,6 +220,9 @@ def _closest_impl(acc, ox, oy, oz, dx, dy, dz, tmax):
     # Without instances the base traversal is inlined and nothing else of acc
     # is touched: reading any array of the tuple in a hot loop costs NRT
     # reference counts worth a whole small-scene traversal (measured 2x).
+    # Inlined code takes its CALLER's error model: every njit function that
+    # calls closest / occluded must use error_model="numpy" (1/0 = inf in the
+    # slab test; the Python model would raise ZeroDivisionError).
     if _no_instances(acc):
         def base_only(acc, ox, oy, oz, dx, dy, dz, tmax):
             t, prim, u, v = closest_hit_inline(acc[0], ox, oy, oz, dx, dy, dz, tmax)

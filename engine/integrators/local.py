@@ -65,7 +65,7 @@ FACE_FLAT, FACE_GOURAUD, FACE_PHONG = 0, 1, 2
 SHADOW_EPS = 1e-6
 
 
-@nb.njit(cache=True)
+@nb.njit(cache=True, error_model="numpy")
 def shade_point(px, py, pz, nx, ny, nz, gx, gy, gz, vx, vy, vz, m,
                 ka, kd, ks, nexp, emission, lp, ia, model, shadows, acc):
     """The classic model at one point.  N (shading) and Ng (geometric) must
@@ -102,7 +102,7 @@ def shade_point(px, py, pz, nx, ny, nz, gx, gy, gz, vx, vy, vz, m,
     return r, g, b, nl, ns
 
 
-@nb.njit(cache=True, parallel=True)
+@nb.njit(cache=True, parallel=True, error_model="numpy")
 def _face_pass(verts, tris, gsign, cn, fmode, flat_at, cam, mat, ka, kd, ks, nexp, emission,
                lp, ia, model, shadows, acc, facecol, cornercol, counts):
     """Per-view evaluations before the pixels: one per FLAT face (facecol) and
@@ -168,7 +168,7 @@ def _face_pass(verts, tris, gsign, cn, fmode, flat_at, cam, mat, ka, kd, ks, nex
         counts[t, 1] = ns
 
 
-@nb.njit(cache=True, parallel=True)
+@nb.njit(cache=True, parallel=True, error_model="numpy")
 def _local_rows(acc, cam, table, verts, tris, gsign, cn, shn, smooth, fmode, facecol, cornercol,
                 mat, ka, kd, ks, nexp, emission, lp, ia, world, model, shadows,
                 W, x0, x1, y0, y1, s0, s1, seed,

@@ -123,7 +123,7 @@ def _hit_weight(mode, prev_delta, prev_pdf, light_pdf):
     return _power(prev_pdf, light_pdf)
 
 
-@nb.njit(cache=True)
+@nb.njit(cache=True, error_model="numpy")
 def _trace_sample(bvh, cam, table, verts, tris, shn, smooth, mat, mt, ltab, ekind, eidx, ecdf,
                   tri_sel, tri_area, world, params, clamp, key, s, x, y, fwx, fwy, fwz):
     """One camera sample of pixel (x, y): (r, g, b, alpha, rays, depth, nx, ny, nz, ar, ag, ab)."""
@@ -309,7 +309,7 @@ def _accumulate(fsum, fsq, fcount, nonfinite, depthbuf, nsum, albedo, y, x, s,
         depthbuf[y, x] = dep
 
 
-@nb.njit(cache=True, parallel=True)
+@nb.njit(cache=True, parallel=True, error_model="numpy")
 def _path_rows(bvh, cam, table, verts, tris, shn, smooth, mat, mt, ltab, ekind, eidx, ecdf,
                tri_sel, tri_area, world, params, clamp, W, x0, x1, y0, y1, s0, s1, seed,
                fsum, fsq, fcount, nonfinite, depthbuf, nsum, albedo, rays_row, active):
@@ -344,7 +344,7 @@ def _add_spectral(sp, nlam, basis, r, g, b, w):
         sp[2, k] += sp[1, k] * upsample(basis, sp[0, k], r, g, b) * w
 
 
-@nb.njit(cache=True)
+@nb.njit(cache=True, error_model="numpy")
 def _trace_sample_spectral(bvh, cam, table, verts, tris, shn, smooth, mat, mt, mtl, disp, basis,
                            rgbbar, sp, ltab, ekind, eidx, ecdf, tri_sel, tri_area, world, params,
                            clamp, key, s, x, y, fwx, fwy, fwz):
@@ -541,7 +541,7 @@ def _trace_sample_spectral(bvh, cam, table, verts, tris, shn, smooth, mat, mt, m
     return Lr, Lg, Lb, alpha, rays, depth, pnx, pny, pnz, ar, ag, ab
 
 
-@nb.njit(cache=True, parallel=True)
+@nb.njit(cache=True, parallel=True, error_model="numpy")
 def _path_rows_spectral(bvh, cam, table, verts, tris, shn, smooth, mat, mt, disp, basis, rgbbar,
                         ltab, ekind, eidx, ecdf, tri_sel, tri_area, world, params, clamp, W,
                         x0, x1, y0, y1, s0, s1, seed, fsum, fsq, fcount, nonfinite, depthbuf, nsum,

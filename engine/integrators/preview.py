@@ -15,7 +15,7 @@ from ..sampling import pixel_key
 from .common import hit_frame, instance_row, primary_ray
 
 
-@nb.njit(cache=True, parallel=True)
+@nb.njit(cache=True, parallel=True, error_model="numpy")
 def _preview_rows(acc, cam, table, verts, tris, shn, smooth, mat, base_color, world,
                   W, x0, x1, y0, y1, s0, s1, seed,
                   fsum, fsq, fcount, nonfinite, depth, nsum):
