@@ -2,7 +2,8 @@
 
 Runs ``blender -b --factory-startup`` with the repository on sys.path, registers
 the add-on and renders frame 1 with ``-E ILLUM``.  The first run compiles the
-numba kernels for numba 0.56 (one to three minutes on 2 cores); later runs use
+numba kernels for numba 0.56 (about ten minutes on 2 cores since the two-level
+accel; up to 30 min allowed); later runs use
 its own cache folder (~/.cache/illum/numba-blender34), about 15 s.
 """
 import os
@@ -38,7 +39,7 @@ def test_render_in_blender_34(tmp_path):
     # evict each other's entries: give the binary its own cache folder.
     env = dict(os.environ, NUMBA_CACHE_DIR=os.path.join(
         os.environ.get("XDG_CACHE_HOME", os.path.expanduser("~/.cache")), "illum", "numba-blender34"))
-    p = subprocess.run(cmd, capture_output=True, text=True, timeout=600, env=env)
+    p = subprocess.run(cmd, capture_output=True, text=True, timeout=1800, env=env)
     log = p.stdout + p.stderr
     path = tmp_path / "frame_0001.exr"
     assert path.exists(), log[-3000:]
