@@ -38,3 +38,30 @@ def pytest_runtest_makereport(item, call):
     outcome = yield
     rep = outcome.get_result()
     setattr(item, "rep_" + rep.when, rep)
+
+
+# blender_tests/test_blender34.py renders in the Blender 3.4 binary, whose first
+# run compiles the kernels for numba 0.56 (minutes, one core): start it when
+# collection ends, run it last, and stop it if the session ends first.
+_BACKGROUND = "test_blender34.py::"
+
+
+@pytest.hookimpl(trylast=True)
+def pytest_collection_modifyitems(config, items):
+    items.sort(key=lambda it: _BACKGROUND in it.nodeid)      # stable: the rest keep their order
+
+
+def pytest_collection_finish(session):
+    if session.config.option.collectonly:
+        return
+    for it in session.items:
+        if _BACKGROUND in it.nodeid:
+            it.module.start()
+            break
+
+
+def pytest_sessionfinish(session):
+    for it in getattr(session, "items", []):
+        if _BACKGROUND in it.nodeid:
+            it.module.stop()
+            break

@@ -2,14 +2,19 @@
 
 Runs ``blender -b --factory-startup`` with the repository on sys.path, registers
 the add-on and renders frame 1 with ``-E ILLUM``.  The first run compiles the
-numba kernels for numba 0.56 (about ten minutes on 2 cores since the two-level
-accel; up to 30 min allowed); later runs use
-its own cache folder (~/.cache/illum/numba-blender34), about 15 s.
+numba kernels for numba 0.56 (about seven minutes on one core; up to 30 min
+allowed); later runs use its own cache folder (~/.cache/illum/numba-blender34),
+about 15 s.  The render starts in the background as soon as the session's
+tests are collected and the test runs last (conftest.py), so the compile
+overlaps the rest of the suite.
 """
 import os
+import pathlib
 import shutil
 import subprocess
 import sys
+import tempfile
+import time
 
 import pytest
 
@@ -17,6 +22,7 @@ ROOT = os.path.dirname(os.path.dirname(os.path.abspath(__file__)))
 BLENDER = shutil.which("blender") or "/usr/bin/blender"
 pytestmark = pytest.mark.skipif(not os.path.exists(BLENDER),
                                 reason="no Blender binary at /usr/bin/blender (apt install blender)")
+LIMIT_S = 1800
 
 SETUP = f"""
 import sys
@@ -31,17 +37,47 @@ sc.render.image_settings.file_format = 'OPEN_EXR_MULTILAYER'
 """
 
 
-def test_render_in_blender_34(tmp_path):
-    out = tmp_path / "frame_"
+_RUN = {}
+
+
+def start():
+    """Start the render in the background (conftest.py calls this when the
+    collected session includes this test, so that the cold numba 0.56 compile
+    runs beside the rest of the suite; the test itself then runs last)."""
+    if "proc" in _RUN or not os.path.exists(BLENDER):
+        return
+    out = tempfile.mkdtemp(prefix="illum-blender34-")
     cmd = [BLENDER, "-b", "--factory-startup", "--python-expr", SETUP,
-           "-E", "ILLUM", "-o", str(out) + "####", "-F", "OPEN_EXR_MULTILAYER", "-f", "1"]
+           "-E", "ILLUM", "-o", os.path.join(out, "frame_####"), "-F", "OPEN_EXR_MULTILAYER", "-f", "1"]
     # numba 0.56 and the venv's numba share cache file names in engine/__pycache__ and
     # evict each other's entries: give the binary its own cache folder.
     env = dict(os.environ, NUMBA_CACHE_DIR=os.path.join(
         os.environ.get("XDG_CACHE_HOME", os.path.expanduser("~/.cache")), "illum", "numba-blender34"))
-    p = subprocess.run(cmd, capture_output=True, text=True, timeout=1800, env=env)
-    log = p.stdout + p.stderr
-    path = tmp_path / "frame_0001.exr"
+    _RUN.update(out=out, started=time.monotonic(),
+                proc=subprocess.Popen(cmd, stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True,
+                                      env=env))
+
+
+def stop():
+    """Kill a render still running when the session ends (conftest.py)."""
+    proc = _RUN.get("proc")
+    if proc is not None and proc.poll() is None:
+        proc.kill()
+        proc.communicate()
+    if "out" in _RUN:
+        shutil.rmtree(_RUN["out"], ignore_errors=True)
+
+
+def test_render_in_blender_34():
+    start()
+    proc = _RUN["proc"]
+    try:
+        log, _ = proc.communicate(timeout=max(1.0, LIMIT_S - (time.monotonic() - _RUN["started"])))
+    except subprocess.TimeoutExpired:
+        proc.kill()
+        log = proc.communicate()[0]
+        pytest.fail(f"Blender 3.4 render still running after {LIMIT_S} s:\n{log[-3000:]}")
+    path = pathlib.Path(_RUN["out"]) / "frame_0001.exr"
     assert path.exists(), log[-3000:]
     assert "Traceback" not in log and "Error" not in log.replace("ERROR_", ""), log[-3000:]
     OpenEXR = pytest.importorskip("OpenEXR", reason="OpenEXR (pip) reads the multilayer EXR back")

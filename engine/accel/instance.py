@@ -15,7 +15,7 @@ instances) makes
 * ``imats`` (N, 24) float64 rows (engine/accel/xform.py layout) and
   ``iproto`` (N,) int32: instance → slot in ``protos``.
 
-``SceneAccel.data`` = (base, top, protos, imats, iproto, ninst) is the one argument
+``SceneAccel.data`` = (base, top, protos, imats, iproto) is the one argument
 of the njit traversals ``closest`` / ``occluded``.  A ray enters an instance
 through the inverse matrix with its direction NOT renormalised, so hit
 distances are comparable across instances and the base geometry; the hit is
@@ -49,6 +49,13 @@ from .xform import pack_affine, xform_point, xform_vector
 
 BOX_PAD = 1e-6
 
+# closest / occluded are inlined into their callers (numba IR inlining): in
+# numba >= 0.57 that is what keeps the tuple out of the hot loop (below).
+# numba 0.56 (Debian's python3-numba, the Blender 3.4 binary) spends ~6 min of
+# IR deep-copies on each inlined call site, and its parfor array analysis
+# fails on the inlined tuple indexing: there they are called as functions.
+OVERLOAD_INLINE = "always" if nb.version_info[:2] >= (0, 57) else "never"
+
 
 class SceneAccel:
     """Acceleration structure of a scene with (optional) instances (module doc).
@@ -75,9 +82,8 @@ class SceneAccel:
         # Without instances the instance members are None, so that the njit
         # traversals compile to the base BVH's alone (closest, occluded).
         if self.iproto.shape[0] == 0:
-            return (self.base.data, None, None, None, None, np.int64(0))
-        return (self.base.data, self.top_data, self.protos, self.imats, self.iproto,
-                np.int64(self.iproto.shape[0]))
+            return (self.base.data, None, None, None, None)
+        return (self.base.data, self.top_data, self.protos, self.imats, self.iproto)
 
     @property
     def instance_count(self):
@@ -215,7 +221,7 @@ def closest(acc, ox, oy, oz, dx, dy, dz, tmax):
     raise NotImplementedError("closest is for njit code; use closest_batch")
 
 
-@overload(closest, inline="always", jit_options={"error_model": "numpy"})
+@overload(closest, inline=OVERLOAD_INLINE, jit_options={"error_model": "numpy"})
 def _closest_impl(acc, ox, oy, oz, dx, dy, dz, tmax):
     # Without instances the base traversal is inlined and nothing else of acc
     # is touched: reading any array of the tuple in a hot loop costs NRT
@@ -280,7 +286,7 @@ def occluded(acc, ox, oy, oz, dx, dy, dz, tmax):
     raise NotImplementedError("occluded is for njit code; use occluded_batch")
 
 
-@overload(occluded, inline="always", jit_options={"error_model": "numpy"})
+@overload(occluded, inline=OVERLOAD_INLINE, jit_options={"error_model": "numpy"})
 def _occluded_impl(acc, ox, oy, oz, dx, dy, dz, tmax):
     if _no_instances(acc):
         def base_only(acc, ox, oy, oz, dx, dy, dz, tmax):
@@ -304,7 +310,7 @@ def instance_row(acc, inst):
 _NO_ROW = np.zeros(24)
 
 
-@overload(instance_row, inline="always")
+@overload(instance_row, inline=OVERLOAD_INLINE)
 def _instance_row_impl(acc, inst):
     if _no_instances(acc):
         return lambda acc, inst: _NO_ROW
@@ -319,9 +325,9 @@ def _instance_row_impl(acc, inst):
 @nb.njit(cache=True, parallel=True, error_model="numpy")
 def closest_batch(acc, o, d, tmax, t_out, prim_out, u_out, v_out, inst_out):
     """closest for rays o[i] + t d[i], t < tmax[i] (tests, benchmarks)."""
-    base, top, protos, imats, iproto, ninst = acc       # parfors cannot pass nested tuples: unpack
+    base, top, protos, imats, iproto = acc       # parfors cannot pass nested tuples: unpack
     for i in nb.prange(o.shape[0]):
-        t, p, u, v, k = closest((base, top, protos, imats, iproto, ninst), o[i, 0], o[i, 1], o[i, 2], d[i, 0], d[i, 1], d[i, 2], tmax[i])
+        t, p, u, v, k = closest((base, top, protos, imats, iproto), o[i, 0], o[i, 1], o[i, 2], d[i, 0], d[i, 1], d[i, 2], tmax[i])
         t_out[i] = t
         prim_out[i] = p
         u_out[i] = u
@@ -332,6 +338,6 @@ def closest_batch(acc, o, d, tmax, t_out, prim_out, u_out, v_out, inst_out):
 @nb.njit(cache=True, parallel=True, error_model="numpy")
 def occluded_batch(acc, o, d, tmax, out):
     """occluded for rays o[i] + t d[i], t < tmax[i]."""
-    base, top, protos, imats, iproto, ninst = acc
+    base, top, protos, imats, iproto = acc
     for i in nb.prange(o.shape[0]):
-        out[i] = occluded((base, top, protos, imats, iproto, ninst), o[i, 0], o[i, 1], o[i, 2], d[i, 0], d[i, 1], d[i, 2], tmax[i])
+        out[i] = occluded((base, top, protos, imats, iproto), o[i, 0], o[i, 1], o[i, 2], d[i, 0], d[i, 1], d[i, 2], tmax[i])

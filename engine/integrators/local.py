@@ -111,9 +111,9 @@ def _face_pass(verts, tris, gsign, cn, fmode, flat_at, cam, mat, ka, kd, ks, nex
     cx, cy, cz = cam[C_MAT + 3], cam[C_MAT + 7], cam[C_MAT + 11]
     fx, fy, fz = camera_forward(cam)
     T = tris.shape[0]
-    base, top, protos, imats, iproto, ninst = acc       # parfors cannot pass nested tuples: unpack
+    base, top, protos, imats, iproto = acc       # parfors cannot pass nested tuples: unpack
     for t in nb.prange(T):
-        acc = (base, top, protos, imats, iproto, ninst)
+        acc = (base, top, protos, imats, iproto)
         fm = fmode[t]
         if fm == FACE_PHONG:
             continue
@@ -168,65 +168,77 @@ def _face_pass(verts, tris, gsign, cn, fmode, flat_at, cam, mat, ka, kd, ks, nex
         counts[t, 1] = ns
 
 
+@nb.njit(cache=True, error_model="numpy")
+def _local_row(acc, cam, table, verts, tris, gsign, cn, shn, smooth, fmode, facecol, cornercol,
+               mat, ka, kd, ks, nexp, emission, lp, ia, world, model, shadows,
+               W, x0, x1, y, s0, s1, seed, fwx, fwy, fwz,
+               fsum, fsq, fcount, nonfinite, depth, nsum, snsum, row_counts):
+    nl = 0
+    ns = 0
+    for x in range(x0, x1):
+        key = pixel_key(seed, y * W + x)
+        for s in range(s0, s1):
+            ox, oy, oz, dx, dy, dz, tmin, tmax = primary_ray(cam, table, key, x, y, s)
+            t, prim, u, v, inst = closest(acc, ox, oy, oz, dx, dy, dz, tmax - tmin)
+            if prim < 0:
+                film_add(fsum, fsq, fcount, nonfinite, y, x, world[0], world[1], world[2], 0.0)
+                continue
+            row = instance_row(acc, inst)
+            px, py, pz, gx, gy, gz, mx, my, mz = hit_frame(verts, tris, shn, smooth, prim, u, v,
+                                                           row, inst)
+            if gsign[prim] < 0:
+                gx, gy, gz = -gx, -gy, -gz
+            sg = 1.0 if gx * dx + gy * dy + gz * dz <= 0.0 else -1.0
+            gx, gy, gz = sg * gx, sg * gy, sg * gz
+            fm = fmode[prim]
+            if fm == FACE_FLAT:
+                r, g, b = facecol[prim, 0], facecol[prim, 1], facecol[prim, 2]
+                snx, sny, snz = gx, gy, gz
+            else:
+                w = 1.0 - u - v
+                snx, sny, snz = interp_corners(cn, prim, u, v, row, inst)
+                ln = math.sqrt(snx * snx + sny * sny + snz * snz)
+                if ln < 1e-20:
+                    snx, sny, snz = gx, gy, gz
+                else:
+                    snx, sny, snz = sg * snx / ln, sg * sny / ln, sg * snz / ln
+                if fm == FACE_GOURAUD:
+                    r = w * cornercol[prim, 0, 0] + u * cornercol[prim, 1, 0] + v * cornercol[prim, 2, 0]
+                    g = w * cornercol[prim, 0, 1] + u * cornercol[prim, 1, 1] + v * cornercol[prim, 2, 1]
+                    b = w * cornercol[prim, 0, 2] + u * cornercol[prim, 1, 2] + v * cornercol[prim, 2, 2]
+                else:
+                    r, g, b, a1, a2 = shade_point(px, py, pz, snx, sny, snz, gx, gy, gz,
+                                                  -dx, -dy, -dz, mat[prim], ka, kd, ks, nexp,
+                                                  emission, lp, ia, model, shadows, acc)
+                    nl += a1
+                    ns += a2
+            film_add(fsum, fsq, fcount, nonfinite, y, x, r, g, b, 1.0)
+            nsum[y, x, 0] += sg * mx
+            nsum[y, x, 1] += sg * my
+            nsum[y, x, 2] += sg * mz
+            snsum[y, x, 0] += snx
+            snsum[y, x, 1] += sny
+            snsum[y, x, 2] += snz
+            if s == 0:
+                depth[y, x] = (t + tmin) * (dx * fwx + dy * fwy + dz * fwz)
+    row_counts[y, 0] += nl
+    row_counts[y, 1] += ns
+
+
 @nb.njit(cache=True, parallel=True, error_model="numpy")
 def _local_rows(acc, cam, table, verts, tris, gsign, cn, shn, smooth, fmode, facecol, cornercol,
                 mat, ka, kd, ks, nexp, emission, lp, ia, world, model, shadows,
                 W, x0, x1, y0, y1, s0, s1, seed,
                 fsum, fsq, fcount, nonfinite, depth, nsum, snsum, row_counts):
     fwx, fwy, fwz = camera_forward(cam)
-    base, top, protos, imats, iproto, ninst = acc       # parfors cannot pass nested tuples: unpack
+    base, top, protos, imats, iproto = acc       # parfors cannot pass nested tuples: unpack
     for y in nb.prange(y0, y1):
-        acc = (base, top, protos, imats, iproto, ninst)
-        nl = 0
-        ns = 0
-        for x in range(x0, x1):
-            key = pixel_key(seed, y * W + x)
-            for s in range(s0, s1):
-                ox, oy, oz, dx, dy, dz, tmin, tmax = primary_ray(cam, table, key, x, y, s)
-                t, prim, u, v, inst = closest(acc, ox, oy, oz, dx, dy, dz, tmax - tmin)
-                if prim < 0:
-                    film_add(fsum, fsq, fcount, nonfinite, y, x, world[0], world[1], world[2], 0.0)
-                    continue
-                row = instance_row(acc, inst)
-                px, py, pz, gx, gy, gz, mx, my, mz = hit_frame(verts, tris, shn, smooth, prim, u, v,
-                                                               row, inst)
-                if gsign[prim] < 0:
-                    gx, gy, gz = -gx, -gy, -gz
-                sg = 1.0 if gx * dx + gy * dy + gz * dz <= 0.0 else -1.0
-                gx, gy, gz = sg * gx, sg * gy, sg * gz
-                fm = fmode[prim]
-                if fm == FACE_FLAT:
-                    r, g, b = facecol[prim, 0], facecol[prim, 1], facecol[prim, 2]
-                    snx, sny, snz = gx, gy, gz
-                else:
-                    w = 1.0 - u - v
-                    snx, sny, snz = interp_corners(cn, prim, u, v, row, inst)
-                    ln = math.sqrt(snx * snx + sny * sny + snz * snz)
-                    if ln < 1e-20:
-                        snx, sny, snz = gx, gy, gz
-                    else:
-                        snx, sny, snz = sg * snx / ln, sg * sny / ln, sg * snz / ln
-                    if fm == FACE_GOURAUD:
-                        r = w * cornercol[prim, 0, 0] + u * cornercol[prim, 1, 0] + v * cornercol[prim, 2, 0]
-                        g = w * cornercol[prim, 0, 1] + u * cornercol[prim, 1, 1] + v * cornercol[prim, 2, 1]
-                        b = w * cornercol[prim, 0, 2] + u * cornercol[prim, 1, 2] + v * cornercol[prim, 2, 2]
-                    else:
-                        r, g, b, a1, a2 = shade_point(px, py, pz, snx, sny, snz, gx, gy, gz,
-                                                      -dx, -dy, -dz, mat[prim], ka, kd, ks, nexp,
-                                                      emission, lp, ia, model, shadows, acc)
-                        nl += a1
-                        ns += a2
-                film_add(fsum, fsq, fcount, nonfinite, y, x, r, g, b, 1.0)
-                nsum[y, x, 0] += sg * mx
-                nsum[y, x, 1] += sg * my
-                nsum[y, x, 2] += sg * mz
-                snsum[y, x, 0] += snx
-                snsum[y, x, 1] += sny
-                snsum[y, x, 2] += snz
-                if s == 0:
-                    depth[y, x] = (t + tmin) * (dx * fwx + dy * fwy + dz * fwz)
-        row_counts[y, 0] += nl
-        row_counts[y, 1] += ns
+        # a row per (non-parallel) call: the parfor pass never sees the inlined
+        # traversal (engine/integrators/preview.py)
+        _local_row((base, top, protos, imats, iproto), cam, table, verts, tris, gsign, cn, shn,
+                   smooth, fmode, facecol, cornercol, mat, ka, kd, ks, nexp, emission, lp, ia,
+                   world, model, shadows, W, x0, x1, y, s0, s1, seed, fwx, fwy, fwz,
+                   fsum, fsq, fcount, nonfinite, depth, nsum, snsum, row_counts)
 
 
 def _flat_at(options):

@@ -314,9 +314,9 @@ def _path_rows(bvh, cam, table, verts, tris, shn, smooth, mat, mt, ltab, ekind, 
                tri_sel, tri_area, world, params, clamp, W, x0, x1, y0, y1, s0, s1, seed,
                fsum, fsq, fcount, nonfinite, depthbuf, nsum, albedo, rays_row, active):
     fwx, fwy, fwz = camera_forward(cam)
-    b0, b1, b2, b3, b4, b5 = bvh                 # parfors cannot pass nested tuples: unpack
+    b0, b1, b2, b3, b4 = bvh                 # parfors cannot pass nested tuples: unpack
     for y in nb.prange(y0, y1):
-        bvh = (b0, b1, b2, b3, b4, b5)
+        bvh = (b0, b1, b2, b3, b4)
         nr = 0
         for x in range(x0, x1):
             if active[y, x] == 0:         # converged (adaptive sampling)
@@ -547,9 +547,9 @@ def _path_rows_spectral(bvh, cam, table, verts, tris, shn, smooth, mat, mt, disp
                         x0, x1, y0, y1, s0, s1, seed, fsum, fsq, fcount, nonfinite, depthbuf, nsum,
                         albedo, rays_row, active):
     fwx, fwy, fwz = camera_forward(cam)
-    b0, b1, b2, b3, b4, b5 = bvh                 # parfors cannot pass nested tuples: unpack
+    b0, b1, b2, b3, b4 = bvh                 # parfors cannot pass nested tuples: unpack
     for y in nb.prange(y0, y1):
-        bvh = (b0, b1, b2, b3, b4, b5)
+        bvh = (b0, b1, b2, b3, b4)
         nr = 0
         mtl = mt.copy()                       # per-row table: η of dispersive glass at λ_hero
         sp = np.zeros((3, N_LAMBDA))          # λ_k, β_k, L_k

@@ -15,33 +15,44 @@ from ..sampling import pixel_key
 from .common import hit_frame, instance_row, primary_ray
 
 
+@nb.njit(cache=True, error_model="numpy")
+def _preview_row(acc, cam, table, verts, tris, shn, smooth, mat, base_color, world,
+                 W, x0, x1, y, s0, s1, seed, fwx, fwy, fwz,
+                 fsum, fsq, fcount, nonfinite, depth, nsum):
+    for x in range(x0, x1):
+        key = pixel_key(seed, y * W + x)
+        for s in range(s0, s1):
+            ox, oy, oz, dx, dy, dz, tmin, tmax = primary_ray(cam, table, key, x, y, s)
+            t, prim, u, v, inst = closest(acc, ox, oy, oz, dx, dy, dz, tmax - tmin)
+            if prim < 0:
+                film_add(fsum, fsq, fcount, nonfinite, y, x, world[0], world[1], world[2], 0.0)
+                continue
+            _, _, _, _, _, _, nx, ny, nz = hit_frame(verts, tris, shn, smooth, prim, u, v,
+                                                     instance_row(acc, inst), inst)
+            c = abs(nx * dx + ny * dy + nz * dz)
+            m = mat[prim]
+            film_add(fsum, fsq, fcount, nonfinite, y, x, base_color[m, 0] * c,
+                     base_color[m, 1] * c, base_color[m, 2] * c, 1.0)
+            nsum[y, x, 0] += nx
+            nsum[y, x, 1] += ny
+            nsum[y, x, 2] += nz
+            if s == 0:
+                depth[y, x] = (t + tmin) * (dx * fwx + dy * fwy + dz * fwz)
+
+
 @nb.njit(cache=True, parallel=True, error_model="numpy")
 def _preview_rows(acc, cam, table, verts, tris, shn, smooth, mat, base_color, world,
                   W, x0, x1, y0, y1, s0, s1, seed,
                   fsum, fsq, fcount, nonfinite, depth, nsum):
     fwx, fwy, fwz = camera_forward(cam)
-    base, top, protos, imats, iproto, ninst = acc       # parfors cannot pass nested tuples: unpack
+    base, top, protos, imats, iproto = acc       # parfors cannot pass nested tuples: unpack
     for y in nb.prange(y0, y1):
-        acc = (base, top, protos, imats, iproto, ninst)
-        for x in range(x0, x1):
-            key = pixel_key(seed, y * W + x)
-            for s in range(s0, s1):
-                ox, oy, oz, dx, dy, dz, tmin, tmax = primary_ray(cam, table, key, x, y, s)
-                t, prim, u, v, inst = closest(acc, ox, oy, oz, dx, dy, dz, tmax - tmin)
-                if prim < 0:
-                    film_add(fsum, fsq, fcount, nonfinite, y, x, world[0], world[1], world[2], 0.0)
-                    continue
-                _, _, _, _, _, _, nx, ny, nz = hit_frame(verts, tris, shn, smooth, prim, u, v,
-                                                         instance_row(acc, inst), inst)
-                c = abs(nx * dx + ny * dy + nz * dz)
-                m = mat[prim]
-                film_add(fsum, fsq, fcount, nonfinite, y, x, base_color[m, 0] * c,
-                         base_color[m, 1] * c, base_color[m, 2] * c, 1.0)
-                nsum[y, x, 0] += nx
-                nsum[y, x, 1] += ny
-                nsum[y, x, 2] += nz
-                if s == 0:
-                    depth[y, x] = (t + tmin) * (dx * fwx + dy * fwy + dz * fwz)
+        # the row is its own (non-parallel) function: the parfor pass then never
+        # sees the inlined traversal (numba 0.56's array analysis fails on its
+        # tuple indexing, and analysing it costs compile time in every version)
+        _preview_row((base, top, protos, imats, iproto), cam, table, verts, tris, shn, smooth, mat,
+                     base_color, world, W, x0, x1, y, s0, s1, seed, fwx, fwy, fwz,
+                     fsum, fsq, fcount, nonfinite, depth, nsum)
 
 
 class Preview:

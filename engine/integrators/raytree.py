@@ -775,9 +775,9 @@ def tree_rows(bvh, blist, mdeltas, mtimes, nmov, cam, table, verts, tris, shn, s
     n_aa = int(prm[P_AA_N])
     adaptive = prm[P_ADAPTIVE] > 0.0
     fwx, fwy, fwz = camera_forward(cam)
-    base, top, protos, imats, iproto, ninst = bvh       # parfors cannot pass nested tuples: unpack
+    base, top, protos, imats, iproto = bvh       # parfors cannot pass nested tuples: unpack
     for y in nb.prange(y0, y1):
-        bvh = (base, top, protos, imats, iproto, ninst)
+        bvh = (base, top, protos, imats, iproto)
         stf = np.empty((STACK, 10))
         sti = np.empty((STACK, 4), np.int64)
         mats = np.zeros((max(nmov, 1), 24))
