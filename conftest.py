@@ -43,7 +43,7 @@ def pytest_runtest_makereport(item, call):
 # blender_tests/test_blender34.py renders in the Blender 3.4 binary, whose first
 # run compiles the kernels for numba 0.56 (minutes, one core): start it when
 # collection ends, run it last, and stop it if the session ends first.
-_BACKGROUND = "test_blender34.py::"
+_BACKGROUND = "test_blender34.py::test_render_in_blender_34"
 
 
 @pytest.hookimpl(trylast=True)

@@ -117,10 +117,7 @@ class IllumRenderEngine(bpy.types.RenderEngine):
         t0 = time.perf_counter()
         self.update_stats("", "Illum | export")
         eng = _vendor.load_engine()
-        d = settings_dict(scene.illum, preview=self.is_preview)
-        if self.is_preview:
-            d["mode"] = _preview_mode(d["mode"])
-            d["time_limit"] = d["time_limit"] or 5.0
+        d = job_settings(scene, self.is_preview)
         modes = _vendor.available_modes()
         if d["mode"] not in modes:
             raise ValueError(f"mode {d['mode']} is not built yet (built: {', '.join(modes)})")
@@ -219,6 +216,17 @@ def _result_region(scene, W, H, preview):
     y1 = max(int(np.floor(r.border_max_y * H + 0.5)), y0 + 1)
     x0, y0 = max(0, x0), max(0, y0)
     return x0, y0, min(W, x1) - x0, min(H, y1) - y0
+
+
+def job_settings(scene, preview):
+    """The settings dict a render of ``scene`` runs with.  Material previews
+    (``preview``): the preview sample count, the scene's mode if it is built
+    (else LOCAL, else PREVIEW) and a 5 s time limit unless one is set."""
+    d = settings_dict(scene.illum, preview=preview)
+    if preview:
+        d["mode"] = _preview_mode(d["mode"])
+        d["time_limit"] = d["time_limit"] or 5.0
+    return d
 
 
 def _preview_mode(mode):

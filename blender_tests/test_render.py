@@ -159,6 +159,36 @@ def test_material_preview_is_small(empty_scene):
     assert "ILLUM" in bpy.types.MATERIAL_PT_preview.COMPAT_ENGINES
 
 
+@pytest.mark.parametrize("mode, built, expect", [("PATH", None, "PATH"), ("WHITTED", None, "WHITTED"),
+                                                 ("PATH", ["PREVIEW", "LOCAL"], "LOCAL")])
+def test_material_preview_settings_and_render(empty_scene, monkeypatch, mode, built, expect):
+    """What a material preview runs with (addon.engine.job_settings) and that it
+    renders at the preview size: preview samples, the scene's mode when built
+    (else LOCAL), a 5 s time limit unless one is set.  bench/preview.py times it."""
+    from addon import _vendor
+    from addon.engine import _size, job_settings, make_render_settings
+    from addon.export import export_scene
+    sc = _scene(empty_scene)
+    sc.render.resolution_x, sc.render.resolution_y = 1920, 1080
+    sc.illum.preview_samples = 3
+    sc.illum.samples = 500
+    sc.illum.mode = mode
+    if built is not None:
+        monkeypatch.setattr(_vendor, "available_modes", lambda: list(built))
+    d = job_settings(sc, True)
+    assert d["mode"] == expect and d["samples"] == 3 and d["time_limit"] == 5.0
+    assert job_settings(sc, False)["samples"] == 500
+    sc.illum.time_limit = 2.0
+    assert job_settings(sc, True)["time_limit"] == 2.0
+    eng = _vendor.load_engine()
+    W, H_ = _size(sc, True)
+    out = eng.render(export_scene(bpy.context.evaluated_depsgraph_get(), width=W, height=H_),
+                     make_render_settings(eng, d))
+    assert out.image.shape[:2] == (H_, W) == (72, 128)
+    assert np.isfinite(out.image).all() and out.image[..., :3].max() > 0.01
+    assert out.stats["samples"] == 3
+
+
 def test_exception_becomes_error_report(empty_scene, tmp_path, monkeypatch):
     import addon.engine as ae
     sc = _scene(empty_scene)
