@@ -41,14 +41,16 @@ def pytest_runtest_makereport(item, call):
 
 
 # blender_tests/test_blender34.py renders in the Blender 3.4 binary, whose first
-# run compiles the kernels for numba 0.56 (minutes, one core): start it when
-# collection ends, run it last, and stop it if the session ends first.
+# run compiles the kernels for numba 0.56 (minutes, one core): start its smoke
+# render when collection ends, run that file's tests last (in file order: the
+# GUI test reuses the smoke render's cache), and stop it if the session ends first.
+_BLENDER34 = "test_blender34.py::"
 _BACKGROUND = "test_blender34.py::test_render_in_blender_34"
 
 
 @pytest.hookimpl(trylast=True)
 def pytest_collection_modifyitems(config, items):
-    items.sort(key=lambda it: _BACKGROUND in it.nodeid)      # stable: the rest keep their order
+    items.sort(key=lambda it: _BLENDER34 in it.nodeid)       # stable: the rest keep their order
 
 
 def pytest_collection_finish(session):

@@ -93,6 +93,121 @@ def test_render_in_blender_34():
     assert np.isfinite(np.asarray(ch["ViewLayer.Depth.Z"].pixels)).all()
 
 
+XVFB_RUN = shutil.which("xvfb-run")
+
+# Runs inside the Blender 3.4 GUI (on a virtual X display): every Illum panel's
+# draw() records itself; a timer walks the Properties editor through the render
+# tab in every mode and the output, view layer, world, object, light, camera and
+# material tabs (the material tab starts Blender's material preview, rendered by
+# Illum), then renders with F12's operator and saves the result.
+GUI = f"""
+import json, os, sys, time
+sys.path.insert(0, {ROOT!r})
+import bpy, addon
+from addon import engine as ae
+out = sys.argv[sys.argv.index("--") + 1]
+addon.register()
+panels = [c for c in bpy.types.Panel.__subclasses__() if c.__module__.startswith("addon")]
+addon.unregister()
+drawn = set()
+def recording(orig, name):
+    def draw(self, context):
+        drawn.add(name)
+        return orig(self, context)
+    return draw
+for c in panels:
+    c.draw = recording(c.draw, c.__name__)
+addon.register()
+sc = bpy.context.scene
+sc.render.engine = 'ILLUM'
+sc.render.resolution_x, sc.render.resolution_y, sc.render.resolution_percentage = 64, 48, 100
+sc.render.image_settings.file_format = 'OPEN_EXR'
+steps = [(m, "RENDER") for m in ("LOCAL", "WHITTED", "DISTRIBUTED", "RADIOSITY", "HYBRID", "PATH", "AUTO",
+                                 "PREVIEW")]
+steps += [("Cube", "OUTPUT"), ("Cube", "VIEW_LAYER"), ("Cube", "WORLD"), ("Light", "OBJECT"),
+          ("Light", "DATA"), ("Camera", "DATA"), ("Cube", "MATERIAL")]
+st = dict(i=0, pending=None, wait=0, rendered=False, preview=False, t0=time.time(), contexts=[])
+def done(*_):
+    st["rendered"] = True
+bpy.app.handlers.render_complete.append(done)
+def finish(ok, why=""):
+    res = dict(ok=ok, why=why, drawn=sorted(drawn), panels=sorted(c.__name__ for c in panels),
+               preview=st["preview"], rendered=st["rendered"], contexts=st["contexts"],
+               seconds=time.time() - st["t0"])
+    print("GUI_RESULT " + json.dumps(res), flush=True)
+    os._exit(0)
+def tick():
+    try:
+        return step()
+    except Exception as exc:
+        import traceback
+        traceback.print_exc()
+        finish(False, repr(exc))
+def step():
+    if time.time() - st["t0"] > 600:
+        finish(False, "timed out")
+    win = bpy.context.window_manager.windows[0]
+    area = next(a for a in win.screen.areas if a.type == 'PROPERTIES')
+    if st["pending"]:
+        area.spaces[0].context = st["pending"]
+        st["contexts"].append(st["pending"])
+        st["pending"] = None
+        area.tag_redraw()
+        return 0.4
+    if st["i"] < len(steps):
+        who, ctx = steps[st["i"]]
+        if who in bpy.data.objects:
+            bpy.context.view_layer.objects.active = bpy.data.objects[who]
+        else:
+            sc.illum.mode = who
+        st["pending"] = ctx
+        st["i"] += 1
+        return 0.4
+    if not st["preview"]:
+        st["preview"] = bool(ae.LAST_RENDER.get("preview"))
+        st["wait"] += 1
+        return 0.5 if st["wait"] < 240 else finish(False, "no material preview")
+    if st["i"] == len(steps):
+        st["i"] += 1
+        with bpy.context.temp_override(window=win, area=area):
+            bpy.ops.render.render('INVOKE_DEFAULT')
+        return 0.5
+    if not st["rendered"]:
+        return 0.5
+    bpy.data.images["Render Result"].save_render(os.path.join(out, "gui.exr"))
+    finish(True)
+bpy.app.timers.register(tick, first_interval=2.0)
+"""
+
+
+@pytest.mark.skipif(XVFB_RUN is None, reason="no xvfb-run for a virtual display (apt install xvfb)")
+def test_gui_panels_preview_and_f12_in_blender_34(tmp_path):
+    """The add-on in Blender 3.4's GUI on a virtual display: every panel that is
+    open by default draws without error in its tab (sub-panels closed by default,
+    and the Background panel where Blender's own world panel is shown, do not
+    draw), Blender's material preview is rendered by Illum, and F12's render
+    operator completes with a finite image.  Runs after the smoke render above,
+    whose numba 0.56 cache it reuses (conftest.py)."""
+    p = subprocess.run([XVFB_RUN, "-a", "-s", "-screen 0 1600x1000x24", BLENDER, "--factory-startup",
+                        "--python-expr", GUI, "--", str(tmp_path)],
+                       capture_output=True, text=True, timeout=900, env=_env())
+    log = p.stdout + p.stderr
+    line = next((ln for ln in log.splitlines() if ln.startswith("GUI_RESULT ")), None)
+    assert line is not None, log[-3000:]
+    import json
+    res = json.loads(line[len("GUI_RESULT "):])
+    assert res["ok"], (res, log[-3000:])
+    assert "Traceback" not in log, log[-3000:]
+    closed_by_default = {"ILLUM_PT_radiosity_formfactors", "ILLUM_PT_radiosity_solver"}
+    stock_world_panel = {"ILLUM_PT_world"}       # EEVEE_WORLD_PT_surface exists in 3.4
+    assert set(res["panels"]) - closed_by_default - stock_world_panel <= set(res["drawn"]), res
+    assert res["preview"] and res["rendered"], res
+    from engine.imageio import read_exr
+    import numpy as np
+    img = read_exr(tmp_path / "gui.exr")[0]
+    assert img.shape[:2] == (48, 64) and np.isfinite(img).all() and img[..., :3].max() > 0.01
+
+
 CATALOGUE = f"""
 import sys, time
 sys.path.insert(0, {ROOT!r})
