@@ -1,5 +1,4 @@
 """Fixtures shared by tests/ and blender_tests/ (no bpy needed here)."""
-import os
 import pathlib
 
 import numpy as np

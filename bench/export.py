@@ -70,12 +70,7 @@ def _instancing_scene(n_instances):
     c = (np.arange(side) - (side - 1) / 2) * 0.12
     X, Y = np.meshgrid(c, c)
     pts = np.stack([X, Y, 0.02 * np.sin(7 * X) * np.cos(5 * Y)], -1).reshape(-1, 3)[:n_instances]
-    me = bpy.data.meshes.new("points")
-    me.vertices.add(len(pts))
-    me.vertices.foreach_set("co", pts.astype(np.float32).ravel())
-    me.update()
-    holder = C.link(scene, bpy.data.objects.new("instancer", me))
-    holder.instance_type = "VERTS"
+    holder = C.vertex_instancer(scene, "instancer", pts)
     gv, gf = C.grid(PROTO_GRID, PROTO_GRID, 0.1, 0.1, height=lambda x, y: 0.01 * np.sin(60 * x) * np.cos(50 * y))
     tile = C.mesh_object(scene, "tile", gv, gf, [C.diffuse("tile", (0.7, 0.6, 0.5))], smooth=True)
     tile.parent = holder

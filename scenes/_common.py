@@ -196,6 +196,19 @@ def mesh_object(scene, name, verts, faces, materials=(), material_index=None,
     return link(scene, obj)
 
 
+def vertex_instancer(scene, name, points):
+    """A point-only mesh object (mesh ``NAME_points``) with instance_type 'VERTS':
+    every child object is drawn once per point (``points`` (N, 3))."""
+    me = bpy.data.meshes.new(name + "_points")
+    pts = np.ascontiguousarray(points, dtype=np.float32).reshape(-1, 3)
+    me.vertices.add(len(pts))
+    me.vertices.foreach_set("co", pts.ravel())
+    me.update()
+    obj = link(scene, bpy.data.objects.new(name, me))
+    obj.instance_type = "VERTS"
+    return obj
+
+
 def quad(p0, p1, p2, p3):
     """One quad's corners, listed counter-clockwise seen from the side its normal faces."""
     return np.array([p0, p1, p2, p3], dtype=np.float64)

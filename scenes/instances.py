@@ -6,7 +6,6 @@ parents a 12-triangle cube; the depsgraph yields 10,000 entries in
 (the parented original itself is not rendered).  Heights follow a wave so the
 field is not flat.  For instance export and two-level BVH work.
 """
-import bpy
 import numpy as np
 
 if __package__:
@@ -33,13 +32,7 @@ def build(scene=None):
     c = (np.arange(N) - (N - 1) / 2) * SPACING
     X, Y = np.meshgrid(c, c)
     Z = CUBE / 2 + 0.12 * (1.0 + np.sin(3.0 * X) * np.cos(2.5 * Y))
-    points = np.stack([X, Y, Z], -1).reshape(-1, 3)
-    me = bpy.data.meshes.new("instancer_points")
-    me.vertices.add(len(points))
-    me.vertices.foreach_set("co", points.astype(np.float32).ravel())
-    me.update()
-    instancer = C.link(scene, bpy.data.objects.new("instancer", me))
-    instancer.instance_type = "VERTS"
+    instancer = C.vertex_instancer(scene, "instancer", np.stack([X, Y, Z], -1).reshape(-1, 3))
 
     bv, bf = C.box((CUBE, CUBE, CUBE))
     cube = C.mesh_object(scene, "cube", bv, bf, [C.principled("cube", (0.8, 0.45, 0.15),

@@ -4,7 +4,7 @@ import math
 import numba as nb
 import numpy as np
 
-from ..accel.instance import instance_row  # noqa: F401  (re-exported for the integrators)
+from ..accel.instance import closest, instance_row  # noqa: F401  (instance_row re-exported)
 from ..accel.xform import xform_normal, xform_point
 from ..camera import camera_ray
 from ..film import filter_sample
@@ -22,6 +22,17 @@ def primary_ray(cam, table, key, x, y, s):
     ox, oy, oz, dx, dy, dz, tmin, tmax = camera_ray(
         cam, fx, fy, rand(key, s, DIM_LENS_U), rand(key, s, DIM_LENS_V))
     return ox + dx * tmin, oy + dy * tmin, oz + dz * tmin, dx, dy, dz, tmin, tmax
+
+
+@nb.njit(cache=True, inline="always")
+def camera_hit(acc, cam, table, key, x, y, s):
+    """Sample ``s`` of pixel (x, y): its camera ray (primary_ray) and the nearest
+    hit in SceneAccel.data ``acc``.  Returns (dx, dy, dz, tmin, t, prim, u, v,
+    inst); prim < 0 on a miss; the hit lies at distance t + tmin from the camera
+    along d.  Callers use error_model="numpy" (instance.closest)."""
+    ox, oy, oz, dx, dy, dz, tmin, tmax = primary_ray(cam, table, key, x, y, s)
+    t, prim, u, v, inst = closest(acc, ox, oy, oz, dx, dy, dz, tmax - tmin)
+    return dx, dy, dz, tmin, t, prim, u, v, inst
 
 
 @nb.njit(cache=True, inline="always")

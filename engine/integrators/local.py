@@ -50,7 +50,7 @@ import numba as nb
 import numpy as np
 
 from ..accel.offset import offset_ray_origin
-from ..accel.instance import closest, occluded
+from ..accel.instance import occluded
 from ..camera import C_KIND, C_MAT, camera_forward
 from ..film import film_add
 from ..lights import LP_KIND, ambient, light_incident, pack_lights
@@ -59,7 +59,7 @@ from ..render import register_mode
 from ..sampling import pixel_key
 from ..scene import LIGHT_AMBIENT, LIGHT_AREA, LIGHT_POINT, LIGHT_SPOT, LIGHT_SUN
 from ..shading import shading_corner_normals
-from .common import geometric_normal, hit_frame, instance_row, interp_corners, primary_ray
+from .common import camera_hit, geometric_normal, hit_frame, instance_row, interp_corners
 
 FACE_FLAT, FACE_GOURAUD, FACE_PHONG = 0, 1, 2
 SHADOW_EPS = 1e-6
@@ -178,8 +178,7 @@ def _local_row(acc, cam, table, verts, tris, gsign, cn, shn, smooth, fmode, face
     for x in range(x0, x1):
         key = pixel_key(seed, y * W + x)
         for s in range(s0, s1):
-            ox, oy, oz, dx, dy, dz, tmin, tmax = primary_ray(cam, table, key, x, y, s)
-            t, prim, u, v, inst = closest(acc, ox, oy, oz, dx, dy, dz, tmax - tmin)
+            dx, dy, dz, tmin, t, prim, u, v, inst = camera_hit(acc, cam, table, key, x, y, s)
             if prim < 0:
                 film_add(fsum, fsq, fcount, nonfinite, y, x, world[0], world[1], world[2], 0.0)
                 continue

@@ -7,12 +7,11 @@ camera ray -> closest hit -> shade -> film, all streams deterministic.
 """
 import numba as nb
 
-from ..accel.instance import closest
 from ..camera import camera_forward
 from ..film import film_add
 from ..render import register_mode
 from ..sampling import pixel_key
-from .common import hit_frame, instance_row, primary_ray
+from .common import camera_hit, hit_frame, instance_row
 
 
 @nb.njit(cache=True, error_model="numpy")
@@ -22,8 +21,7 @@ def _preview_row(acc, cam, table, verts, tris, shn, smooth, mat, base_color, wor
     for x in range(x0, x1):
         key = pixel_key(seed, y * W + x)
         for s in range(s0, s1):
-            ox, oy, oz, dx, dy, dz, tmin, tmax = primary_ray(cam, table, key, x, y, s)
-            t, prim, u, v, inst = closest(acc, ox, oy, oz, dx, dy, dz, tmax - tmin)
+            dx, dy, dz, tmin, t, prim, u, v, inst = camera_hit(acc, cam, table, key, x, y, s)
             if prim < 0:
                 film_add(fsum, fsq, fcount, nonfinite, y, x, world[0], world[1], world[2], 0.0)
                 continue
