@@ -12,6 +12,7 @@ import os
 import pathlib
 import shutil
 import subprocess
+import sys
 import tempfile
 import time
 
@@ -214,38 +215,44 @@ import bpy, addon
 import numpy as np
 from scenes import catalogue
 addon.register()
-out = sys.argv[sys.argv.index("--") + 1]
-for name in catalogue.SCENES:
-    for mode in catalogue.MODES[name]:
-        sc = catalogue.build(name)
-        sc.render.engine = 'ILLUM'
-        sc.render.resolution_x, sc.render.resolution_y, sc.render.resolution_percentage = 48, 36, 100
-        sc.illum.mode = mode
-        sc.illum.samples = 4
-        sc.render.image_settings.file_format = 'OPEN_EXR'
-        sc.render.filepath = f"{{out}}/{{name}}_{{mode}}.exr"
-        t = time.perf_counter()
-        bpy.ops.render.render(write_still=True)
-        print(f"CATALOGUE {{name}} {{mode}} {{time.perf_counter() - t:.1f}} s", flush=True)
+out, name = sys.argv[sys.argv.index("--") + 1:][:2]
+for mode in catalogue.MODES[name]:
+    sc = catalogue.build(name)
+    sc.render.engine = 'ILLUM'
+    sc.render.resolution_x, sc.render.resolution_y, sc.render.resolution_percentage = 48, 36, 100
+    sc.illum.mode = mode
+    sc.illum.samples = 4
+    sc.render.image_settings.file_format = 'OPEN_EXR'
+    sc.render.filepath = f"{{out}}/{{name}}_{{mode}}.exr"
+    t = time.perf_counter()
+    bpy.ops.render.render(write_still=True)
+    print(f"CATALOGUE {{name}} {{mode}} {{time.perf_counter() - t:.1f}} s", flush=True)
 """
 
 
-@pytest.mark.slow
-def test_catalogue_in_blender_34(tmp_path):
-    """Every catalogue scene in every mode it is meant for, built and rendered
-    by the Blender 3.4 binary (48 x 36 px, 4 samples).  Slow: the first run
-    compiles every mode for numba 0.56 (about an hour on one core)."""
+def _catalogue_names():
+    sys.path.insert(0, ROOT)
     from scenes import catalogue
-    p = subprocess.run([BLENDER, "-b", "--factory-startup", "--python-expr", CATALOGUE, "--", str(tmp_path)],
-                       capture_output=True, text=True, timeout=3 * LIMIT_S, env=_env())
+    return list(catalogue.SCENES)
+
+
+@pytest.mark.slow
+@pytest.mark.parametrize("name", _catalogue_names())
+def test_catalogue_in_blender_34(tmp_path, name):
+    """A catalogue scene in every mode it is meant for (scenes.catalogue.MODES),
+    built and rendered by the Blender 3.4 binary (48 x 36 px, 4 samples).  Slow:
+    the first run compiles every mode for numba 0.56 (about an hour on one core
+    for the whole catalogue)."""
+    from scenes import catalogue
+    p = subprocess.run([BLENDER, "-b", "--factory-startup", "--python-expr", CATALOGUE, "--", str(tmp_path),
+                        name], capture_output=True, text=True, timeout=3 * LIMIT_S, env=_env())
     log = p.stdout + p.stderr
     assert "Traceback" not in log, log[-3000:]
     import numpy as np
     from engine.imageio import read_exr
-    for name, modes in catalogue.MODES.items():
-        for mode in modes:
-            path = tmp_path / f"{name}_{mode}.exr"
-            assert path.exists(), (name, mode, log[-3000:])
-            rgba = read_exr(path)[0]
-            assert rgba.shape[:2] == (36, 48) and np.isfinite(rgba).all(), (name, mode)
-            assert rgba[..., :3].max() > 1e-3, (name, mode, "black image")
+    for mode in catalogue.MODES[name]:
+        path = tmp_path / f"{name}_{mode}.exr"
+        assert path.exists(), (name, mode, log[-3000:])
+        rgba = read_exr(path)[0]
+        assert rgba.shape[:2] == (36, 48) and np.isfinite(rgba).all(), (name, mode)
+        assert rgba[..., :3].max() > 1e-3, (name, mode, "black image")
