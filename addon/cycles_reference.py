@@ -201,8 +201,9 @@ def scene_to_bpy(scene, bscene=None):
     if tuple(c.border) != (0.0, 0.0, 1.0, 1.0):
         r.use_border = True
         r.border_min_x, r.border_min_y, r.border_max_x, r.border_max_y = c.border
-    if scene.object_motion is not None:
-        raise ValueError("cycles_reference: scenes with object motion are not converted (build them in bpy)")
+    if scene.has_motion:
+        raise ValueError("cycles_reference: scenes with object or instance motion are not converted "
+                         "(build them in bpy)")
     return bscene
 
 

@@ -490,6 +490,69 @@ def test_motion_blur_deltas(empty_scene, position, times):
     assert s.camera.shutter == pytest.approx(times)
 
 
+def test_motion_blur_keeps_moving_instances_instanced(empty_scene):
+    """Collection instances on animated empties: with motion blur the cube is
+    still stored once; each instance's deltas are its empty's motion
+    (Scene.instances.motion) and match what the flattening export gives per
+    object; DISTRIBUTED renders both exports alike."""
+    from addon.export import export_scene
+    from engine import RenderSettings, render
+    sc = empty_scene
+    H.camera(location=(0, -9, 0.5))
+    H.light("POINT", location=(2, -3, 5), energy=800)
+    sc.render.resolution_x, sc.render.resolution_y, sc.render.resolution_percentage = 48, 27, 100
+    coll = bpy.data.collections.new("Src")
+    sc.collection.children.link(coll)
+    src = H.cube("Src", size=1.0)
+    sc.collection.objects.unlink(src)
+    coll.objects.link(src)
+    bpy.context.view_layer.layer_collection.children["Src"].exclude = True
+    empties = []
+    for i, loc in enumerate([(-2, 0, 0), (0, 0, 0), (2, 0, 0)]):
+        e = bpy.data.objects.new(f"Inst{i}", None)
+        e.instance_type, e.instance_collection = "COLLECTION", coll
+        e.location = loc
+        H.link(e)
+        empties.append(e)
+    mover, spinner = empties[0], empties[2]
+    for f, z in ((1, 0.0), (3, 3.0)):
+        mover.location.z = z
+        mover.keyframe_insert("location", frame=f)
+    for f, a in ((1, 0.0), (3, 1.0)):
+        spinner.rotation_euler.z = a
+        spinner.keyframe_insert("rotation_euler", frame=f)
+    _linear(mover)
+    _linear(spinner)
+    sc.frame_set(2)
+    sc.render.use_motion_blur = True
+    sc.render.motion_blur_shutter = 0.5
+    s = H.export()
+    assert s.triangle_count == 12 and s.instances.count == 3               # the cube once
+    times = np.asarray(s.motion_times)
+    assert times[0] == pytest.approx(-0.25) and times[-1] == pytest.approx(0.25)
+    names = [n.split("/")[0] for n in s.instances.names]
+    mv, st, sp = (names.index(e.name) for e in empties)
+    np.testing.assert_allclose(s.instances.motion[mv, :, 2, 3], 1.5 * times, atol=1e-5)   # 1.5 m / frame up
+    np.testing.assert_allclose(s.instances.motion[st], np.broadcast_to(np.eye(4), (len(times), 4, 4)), atol=1e-9)
+    full = s.instances.motion[sp] @ s.instances.matrix[sp]                  # world matrix at each sample
+    ang = np.arctan2(full[:, 1, 0], full[:, 0, 0])
+    np.testing.assert_allclose(ang, 0.5 + 0.5 * times, atol=1e-5)          # 0.5 rad / frame
+    assert s.object_motion is None or np.allclose(s.object_motion, np.eye(4))
+    flat = export_scene(bpy.context.evaluated_depsgraph_get(), instancing=False)
+    assert flat.instances is None and flat.triangle_count == 36
+    fl = s.flattened()
+    for i in range(3):                          # the same motion, object by object
+        want = fl.object_motion[len(s.object_names) + i]
+        j = flat.object_names.index(s.instances.names[i])
+        np.testing.assert_allclose(flat.object_motion[j], want, atol=1e-5)
+    stg = RenderSettings(mode="DISTRIBUTED", samples=8, seed=4)
+    a, b = render(s, stg), render(flat, stg)
+    assert a.stats["raytree"]["moving_instances"] == 2 and b.stats["raytree"]["moving_objects"] == 2
+    d = np.abs(a.image[..., :3] - b.image[..., :3]).max(axis=2)
+    assert (d > 1e-3 * np.maximum(1.0, b.image[..., :3].max(axis=2))).sum() <= 6, d.max()
+    assert np.isfinite(a.image).all() and a.image[..., :3].max() > 0.01
+
+
 def _linear(ob):
     """Linear interpolation of every key (5.0 layered actions or 3.x fcurves)."""
     act = ob.animation_data.action

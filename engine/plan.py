@@ -173,6 +173,9 @@ def _used_materials(scene):
 
 def _moves(scene):
     om = scene.object_motion
+    ins = getattr(scene, "instances", None)
+    if ins is not None and ins.moving().any():
+        return True
     if om is None:
         return False
     return bool(np.any(np.abs(om - np.eye(4)) > 1e-12))

@@ -455,19 +455,31 @@ class Instances:
     matrix (N,4,4) float64: maps the prototype's STORED geometry to world space
       (affine: bottom row 0 0 0 1; invertible).
     names: per instance, for messages (default "<prototype>[i]").
+    motion: None, or (N,K,4,4) float64 delta transforms over the shutter, as
+      ``Scene.object_motion``: instance i's world geometry at shutter sample k
+      is motion[i, k] @ matrix[i] @ stored geometry (times: Scene.motion_times).
+      A moving instance still shares its prototype's triangles (engine/motion.py).
     """
     object: np.ndarray
     matrix: np.ndarray
     names: list = field(default_factory=list)
+    motion: np.ndarray | None = None
 
     @property
     def count(self):
         return self.object.shape[0]
 
     @classmethod
-    def make(cls, object, matrix, names=None):
+    def make(cls, object, matrix, names=None, motion=None):
         """Build an instance table (validated against a scene by ``Scene``)."""
-        return cls(object=object, matrix=matrix, names=list(names) if names is not None else [])
+        return cls(object=object, matrix=matrix, names=list(names) if names is not None else [],
+                   motion=motion)
+
+    def moving(self):
+        """(N,) bool: instance i's delta differs from the identity at some sample."""
+        if self.motion is None:
+            return np.zeros(self.count, bool)
+        return np.abs(self.motion - np.eye(4)).max(axis=(1, 2, 3)) > 1e-12
 
     def validate(self):
         self.object = _arr("instances.object", self.object, np.int32, ())
@@ -492,6 +504,26 @@ class Instances:
                                  "an instance needs an invertible matrix")
         if self.names and len(self.names) != N:
             raise ValueError(f"instances.names: has {len(self.names)} names for {N} instances")
+        if self.motion is not None:
+            self.motion = _arr("instances.motion", self.motion, np.float64, None)
+            mo = self.motion
+            if mo.ndim != 4 or mo.shape[0] != N or mo.shape[2:] != (4, 4):
+                raise ValueError(f"instances.motion: expected shape ({N}, K, 4, 4) but got {mo.shape}")
+            _finite("instances.motion", mo)
+            bad = np.abs(mo[:, :, 3] - np.array([0.0, 0.0, 0.0, 1.0])).max(axis=2) > 1e-9
+            if bad.any():
+                i, k = np.argwhere(bad)[0]
+                raise ValueError(f"instances.motion[{i}, {k}]: bottom row is not (0, 0, 0, 1): "
+                                 "only affine deltas")
+            full = mo[:, :, :3, :3] @ self.matrix[:, None, :3, :3]
+            det = np.linalg.det(full)
+            scale = np.abs(full).max(axis=(2, 3))
+            bad = ~(np.abs(det) > 1e-12 * scale ** 3) | ~(np.abs(det) > 1e-300)
+            if bad.any():
+                i, k = np.argwhere(bad)[0]
+                raise ValueError(f"instances.motion[{i}, {k}] @ instances.matrix[{i}] is singular "
+                                 f"(det {det[i, k]:g}): a moving instance needs an invertible "
+                                 "matrix at every motion sample")
 
 
 # -------------------------------------------------------------------- scene
@@ -511,8 +543,9 @@ class Scene:
       at shutter sample k = object_motion[o, k] @ frame-time world position.
     motion_times (K,) float64 in frames relative to the frame, increasing.
     instances: None, or an ``Instances`` table: the objects it names are
-      prototypes, drawn only through their instances (module doc); they may
-      not move (``object_motion`` of a prototype must be the identity).
+      prototypes, drawn only through their instances (module doc); a
+      prototype's ``object_motion`` must be the identity — instances move by
+      ``instances.motion``.
     world (3,) float32: uniform world background radiance (Blender World colour
       x strength); also the ambient Ia of the classic models.
     """
@@ -652,7 +685,10 @@ class Scene:
             names.append(ins.names[i] if ins.names else f"{self.object_names[o]}[{i}]")
             nv += used.shape[0]
         om = self.object_motion
-        if om is not None:
+        if ins.motion is not None:
+            base = om[:n_obj] if om is not None else np.broadcast_to(np.eye(4), (n_obj,) + ins.motion.shape[1:])
+            om = np.concatenate([base, ins.motion])
+        elif om is not None:
             om = np.concatenate([om[:n_obj], np.broadcast_to(np.eye(4), (ins.count,) + om.shape[1:])])
         return Scene(vertices=np.concatenate(vparts), triangles=np.concatenate(tparts),
                      materials=self.materials, lights=self.lights, camera=self.camera,
@@ -731,25 +767,36 @@ class Scene:
             if om.ndim != 4 or om.shape[2:] != (4, 4) or om.shape[0] < n_obj:
                 raise ValueError(f"object_motion: expected shape ({n_obj}, K, 4, 4) but got {om.shape}")
             _finite("object_motion", om)
-            if self.motion_times is None:
-                raise ValueError("motion_times: required with object_motion")
-            self.motion_times = _arr("motion_times", self.motion_times, np.float64, ())
-            _finite("motion_times", self.motion_times)
-            if self.motion_times.shape[0] != om.shape[1]:
-                raise ValueError(f"motion_times: has {self.motion_times.shape[0]} entries for "
-                                 f"{om.shape[1]} motion samples")
-            if np.any(np.diff(self.motion_times) <= 0):
-                raise ValueError("motion_times: must be strictly increasing")
+            self._validate_motion_times("object_motion", om.shape[1])
 
         self._drop_degenerate()
         if self.instances is not None:
             self._validate_instances()
+
+    def _validate_motion_times(self, what, k):
+        if self.motion_times is None:
+            raise ValueError(f"motion_times: required with {what}")
+        self.motion_times = _arr("motion_times", self.motion_times, np.float64, ())
+        _finite("motion_times", self.motion_times)
+        if self.motion_times.shape[0] != k:
+            raise ValueError(f"motion_times: has {self.motion_times.shape[0]} entries for "
+                             f"{k} motion samples ({what})")
+        if np.any(np.diff(self.motion_times) <= 0):
+            raise ValueError("motion_times: must be strictly increasing")
+
+    @property
+    def has_motion(self):
+        """Motion samples are given (object_motion or instances.motion), moving or not."""
+        return self.object_motion is not None or (self.instances is not None
+                                                  and self.instances.motion is not None)
 
     def _validate_instances(self):
         ins = self.instances
         if not isinstance(ins, Instances):
             raise ValueError("instances: expected an engine.scene.Instances table")
         ins.validate()
+        if ins.motion is not None:
+            self._validate_motion_times("instances.motion", ins.motion.shape[1])
         present = np.unique(self.object_index)
         bad = ~np.isin(ins.object, present)
         if bad.any():
@@ -760,7 +807,8 @@ class Scene:
             for o in np.unique(ins.object):
                 if np.abs(self.object_motion[o] - eye).max() > 1e-12:
                     raise ValueError(f"object_motion[{o}]: object {self.object_names[o]!r} is an "
-                                     "instance prototype and cannot move (flatten moving instances)")
+                                     "instance prototype and cannot move (move its instances: "
+                                     "instances.motion)")
         if ins.count == 0:
             self.instances = None
 

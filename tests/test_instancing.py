@@ -339,6 +339,123 @@ def test_distributed_with_a_moving_object_maps_instance_and_motion_slots_apart()
     _agree(a, b, edge=6)
 
 
+MOTION_TIMES = np.array([-0.5, 0.0, 0.5])
+
+
+def moving_instances_scene(w=24, h=18):
+    """instanced_scene with three of its ten instances moving over the shutter:
+    sphere 0 slides along x, sphere 1 turns 0.8 rad about its own vertical
+    axis, box 5 rises (deltas per Instances.motion)."""
+    sc = instanced_scene(w, h)
+    ins = sc.instances
+    mo = np.tile(np.eye(4), (ins.count, 3, 1, 1))
+    for k, t in enumerate(MOTION_TIMES):
+        mo[0, k] = trs((0.6 * t, 0.0, 0.0))
+        c = ins.matrix[1][:3, 3]
+        mo[1, k] = trs(c) @ rot((0, 0, 1), 0.8 * t) @ trs(-c)
+        mo[5, k] = trs((0.0, 0.0, 0.3 * t))
+    sc.instances = Instances.make(object=ins.object, matrix=ins.matrix, motion=mo)
+    sc.camera.shutter = (-0.5, 0.5)
+    return Scene(vertices=sc.vertices, triangles=sc.triangles, normals=sc.normals, smooth=sc.smooth,
+                 material=sc.material, object_index=sc.object_index, object_names=sc.object_names,
+                 materials=sc.materials, lights=sc.lights, camera=sc.camera, world=sc.world,
+                 motion_times=MOTION_TIMES, instances=sc.instances)
+
+
+def test_moving_instances_share_their_prototypes_bvh():
+    """A moving instance is a motion slot over its prototype's BVH arrays (no
+    copy of the mesh); the static tree keeps the other instances."""
+    from engine.motion import MotionSet
+    sc = moving_instances_scene()
+    ms = MotionSet.build(sc)
+    assert ms.moving_instances == [0, 1, 5] and ms.moving_objects == [] and ms.moving_triangles == 0
+    acc = ms.bvh
+    for k, i in enumerate(ms.moving_instances):
+        proto = acc.protos[acc.proto_slot[int(sc.instances.object[i])]]
+        assert all(np.shares_memory(a, b) for a, b in zip(ms.blist[k], proto))
+    static = sorted(int(i) for i in acc.top_data[3])
+    assert static == [i for i in range(sc.instances.count) if i not in (0, 1, 5)]
+
+
+def _scene_at(sc, t):
+    """The static scene of ``sc`` at shutter time t: every instance matrix
+    moved by its delta interpolated linearly (numpy) — the test's oracle."""
+    ins = sc.instances
+    k = int(np.clip(np.searchsorted(MOTION_TIMES, t, side="right") - 1, 0, len(MOTION_TIMES) - 2))
+    f = (t - MOTION_TIMES[k]) / (MOTION_TIMES[k + 1] - MOTION_TIMES[k])
+    m = ((1 - f) * ins.motion[:, k] + f * ins.motion[:, k + 1]) @ ins.matrix
+    return Scene(vertices=sc.vertices, triangles=sc.triangles, object_index=sc.object_index,
+                 materials=sc.materials, lights=sc.lights, camera=sc.camera,
+                 instances=Instances.make(object=ins.object, matrix=m))
+
+
+def test_moving_instances_are_hit_where_they_are_at_the_ray_time():
+    """scene_closest / scene_any at shutter times against the static scene
+    with every instance moved to that time (plain instancing, no motion code):
+    same hit distances.  Rays aim at the moving instances; the slots'
+    top-level boxes must hold them over the whole shutter (the rotating
+    sphere and the sliding one leave their frame-time boxes)."""
+    from engine.motion import MotionSet, scene_any, scene_closest
+    sc = moving_instances_scene()
+    ms = MotionSet.build(sc)
+    rng = np.random.default_rng(3)
+    n_t, n = 9, 300
+    agree = moved = 0
+    for t in np.linspace(-0.5, 0.5, n_t):
+        ref = SceneAccel.build(_scene_at(sc, t))
+        m = _scene_at(sc, t).instances.matrix
+        i = rng.choice([0, 1, 5], n)
+        target = np.einsum("nij,nj->ni", m[i, :3, :3], rng.uniform(-0.4, 0.4, (n, 3))) + m[i, :3, 3]
+        o = rng.uniform([-2, -2, 0.2], [2, 2, 1.5], (n, 3))
+        d = target - o
+        d /= np.linalg.norm(d, axis=1, keepdims=True)
+        tr, pr, ur, vr, kr = (np.zeros(n, np.float32), np.zeros(n, np.int32), np.zeros(n, np.float32),
+                              np.zeros(n, np.float32), np.zeros(n, np.int32))
+        closest_batch(ref.data, o, d, np.full(n, np.inf), tr, pr, ur, vr, kr)
+        occ = np.zeros(n, np.bool_)
+        occluded_batch(ref.data, o, d, np.full(n, 2.0), occ)
+        mats = ms.matrices(t)
+        for j in range(n):
+            th = scene_closest(ms.bvh.data, ms.data, mats, ms.count, *o[j], *d[j], np.inf)
+            oa = scene_any(ms.bvh.data, ms.data, mats, ms.count, *o[j], *d[j], 2.0)
+            moved += 0 <= th[4] < ms.count
+            agree += ((th[1] >= 0) == (pr[j] >= 0) and oa == occ[j]
+                      and (pr[j] < 0 or abs(th[0] - tr[j]) <= 1e-4 * max(1.0, tr[j])))
+    assert moved > n_t * n // 2, moved
+    assert agree >= n_t * n - 3, (agree, n_t * n)
+
+
+def test_distributed_renders_moving_instances_like_the_flattened_scene():
+    sc = moving_instances_scene()
+    st = RenderSettings(mode="DISTRIBUTED", samples=4, filter="BOX", filter_width=1.0, seed=2)
+    a = render(sc, st)
+    b = render(sc.flattened(), st)
+    ra, rb = a.stats["raytree"], b.stats["raytree"]
+    assert (ra["moving_instances"], ra["moving_objects"]) == (3, 0)
+    assert (rb["moving_instances"], rb["moving_objects"]) == (0, 3)
+    assert a.stats["instances"]["flattened"] is False
+    _agree(a, b, edge=4)
+    still = render(instanced_scene(24, 18), st)
+    assert np.abs(a.image - still.image).max() > 0.05          # the motion shows
+
+
+@pytest.mark.parametrize("motion, times, msg", [
+    (np.tile(np.eye(4), (3, 3, 1, 1)), MOTION_TIMES, r"instances.motion: expected shape \(10, K, 4, 4\)"),
+    (np.tile(np.eye(4), (10, 3, 1, 1)), None, r"motion_times: required with instances.motion"),
+    (np.tile(np.eye(4), (10, 3, 1, 1)), np.array([0.0, 1.0]), r"motion_times: has 2 entries for 3"),
+    (np.tile(np.diag([1.0, 0.0, 1.0, 1.0]), (10, 3, 1, 1)), MOTION_TIMES,
+     r"instances.motion\[0, 0\] @ instances.matrix\[0\] is singular"),
+    (np.tile(np.full((4, 4), np.inf), (10, 3, 1, 1)), MOTION_TIMES, r"instances.motion\[0, 0, 0, 0\] is not finite"),
+])
+def test_bad_instance_motion_names_field_and_index(motion, times, msg):
+    sc = instanced_scene()
+    with pytest.raises(ValueError, match=msg):
+        Scene(vertices=sc.vertices, triangles=sc.triangles, object_index=sc.object_index,
+              materials=sc.materials, lights=sc.lights, camera=sc.camera, motion_times=times,
+              instances=Instances.make(object=sc.instances.object, matrix=sc.instances.matrix,
+                                       motion=motion))
+
+
 @pytest.mark.parametrize("mode", ["PREVIEW", "LOCAL", "WHITTED", "PATH"])
 def test_axis_parallel_rays_render(mode):
     """An orthographic camera looking straight down −Z: every camera ray has

@@ -41,7 +41,7 @@ def test_deltas_interpolate_linearly_and_invert():
     assert ms.moving_objects == [0] and ms.moving_triangles == 2
     m = ms.matrices(0.25)
     np.testing.assert_allclose(m[0, :12].reshape(3, 4), translation(0.5)[:3])
-    np.testing.assert_allclose(m[0, 12:].reshape(3, 4), translation(-0.5)[:3])
+    np.testing.assert_allclose(m[0, 12:24].reshape(3, 4), translation(-0.5)[:3])
     np.testing.assert_allclose(ms.matrices(5.0)[0, 3], 2.0)         # clamped at the last sample
 
 
@@ -50,7 +50,7 @@ def test_moving_object_is_hit_where_it_is_at_the_ray_time():
     ms = MotionSet.build(sc)
     for t, x, hit in ((0.0, 0.0, True), (0.25, 0.5, True), (0.25, 0.0, False)):
         mats = ms.matrices(t)
-        tt, prim, u, v, k = scene_closest(ms.bvh.data, ms.blist, mats, ms.count,
+        tt, prim, u, v, k = scene_closest(ms.bvh.data, ms.data, mats, ms.count,
                                           x, 0.0, 2.0, 0.0, 0.0, -1.0, np.inf)
         assert (prim in (0, 1)) == hit, (t, x, prim)
         if hit:

@@ -11,8 +11,11 @@ face, particle and geometry-nodes instances of one object) becomes ONE
 prototype object in the scene — its object-space triangles stored once — and
 one ``engine.Scene.instances`` row (prototype id, world matrix) per entry; no
 per-instance vertex arrays.  A mesh drawn once is flattened into world space
-as before.  ``instancing=False`` flattens everything (the old behaviour); so
-does motion blur, whose per-object deltas are per flattened object.
+as before.  ``instancing=False`` flattens everything (the old behaviour).
+With motion blur every drawn entry — flattened object or instance — gets its
+world matrix sampled over the shutter: per-object deltas in
+``Scene.object_motion``, per-instance deltas in ``Scene.instances.motion``
+(moving instances still share their prototype's triangles).
 """
 import numpy as np
 
@@ -102,10 +105,9 @@ def export_scene(depsgraph, *, frame_set=None, width=None, height=None, name=Non
     counts = {}
     for e in entries:
         counts[e[0]] = counts.get(e[0], 0) + 1
-    moving_blur = scene.render.use_motion_blur and len(_motion.sample_times(scene, motion_samples)) > 1
-    instanced = {k for k, c in counts.items() if c >= 2} if instancing and not moving_blur else set()
+    instanced = {k for k, c in counts.items() if c >= 2} if instancing else set()
     proto_id = {}
-    inst_obj, inst_mat, inst_names = [], [], []
+    inst_obj, inst_mat, inst_names, inst_keys = [], [], [], []
 
     def add_part(md, v, tri, nrm, oid):
         nonlocal n_verts
@@ -127,11 +129,12 @@ def export_scene(depsgraph, *, frame_set=None, width=None, height=None, name=Non
             inst_obj.append(proto_id[key])
             inst_mat.append(m)
             inst_names.append(name_i)
+            inst_keys.append((ident, m))
             continue
         v, tri, nrm = md.transformed(m)
         oid = len(object_names)
         object_names.append(name_i)
-        keys.append((ident, m))
+        keys.append((oid, (ident, m)))
         add_part(md, v, tri, nrm, oid)
 
     cam = _camera.export_camera(engine, depsgraph, scene, width, height)
@@ -149,20 +152,24 @@ def export_scene(depsgraph, *, frame_set=None, width=None, height=None, name=Non
               material=cat(parts_m, (0,), np.int32),
               object_index=cat(parts_o, (0,), np.int32))
 
+    inst_motion = None
+    times = _motion.sample_times(scene, motion_samples) if scene.render.use_motion_blur else ()
+    if len(times) > 1 and (keys or inst_keys):
+        if frame_set is None:
+            orig = scene.original if hasattr(scene, "original") else scene
+            frame_set = lambda f, sub: orig.frame_set(f, subframe=sub)  # noqa: E731
+        deltas = _motion.object_motion([k for _, k in keys] + inst_keys, lambda: _instance_matrices(depsgraph),
+                                       int(scene.frame_current), times, frame_set)
+        om = np.broadcast_to(np.eye(4), (len(object_names), len(times), 4, 4)).copy()  # prototypes: still
+        if keys:
+            om[np.array([oid for oid, _ in keys], np.int64)] = deltas[:len(keys)]
+        kw["object_motion"] = om
+        kw["motion_times"] = times
+        inst_motion = deltas[len(keys):] if inst_keys else None
     if inst_obj:
         kw["instances"] = engine.Instances.make(object=np.array(inst_obj, np.int32),
-                                                      matrix=np.array(inst_mat, np.float64),
-                                                      names=inst_names)
-    if scene.render.use_motion_blur and keys:
-        times = _motion.sample_times(scene, motion_samples)
-        if len(times) > 1:
-            if frame_set is None:
-                orig = scene.original if hasattr(scene, "original") else scene
-                frame_set = lambda f, sub: orig.frame_set(f, subframe=sub)  # noqa: E731
-            frame = int(scene.frame_current)
-            kw["object_motion"] = _motion.object_motion(
-                keys, lambda: _instance_matrices(depsgraph), frame, times, frame_set)
-            kw["motion_times"] = times
+                                                matrix=np.array(inst_mat, np.float64),
+                                                names=inst_names, motion=inst_motion)
 
     return engine.Scene(materials=materials, lights=lights, camera=cam, world=world_rgb,
                         object_names=object_names, name=name or scene.name,

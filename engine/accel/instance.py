@@ -45,7 +45,7 @@ from .intrinsics import stack_f32, stack_i32
 from .traverse import (NO_REF, _cull, any_hit, any_hit_inline, box_setup, closest_hit,
                        closest_hit_inline, origin_slack, pop_within, visit_node)
 from .triangle import F32_INF, F32_ZERO
-from .xform import pack_affine, xform_point, xform_vector
+from .xform import inverse_affine, pack_affine, xform_point, xform_vector
 
 BOX_PAD = 1e-6
 
@@ -90,10 +90,12 @@ class SceneAccel:
         return int(self.iproto.shape[0])
 
     @classmethod
-    def build(cls, scene, base=None, exclude=()):
+    def build(cls, scene, base=None, exclude=(), exclude_instances=()):
         """Build for ``scene``; ``base``: a BVH over all triangles to reuse when
         the scene has no instances and nothing is excluded.  ``exclude``: object
-        ids left out of the base BVH (moving objects, engine/motion.py)."""
+        ids left out of the base BVH, ``exclude_instances``: instance ids left
+        out of the top-level tree (moving objects and instances, engine/motion.py;
+        their matrices and prototypes stay, so instance ids are unchanged)."""
         t0 = time.perf_counter()
         ins = getattr(scene, "instances", None)
         oi = scene.object_index
@@ -126,9 +128,14 @@ class SceneAccel:
             lo[k], hi[k] = used.min(axis=0), used.max(axis=0)
         slot = {o: k for k, o in enumerate(proto_objects)}
         iproto = np.array([slot[int(o)] for o in ins.object], np.int32)
-        top = _top_tree(instance_boxes(lo[iproto], hi[iproto], ins.matrix))
-        return cls(base, top, protos, pack_affine(ins.matrix), iproto, proto_objects,
-                   time.perf_counter() - t0, int(proto_mask.sum()))
+        keep = np.ones(ins.count, bool)
+        keep[np.asarray(exclude_instances, np.int64)] = False
+        kept = np.flatnonzero(keep).astype(np.int32)
+        nf, ni, tri, order = _top_tree(instance_boxes(lo[iproto[kept]], hi[iproto[kept]], ins.matrix[kept]))
+        acc = cls(base, (nf, ni, tri, np.ascontiguousarray(kept[order])), protos, pack_affine(ins.matrix),
+                  iproto, proto_objects, time.perf_counter() - t0, int(proto_mask.sum()))
+        acc.proto_lo, acc.proto_hi, acc.proto_slot = lo, hi, slot
+        return acc
 
 
 def instance_boxes(lo, hi, matrices):
@@ -168,8 +175,37 @@ def object_ray(m, ox, oy, oz, dx, dy, dz):
 
 
 @nb.njit(cache=True, error_model="numpy")
-def _instances_closest(top, protos, imats, iproto, ox, oy, oz, dx, dy, dz, t, prim, u, v):
-    """Nearest instance hit closer than t (the base hit or tmax): top-level walk."""
+def lazy_row(deltas, times, mats, k):
+    """Refresh mats[k] (engine/motion.py layout: (M+1, 25), row M column 0 the
+    ray time, column 24 of row k the time row k holds) to slot k's delta at
+    the ray time, linearly interpolated between motion samples, and its inverse."""
+    M = mats.shape[0] - 1
+    t = mats[M, 0]
+    if mats[k, 24] == t:
+        return
+    K = times.shape[0]
+    if K == 1 or t <= times[0]:
+        j, f = 0, 0.0
+    elif t >= times[K - 1]:
+        j, f = K - 2, 1.0
+    else:
+        j = 0
+        while j < K - 2 and times[j + 1] <= t:
+            j += 1
+        f = (t - times[j]) / (times[j + 1] - times[j])
+    j1 = j + 1 if K > 1 else 0
+    for r in range(3):
+        for c in range(4):
+            mats[k, 4 * r + c] = (1.0 - f) * deltas[k, j, r, c] + f * deltas[k, j1, r, c]
+    inverse_affine(mats[k], mats[k], 12)
+    mats[k, 24] = t
+
+
+@nb.njit(cache=True, error_model="numpy")
+def _instances_closest(top, protos, imats, iproto, lazy, ox, oy, oz, dx, dy, dz, t, prim, u, v):
+    """Nearest instance hit closer than t (the base hit or tmax): top-level walk.
+    lazy: None (static instances) or (deltas, times): moving slots, whose rows
+    ``lazy_row`` computes at the ray time on first use (engine/motion.py)."""
     nf, ni, _, pmap = top
     inst = np.int32(-1)
     fox, foy, foz = np.float32(ox), np.float32(oy), np.float32(oz)
@@ -195,6 +231,8 @@ def _instances_closest(top, protos, imats, iproto, ox, oy, oz, dx, dy, dz, t, pr
                 start = code >> 4
                 for j in range(start, start + (code & 15)):
                     i = pmap[j]
+                    if lazy is not None:          # pruned at compile time for static instances
+                        lazy_row(lazy[0], lazy[1], imats, i)
                     lox, loy, loz, ldx, ldy, ldz = object_ray(imats[i], ox, oy, oz, dx, dy, dz)
                     t2, p2, u2, v2 = closest_hit(protos[iproto[i]], lox, loy, loz, ldx, ldy, ldz, t)
                     if p2 >= 0 and t2 < t:
@@ -238,8 +276,8 @@ def _closest_impl(acc, ox, oy, oz, dx, dy, dz, tmax):
     def with_instances(acc, ox, oy, oz, dx, dy, dz, tmax):
         t, prim, u, v = closest_hit_inline(acc[0], ox, oy, oz, dx, dy, dz, tmax)
         tl = t if prim >= 0 else np.float32(tmax)
-        t2, p2, u2, v2, inst = _instances_closest(acc[1], acc[2], acc[3], acc[4], ox, oy, oz, dx, dy,
-                                                  dz, tl, prim, u, v)
+        t2, p2, u2, v2, inst = _instances_closest(acc[1], acc[2], acc[3], acc[4], None, ox, oy, oz, dx,
+                                                  dy, dz, tl, prim, u, v)
         if p2 < 0:
             return F32_INF, np.int32(-1), F32_ZERO, F32_ZERO, np.int32(-1)
         return t2, p2, u2, v2, inst
@@ -247,7 +285,8 @@ def _closest_impl(acc, ox, oy, oz, dx, dy, dz, tmax):
 
 
 @nb.njit(cache=True, error_model="numpy")
-def _instances_any(top, protos, imats, iproto, ox, oy, oz, dx, dy, dz, tmax):
+def _instances_any(top, protos, imats, iproto, lazy, ox, oy, oz, dx, dy, dz, tmax):
+    """True when an instance blocks the segment (lazy: as _instances_closest)."""
     nf, ni, _, pmap = top
     fox, foy, foz = np.float32(ox), np.float32(oy), np.float32(oz)
     fdx, fdy, fdz = np.float32(dx), np.float32(dy), np.float32(dz)
@@ -270,6 +309,8 @@ def _instances_any(top, protos, imats, iproto, ox, oy, oz, dx, dy, dz, tmax):
                 start = code >> 4
                 for j in range(start, start + (code & 15)):
                     i = pmap[j]
+                    if lazy is not None:          # pruned at compile time for static instances
+                        lazy_row(lazy[0], lazy[1], imats, i)
                     lox, loy, loz, ldx, ldy, ldz = object_ray(imats[i], ox, oy, oz, dx, dy, dz)
                     if any_hit(protos[iproto[i]], lox, loy, loz, ldx, ldy, ldz, tmax):
                         return True
@@ -296,7 +337,7 @@ def _occluded_impl(acc, ox, oy, oz, dx, dy, dz, tmax):
     def with_instances(acc, ox, oy, oz, dx, dy, dz, tmax):
         if any_hit_inline(acc[0], ox, oy, oz, dx, dy, dz, tmax):
             return True
-        return _instances_any(acc[1], acc[2], acc[3], acc[4], ox, oy, oz, dx, dy, dz, tmax)
+        return _instances_any(acc[1], acc[2], acc[3], acc[4], None, ox, oy, oz, dx, dy, dz, tmax)
     return with_instances
 
 

@@ -343,7 +343,7 @@ class Local:
             lo.append("light radius (LOCAL lights are points; soft lights: DISTRIBUTED)")
         if self.shadows and np.any((lt.kind == LIGHT_SUN) & (lt.angle > 0)):
             lo.append("sun angular diameter (hard sun shadows; DISTRIBUTED)")
-        if sc.object_motion is not None:
+        if sc.has_motion:
             lo.append("motion blur (DISTRIBUTED)")
         lo.append("indirect light (RADIOSITY / PATH; LOCAL's ambient term ka·Ia stands in)")
 

@@ -622,7 +622,7 @@ class Path:
         if np.any((sc.materials.roughness > 0) & (sc.materials.specular == 0)
                   & (sc.materials.metallic == 0) & (sc.materials.transmission == 0)):
             lo.append("Diffuse BSDF roughness (Oren-Nayar): Lambert is used")
-        if sc.object_motion is not None:
+        if sc.has_motion:
             lo.append("motion blur: PATH renders the frame-time geometry")
         ctx.stats["path"] = {"mis": mis, "sampler": sampler, "emitters": self.lights.count,
                              "rr_depth": int(p[P_RR])}

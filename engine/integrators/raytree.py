@@ -81,7 +81,7 @@ from ..camera import C_APERTURE, C_SHUTTER0, C_SHUTTER1, camera_forward, camera_
 from ..film import film_add, filter_sample
 from ..lights import LP_DIR, LP_KIND, LP_POS, LP_RGB, light_incident, spot_factor
 from ..materials.models import classic_factors
-from ..motion import hit_matrix, motion_matrices, scene_any, scene_closest
+from ..motion import hit_matrix, new_mats, scene_any, scene_closest, set_time
 from ..sampling import DIM_LENS_U, DIM_LENS_V, DIM_TIME, concentric_disk, mix32, pixel_key, rand
 from ..scene import (AREA_DISK, AREA_ELLIPSE, LIGHT_AREA, LIGHT_POINT, LIGHT_SPOT,
                      LIGHT_SUN)
@@ -393,7 +393,7 @@ def _record(rec, rpos, slot, ox, oy, oz, dx, dy, dz, tmax):
 
 # ------------------------------------------------------------ direct light
 @nb.njit(cache=True, error_model="numpy")
-def direct_light(bvh, blist, mats, nmov, lp, lx, prm, spd, lam, mt, m, px, py, pz,
+def direct_light(bvh, mo, mats, nmov, lp, lx, prm, spd, lam, mt, m, px, py, pz,
                  nx, ny, nz, gx, gy, gz, sg, vx, vy, vz, nkey, s, cnt, rec_a, rpos):
     """Σ over lights of Ii·(kd (L·N) + ks spec) where the shadow ray is free.
 
@@ -439,7 +439,7 @@ def direct_light(bvh, blist, mats, nmov, lp, lx, prm, spd, lam, mt, m, px, py, p
                 cnt[C_SHADOW] += 1
                 if record:
                     _record(rec_a, rpos, 1, ox, oy, oz, lx_, ly_, lz_, tmax)
-                if scene_any(bvh, blist, mats, nmov, ox, oy, oz, lx_, ly_, lz_, tmax):
+                if scene_any(bvh, mo, mats, nmov, ox, oy, oz, lx_, ly_, lz_, tmax):
                     continue
             ir, ig, ib = chan3(spd, lam, ir, ig, ib)
             r += inv * ir * (kdr * dfac + ksr * sfac)
@@ -479,7 +479,7 @@ def _mark_escape(stf, sp0, sp, escape, front, cgl):
 
 
 @nb.njit(cache=True, error_model="numpy")
-def trace_tree(bvh, blist, mats, nmov, verts, tris, shn, smooth, mat, mt, lp, lx, ia, world, prm,
+def trace_tree(bvh, mo, mats, nmov, verts, tris, shn, smooth, mat, mt, lp, lx, ia, world, prm,
                spd, disp, lam, ox, oy, oz, dx, dy, dz, tmax, key, s, stf, sti, cnt, rec_c, rec_a,
                rpos):
     """Radiance of one camera ray through its whole ray tree.
@@ -521,7 +521,7 @@ def trace_tree(bvh, blist, mats, nmov, verts, tris, shn, smooth, mat, mt, lp, lx
             cnt[kind] += 1                      # C_CAMERA .. C_GLOSSY share the kind ids
             if record:
                 _record(rec_c, rpos, 0, rox, roy, roz, rdx, rdy, rdz, rtmax)
-            t, prim, u, v, k = scene_closest(bvh, blist, mats, nmov, rox, roy, roz, rdx, rdy, rdz, rtmax)
+            t, prim, u, v, k = scene_closest(bvh, mo, mats, nmov, rox, roy, roz, rdx, rdy, rdz, rtmax)
         if prim < 0:
             cnt[C_MISS] += 1
             er, eg, eb = chan3(spd, lam, world[0], world[1], world[2])
@@ -550,7 +550,7 @@ def trace_tree(bvh, blist, mats, nmov, verts, tris, shn, smooth, mat, mt, lp, lx
         nkey = node_key(key, nid)
         if (mt[m, MT_KD] + mt[m, MT_KD + 1] + mt[m, MT_KD + 2] + mt[m, MT_KS] + mt[m, MT_KS + 1]
                 + mt[m, MT_KS + 2]) > 0.0:
-            dr, dg, db = direct_light(bvh, blist, mats, nmov, lp, lx, prm, spd, lam, mt, m, px, py, pz,
+            dr, dg, db = direct_light(bvh, mo, mats, nmov, lp, lx, prm, spd, lam, mt, m, px, py, pz,
                                       nx, ny, nz, gx, gy, gz, sg, -rdx, -rdy, -rdz, nkey, s, cnt,
                                       rec_a, rpos)
             lr += dr
@@ -640,7 +640,7 @@ def trace_tree(bvh, blist, mats, nmov, verts, tris, shn, smooth, mat, mt, lp, lx
 
 # ------------------------------------------------------------ camera side
 @nb.njit(cache=True, error_model="numpy")
-def trace_camera(bvh, blist, mdeltas, mtimes, mats, nmov, cam, verts, tris, shn, smooth, mat, mt,
+def trace_camera(bvh, mo, mats, nmov, cam, verts, tris, shn, smooth, mat, mt,
                  lp, lx, ia, world, prm, spd, disp, fx, fy, key, s, stf, sti, cnt, rec_c, rec_a,
                  rpos):
     """One camera sample at raster (fx, fy): lens (DIM_LENS_*), time (DIM_TIME),
@@ -648,8 +648,7 @@ def trace_camera(bvh, blist, mdeltas, mtimes, mats, nmov, cam, verts, tris, shn,
     t0 = cam[C_SHUTTER0]
     t1 = cam[C_SHUTTER1]
     if nmov > 0:
-        time = t0 + (t1 - t0) * rand(key, s, DIM_TIME) if t1 > t0 else t0
-        motion_matrices(mdeltas, mtimes, time, mats)
+        set_time(mats, nmov, t0 + (t1 - t0) * rand(key, s, DIM_TIME) if t1 > t0 else t0)
     lu = 0.5
     lv = 0.5
     if cam[C_APERTURE] > 0.0:
@@ -662,7 +661,7 @@ def trace_camera(bvh, blist, mdeltas, mtimes, mats, nmov, cam, verts, tris, shn,
     lam = 0.0
     if prm[P_SPECTRAL] > 0.0:
         lam = LAMBDA_MIN + LAMBDA_RANGE * rand(key, s, DIM_WAVELENGTH)
-    r, g, b, tf = trace_tree(bvh, blist, mats, nmov, verts, tris, shn, smooth, mat, mt, lp, lx,
+    r, g, b, tf = trace_tree(bvh, mo, mats, nmov, verts, tris, shn, smooth, mat, mt, lp, lx,
                              ia, world, prm, spd, disp, lam, ox, oy, oz, dx, dy, dz, tmax - tmin,
                              key, s, stf, sti, cnt, rec_c, rec_a, rpos)
     if lam > 0.0:
@@ -671,7 +670,7 @@ def trace_camera(bvh, blist, mdeltas, mtimes, mats, nmov, cam, verts, tris, shn,
 
 
 @nb.njit(cache=True, error_model="numpy")
-def adaptive_pixel(bvh, blist, mdeltas, mtimes, mats, nmov, cam, verts, tris, shn, smooth, mat,
+def adaptive_pixel(bvh, mo, mats, nmov, cam, verts, tris, shn, smooth, mat,
                    mt, lp, lx, ia, world, prm, spd, disp, x, y, key, stf, sti, cnt, rec_c, rec_a,
                    rpos, ast, lat):
     """Whitted's adaptive supersampling of pixel (x, y) (engine/aa.py).  Scratch:
@@ -685,7 +684,7 @@ def adaptive_pixel(bvh, blist, mdeltas, mtimes, mats, nmov, cam, verts, tris, sh
     for c in range(5):
         ux = 0.5 if c == 4 else float(c % 2)
         uy = 0.5 if c == 4 else float(c // 2)
-        r, g, b, tf, _, _, _ = trace_camera(bvh, blist, mdeltas, mtimes, mats, nmov, cam, verts,
+        r, g, b, tf, _, _, _ = trace_camera(bvh, mo, mats, nmov, cam, verts,
                                             tris, shn, smooth, mat, mt, lp, lx, ia, world, prm,
                                             spd, disp, x + ux, y + uy, key, nr, stf, sti, cnt,
                                             rec_c, rec_a, rpos)
@@ -729,7 +728,7 @@ def adaptive_pixel(bvh, blist, mdeltas, mtimes, mats, nmov, cam, verts, tris, sh
         lat[1, 1, 0], lat[1, 1, 1], lat[1, 1, 2] = cr, cg, cb
         h = 0.5 * size
         for (i, j) in ((1, 0), (0, 1), (2, 1), (1, 2)):
-            r, g, b, tf, _, _, _ = trace_camera(bvh, blist, mdeltas, mtimes, mats, nmov, cam, verts,
+            r, g, b, tf, _, _, _ = trace_camera(bvh, mo, mats, nmov, cam, verts,
                                                 tris, shn, smooth, mat, mt, lp, lx, ia, world, prm,
                                                 spd, disp, x + sx + i * h, y + sy + j * h, key, nr, stf, sti,
                                                 cnt, rec_c, rec_a, rpos)
@@ -750,7 +749,7 @@ def adaptive_pixel(bvh, blist, mdeltas, mtimes, mats, nmov, cam, verts, tris, sh
         # Centres of the four sub-squares.
         for q in range(4):
             e = base + q
-            r, g, b, tf, _, _, _ = trace_camera(bvh, blist, mdeltas, mtimes, mats, nmov, cam, verts,
+            r, g, b, tf, _, _, _ = trace_camera(bvh, mo, mats, nmov, cam, verts,
                                                 tris, shn, smooth, mat, mt, lp, lx, ia, world, prm,
                                                 spd, disp, x + ast[e, AD_X] + 0.5 * h, y + ast[e, AD_Y] + 0.5 * h,
                                                 key, nr, stf, sti, cnt, rec_c, rec_a, rpos)
@@ -761,13 +760,14 @@ def adaptive_pixel(bvh, blist, mdeltas, mtimes, mats, nmov, cam, verts, tris, sh
 
 
 @nb.njit(cache=True, parallel=True, error_model="numpy")
-def tree_rows(bvh, blist, mdeltas, mtimes, nmov, cam, table, verts, tris, shn, smooth, mat, mt,
+def tree_rows(bvh, mtop, blist, mdeltas, mtimes, mslot, nmov, cam, table, verts, tris, shn, smooth, mat, mt,
               lp, lx, ia, world, prm, spd, disp, W, x0, x1, y0, y1, s0, s1, seed,
               fsum, fsq, fcount, nonfinite, depth, nsum, aa_pass, counts, rec_c, rec_a, rec_off):
     """Rows [y0, y1) × columns [x0, x1) for samples [s0, s1) into the film.
 
     bvh: ``SceneAccel.data`` of the static scene (base triangles + instances);
-    blist / mdeltas / mtimes / nmov: the moving objects (engine/motion.py).
+    mtop / blist / mdeltas / mtimes / mslot: ``MotionSet.data`` of the nmov
+    moving slots (engine/motion.py), unpacked.
 
     counts (H, C_SIZE) int64 per-row counters; aa_pass (H,W,1) camera rays of
     an adaptive pixel; rec_* recorded rays when prm[P_RECORD] (benchmarks)."""
@@ -778,9 +778,10 @@ def tree_rows(bvh, blist, mdeltas, mtimes, nmov, cam, table, verts, tris, shn, s
     base, top, protos, imats, iproto = bvh       # parfors cannot pass nested tuples: unpack
     for y in nb.prange(y0, y1):
         bvh = (base, top, protos, imats, iproto)
+        mo = (mtop, blist, mdeltas, mtimes, mslot)
         stf = np.empty((STACK, 10))
         sti = np.empty((STACK, 4), np.int64)
-        mats = np.zeros((max(nmov, 1), 24))
+        mats = new_mats(nmov)
         ast = np.empty((3 * ADAPTIVE_CAP + 4, AD_SIZEOF))
         lat = np.empty((3, 3, 3))
         cnt = counts[y]
@@ -788,7 +789,7 @@ def tree_rows(bvh, blist, mdeltas, mtimes, nmov, cam, table, verts, tris, shn, s
         for x in range(x0, x1):
             key = pixel_key(seed, y * W + x)
             if adaptive:
-                r, g, b, nr = adaptive_pixel(bvh, blist, mdeltas, mtimes, mats, nmov, cam, verts,
+                r, g, b, nr = adaptive_pixel(bvh, mo, mats, nmov, cam, verts,
                                              tris, shn, smooth, mat, mt, lp, lx, ia, world, prm,
                                              spd, disp, x, y, key, stf, sti, cnt, rec_c, rec_a, rpos, ast, lat)
                 film_add(fsum, fsq, fcount, nonfinite, y, x, r, g, b, 1.0)
@@ -800,7 +801,7 @@ def tree_rows(bvh, blist, mdeltas, mtimes, nmov, cam, table, verts, tris, shn, s
                 ux, uy = aa_sample(pattern, n_aa, s, key)
                 fx = x + 0.5 + filter_sample(table, ux)
                 fy = y + 0.5 + filter_sample(table, uy)
-                r, g, b, tf, dx, dy, dz = trace_camera(bvh, blist, mdeltas, mtimes, mats, nmov, cam,
+                r, g, b, tf, dx, dy, dz = trace_camera(bvh, mo, mats, nmov, cam,
                                                        verts, tris, shn, smooth, mat, mt, lp, lx, ia,
                                                        world, prm, spd, disp, fx, fy, key, s, stf, sti, cnt,
                                                        rec_c, rec_a, rpos)
@@ -905,7 +906,7 @@ class RayTreeIntegrator:
                 if used.size else np.zeros(0, bool)
             if used.size and np.any(spec & (m.roughness[used] >= GLOSSY_ROUGHNESS)):
                 lo.append("rough reflection/refraction: traced as ideal (DISTRIBUTED: glossy lobes)")
-            if sc.object_motion is not None:
+            if sc.has_motion:
                 lo.append("motion blur: geometry at the frame time (DISTRIBUTED)")
         if LIGHT_AREA in kinds and np.any(lt.spread[lt.kind == LIGHT_AREA] < np.pi - 1e-9):
             lo.append("area light spread (treated as 180°)")
@@ -927,7 +928,8 @@ class RayTreeIntegrator:
                  fresnel=bool(self.prm[P_FRESNEL]), adaptive=self.adaptive,
                  aa_pattern=self.ctx.settings.aa_pattern, samples_per_pixel=self.samples_per_pixel,
                  shadow_samples=int(self.prm[P_SHADOW_M]) ** 2 if self.distributed else 1,
-                 moving_objects=self.motion.count)
+                 moving_objects=len(self.motion.moving_objects),
+                 moving_instances=len(self.motion.moving_instances))
         if self.spectral:
             d["spectral"] = {"wavelengths": NL,
                              "dispersive_materials": int(np.sum(self.disp[:, 1] != 0))}
@@ -945,7 +947,8 @@ class RayTreeIntegrator:
         sc = c.scene
         x0, _, x1, _ = c.region
         mo = self.motion
-        tree_rows(self.bvh_data, mo.blist, mo.deltas, mo.times, mo.count, c.cam, film.table,
+        mtop, blist, mdeltas, mtimes, mslot = mo.data
+        tree_rows(self.bvh_data, mtop, blist, mdeltas, mtimes, mslot, mo.count, c.cam, film.table,
                   sc.vertices, sc.triangles, self.shn, sc.smooth, sc.material, self.mt, self.lp,
                   self.lx, self.ia, self.world, self.prm, SPD, self.disp, film.width, x0, x1, y0, y1, s0, s1,
                   c.settings.seed, film.sum, film.sum_sq, film.count, film.nonfinite, film.depth,
