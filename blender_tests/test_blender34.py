@@ -95,13 +95,18 @@ def test_render_in_blender_34():
 
 XVFB_RUN = shutil.which("xvfb-run")
 
+XDOTOOL = shutil.which("xdotool")
+
 # Runs inside the Blender 3.4 GUI (on a virtual X display): every Illum panel's
 # draw() records itself; a timer walks the Properties editor through the render
 # tab in every mode and the output, view layer, world, object, light, camera and
 # material tabs (the material tab starts Blender's material preview, rendered by
-# Illum), then renders with F12's operator and saves the result.
+# Illum), then renders with F12's operator and saves the result.  Then a second
+# F12 render of a million samples, and 3 s into it a real Esc key press
+# (xdotool, through X like a user's key) into the render window: the time from
+# the key to Blender's render_cancel handler is recorded.
 GUI = f"""
-import json, os, sys, time
+import json, os, subprocess, sys, time
 sys.path.insert(0, {ROOT!r})
 import bpy, addon
 from addon import engine as ae
@@ -126,14 +131,22 @@ steps = [(m, "RENDER") for m in ("LOCAL", "WHITTED", "DISTRIBUTED", "RADIOSITY",
                                  "PREVIEW")]
 steps += [("Cube", "OUTPUT"), ("Cube", "VIEW_LAYER"), ("Cube", "WORLD"), ("Light", "OBJECT"),
           ("Light", "DATA"), ("Camera", "DATA"), ("Cube", "MATERIAL")]
-st = dict(i=0, pending=None, wait=0, rendered=False, preview=False, t0=time.time(), contexts=[])
+st = dict(i=0, pending=None, wait=0, rendered=False, preview=False, t0=time.time(), contexts=[],
+          esc=None, started=None, cancelled=None, esc_render=None)
 def done(*_):
     st["rendered"] = True
+def started(*_):
+    st["started"] = time.time()
+def cancelled(*_):
+    st["cancelled"] = time.time()
 bpy.app.handlers.render_complete.append(done)
+bpy.app.handlers.render_init.append(started)
+bpy.app.handlers.render_cancel.append(cancelled)
 def finish(ok, why=""):
     res = dict(ok=ok, why=why, drawn=sorted(drawn), panels=sorted(c.__name__ for c in panels),
                preview=st["preview"], rendered=st["rendered"], contexts=st["contexts"],
-               seconds=time.time() - st["t0"])
+               seconds=time.time() - st["t0"], esc_render=st["esc_render"],
+               esc_to_cancel=(st["cancelled"] - st["esc"]) if st["cancelled"] and st["esc"] else None)
     print("GUI_RESULT " + json.dumps(res), flush=True)
     os._exit(0)
 def tick():
@@ -174,9 +187,35 @@ def step():
         return 0.5
     if not st["rendered"]:
         return 0.5
-    bpy.data.images["Render Result"].save_render(os.path.join(out, "gui.exr"))
+    if st["i"] == len(steps) + 1:
+        bpy.data.images["Render Result"].save_render(os.path.join(out, "gui.exr"))
+        if not {bool(XDOTOOL)!r}:
+            finish(True)
+        st["i"] += 1
+        sc.illum.samples = 1000000                # minutes of PREVIEW: only Esc ends it
+        st["started"] = None
+        with bpy.context.temp_override(window=win, area=area):
+            bpy.ops.render.render('INVOKE_DEFAULT')
+        return 0.5
+    return 0.5
+def esc_tick():
+    if st["i"] != len(steps) + 2 or st["started"] is None or time.time() - st["started"] < 3.0:
+        return 0.1
+    if st["esc"] is None:
+        w = bpy.context.window_manager.windows[-1]     # the render window
+        subprocess.run(["xdotool", "mousemove", str(w.x + w.width // 2), str(w.y + w.height // 2)], check=True)
+        st["esc"] = time.time()
+        subprocess.run(["xdotool", "key", "Escape"], check=True)
+        return 0.05
+    if st["cancelled"] is None and time.time() - st["esc"] < 20.0:
+        return 0.05
+    last = ae.LAST_RENDER
+    st["esc_render"] = dict(cancelled=last.get("cancelled"), halt=last.get("stats", {{}}).get("halt"),
+                            samples=last.get("stats", {{}}).get("samples"),
+                            finite=all(v[1] for v in last.get("passes", {{}}).values()))
     finish(True)
 bpy.app.timers.register(tick, first_interval=2.0)
+bpy.app.timers.register(esc_tick, first_interval=2.0)
 """
 
 
@@ -185,9 +224,11 @@ def test_gui_panels_preview_and_f12_in_blender_34(tmp_path):
     """The add-on in Blender 3.4's GUI on a virtual display: every panel that is
     open by default draws without error in its tab (sub-panels closed by default,
     and the Background panel where Blender's own world panel is shown, do not
-    draw), Blender's material preview is rendered by Illum, and F12's render
-    operator completes with a finite image.  Runs after the smoke render above,
-    whose numba 0.56 cache it reuses (conftest.py)."""
+    draw), Blender's material preview is rendered by Illum, F12's render
+    operator completes with a finite image, and Esc pressed in the render
+    window of a long F12 render cancels it within a second, with the partial
+    image kept (finite passes).  Runs after the smoke render above, whose numba
+    0.56 cache it reuses (conftest.py)."""
     p = subprocess.run([XVFB_RUN, "-a", "-s", "-screen 0 1600x1000x24", BLENDER, "--factory-startup",
                         "--python-expr", GUI, "--", str(tmp_path)],
                        capture_output=True, text=True, timeout=900, env=_env())
@@ -206,6 +247,13 @@ def test_gui_panels_preview_and_f12_in_blender_34(tmp_path):
     import numpy as np
     img = read_exr(tmp_path / "gui.exr")[0]
     assert img.shape[:2] == (48, 64) and np.isfinite(img).all() and img[..., :3].max() > 0.01
+    if XDOTOOL is None:
+        pytest.skip("no xdotool to press Esc in the render window (apt install xdotool)")
+    esc = res["esc_render"]
+    print(f"Esc to render_cancel: {res['esc_to_cancel']} s; {esc}")
+    assert res["esc_to_cancel"] is not None and res["esc_to_cancel"] < 1.0, res
+    assert esc["cancelled"] and esc["halt"] == "cancel" and esc["finite"], esc
+    assert 0 < esc["samples"] < 1000000, esc
 
 
 CATALOGUE = f"""
