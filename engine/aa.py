@@ -41,6 +41,7 @@ import numba as nb
 import numpy as np
 
 from .sampling import DIM_AA_X, DIM_AA_Y, mix32, pixel_key, rand
+from ._jit import INLINE
 
 AA_GRID, AA_RANDOM, AA_JITTERED = 0, 1, 2
 PATTERNS = {"GRID": AA_GRID, "RANDOM": AA_RANDOM, "JITTERED": AA_JITTERED}
@@ -68,7 +69,7 @@ def samples_for(pattern, n):
     return n
 
 
-@nb.njit(cache=True, inline="always", error_model="numpy")
+@nb.njit(cache=True, inline=INLINE, error_model="numpy")
 def _isqrt_ceil(n):
     m = int(math.sqrt(n))
     while m * m < n:
@@ -78,7 +79,7 @@ def _isqrt_ceil(n):
     return m
 
 
-@nb.njit(cache=True, inline="always", error_model="numpy")
+@nb.njit(cache=True, inline=INLINE, error_model="numpy")
 def _gcd(a, b):
     while b:
         a, b = b, a % b
@@ -114,7 +115,7 @@ def aa_sample(pattern, n, s, key):
     return (s + r1) / n, (sy + r2) / n
 
 
-@nb.njit(cache=True, inline="always", error_model="numpy")
+@nb.njit(cache=True, inline=INLINE, error_model="numpy")
 def differs(r0, g0, b0, r1, g1, b1, threshold):
     """Whitted's subdivision criterion: max channel |difference| > threshold."""
     d = max(abs(r0 - r1), max(abs(g0 - g1), abs(b0 - b1)))

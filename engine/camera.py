@@ -23,6 +23,7 @@ import numpy as np
 
 from .sampling import concentric_disk
 from .scene import CAMERA_ORTHO, Camera
+from ._jit import INLINE
 
 # Layout of the packed camera array.
 C_KIND = 0
@@ -99,7 +100,7 @@ def pack_camera(cam: Camera) -> np.ndarray:
     return c
 
 
-@nb.njit(cache=True, inline="always")
+@nb.njit(cache=True, inline=INLINE, error_model="numpy")
 def _polygon_lens(blades, rotation, u1, u2):
     """Uniform point in a regular polygon of ``blades`` sides, circumradius 1."""
     corner = math.floor(u1 * blades)
@@ -118,7 +119,7 @@ def _polygon_lens(blades, rotation, u1, u2):
     return x, y
 
 
-@nb.njit(cache=True, inline="always")
+@nb.njit(cache=True, inline=INLINE, error_model="numpy")
 def camera_ray(cam, fx, fy, lu, lv):
     """World ray through raster position (fx, fy) for lens sample (lu, lv).
 
@@ -167,7 +168,7 @@ def camera_ray(cam, fx, fy, lu, lv):
     return ox, oy, oz, dx, dy, dz, tmin, tmax
 
 
-@nb.njit(cache=True, inline="always")
+@nb.njit(cache=True, inline=INLINE, error_model="numpy")
 def camera_forward(cam):
     """World-space unit view axis (local -Z)."""
     return -cam[C_MAT + 2], -cam[C_MAT + 6], -cam[C_MAT + 10]

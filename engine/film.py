@@ -21,6 +21,7 @@ import math
 
 import numba as nb
 import numpy as np
+from ._jit import INLINE
 
 FILTERS = ("BOX", "GAUSSIAN", "BLACKMAN_HARRIS")
 SAMPLE_MAX = 1e15
@@ -73,7 +74,7 @@ def filter_table(kind: str, width: float) -> np.ndarray:
     return np.interp(u, cdf, edges).astype(np.float64)
 
 
-@nb.njit(cache=True, inline="always")
+@nb.njit(cache=True, inline=INLINE, error_model="numpy")
 def filter_sample(table, u):
     """Offset in pixels for a uniform u, by linear interpolation in the table."""
     x = u * (table.shape[0] - 1)
@@ -156,7 +157,7 @@ class Film:
         return out
 
 
-@nb.njit(cache=True, inline="always")
+@nb.njit(cache=True, inline=INLINE, error_model="numpy")
 def film_add(fsum, fsq, fcount, nonfinite, y, x, r, g, b, a):
     """Add one sample to pixel (y, x); non-finite samples are counted, not
     stored; channels beyond +-SAMPLE_MAX are clamped and counted."""

@@ -36,6 +36,7 @@ import numba as nb
 import numpy as np
 
 from .scene import LIGHT_AMBIENT, LIGHT_AREA, LIGHT_POINT, LIGHT_SPOT, LIGHT_SUN
+from ._jit import INLINE
 
 # Layout of one packed light row.
 LP_KIND = 0
@@ -88,7 +89,7 @@ def ambient(scene):
     return ia
 
 
-@nb.njit(cache=True, inline="always")
+@nb.njit(cache=True, inline=INLINE, error_model="numpy")
 def smoothstep01(f):
     """3f² − 2f³ on f clamped to [0, 1]."""
     if f <= 0.0:
@@ -98,7 +99,7 @@ def smoothstep01(f):
     return f * f * (3.0 - 2.0 * f)
 
 
-@nb.njit(cache=True, inline="always")
+@nb.njit(cache=True, inline=INLINE, error_model="numpy")
 def spot_factor(lp, i, wx, wy, wz):
     """Cycles' spot cone factor for the world vector w from the light to the point."""
     b = LP_INV

@@ -47,6 +47,7 @@ from .sampling import concentric_disk
 from .bsdf.layout import MT_EMIT
 from .scene import (AREA_DISK, AREA_ELLIPSE, LIGHT_AREA, LIGHT_POINT, LIGHT_SPOT,
                     LIGHT_SUN)
+from ._jit import INLINE
 
 LT_KIND = 0
 LT_RGB = 1          # 3: intensity (delta point/spot), radiance (sized lights), irradiance (delta sun)
@@ -224,7 +225,7 @@ def pack_light_set(scene, mt=None):
 
 
 # ---------------------------------------------------------------- kernels
-@nb.njit(cache=True, inline="always")
+@nb.njit(cache=True, inline=INLINE, error_model="numpy")
 def _smoothstep(f):
     if f <= 0.0:
         return 0.0
@@ -251,7 +252,7 @@ def spot_attenuation(ltab, i, wx, wy, wz):
     return 1.0 if cos_a > ltab[i, LT_COS] else 0.0
 
 
-@nb.njit(cache=True, inline="always")
+@nb.njit(cache=True, inline=INLINE, error_model="numpy")
 def spread_factor(ltab, i, cos_l):
     """Cycles' area-light spread: max((tan(s/2) − tan θ) / (tan(s/2) − s/2), 0)."""
     ts = ltab[i, LT_TAN_SPREAD]
@@ -263,14 +264,14 @@ def spread_factor(ltab, i, cos_l):
     return max((ts - tan_t) / ltab[i, LT_SPREAD_NORM], 0.0)
 
 
-@nb.njit(cache=True, inline="always")
+@nb.njit(cache=True, inline=INLINE, error_model="numpy")
 def _one_minus_cos_cone(r2, d2):
     """1 − cosθmax of a sphere of radius² r2 seen from distance² d2, stably."""
     s2 = r2 / d2
     return s2 / (1.0 + math.sqrt(max(0.0, 1.0 - s2)))
 
 
-@nb.njit(cache=True, inline="always")
+@nb.njit(cache=True, inline=INLINE, error_model="numpy")
 def _cone_dir(ax, ay, az, one_minus_cos, u1, u2):
     """Uniform direction in the cone about unit a with 1 − cosθmax given."""
     omc = u1 * one_minus_cos

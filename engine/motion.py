@@ -49,6 +49,7 @@ from .accel import build_bvh
 from .accel.instance import (_instances_any, _instances_closest, _top_tree, closest, instance_boxes,
                              instance_row, lazy_row, occluded)
 from .accel.triangle import F32_INF, F32_ZERO
+from ._jit import INLINE
 
 MOTION_EPS = 1e-12
 
@@ -153,7 +154,7 @@ def new_mats(nmov):
     return mats
 
 
-@nb.njit(cache=True, inline="always")
+@nb.njit(cache=True, inline=INLINE, error_model="numpy")
 def set_time(mats, nmov, t):
     """The ray time of the next scene_closest / scene_any calls."""
     mats[nmov, 0] = t
@@ -193,7 +194,7 @@ def scene_any(acc, mo, mats, nmov, ox, oy, oz, dx, dy, dz, tmax):
     return False
 
 
-@nb.njit(cache=True, inline="always", error_model="numpy")
+@nb.njit(cache=True, inline=INLINE, error_model="numpy")
 def hit_matrix(acc, mats, nmov, k):
     """The transform row of slot k (scene_closest): a moving slot's row at the
     ray's time or a static instance's matrix (mats[0], unused, for k = -1)."""

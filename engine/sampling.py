@@ -13,6 +13,7 @@ import math
 
 import numba as nb
 import numpy as np
+from ._jit import INLINE
 
 # Named dimensions (Cycles' PRNG_* habit). Bounce b uses DIM_BOUNCE + 16*b + k.
 DIM_FILTER_X = 0
@@ -26,7 +27,7 @@ DIM_BOUNCE = 16
 DIMS_PER_BOUNCE = 16
 
 
-@nb.njit(cache=True, inline="always")
+@nb.njit(cache=True, inline=INLINE, error_model="numpy")
 def mix32(x):
     """lowbias32: a 32-bit integer hash with low bias (Wellons 2020)."""
     x = np.uint32(x)
@@ -38,13 +39,13 @@ def mix32(x):
     return x
 
 
-@nb.njit(cache=True, inline="always")
+@nb.njit(cache=True, inline=INLINE, error_model="numpy")
 def pixel_key(seed, pixel):
     """The stream id of a pixel: a hash of (seed, pixel index)."""
     return mix32(np.uint32(pixel & 0xFFFFFFFF) ^ mix32(np.uint32(seed & 0xFFFFFFFF) + np.uint32(0x9E3779B9)))
 
 
-@nb.njit(cache=True, inline="always")
+@nb.njit(cache=True, inline=INLINE, error_model="numpy")
 def rand(key, sample, dim):
     """Uniform float in [0, 1) for stream ``key`` at (sample, dimension)."""
     h = mix32(key ^ mix32(np.uint32(sample & 0xFFFFFFFF) * np.uint32(0x9E3779B1)
@@ -61,7 +62,7 @@ def rand_block(seed, pixels, sample, dim):
     return out
 
 
-@nb.njit(cache=True, inline="always")
+@nb.njit(cache=True, inline=INLINE, error_model="numpy")
 def concentric_disk(u1, u2):
     """Shirley–Chiu 1997 concentric map of [0,1)^2 onto the unit disk (area
     preserving, low distortion): lens apertures, disk lights, soft-light cones."""

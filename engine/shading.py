@@ -19,6 +19,7 @@ import math
 
 import numba as nb
 import numpy as np
+from ._jit import INLINE
 
 
 def face_normals_unnormalised(vertices, triangles):
@@ -100,7 +101,7 @@ def corner_normals(vertices, triangles, groups=None, weighting="angle"):
     return out
 
 
-@nb.njit(cache=True, inline="always")
+@nb.njit(cache=True, inline=INLINE, error_model="numpy")
 def barycentric_scalar(px, py, pz, ax, ay, az, bx, by, bz, cx, cy, cz):
     """(u, v) with P = (1−u−v) A + u B + v C for P in the triangle's plane
     (area ratios in Ericson's dot-product form; P off the plane is projected)."""

@@ -72,6 +72,7 @@ import numpy as np
 
 from . import color
 from .gamut import cie1931_cmfs
+from ._jit import INLINE
 
 LAMBDA_MIN = 380.0
 LAMBDA_MAX = 720.0
@@ -263,7 +264,7 @@ def dispersion_table(materials, dispersion, transmissive=None):
 
 # ---------------------------------------------------------------- kernel helpers
 
-@nb.njit(cache=True, inline="always")
+@nb.njit(cache=True, inline=INLINE, error_model="numpy")
 def table_lookup(tab, lam, j):
     """Column j of a (341, C) 1 nm table at wavelength lam (linear interpolation)."""
     x = (lam - LAMBDA_MIN) / TABLE_STEP
@@ -277,13 +278,13 @@ def table_lookup(tab, lam, j):
     return tab[i, j] * (1.0 - f) + tab[i + 1, j] * f
 
 
-@nb.njit(cache=True, inline="always")
+@nb.njit(cache=True, inline=INLINE, error_model="numpy")
 def upsample(basis, lam, r, g, b):
     """Value at lam of the upsampled spectrum of (r, g, b)."""
     return r * table_lookup(basis, lam, 0) + g * table_lookup(basis, lam, 1) + b * table_lookup(basis, lam, 2)
 
 
-@nb.njit(cache=True, inline="always")
+@nb.njit(cache=True, inline=INLINE, error_model="numpy")
 def wavelength(u, k):
     """λ_k (nm) of the hero set for the uniform u."""
     x = u * LAMBDA_RANGE + k * (LAMBDA_RANGE / N_LAMBDA)
@@ -292,7 +293,7 @@ def wavelength(u, k):
     return LAMBDA_MIN + x
 
 
-@nb.njit(cache=True, inline="always")
+@nb.njit(cache=True, inline=INLINE, error_model="numpy")
 def rotated(lam, k, n):
     """λ_k (nm) of a hero set of n wavelengths: lam rotated by k·Δ/n inside [380, 720)."""
     x = lam - LAMBDA_MIN + k * (LAMBDA_RANGE / n)
@@ -301,13 +302,13 @@ def rotated(lam, k, n):
     return LAMBDA_MIN + x
 
 
-@nb.njit(cache=True, inline="always")
+@nb.njit(cache=True, inline=INLINE, error_model="numpy")
 def cauchy_n(A, B, lam):
     """Cauchy index of refraction A + B/λ² at lam (nm)."""
     return A + B / (lam * lam)
 
 
-@nb.njit(cache=True, inline="always")
+@nb.njit(cache=True, inline=INLINE, error_model="numpy")
 def eta_at(A, B, spec2, lam):
     """(η, F0) of the Principled specular-level adjustment at λ (see bsdf.adjusted_eta)."""
     n = cauchy_n(A, B, lam)

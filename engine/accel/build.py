@@ -27,6 +27,7 @@ swapped).
 """
 import numpy as np
 from numba import njit, prange
+from .._jit import INLINE
 
 NBINS = 16         # SAH bins per axis
 MAX_LEAF = 8       # most triangles in a leaf (must fit the 4-bit count)
@@ -84,7 +85,7 @@ def gather_triangles(verts, tris, order, out):
                 out[9 * k + 3 * c + a] = verts[tris[i, c], a]
 
 
-@njit(cache=True, inline="always")
+@njit(cache=True, inline=INLINE, error_model="numpy")
 def _bin_of(pb, i, axis, cmin, scale, nb):
     """Bin (0 .. nb-1) of the centroid of box i along axis; NaN/inf safe."""
     c = np.float32(0.5) * (pb[6 * i + axis] + pb[6 * i + 3 + axis])
@@ -96,7 +97,7 @@ def _bin_of(pb, i, axis, cmin, scale, nb):
     return int(kf)
 
 
-@njit(cache=True, inline="always")
+@njit(cache=True, inline=INLINE, error_model="numpy")
 def _grow(dst, doff, src, soff):
     for a in range(3):
         if src[soff + a] < dst[doff + a]:
@@ -105,7 +106,7 @@ def _grow(dst, doff, src, soff):
             dst[doff + 3 + a] = src[soff + 3 + a]
 
 
-@njit(cache=True, inline="always")
+@njit(cache=True, inline=INLINE, error_model="numpy")
 def _empty_box(b):
     for a in range(3):
         b[a] = _INF32
@@ -153,7 +154,7 @@ def _bin_parallel(pb, s, e, stride, a0, a1, cmin, scale, nb, counts, bins):
                 _grow(bins[a, k], 0, pbins[c, a, k], 0)
 
 
-@njit(cache=True, inline="always")
+@njit(cache=True, inline=INLINE, error_model="numpy")
 def _half_area_at(b, o):
     ex = max(b[o + 3] - b[o], 0.0)
     ey = max(b[o + 4] - b[o + 1], 0.0)
@@ -161,14 +162,14 @@ def _half_area_at(b, o):
     return np.float64(ex) * ey + np.float64(ey) * ez + np.float64(ez) * ex
 
 
-@njit(cache=True, inline="always")
+@njit(cache=True, inline=INLINE, error_model="numpy")
 def _empty_at(b, o):
     for a in range(3):
         b[o + a] = _INF32
         b[o + 3 + a] = -_INF32
 
 
-@njit(cache=True, inline="always")
+@njit(cache=True, inline=INLINE, error_model="numpy")
 def _grow_centroid_at(dst, doff, pb, i):
     for a in range(3):
         c = np.float32(0.5) * (pb[6 * i + a] + pb[6 * i + 3 + a])
@@ -178,7 +179,7 @@ def _grow_centroid_at(dst, doff, pb, i):
             dst[doff + 3 + a] = c
 
 
-@njit(cache=True, inline="always")
+@njit(cache=True, inline=INLINE, error_model="numpy")
 def _swap_prim(pb, order, i, j):
     for q in range(6):
         tmp = pb[6 * i + q]
@@ -257,7 +258,7 @@ def _partition(pb, order, s, e, a, cm, sc, nb, best_bin, ch):
     return i
 
 
-@njit(cache=True, inline="always")
+@njit(cache=True, inline=INLINE, error_model="numpy")
 def _flush_bin(counts, bins, a, k, c, x0, y0, z0, x1, y1, z1):
     counts[a * NBINS + k] += c
     o = 6 * (a * NBINS + k)
@@ -303,7 +304,7 @@ def _bin_flat(pb, s, e, stride, a0, a1, cmin, scale, nb, counts, bins):
             _flush_bin(counts, bins, a, cur, c, x0, y0, z0, x1, y1, z1)
 
 
-@njit(cache=True, inline="always")
+@njit(cache=True, inline=INLINE, error_model="numpy")
 def _area6(x0, y0, z0, x1, y1, z1):
     ex = max(x1 - x0, 0.0)
     ey = max(y1 - y0, 0.0)

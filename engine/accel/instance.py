@@ -46,14 +46,16 @@ from .traverse import (NO_REF, _cull, any_hit, any_hit_inline, box_setup, closes
                        closest_hit_inline, origin_slack, pop_within, visit_node)
 from .triangle import F32_INF, F32_ZERO
 from .xform import inverse_affine, pack_affine, xform_point, xform_vector
+from .._jit import INLINE
 
 BOX_PAD = 1e-6
 
-# closest / occluded are inlined into their callers (numba IR inlining): in
-# numba >= 0.57 that is what keeps the tuple out of the hot loop (below).
+# closest / occluded are inlined into their callers (numba IR inlining) where
+# numba >= 0.57: that is what keeps the tuple out of the hot loop (below).
 # numba 0.56 (Debian's python3-numba, the Blender 3.4 binary) spends ~6 min of
 # IR deep-copies on each inlined call site, and its parfor array analysis
-# fails on the inlined tuple indexing: there they are called as functions.
+# fails on the inlined tuple indexing: there they are called as functions
+# (engine/_jit.py).
 OVERLOAD_INLINE = "always" if nb.version_info[:2] >= (0, 57) else "never"
 
 
@@ -165,7 +167,7 @@ def _top_tree(boxes):
     return (nf, ni, np.zeros(0, np.float32), order)
 
 
-@nb.njit(cache=True, inline="always", error_model="numpy")
+@nb.njit(cache=True, inline=INLINE, error_model="numpy")
 def object_ray(m, ox, oy, oz, dx, dy, dz):
     """The ray in the frame of the object whose (24,) transform row is m:
     through the inverse, direction not renormalised (t is frame-independent)."""

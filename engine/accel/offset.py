@@ -17,13 +17,14 @@ import numpy as np
 from numba import njit
 
 from .intrinsics import f32_as_i32, i32_as_f32
+from .._jit import INLINE
 
 _ORIGIN = np.float32(1.0 / 32.0)         # below this |coordinate|, offset absolutely
 _FLOAT_SCALE = np.float32(1.0 / 65536.0)  # absolute step near the origin
 _INT_SCALE = np.float32(256.0)            # ulps moved per unit of normal component
 
 
-@njit(cache=True, inline="always")
+@njit(cache=True, inline=INLINE, error_model="numpy")
 def _offset1(p, n):
     of_i = np.int32(_INT_SCALE * n)
     bits = f32_as_i32(p)
@@ -36,7 +37,7 @@ def _offset1(p, n):
     return p_i
 
 
-@njit(cache=True, inline="always")
+@njit(cache=True, inline=INLINE, error_model="numpy")
 def _lift(p, n, x, floor):
     """x, or p moved by floor * n where that moves further (see module doc)."""
     y = np.float32(p + floor * n)

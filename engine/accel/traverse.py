@@ -33,6 +33,7 @@ from numba import njit, prange
 
 from .intrinsics import stack_f32, stack_i32
 from .triangle import F32_INF, F32_ONE, F32_ZERO, intersect_triangle, ray_setup
+from .._jit import INLINE
 
 _EPS32 = 2.0 ** -24
 _GAMMA4 = 4 * _EPS32 / (1 - 4 * _EPS32)
@@ -44,7 +45,7 @@ _SLACK = np.float32(8 * _EPS32)
 CHUNK = 256          # rays per parallel work item in the batch kernels
 
 
-@njit(cache=True, inline="always", error_model="numpy")
+@njit(cache=True, inline=INLINE, error_model="numpy")
 def _slab(nf, b, ox, oy, oz, ix, iy, iz, fx, fy, fz, nx, ny, nz, tbest):
     """Entry distance of the ray into the box at nf[b:b+6]; hit when tn <= tf."""
     tn = F32_ZERO
@@ -70,19 +71,19 @@ def _slab(nf, b, ox, oy, oz, ix, iy, iz, fx, fy, fz, nx, ny, nz, tbest):
     return tn, tn <= tf
 
 
-@njit(cache=True, inline="always", error_model="numpy")
+@njit(cache=True, inline=INLINE, error_model="numpy")
 def origin_slack(ox, oy, oz, dx, dy, dz):
     """Absolute widening of box culling distances for float32 error near the origin."""
     return _SLACK * max(abs(ox), max(abs(oy), abs(oz))) / max(abs(dx), max(abs(dy), abs(dz)))
 
 
-@njit(cache=True, inline="always", error_model="numpy")
+@njit(cache=True, inline=INLINE, error_model="numpy")
 def _cull(t, slack):
     """The distance boxes are culled against when the nearest allowed hit is t."""
     return t * ROBUST_FAR + slack
 
 
-@njit(cache=True, inline="always", error_model="numpy")
+@njit(cache=True, inline=INLINE, error_model="numpy")
 def _pick(kx, ky, kz, x, y, z):
     """Components of (x, y, z) in the order (kx, ky, kz)."""
     a = x if kx == 0 else (y if kx == 1 else z)
@@ -91,7 +92,7 @@ def _pick(kx, ky, kz, x, y, z):
     return a, b, c
 
 
-@njit(cache=True, inline="always", error_model="numpy")
+@njit(cache=True, inline=INLINE, error_model="numpy")
 def box_setup(dx, dy, dz):
     """Per-ray slab-test constants for a float32 direction: the reciprocal
     direction, its copy widened by ROBUST_FAR (Ize 2013) and, per axis, the
@@ -107,7 +108,7 @@ def box_setup(dx, dy, dz):
             0 if ix >= F32_ZERO else 3, 0 if iy >= F32_ZERO else 3, 0 if iz >= F32_ZERO else 3)
 
 
-@njit(cache=True, inline="always", error_model="numpy")
+@njit(cache=True, inline=INLINE, error_model="numpy")
 def visit_node(nf, ni, node, ox, oy, oz, ix, iy, iz, fx, fy, fz, nx, ny, nz, tc):
     """The children of inner node ``node`` the ray enters before tc, nearest
     first: (first, second, entry of second); NO_REF where there is none."""
@@ -127,7 +128,7 @@ def visit_node(nf, ni, node, ox, oy, oz, ix, iy, iz, fx, fy, fz, nx, ny, nz, tc)
     return np.int32(NO_REF), np.int32(NO_REF), tn0
 
 
-@njit(cache=True, inline="always", error_model="numpy")
+@njit(cache=True, inline=INLINE, error_model="numpy")
 def pop_within(st_ref, st_t, sp, tc):
     """Pop the traversal stack down to the first subtree entered before tc:
     (its reference or NO_REF when the stack runs empty, the new stack size)."""
@@ -154,7 +155,7 @@ def any_hit(data, ox, oy, oz, dx, dy, dz, tmax):
 # a bigger tuple (engine/accel/instance.py) inline them so that no array of
 # the tuple is handed to a call — NRT reference counts on shared arrays cost
 # as much as the traversal of a small scene when paid on every ray.
-@njit(cache=True, inline="always", error_model="numpy")
+@njit(cache=True, inline=INLINE, error_model="numpy")
 def closest_hit_inline(data, ox, oy, oz, dx, dy, dz, tmax):
     """Nearest triangle hit with 0 < t < tmax along o + t d.
 
@@ -237,7 +238,7 @@ def closest_hit_inline(data, ox, oy, oz, dx, dy, dz, tmax):
         node = cur
 
 
-@njit(cache=True, inline="always", error_model="numpy")
+@njit(cache=True, inline=INLINE, error_model="numpy")
 def any_hit_inline(data, ox, oy, oz, dx, dy, dz, tmax):
     """True when some triangle is hit with 0 < t < tmax along o + t d."""
     nf, ni, tri, pmap = data

@@ -12,13 +12,14 @@ order: v0.xyz, v1.xyz, v2.xyz.
 """
 import numpy as np
 from numba import njit
+from .._jit import INLINE
 
 F32_ZERO = np.float32(0.0)
 F32_ONE = np.float32(1.0)
 F32_INF = np.float32(np.inf)
 
 
-@njit(cache=True, inline="always", error_model="numpy")
+@njit(cache=True, inline=INLINE, error_model="numpy")
 def ray_setup(dx, dy, dz):
     """Woop 2013 per-ray constants for float32 direction d.
 
@@ -65,7 +66,7 @@ def ray_setup(dx, dy, dz):
     return kx, ky, kz, np.float32(dkx / dkz), np.float32(dky / dkz), sz, ok
 
 
-@njit(cache=True, inline="always", error_model="numpy")
+@njit(cache=True, inline=INLINE, error_model="numpy")
 def intersect_triangle(tri, j, okx, oky, okz, kx, ky, kz, sx, sy, sz, tbest):
     """Woop 2013 test of ray against triangle j of ``tri``.
 

@@ -11,6 +11,7 @@ import math
 
 import numba as nb
 import numpy as np
+from .._jit import INLINE
 
 
 @nb.njit(cache=True, error_model="numpy")
@@ -62,7 +63,7 @@ def pack_affine(matrices):
     return np.ascontiguousarray(out)
 
 
-@nb.njit(cache=True, inline="always", error_model="numpy")
+@nb.njit(cache=True, inline=INLINE, error_model="numpy")
 def xform_point(m, o, x, y, z):
     """Point through the 3×4 matrix at m[o:o+12] (o = 0: to world, 12: to object)."""
     return (m[o] * x + m[o + 1] * y + m[o + 2] * z + m[o + 3],
@@ -70,7 +71,7 @@ def xform_point(m, o, x, y, z):
             m[o + 8] * x + m[o + 9] * y + m[o + 10] * z + m[o + 11])
 
 
-@nb.njit(cache=True, inline="always", error_model="numpy")
+@nb.njit(cache=True, inline=INLINE, error_model="numpy")
 def xform_vector(m, o, x, y, z):
     """Direction through the linear part of the matrix at m[o:o+12] (not renormalised)."""
     return (m[o] * x + m[o + 1] * y + m[o + 2] * z,
@@ -78,7 +79,7 @@ def xform_vector(m, o, x, y, z):
             m[o + 8] * x + m[o + 9] * y + m[o + 10] * z)
 
 
-@nb.njit(cache=True, inline="always", error_model="numpy")
+@nb.njit(cache=True, inline=INLINE, error_model="numpy")
 def xform_normal(m, x, y, z):
     """Normal to world: inverse transpose = transpose of the inverse (m[12:24]), renormalised."""
     nx = m[12] * x + m[16] * y + m[20] * z

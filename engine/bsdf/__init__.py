@@ -48,6 +48,7 @@ from .layout import (BSDF_BLINN_PHONG, BSDF_LAMBERT, BSDF_PHONG, BSDF_PRINCIPLED
 from .phong import blinn_eval, blinn_sample, phong_eval, phong_sample
 from .principled import (LOBE_DELTA, LOBE_DIFFUSE, LOBE_GLOSSY, LOBE_TRANSMIT,  # noqa: F401
                          principled_eval, principled_sample)
+from .._jit import INLINE
 
 MODELS = ("PRINCIPLED", "PHONG", "BLINN_PHONG")
 
@@ -96,7 +97,7 @@ def pack_materials(materials, model="PRINCIPLED"):
     return mt
 
 
-@nb.njit(cache=True, inline="always")
+@nb.njit(cache=True, inline=INLINE, error_model="numpy")
 def _classic_probs(mt, m):
     kd = luminance(mt[m, MT_KD], mt[m, MT_KD + 1], mt[m, MT_KD + 2])
     ks = luminance(mt[m, MT_KS], mt[m, MT_KS + 1], mt[m, MT_KS + 2])

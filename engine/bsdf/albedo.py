@@ -48,6 +48,7 @@ import numpy as np
 
 from .frame import fresnel_dielectric
 from .ggx import ggx_lambda, ggx_sample_vndf
+from .._jit import INLINE
 
 TABLE_FILE = pathlib.Path(__file__).resolve().parents[1] / "data" / "ggx_albedo.npz"
 N_E, N_S, N_F = 32, 16, 64
@@ -149,14 +150,14 @@ E_TAB, EAVG_TAB, S_TAB, FAVG_TAB, FAVG_INV_TAB = _T["E"], _T["EAVG"], _T["S"], _
 
 
 # ------------------------------------------------------------ lookups (kernels)
-@nb.njit(cache=True, inline="always")
+@nb.njit(cache=True, inline=INLINE, error_model="numpy")
 def _idx(x, size):
     x = min(max(x, 0.0), 1.0) * (size - 1)
     i = min(int(x), size - 1)
     return i, min(i + 1, size - 1), x - i
 
 
-@nb.njit(cache=True, inline="always")
+@nb.njit(cache=True, inline=INLINE, error_model="numpy")
 def _read2(tab, z, x, y):
     """Bilinear read of slice z of a (nz, ny, nx) or the (ny, nx) table at (x, y)."""
     nx, ny = tab.shape[-1], tab.shape[-2]
@@ -170,24 +171,24 @@ def _read2(tab, z, x, y):
 _E3 = E_TAB.reshape(1, N_E, N_E)
 
 
-@nb.njit(cache=True, inline="always")
+@nb.njit(cache=True, inline=INLINE, error_model="numpy")
 def ggx_E(rough, mu):
     """Single-scatter albedo of white GGX reflection at roughness r, cosθo μ."""
     return _read2(_E3, 0, rough, mu)
 
 
-@nb.njit(cache=True, inline="always")
+@nb.njit(cache=True, inline=INLINE, error_model="numpy")
 def ggx_Eavg(rough):
     i0, i1, t = _idx(rough, N_E)
     return (1.0 - t) * EAVG_TAB[i0] + t * EAVG_TAB[i1]
 
 
-@nb.njit(cache=True, inline="always")
+@nb.njit(cache=True, inline=INLINE, error_model="numpy")
 def eta_z(eta):
     return math.sqrt(abs(eta - 1.0) / (eta + 1.0))
 
 
-@nb.njit(cache=True, inline="always")
+@nb.njit(cache=True, inline=INLINE, error_model="numpy")
 def spec_s(rough, mu, eta):
     """Fresnel interpolation factor s(r, μ, η): the dielectric specular
     layer's albedo estimate is F0 + (1 − F0) s."""
@@ -198,7 +199,7 @@ def spec_s(rough, mu, eta):
     return (1.0 - t) * a + t * _read2(S_TAB, k1, rough, mu)
 
 
-@nb.njit(cache=True, inline="always")
+@nb.njit(cache=True, inline=INLINE, error_model="numpy")
 def fresnel_avg(eta):
     """∫₀¹ 2 μ F(μ, η) dμ of the smooth dielectric (η < 1: with TIR)."""
     i0, i1, t = _idx(eta_z(eta), N_F)

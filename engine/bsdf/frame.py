@@ -7,11 +7,12 @@ both unit length.  Values ``f`` never include the cosine factor.
 import math
 
 import numba as nb
+from .._jit import INLINE
 
 INV_PI = 1.0 / math.pi
 
 
-@nb.njit(cache=True, inline="always")
+@nb.njit(cache=True, inline=INLINE, error_model="numpy")
 def make_frame(nx, ny, nz):
     """Orthonormal tangents (t, b) of unit n: Duff et al. 2017, "Building an
     Orthonormal Basis, Revisited" (JCGT 6(1)).  Returns tx..tz, bx..bz."""
@@ -21,13 +22,13 @@ def make_frame(nx, ny, nz):
     return 1.0 + s * nx * nx * a, s * b, -s * nx, b, s + ny * ny * a, -ny
 
 
-@nb.njit(cache=True, inline="always")
+@nb.njit(cache=True, inline=INLINE, error_model="numpy")
 def luminance(r, g, b):
     """Rec.709 luminance (Cycles' default for the linear scene space)."""
     return 0.2126 * r + 0.7152 * g + 0.0722 * b
 
 
-@nb.njit(cache=True, inline="always")
+@nb.njit(cache=True, inline=INLINE, error_model="numpy")
 def fresnel_dielectric(cos_i, eta):
     """Unpolarised Fresnel reflectance of a smooth dielectric interface.
 
@@ -49,7 +50,7 @@ def fresnel_dielectric(cos_i, eta):
     return 0.5 * (r_par * r_par + r_perp * r_perp)
 
 
-@nb.njit(cache=True, inline="always")
+@nb.njit(cache=True, inline=INLINE, error_model="numpy")
 def schlick_weight(cos_i):
     """(1 − cos)^5 of Schlick's approximation."""
     m = 1.0 - cos_i
@@ -61,7 +62,7 @@ def schlick_weight(cos_i):
     return m2 * m2 * m
 
 
-@nb.njit(cache=True, inline="always")
+@nb.njit(cache=True, inline=INLINE, error_model="numpy")
 def refract(wox, woy, woz, hx, hy, hz, eta):
     """Refract wo about the (micro)normal h (on wo's side, wo·h > 0) into a
     medium of relative index eta.  Returns (ok, wix, wiy, wiz); ok False under

@@ -18,9 +18,10 @@ import math
 import numba as nb
 
 from .frame import fresnel_dielectric
+from .._jit import INLINE
 
 
-@nb.njit(cache=True, inline="always")
+@nb.njit(cache=True, inline=INLINE, error_model="numpy")
 def ggx_D(hz, alpha):
     """GGX normal distribution for the microfacet normal's local cosine hz."""
     if hz <= 0.0:
@@ -30,7 +31,7 @@ def ggx_D(hz, alpha):
     return a2 / (math.pi * d * d)
 
 
-@nb.njit(cache=True, inline="always")
+@nb.njit(cache=True, inline=INLINE, error_model="numpy")
 def ggx_lambda(z, alpha):
     """Smith Λ for a direction with local cosine z."""
     z2 = z * z
@@ -40,12 +41,12 @@ def ggx_lambda(z, alpha):
     return 0.5 * (-1.0 + math.sqrt(1.0 + alpha * alpha * tan2))
 
 
-@nb.njit(cache=True, inline="always")
+@nb.njit(cache=True, inline=INLINE, error_model="numpy")
 def ggx_G1(z, alpha):
     return 1.0 / (1.0 + ggx_lambda(z, alpha))
 
 
-@nb.njit(cache=True, inline="always")
+@nb.njit(cache=True, inline=INLINE, error_model="numpy")
 def ggx_G2(zo, zi, alpha):
     """Height-correlated Smith masking-shadowing."""
     return 1.0 / (1.0 + ggx_lambda(zo, alpha) + ggx_lambda(zi, alpha))
@@ -83,7 +84,7 @@ def ggx_sample_vndf(wox, woy, woz, alpha, u1, u2):
     return hx / ln, hy / ln, hz / ln
 
 
-@nb.njit(cache=True, inline="always")
+@nb.njit(cache=True, inline=INLINE, error_model="numpy")
 def ggx_vndf_pdf(woz, oh, hz, alpha):
     """Density of visible normals Dwo(h) (per solid angle of h)."""
     if oh <= 0.0 or woz <= 0.0:

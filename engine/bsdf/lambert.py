@@ -5,9 +5,10 @@ import math
 import numba as nb
 
 from .frame import INV_PI
+from .._jit import INLINE
 
 
-@nb.njit(cache=True, inline="always")
+@nb.njit(cache=True, inline=INLINE, error_model="numpy")
 def lambert_eval(woz, wiz):
     """(f / ρ, pdf) for local cosines: 1/π and cosθi/π on the same side."""
     if woz <= 0.0 or wiz <= 0.0:
@@ -15,7 +16,7 @@ def lambert_eval(woz, wiz):
     return INV_PI, wiz * INV_PI
 
 
-@nb.njit(cache=True, inline="always")
+@nb.njit(cache=True, inline=INLINE, error_model="numpy")
 def cosine_hemisphere(u1, u2):
     """Cosine-distributed direction about +z: (x, y, z, pdf = z/π)."""
     r = math.sqrt(u1)

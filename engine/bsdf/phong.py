@@ -14,9 +14,10 @@
 import math
 
 import numba as nb
+from .._jit import INLINE
 
 
-@nb.njit(cache=True, inline="always")
+@nb.njit(cache=True, inline=INLINE, error_model="numpy")
 def _lobe_dir(cx, cy, cz, n, u1, u2):
     """Direction about the unit axis c with density (n+1)/(2π) cos^n."""
     cos_t = u1 ** (1.0 / (n + 1.0))
@@ -53,7 +54,7 @@ def phong_sample(wox, woy, woz, n, u1, u2):
     return wix, wiy, wiz, f, pdf
 
 
-@nb.njit(cache=True, inline="always")
+@nb.njit(cache=True, inline=INLINE, error_model="numpy")
 def blinn_norm(n):
     """Giesen's exact normalisation (n+2)(n+4) / (8π (2^(−n/2) + n))."""
     return (n + 2.0) * (n + 4.0) / (8.0 * math.pi * (2.0 ** (-0.5 * n) + n))

@@ -54,6 +54,7 @@ from .frame import INV_PI, fresnel_dielectric, luminance, schlick_weight
 from .ggx import (ggx_glass_eval, ggx_glass_sample, ggx_reflect_eval, ggx_reflect_sample)
 from .lambert import cosine_hemisphere
 from .dielectric import dielectric_sample
+from .._jit import INLINE
 
 LOBE_DIFFUSE = 1
 LOBE_GLOSSY = 2
@@ -61,13 +62,13 @@ LOBE_TRANSMIT = 4
 LOBE_DELTA = 8
 
 
-@nb.njit(cache=True, inline="always")
+@nb.njit(cache=True, inline=INLINE, error_model="numpy")
 def _fms(fss, eavg):
     """Kulla–Conty multiple-scattering Fresnel (one F_ss cancelled, as Cycles)."""
     return fss * eavg / (1.0 - fss * (1.0 - eavg))
 
 
-@nb.njit(cache=True, inline="always")
+@nb.njit(cache=True, inline=INLINE, error_model="numpy")
 def _probs(mt, m, woz):
     """(p_metal, p_glass, p_spec, p_diff, diffuse weight, specular MS factor,
     (1 − E)/E, E_avg): lobe-selection probabilities and the layering terms."""
@@ -104,7 +105,7 @@ def _probs(mt, m, woz):
     return pm / tot, pg / tot, ps / tot, pd / tot, kdw, ms_s, missing, eavg
 
 
-@nb.njit(cache=True, inline="always")
+@nb.njit(cache=True, inline=INLINE, error_model="numpy")
 def _metal_ms(c, missing, eavg):
     """MS factor of the Schlick metal channel with F0 = c."""
     if missing == 0.0:

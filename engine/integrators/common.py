@@ -9,9 +9,10 @@ from ..accel.xform import xform_normal, xform_point
 from ..camera import camera_ray
 from ..film import filter_sample
 from ..sampling import DIM_FILTER_X, DIM_FILTER_Y, DIM_LENS_U, DIM_LENS_V, rand
+from .._jit import INLINE
 
 
-@nb.njit(cache=True, inline="always")
+@nb.njit(cache=True, inline=INLINE, error_model="numpy")
 def primary_ray(cam, table, key, x, y, s):
     """Camera ray of sample ``s`` of pixel (x, y): the film's importance-sampled
     filter offset, the lens sample, and the origin moved to the near clip
@@ -24,7 +25,7 @@ def primary_ray(cam, table, key, x, y, s):
     return ox + dx * tmin, oy + dy * tmin, oz + dz * tmin, dx, dy, dz, tmin, tmax
 
 
-@nb.njit(cache=True, inline="always")
+@nb.njit(cache=True, inline=INLINE, error_model="numpy")
 def camera_hit(acc, cam, table, key, x, y, s):
     """Sample ``s`` of pixel (x, y): its camera ray (primary_ray) and the nearest
     hit in SceneAccel.data ``acc``.  Returns (dx, dy, dz, tmin, t, prim, u, v,
@@ -35,7 +36,7 @@ def camera_hit(acc, cam, table, key, x, y, s):
     return dx, dy, dz, tmin, t, prim, u, v, inst
 
 
-@nb.njit(cache=True, inline="always")
+@nb.njit(cache=True, inline=INLINE, error_model="numpy")
 def geometric_normal(verts, tris, prim):
     """Unit geometric normal of triangle ``prim`` (counter-clockwise front)."""
     i0, i1, i2 = tris[prim, 0], tris[prim, 1], tris[prim, 2]
@@ -54,7 +55,7 @@ def geometric_normal(verts, tris, prim):
     return nx / ln, ny / ln, nz / ln
 
 
-@nb.njit(cache=True, inline="always")
+@nb.njit(cache=True, inline=INLINE, error_model="numpy")
 def hit_surface(verts, tris, shn, smooth, prim, u, v):
     """Unit shading normal at barycentrics (u, v) of ``prim``: interpolated
     corner normals on smooth faces (Phong's normal interpolation), the face
@@ -71,7 +72,7 @@ def hit_surface(verts, tris, shn, smooth, prim, u, v):
     return nx / ln, ny / ln, nz / ln
 
 
-@nb.njit(cache=True, inline="always")
+@nb.njit(cache=True, inline=INLINE, error_model="numpy")
 def hit_point(verts, tris, prim, u, v):
     """World position at barycentrics (u, v) of ``prim``, from the vertices
     (more accurate than o + t d for secondary-ray origins)."""
@@ -83,7 +84,7 @@ def hit_point(verts, tris, prim, u, v):
     return px, py, pz
 
 
-@nb.njit(cache=True, inline="always")
+@nb.njit(cache=True, inline=INLINE, error_model="numpy")
 def interp_corners(cn, prim, u, v, m, inst):
     """Corner vectors cn[prim] (3,3) interpolated at (u, v), NOT normalised.
     inst >= 0: each corner is first taken to world space through the inverse
@@ -101,7 +102,7 @@ def interp_corners(cn, prim, u, v, m, inst):
     return w * ax + u * bx + v * cx, w * ay + u * by + v * cy, w * az + u * bz + v * cz
 
 
-@nb.njit(cache=True, inline="always")
+@nb.njit(cache=True, inline=INLINE, error_model="numpy")
 def _instanced_shading(shn, smooth, prim, u, v, m, inst, gx, gy, gz):
     """World shading normal of an instanced hit (interp_corners); (gx, gy, gz):
     the world geometric normal, used on flat faces."""
@@ -114,7 +115,7 @@ def _instanced_shading(shn, smooth, prim, u, v, m, inst, gx, gy, gz):
     return nx / ln, ny / ln, nz / ln
 
 
-@nb.njit(cache=True, inline="always")
+@nb.njit(cache=True, inline=INLINE, error_model="numpy")
 def hit_frame(verts, tris, shn, smooth, prim, u, v, m, inst):
     """World hit point, unit geometric normal (counter-clockwise front) and unit
     shading normal of a hit on ``prim`` at barycentrics (u, v).
@@ -139,7 +140,7 @@ def hit_frame(verts, tris, shn, smooth, prim, u, v, m, inst):
 ESCAPE_NONE, ESCAPE_FLAT, ESCAPE_CONVEX = 0, 1, 2
 
 
-@nb.njit(cache=True, inline="always")
+@nb.njit(cache=True, inline=INLINE, error_model="numpy")
 def escapes(escape, front, cgl):
     """True when the plan proves the next ray (cgl = its direction · g) cannot
     hit any geometry, so it is not traced."""

@@ -77,6 +77,7 @@ from ..spectral import (BASIS, LAMBDA_RANGE, N_LAMBDA, RGB_BAR, dispersion_table
                         spectral_options, table_lookup, upsample, wavelength)
 from .common import escapes, hit_frame, instance_row, plan_flags
 from .path_sampler import SOBOL_V, dims4
+from .._jit import INLINE
 
 MIS_BOTH, MIS_BSDF, MIS_LIGHT = 0, 1, 2
 _MIS = {"mis": MIS_BOTH, "bsdf": MIS_BSDF, "light": MIS_LIGHT}
@@ -88,7 +89,7 @@ P_SIZE = 11
 # (integrators/common.py: plan_flags).
 
 
-@nb.njit(cache=True, inline="always")
+@nb.njit(cache=True, inline=INLINE, error_model="numpy")
 def _light_visible(bvh, shadow, front, cgl, px, py, pz, gx, gy, gz, wx, wy, wz, dist):
     """(visible, rays traced) for a light sample in direction w at ``dist``
     from the hit point; g is the geometric normal facing the incoming ray
@@ -105,7 +106,7 @@ def _light_visible(bvh, shadow, front, cgl, px, py, pz, gx, gy, gz, wx, wy, wz, 
     return not occluded(bvh, sx, sy, sz, wx, wy, wz, smax), 1
 
 
-@nb.njit(cache=True, inline="always")
+@nb.njit(cache=True, inline=INLINE, error_model="numpy")
 def _power(a, b):
     """Power heuristic weight of the strategy with pdf a against pdf b."""
     a2 = a * a
@@ -113,7 +114,7 @@ def _power(a, b):
     return a2 / d if d > 0.0 else 0.0
 
 
-@nb.njit(cache=True, inline="always")
+@nb.njit(cache=True, inline=INLINE, error_model="numpy")
 def _hit_weight(mode, prev_delta, prev_pdf, light_pdf):
     """MIS weight of emission found by a BSDF-sampled ray."""
     if prev_delta or mode == MIS_BSDF:
@@ -294,7 +295,7 @@ def _trace_sample(bvh, cam, table, verts, tris, shn, smooth, mat, mt, ltab, ekin
     return Lr, Lg, Lb, alpha, rays, depth, pnx, pny, pnz, ar, ag, ab
 
 
-@nb.njit(cache=True, inline="always")
+@nb.njit(cache=True, inline=INLINE, error_model="numpy")
 def _accumulate(fsum, fsq, fcount, nonfinite, depthbuf, nsum, albedo, y, x, s,
                 r, g, b, a, dep, nx, ny, nz, ar, ag, ab):
     """One camera sample into the film and the Normal, Albedo and Depth passes."""
@@ -337,7 +338,7 @@ def _path_rows(bvh, cam, table, verts, tris, shn, smooth, mat, mt, ltab, ekind, 
 DIM_WAVELENGTH = 7        # free camera dimension (engine.sampling: 0..6 are named)
 
 
-@nb.njit(cache=True, inline="always")
+@nb.njit(cache=True, inline=INLINE, error_model="numpy")
 def _add_spectral(sp, nlam, basis, r, g, b, w):
     """L_k += β_k · S_rgb(λ_k) · w for the live wavelengths."""
     for k in range(nlam):

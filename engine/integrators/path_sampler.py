@@ -12,6 +12,7 @@ import numba as nb
 import numpy as np
 
 from ..sampling import mix32, rand
+from .._jit import INLINE
 
 M32 = 0xFFFFFFFF
 
@@ -39,7 +40,7 @@ def _direction_numbers():
 SOBOL_V = _direction_numbers()
 
 
-@nb.njit(cache=True, inline="always")
+@nb.njit(cache=True, inline=INLINE, error_model="numpy")
 def _reverse_bits(x):
     x = ((x >> 1) & 0x55555555) | ((x & 0x55555555) << 1)
     x = ((x >> 2) & 0x33333333) | ((x & 0x33333333) << 2)
@@ -49,7 +50,7 @@ def _reverse_bits(x):
     return x
 
 
-@nb.njit(cache=True, inline="always")
+@nb.njit(cache=True, inline=INLINE, error_model="numpy")
 def _laine_karras(x, seed):
     x = (x + seed) & M32
     x ^= (x * 0x6C50B47C) & M32
@@ -59,12 +60,12 @@ def _laine_karras(x, seed):
     return x
 
 
-@nb.njit(cache=True, inline="always")
+@nb.njit(cache=True, inline=INLINE, error_model="numpy")
 def _nested_uniform_scramble(x, seed):
     return _reverse_bits(_laine_karras(_reverse_bits(x), seed))
 
 
-@nb.njit(cache=True, inline="always")
+@nb.njit(cache=True, inline=INLINE, error_model="numpy")
 def _hash_combine(seed, v):
     return (seed ^ ((v + (seed << 6) + (seed >> 2)) & M32)) & M32
 
@@ -91,7 +92,7 @@ def sobol4(V, index, seed):
             float(_nested_uniform_scramble(x3, _hash_combine(seed, 3)) >> 8) * s)
 
 
-@nb.njit(cache=True, inline="always")
+@nb.njit(cache=True, inline=INLINE, error_model="numpy")
 def dims4(V, use_sobol, key, sample, tag, base):
     """Four uniforms of stream ``key``: dimensions base..base+3 of the random
     streams, or an Owen-scrambled Sobol' point seeded by (key, tag)."""

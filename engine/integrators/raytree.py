@@ -88,6 +88,7 @@ from ..scene import (AREA_DISK, AREA_ELLIPSE, LIGHT_AREA, LIGHT_POINT, LIGHT_SPO
 from ..spectral import (BASIS, LAMBDA_MIN, LAMBDA_RANGE, RGB_BAR, cauchy_n, dispersion_table,
                         rotated, spectral_options, table_lookup, upsample)
 from .common import ESCAPE_NONE, escapes, hit_frame, plan_flags
+from .._jit import INLINE
 
 MAX_DEPTH = 64
 ADAPTIVE_CAP = ADAPTIVE_MAX_DEPTH
@@ -173,7 +174,7 @@ def pack_light_shapes(lights):
 
 
 # ------------------------------------------------------------ small helpers
-@nb.njit(cache=True, inline="always", error_model="numpy")
+@nb.njit(cache=True, inline=INLINE, error_model="numpy")
 def onb(nx, ny, nz):
     """Two unit tangents completing n (Duff et al. 2017, branchless ONB)."""
     sign = 1.0 if nz >= 0.0 else -1.0
@@ -183,7 +184,7 @@ def onb(nx, ny, nz):
             b, sign + ny * ny * a, -ny)
 
 
-@nb.njit(cache=True, inline="always", error_model="numpy")
+@nb.njit(cache=True, inline=INLINE, error_model="numpy")
 def phong_lobe_dir(ax, ay, az, n, u1, u2):
     """Direction about unit axis a with pdf (n+1)/(2π) cos^n α (cos α = u1^(1/(n+1)))."""
     c = u1 ** (1.0 / (n + 1.0))
@@ -204,7 +205,7 @@ def fresnel_dielectric(cos_i, cos_t, n1, n2):
     return 0.5 * (rs * rs + rp * rp)
 
 
-@nb.njit(cache=True, inline="always", error_model="numpy")
+@nb.njit(cache=True, inline=INLINE, error_model="numpy")
 def refract(dx, dy, dz, nx, ny, nz, eta):
     """Snell refraction of unit d through unit n (n facing the incident side),
     eta = η1/η2.  Returns (tx, ty, tz, cos_i, cos_t, ok); ok False = TIR."""
@@ -219,17 +220,17 @@ def refract(dx, dy, dz, nx, ny, nz, eta):
     return eta * dx + k * nx, eta * dy + k * ny, eta * dz + k * nz, cos_i, cos_t, True
 
 
-@nb.njit(cache=True, inline="always", error_model="numpy")
+@nb.njit(cache=True, inline=INLINE, error_model="numpy")
 def node_key(key, nid):
     return mix32(key ^ mix32(np.uint32(nid & 0xFFFFFFFF) + np.uint32(0x632BE5AB)))
 
 
-@nb.njit(cache=True, inline="always", error_model="numpy")
+@nb.njit(cache=True, inline=INLINE, error_model="numpy")
 def child_id(nid, branch):
     return np.int64(mix32(np.uint32((nid * 4 + branch + 1) & 0xFFFFFFFF)))
 
 
-@nb.njit(cache=True, inline="always", error_model="numpy")
+@nb.njit(cache=True, inline=INLINE, error_model="numpy")
 def chan3(spd, lam, r, g, b):
     """The three channels of an RGB quantity: (r, g, b) itself when lam = 0 (RGB
     mode), else its upsampled spectrum at the hero set λ_k = rotated(lam, k, NL)."""
@@ -239,7 +240,7 @@ def chan3(spd, lam, r, g, b):
             upsample(spd, rotated(lam, 2, NL), r, g, b))
 
 
-@nb.njit(cache=True, inline="always", error_model="numpy")
+@nb.njit(cache=True, inline=INLINE, error_model="numpy")
 def hero_rgb(spd, lam, l0, l1, l2):
     """Linear RGB (Δ/NL) Σ_k L_k rgb̄(λ_k) of the channel radiances L_k (λ_k uniform, pdf 1/Δ)."""
     r = 0.0
@@ -369,7 +370,7 @@ def sample_light(lp, lx, i, px, py, pz, u1, u2):
     return r * s, g * s, b * s, wx, wy, wz, tq
 
 
-@nb.njit(cache=True, inline="always", error_model="numpy")
+@nb.njit(cache=True, inline=INLINE, error_model="numpy")
 def _cone_dir(ax, ay, az, cmax, u1, u2):
     """Uniform direction in the cone of cos half-angle cmax about unit a."""
     c = 1.0 - u1 * (1.0 - cmax)
@@ -381,7 +382,7 @@ def _cone_dir(ax, ay, az, cmax, u1, u2):
     return (c * ax + cp * t1x + sp * t2x, c * ay + cp * t1y + sp * t2y, c * az + cp * t1z + sp * t2z)
 
 
-@nb.njit(cache=True, inline="always", error_model="numpy")
+@nb.njit(cache=True, inline=INLINE, error_model="numpy")
 def _record(rec, rpos, slot, ox, oy, oz, dx, dy, dz, tmax):
     j = rpos[slot]
     if j < rec.shape[0]:
@@ -449,7 +450,7 @@ def direct_light(bvh, mo, mats, nmov, lp, lx, prm, spd, lam, mt, m, px, py, pz,
 
 
 # ------------------------------------------------------------ the tree
-@nb.njit(cache=True, inline="always", error_model="numpy")
+@nb.njit(cache=True, inline=INLINE, error_model="numpy")
 def _push(stf, sti, sp, cnt, ox, oy, oz, dx, dy, dz, wr, wg, wb, depth, nid, kind, hero, maxd,
           cutoff):
     """Push a child ray unless a termination rule cuts it (counted)."""
@@ -470,7 +471,7 @@ def _push(stf, sti, sp, cnt, ox, oy, oz, dx, dy, dz, wr, wg, wb, depth, nid, kin
     return sp + 1
 
 
-@nb.njit(cache=True, inline="always", error_model="numpy")
+@nb.njit(cache=True, inline=INLINE, error_model="numpy")
 def _mark_escape(stf, sp0, sp, escape, front, cgl):
     """A child just pushed (sp > sp0) that the plan proves meets no geometry
     gets tmax -1: popped as a miss without tracing."""

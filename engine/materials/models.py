@@ -35,6 +35,7 @@ import math
 
 import numba as nb
 import numpy as np
+from .._jit import INLINE
 
 PHONG = 0
 BLINN_PHONG = 1
@@ -49,7 +50,7 @@ def model_id(name):
         raise ValueError(f"model {name!r}: expected PHONG or BLINN_PHONG") from None
 
 
-@nb.njit(cache=True, inline="always")
+@nb.njit(cache=True, inline=INLINE, error_model="numpy")
 def pow_pos(x, n):
     """max(min(x, 1), 0) ** n with 0**0 = 1: never negative, NaN or > 1."""
     if n == 0.0:
@@ -61,7 +62,7 @@ def pow_pos(x, n):
     return x ** n
 
 
-@nb.njit(cache=True, inline="always")
+@nb.njit(cache=True, inline=INLINE, error_model="numpy")
 def classic_factors(model, n, lx, ly, lz, nx, ny, nz, vx, vy, vz):
     """(diffuse, specular) geometric factors of the classic models.
 
@@ -110,31 +111,31 @@ def normalize_coefficients(ka, kd, ks):
 
 
 # ------------------------------------------------ energy-normalised lobes
-@nb.njit(cache=True, inline="always")
+@nb.njit(cache=True, inline=INLINE, error_model="numpy")
 def phong_lobe_norm(n):
     """(n+2)/(2π): the Phong lobe's albedo is 1 at normal incidence, < 1 elsewhere."""
     return (n + 2.0) / (2.0 * math.pi)
 
 
-@nb.njit(cache=True, inline="always")
+@nb.njit(cache=True, inline=INLINE, error_model="numpy")
 def blinn_phong_norm(n):
     """Exact Blinn–Phong factor (n+2)(n+4) / (8π (2^(−n/2) + n)) (module docstring)."""
     return (n + 2.0) * (n + 4.0) / (8.0 * math.pi * (2.0 ** (-0.5 * n) + n))
 
 
-@nb.njit(cache=True, inline="always")
+@nb.njit(cache=True, inline=INLINE, error_model="numpy")
 def blinn_phong_norm_approx(n):
     """(n+8)/(8π): the common approximation; NOT energy conserving (albedo > 1)."""
     return (n + 8.0) / (8.0 * math.pi)
 
 
-@nb.njit(cache=True, inline="always")
+@nb.njit(cache=True, inline=INLINE, error_model="numpy")
 def phong_lobe(n, cos_rv):
     """Energy-normalised Phong specular BRDF value (n+2)/(2π) (R·V)^n."""
     return phong_lobe_norm(n) * pow_pos(cos_rv, n)
 
 
-@nb.njit(cache=True, inline="always")
+@nb.njit(cache=True, inline=INLINE, error_model="numpy")
 def blinn_phong_lobe(n, cos_nh):
     """Energy-normalised Blinn–Phong specular BRDF value c(n) (N·H)^n."""
     return blinn_phong_norm(n) * pow_pos(cos_nh, n)

@@ -27,9 +27,10 @@ from ..film import film_add
 from ..integrators.common import geometric_normal, hit_point, hit_surface, primary_ray
 from ..sampling import DIM_BOUNCE, pixel_key, rand
 from .emission import light_irradiance
+from .._jit import INLINE
 
 
-@nb.njit(cache=True, inline="always")
+@nb.njit(cache=True, inline=INLINE, error_model="numpy")
 def grid_lookup(tri_level, tri_patch0, tri_node0, node_map, prim, u, v):
     """Patch id and the three welded node ids + weights for a hit (prim, u, v)."""
     n = tri_level[prim]
@@ -62,7 +63,7 @@ def grid_lookup(tri_level, tri_patch0, tri_node0, node_map, prim, u, v):
     return tri_patch0[prim] + local + 1, n10, n11, n01, 1.0 - fb, fa + fb - 1.0, 1.0 - fa
 
 
-@nb.njit(cache=True, inline="always")
+@nb.njit(cache=True, inline=INLINE, error_model="numpy")
 def interp(vals, n0, n1, n2, w0, w1, w2, c):
     return w0 * vals[n0, c] + w1 * vals[n1, c] + w2 * vals[n2, c]
 
@@ -108,7 +109,7 @@ def radiosity_rows(bvh, cam, table, tri_level, tri_patch0, tri_node0, node_map, 
                     depth[y, x] = (t + tmin) * (dx * fwx + dy * fwy + dz * fwz)
 
 
-@nb.njit(cache=True, inline="always")
+@nb.njit(cache=True, inline=INLINE, error_model="numpy")
 def _fresnel_dielectric(cosi, eta):
     """Unpolarised Fresnel reflectance; eta = n_t / n_i; cosi > 0."""
     s2 = (1.0 - cosi * cosi) / (eta * eta)

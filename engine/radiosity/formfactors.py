@@ -32,6 +32,7 @@ import numpy as np
 from ..accel.offset import offset_ray_origin
 from ..accel.traverse import any_hit
 from ..sampling import mix32, pixel_key, rand
+from .._jit import INLINE
 
 NEAR_FACTOR = 4.0       # pairs closer than this many patch sizes get k samples
 
@@ -55,7 +56,7 @@ def sample_points(patches, k, seed=0):
     return np.ascontiguousarray(pts)
 
 
-@nb.njit(cache=True, inline="always")
+@nb.njit(cache=True, inline=INLINE, error_model="numpy")
 def _behind(corners, j, cx, cy, cz, nx, ny, nz):
     """True when all three corners of patch j lie on or behind the plane (c, n)."""
     for a in range(3):
@@ -238,7 +239,7 @@ def hemicube_deltas(res):
     return top, side
 
 
-@nb.njit(cache=True, inline="always")
+@nb.njit(cache=True, inline=INLINE, error_model="numpy")
 def _raster_tri(ax, ay, az, bx, by, bz, cx, cy, cz, res, rows, y0, idbuf, zbuf, pid):
     """Rasterise a screen triangle (sx, sy, 1/z per vertex) into the face
     buffers (rows x res pixels; pixel row r covers sy = y0 + (r + 0.5) 2/res)."""
@@ -463,7 +464,7 @@ def reciprocity_error(F, area):
 
 
 # ------------------------------------------------------ substructuring rows
-@nb.njit(cache=True, inline="always")
+@nb.njit(cache=True, inline=INLINE, error_model="numpy")
 def _edge_term(ax, ay, az, bx, by, bz, nx, ny, nz):
     la = math.sqrt(ax * ax + ay * ay + az * az)
     lb = math.sqrt(bx * bx + by * by + bz * bz)

@@ -42,6 +42,7 @@ from dataclasses import dataclass, field
 
 import numba as nb
 import numpy as np
+from .._jit import INLINE
 
 
 @dataclass
@@ -174,7 +175,7 @@ def gauss_seidel(F, rho, E, area, omega=1.0, tol=1e-4, max_iter=10000, time_limi
                     method="gauss_seidel" if omega == 1.0 else f"sor({omega:g})")
 
 
-@nb.njit(cache=True, inline="always")
+@nb.njit(cache=True, inline=INLINE, error_model="numpy")
 def _reflect(j, f, d0, d1, d2, rho, B, G, dB):
     """Patch j receives f·ΔB from a shooter: gathered G grows by it, radiosity
     B and unshot ΔB by the reflected part (Cohen et al. 1988), returned."""
@@ -193,7 +194,7 @@ def _reflect(j, f, d0, d1, d2, rho, B, G, dB):
     return a0, a1, a2
 
 
-@nb.njit(cache=True, inline="always")
+@nb.njit(cache=True, inline=INLINE, error_model="numpy")
 def _receive(j, f, d0, d1, d2, rho, area, B, G, dB, power):
     """_reflect, and patch j's unshot power updated."""
     _reflect(j, f, d0, d1, d2, rho, B, G, dB)
