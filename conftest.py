@@ -40,7 +40,7 @@ def pytest_runtest_makereport(item, call):
 
 
 # blender_tests/test_blender34.py renders in the Blender 3.4 binary, whose first
-# run compiles the kernels for numba 0.56 (minutes, one core): start its smoke
+# run compiles the kernels for numba 0.56 (tens of seconds a mode): start its smoke
 # render when collection ends, run that file's tests last (in file order: the
 # GUI test reuses the smoke render's cache), and stop it if the session ends first.
 _BLENDER34 = "test_blender34.py::"

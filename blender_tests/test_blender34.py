@@ -2,11 +2,13 @@
 
 Runs ``blender -b --factory-startup`` with the repository on sys.path, registers
 the add-on and renders frame 1 with ``-E ILLUM``.  The first run compiles the
-numba kernels for numba 0.56 (about seven minutes on one core; up to 30 min
-allowed); later runs use its own cache folder (~/.cache/illum/numba-blender34),
-about 15 s.  The render starts in the background as soon as the session's
-tests are collected and the test runs last (conftest.py), so the compile
-overlaps the rest of the suite.
+numba kernels for numba 0.56 (about 20 s a mode: there every helper is its own
+function, engine/_jit.py; up to 30 min allowed); later runs use its own cache
+folder (~/.cache/illum/numba-blender34).  The smoke render starts in the
+background as soon as the session's tests are collected and this file's tests
+run last (conftest.py), so its compile overlaps the rest of the suite.  Then
+the GUI test, and every catalogue scene in every mode it is meant for
+(about 3 min cold for the whole catalogue).
 """
 import os
 import pathlib
@@ -284,13 +286,12 @@ def _catalogue_names():
     return list(catalogue.SCENES)
 
 
-@pytest.mark.slow
 @pytest.mark.parametrize("name", _catalogue_names())
 def test_catalogue_in_blender_34(tmp_path, name):
     """A catalogue scene in every mode it is meant for (scenes.catalogue.MODES),
-    built and rendered by the Blender 3.4 binary (48 x 36 px, 4 samples).  Slow:
-    the first run compiles every mode for numba 0.56 (about an hour on one core
-    for the whole catalogue)."""
+    built and rendered by the Blender 3.4 binary (48 x 36 px, 4 samples): finite,
+    not black.  The whole catalogue compiles and renders in about 3 min cold
+    (numba 0.56; it took about an hour while helpers were IR-inlined there)."""
     from scenes import catalogue
     p = subprocess.run([BLENDER, "-b", "--factory-startup", "--python-expr", CATALOGUE, "--", str(tmp_path),
                         name], capture_output=True, text=True, timeout=3 * LIMIT_S, env=_env())
