@@ -136,11 +136,17 @@ class IllumRenderEngine(bpy.types.RenderEngine):
         for name, channels, chan_id, _ in PASSES + extra:
             self.add_pass(name, channels, chan_id)
         last = [0.0]
+        told = [0.0, ""]
 
         def progress(ev):
-            self.update_progress(ev.fraction)
-            self.update_stats("", f"Illum | {settings.mode} | {ev.phase} | {ev.message}")
             now = time.perf_counter()
+            # At most 20 updates a second (a small image reports thousands of
+            # chunks a second, and each update wakes Blender's main thread,
+            # which also has to see the user's Esc).
+            if now - told[0] >= 0.05 or ev.phase != told[1]:
+                told[0], told[1] = now, ev.phase
+                self.update_progress(ev.fraction)
+                self.update_stats("", f"Illum | {settings.mode} | {ev.phase} | {ev.message}")
             # Show the running estimate now and then (not on every chunk: copying costs).
             if ev.phase == "render" and now - last[0] > 1.0 and not self.is_preview:
                 img = ev.image()
@@ -151,10 +157,11 @@ class IllumRenderEngine(bpy.types.RenderEngine):
                     self.update_result(res)
 
         out = eng.render(sc, settings, progress=progress, cancel=self.test_break)
+        returned = time.time()
         result = self.begin_result(x0, y0, w, h)
         LAST_RENDER.clear()
         LAST_RENDER.update(stats=out.stats, warnings=list(sc.warnings), preview=self.is_preview,
-                           cancelled=bool(getattr(out, "cancelled", False)))
+                           cancelled=bool(getattr(out, "cancelled", False)), returned_at=returned)
         self._fill(result, dict(out.passes, Combined=out.image), W, H, region)
         self.end_result(result)
         st = out.stats
