@@ -32,6 +32,7 @@ import numpy as np  # noqa: E402
 
 from addon.cycles_reference import configure_cycles  # noqa: E402
 from addon.export import export_scene  # noqa: E402
+from scenes import _common as C  # noqa: E402
 from scenes import catalogue  # noqa: E402
 
 W, H, SPP, REPS = 160, 120, 4, 3
@@ -54,14 +55,7 @@ def build():
     for f, a in ((1, 0.0), (3, 0.4)):
         ob.rotation_euler.z = a
         ob.keyframe_insert("rotation_euler", frame=f)
-    act = ob.animation_data.action
-    curves = list(getattr(act, "fcurves", []) or [])
-    if not curves and hasattr(act, "layers"):
-        curves = [fc for layer in act.layers for strip in layer.strips for bag in strip.channelbags
-                  for fc in bag.fcurves]
-    for fc in curves:
-        for kp in fc.keyframe_points:
-            kp.interpolation = "LINEAR"
+    C.linear_keys(ob)
     sc.frame_set(2)
     sc.render.motion_blur_shutter = 0.5
     return sc

@@ -9,6 +9,7 @@ bpy = pytest.importorskip("bpy", reason="bpy (Blender as a Python module) is not
 from mathutils import Matrix  # noqa: E402
 
 import addon_helpers as H  # noqa: E402
+from scenes._common import linear_keys  # noqa: E402
 from engine.scene import LIGHT_POINT, LIGHT_SPOT, LIGHT_SUN, LIGHT_AREA, AREA_RECTANGLE, AREA_DISK  # noqa: E402
 
 
@@ -467,11 +468,7 @@ def test_motion_blur_deltas(empty_scene, position, times):
     for f, x in ((1, 0.0), (3, 3.0)):
         ob.location = (x, 0, 0)
         ob.keyframe_insert("location", frame=f)
-    for fc in (ob.animation_data.action.fcurves if hasattr(ob.animation_data.action, "fcurves")
-               else []):
-        for kp in fc.keyframe_points:
-            kp.interpolation = "LINEAR"
-    _linear(ob)
+    linear_keys(ob)
     still = H.cube("Still", location=(0, 3, 0))
     sc.frame_set(2)
     sc.render.use_motion_blur = True
@@ -521,8 +518,8 @@ def test_motion_blur_keeps_moving_instances_instanced(empty_scene):
     for f, a in ((1, 0.0), (3, 1.0)):
         spinner.rotation_euler.z = a
         spinner.keyframe_insert("rotation_euler", frame=f)
-    _linear(mover)
-    _linear(spinner)
+    linear_keys(mover)
+    linear_keys(spinner)
     sc.frame_set(2)
     sc.render.use_motion_blur = True
     sc.render.motion_blur_shutter = 0.5
@@ -552,16 +549,3 @@ def test_motion_blur_keeps_moving_instances_instanced(empty_scene):
     assert (d > 1e-3 * np.maximum(1.0, b.image[..., :3].max(axis=2))).sum() <= 6, d.max()
     assert np.isfinite(a.image).all() and a.image[..., :3].max() > 0.01
 
-
-def _linear(ob):
-    """Linear interpolation of every key (5.0 layered actions or 3.x fcurves)."""
-    act = ob.animation_data.action
-    curves = list(getattr(act, "fcurves", []) or [])
-    if not curves and hasattr(act, "layers"):
-        for layer in act.layers:
-            for strip in layer.strips:
-                for bag in strip.channelbags:
-                    curves += list(bag.fcurves)
-    for fc in curves:
-        for kp in fc.keyframe_points:
-            kp.interpolation = "LINEAR"

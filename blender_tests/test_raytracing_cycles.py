@@ -193,7 +193,7 @@ def _cycles_with_moving_box(static, box_v, box_t, velocity, samples, depth):
     root = os.path.dirname(os.path.dirname(os.path.abspath(__file__)))
     if root not in sys.path:
         sys.path.insert(0, root)
-    from scenes.motion_blur import _fcurves
+    from scenes._common import linear_keys
     bscene = scene_to_bpy(static)
     me = bpy.data.meshes.new("moving")
     me.from_pydata(box_v.tolist(), [], box_t.tolist())
@@ -205,10 +205,7 @@ def _cycles_with_moving_box(static, box_v, box_t, velocity, samples, depth):
     for frame, dx in ((f - 1, -velocity), (f + 1, velocity)):
         ob.location = (dx, 0.0, 0.0)
         ob.keyframe_insert("location", index=0, frame=frame)
-    for fc in _fcurves(ob.animation_data.action, ob):
-        for kp in fc.keyframe_points:
-            kp.interpolation = "LINEAR"
-        fc.update()
+    linear_keys(ob)
     bscene.frame_set(f)
     bscene.render.use_motion_blur = True
     bscene.render.motion_blur_shutter = 0.5

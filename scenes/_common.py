@@ -56,6 +56,22 @@ def set_world(scene, color, strength=1.0):
     return world
 
 
+def linear_keys(obj):
+    """Make every keyframe of ``obj``'s action LINEAR (the legacy F-curve list,
+    or the 4.4+ slotted action's channelbag for the object's slot)."""
+    action = obj.animation_data.action
+    if hasattr(action, "layers") and len(action.layers) and hasattr(action, "slots"):
+        from bpy_extras import anim_utils
+        bag = anim_utils.action_get_channelbag_for_slot(action, obj.animation_data.action_slot)
+        curves = bag.fcurves if bag is not None else []
+    else:
+        curves = action.fcurves
+    for fc in curves:
+        for kp in fc.keyframe_points:
+            kp.interpolation = "LINEAR"
+        fc.update()
+
+
 def finish(scene):
     """Update the view layer (world matrices of new objects) and return the scene."""
     for layer in scene.view_layers:

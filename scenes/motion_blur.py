@@ -6,7 +6,6 @@ The scene renders frame 2 with shutter 0.5 frames (position CENTER: frames
 1.75–2.25), i.e. the cube sweeps 0.75 m during the exposure.  A static sphere
 behind it stays sharp.
 """
-import bpy
 
 if __package__:
     from . import _common as C
@@ -19,16 +18,6 @@ else:
 X_START, X_END = -1.5, 1.5
 FRAME_START, FRAME_END, FRAME_RENDER = 1, 3, 2
 SHUTTER = 0.5
-
-
-def _fcurves(action, obj):
-    """The F-curves of ``action`` (legacy list, or the 4.4+ slotted-action channelbag)."""
-    if hasattr(action, "layers") and len(action.layers) and hasattr(action, "slots"):
-        from bpy_extras import anim_utils
-        slot = obj.animation_data.action_slot
-        bag = anim_utils.action_get_channelbag_for_slot(action, slot)
-        return bag.fcurves if bag is not None else []
-    return action.fcurves
 
 
 def build(scene=None):
@@ -49,10 +38,7 @@ def build(scene=None):
     cube.keyframe_insert("location", index=0, frame=FRAME_START)
     cube.location.x = X_END
     cube.keyframe_insert("location", index=0, frame=FRAME_END)
-    for fc in _fcurves(cube.animation_data.action, cube):
-        for kp in fc.keyframe_points:
-            kp.interpolation = "LINEAR"
-        fc.update()
+    C.linear_keys(cube)
 
     C.light(scene, "SUN", "sun", (0.0, 0.0, 6.0), target=(0.4, 0.6, 5.0), energy=3.0, angle=0.0)
     C.camera(scene, (0.0, -4.5, 1.6), (0.0, 0.3, 0.35), lens=35.0)
