@@ -20,7 +20,11 @@ import os
 
 import numba as nb
 
-# ILLUM_NUMBA_INLINE=always|never overrides the choice (benchmarks of the two).
-INLINE = os.environ.get("ILLUM_NUMBA_INLINE") or ("always" if nb.version_info[:2] >= (0, 57) else "never")
+# IR inlining is affordable from numba 0.57 on (module doc).  INLINE is what the
+# helpers use; ILLUM_NUMBA_INLINE=always|never overrides it (benchmarks of the
+# two) — not the traversal overloads', which follow IR_INLINING alone
+# (engine/accel/instance.py).
+IR_INLINING = nb.version_info[:2] >= (0, 57)
+INLINE = os.environ.get("ILLUM_NUMBA_INLINE") or ("always" if IR_INLINING else "never")
 if INLINE not in ("always", "never"):
     raise ValueError(f"ILLUM_NUMBA_INLINE={INLINE!r}: expected 'always' or 'never'")

@@ -122,10 +122,10 @@ class MotionSet:
             samples.append(om[o])
             boxes.append((used.min(axis=0), used.max(axis=0)))
         for i in moving_ins:
-            k = bvh.proto_slot[int(ins.object[i])]
+            k = int(bvh.iproto[i])                       # the instance's prototype slot
             blist.append(bvh.protos[k])
             samples.append(ins.motion[i] @ ins.matrix[i])
-            boxes.append((bvh.proto_lo[k], bvh.proto_hi[k]))
+            boxes.append(bvh.proto_boxes[k])
         deltas = np.ascontiguousarray(np.stack(samples), np.float64)            # (M, K, 4, 4)
         M = deltas.shape[0]
         lo = np.repeat(np.array([b[0] for b in boxes]), K, axis=0)

@@ -115,6 +115,18 @@ def _finite(name, a):
             raise ValueError(f"{name}[{', '.join(map(str, idx))}] is not finite ({a[tuple(idx)]})")
 
 
+def _affine_defects(bottom, linear):
+    """First index (a tuple) of a matrix whose bottom row (..., 4) is not
+    (0, 0, 0, 1), first index of one whose linear part (..., 3, 3) is singular
+    relative to its scale (or None each), and the determinants."""
+    def first(bad):
+        return tuple(int(x) for x in np.argwhere(bad)[0]) if bad.any() else None
+    det = np.linalg.det(linear)
+    scale = np.abs(linear).max(axis=(-2, -1))
+    singular = ~(np.abs(det) > 1e-12 * scale ** 3) | ~(np.abs(det) > 1e-300)
+    return first(np.abs(bottom - np.array([0.0, 0.0, 0.0, 1.0])).max(axis=-1) > 1e-9), first(singular), det
+
+
 def _nonneg(name, a):
     bad = a < 0
     if np.any(bad):
@@ -489,17 +501,13 @@ class Instances:
             raise ValueError(f"instances.matrix: has {self.matrix.shape[0]} rows for {N} instances")
         _finite("instances.matrix", self.matrix)
         if N:
-            bad = np.abs(self.matrix[:, 3] - np.array([0.0, 0.0, 0.0, 1.0])).max(axis=1) > 1e-9
-            if bad.any():
-                i = int(np.argmax(bad))
+            bottom, singular, det = _affine_defects(self.matrix[:, 3], self.matrix[:, :3, :3])
+            if bottom is not None:
+                i, = bottom
                 raise ValueError(f"instances.matrix[{i}]: bottom row {self.matrix[i, 3].tolist()} "
                                  "is not (0, 0, 0, 1): only affine matrices")
-            a = self.matrix[:, :3, :3]
-            det = np.linalg.det(a)
-            scale = np.abs(a).max(axis=(1, 2))
-            bad = ~(np.abs(det) > 1e-12 * scale ** 3) | ~(np.abs(det) > 1e-300)
-            if bad.any():
-                i = int(np.argmax(bad))
+            if singular is not None:
+                i, = singular
                 raise ValueError(f"instances.matrix[{i}] is singular (det {det[i]:g}): "
                                  "an instance needs an invertible matrix")
         if self.names and len(self.names) != N:
@@ -510,17 +518,13 @@ class Instances:
             if mo.ndim != 4 or mo.shape[0] != N or mo.shape[2:] != (4, 4):
                 raise ValueError(f"instances.motion: expected shape ({N}, K, 4, 4) but got {mo.shape}")
             _finite("instances.motion", mo)
-            bad = np.abs(mo[:, :, 3] - np.array([0.0, 0.0, 0.0, 1.0])).max(axis=2) > 1e-9
-            if bad.any():
-                i, k = np.argwhere(bad)[0]
+            bottom, singular, det = _affine_defects(mo[:, :, 3], mo[:, :, :3, :3] @ self.matrix[:, None, :3, :3])
+            if bottom is not None:
+                i, k = bottom
                 raise ValueError(f"instances.motion[{i}, {k}]: bottom row is not (0, 0, 0, 1): "
                                  "only affine deltas")
-            full = mo[:, :, :3, :3] @ self.matrix[:, None, :3, :3]
-            det = np.linalg.det(full)
-            scale = np.abs(full).max(axis=(2, 3))
-            bad = ~(np.abs(det) > 1e-12 * scale ** 3) | ~(np.abs(det) > 1e-300)
-            if bad.any():
-                i, k = np.argwhere(bad)[0]
+            if singular is not None:
+                i, k = singular
                 raise ValueError(f"instances.motion[{i}, {k}] @ instances.matrix[{i}] is singular "
                                  f"(det {det[i, k]:g}): a moving instance needs an invertible "
                                  "matrix at every motion sample")

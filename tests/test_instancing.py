@@ -371,7 +371,7 @@ def test_moving_instances_share_their_prototypes_bvh():
     assert ms.moving_instances == [0, 1, 5] and ms.moving_objects == [] and ms.moving_triangles == 0
     acc = ms.bvh
     for k, i in enumerate(ms.moving_instances):
-        proto = acc.protos[acc.proto_slot[int(sc.instances.object[i])]]
+        proto = acc.protos[acc.proto_objects.index(int(sc.instances.object[i]))]
         assert all(np.shares_memory(a, b) for a, b in zip(ms.blist[k], proto))
     static = sorted(int(i) for i in acc.top_data[3])
     assert static == [i for i in range(sc.instances.count) if i not in (0, 1, 5)]

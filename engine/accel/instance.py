@@ -46,7 +46,7 @@ from .traverse import (NO_REF, _cull, any_hit, any_hit_inline, box_setup, closes
                        closest_hit_inline, origin_slack, pop_within, visit_node)
 from .triangle import F32_INF, F32_ZERO
 from .xform import inverse_affine, pack_affine, xform_point, xform_vector
-from .._jit import INLINE
+from .._jit import INLINE, IR_INLINING
 
 BOX_PAD = 1e-6
 
@@ -56,7 +56,7 @@ BOX_PAD = 1e-6
 # IR deep-copies on each inlined call site, and its parfor array analysis
 # fails on the inlined tuple indexing: there they are called as functions
 # (engine/_jit.py).
-OVERLOAD_INLINE = "always" if nb.version_info[:2] >= (0, 57) else "never"
+OVERLOAD_INLINE = "always" if IR_INLINING else "never"
 
 
 class SceneAccel:
@@ -65,11 +65,12 @@ class SceneAccel:
     base: BVH of the non-instanced triangles.  top_data: BVH.data-shaped tuple
     over instance boxes.  protos: typed List of prototype BVH.data.
     imats (max(N,1), 24), iproto (N,) int32, proto_objects: prototype object
-    ids in ``protos`` order.  build_seconds: total wall time.
+    ids in ``protos`` order, proto_boxes (P, 2, 3) float64 their stored-frame
+    boxes (lo, hi).  build_seconds: total wall time.
     """
 
     def __init__(self, base, top_data, protos, imats, iproto, proto_objects, build_seconds,
-                 proto_triangles=0):
+                 proto_triangles=0, proto_boxes=None):
         self.base = base
         self.top_data = top_data
         self.protos = protos
@@ -78,6 +79,7 @@ class SceneAccel:
         self.proto_objects = proto_objects
         self.build_seconds = build_seconds
         self.proto_triangles = proto_triangles
+        self.proto_boxes = proto_boxes if proto_boxes is not None else np.zeros((0, 2, 3))
 
     @property
     def data(self):
@@ -134,10 +136,9 @@ class SceneAccel:
         keep[np.asarray(exclude_instances, np.int64)] = False
         kept = np.flatnonzero(keep).astype(np.int32)
         nf, ni, tri, order = _top_tree(instance_boxes(lo[iproto[kept]], hi[iproto[kept]], ins.matrix[kept]))
-        acc = cls(base, (nf, ni, tri, np.ascontiguousarray(kept[order])), protos, pack_affine(ins.matrix),
-                  iproto, proto_objects, time.perf_counter() - t0, int(proto_mask.sum()))
-        acc.proto_lo, acc.proto_hi, acc.proto_slot = lo, hi, slot
-        return acc
+        return cls(base, (nf, ni, tri, np.ascontiguousarray(kept[order])), protos, pack_affine(ins.matrix),
+                   iproto, proto_objects, time.perf_counter() - t0, int(proto_mask.sum()),
+                   np.stack([lo, hi], axis=1))
 
 
 def instance_boxes(lo, hi, matrices):
