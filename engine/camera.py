@@ -188,3 +188,12 @@ def generate_rays(cam, fx, fy, lu, lv):
         d[i, 0], d[i, 1], d[i, 2] = dx, dy, dz
         t0[i], t1[i] = a, b
     return o, d, t0, t1
+
+
+def pixel_spread(cam: Camera, film=None):
+    """Width of one pixel's footprint per unit distance (radians) for
+    perspective cameras; for orthographic ones the pixel width in metres (the
+    Bump node's finite-difference step, engine/shader/hit.py)."""
+    left, right, _b, _t = view_plane(cam)
+    width = cam.width if film is None else film.width
+    return float(abs(right - left) / max(width, 1))

@@ -251,6 +251,11 @@ class Materials:
             raise ValueError(f"materials.names: has {len(self.names)} names for {self.count} materials")
 
 
+def a_lin_t(a_mat):
+    """Transpose of a 4x4 matrix's linear part: row vectors @ it map directions."""
+    return np.asarray(a_mat, np.float64)[:3, :3].T
+
+
 # ------------------------------------------------------------------- lights
 @dataclass
 class Lights:
@@ -552,6 +557,18 @@ class Scene:
       ``instances.motion``.
     world (3,) float32: uniform world background radiance (Blender World colour
       x strength); also the ambient Ia of the classic models.
+    shaders: None, or one node-graph description (engine/shader/README.md) or
+      None per material row: a graph replaces its row, which is then derived
+      from the compiled closure (constant graphs) or its average over the
+      material's faces (graphs that vary over the surface).
+    images: engine.shader.texture.ImageSpec list the graphs' Image Texture
+      nodes index.
+    attributes: {key: (T,3,k) float32} corner attributes the graphs read:
+      "uv:NAME", "color:NAME", "attr:NAME", "tangent:UVNAME" (k=4, world
+      space, sign in w), "generated", "object"; "uv:" / "color:" are the active
+      render layers.
+    object_info: None or (O,21) float32 per object: location, colour, alpha,
+      pass index, random, world-to-object 3x4 (engine/shader/svm.py OI_*).
     """
     vertices: np.ndarray
     triangles: np.ndarray
@@ -567,6 +584,10 @@ class Scene:
     motion_times: np.ndarray | None = None
     world: np.ndarray = field(default_factory=lambda: np.zeros(3, np.float32))
     instances: Instances | None = None
+    shaders: list | None = None
+    images: list = field(default_factory=list)
+    attributes: dict | None = None
+    object_info: np.ndarray | None = None
     name: str = "scene"
     dropped_degenerate: int = 0
     warnings: list = field(default_factory=list)
@@ -662,6 +683,7 @@ class Scene:
         n_obj = len(self.object_names)
         vparts, tparts, nparts, sparts, mparts, oparts = [self.vertices], [self.triangles[~proto]], \
             [], [self.smooth[~proto]], [self.material[~proto]], [self.object_index[~proto]]
+        aparts = {k: [np.asarray(a)[~proto]] for k, a in (self.attributes or {}).items()}
         if self.normals is not None:
             nparts.append(self.normals[~proto])
         per_proto = {}
@@ -685,6 +707,13 @@ class Scene:
                 nparts.append((n[:, [0, 2, 1]] if flip else n).astype(np.float32))
             sparts.append(self.smooth[sel])
             mparts.append(self.material[sel])
+            for k, a in (self.attributes or {}).items():
+                c = np.array(np.asarray(a)[sel], np.float32)
+                if k.startswith("tangent:"):
+                    t = c[:, :, :3].astype(np.float64) @ a_lin_t(a_mat=m)
+                    t /= np.maximum(np.linalg.norm(t, axis=2, keepdims=True), 1e-300)
+                    c[:, :, :3] = t
+                aparts[k].append(c[:, [0, 2, 1]] if flip else c)
             oparts.append(np.full(sel.shape[0], n_obj + i, np.int32))
             names.append(ins.names[i] if ins.names else f"{self.object_names[o]}[{i}]")
             nv += used.shape[0]
@@ -700,7 +729,11 @@ class Scene:
                      smooth=np.concatenate(sparts), material=np.concatenate(mparts),
                      object_index=np.concatenate(oparts), object_names=names, object_motion=om,
                      motion_times=self.motion_times, world=self.world, name=self.name,
-                     dropped_degenerate=self.dropped_degenerate, warnings=list(self.warnings))
+                     dropped_degenerate=self.dropped_degenerate, warnings=list(self.warnings),
+                     shaders=self.shaders, images=self.images,
+                     attributes={k: np.concatenate(v) for k, v in aparts.items()} or None,
+                     object_info=None if self.object_info is None else np.concatenate(
+                         [self.object_info[:n_obj], self.object_info[ins.object]]))
 
     # -- validation -------------------------------------------------------
     def _validate(self):
@@ -776,6 +809,29 @@ class Scene:
         self._drop_degenerate()
         if self.instances is not None:
             self._validate_instances()
+        self._shader_table = None
+        if self.shaders is not None:
+            self._compile_shaders()
+
+    # -- node materials ---------------------------------------------------
+    def _compile_shaders(self):
+        from .shader import build_table, derive_material_rows
+        M = self.materials.count
+        if len(self.shaders) != M:
+            raise ValueError(f"shaders: has {len(self.shaders)} entries for {M} materials")
+        table, _keys = build_table(self.shaders, M, self.images, self.attributes, self.object_info,
+                                   self.triangles, self.materials.names, self.object_index)
+        self.warnings.extend(w for w in table.warnings if w not in self.warnings)
+        self._shader_table = table
+        derive_material_rows(self, table)
+
+    def shader_table(self):
+        """engine.shader.ShaderTable of the node materials; without graphs an
+        empty table (every material constant: integrators evaluate nothing)."""
+        if self._shader_table is None:
+            from .shader import build_table
+            self._shader_table, _ = build_table(None, self.materials.count, triangles=self.triangles)
+        return self._shader_table
 
     def _validate_motion_times(self, what, k):
         if self.motion_times is None:
@@ -833,6 +889,9 @@ class Scene:
             self.object_index = np.ascontiguousarray(self.object_index[keep])
             if self.normals is not None:
                 self.normals = np.ascontiguousarray(self.normals[keep])
+            if self.attributes:
+                self.attributes = {k: np.ascontiguousarray(np.asarray(a)[keep])
+                                   for k, a in self.attributes.items()}
 
     def shading_normals(self):
         """(T,3,3) float32 corner normals: given normals on smooth faces, face normals on flat."""

@@ -26,6 +26,7 @@ from . import material as _material
 from . import mesh as _mesh
 from . import motion as _motion
 from . import world as _world
+from .attributes import object_info as _object_info
 
 
 def _identity(inst):
@@ -47,6 +48,28 @@ def _hidden_for_render(inst, depsgraph):
     if parent is not None and parent.instance_type in ("VERTS", "FACES"):
         return True
     return bool(getattr(ob, "hide_render", False))
+
+
+def _info_row(obj, inst, matrix):
+    """(21,) Object Info row: location, colour, alpha, pass index, random
+    (attributes.object_info) and the world-to-object 3x4 (engine/shader/svm.py OI_*)."""
+    try:
+        inv = np.linalg.inv(matrix)
+    except np.linalg.LinAlgError:
+        inv = np.eye(4)
+    return np.concatenate([_object_info(obj, inst), inv[:3, :4].reshape(-1)]).astype(np.float32)
+
+
+def _gather_attributes(parts):
+    """[(T_i, {key: (T_i,3,k)})] -> {key: (ΣT,3,k)}: a part without a key gets zeros
+    (Cycles' value of a missing attribute)."""
+    width = {}
+    for _, attrs in parts:
+        for k, a in attrs.items():
+            width[k] = a.shape[2]
+    return {k: np.concatenate([attrs[k] if k in attrs else np.zeros((n, 3, kk), np.float32)
+                               for n, attrs in parts]).astype(np.float32)
+            for k, kk in width.items()}
 
 
 def _instance_matrices(depsgraph):
@@ -71,9 +94,10 @@ def export_scene(depsgraph, *, frame_set=None, width=None, height=None, name=Non
     engine = _vendor.load_engine()
     scene = depsgraph.scene
     warnings = []
-    mats = _material.MaterialTable()
+    mats = _material.MaterialTable(frame=int(scene.frame_current))
     meshes = {}                                   # unique evaluated mesh → MeshData (or None)
     parts_v, parts_t, parts_n, parts_s, parts_m, parts_o = [], [], [], [], [], []
+    parts_a, infos = [], []                       # corner attributes per part; Object Info per object
     object_names, keys, light_rows = [], [], []
     entries = []                                  # (mesh key, world matrix, identity, name) per drawn mesh
     n_verts = 0
@@ -100,7 +124,7 @@ def export_scene(depsgraph, *, frame_set=None, width=None, height=None, name=Non
         m = np.array(inst.matrix_world, np.float64)
         name_i = (obj.name if not inst.is_instance else
                   f"{inst.parent.name if inst.parent else ''}/{obj.name}[{len(entries)}]")
-        entries.append((key, m, _identity(inst), name_i))
+        entries.append((key, m, _identity(inst), name_i, _info_row(obj, inst, m)))
 
     counts = {}
     for e in entries:
@@ -109,8 +133,9 @@ def export_scene(depsgraph, *, frame_set=None, width=None, height=None, name=Non
     proto_id = {}
     inst_obj, inst_mat, inst_names, inst_keys = [], [], [], []
 
-    def add_part(md, v, tri, nrm, oid):
+    def add_part(md, v, tri, nrm, oid, attrs):
         nonlocal n_verts
+        parts_a.append((len(tri), attrs))
         parts_v.append(v)
         parts_t.append(tri + n_verts)
         parts_n.append(nrm)
@@ -119,13 +144,14 @@ def export_scene(depsgraph, *, frame_set=None, width=None, height=None, name=Non
         parts_o.append(np.full(len(tri), oid, np.int32))
         n_verts += len(v)
 
-    for key, m, ident, name_i in entries:
+    for key, m, ident, name_i, info in entries:
         md = meshes[key]
         if key in instanced:
             if key not in proto_id:                # the prototype: object-space data, once
                 proto_id[key] = len(object_names)
                 object_names.append(key[0])
-                add_part(md, md.co, md.tris, md.normals, proto_id[key])
+                infos.append(info)
+                add_part(md, md.co, md.tris, md.normals, proto_id[key], md.attrs or {})
             inst_obj.append(proto_id[key])
             inst_mat.append(m)
             inst_names.append(name_i)
@@ -134,13 +160,14 @@ def export_scene(depsgraph, *, frame_set=None, width=None, height=None, name=Non
         v, tri, nrm = md.transformed(m)
         oid = len(object_names)
         object_names.append(name_i)
+        infos.append(info)
         keys.append((oid, (ident, m)))
-        add_part(md, v, tri, nrm, oid)
+        add_part(md, v, tri, nrm, oid, md.transformed_attrs(m))
 
     cam = _camera.export_camera(engine, depsgraph, scene, width, height)
     world_rgb = _world.export_world(scene.world, warnings)
     lights = _light.build_lights(engine, light_rows)
-    materials = mats.build(engine)
+    materials, graphs, images = mats.build(engine)
     warnings = mats.warnings + warnings
 
     cat = lambda parts, shape, dt: (np.concatenate(parts) if parts  # noqa: E731
@@ -151,6 +178,8 @@ def export_scene(depsgraph, *, frame_set=None, width=None, height=None, name=Non
               smooth=cat(parts_s, (0,), np.bool_),
               material=cat(parts_m, (0,), np.int32),
               object_index=cat(parts_o, (0,), np.int32))
+    kw.update(shaders=graphs, images=images, attributes=_gather_attributes(parts_a) or None,
+              object_info=np.array(infos, np.float32).reshape(-1, 21) if infos else None)
 
     inst_motion = None
     times = _motion.sample_times(scene, motion_samples) if scene.render.use_motion_blur else ()

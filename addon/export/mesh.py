@@ -22,12 +22,35 @@ class MeshData:
     co (V,3) float32 vertex positions; tris (T,3) int32 vertex indices;
     normals (T,3,3) float32 corner normals (Blender's split normals);
     smooth (T,) bool; material (T,) int32 ids into the scene's material table.
+    attrs: {key: (T,3,k) float32} corner attributes the materials read
+    (export/attributes.py), object space.
     """
     co: np.ndarray
     tris: np.ndarray
     normals: np.ndarray
     smooth: np.ndarray
     material: np.ndarray
+    attrs: dict = None
+
+    def transformed_attrs(self, matrix):
+        """``attrs`` for the world-space copy of ``transformed(matrix)``: tangents
+        through the matrix (renormalised, bitangent sign flipped by a mirroring
+        matrix), every attribute's corners reordered with the winding."""
+        if not self.attrs:
+            return {}
+        a = np.asarray(matrix, np.float64)[:3, :3]
+        flip = np.linalg.det(a) < 0
+        out = {}
+        for k, v in self.attrs.items():
+            if k.startswith("tangent:") and not np.array_equal(a, np.eye(3)):
+                v = v.copy()
+                t = v[:, :, :3].astype(np.float64) @ a.T
+                t /= np.maximum(np.linalg.norm(t, axis=2, keepdims=True), 1e-300)
+                v[:, :, :3] = t
+                if flip:
+                    v[:, :, 3] = -v[:, :, 3]
+            out[k] = np.ascontiguousarray(v[:, [0, 2, 1]]) if flip else v
+        return out
 
     def transformed(self, matrix):
         """(vertices, triangles, normals) in world space for a 4×4 ``matrix``.
@@ -117,5 +140,14 @@ def _read(me, obj, material_table):
         slots = list(me.materials)
     ids = np.array([material_table.index(m) for m in slots], np.int32)
     material = ids[np.clip(mat_idx, 0, len(ids) - 1)]
+    need = set()
+    for i in np.unique(material):
+        need |= material_table.needed[int(i)]
+    attrs = {}
+    if need:
+        from . import attributes as _attributes
+        attrs = _attributes.corner_attributes(
+            me, need, None, loops.reshape(T, 3), material_table.warnings,
+            orco=_attributes.undeformed_coordinates(obj, me))
     return MeshData(co.reshape(V, 3), np.ascontiguousarray(t3), np.ascontiguousarray(normals, np.float32),
-                    smooth, material)
+                    smooth, material, attrs)

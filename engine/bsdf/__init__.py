@@ -44,9 +44,10 @@ from .frame import INV_PI, luminance, make_frame  # noqa: F401
 from .lambert import cosine_hemisphere, lambert_eval
 from .layout import (BSDF_BLINN_PHONG, BSDF_LAMBERT, BSDF_PHONG, BSDF_PRINCIPLED,  # noqa: F401
                      DELTA_ALPHA2, MT_ALPHA, MT_BASE, MT_DELTA, MT_EMIT, MT_ETA, MT_F0, MT_KD,
-                     MT_KS, MT_METAL, MT_MS, MT_N, MT_SIZE, MT_TRANS, MT_TYPE)
+                     MT_KS, MT_METAL, MT_MS, MT_N, MT_SIZE, MT_TRANS, MT_TYPE, MT_WLAYER,
+                     MT_WGLASS, MT_MCOL, MT_TCOL, MT_GRCOL, MT_DIFF, MT_TRANSP, MT_MFRES)
 from .phong import blinn_eval, blinn_sample, phong_eval, phong_sample
-from .principled import (LOBE_DELTA, LOBE_DIFFUSE, LOBE_GLOSSY, LOBE_TRANSMIT,  # noqa: F401
+from .principled import (LOBE_DELTA, LOBE_DIFFUSE, LOBE_GLOSSY, LOBE_TRANSMIT, LOBE_TRANSPARENT,  # noqa: F401,E501
                          principled_eval, principled_sample)
 from .._jit import INLINE
 
@@ -81,6 +82,14 @@ def pack_materials(materials, model="PRINCIPLED"):
     mt[:, MT_DELTA] = alpha * alpha <= DELTA_ALPHA2
     mt[:, MT_METAL] = materials.metallic
     mt[:, MT_TRANS] = materials.transmission
+    metal = mt[:, MT_METAL]
+    trans = mt[:, MT_TRANS]
+    mt[:, MT_WLAYER] = (1.0 - metal) * (1.0 - trans)
+    mt[:, MT_WGLASS] = (1.0 - metal) * trans
+    for col in (MT_MCOL, MT_TCOL):
+        mt[:, col:col + 3] = mt[:, MT_BASE:MT_BASE + 3]
+    mt[:, MT_GRCOL:MT_GRCOL + 3] = 1.0
+    mt[:, MT_MFRES] = 1.0
     mt[:, MT_ETA] = eta
     mt[:, MT_F0] = f0
     mt[:, MT_KD:MT_KD + 3] = materials.kd

@@ -12,7 +12,18 @@ MT_KS = 13         # 3: classic specular ks
 MT_N = 16          # classic exponent n
 MT_EMIT = 17       # 3: emitted radiance (two-sided)
 MT_MS = 20         # 1: multiple-scattering energy compensation (Cycles' Multiscatter GGX)
-MT_SIZE = 21
+# Lobe weights and colours.  A Principled row has W_LAYER = (1-m)(1-t), MT_METAL = m,
+# W_GLASS = (1-m)t and every colour = base; a node material (engine/shader) mixes closures
+# into these additively: Mix(Diffuse, Glossy) is exactly W_DIFF and the metal lobe.
+MT_WLAYER = 21     # weight of the dielectric specular layer over the diffuse base (MT_BASE)
+MT_WGLASS = 22     # weight of the glass lobe
+MT_MCOL = 23       # 3: metal lobe colour (Schlick F0 when MT_MFRES = 1, plain tint when 0)
+MT_TCOL = 26       # 3: glass refraction tint
+MT_GRCOL = 29      # 3: glass reflection tint (white for Principled, the colour for Glass BSDF)
+MT_DIFF = 32       # 3: bare Lambert albedo (Diffuse BSDF), not under the specular layer
+MT_TRANSP = 35     # 3: transparent (straight-through) weight (Transparent BSDF, 1 - alpha)
+MT_MFRES = 38      # fraction of the metal lobe with Schlick Fresnel (Principled) vs none (Glossy)
+MT_SIZE = 39
 
 BSDF_LAMBERT = 0
 BSDF_PRINCIPLED = 1

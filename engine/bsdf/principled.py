@@ -40,8 +40,15 @@ Adjusted η: F0 = ((ior − 1)/(ior + 1))² · 2 · specular_level, η = (1 + �
 (specular 0.5 → η = ior; specular 0 → η = 1: no specular at all → exact Lambert).
 α = roughness².
 
+Node materials (engine/shader) generalise the weights: W = MT_WLAYER, m =
+MT_METAL, (1−m) t = MT_WGLASS, each lobe with its own colour (MT_MCOL metal,
+MT_TCOL / MT_GRCOL glass refraction / reflection tint), plus a bare Lambert
+term MT_DIFF (Diffuse BSDF, not under the layer) and a transparent
+straight-through lobe MT_TRANSP (Transparent BSDF, 1 − alpha).  A Principled
+row has every colour = base and MT_DIFF = MT_TRANSP = 0: the lobes above.
+
 Sampling picks one lobe with probabilities ∝ (m, (1−m) t, W d A(μ),
-W (1 − d A(μ)) lum(base)); the pdf of a direction is the mixture of the
+W (1 − d A(μ)) lum(base) + lum(diff), lum(transparent)); the pdf of a direction is the mixture of the
 non-delta lobes, so eval / pdf / sample agree (one-sample MIS over lobes).
 """
 import math
@@ -60,6 +67,7 @@ LOBE_DIFFUSE = 1
 LOBE_GLOSSY = 2
 LOBE_TRANSMIT = 4
 LOBE_DELTA = 8
+LOBE_TRANSPARENT = 16      # straight through (Transparent BSDF / alpha): not a bounce in Cycles
 
 
 @nb.njit(cache=True, inline=INLINE, error_model="numpy")
@@ -70,11 +78,11 @@ def _fms(fss, eavg):
 
 @nb.njit(cache=True, inline=INLINE, error_model="numpy")
 def _probs(mt, m, woz):
-    """(p_metal, p_glass, p_spec, p_diff, diffuse weight, specular MS factor,
-    (1 − E)/E, E_avg): lobe-selection probabilities and the layering terms."""
+    """(p_metal, p_glass, p_spec, p_diff, p_transparent, diffuse weight,
+    specular MS factor, (1 − E)/E, E_avg): lobe-selection probabilities and
+    the layering terms."""
     metal = mt[m, L.MT_METAL]
-    trans = mt[m, L.MT_TRANS]
-    layer = (1.0 - metal) * (1.0 - trans)
+    layer = mt[m, L.MT_WLAYER]
     f0 = mt[m, L.MT_F0]
     eta = mt[m, L.MT_ETA]
     rough = math.sqrt(mt[m, L.MT_ALPHA])
@@ -96,13 +104,15 @@ def _probs(mt, m, woz):
         A = min(dark * (f0 + (1.0 - f0) * spec_s(rough, woz, eta)), 1.0)
     kdw = 1.0 - A
     pm = metal
-    pg = (1.0 - metal) * trans
+    pg = mt[m, L.MT_WGLASS]
     ps = layer * A
-    pd = layer * kdw * luminance(mt[m, L.MT_BASE], mt[m, L.MT_BASE + 1], mt[m, L.MT_BASE + 2])
-    tot = pm + pg + ps + pd
+    pd = layer * kdw * luminance(mt[m, L.MT_BASE], mt[m, L.MT_BASE + 1], mt[m, L.MT_BASE + 2]) \
+        + luminance(mt[m, L.MT_DIFF], mt[m, L.MT_DIFF + 1], mt[m, L.MT_DIFF + 2])
+    pt = luminance(mt[m, L.MT_TRANSP], mt[m, L.MT_TRANSP + 1], mt[m, L.MT_TRANSP + 2])
+    tot = pm + pg + ps + pd + pt
     if tot <= 0.0:
-        return 0.0, 0.0, 0.0, 0.0, kdw, ms_s, missing, eavg
-    return pm / tot, pg / tot, ps / tot, pd / tot, kdw, ms_s, missing, eavg
+        return 0.0, 0.0, 0.0, 0.0, 0.0, kdw, ms_s, missing, eavg
+    return pm / tot, pg / tot, ps / tot, pd / tot, pt / tot, kdw, ms_s, missing, eavg
 
 
 @nb.njit(cache=True, inline=INLINE, error_model="numpy")
@@ -119,30 +129,30 @@ def principled_eval(mt, m, front, wox, woy, woz, wix, wiy, wiz):
     """(fr, fg, fb, pdf) of the non-delta lobes; wo above the surface."""
     if woz <= 0.0:
         return 0.0, 0.0, 0.0, 0.0
-    pm, pg, ps, pd, kdw, ms_s, missing, eavg = _probs(mt, m, woz)
+    pm, pg, ps, pd, _pt, kdw, ms_s, missing, eavg = _probs(mt, m, woz)
     alpha = mt[m, L.MT_ALPHA]
     delta = mt[m, L.MT_DELTA] > 0.0
     metal = mt[m, L.MT_METAL]
-    trans = mt[m, L.MT_TRANS]
-    layer = (1.0 - metal) * (1.0 - trans)
+    layer = mt[m, L.MT_WLAYER]
     br, bg, bb = mt[m, L.MT_BASE], mt[m, L.MT_BASE + 1], mt[m, L.MT_BASE + 2]
     fr = fg = fb = pdf = 0.0
     if wiz > 0.0:
         if pd > 0.0:
             k = layer * kdw * INV_PI
-            fr += k * br
-            fg += k * bg
-            fb += k * bb
+            fr += k * br + mt[m, L.MT_DIFF] * INV_PI
+            fg += k * bg + mt[m, L.MT_DIFF + 1] * INV_PI
+            fb += k * bb + mt[m, L.MT_DIFF + 2] * INV_PI
             pdf += pd * wiz * INV_PI
         if not delta and (pm > 0.0 or ps > 0.0):
             f0, p0, oh = ggx_reflect_eval(wox, woy, woz, wix, wiy, wiz, alpha)
             if f0 > 0.0:
                 if pm > 0.0:
-                    w = schlick_weight(oh)
+                    w = schlick_weight(oh) * mt[m, L.MT_MFRES]
                     k = metal * f0
-                    fr += k * (br + (1.0 - br) * w) * _metal_ms(br, missing, eavg)
-                    fg += k * (bg + (1.0 - bg) * w) * _metal_ms(bg, missing, eavg)
-                    fb += k * (bb + (1.0 - bb) * w) * _metal_ms(bb, missing, eavg)
+                    mr, mg, mb = mt[m, L.MT_MCOL], mt[m, L.MT_MCOL + 1], mt[m, L.MT_MCOL + 2]
+                    fr += k * (mr + (1.0 - mr) * w) * _metal_ms(mr, missing, eavg)
+                    fg += k * (mg + (1.0 - mg) * w) * _metal_ms(mg, missing, eavg)
+                    fb += k * (mb + (1.0 - mb) * w) * _metal_ms(mb, missing, eavg)
                     pdf += pm * p0
                 if ps > 0.0:
                     k = layer * f0 * fresnel_dielectric(oh, mt[m, L.MT_ETA]) * ms_s
@@ -153,10 +163,10 @@ def principled_eval(mt, m, front, wox, woy, woz, wix, wiy, wiz):
     if not delta and pg > 0.0:
         eta = mt[m, L.MT_ETA] if front else 1.0 / mt[m, L.MT_ETA]
         f_r, f_t, p = ggx_glass_eval(wox, woy, woz, wix, wiy, wiz, alpha, eta)
-        wg = (1.0 - metal) * trans
-        fr += wg * (f_r + f_t * br)
-        fg += wg * (f_r + f_t * bg)
-        fb += wg * (f_r + f_t * bb)
+        wg = mt[m, L.MT_WGLASS]
+        fr += wg * (f_r * mt[m, L.MT_GRCOL] + f_t * mt[m, L.MT_TCOL])
+        fg += wg * (f_r * mt[m, L.MT_GRCOL + 1] + f_t * mt[m, L.MT_TCOL + 1])
+        fb += wg * (f_r * mt[m, L.MT_GRCOL + 2] + f_t * mt[m, L.MT_TCOL + 2])
         pdf += pg * p
     return fr, fg, fb, pdf
 
@@ -169,12 +179,10 @@ def principled_sample(mt, m, front, wox, woy, woz, u1, u2, u3):
     a delta lobe; flags 0 (and zero weight) when no direction was produced."""
     if woz <= 0.0:
         return 0.0, 0.0, 1.0, 0.0, 0.0, 0.0, 0.0, 0
-    pm, pg, ps, pd, _kdw, _ms, _miss, _eavg = _probs(mt, m, woz)
+    pm, pg, ps, pd, pt, _kdw, _ms, _miss, _eavg = _probs(mt, m, woz)
     delta = mt[m, L.MT_DELTA] > 0.0
     alpha = mt[m, L.MT_ALPHA]
     metal = mt[m, L.MT_METAL]
-    trans = mt[m, L.MT_TRANS]
-    br, bg, bb = mt[m, L.MT_BASE], mt[m, L.MT_BASE + 1], mt[m, L.MT_BASE + 2]
     eta = mt[m, L.MT_ETA] if front else 1.0 / mt[m, L.MT_ETA]
     flags = 0
     if u3 < pd:
@@ -183,29 +191,35 @@ def principled_sample(mt, m, front, wox, woy, woz, u1, u2, u3):
     elif u3 < pd + pm + ps:
         if delta:
             wix, wiy, wiz = -wox, -woy, woz
-            if u3 < pd + pm:     # mirror metal: Schlick(base, cosθo)
-                w = schlick_weight(woz)
+            if u3 < pd + pm:     # mirror metal: Schlick(colour, cosθo)
+                w = schlick_weight(woz) * mt[m, L.MT_MFRES]
                 k = metal / pm
-                return (wix, wiy, wiz, k * (br + (1.0 - br) * w), k * (bg + (1.0 - bg) * w),
-                        k * (bb + (1.0 - bb) * w), 0.0, LOBE_GLOSSY | LOBE_DELTA)
-            k = (1.0 - metal) * (1.0 - trans) * fresnel_dielectric(woz, mt[m, L.MT_ETA]) / ps
+                mr, mg, mb = mt[m, L.MT_MCOL], mt[m, L.MT_MCOL + 1], mt[m, L.MT_MCOL + 2]
+                return (wix, wiy, wiz, k * (mr + (1.0 - mr) * w), k * (mg + (1.0 - mg) * w),
+                        k * (mb + (1.0 - mb) * w), 0.0, LOBE_GLOSSY | LOBE_DELTA)
+            k = mt[m, L.MT_WLAYER] * fresnel_dielectric(woz, mt[m, L.MT_ETA]) / ps
             return wix, wiy, wiz, k, k, k, 0.0, LOBE_GLOSSY | LOBE_DELTA
         wix, wiy, wiz, ok = ggx_reflect_sample(wox, woy, woz, alpha, u1, u2)
         if not ok:
             return 0.0, 0.0, 1.0, 0.0, 0.0, 0.0, 0.0, 0
         flags = LOBE_GLOSSY
-    elif pg > 0.0:
+    elif pg > 0.0 and (pt == 0.0 or u3 < pd + pm + ps + pg):
         u = min((u3 - (pd + pm + ps)) / pg, 0.99999999)
-        wg = (1.0 - metal) * trans / pg
+        wg = mt[m, L.MT_WGLASS] / pg
         if delta:
             wix, wiy, wiz, w, refr = dielectric_sample(wox, woy, woz, eta, u)
             if refr:
-                return wix, wiy, wiz, wg * w * br, wg * w * bg, wg * w * bb, 0.0, LOBE_TRANSMIT | LOBE_DELTA
-            return wix, wiy, wiz, wg, wg, wg, 0.0, LOBE_GLOSSY | LOBE_DELTA
+                return (wix, wiy, wiz, wg * w * mt[m, L.MT_TCOL], wg * w * mt[m, L.MT_TCOL + 1],
+                        wg * w * mt[m, L.MT_TCOL + 2], 0.0, LOBE_TRANSMIT | LOBE_DELTA)
+            return (wix, wiy, wiz, wg * mt[m, L.MT_GRCOL], wg * mt[m, L.MT_GRCOL + 1],
+                    wg * mt[m, L.MT_GRCOL + 2], 0.0, LOBE_GLOSSY | LOBE_DELTA)
         wix, wiy, wiz, ok, refr = ggx_glass_sample(wox, woy, woz, alpha, eta, u1, u2, u)
         if not ok:
             return 0.0, 0.0, 1.0, 0.0, 0.0, 0.0, 0.0, 0
         flags = LOBE_TRANSMIT if refr else LOBE_GLOSSY
+    elif pt > 0.0:               # transparent: straight through, weight = its colour / p
+        return (-wox, -woy, -woz, mt[m, L.MT_TRANSP] / pt, mt[m, L.MT_TRANSP + 1] / pt,
+                mt[m, L.MT_TRANSP + 2] / pt, 0.0, LOBE_TRANSMIT | LOBE_DELTA | LOBE_TRANSPARENT)
     else:
         return 0.0, 0.0, 1.0, 0.0, 0.0, 0.0, 0.0, 0
     fr, fg, fb, pdf = principled_eval(mt, m, front, wox, woy, woz, wix, wiy, wiz)

@@ -60,6 +60,11 @@ from ..sampling import pixel_key
 from ..scene import LIGHT_AMBIENT, LIGHT_AREA, LIGHT_POINT, LIGHT_SPOT, LIGHT_SUN
 from ..shading import shading_corner_normals
 from .common import camera_hit, geometric_normal, hit_frame, instance_row, interp_corners
+from ..bsdf.layout import MT_SIZE as BSDF_SIZE
+from ..camera import pixel_spread
+from ..shader.closure import CL_SIZE, CT_EMIT, CT_KA, CT_KD, CT_KS, CT_N, CT_SIZE, classic_row
+from ..shader.hit import RAY_CAMERA, SD_SIZE
+from ..shader.svm import shade_hit
 
 FACE_FLAT, FACE_GOURAUD, FACE_PHONG = 0, 1, 2
 SHADOW_EPS = 1e-6
@@ -102,22 +107,51 @@ def shade_point(px, py, pz, nx, ny, nz, gx, gy, gz, vx, vy, vz, m,
     return r, g, b, nl, ns
 
 
+@nb.njit(cache=True, error_model="numpy")
+def _node_classic(shd, scr, m, verts, tris, prim, u, v, px, py, pz, gx, gy, gz, nx, ny, nz,
+                  dx, dy, dz, inst, t, spread, one):
+    """Node material m at a hit -> its Phong coefficients in the one-row tables
+    one = (ka, kd, ks, n, emission) (index 0); returns the closure's normal."""
+    sd, regs, cl, row, crow = scr
+    _t, _i, nx, ny, nz = shade_hit(shd, row, m, sd, regs, cl, row, verts, tris, prim, u, v,
+                                   px, py, pz, gx, gy, gz, nx, ny, nz, dx, dy, dz, True, inst,
+                                   RAY_CAMERA, t, t, spread)
+    classic_row(row, 0, crow, 0)
+    ka1, kd1, ks1, n1, em1 = one
+    for k in range(3):
+        ka1[0, k] = crow[0, CT_KA + k]
+        kd1[0, k] = crow[0, CT_KD + k]
+        ks1[0, k] = crow[0, CT_KS + k]
+        em1[0, k] = crow[0, CT_EMIT + k]
+    n1[0] = crow[0, CT_N]
+    return nx, ny, nz
+
+
 @nb.njit(cache=True, parallel=True, error_model="numpy")
 def _face_pass(verts, tris, gsign, cn, fmode, flat_at, cam, mat, ka, kd, ks, nexp, emission,
-               lp, ia, model, shadows, acc, facecol, cornercol, counts):
+               lp, ia, model, shadows, acc, facecol, cornercol, cornerspec, shd, nregs, spread,
+               zero3, one3, counts):
     """Per-view evaluations before the pixels: one per FLAT face (facecol) and
-    one per corner of each GOURAUD face (cornercol, V towards the camera)."""
+    one per corner of each GOURAUD face (cornercol, V towards the camera).
+
+    Node materials that vary over the surface: FLAT evaluates the material at
+    the face's evaluation point; GOURAUD stores the corners' white diffuse
+    (cornercol) and white specular (cornerspec) intensities, which the pixels
+    modulate by the material evaluated there — interpolated intensities,
+    texture applied per pixel (the classic textured Gouraud)."""
     ortho = cam[C_KIND] == 1.0
     cx, cy, cz = cam[C_MAT + 3], cam[C_MAT + 7], cam[C_MAT + 11]
     fx, fy, fz = camera_forward(cam)
     T = tris.shape[0]
     base, top, protos, imats, iproto = acc       # parfors cannot pass nested tuples: unpack
+    h0, h1, h2, h3, h4, h5, h6, h7, h8, h9 = shd
     for t in nb.prange(T):
         acc = (base, top, protos, imats, iproto)
         fm = fmode[t]
         if fm == FACE_PHONG:
             continue
         m = mat[t]
+        varying = h2[m, 1] > 0
         gx, gy, gz = geometric_normal(verts, tris, t)
         if gsign[t] < 0:
             gx, gy, gz = -gx, -gy, -gz
@@ -139,9 +173,23 @@ def _face_pass(verts, tris, gsign, cn, fmode, flat_at, cam, mat, ka, kd, ks, nex
                 if vl > 0.0:
                     vx, vy, vz = vx / vl, vy / vl, vz / vl
             sg = 1.0 if gx * vx + gy * vy + gz * vz >= 0.0 else -1.0
-            r, g, b, a1, a2 = shade_point(px, py, pz, sg * gx, sg * gy, sg * gz,
-                                          sg * gx, sg * gy, sg * gz, vx, vy, vz, m,
-                                          ka, kd, ks, nexp, emission, lp, ia, model, shadows, acc)
+            if varying:
+                scr = (np.zeros(SD_SIZE), np.zeros(nregs), np.zeros(CL_SIZE), np.zeros((1, BSDF_SIZE)),
+                       np.zeros((1, CT_SIZE)))
+                one = (np.zeros((1, 3)), np.zeros((1, 3)), np.zeros((1, 3)), np.zeros(1), np.zeros((1, 3)))
+                fu, fv = (1.0 / 3.0, 1.0 / 3.0) if flat_at < 0 else (
+                    (0.0, 0.0) if flat_at == 0 else ((1.0, 0.0) if flat_at == 1 else (0.0, 1.0)))
+                _node_classic((h0, h1, h2, h3, h4, h5, h6, h7, h8, h9), scr, m, verts, tris, t, fu, fv,
+                              px, py, pz, sg * gx, sg * gy, sg * gz, sg * gx, sg * gy, sg * gz,
+                              -vx, -vy, -vz, -1, 1.0, spread, one)
+                r, g, b, a1, a2 = shade_point(px, py, pz, sg * gx, sg * gy, sg * gz,
+                                              sg * gx, sg * gy, sg * gz, vx, vy, vz, 0,
+                                              one[0], one[1], one[2], one[3], one[4], lp, ia, model,
+                                              shadows, acc)
+            else:
+                r, g, b, a1, a2 = shade_point(px, py, pz, sg * gx, sg * gy, sg * gz,
+                                              sg * gx, sg * gy, sg * gz, vx, vy, vz, m,
+                                              ka, kd, ks, nexp, emission, lp, ia, model, shadows, acc)
             facecol[t, 0], facecol[t, 1], facecol[t, 2] = r, g, b
             nl += a1
             ns += a2
@@ -157,10 +205,23 @@ def _face_pass(verts, tris, gsign, cn, fmode, flat_at, cam, mat, ka, kd, ks, nex
                     if vl > 0.0:
                         vx, vy, vz = vx / vl, vy / vl, vz / vl
                 sg = 1.0 if gx * vx + gy * vy + gz * vz >= 0.0 else -1.0
-                r, g, b, a1, a2 = shade_point(px, py, pz, sg * cn[t, k, 0], sg * cn[t, k, 1],
-                                              sg * cn[t, k, 2], sg * gx, sg * gy, sg * gz,
-                                              vx, vy, vz, m, ka, kd, ks, nexp, emission, lp, ia,
-                                              model, shadows, acc)
+                if varying:       # white diffuse and white specular intensities
+                    r, g, b, a1, a2 = shade_point(px, py, pz, sg * cn[t, k, 0], sg * cn[t, k, 1],
+                                                  sg * cn[t, k, 2], sg * gx, sg * gy, sg * gz,
+                                                  vx, vy, vz, m, zero3, one3, zero3, nexp, zero3, lp,
+                                                  ia, model, shadows, acc)
+                    sr, sgg, sb, s1, s2 = shade_point(px, py, pz, sg * cn[t, k, 0], sg * cn[t, k, 1],
+                                                      sg * cn[t, k, 2], sg * gx, sg * gy, sg * gz,
+                                                      vx, vy, vz, m, zero3, zero3, one3, nexp, zero3,
+                                                      lp, ia, model, shadows, acc)
+                    cornerspec[t, k, 0], cornerspec[t, k, 1], cornerspec[t, k, 2] = sr, sgg, sb
+                    a1 += s1
+                    a2 += s2
+                else:
+                    r, g, b, a1, a2 = shade_point(px, py, pz, sg * cn[t, k, 0], sg * cn[t, k, 1],
+                                                  sg * cn[t, k, 2], sg * gx, sg * gy, sg * gz,
+                                                  vx, vy, vz, m, ka, kd, ks, nexp, emission, lp, ia,
+                                                  model, shadows, acc)
                 cornercol[t, k, 0], cornercol[t, k, 1], cornercol[t, k, 2] = r, g, b
                 nl += a1
                 ns += a2
@@ -170,11 +231,12 @@ def _face_pass(verts, tris, gsign, cn, fmode, flat_at, cam, mat, ka, kd, ks, nex
 
 @nb.njit(cache=True, error_model="numpy")
 def _local_row(acc, cam, table, verts, tris, gsign, cn, shn, smooth, fmode, facecol, cornercol,
-               mat, ka, kd, ks, nexp, emission, lp, ia, world, model, shadows,
-               W, x0, x1, y, s0, s1, seed, fwx, fwy, fwz,
+               cornerspec, shd, scr, one, spread, mat, ka, kd, ks, nexp, emission, lp, ia, world,
+               model, shadows, W, x0, x1, y, s0, s1, seed, fwx, fwy, fwz,
                fsum, fsq, fcount, nonfinite, depth, nsum, snsum, row_counts):
     nl = 0
     ns = 0
+    prog = shd[2]
     for x in range(x0, x1):
         key = pixel_key(seed, y * W + x)
         for s in range(s0, s1):
@@ -201,13 +263,33 @@ def _local_row(acc, cam, table, verts, tris, gsign, cn, shn, smooth, fmode, face
                     snx, sny, snz = gx, gy, gz
                 else:
                     snx, sny, snz = sg * snx / ln, sg * sny / ln, sg * snz / ln
+                m = mat[prim]
                 if fm == FACE_GOURAUD:
                     r = w * cornercol[prim, 0, 0] + u * cornercol[prim, 1, 0] + v * cornercol[prim, 2, 0]
                     g = w * cornercol[prim, 0, 1] + u * cornercol[prim, 1, 1] + v * cornercol[prim, 2, 1]
                     b = w * cornercol[prim, 0, 2] + u * cornercol[prim, 1, 2] + v * cornercol[prim, 2, 2]
+                    if prog[m, 1] > 0:     # textured Gouraud: intensities x the material here
+                        _node_classic(shd, scr, m, verts, tris, prim, u, v, px, py, pz, gx, gy, gz,
+                                      snx, sny, snz, dx, dy, dz, inst, t + tmin, spread, one)
+                        sr = w * cornerspec[prim, 0, 0] + u * cornerspec[prim, 1, 0] + v * cornerspec[prim, 2, 0]
+                        sgg = w * cornerspec[prim, 0, 1] + u * cornerspec[prim, 1, 1] + v * cornerspec[prim, 2, 1]
+                        sb = w * cornerspec[prim, 0, 2] + u * cornerspec[prim, 1, 2] + v * cornerspec[prim, 2, 2]
+                        ka1, kd1, ks1, _n1, em1 = one
+                        r = em1[0, 0] + ka1[0, 0] * ia[0] + kd1[0, 0] * r + ks1[0, 0] * sr
+                        g = em1[0, 1] + ka1[0, 1] * ia[1] + kd1[0, 1] * g + ks1[0, 1] * sgg
+                        b = em1[0, 2] + ka1[0, 2] * ia[2] + kd1[0, 2] * b + ks1[0, 2] * sb
+                elif prog[m, 1] > 0:
+                    snx, sny, snz = _node_classic(shd, scr, m, verts, tris, prim, u, v, px, py, pz,
+                                                  gx, gy, gz, snx, sny, snz, dx, dy, dz, inst,
+                                                  t + tmin, spread, one)
+                    r, g, b, a1, a2 = shade_point(px, py, pz, snx, sny, snz, gx, gy, gz,
+                                                  -dx, -dy, -dz, 0, one[0], one[1], one[2], one[3],
+                                                  one[4], lp, ia, model, shadows, acc)
+                    nl += a1
+                    ns += a2
                 else:
                     r, g, b, a1, a2 = shade_point(px, py, pz, snx, sny, snz, gx, gy, gz,
-                                                  -dx, -dy, -dz, mat[prim], ka, kd, ks, nexp,
+                                                  -dx, -dy, -dz, m, ka, kd, ks, nexp,
                                                   emission, lp, ia, model, shadows, acc)
                     nl += a1
                     ns += a2
@@ -226,18 +308,23 @@ def _local_row(acc, cam, table, verts, tris, gsign, cn, shn, smooth, fmode, face
 
 @nb.njit(cache=True, parallel=True, error_model="numpy")
 def _local_rows(acc, cam, table, verts, tris, gsign, cn, shn, smooth, fmode, facecol, cornercol,
-                mat, ka, kd, ks, nexp, emission, lp, ia, world, model, shadows,
-                W, x0, x1, y0, y1, s0, s1, seed,
+                cornerspec, shd, nregs, spread, mat, ka, kd, ks, nexp, emission, lp, ia, world,
+                model, shadows, W, x0, x1, y0, y1, s0, s1, seed,
                 fsum, fsq, fcount, nonfinite, depth, nsum, snsum, row_counts):
     fwx, fwy, fwz = camera_forward(cam)
     base, top, protos, imats, iproto = acc       # parfors cannot pass nested tuples: unpack
+    h0, h1, h2, h3, h4, h5, h6, h7, h8, h9 = shd
     for y in nb.prange(y0, y1):
         # a row per (non-parallel) call: the parfor pass never sees the inlined
         # traversal (engine/integrators/preview.py)
+        scr = (np.zeros(SD_SIZE), np.zeros(nregs), np.zeros(CL_SIZE), np.zeros((1, BSDF_SIZE)),
+               np.zeros((1, CT_SIZE)))
+        one = (np.zeros((1, 3)), np.zeros((1, 3)), np.zeros((1, 3)), np.zeros(1), np.zeros((1, 3)))
         _local_row((base, top, protos, imats, iproto), cam, table, verts, tris, gsign, cn, shn,
-                   smooth, fmode, facecol, cornercol, mat, ka, kd, ks, nexp, emission, lp, ia,
-                   world, model, shadows, W, x0, x1, y, s0, s1, seed, fwx, fwy, fwz,
-                   fsum, fsq, fcount, nonfinite, depth, nsum, snsum, row_counts)
+                   smooth, fmode, facecol, cornercol, cornerspec,
+                   (h0, h1, h2, h3, h4, h5, h6, h7, h8, h9), scr, one, spread, mat, ka, kd, ks,
+                   nexp, emission, lp, ia, world, model, shadows, W, x0, x1, y, s0, s1, seed,
+                   fwx, fwy, fwz, fsum, fsq, fcount, nonfinite, depth, nsum, snsum, row_counts)
 
 
 def _flat_at(options):
@@ -314,13 +401,20 @@ class Local:
         need_faces = shading in ("FLAT", "GOURAUD") and T > 0
         self.facecol = np.zeros((T if shading == "FLAT" else 1, 3), np.float32)
         self.cornercol = np.zeros((T if shading == "GOURAUD" else 1, 3, 3), np.float32)
+        self.shade = sc.shader_table()
+        self.spread = pixel_spread(sc.camera)
+        self.cornerspec = np.zeros((T if shading == "GOURAUD" and self.shade.any_varying else 1, 3, 3),
+                                   np.float32)
+        M = max(m.count, 1)
+        self.zero3, self.one3 = np.zeros((M, 3)), np.ones((M, 3))
         face_counts = np.zeros((0, 2), np.int64)
         if need_faces:
             face_counts = np.zeros((T, 2), np.int64)
             _face_pass(sc.vertices, sc.triangles, self.gsign, self.cn, fmode, _flat_at(opts), ctx.cam,
                        sc.material, self.ka, self.kd, self.ks, self.nexp, self.emission,
                        self.lp, self.ia, self.model, self.shadows, ctx.scene_accel().data,
-                       self.facecol, self.cornercol, face_counts)
+                       self.facecol, self.cornercol, self.cornerspec, self.shade.data,
+                       self.shade.max_regs + 1, self.spread, self.zero3, self.one3, face_counts)
         self.face_lights = int(face_counts[:, 0].sum())
         self.face_shadow_rays = int(face_counts[:, 1].sum())
         self._left_out()
@@ -363,7 +457,8 @@ class Local:
         x0, _, x1, _ = c.region
         before = int(self.row_counts[y0:y1, 1].sum())
         _local_rows(c.scene_accel().data, c.cam, f.table, sc.vertices, sc.triangles, self.gsign, self.cn, self.shn,
-                    sc.smooth, self.fmode, self.facecol, self.cornercol, sc.material,
+                    sc.smooth, self.fmode, self.facecol, self.cornercol, self.cornerspec,
+                    self.shade.data, self.shade.max_regs + 1, self.spread, sc.material,
                     self.ka, self.kd, self.ks, self.nexp, self.emission, self.lp, self.ia,
                     self.world, self.model, self.shadows, f.width, x0, x1, y0, y1, s0, s1,
                     c.settings.seed, f.sum, f.sum_sq, f.count, f.nonfinite, f.depth,

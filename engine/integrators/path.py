@@ -65,10 +65,10 @@ import numpy as np
 
 from ..accel.offset import offset_ray_origin
 from ..accel.instance import closest, occluded
-from ..bsdf import (LOBE_DELTA, LOBE_DIFFUSE, LOBE_TRANSMIT, MT_BASE, MT_EMIT, MT_ETA, MT_F0, MT_KD,
-                    MT_TYPE,
+from ..bsdf import (LOBE_DELTA, LOBE_DIFFUSE, LOBE_TRANSMIT, LOBE_TRANSPARENT, MT_BASE, MT_EMIT,
+                    MT_ETA, MT_F0, MT_KD, MT_TRANSP, MT_TYPE,
                     BSDF_PHONG, bsdf_eval, bsdf_sample, make_frame, pack_materials)
-from ..camera import camera_forward, camera_ray
+from ..camera import camera_forward, camera_ray, pixel_spread
 from ..film import film_add, filter_sample
 from ..lightsample import INF, light_hit, pack_light_set, sample_light
 from ..render import register_mode
@@ -77,14 +77,21 @@ from ..spectral import (BASIS, LAMBDA_RANGE, N_LAMBDA, RGB_BAR, dispersion_table
                         spectral_options, table_lookup, upsample, wavelength)
 from .common import escapes, hit_frame, instance_row, plan_flags
 from .path_sampler import SOBOL_V, dims4
+from ..shader.hit import (RAY_CAMERA, RAY_DIFFUSE, RAY_GLOSSY, RAY_REFLECT, RAY_SHADOW, RAY_SINGULAR,
+                          RAY_TRANSMIT, SD_SIZE, set_depths)
+from ..shader.closure import CL_SIZE
+from ..shader.svm import shade_hit
+from ..bsdf.layout import MT_SIZE
 from .._jit import INLINE
 
 MIS_BOTH, MIS_BSDF, MIS_LIGHT = 0, 1, 2
 _MIS = {"mis": MIS_BOTH, "bsdf": MIS_BSDF, "light": MIS_LIGHT}
 # params (int64) layout
 P_MAX_DEPTH, P_DIFFUSE, P_GLOSSY, P_TRANSMIT, P_RR, P_MIS, P_SOBOL, P_VIS_CAM, P_TRANSPARENT, \
-    P_SHADOW, P_ESCAPE = range(11)
-P_SIZE = 11
+    P_SHADOW, P_ESCAPE, P_TRANSP_MAX, P_TSHADOW = range(13)
+P_SIZE = 13
+# P_TRANSP_MAX: Cycles' transparent_max_bounces (straight-through surfaces: alpha, Transparent
+# BSDF); P_TSHADOW: 1 when some material is transparent: shadow rays pass through them.
 # P_SHADOW, P_ESCAPE: the render plan's shadow test and escaping bounce rays
 # (integrators/common.py: plan_flags).
 
@@ -106,6 +113,46 @@ def _light_visible(bvh, shadow, front, cgl, px, py, pz, gx, gy, gz, wx, wy, wz, 
     return not occluded(bvh, sx, sy, sz, wx, wy, wz, smax), 1
 
 
+@nb.njit(cache=True, error_model="numpy")
+def _transparent_shadow(bvh, shade, mt, mat, sd, regs, cl, row, verts, tris, shn, smooth, maxb,
+                        front, cgl, px, py, pz, gx, gy, gz, wx, wy, wz, dist):
+    """(transmitted r, g, b, rays) of a shadow ray through transparent surfaces
+    (Cycles' transparent shadows): each surface met multiplies by its
+    transparent colour; an opaque one, or more than ``maxb`` of them, blocks."""
+    if cgl > 0.0:
+        ox, oy, oz = offset_ray_origin(px, py, pz, gx, gy, gz)
+    else:
+        ox, oy, oz = offset_ray_origin(px, py, pz, -gx, -gy, -gz)
+    left = dist * (1.0 - 1e-4) if dist < INF else INF
+    tr = tg = tb = 1.0
+    rays = 0
+    for _b in range(maxb + 1):
+        t, prim, hu, hv, inst = closest(bvh, ox, oy, oz, wx, wy, wz, left)
+        rays += 1
+        if prim < 0:
+            return tr, tg, tb, rays
+        m = mat[prim]
+        qx, qy, qz, hgx, hgy, hgz, hnx, hny, hnz = hit_frame(verts, tris, shn, smooth, prim, hu, hv,
+                                                             instance_row(bvh, inst), inst)
+        hfront = -(hgx * wx + hgy * wy + hgz * wz) >= 0.0
+        if not hfront:
+            hgx, hgy, hgz, hnx, hny, hnz = -hgx, -hgy, -hgz, -hnx, -hny, -hnz
+        tab, mi, _nx, _ny, _nz = shade_hit(shade, mt, m, sd, regs, cl, row, verts, tris, prim, hu, hv,
+                                           qx, qy, qz, hgx, hgy, hgz, hnx, hny, hnz, wx, wy, wz,
+                                           hfront, inst, RAY_SHADOW, t, t, 0.0)
+        tr *= tab[mi, MT_TRANSP]
+        tg *= tab[mi, MT_TRANSP + 1]
+        tb *= tab[mi, MT_TRANSP + 2]
+        if tr <= 0.0 and tg <= 0.0 and tb <= 0.0:
+            return 0.0, 0.0, 0.0, rays
+        ox, oy, oz = offset_ray_origin(qx, qy, qz, -hgx, -hgy, -hgz)
+        if left < INF:
+            left -= t
+            if left <= 0.0:
+                return tr, tg, tb, rays
+    return 0.0, 0.0, 0.0, rays
+
+
 @nb.njit(cache=True, inline=INLINE, error_model="numpy")
 def _power(a, b):
     """Power heuristic weight of the strategy with pdf a against pdf b."""
@@ -125,9 +172,11 @@ def _hit_weight(mode, prev_delta, prev_pdf, light_pdf):
 
 
 @nb.njit(cache=True, error_model="numpy")
-def _trace_sample(bvh, cam, table, verts, tris, shn, smooth, mat, mt, ltab, ekind, eidx, ecdf,
-                  tri_sel, tri_area, world, params, clamp, key, s, x, y, fwx, fwy, fwz):
-    """One camera sample of pixel (x, y): (r, g, b, alpha, rays, depth, nx, ny, nz, ar, ag, ab)."""
+def _trace_sample(bvh, cam, table, verts, tris, shn, smooth, mat, mt, shade, sd, regs, cl, row, spread,
+                  ltab, ekind, eidx, ecdf, tri_sel, tri_area, world, params, clamp, key, s, x, y,
+                  fwx, fwy, fwz):
+    """One camera sample of pixel (x, y): (r, g, b, alpha, rays, depth, nx, ny, nz, ar, ag, ab).
+    Node materials are evaluated per hit (shade_hit) into the scratch ``row``."""
     V = SOBOL_V
     sob = params[P_SOBOL] != 0
     mode = params[P_MIS]
@@ -155,6 +204,9 @@ def _trace_sample(bvh, cam, table, verts, tris, shn, smooth, mat, mt, ltab, ekin
     terminate = False
     nl = ltab.shape[0]
     escaped = False
+    ray = RAY_CAMERA
+    ntp = 0
+    raylen = 0.0
     while True:
         if escaped:                          # the plan proved this ray meets no geometry
             t, prim, hu, hv, inst = np.float32(np.inf), np.int32(-1), np.float32(0.0), np.float32(0.0), \
@@ -189,14 +241,19 @@ def _trace_sample(bvh, cam, table, verts, tris, shn, smooth, mat, mt, ltab, ekin
         if -(nx * dx + ny * dy + nz * dz) <= 1e-7:
             nx, ny, nz = gx, gy, gz               # shading normal faces away: use the geometric one
         m = mat[prim]
+        raylen += t
+        set_depths(sd, bounce, nd, ngl, ntp, ntr)
+        tab, mi, nx, ny, nz = shade_hit(shade, mt, m, sd, regs, cl, row, verts, tris, prim, hu, hv,
+                                        px, py, pz, gx, gy, gz, nx, ny, nz, dx, dy, dz, front, inst,
+                                        ray, t, raylen, spread)
         if camera:
             depth = t * (dx * fwx + dy * fwy + dz * fwz) + tmin
             pnx, pny, pnz = nx, ny, nz
-            if int(mt[m, MT_TYPE]) >= BSDF_PHONG:
-                ar, ag, ab = mt[m, MT_KD], mt[m, MT_KD + 1], mt[m, MT_KD + 2]
+            if int(tab[mi, MT_TYPE]) >= BSDF_PHONG:
+                ar, ag, ab = tab[mi, MT_KD], tab[mi, MT_KD + 1], tab[mi, MT_KD + 2]
             else:
-                ar, ag, ab = mt[m, MT_BASE], mt[m, MT_BASE + 1], mt[m, MT_BASE + 2]
-        er, eg, eb = mt[m, MT_EMIT], mt[m, MT_EMIT + 1], mt[m, MT_EMIT + 2]
+                ar, ag, ab = tab[mi, MT_BASE], tab[mi, MT_BASE + 1], tab[mi, MT_BASE + 2]
+        er, eg, eb = tab[mi, MT_EMIT], tab[mi, MT_EMIT + 1], tab[mi, MT_EMIT + 2]
         if er > 0.0 or eg > 0.0 or eb > 0.0:
             if camera:
                 w = 1.0
@@ -225,24 +282,49 @@ def _trace_sample(bvh, cam, table, verts, tris, shn, smooth, mat, mt, ltab, ekin
                 if (wiz > 0.0) == (cgl > 0.0) and wiz != 0.0:
                     wix = wx * tx + wy * ty + wz * tz
                     wiy = wx * bx + wy * by + wz * bz
-                    fr, fg, fb, bpdf = bsdf_eval(mt, m, front, wox, woy, woz, wix, wiy, wiz)
+                    fr, fg, fb, bpdf = bsdf_eval(tab, mi, front, wox, woy, woz, wix, wiy, wiz)
                     if fr > 0.0 or fg > 0.0 or fb > 0.0:
                         w = 1.0 if (ldelta or mode == MIS_LIGHT) else _power(lpdf, bpdf)
                         k = abs(wiz) * w / lpdf
                         cr, cg, cb = br * fr * ler * k, bg * fg * leg * k, bb * fb * leb * k
                         if cr > 0.0 or cg > 0.0 or cb > 0.0:
-                            vis, nray = _light_visible(bvh, params[P_SHADOW], front, cgl, px, py, pz,
-                                                       gx, gy, gz, wx, wy, wz, dist)
-                            rays += nray
-                            if vis:
-                                Lr += cr
-                                Lg += cg
-                                Lb += cb
+                            if params[P_TSHADOW] != 0 and params[P_SHADOW] == 1:
+                                kr, kg, kb, nray = _transparent_shadow(
+                                    bvh, shade, mt, mat, sd, regs, cl, row, verts, tris, shn, smooth,
+                                    params[P_TRANSP_MAX], front, cgl, px, py, pz, gx, gy, gz,
+                                    wx, wy, wz, dist)
+                                rays += nray
+                                Lr += cr * kr
+                                Lg += cg * kg
+                                Lb += cb * kb
+                            else:
+                                vis, nray = _light_visible(bvh, params[P_SHADOW], front, cgl, px, py,
+                                                           pz, gx, gy, gz, wx, wy, wz, dist)
+                                rays += nray
+                                if vis:
+                                    Lr += cr
+                                    Lg += cg
+                                    Lb += cb
         # ---- BSDF sampling
-        wix, wiy, wiz, wr, wg, wb, pdf, flags = bsdf_sample(mt, m, front, wox, woy, woz, ua, ub,
+        wix, wiy, wiz, wr, wg, wb, pdf, flags = bsdf_sample(tab, mi, front, wox, woy, woz, ua, ub,
                                                             rand(key, s, base + 4))
         if flags == 0:
             break
+        if flags & LOBE_TRANSPARENT:
+            # straight through: not a bounce (Cycles: transparent_max_bounces); the ray keeps
+            # its type and MIS state, so what it meets next counts as if seen directly
+            ntp += 1
+            if ntp > params[P_TRANSP_MAX]:
+                break
+            br *= wr
+            bg *= wg
+            bb *= wb
+            if max(br, max(bg, bb)) <= 0.0:
+                break
+            ox, oy, oz = offset_ray_origin(px, py, pz, -gx, -gy, -gz)
+            if tlim < INF:
+                tlim = max(tlim - t, 0.0)
+            continue
         ndx = wix * tx + wiy * bx + wiz * nx
         ndy = wix * ty + wiy * by + wiz * ny
         ndz = wix * tz + wiy * bz + wiz * nz
@@ -272,6 +354,10 @@ def _trace_sample(bvh, cam, table, verts, tris, shn, smooth, mat, mt, ltab, ekin
         prev_pdf = pdf
         prev_delta = (flags & LOBE_DELTA) != 0
         camera = False
+        ray = (RAY_TRANSMIT if flags & LOBE_TRANSMIT else RAY_REFLECT) | \
+            (RAY_DIFFUSE if flags & LOBE_DIFFUSE else RAY_GLOSSY) | \
+            (RAY_SINGULAR if flags & LOBE_DELTA else 0)
+        raylen = 0.0
         q = max(br, max(bg, bb))
         if q <= 0.0:
             break
@@ -311,13 +397,19 @@ def _accumulate(fsum, fsq, fcount, nonfinite, depthbuf, nsum, albedo, y, x, s,
 
 
 @nb.njit(cache=True, parallel=True, error_model="numpy")
-def _path_rows(bvh, cam, table, verts, tris, shn, smooth, mat, mt, ltab, ekind, eidx, ecdf,
-               tri_sel, tri_area, world, params, clamp, W, x0, x1, y0, y1, s0, s1, seed,
+def _path_rows(bvh, cam, table, verts, tris, shn, smooth, mat, mt, shade, nregs, spread, ltab, ekind,
+               eidx, ecdf, tri_sel, tri_area, world, params, clamp, W, x0, x1, y0, y1, s0, s1, seed,
                fsum, fsq, fcount, nonfinite, depthbuf, nsum, albedo, rays_row, active):
     fwx, fwy, fwz = camera_forward(cam)
     b0, b1, b2, b3, b4 = bvh                 # parfors cannot pass nested tuples: unpack
+    s0_, s1_, s2_, s3_, s4_, s5_, s6_, s7_, s8_, s9_ = shade
     for y in nb.prange(y0, y1):
         bvh = (b0, b1, b2, b3, b4)
+        shade = (s0_, s1_, s2_, s3_, s4_, s5_, s6_, s7_, s8_, s9_)
+        sd = np.zeros(SD_SIZE)                # per-row shading scratch (node materials)
+        regs = np.zeros(nregs)
+        cl = np.zeros(CL_SIZE)
+        row = np.zeros((1, MT_SIZE))
         nr = 0
         for x in range(x0, x1):
             if active[y, x] == 0:         # converged (adaptive sampling)
@@ -325,8 +417,9 @@ def _path_rows(bvh, cam, table, verts, tris, shn, smooth, mat, mt, ltab, ekind, 
             key = pixel_key(seed, y * W + x)
             for s in range(s0, s1):
                 r, g, b, a, rays, dep, nx, ny, nz, ar, ag, ab = _trace_sample(
-                    bvh, cam, table, verts, tris, shn, smooth, mat, mt, ltab, ekind, eidx, ecdf,
-                    tri_sel, tri_area, world, params, clamp, key, s, x, y, fwx, fwy, fwz)
+                    bvh, cam, table, verts, tris, shn, smooth, mat, mt, shade, sd, regs, cl, row,
+                    spread, ltab, ekind, eidx, ecdf, tri_sel, tri_area, world, params, clamp, key,
+                    s, x, y, fwx, fwy, fwz)
                 nr += rays
                 _accumulate(fsum, fsq, fcount, nonfinite, depthbuf, nsum, albedo, y, x, s,
                             r, g, b, a, dep, nx, ny, nz, ar, ag, ab)
@@ -347,7 +440,7 @@ def _add_spectral(sp, nlam, basis, r, g, b, w):
 
 @nb.njit(cache=True, error_model="numpy")
 def _trace_sample_spectral(bvh, cam, table, verts, tris, shn, smooth, mat, mt, mtl, disp, basis,
-                           rgbbar, sp, ltab, ekind, eidx, ecdf, tri_sel, tri_area, world, params,
+                           rgbbar, sp, shade, sd, regs, cl, row, spread, ltab, ekind, eidx, ecdf, tri_sel, tri_area, world, params,
                            clamp, key, s, x, y, fwx, fwy, fwz):
     """_trace_sample with 4 hero wavelengths (see Path's doc); same return tuple."""
     V = SOBOL_V
@@ -411,14 +504,17 @@ def _trace_sample_spectral(bvh, cam, table, verts, tris, shn, smooth, mat, mt, m
         if -(nx * dx + ny * dy + nz * dz) <= 1e-7:
             nx, ny, nz = gx, gy, gz
         m = mat[prim]
+        tab, mi, nx, ny, nz = shade_hit(shade, mtl, m, sd, regs, cl, row, verts, tris, prim, hu, hv,
+                                        px, py, pz, gx, gy, gz, nx, ny, nz, dx, dy, dz, front, inst,
+                                        RAY_CAMERA if camera else RAY_REFLECT, t, t, spread)
         if camera:
             depth = t * (dx * fwx + dy * fwy + dz * fwz) + tmin
             pnx, pny, pnz = nx, ny, nz
-            if int(mt[m, MT_TYPE]) >= BSDF_PHONG:
-                ar, ag, ab = mt[m, MT_KD], mt[m, MT_KD + 1], mt[m, MT_KD + 2]
+            if int(tab[mi, MT_TYPE]) >= BSDF_PHONG:
+                ar, ag, ab = tab[mi, MT_KD], tab[mi, MT_KD + 1], tab[mi, MT_KD + 2]
             else:
-                ar, ag, ab = mt[m, MT_BASE], mt[m, MT_BASE + 1], mt[m, MT_BASE + 2]
-        er, eg, eb = mt[m, MT_EMIT], mt[m, MT_EMIT + 1], mt[m, MT_EMIT + 2]
+                ar, ag, ab = tab[mi, MT_BASE], tab[mi, MT_BASE + 1], tab[mi, MT_BASE + 2]
+        er, eg, eb = tab[mi, MT_EMIT], tab[mi, MT_EMIT + 1], tab[mi, MT_EMIT + 2]
         if er > 0.0 or eg > 0.0 or eb > 0.0:
             if camera:
                 w = 1.0
@@ -434,8 +530,8 @@ def _trace_sample_spectral(bvh, cam, table, verts, tris, shn, smooth, mat, mt, m
                 sp[1, 0] *= N_LAMBDA
                 nlam = 1
             eta, f0 = eta_at(disp[m, 0], disp[m, 1], disp[m, 2], sp[0, 0])
-            mtl[m, MT_ETA] = eta
-            mtl[m, MT_F0] = f0
+            tab[mi, MT_ETA] = eta
+            tab[mi, MT_F0] = f0
         tx, ty, tz, bx, by, bz = make_frame(nx, ny, nz)
         wox, woy, woz = -(dx * tx + dy * ty + dz * tz), -(dx * bx + dy * by + dz * bz), \
             -(dx * nx + dy * ny + dz * nz)
@@ -452,7 +548,7 @@ def _trace_sample_spectral(bvh, cam, table, verts, tris, shn, smooth, mat, mt, m
                 if (wiz > 0.0) == (cgl > 0.0) and wiz != 0.0:
                     wix = wx * tx + wy * ty + wz * tz
                     wiy = wx * bx + wy * by + wz * bz
-                    fr, fg, fb, bpdf = bsdf_eval(mtl, m, front, wox, woy, woz, wix, wiy, wiz)
+                    fr, fg, fb, bpdf = bsdf_eval(tab, mi, front, wox, woy, woz, wix, wiy, wiz)
                     if fr != 0.0 or fg != 0.0 or fb != 0.0:
                         w = 1.0 if (ldelta or mode == MIS_LIGHT) else _power(lpdf, bpdf)
                         kf = abs(wiz) * w / lpdf
@@ -479,7 +575,7 @@ def _trace_sample_spectral(bvh, cam, table, verts, tris, shn, smooth, mat, mt, m
                                 sp[2, 2] += c2
                                 sp[2, 3] += c3
         # ---- BSDF sampling
-        wix, wiy, wiz, wr, wg, wb, pdf, flags = bsdf_sample(mtl, m, front, wox, woy, woz, ua, ub,
+        wix, wiy, wiz, wr, wg, wb, pdf, flags = bsdf_sample(tab, mi, front, wox, woy, woz, ua, ub,
                                                             rand(key, s, base + 4))
         if flags == 0:
             break
@@ -544,13 +640,19 @@ def _trace_sample_spectral(bvh, cam, table, verts, tris, shn, smooth, mat, mt, m
 
 @nb.njit(cache=True, parallel=True, error_model="numpy")
 def _path_rows_spectral(bvh, cam, table, verts, tris, shn, smooth, mat, mt, disp, basis, rgbbar,
-                        ltab, ekind, eidx, ecdf, tri_sel, tri_area, world, params, clamp, W,
-                        x0, x1, y0, y1, s0, s1, seed, fsum, fsq, fcount, nonfinite, depthbuf, nsum,
-                        albedo, rays_row, active):
+                        shade, nregs, spread, ltab, ekind, eidx, ecdf, tri_sel, tri_area, world,
+                        params, clamp, W, x0, x1, y0, y1, s0, s1, seed, fsum, fsq, fcount, nonfinite,
+                        depthbuf, nsum, albedo, rays_row, active):
     fwx, fwy, fwz = camera_forward(cam)
     b0, b1, b2, b3, b4 = bvh                 # parfors cannot pass nested tuples: unpack
+    s0_, s1_, s2_, s3_, s4_, s5_, s6_, s7_, s8_, s9_ = shade
     for y in nb.prange(y0, y1):
         bvh = (b0, b1, b2, b3, b4)
+        shade = (s0_, s1_, s2_, s3_, s4_, s5_, s6_, s7_, s8_, s9_)
+        sd = np.zeros(SD_SIZE)
+        regs = np.zeros(nregs)
+        cl = np.zeros(CL_SIZE)
+        row = np.zeros((1, MT_SIZE))
         nr = 0
         mtl = mt.copy()                       # per-row table: η of dispersive glass at λ_hero
         sp = np.zeros((3, N_LAMBDA))          # λ_k, β_k, L_k
@@ -561,7 +663,7 @@ def _path_rows_spectral(bvh, cam, table, verts, tris, shn, smooth, mat, mt, disp
             for s in range(s0, s1):
                 r, g, b, a, rays, dep, nx, ny, nz, ar, ag, ab = _trace_sample_spectral(
                     bvh, cam, table, verts, tris, shn, smooth, mat, mt, mtl, disp, basis, rgbbar,
-                    sp, ltab, ekind, eidx, ecdf, tri_sel, tri_area, world, params, clamp, key, s,
+                    sp, shade, sd, regs, cl, row, spread, ltab, ekind, eidx, ecdf, tri_sel, tri_area, world, params, clamp, key, s,
                     x, y, fwx, fwy, fwz)
                 nr += rays
                 _accumulate(fsum, fsq, fcount, nonfinite, depthbuf, nsum, albedo, y, x, s,
@@ -606,8 +708,12 @@ class Path:
         p[P_VIS_CAM] = bool(opts.get("lights_visible_camera", False))
         p[P_TRANSPARENT] = bool(opts.get("film_transparent", False))
         p[P_SHADOW], p[P_ESCAPE] = plan_flags(ctx)
+        self.shade = sc.shader_table()
+        p[P_TRANSP_MAX] = _int_option(opts, "transparent_bounces", 8)
+        self.mt = self.shade.bsdf_rows(pack_materials(sc.materials, opts.get("bsdf", "PRINCIPLED")))
+        p[P_TSHADOW] = bool(self.shade.uses("transparent")) or bool(np.any(self.mt[:, MT_TRANSP:MT_TRANSP + 3] > 0))
         self.params = p
-        self.mt = pack_materials(sc.materials, opts.get("bsdf", "PRINCIPLED"))
+        self.spread = pixel_spread(sc.camera)
         self.spectral, disp = spectral_options(opts)
         self.disp = dispersion_table(sc.materials, disp) if self.spectral else None
         self.lights = pack_light_set(sc, self.mt)
@@ -640,13 +746,15 @@ class Path:
         if self.spectral:
             _path_rows_spectral(
                 c.scene_accel().data, c.cam, f.table, sc.vertices, sc.triangles, self.shn, sc.smooth,
-                sc.material, self.mt, self.disp, BASIS, RGB_BAR, ls.ltab, ls.ekind, ls.eidx, ls.ecdf,
+                sc.material, self.mt, self.disp, BASIS, RGB_BAR, self.shade.data,
+                self.shade.max_regs + 1, self.spread, ls.ltab, ls.ekind, ls.eidx, ls.ecdf,
                 ls.tri_sel, ls.tri_area, ls.world, self.params, self.clamp, f.width, x0, x1, y0, y1,
                 s0, s1, c.settings.seed, f.sum, f.sum_sq, f.count, f.nonfinite, f.depth,
                 f.normal_sum, self.albedo, self.rays_row, f.active)
             return int(self.rays_row.sum()) - before
         _path_rows(c.scene_accel().data, c.cam, f.table, sc.vertices, sc.triangles, self.shn, sc.smooth,
-                   sc.material, self.mt, ls.ltab, ls.ekind, ls.eidx, ls.ecdf, ls.tri_sel,
+                   sc.material, self.mt, self.shade.data, self.shade.max_regs + 1, self.spread,
+                   ls.ltab, ls.ekind, ls.eidx, ls.ecdf, ls.tri_sel,
                    ls.tri_area, ls.world, self.params, self.clamp, f.width, x0, x1, y0, y1, s0, s1,
                    c.settings.seed, f.sum, f.sum_sq, f.count, f.nonfinite, f.depth, f.normal_sum,
                    self.albedo, self.rays_row, f.active)

@@ -88,6 +88,12 @@ from ..scene import (AREA_DISK, AREA_ELLIPSE, LIGHT_AREA, LIGHT_POINT, LIGHT_SPO
 from ..spectral import (BASIS, LAMBDA_MIN, LAMBDA_RANGE, RGB_BAR, cauchy_n, dispersion_table,
                         rotated, spectral_options, table_lookup, upsample)
 from .common import ESCAPE_NONE, escapes, hit_frame, plan_flags
+from ..bsdf.layout import MT_SIZE as BSDF_SIZE
+from ..camera import pixel_spread
+from ..shader.closure import (CL_SIZE, CT_EMIT, CT_IOR, CT_KA, CT_KD, CT_KS, CT_MIRROR, CT_N,
+                              CT_ROUGH, CT_SIZE, CT_TRANS, classic_row)
+from ..shader.hit import RAY_CAMERA, RAY_GLOSSY, RAY_REFLECT, RAY_SINGULAR, RAY_TRANSMIT, SD_SIZE
+from ..shader.svm import shade_hit
 from .._jit import INLINE
 
 MAX_DEPTH = 64
@@ -97,9 +103,10 @@ SHADOW_EPS = 1e-6
 GLOSSY_ROUGHNESS = 0.05          # engine's / exporter's ideal-mirror limit (addon/export/material.py)
 KIND_CAMERA, KIND_REFLECT, KIND_REFRACT, KIND_GLOSSY = 0, 1, 2, 3
 
-# Packed material row (pack_materials).
+# Packed material row (pack_materials): the classic layout engine/shader/closure.py derives
+# node materials into.
 MT_KA, MT_KD, MT_KS, MT_N, MT_MIRROR, MT_TRANS, MT_IOR, MT_EMIT, MT_ROUGH, MT_SIZE = \
-    0, 3, 6, 9, 10, 13, 16, 17, 20, 21
+    CT_KA, CT_KD, CT_KS, CT_N, CT_MIRROR, CT_TRANS, CT_IOR, CT_EMIT, CT_ROUGH, CT_SIZE
 # Extra light row (pack_light_shapes), beside engine.lights.pack_lights.
 LX_RADIUS, LX_SOFT, LX_ANGLE, LX_SHAPE, LX_AX, LX_AY, LX_AREA, LX_NORMAL, LX_SPREAD, LX_SIZE = \
     0, 1, 2, 3, 4, 7, 10, 11, 14, 16
@@ -480,7 +487,7 @@ def _mark_escape(stf, sp0, sp, escape, front, cgl):
 
 
 @nb.njit(cache=True, error_model="numpy")
-def trace_tree(bvh, mo, mats, nmov, verts, tris, shn, smooth, mat, mt, lp, lx, ia, world, prm,
+def trace_tree(bvh, mo, mats, nmov, verts, tris, shn, smooth, mat, mt, shd, scr, spread, lp, lx, ia, world, prm,
                spd, disp, lam, ox, oy, oz, dx, dy, dz, tmax, key, s, stf, sti, cnt, rec_c, rec_a,
                rpos):
     """Radiance of one camera ray through its whole ray tree.
@@ -541,17 +548,27 @@ def trace_tree(bvh, mo, mats, nmov, verts, tris, shn, smooth, mat, mt, lp, lx, i
         if nx * gx + ny * gy + nz * gz < 0.0:     # corner normals wound against the face
             nx, ny, nz = -nx, -ny, -nz
         m = mat[prim]
+        tab, mi = mt, m
+        if shd[2][m, 1] > 0:                    # a node material that varies: evaluate it here
+            ray = RAY_CAMERA if kind == KIND_CAMERA else (
+                RAY_TRANSMIT | RAY_SINGULAR if kind == KIND_REFRACT else
+                RAY_REFLECT | (RAY_GLOSSY if kind == KIND_GLOSSY else RAY_SINGULAR | RAY_GLOSSY))
+            _t, _i, nx, ny, nz = shade_hit(shd, scr[3], m, scr[0], scr[1], scr[2], scr[3],
+                                           verts, tris, prim, u, v, px, py, pz, gx, gy, gz,
+                                           nx, ny, nz, rdx, rdy, rdz, front, k, ray, t, t, spread)
+            classic_row(scr[3], 0, scr[4], 0)
+            tab, mi = scr[4], 0
         # -- emission, ambient, lights -----------------------------------
-        er, eg, eb = chan3(spd, lam, mt[m, MT_EMIT], mt[m, MT_EMIT + 1], mt[m, MT_EMIT + 2])
-        kar, kag, kab = chan3(spd, lam, mt[m, MT_KA], mt[m, MT_KA + 1], mt[m, MT_KA + 2])
+        er, eg, eb = chan3(spd, lam, tab[mi, MT_EMIT], tab[mi, MT_EMIT + 1], tab[mi, MT_EMIT + 2])
+        kar, kag, kab = chan3(spd, lam, tab[mi, MT_KA], tab[mi, MT_KA + 1], tab[mi, MT_KA + 2])
         iar, iag, iab = chan3(spd, lam, ia[0], ia[1], ia[2])
         lr = er + kar * iar
         lg = eg + kag * iag
         lb = eb + kab * iab
         nkey = node_key(key, nid)
-        if (mt[m, MT_KD] + mt[m, MT_KD + 1] + mt[m, MT_KD + 2] + mt[m, MT_KS] + mt[m, MT_KS + 1]
-                + mt[m, MT_KS + 2]) > 0.0:
-            dr, dg, db = direct_light(bvh, mo, mats, nmov, lp, lx, prm, spd, lam, mt, m, px, py, pz,
+        if (tab[mi, MT_KD] + tab[mi, MT_KD + 1] + tab[mi, MT_KD + 2] + tab[mi, MT_KS] + tab[mi, MT_KS + 1]
+                + tab[mi, MT_KS + 2]) > 0.0:
+            dr, dg, db = direct_light(bvh, mo, mats, nmov, lp, lx, prm, spd, lam, tab, mi, px, py, pz,
                                       nx, ny, nz, gx, gy, gz, sg, -rdx, -rdy, -rdz, nkey, s, cnt,
                                       rec_a, rpos)
             lr += dr
@@ -561,9 +578,9 @@ def trace_tree(bvh, mo, mats, nmov, verts, tris, shn, smooth, mat, mt, lp, lx, i
         ag += wg * lg
         ab += wb * lb
         # -- children ----------------------------------------------------
-        krr, krg, krb = mt[m, MT_MIRROR], mt[m, MT_MIRROR + 1], mt[m, MT_MIRROR + 2]
-        ktr, ktg, ktb = mt[m, MT_TRANS], mt[m, MT_TRANS + 1], mt[m, MT_TRANS + 2]
-        ksr, ksg, ksb = mt[m, MT_KS], mt[m, MT_KS + 1], mt[m, MT_KS + 2]
+        krr, krg, krb = tab[mi, MT_MIRROR], tab[mi, MT_MIRROR + 1], tab[mi, MT_MIRROR + 2]
+        ktr, ktg, ktb = tab[mi, MT_TRANS], tab[mi, MT_TRANS + 1], tab[mi, MT_TRANS + 2]
+        ksr, ksg, ksb = tab[mi, MT_KS], tab[mi, MT_KS + 1], tab[mi, MT_KS + 2]
         has_t = ktr + ktg + ktb > 0.0
         has_r = krr + krg + krb > 0.0
         has_g = glossy and glossy_ks and ksr + ksg + ksb > 0.0
@@ -572,7 +589,7 @@ def trace_tree(bvh, mo, mats, nmov, verts, tris, shn, smooth, mat, mt, lp, lx, i
         krr, krg, krb = chan3(spd, lam, krr, krg, krb)
         ktr, ktg, ktb = chan3(spd, lam, ktr, ktg, ktb)
         ksr, ksg, ksb = chan3(spd, lam, ksr, ksg, ksb)
-        ior = mt[m, MT_IOR]
+        ior = tab[mi, MT_IOR]
         if lam > 0.0 and disp[m, 1] != 0.0:
             # Dispersive (Cauchy n(λ)): the companions' refracted rays would part, so
             # below this node only the hero goes on, with NL × its weight (as path.py)
@@ -588,8 +605,8 @@ def trace_tree(bvh, mo, mats, nmov, verts, tris, shn, smooth, mat, mt, lp, lx, i
         rx = rdx + 2.0 * cos_i * nx
         ry = rdy + 2.0 * cos_i * ny
         rz = rdz + 2.0 * cos_i * nz
-        rough = glossy and mt[m, MT_ROUGH] >= GLOSSY_ROUGHNESS
-        nexp = mt[m, MT_N]
+        rough = glossy and tab[mi, MT_ROUGH] >= GLOSSY_ROUGHNESS
+        nexp = tab[mi, MT_N]
         d1 = depth + 1
         if has_t:
             n1 = 1.0 if front else ior
@@ -641,7 +658,7 @@ def trace_tree(bvh, mo, mats, nmov, verts, tris, shn, smooth, mat, mt, lp, lx, i
 
 # ------------------------------------------------------------ camera side
 @nb.njit(cache=True, error_model="numpy")
-def trace_camera(bvh, mo, mats, nmov, cam, verts, tris, shn, smooth, mat, mt,
+def trace_camera(bvh, mo, mats, nmov, cam, verts, tris, shn, smooth, mat, mt, shd, scr, spread,
                  lp, lx, ia, world, prm, spd, disp, fx, fy, key, s, stf, sti, cnt, rec_c, rec_a,
                  rpos):
     """One camera sample at raster (fx, fy): lens (DIM_LENS_*), time (DIM_TIME),
@@ -662,7 +679,7 @@ def trace_camera(bvh, mo, mats, nmov, cam, verts, tris, shn, smooth, mat, mt,
     lam = 0.0
     if prm[P_SPECTRAL] > 0.0:
         lam = LAMBDA_MIN + LAMBDA_RANGE * rand(key, s, DIM_WAVELENGTH)
-    r, g, b, tf = trace_tree(bvh, mo, mats, nmov, verts, tris, shn, smooth, mat, mt, lp, lx,
+    r, g, b, tf = trace_tree(bvh, mo, mats, nmov, verts, tris, shn, smooth, mat, mt, shd, scr, spread, lp, lx,
                              ia, world, prm, spd, disp, lam, ox, oy, oz, dx, dy, dz, tmax - tmin,
                              key, s, stf, sti, cnt, rec_c, rec_a, rpos)
     if lam > 0.0:
@@ -672,7 +689,8 @@ def trace_camera(bvh, mo, mats, nmov, cam, verts, tris, shn, smooth, mat, mt,
 
 @nb.njit(cache=True, error_model="numpy")
 def adaptive_pixel(bvh, mo, mats, nmov, cam, verts, tris, shn, smooth, mat,
-                   mt, lp, lx, ia, world, prm, spd, disp, x, y, key, stf, sti, cnt, rec_c, rec_a,
+                   mt, shd, scr, spread, lp, lx, ia, world, prm, spd, disp, x, y, key, stf, sti, cnt,
+                   rec_c, rec_a,
                    rpos, ast, lat):
     """Whitted's adaptive supersampling of pixel (x, y) (engine/aa.py).  Scratch:
     ``ast`` (3·depth+4, AD_SIZEOF) square stack, ``lat`` (3,3,3) lattice.
@@ -686,7 +704,7 @@ def adaptive_pixel(bvh, mo, mats, nmov, cam, verts, tris, shn, smooth, mat,
         ux = 0.5 if c == 4 else float(c % 2)
         uy = 0.5 if c == 4 else float(c // 2)
         r, g, b, tf, _, _, _ = trace_camera(bvh, mo, mats, nmov, cam, verts,
-                                            tris, shn, smooth, mat, mt, lp, lx, ia, world, prm,
+                                            tris, shn, smooth, mat, mt, shd, scr, spread, lp, lx, ia, world, prm,
                                             spd, disp, x + ux, y + uy, key, nr, stf, sti, cnt,
                                             rec_c, rec_a, rpos)
         nr += 1
@@ -730,7 +748,7 @@ def adaptive_pixel(bvh, mo, mats, nmov, cam, verts, tris, shn, smooth, mat,
         h = 0.5 * size
         for (i, j) in ((1, 0), (0, 1), (2, 1), (1, 2)):
             r, g, b, tf, _, _, _ = trace_camera(bvh, mo, mats, nmov, cam, verts,
-                                                tris, shn, smooth, mat, mt, lp, lx, ia, world, prm,
+                                                tris, shn, smooth, mat, mt, shd, scr, spread, lp, lx, ia, world, prm,
                                                 spd, disp, x + sx + i * h, y + sy + j * h, key, nr, stf, sti,
                                                 cnt, rec_c, rec_a, rpos)
             nr += 1
@@ -751,7 +769,7 @@ def adaptive_pixel(bvh, mo, mats, nmov, cam, verts, tris, shn, smooth, mat,
         for q in range(4):
             e = base + q
             r, g, b, tf, _, _, _ = trace_camera(bvh, mo, mats, nmov, cam, verts,
-                                                tris, shn, smooth, mat, mt, lp, lx, ia, world, prm,
+                                                tris, shn, smooth, mat, mt, shd, scr, spread, lp, lx, ia, world, prm,
                                                 spd, disp, x + ast[e, AD_X] + 0.5 * h, y + ast[e, AD_Y] + 0.5 * h,
                                                 key, nr, stf, sti, cnt, rec_c, rec_a, rpos)
             nr += 1
@@ -762,6 +780,7 @@ def adaptive_pixel(bvh, mo, mats, nmov, cam, verts, tris, shn, smooth, mat,
 
 @nb.njit(cache=True, parallel=True, error_model="numpy")
 def tree_rows(bvh, mtop, blist, mdeltas, mtimes, mslot, nmov, cam, table, verts, tris, shn, smooth, mat, mt,
+              shd, nregs, spread,
               lp, lx, ia, world, prm, spd, disp, W, x0, x1, y0, y1, s0, s1, seed,
               fsum, fsq, fcount, nonfinite, depth, nsum, aa_pass, counts, rec_c, rec_a, rec_off):
     """Rows [y0, y1) × columns [x0, x1) for samples [s0, s1) into the film.
@@ -777,9 +796,14 @@ def tree_rows(bvh, mtop, blist, mdeltas, mtimes, mslot, nmov, cam, table, verts,
     adaptive = prm[P_ADAPTIVE] > 0.0
     fwx, fwy, fwz = camera_forward(cam)
     base, top, protos, imats, iproto = bvh       # parfors cannot pass nested tuples: unpack
+    h0, h1, h2, h3, h4, h5, h6, h7, h8, h9 = shd
     for y in nb.prange(y0, y1):
         bvh = (base, top, protos, imats, iproto)
         mo = (mtop, blist, mdeltas, mtimes, mslot)
+        shd = (h0, h1, h2, h3, h4, h5, h6, h7, h8, h9)
+        # node-material scratch: sd, registers, closure, BSDF row, classic row
+        scr = (np.zeros(SD_SIZE), np.zeros(nregs), np.zeros(CL_SIZE), np.zeros((1, BSDF_SIZE)),
+               np.zeros((1, MT_SIZE)))
         stf = np.empty((STACK, 10))
         sti = np.empty((STACK, 4), np.int64)
         mats = new_mats(nmov)
@@ -791,7 +815,7 @@ def tree_rows(bvh, mtop, blist, mdeltas, mtimes, mslot, nmov, cam, table, verts,
             key = pixel_key(seed, y * W + x)
             if adaptive:
                 r, g, b, nr = adaptive_pixel(bvh, mo, mats, nmov, cam, verts,
-                                             tris, shn, smooth, mat, mt, lp, lx, ia, world, prm,
+                                             tris, shn, smooth, mat, mt, shd, scr, spread, lp, lx, ia, world, prm,
                                              spd, disp, x, y, key, stf, sti, cnt, rec_c, rec_a, rpos, ast, lat)
                 film_add(fsum, fsq, fcount, nonfinite, y, x, r, g, b, 1.0)
                 aa_pass[y, x, 0] += nr
@@ -803,7 +827,7 @@ def tree_rows(bvh, mtop, blist, mdeltas, mtimes, mslot, nmov, cam, table, verts,
                 fx = x + 0.5 + filter_sample(table, ux)
                 fy = y + 0.5 + filter_sample(table, uy)
                 r, g, b, tf, dx, dy, dz = trace_camera(bvh, mo, mats, nmov, cam,
-                                                       verts, tris, shn, smooth, mat, mt, lp, lx, ia,
+                                                       verts, tris, shn, smooth, mat, mt, shd, scr, spread, lp, lx, ia,
                                                        world, prm, spd, disp, fx, fy, key, s, stf, sti, cnt,
                                                        rec_c, rec_a, rpos)
                 film_add(fsum, fsq, fcount, nonfinite, y, x, r, g, b, 1.0 if tf < math.inf else 0.0)
@@ -847,6 +871,8 @@ class RayTreeIntegrator:
         self.bvh_data = self.motion.bvh.data
         self.shn = sc.shading_normals()
         self.mt = pack_materials(sc.materials)
+        self.shade = sc.shader_table()
+        self.spread = pixel_spread(sc.camera)
         lp = pack_lights(sc.lights)
         lx = pack_light_shapes(sc.lights)
         keep = lp[:, LP_KIND] != LIGHT_AMBIENT if len(lp) else np.zeros(0, bool)
@@ -950,7 +976,8 @@ class RayTreeIntegrator:
         mo = self.motion
         mtop, blist, mdeltas, mtimes, mslot = mo.data
         tree_rows(self.bvh_data, mtop, blist, mdeltas, mtimes, mslot, mo.count, c.cam, film.table,
-                  sc.vertices, sc.triangles, self.shn, sc.smooth, sc.material, self.mt, self.lp,
+                  sc.vertices, sc.triangles, self.shn, sc.smooth, sc.material, self.mt,
+                  self.shade.data, self.shade.max_regs + 1, self.spread, self.lp,
                   self.lx, self.ia, self.world, self.prm, SPD, self.disp, film.width, x0, x1, y0, y1, s0, s1,
                   c.settings.seed, film.sum, film.sum_sq, film.count, film.nonfinite, film.depth,
                   film.normal_sum, self.aa_pass, self.counts, self.rec_c, self.rec_a, self.rec_off)

@@ -1,0 +1,265 @@
+"""Closures of a node material -> one BSDF row and one classic row.
+
+The evaluator (svm.py) runs a material's closure instructions, each adding its
+weighted lobes into an accumulator ``cl`` (CL_SIZE float64).  ``finish``
+turns it into a row of the BSDF table (engine/bsdf/layout.py), which PATH
+feeds to its BSDFs, and ``classic_row`` derives the Phong 1975 coefficients
+that LOCAL / WHITTED / DISTRIBUTED / RADIOSITY use from that row — in the
+engine, for node materials and Python-built ones alike.
+
+Closure -> lobes (w = the closure's weight from Mix / Add Shader):
+
+=================  ==================================================================
+Principled BSDF    alpha a: transparent += w(1−a), then w ×= a; metal += w m (colour
+                   base, Schlick); glass += w (1−m) t (tint base, white reflection);
+                   layer += w (1−m)(1−t) (specular of the adjusted η over Lambert base);
+                   emission += w · colour · strength.  Coat, sheen, subsurface,
+                   anisotropy and specular tint are left out (compiler warning).
+Diffuse BSDF       bare Lambert += w colour (roughness > 0: Oren–Nayar is left out)
+Glossy BSDF        metal += w with colour as a plain tint (no Fresnel, as Cycles)
+Glass BSDF         glass += w, reflection and refraction tinted by the colour
+Refraction BSDF    as Glass (its reflection is not removed: approximate)
+Transparent BSDF   transparent += w colour
+Translucent BSDF   approximated as bare Lambert (no diffuse transmission)
+Sheen / Velvet     left out (adds nothing)
+Emission           emission += w colour strength
+Holdout            left out (the film's alpha is not cut)
+=================  ==================================================================
+
+Exact for any mix of closures of different kinds; closures of the same kind
+with different roughness, IOR or specular level share one weight-averaged
+value (one GGX lobe per kind), and one shading normal (weight-averaged) serves
+all lobes.
+"""
+import math
+
+import numba as nb
+
+from ..bsdf import layout as L
+from .._jit import INLINE
+
+CL_WL, CL_LBASE, CL_WM, CL_MCOL, CL_WG, CL_TCOL, CL_GRCOL, CL_DIFF, CL_TRANSP, CL_EMIT = \
+    0, 1, 4, 5, 8, 9, 12, 15, 18, 21
+CL_RW, CL_R, CL_IW, CL_IOR, CL_SPEC, CL_MS, CL_NW, CL_N, CL_MFRES, CL_HOLD = \
+    24, 25, 26, 27, 28, 29, 30, 31, 34, 35
+CL_SIZE = 36
+
+# classic row (the ray-tree and local modes' table): Phong 1975 coefficients
+CT_KA, CT_KD, CT_KS, CT_N, CT_MIRROR, CT_TRANS, CT_IOR, CT_EMIT, CT_ROUGH, CT_SIZE = \
+    0, 3, 6, 9, 10, 13, 16, 17, 20, 21
+MIRROR_ROUGHNESS = 0.05        # below this roughness a lobe is an ideal mirror / refractor
+
+
+@nb.njit(cache=True, inline=INLINE, error_model="numpy")
+def cl_clear(cl):
+    for i in range(CL_SIZE):
+        cl[i] = 0.0
+
+
+@nb.njit(cache=True, inline=INLINE, error_model="numpy")
+def _add3(cl, at, w, r, g, b):
+    cl[at] += w * r
+    cl[at + 1] += w * g
+    cl[at + 2] += w * b
+
+
+@nb.njit(cache=True, inline=INLINE, error_model="numpy")
+def _spec_params(cl, w, rough, ior, spec, ms, nx, ny, nz):
+    cl[CL_RW] += w
+    cl[CL_R] += w * min(max(rough, 0.0), 1.0)
+    cl[CL_MS] += w * ms
+    if ior > 0.0:
+        cl[CL_IW] += w
+        cl[CL_IOR] += w * ior
+        cl[CL_SPEC] += w * max(spec, 0.0)
+    _normal(cl, w, nx, ny, nz)
+
+
+@nb.njit(cache=True, inline=INLINE, error_model="numpy")
+def _normal(cl, w, nx, ny, nz):
+    if nx != 0.0 or ny != 0.0 or nz != 0.0:
+        cl[CL_NW] += w
+        _add3(cl, CL_N, w, nx, ny, nz)
+
+
+@nb.njit(cache=True, error_model="numpy")
+def cl_principled(cl, w, r, g, b, metallic, rough, ior, alpha, nx, ny, nz, spec, trans, er, eg, eb,
+                  estr, ms):
+    if w <= 0.0:
+        return
+    a = min(max(alpha, 0.0), 1.0)
+    if a < 1.0:
+        _add3(cl, CL_TRANSP, w * (1.0 - a), 1.0, 1.0, 1.0)
+    w *= a
+    if w <= 0.0:
+        return
+    m = min(max(metallic, 0.0), 1.0)
+    t = min(max(trans, 0.0), 1.0)
+    r, g, b = max(r, 0.0), max(g, 0.0), max(b, 0.0)
+    wm = w * m
+    wg = w * (1.0 - m) * t
+    wl = w * (1.0 - m) * (1.0 - t)
+    cl[CL_WM] += wm
+    _add3(cl, CL_MCOL, wm, r, g, b)
+    cl[CL_MFRES] += wm
+    cl[CL_WG] += wg
+    _add3(cl, CL_TCOL, wg, r, g, b)
+    _add3(cl, CL_GRCOL, wg, 1.0, 1.0, 1.0)
+    cl[CL_WL] += wl
+    _add3(cl, CL_LBASE, wl, r, g, b)
+    _spec_params(cl, w, rough, ior, spec, ms, nx, ny, nz)
+    if estr != 0.0:
+        _add3(cl, CL_EMIT, w * estr, max(er, 0.0), max(eg, 0.0), max(eb, 0.0))
+
+
+@nb.njit(cache=True, error_model="numpy")
+def cl_diffuse(cl, w, r, g, b, nx, ny, nz):
+    if w <= 0.0:
+        return
+    _add3(cl, CL_DIFF, w, max(r, 0.0), max(g, 0.0), max(b, 0.0))
+    _normal(cl, w, nx, ny, nz)
+
+
+@nb.njit(cache=True, error_model="numpy")
+def cl_glossy(cl, w, r, g, b, rough, nx, ny, nz, ms):
+    if w <= 0.0:
+        return
+    cl[CL_WM] += w
+    _add3(cl, CL_MCOL, w, max(r, 0.0), max(g, 0.0), max(b, 0.0))
+    _spec_params(cl, w, rough, -1.0, 0.0, ms, nx, ny, nz)
+
+
+@nb.njit(cache=True, error_model="numpy")
+def cl_glass(cl, w, r, g, b, rough, ior, nx, ny, nz, ms):
+    if w <= 0.0:
+        return
+    r, g, b = max(r, 0.0), max(g, 0.0), max(b, 0.0)
+    cl[CL_WG] += w
+    _add3(cl, CL_TCOL, w, r, g, b)
+    _add3(cl, CL_GRCOL, w, r, g, b)
+    _spec_params(cl, w, rough, max(ior, 1e-3), 0.5, ms, nx, ny, nz)
+
+
+@nb.njit(cache=True, error_model="numpy")
+def cl_transparent(cl, w, r, g, b):
+    if w > 0.0:
+        _add3(cl, CL_TRANSP, w, max(r, 0.0), max(g, 0.0), max(b, 0.0))
+
+
+@nb.njit(cache=True, error_model="numpy")
+def cl_emission(cl, w, r, g, b, strength):
+    if w > 0.0 and strength != 0.0:
+        _add3(cl, CL_EMIT, w * strength, max(r, 0.0), max(g, 0.0), max(b, 0.0))
+
+
+@nb.njit(cache=True, inline=INLINE, error_model="numpy")
+def adjusted_f0_eta(ior, spec):
+    """(F0, η) of Principled v2's specular level (engine.bsdf.adjusted_eta)."""
+    f0 = ((ior - 1.0) / (ior + 1.0)) ** 2 * 2.0 * spec
+    f0 = min(max(f0, 0.0), 0.9999)
+    s = math.sqrt(f0)
+    eta = (1.0 + s) / (1.0 - s)
+    if ior < 1.0:
+        eta = 1.0 / eta
+    return f0, eta
+
+
+@nb.njit(cache=True, error_model="numpy")
+def finish(cl, row, m):
+    """BSDF row ``row[m]`` (engine/bsdf/layout.py) from the accumulator."""
+    for i in range(L.MT_SIZE):
+        row[m, i] = 0.0
+    wl, wm, wg = cl[CL_WL], cl[CL_WM], cl[CL_WG]
+    for k in range(3):
+        row[m, L.MT_BASE + k] = cl[CL_LBASE + k] / wl if wl > 0.0 else 0.0
+        row[m, L.MT_MCOL + k] = cl[CL_MCOL + k] / wm if wm > 0.0 else 0.0
+        row[m, L.MT_TCOL + k] = cl[CL_TCOL + k] / wg if wg > 0.0 else 0.0
+        row[m, L.MT_GRCOL + k] = cl[CL_GRCOL + k] / wg if wg > 0.0 else 0.0
+        row[m, L.MT_DIFF + k] = cl[CL_DIFF + k]
+        row[m, L.MT_TRANSP + k] = cl[CL_TRANSP + k]
+        row[m, L.MT_EMIT + k] = cl[CL_EMIT + k]
+    rough = cl[CL_R] / cl[CL_RW] if cl[CL_RW] > 0.0 else 0.5
+    ior = cl[CL_IOR] / cl[CL_IW] if cl[CL_IW] > 0.0 else 1.5
+    spec = cl[CL_SPEC] / cl[CL_IW] if cl[CL_IW] > 0.0 else 0.5
+    f0, eta = adjusted_f0_eta(ior, spec)
+    alpha = rough * rough
+    row[m, L.MT_ALPHA] = alpha
+    row[m, L.MT_DELTA] = 1.0 if alpha * alpha <= L.DELTA_ALPHA2 else 0.0
+    row[m, L.MT_METAL] = wm
+    row[m, L.MT_WLAYER] = wl
+    row[m, L.MT_WGLASS] = wg
+    row[m, L.MT_TRANS] = wg / (wg + wl) if wg + wl > 0.0 else 0.0
+    row[m, L.MT_ETA] = eta
+    row[m, L.MT_F0] = f0 if wl + wg > 0.0 else 0.0
+    row[m, L.MT_MS] = 1.0 if cl[CL_RW] > 0.0 and cl[CL_MS] >= 0.5 * cl[CL_RW] else 0.0
+    row[m, L.MT_MFRES] = cl[CL_MFRES] / wm if wm > 0.0 else 0.0
+    a = max(alpha, 1e-4)
+    n = 2.0 / (a * a) - 2.0
+    row[m, L.MT_N] = max(n, 1.0)
+    for k in range(3):
+        row[m, L.MT_KD + k] = wl * row[m, L.MT_BASE + k] + row[m, L.MT_DIFF + k]
+        row[m, L.MT_KS + k] = wl * row[m, L.MT_F0] + wm * row[m, L.MT_MCOL + k]
+    lambert = wm == 0.0 and wg == 0.0 and (wl == 0.0 or row[m, L.MT_F0] == 0.0) and \
+        cl[CL_TRANSP] + cl[CL_TRANSP + 1] + cl[CL_TRANSP + 2] == 0.0
+    if lambert:
+        for k in range(3):
+            row[m, L.MT_BASE + k] = row[m, L.MT_KD + k]
+            row[m, L.MT_DIFF + k] = 0.0
+        row[m, L.MT_WLAYER] = 1.0
+        row[m, L.MT_TYPE] = L.BSDF_LAMBERT
+    else:
+        row[m, L.MT_TYPE] = L.BSDF_PRINCIPLED
+
+
+@nb.njit(cache=True, error_model="numpy")
+def closure_normal(cl, sd_n):
+    """Weight-averaged closure normal, or the shading normal ``sd_n`` (3,)."""
+    if cl[CL_NW] <= 0.0:
+        return sd_n[0], sd_n[1], sd_n[2]
+    x, y, z = cl[CL_N], cl[CL_N + 1], cl[CL_N + 2]
+    ln = math.sqrt(x * x + y * y + z * z)
+    if ln < 1e-12:
+        return sd_n[0], sd_n[1], sd_n[2]
+    return x / ln, y / ln, z / ln
+
+
+@nb.njit(cache=True, error_model="numpy")
+def classic_row(bsdf, m, out, o):
+    """Phong 1975 coefficients ``out[o]`` (CT_* layout) of BSDF row ``bsdf[m]``:
+
+    kd = W_layer · base + diff (ka = kd: the world as ambient Ia reproduces an
+    unoccluded world), ks = W_layer · F0 + W_metal · metal colour, n = 2/α² − 2
+    (the Phong exponent whose lobe width matches GGX α; α = max(r², 0.01)),
+    roughness < 0.05: the specular part is ideal, mirror = ks and ks = 0;
+    transmittance = W_glass · tint + transparent, mirror += W_glass · F0."""
+    wl = bsdf[m, L.MT_WLAYER]
+    wm = bsdf[m, L.MT_METAL]
+    wg = bsdf[m, L.MT_WGLASS]
+    f0 = bsdf[m, L.MT_F0]
+    rough = math.sqrt(bsdf[m, L.MT_ALPHA])
+    a = max(rough * rough, 0.01)
+    ideal = rough < MIRROR_ROUGHNESS
+    lam = bsdf[m, L.MT_TYPE] == L.BSDF_LAMBERT
+    for k in range(3):
+        base = bsdf[m, L.MT_BASE + k]
+        if lam:
+            kd = base
+            ks = 0.0
+        else:
+            kd = wl * base + bsdf[m, L.MT_DIFF + k]
+            ks = wl * f0 + wm * bsdf[m, L.MT_MCOL + k]
+        mirror = 0.0
+        if ideal:
+            mirror, ks = ks, 0.0
+        out[o, CT_KA + k] = kd
+        out[o, CT_KD + k] = kd
+        out[o, CT_KS + k] = ks
+        out[o, CT_MIRROR + k] = mirror + f0 * wg
+        out[o, CT_TRANS + k] = wg * bsdf[m, L.MT_TCOL + k] + bsdf[m, L.MT_TRANSP + k]
+        out[o, CT_EMIT + k] = bsdf[m, L.MT_EMIT + k]
+    out[o, CT_N] = max(2.0 / (a * a) - 2.0, 1.0)
+    ior = bsdf[m, L.MT_ETA]
+    if wg == 0.0 and (bsdf[m, L.MT_TRANSP] + bsdf[m, L.MT_TRANSP + 1] + bsdf[m, L.MT_TRANSP + 2]) > 0.0:
+        ior = 1.0                                   # transparent only: straight through
+    out[o, CT_IOR] = ior
+    out[o, CT_ROUGH] = rough

@@ -1,0 +1,583 @@
+"""The evaluator: one loop, one switch over opcodes (Cycles' kernel/svm/svm.h).
+
+``eval_closure(shade, m, sd, regs, cl, row)`` runs material m's program on the
+shading data ``sd`` (hit.py) and writes its BSDF row into ``row[0]``
+(engine/bsdf/layout.py) and the closure's shading normal into ``sd[SD_N:+3]``.
+``shade`` is the tuple ShaderTable.data: (ops, consts, prog, cattr, objinfo,
+tex_u8, tex_u16, tex_f32, tex_info, tri_object).  ``regs`` (ShaderTable.max_regs) and
+``cl`` (closure.CL_SIZE) are per-thread scratch.
+
+``prog[m]`` = (first op, op count, first const, register count, constant
+flag).  Registers start as the program's constants; node instructions read
+their input block at IN and write their outputs at OUT (README section 3).
+"""
+import math
+
+import numba as nb
+import numpy as np
+
+from . import closure as CL
+from . import nodes as N
+from .hit import fill_sd  # noqa: E402
+from .hit import (RAY_CAMERA, RAY_DIFFUSE, RAY_GLOSSY, RAY_REFLECT, RAY_SHADOW, RAY_SINGULAR,
+                  RAY_TRANSMIT, SD_BACK, SD_DEPTH, SD_DIFF_DEPTH, SD_DPDU, SD_DPDV, SD_GLOSSY_DEPTH,
+                  SD_I, SD_N, SD_NG, SD_OBJ, SD_P, SD_PRIM, SD_RAY, SD_RAYLEN, SD_SAVE, SD_SIZE, SD_SPREAD,
+                  SD_T, SD_TRANS_DEPTH, SD_TRANSP_DEPTH, SD_U, SD_V)
+from .ops_color import (bright_contrast, combine_color, float_curve, fresnel, gamma_node,
+                        hsv_adjust, invert_node, layer_weight, mix_color, mix_legacy, ramp_lookup,
+                        rgb_curves, separate_color)
+from .ops_math import clamp_node, map_range, math_op, vector_math_op
+from .ops_procedural import (brick_texture, checker, gradient, magic_texture, noise_texture,
+                             voronoi_texture, wave_texture, white_noise)
+from .texture import tex_image_node
+
+# object info row (ShaderTable.objinfo): location, colour, alpha, pass index, random,
+# world -> object 3x4
+OI_LOC, OI_COLOR, OI_ALPHA, OI_INDEX, OI_RANDOM, OI_INV, OI_SIZE = 0, 3, 6, 7, 8, 9, 21
+BUMP_MAX_STEP = 0.25           # a bump offset never leaves a quarter of its triangle edge
+
+
+@nb.njit(cache=True, inline="always", error_model="numpy")
+def _put3(regs, o, x, y, z):
+    regs[o] = x
+    regs[o + 1] = y
+    regs[o + 2] = z
+
+
+@nb.njit(cache=True, error_model="numpy")
+def _normalize(x, y, z):
+    ln = math.sqrt(x * x + y * y + z * z)
+    if ln < 1e-30:
+        return 0.0, 0.0, 0.0
+    return x / ln, y / ln, z / ln
+
+
+@nb.njit(cache=True, error_model="numpy")
+def _attr(cattr, sd, col, k, j):
+    """Component j of corner attribute columns [col, col + k) at the hit."""
+    if col < 0 or j >= k:
+        return 0.0
+    p = int(sd[SD_PRIM])
+    u, v = sd[SD_U], sd[SD_V]
+    w = 1.0 - u - v
+    return w * cattr[p, 0, col + j] + u * cattr[p, 1, col + j] + v * cattr[p, 2, col + j]
+
+
+@nb.njit(cache=True, error_model="numpy")
+def _rotate_euler(rx, ry, rz, x, y, z, inverse):
+    """R = Rz Ry Rx (Blender's XYZ Euler) applied to (x, y, z); inverse: Rᵀ."""
+    cx, sx = math.cos(rx), math.sin(rx)
+    cy, sy = math.cos(ry), math.sin(ry)
+    cz, sz = math.cos(rz), math.sin(rz)
+    m00, m01, m02 = cy * cz, sx * sy * cz - cx * sz, cx * sy * cz + sx * sz
+    m10, m11, m12 = cy * sz, sx * sy * sz + cx * cz, cx * sy * sz - sx * cz
+    m20, m21, m22 = -sy, sx * cy, cx * cy
+    if inverse:
+        return (m00 * x + m10 * y + m20 * z, m01 * x + m11 * y + m21 * z,
+                m02 * x + m12 * y + m22 * z)
+    return (m00 * x + m01 * y + m02 * z, m10 * x + m11 * y + m12 * z,
+            m20 * x + m21 * y + m22 * z)
+
+
+@nb.njit(cache=True, error_model="numpy")
+def _mapping(kind, regs, i, o):
+    x, y, z = regs[i], regs[i + 1], regs[i + 2]
+    lx, ly, lz = regs[i + 3], regs[i + 4], regs[i + 5]
+    rx, ry, rz = regs[i + 6], regs[i + 7], regs[i + 8]
+    sx, sy, sz = regs[i + 9], regs[i + 10], regs[i + 11]
+    if kind == 0:                                   # POINT
+        x, y, z = _rotate_euler(rx, ry, rz, x * sx, y * sy, z * sz, False)
+        _put3(regs, o, x + lx, y + ly, z + lz)
+    elif kind == 1:                                 # TEXTURE: the inverse of POINT
+        x, y, z = _rotate_euler(rx, ry, rz, x - lx, y - ly, z - lz, True)
+        _put3(regs, o, x / sx if sx != 0.0 else 0.0, y / sy if sy != 0.0 else 0.0,
+              z / sz if sz != 0.0 else 0.0)
+    elif kind == 2:                                 # VECTOR
+        x, y, z = _rotate_euler(rx, ry, rz, x * sx, y * sy, z * sz, False)
+        _put3(regs, o, x, y, z)
+    else:                                           # NORMAL
+        x, y, z = _rotate_euler(rx, ry, rz, x / sx if sx != 0.0 else 0.0,
+                                y / sy if sy != 0.0 else 0.0, z / sz if sz != 0.0 else 0.0, False)
+        x, y, z = _normalize(x, y, z)
+        _put3(regs, o, x, y, z)
+
+
+@nb.njit(cache=True, error_model="numpy")
+def _bump_steps(sd):
+    """Barycentric steps (du, dv) of the Bump finite differences (hit.py)."""
+    ex, ey, ez = sd[SD_DPDU], sd[SD_DPDU + 1], sd[SD_DPDU + 2]
+    fx, fy, fz = sd[SD_DPDV], sd[SD_DPDV + 1], sd[SD_DPDV + 2]
+    le = math.sqrt(ex * ex + ey * ey + ez * ez)
+    lf = math.sqrt(fx * fx + fy * fy + fz * fz)
+    step = max(sd[SD_SPREAD] * max(sd[SD_T], 0.0), 1e-7 * max(le, lf))
+    du = min(step / le, BUMP_MAX_STEP) if le > 0.0 else 0.0
+    dv = min(step / lf, BUMP_MAX_STEP) if lf > 0.0 else 0.0
+    return du, dv
+
+
+@nb.njit(cache=True, error_model="numpy")
+def _bump(regs, i, o, sd, invert):
+    """Cycles' svm_node_set_bump: N' from the height's finite differences."""
+    strength, dist = max(regs[i], 0.0), regs[i + 1]
+    hc, hx, hy = regs[i + 2], regs[i + 3], regs[i + 4]
+    nx, ny, nz = _normalize(regs[i + 5], regs[i + 6], regs[i + 7])
+    du, dv = _bump_steps(sd)
+    ax, ay, az = du * sd[SD_DPDU], du * sd[SD_DPDU + 1], du * sd[SD_DPDU + 2]   # dP/dx
+    bx, by, bz = dv * sd[SD_DPDV], dv * sd[SD_DPDV + 1], dv * sd[SD_DPDV + 2]   # dP/dy
+    rxx, rxy, rxz = by * nz - bz * ny, bz * nx - bx * nz, bx * ny - by * nx        # dPdy x N
+    ryx, ryy, ryz = ny * az - nz * ay, nz * ax - nx * az, nx * ay - ny * ax        # N x dPdx
+    det = ax * rxx + ay * rxy + az * rxz
+    gx = (hx - hc) * rxx + (hy - hc) * ryx
+    gy = (hx - hc) * rxy + (hy - hc) * ryy
+    gz = (hx - hc) * rxz + (hy - hc) * ryz
+    if invert:
+        dist = -dist
+    sgn = 1.0 if det >= 0.0 else -1.0
+    ad = abs(det)
+    ox, oy, oz = _normalize(ad * nx - dist * sgn * gx, ad * ny - dist * sgn * gy,
+                            ad * nz - dist * sgn * gz)
+    ox, oy, oz = _normalize(strength * ox + (1.0 - strength) * nx,
+                            strength * oy + (1.0 - strength) * ny,
+                            strength * oz + (1.0 - strength) * nz)
+    if ox == 0.0 and oy == 0.0 and oz == 0.0:
+        ox, oy, oz = nx, ny, nz
+    _put3(regs, o, ox, oy, oz)
+
+
+@nb.njit(cache=True, error_model="numpy")
+def _normal_map(space, regs, i, o, sd, cattr, col, objinfo):
+    """Cycles' svm_node_normal_map (tangent / object / world)."""
+    strength = regs[i]
+    cx, cy, cz = 2.0 * regs[i + 1] - 1.0, 2.0 * regs[i + 2] - 1.0, 2.0 * regs[i + 3] - 1.0
+    snx, sny, snz = sd[SD_N], sd[SD_N + 1], sd[SD_N + 2]
+    if space == 0:                                   # TANGENT
+        if col < 0:
+            _put3(regs, o, snx, sny, snz)
+            return
+        tx, ty, tz = _attr(cattr, sd, col, 4, 0), _attr(cattr, sd, col, 4, 1), _attr(cattr, sd, col, 4, 2)
+        sign = 1.0 if _attr(cattr, sd, col, 4, 3) >= 0.0 else -1.0
+        if sd[SD_BACK] > 0.0:                        # tangents belong to the unflipped normal
+            snx, sny, snz = -snx, -sny, -snz
+        bx = sign * (sny * tz - snz * ty)
+        by = sign * (snz * tx - snx * tz)
+        bz = sign * (snx * ty - sny * tx)
+        nx, ny, nz = _normalize(cx * tx + cy * bx + cz * snx, cx * ty + cy * by + cz * sny,
+                                cx * tz + cy * bz + cz * snz)
+        if sd[SD_BACK] > 0.0:
+            nx, ny, nz = -nx, -ny, -nz
+            snx, sny, snz = -snx, -sny, -snz
+    else:
+        if space == 3 or space == 4:                 # Blender's spaces: y and z flipped
+            cy, cz = -cy, -cz
+        if space == 1 or space == 3:                 # object -> world: inverse transpose
+            ob = int(sd[SD_OBJ])
+            b = OI_INV
+            nx = objinfo[ob, b] * cx + objinfo[ob, b + 4] * cy + objinfo[ob, b + 8] * cz
+            ny = objinfo[ob, b + 1] * cx + objinfo[ob, b + 5] * cy + objinfo[ob, b + 9] * cz
+            nz = objinfo[ob, b + 2] * cx + objinfo[ob, b + 6] * cy + objinfo[ob, b + 10] * cz
+        else:
+            nx, ny, nz = cx, cy, cz
+        nx, ny, nz = _normalize(nx, ny, nz)
+        if sd[SD_BACK] > 0.0:
+            nx, ny, nz = -nx, -ny, -nz
+    if strength != 1.0:
+        s = max(strength, 0.0)
+        nx, ny, nz = _normalize(snx + (nx - snx) * s, sny + (ny - sny) * s, snz + (nz - snz) * s)
+    if nx == 0.0 and ny == 0.0 and nz == 0.0:
+        nx, ny, nz = sd[SD_N], sd[SD_N + 1], sd[SD_N + 2]
+    _put3(regs, o, nx, ny, nz)
+
+
+@nb.njit(cache=True, error_model="numpy")
+def _closure_normal_in(regs, i, sd):
+    """A closure's Normal input, or (0, 0, 0) = the shading normal."""
+    return regs[i], regs[i + 1], regs[i + 2]
+
+
+@nb.njit(cache=True, error_model="numpy")
+def run_op(op, param, i, o, extra, extra2, regs, consts, tbase, sd, cl, cattr, objinfo,
+           tex_u8, tex_u16, tex_f32, tex_info):
+    """One instruction (module doc)."""
+    if op == N.OP_NOP:
+        return
+    if op == N.OP_MOVE:
+        for k in range(param):
+            regs[o + k] = regs[i + k]
+    elif op == N.OP_CONVERT:
+        if param == N.CONV_C2F:
+            regs[o] = 0.2126 * regs[i] + 0.7152 * regs[i + 1] + 0.0722 * regs[i + 2]
+        else:
+            regs[o] = (regs[i] + regs[i + 1] + regs[i + 2]) / 3.0
+    elif op == N.OP_SD:
+        src = SD_N if param == 0 else SD_P if param == 1 else SD_I if param == 2 else SD_NG
+        _put3(regs, o, sd[src], sd[src + 1], sd[src + 2])
+    elif op == N.OP_ATTR:
+        k = extra
+        if param == 0:                              # UV map / generic vector
+            _put3(regs, o, _attr(cattr, sd, i, k, 0), _attr(cattr, sd, i, k, 1), _attr(cattr, sd, i, k, 2))
+        elif param == 2:                            # colour attribute: Color, Alpha
+            _put3(regs, o, _attr(cattr, sd, i, k, 0), _attr(cattr, sd, i, k, 1), _attr(cattr, sd, i, k, 2))
+            regs[o + 3] = _attr(cattr, sd, i, k, 3) if k == 4 else 1.0
+        else:                                       # Attribute node: Color, Vector, Fac, Alpha
+            a, b, c = _attr(cattr, sd, i, k, 0), _attr(cattr, sd, i, k, 1), _attr(cattr, sd, i, k, 2)
+            if k == 1:
+                b = c = a
+            _put3(regs, o, a, b, c)
+            _put3(regs, o + 3, a, b, c)
+            regs[o + 6] = a if k == 1 else (a + b + c) / 3.0
+            regs[o + 7] = _attr(cattr, sd, i, k, 3) if k == 4 else 1.0
+    elif op == N.OP_WMIX:
+        f = min(max(regs[i], 0.0), 1.0)
+        w = regs[extra]
+        regs[o] = w * (1.0 - f)
+        regs[o + 1] = w * f
+    elif op == N.OP_BUMP_ENTER:
+        sd[SD_SAVE], sd[SD_SAVE + 1] = sd[SD_U], sd[SD_V]
+        for k in range(3):
+            sd[SD_SAVE + 2 + k] = sd[SD_P + k]
+        du, dv = _bump_steps(sd)
+        at = SD_DPDU if param == 1 else SD_DPDV
+        d = du if param == 1 else dv
+        if param == 1:
+            sd[SD_U] += du
+        else:
+            sd[SD_V] += dv
+        for k in range(3):
+            sd[SD_P + k] += d * sd[at + k]
+    elif op == N.OP_BUMP_EXIT:
+        sd[SD_U], sd[SD_V] = sd[SD_SAVE], sd[SD_SAVE + 1]
+        for k in range(3):
+            sd[SD_P + k] = sd[SD_SAVE + 2 + k]
+    elif op == N.OP_MATH:
+        r = math_op(param, regs[i], regs[i + 1], regs[i + 2])
+        if extra:
+            r = min(max(r, 0.0), 1.0)
+        regs[o] = r
+    elif op == N.OP_VMATH:
+        x, y, z, val = vector_math_op(param, regs[i], regs[i + 1], regs[i + 2], regs[i + 3],
+                                      regs[i + 4], regs[i + 5], regs[i + 6], regs[i + 7],
+                                      regs[i + 8], regs[i + 9])
+        _put3(regs, o, x, y, z)
+        regs[o + 3] = val
+    elif op == N.OP_MIX_FLOAT or op == N.OP_MIX_VECTOR or op == N.OP_MIX_COLOR:
+        f = regs[i]
+        if extra & 1:
+            f = min(max(f, 0.0), 1.0)
+        if op == N.OP_MIX_FLOAT:
+            regs[o] = (1.0 - f) * regs[i + 4] + f * regs[i + 5]
+        elif op == N.OP_MIX_VECTOR:
+            for k in range(3):
+                fk = f
+                if extra & 4:
+                    fk = regs[i + 1 + k]
+                    if extra & 1:
+                        fk = min(max(fk, 0.0), 1.0)
+                regs[o + 1 + k] = (1.0 - fk) * regs[i + 6 + k] + fk * regs[i + 9 + k]
+        else:
+            r, g, b = mix_color(param, regs[i], regs[i + 12], regs[i + 13], regs[i + 14],
+                                regs[i + 15], regs[i + 16], regs[i + 17], (extra & 1) != 0,
+                                (extra & 2) != 0)
+            _put3(regs, o + 4, r, g, b)
+    elif op == N.OP_MIXRGB:
+        r, g, b = mix_legacy(param, regs[i], regs[i + 1], regs[i + 2], regs[i + 3], regs[i + 4],
+                             regs[i + 5], regs[i + 6], (extra & 2) != 0)
+        _put3(regs, o, r, g, b)
+    elif op == N.OP_RAMP:
+        r, g, b, a = ramp_lookup(consts, tbase + extra2, regs[i], param != 0)
+        _put3(regs, o, r, g, b)
+        regs[o + 3] = a
+    elif op == N.OP_CURVE_RGB:
+        t0 = tbase + extra2
+        r, g, b = rgb_curves(consts, t0 + 2, regs[i], regs[i + 1], regs[i + 2], regs[i + 3],
+                             consts[t0], consts[t0 + 1], param != 0)
+        _put3(regs, o, r, g, b)
+    elif op == N.OP_CURVE_FLOAT:
+        t0 = tbase + extra2
+        regs[o] = float_curve(consts, t0 + 2, regs[i], regs[i + 1], consts[t0], consts[t0 + 1],
+                              param != 0)
+    elif op == N.OP_MAP_RANGE:
+        regs[o] = map_range(param, regs[i], regs[i + 1], regs[i + 2], regs[i + 3], regs[i + 4],
+                            regs[i + 5], extra != 0)
+    elif op == N.OP_CLAMP:
+        regs[o] = clamp_node(param, regs[i], regs[i + 1], regs[i + 2])
+    elif op == N.OP_INVERT:
+        r, g, b = invert_node(regs[i], regs[i + 1], regs[i + 2], regs[i + 3])
+        _put3(regs, o, r, g, b)
+    elif op == N.OP_GAMMA:
+        r, g, b = gamma_node(regs[i], regs[i + 1], regs[i + 2], regs[i + 3])
+        _put3(regs, o, r, g, b)
+    elif op == N.OP_BRIGHT:
+        r, g, b = bright_contrast(regs[i], regs[i + 1], regs[i + 2], regs[i + 3], regs[i + 4])
+        _put3(regs, o, r, g, b)
+    elif op == N.OP_HSV:
+        r, g, b = hsv_adjust(regs[i], regs[i + 1], regs[i + 2], regs[i + 3], regs[i + 4],
+                             regs[i + 5], regs[i + 6])
+        _put3(regs, o, r, g, b)
+    elif op == N.OP_SEP_RGB:
+        r, g, b = separate_color(param, regs[i], regs[i + 1], regs[i + 2])
+        _put3(regs, o, r, g, b)
+    elif op == N.OP_COMB_RGB:
+        r, g, b = combine_color(param, regs[i], regs[i + 1], regs[i + 2])
+        _put3(regs, o, r, g, b)
+    elif op == N.OP_RGBTOBW:
+        regs[o] = 0.2126 * regs[i] + 0.7152 * regs[i + 1] + 0.0722 * regs[i + 2]
+    elif op == N.OP_MAPPING:
+        _mapping(param, regs, i, o)
+    elif op == N.OP_NORMAL_MAP:
+        _normal_map(param, regs, i, o, sd, cattr, extra, objinfo)
+    elif op == N.OP_BUMP:
+        _bump(regs, i, o, sd, param != 0)
+    elif op == N.OP_FRESNEL or op == N.OP_LAYER_WEIGHT:
+        nx, ny, nz = regs[i + 1], regs[i + 2], regs[i + 3]
+        cos_i = nx * sd[SD_I] + ny * sd[SD_I + 1] + nz * sd[SD_I + 2]
+        if op == N.OP_FRESNEL:
+            regs[o] = fresnel(regs[i], cos_i, sd[SD_BACK] > 0.0)
+        else:
+            fr, fc = layer_weight(regs[i], cos_i, sd[SD_BACK] > 0.0)
+            regs[o] = fr
+            regs[o + 1] = fc
+    elif op == N.OP_GEOMETRY:
+        _put3(regs, o, sd[SD_P], sd[SD_P + 1], sd[SD_P + 2])
+        _put3(regs, o + 3, sd[SD_N], sd[SD_N + 1], sd[SD_N + 2])
+        _put3(regs, o + 6, 0.0, 0.0, 0.0)
+        _put3(regs, o + 9, sd[SD_NG], sd[SD_NG + 1], sd[SD_NG + 2])
+        _put3(regs, o + 12, sd[SD_I], sd[SD_I + 1], sd[SD_I + 2])
+        _put3(regs, o + 15, 1.0 - sd[SD_U] - sd[SD_V], sd[SD_U], 0.0)
+        regs[o + 18] = sd[SD_BACK]
+        regs[o + 19] = 0.5
+        regs[o + 20] = 0.0
+    elif op == N.OP_TEXCOORD:
+        # Generated (i = column or -1), Normal, UV (extra), Object (extra2), Camera, Window, Reflection
+        for j in range(3):
+            regs[o + j] = _attr(cattr, sd, i, 3, j)
+            regs[o + 6 + j] = _attr(cattr, sd, extra, 2, j)
+            regs[o + 9 + j] = _attr(cattr, sd, extra2, 3, j)
+            regs[o + 12 + j] = 0.0
+            regs[o + 15 + j] = 0.0
+        ob = int(sd[SD_OBJ])
+        nx, ny, nz = sd[SD_N], sd[SD_N + 1], sd[SD_N + 2]
+        b = OI_INV
+        if ob >= 0 and ob < objinfo.shape[0]:
+            # normals to object space: the transpose of the world->object matrix's inverse... for
+            # a rotation and uniform scale the world->object linear part, renormalised
+            ox = objinfo[ob, b] * nx + objinfo[ob, b + 1] * ny + objinfo[ob, b + 2] * nz
+            oy = objinfo[ob, b + 4] * nx + objinfo[ob, b + 5] * ny + objinfo[ob, b + 6] * nz
+            oz = objinfo[ob, b + 8] * nx + objinfo[ob, b + 9] * ny + objinfo[ob, b + 10] * nz
+            nx, ny, nz = _normalize(ox, oy, oz)
+        _put3(regs, o + 3, nx, ny, nz)
+        ix, iy, iz = sd[SD_I], sd[SD_I + 1], sd[SD_I + 2]
+        wx, wy, wz = sd[SD_N], sd[SD_N + 1], sd[SD_N + 2]
+        d = 2.0 * (wx * ix + wy * iy + wz * iz)
+        _put3(regs, o + 18, d * wx - ix, d * wy - iy, d * wz - iz)
+    elif op == N.OP_OBJINFO:
+        ob = int(sd[SD_OBJ])
+        if ob >= 0 and ob < objinfo.shape[0]:
+            for j in range(3):
+                regs[o + j] = objinfo[ob, OI_LOC + j]
+                regs[o + 3 + j] = objinfo[ob, OI_COLOR + j]
+            regs[o + 6] = objinfo[ob, OI_ALPHA]
+            regs[o + 7] = objinfo[ob, OI_INDEX]
+            regs[o + 8] = 0.0
+            regs[o + 9] = objinfo[ob, OI_RANDOM]
+        else:
+            for j in range(10):
+                regs[o + j] = 0.0
+    elif op == N.OP_LIGHTPATH:
+        ray = int(sd[SD_RAY])
+        regs[o] = 1.0 if ray & RAY_CAMERA else 0.0
+        regs[o + 1] = 1.0 if ray & RAY_SHADOW else 0.0
+        regs[o + 2] = 1.0 if ray & RAY_DIFFUSE else 0.0
+        regs[o + 3] = 1.0 if ray & RAY_GLOSSY else 0.0
+        regs[o + 4] = 1.0 if ray & RAY_SINGULAR else 0.0
+        regs[o + 5] = 1.0 if ray & RAY_REFLECT else 0.0
+        regs[o + 6] = 1.0 if ray & RAY_TRANSMIT else 0.0
+        regs[o + 7] = 0.0
+        regs[o + 8] = sd[SD_RAYLEN]
+        regs[o + 9] = sd[SD_DEPTH]
+        regs[o + 10] = sd[SD_DIFF_DEPTH]
+        regs[o + 11] = sd[SD_GLOSSY_DEPTH]
+        regs[o + 12] = sd[SD_TRANSP_DEPTH]
+        regs[o + 13] = sd[SD_TRANS_DEPTH]
+    elif op == N.OP_TEX_IMAGE:
+        interp, ext = param & 15, (param >> 4) & 15
+        r, g, b, a = tex_image_node(tex_u8, tex_u16, tex_f32, tex_info, extra, regs[i], regs[i + 1],
+                                    interp, ext, (param >> 8) & 1)
+        _put3(regs, o, r, g, b)
+        regs[o + 3] = a
+    elif op == N.OP_CHECKER:
+        f = checker(regs[i], regs[i + 1], regs[i + 2], regs[i + 9])
+        if f > 0.5:
+            _put3(regs, o, regs[i + 3], regs[i + 4], regs[i + 5])
+        else:
+            _put3(regs, o, regs[i + 6], regs[i + 7], regs[i + 8])
+        regs[o + 3] = f
+    elif op == N.OP_GRADIENT:
+        f = gradient(param, regs[i], regs[i + 1], regs[i + 2])
+        _put3(regs, o, f, f, f)
+        regs[o + 3] = f
+    elif op == N.OP_NOISE:
+        f, r, g, b = noise_texture(param, extra & 255, regs[i], regs[i + 1], regs[i + 2], regs[i + 3],
+                                   regs[i + 4], regs[i + 5], regs[i + 6], regs[i + 7], regs[i + 8],
+                                   regs[i + 9], regs[i + 10], (extra >> 8) & 1)
+        regs[o] = f
+        _put3(regs, o + 1, r, g, b)
+    elif op == N.OP_WHITE_NOISE:
+        val, r, g, b = white_noise(param, regs[i], regs[i + 1], regs[i + 2], regs[i + 3])
+        regs[o] = val
+        _put3(regs, o + 1, r, g, b)
+    elif op == N.OP_VORONOI:
+        d, r, g, b, px, py, pz, pw, rad = voronoi_texture(
+            param, extra & 255, (extra >> 8) & 255, regs[i], regs[i + 1], regs[i + 2], regs[i + 3],
+            regs[i + 4], regs[i + 5], regs[i + 6], regs[i + 7], regs[i + 8], regs[i + 9],
+            regs[i + 10], (extra >> 16) & 1)
+        regs[o] = d
+        _put3(regs, o + 1, r, g, b)
+        _put3(regs, o + 4, px, py, pz)
+        regs[o + 7] = pw
+        regs[o + 8] = rad
+    elif op == N.OP_WAVE:
+        r, g, b, f = wave_texture(param, extra & 255, (extra >> 8) & 255, (extra >> 16) & 255,
+                                  regs[i], regs[i + 1], regs[i + 2], regs[i + 3], regs[i + 4],
+                                  regs[i + 5], regs[i + 6], regs[i + 7], regs[i + 8])
+        _put3(regs, o, r, g, b)
+        regs[o + 3] = f
+    elif op == N.OP_BRICK:
+        t0 = tbase + extra2
+        r, g, b, f = brick_texture(regs[i], regs[i + 1], regs[i + 2], regs[i + 3], regs[i + 4],
+                                   regs[i + 5], regs[i + 6], regs[i + 7], regs[i + 8], regs[i + 9],
+                                   regs[i + 10], regs[i + 11], regs[i + 12], regs[i + 13],
+                                   regs[i + 14], regs[i + 15], regs[i + 16], regs[i + 17],
+                                   consts[t0], param & 255, consts[t0 + 1], (param >> 8) & 255)
+        _put3(regs, o, r, g, b)
+        regs[o + 3] = f
+    elif op == N.OP_MAGIC:
+        r, g, b, f = magic_texture(param, regs[i], regs[i + 1], regs[i + 2], regs[i + 3], regs[i + 4])
+        _put3(regs, o, r, g, b)
+        regs[o + 3] = f
+    # ---------------------------------------------------------------- closures
+    elif op == N.OP_CL_PRINCIPLED:
+        nx, ny, nz = _closure_normal_in(regs, i + 7, sd)
+        CL.cl_principled(cl, regs[extra], regs[i], regs[i + 1], regs[i + 2], regs[i + 3],
+                         regs[i + 4], regs[i + 5], regs[i + 6], nx, ny, nz, regs[i + 10],
+                         regs[i + 14], regs[i + 15], regs[i + 16], regs[i + 17], regs[i + 18],
+                         float(param))
+    elif op == N.OP_CL_DIFFUSE or op == N.OP_CL_TRANSLUCENT:
+        j = 4 if op == N.OP_CL_DIFFUSE else 3
+        CL.cl_diffuse(cl, regs[extra], regs[i], regs[i + 1], regs[i + 2], regs[i + j],
+                      regs[i + j + 1], regs[i + j + 2])
+    elif op == N.OP_CL_GLOSSY:
+        CL.cl_glossy(cl, regs[extra], regs[i], regs[i + 1], regs[i + 2], regs[i + 3], regs[i + 4],
+                     regs[i + 5], regs[i + 6], float(param))
+    elif op == N.OP_CL_GLASS or op == N.OP_CL_REFRACTION:
+        CL.cl_glass(cl, regs[extra], regs[i], regs[i + 1], regs[i + 2], regs[i + 3], regs[i + 4],
+                    regs[i + 5], regs[i + 6], regs[i + 7], float(param))
+    elif op == N.OP_CL_TRANSPARENT:
+        CL.cl_transparent(cl, regs[extra], regs[i], regs[i + 1], regs[i + 2])
+    elif op == N.OP_CL_EMISSION or op == N.OP_CL_BACKGROUND:
+        CL.cl_emission(cl, regs[extra], regs[i], regs[i + 1], regs[i + 2], regs[i + 3])
+    elif op == N.OP_CL_HOLDOUT:
+        cl[CL.CL_HOLD] += regs[extra]
+
+
+@nb.njit(cache=True, error_model="numpy")
+def run_program(ops, consts, o0, n, c0, nreg, regs, sd, cl, cattr, objinfo, tex_u8, tex_u16,
+                tex_f32, tex_info):
+    """Registers from the constants, then every instruction in order."""
+    for r in range(nreg):
+        regs[r] = consts[c0 + r]
+    CL.cl_clear(cl)
+    tbase = c0 + nreg
+    for k in range(o0, o0 + n):
+        run_op(ops[k, 0], ops[k, 1], ops[k, 2], ops[k, 3], ops[k, 4], ops[k, 5], regs, consts,
+               tbase, sd, cl, cattr, objinfo, tex_u8, tex_u16, tex_f32, tex_info)
+
+
+@nb.njit(cache=True, error_model="numpy")
+def eval_closure(shade, m, sd, regs, cl, row):
+    """Material m at the hit ``sd``: BSDF row into row[0], normal into sd[SD_N]."""
+    ops, consts, prog, cattr, objinfo, tex_u8, tex_u16, tex_f32, tex_info, _tri_obj = shade
+    run_program(ops, consts, prog[m, 0], prog[m, 1], prog[m, 2], prog[m, 3], regs, sd, cl, cattr,
+                objinfo, tex_u8, tex_u16, tex_f32, tex_info)
+    CL.finish(cl, row, 0)
+    nx, ny, nz = CL.closure_normal(cl, sd[SD_N:SD_N + 3])
+    # a normal facing away from the viewer would make the shading frame cross the surface
+    if nx * sd[SD_I] + ny * sd[SD_I + 1] + nz * sd[SD_I + 2] > 0.0:
+        sd[SD_N], sd[SD_N + 1], sd[SD_N + 2] = nx, ny, nz
+
+
+@nb.njit(cache=True, error_model="numpy")
+def shade_row(shade, mt, m, sd, regs, cl, row):
+    """(table, index) of material m's BSDF at the hit: (mt, m) for a constant
+    material (nothing evaluated), else (row, 0) after eval_closure."""
+    if shade[2][m, 1] == 0:
+        return mt, m
+    eval_closure(shade, m, sd, regs, cl, row)
+    return row, 0
+
+
+def fold_instruction(ins, regs, tables):
+    """Compile-time evaluation of one pure instruction on known registers."""
+    out = np.array(regs, np.float64)
+    consts = np.concatenate([np.zeros(0, np.float32), np.asarray(tables, np.float32)])
+    sd = np.zeros(SD_SIZE)
+    cl = np.zeros(CL.CL_SIZE)
+    dummy3 = np.zeros((1, 3, 1), np.float32)
+    _fold(ins, out, consts, sd, cl, dummy3)
+    return out
+
+
+@nb.njit(cache=True, error_model="numpy")
+def _fold(ins, regs, consts, sd, cl, cattr):
+    objinfo = np.zeros((1, OI_SIZE), np.float32)
+    tex_u8 = np.zeros(1, np.uint8)
+    tex_u16 = np.zeros(1, np.uint16)
+    tex_f32 = np.zeros(1, np.float32)
+    tex_info = np.zeros((1, 12), np.int64)
+    run_op(ins[0], ins[1], ins[2], ins[3], ins[4], ins[5], regs, consts, 0, sd, cl, cattr, objinfo,
+           tex_u8, tex_u16, tex_f32, tex_info)
+
+
+@nb.njit(cache=True, error_model="numpy")
+def eval_at_points(shade, mats, prims, us, vs, verts, tris, normals, rows):
+    """rows[j] = BSDF row of material mats[j] at barycentrics (us[j], vs[j]) of
+    triangle prims[j], seen head-on along its normal ``normals[j]`` (a camera
+    ray of a diffuse view: radiosity's patch averages, the Materials rows)."""
+    sd = np.zeros(SD_SIZE)
+    regs = np.zeros(max(int(shade[2][:, 3].max()), 1) + 1)
+    cl = np.zeros(CL.CL_SIZE)
+    row = np.zeros((1, rows.shape[1]))
+    for j in range(mats.shape[0]):
+        p = prims[j]
+        u, v = us[j], vs[j]
+        w = 1.0 - u - v
+        i0, i1, i2 = tris[p, 0], tris[p, 1], tris[p, 2]
+        for k in range(3):
+            sd[SD_P + k] = w * verts[i0, k] + u * verts[i1, k] + v * verts[i2, k]
+            sd[SD_N + k] = normals[j, k]
+            sd[SD_NG + k] = normals[j, k]
+            sd[SD_I + k] = normals[j, k]
+            sd[SD_DPDU + k] = verts[i1, k] - verts[i0, k]
+            sd[SD_DPDV + k] = verts[i2, k] - verts[i0, k]
+        sd[SD_PRIM] = p
+        sd[SD_U] = u
+        sd[SD_V] = v
+        sd[SD_RAY] = RAY_CAMERA
+        sd[SD_T] = 1.0
+        eval_closure(shade, mats[j], sd, regs, cl, row)
+        for k in range(rows.shape[1]):
+            rows[j, k] = row[0, k]
+
+
+@nb.njit(cache=True, error_model="numpy")
+def shade_hit(shade, mt, m, sd, regs, cl, row, verts, tris, prim, u, v, px, py, pz, gx, gy, gz,
+              nx, ny, nz, dx, dy, dz, front, inst, ray, t, raylen, spread):
+    """(table, index, nx, ny, nz): the BSDF of material m at a hit and its shading
+    normal.  A constant material returns (mt, m) and n unchanged, evaluating
+    nothing; a varying one fills ``sd`` (g and n already face the ray), runs
+    its program and returns (row, 0) and the closure's normal."""
+    if shade[2][m, 1] == 0:
+        return mt, m, nx, ny, nz
+    fill_sd(sd, verts, tris, prim, u, v, px, py, pz, gx, gy, gz, nx, ny, nz, dx, dy, dz,
+            not front, shade[9][prim], inst, m, ray, t, raylen, spread)
+    eval_closure(shade, m, sd, regs, cl, row)
+    return row, 0, sd[SD_N], sd[SD_N + 1], sd[SD_N + 2]

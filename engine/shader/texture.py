@@ -1,0 +1,495 @@
+"""Image textures: the engine-side image record, one flat atlas, Cycles' CPU lookup.
+
+What: ``ImageSpec`` (pixels as Blender stores them, rows bottom-up: row 0 is v = 0),
+``build_atlas`` (three flat arrays, no RGBA expansion, no float copy of integer
+images) and the numba lookups ``tex_lookup`` / ``tex_image_node`` returning what
+Cycles' Image Texture node returns: scene-linear colour and alpha, unitless
+(texture values, [0, 1] for 8/16-bit images).  Coordinates u, v are the node's
+Vector x, y (one image spans [0, 1]^2).  Image files are read in imagefile.py
+(``load_image_file``, re-exported here).
+
+The maths matches Cycles 5.0 (read in blender/cycles at tag v5.0.0):
+
+* ``src/kernel/device/cpu/image.h`` — texel addressing: ``frac`` (truncate, minus
+  one below zero: x = -1.0 gives texel -2, weight 1), pixel centres (linear and
+  cubic sample at ``x * width - 0.5``), wrap rules (REPEAT periodic, EXTEND clamp,
+  MIRROR ``abs(x + (x < 0)) % 2w`` folded, CLIP: zero outside, and the whole
+  sample zero when no tap is inside), the uniform cubic B-spline weights, and
+  ``Smart`` = ``Cubic`` (the CPU kernel's ``default:`` branch).  Texels are read
+  as ``byte / 255``, ``ushort / 65535``, half or float.
+* ``src/kernel/svm/image.h`` — ``svm_image_texture``: interpolate the stored
+  values, then divide colour by alpha when the node's Alpha output is linked
+  (NODE_IMAGE_ALPHA_UNASSOCIATE, skipped for alpha 0 and 1), then decode sRGB
+  (NODE_IMAGE_COMPRESS_AS_SRGB): Cycles keeps sRGB images encoded in storage —
+  bytes, ushorts, halves and floats alike — and decodes after interpolation with
+  ``color_srgb_to_linear`` (negative -> 0, ``c / 12.92`` below 0.04045, else
+  ``((c + 0.055) / 1.055) ^ 2.4``; alpha untouched).  That is also why there is no
+  256-entry byte table here: a table only equals Cycles for Closest.
+  UDIM: tile = ``1001 + (int)u + 10 (int)v`` (C truncation, so u in (-1, 0) still
+  picks column 0), only for ``0 <= (int)u < 10`` and ``(int)v >= 0``; a tile that is
+  not there, and a missing image, give TEX_IMAGE_MISSING (1, 0, 1, 1).
+* ``src/scene/image.cpp`` / ``image_oiio.cpp`` / ``blender/image.cpp`` — loading:
+  straight alpha is associated at load in the stored (sRGB-encoded) values for
+  4-channel images only, bytes and ushorts by integer ``c * a / max`` (truncating),
+  not for data colour spaces, CHANNEL_PACKED or NONE; NONE sets alpha to 1; a pixel
+  with any non-finite float channel becomes 0; an empty image is a 1x1 magenta one.
+
+Differences, on purpose: halves are decoded exactly (IEEE, with subnormals), as
+Cycles' GPU kernels do and its CPU kernel does after commit b5c7dd95 "Half float
+denormals" (Feb 2026, on main, not in the v5.1.0 tag); 5.0's CPU decoder reads a
+half 0 as 2^-15 (3.05e-5) and subnormals wrongly (Blender bug #152763).  Maths is float64
+(Cycles: float32).  Colour spaces other than sRGB / linear / data (XYZ, Filmic,
+AgX, ...) are not converted (Cycles uses OpenColorIO): they are read as linear,
+with a warning.  A 3-channel pixel with a NaN keeps alpha 1 (Cycles: 0).
+"""
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass, field
+
+import numba as nb
+import numpy as np
+
+from .._jit import INLINE
+
+# ------------------------------------------------------------------ enums
+
+INTERP_CLOSEST, INTERP_LINEAR, INTERP_CUBIC, INTERP_SMART = 0, 1, 2, 3
+EXT_REPEAT, EXT_EXTEND, EXT_CLIP, EXT_MIRROR = 0, 1, 2, 3
+INTERPOLATION = {"Closest": INTERP_CLOSEST, "Linear": INTERP_LINEAR,
+                 "Cubic": INTERP_CUBIC, "Smart": INTERP_SMART}
+EXTENSION = {"REPEAT": EXT_REPEAT, "EXTEND": EXT_EXTEND, "CLIP": EXT_CLIP, "MIRROR": EXT_MIRROR}
+
+# storage kinds: which flat array and how a stored value reads as a float
+KIND_U8, KIND_U16, KIND_HALF, KIND_F32 = 0, 1, 2, 3   # byte/255, ushort/65535, half bits, float
+# colour-space codes
+CS_LINEAR, CS_SRGB, CS_DATA = 0, 1, 2
+# alpha codes (Blender's Image.alpha_mode)
+ALPHA_STRAIGHT, ALPHA_PREMUL, ALPHA_CHANNEL_PACKED, ALPHA_NONE = 0, 1, 2, 3
+ALPHA_MODES = {"STRAIGHT": ALPHA_STRAIGHT, "PREMUL": ALPHA_PREMUL,
+               "CHANNEL_PACKED": ALPHA_CHANNEL_PACKED, "NONE": ALPHA_NONE}
+
+# tex_info columns.  Rows 0..N-1 are the images in build_atlas order (tid = image
+# index); the UDIM tiles of tiled images follow as extra rows.
+TI_KIND = 0        # KIND_*
+TI_OFFSET = 1      # first element in that kind's flat array (row-major H, W, C)
+TI_WIDTH = 2
+TI_HEIGHT = 3
+TI_CHANNELS = 4    # 1 grey, 2 grey+alpha, 3 RGB, 4 RGBA (as stored)
+TI_COLORSPACE = 5  # CS_*
+TI_ALPHA = 6       # ALPHA_*
+TI_TILE_FIRST = 7  # tiled image: row of its first tile
+TI_TILE_COUNT = 8  # tiled image: number of tile rows (0: not tiled)
+TI_MISSING = 9     # 1: every lookup gives (1, 0, 1, 1)
+TI_TILE_NUMBER = 10  # tile rows: the UDIM number (1001..); 0 otherwise
+TI_IMAGE = 11      # the image index this row belongs to
+TI_COLUMNS = 12
+
+MISSING_RGBA = (1.0, 0.0, 1.0, 1.0)   # Cycles' TEX_IMAGE_MISSING_R/G/B/A
+
+_SRGB_NAMES = {"sRGB", "srgb", "srgb_texture", "sRGB - Texture", "Utility - sRGB - Texture"}
+_LINEAR_NAMES = {"Linear", "Linear Rec.709", "Linear Rec.709 (sRGB)", "scene_linear",
+                 "lin_rec709", "Utility - Linear - sRGB"}
+_DATA_NAMES = {"Non-Color", "Raw", "Generic Data", "Non-Colour Data", "Utility - Raw", "data"}
+_DTYPES = {np.dtype(np.uint8): KIND_U8, np.dtype(np.uint16): KIND_U16,
+           np.dtype(np.float16): KIND_HALF, np.dtype(np.float32): KIND_F32}
+
+
+def colorspace_code(name: str) -> int | None:
+    """CS_* for a Blender colour-space name; None when not supported (read as linear)."""
+    if name in _SRGB_NAMES:
+        return CS_SRGB
+    if name in _LINEAR_NAMES:
+        return CS_LINEAR
+    if name in _DATA_NAMES:
+        return CS_DATA
+    return None
+
+
+# ------------------------------------------------------------------ ImageSpec
+
+@dataclass
+class ImageSpec:
+    """One image as Blender holds it (module doc); ``warnings`` collects problems."""
+    name: str
+    pixels: np.ndarray | None
+    colorspace: str = "sRGB"
+    alpha_mode: str = "STRAIGHT"
+    tiles: dict | None = None
+    source: str = "packed"
+    missing: bool = False
+    warnings: list = field(default_factory=list)
+
+    def __post_init__(self):
+        if not isinstance(self.name, str):
+            raise ValueError(f"image {self.name!r}: name must be a str")
+        n = self.name
+        if not isinstance(self.colorspace, str):
+            raise ValueError(f"image {n!r}: colorspace must be a str, got {self.colorspace!r}")
+        if self.alpha_mode not in ALPHA_MODES:
+            raise ValueError(f"image {n!r}: alpha_mode {self.alpha_mode!r} not one of {sorted(ALPHA_MODES)}")
+        if colorspace_code(self.colorspace) is None:
+            self.warnings.append(f"image {n!r}: colour space {self.colorspace!r} is not supported; "
+                                 "read as Linear (no conversion)")
+        if self.missing:
+            self.pixels = _EMPTY if self.pixels is None else self.pixels
+            self.tiles = None
+            return
+        if self.tiles is not None:
+            if not isinstance(self.tiles, dict) or not self.tiles:
+                raise ValueError(f"image {n!r}: tiles must be a non-empty dict tile number -> pixels")
+            given = self.tiles
+            clean = {}
+            for t in sorted(given):
+                if not isinstance(t, (int, np.integer)) or not 1001 <= t <= 2000:
+                    raise ValueError(f"image {n!r}: tiles key {t!r} is not a UDIM number 1001..2000")
+                p = self._check(given[t], f"tiles[{t}]")
+                if p is not None:
+                    clean[int(t)] = p
+            kinds = {(str(p.dtype), p.shape[2]) for p in clean.values()}
+            if len(kinds) > 1:
+                raise ValueError(f"image {n!r}: tiles differ in dtype or channel count {sorted(kinds)}")
+            self.tiles = clean
+            if not clean:
+                self._set_missing("no tile has pixels")
+                return
+            # pixels: the caller's tile (cleaned) when it was one of them, else the first
+            same = [int(t) for t in given if given[t] is self.pixels and int(t) in clean]
+            self.pixels = clean[same[0] if same else min(clean)]
+            return
+        p = self._check(self.pixels, "pixels")
+        if p is None:
+            self._set_missing("0x0 image")
+            return
+        self.pixels = p
+
+    def _set_missing(self, why):
+        self.warnings.append(f"image {self.name!r} ({self.source}): {why}; renders magenta")
+        self.missing = True
+        self.tiles = None
+
+    def _check(self, p, what):
+        """Validated pixels (NaN/Inf pixels zeroed in a copy) or None for an empty array."""
+        n = self.name
+        if not isinstance(p, np.ndarray):
+            raise ValueError(f"image {n!r}: {what} must be a numpy array, got {type(p).__name__}")
+        if p.ndim != 3:
+            raise ValueError(f"image {n!r}: {what} must be (H, W, C), got shape {p.shape}")
+        if not 1 <= p.shape[2] <= 4:
+            raise ValueError(f"image {n!r}: {what} has {p.shape[2]} channels (1..4 allowed)")
+        if p.dtype not in _DTYPES:
+            raise ValueError(f"image {n!r}: {what} dtype {p.dtype} not uint8/uint16/float16/float32")
+        if p.shape[0] == 0 or p.shape[1] == 0:
+            if what != "pixels":
+                self.warnings.append(f"image {n!r}: {what} is 0x0; that tile renders magenta")
+            return None
+        if p.dtype.kind == "f":
+            bad = ~np.isfinite(p).all(axis=2)
+            nbad = int(bad.sum())
+            if nbad:
+                p = p.copy()
+                p[bad] = 0
+                self.warnings.append(f"image {n!r}: {what} has {nbad} pixel(s) with NaN/Inf; set to 0")
+        return p
+
+
+_EMPTY = np.zeros((0, 0, 4), np.uint8)
+_EMPTY.setflags(write=False)
+
+
+def image_from_array(name, array, colorspace=None, alpha_mode="STRAIGHT", top_down=False,
+                     source="array") -> ImageSpec:
+    """An ImageSpec from any (H, W) or (H, W, C) array; float64 -> float32.
+
+    colorspace None: "sRGB" for uint8/uint16, "Linear Rec.709" for floats (Blender's
+    default for byte and float images).  top_down: row 0 is the top (PIL/numpy image
+    order) and is flipped to Blender's bottom-up order.
+    """
+    a = np.asarray(array)
+    if a.dtype == np.float64:
+        a = a.astype(np.float32)
+    if a.ndim == 2:
+        a = a[:, :, None]
+    if top_down:
+        a = a[::-1]
+    a = np.ascontiguousarray(a)
+    if colorspace is None:
+        colorspace = "Linear Rec.709" if a.dtype.kind == "f" else "sRGB"
+    return ImageSpec(name, a, colorspace, alpha_mode, None, source)
+
+
+# ------------------------------------------------------------------ atlas
+
+@dataclass
+class Atlas:
+    """Flat storage of all images: ``args`` are tex_lookup's first four arguments.
+
+    u8: bytes; u16: ushorts and half bit patterns; f32: floats; info: (K, 12) int64
+    rows (TI_* columns).  nbytes counts all four.
+    """
+    u8: np.ndarray
+    u16: np.ndarray
+    f32: np.ndarray
+    info: np.ndarray
+    names: list
+    warnings: list
+
+    @property
+    def args(self):
+        return self.u8, self.u16, self.f32, self.info
+
+    @property
+    def nbytes(self) -> int:
+        return self.u8.nbytes + self.u16.nbytes + self.f32.nbytes + self.info.nbytes
+
+
+def _associate(dst, kind, cs, alpha):
+    """Cycles' load-time association of straight alpha, in place, in stored values."""
+    if dst.shape[2] != 4 or alpha != ALPHA_STRAIGHT or cs == CS_DATA:
+        return
+    for y0 in range(0, dst.shape[0], 256):          # bounded temporaries
+        blk = dst[y0:y0 + 256]
+        if kind in (KIND_U8, KIND_U16):
+            top = 255 if kind == KIND_U8 else 65535
+            blk[..., :3] = (blk[..., :3].astype(np.uint32) * blk[..., 3:4]) // top
+        else:
+            f = blk.astype(np.float32)
+            blk[..., :3] = f[..., :3] * f[..., 3:4]
+
+
+def build_atlas(images: list) -> Atlas:
+    """Pack ImageSpecs into one uint8, one uint16 (ushort and half bits) and one float32 array."""
+    rows = []          # (image index, tile number, pixels or None)
+    extra = []
+    for i, im in enumerate(images):
+        if not isinstance(im, ImageSpec):
+            raise ValueError(f"build_atlas: images[{i}] is a {type(im).__name__}, not an ImageSpec")
+        if im.missing:
+            rows.append((i, 0, None))
+        elif im.tiles is not None:
+            rows.append((i, 0, None))
+            extra.extend((i, t, p) for t, p in sorted(im.tiles.items()))
+        else:
+            rows.append((i, 0, im.pixels))
+    rows += extra
+    size = [0, 0, 0]   # u8, u16 (ushort + half), f32
+    slot = {KIND_U8: 0, KIND_U16: 1, KIND_HALF: 1, KIND_F32: 2}
+    for _, _, p in rows:
+        if p is not None:
+            size[slot[_DTYPES[p.dtype]]] += p.size
+    flat = [np.empty(size[0], np.uint8), np.empty(size[1], np.uint16), np.empty(size[2], np.float32)]
+    info = np.zeros((len(rows), TI_COLUMNS), np.int64)
+    fill = [0, 0, 0]
+    first_tile = {}
+    for r, (i, t, p) in enumerate(rows):
+        im = images[i]
+        cs = colorspace_code(im.colorspace)
+        cs = CS_LINEAR if cs is None else cs
+        info[r, TI_COLORSPACE] = cs
+        info[r, TI_ALPHA] = ALPHA_MODES[im.alpha_mode]
+        info[r, TI_IMAGE] = i
+        info[r, TI_TILE_NUMBER] = t
+        if t:
+            first_tile.setdefault(i, r)
+            info[i, TI_TILE_FIRST] = first_tile[i]
+            info[i, TI_TILE_COUNT] += 1
+        if p is None:
+            info[r, TI_MISSING] = 1 if im.missing else 0
+            continue
+        kind = _DTYPES[p.dtype]
+        s = slot[kind]
+        dst = flat[s][fill[s]:fill[s] + p.size]
+        if kind == KIND_HALF:
+            dst = dst.view(np.float16)
+        dst = dst.reshape(p.shape)
+        dst[...] = p
+        _associate(dst, kind, cs, info[r, TI_ALPHA])
+        info[r, TI_KIND] = kind
+        info[r, TI_OFFSET] = fill[s]
+        info[r, TI_HEIGHT], info[r, TI_WIDTH], info[r, TI_CHANNELS] = p.shape
+        fill[s] += p.size
+    warnings = [w for im in images for w in im.warnings]
+    return Atlas(flat[0], flat[1], flat[2], info, [im.name for im in images], warnings)
+
+
+# ------------------------------------------------------------------ numba lookup
+
+@nb.njit(cache=True, inline=INLINE, error_model="numpy")
+def half_to_float(h):
+    """IEEE binary16 bit pattern -> float (subnormals, inf and NaN included)."""
+    h = int(h)
+    e = (h >> 10) & 0x1F
+    m = h & 0x3FF
+    if e == 0:
+        f = math.ldexp(float(m), -24)
+    elif e == 31:
+        f = math.inf if m == 0 else math.nan
+    else:
+        f = math.ldexp(float(1024 + m), e - 25)
+    return -f if h & 0x8000 else f
+
+
+@nb.njit(cache=True, inline=INLINE, error_model="numpy")
+def srgb_to_linear(c):
+    """Cycles' color_srgb_to_linear (util/color.h): negative -> 0."""
+    if c < 0.04045:
+        return 0.0 if c < 0.0 else c * (1.0 / 12.92)
+    return ((c + 0.055) * (1.0 / 1.055)) ** 2.4
+
+
+@nb.njit(cache=True, inline=INLINE, error_model="numpy")
+def _frac(x):
+    """Cycles' frac(): (int, fraction) with the int truncated, minus 1 below zero."""
+    i = int(x) - (1 if x < 0.0 else 0)
+    return i, x - i
+
+
+@nb.njit(cache=True, inline=INLINE, error_model="numpy")
+def _wrap(ext, x, n):
+    """Texel index x wrapped into [0, n) by the extension; CLIP leaves it as is."""
+    if ext == EXT_REPEAT:
+        return x % n
+    if ext == EXT_EXTEND:
+        return 0 if x < 0 else (n - 1 if x >= n else x)
+    if ext == EXT_MIRROR:
+        m = abs(x + (1 if x < 0 else 0)) % (2 * n)
+        return 2 * n - m - 1 if m >= n else m
+    return x
+
+
+@nb.njit(cache=True, inline=INLINE, error_model="numpy")
+def _read(tex_u8, tex_u16, tex_f32, kind, i):
+    if kind == KIND_U8:
+        return tex_u8[i] * (1.0 / 255.0)
+    if kind == KIND_U16:
+        return tex_u16[i] * (1.0 / 65535.0)
+    if kind == KIND_HALF:
+        return half_to_float(tex_u16[i])
+    return float(tex_f32[i])
+
+
+@nb.njit(cache=True, inline=INLINE, error_model="numpy")
+def _texel(tex_u8, tex_u16, tex_f32, kind, off, w, h, nch, no_alpha, x, y):
+    """One texel as RGBA (C=1 grey, 2 grey+alpha, 3 RGB, 4 RGBA); (0,0,0,0) outside."""
+    if x < 0 or x >= w or y < 0 or y >= h:
+        return 0.0, 0.0, 0.0, 0.0
+    i = off + (y * w + x) * nch
+    c0 = _read(tex_u8, tex_u16, tex_f32, kind, i)
+    if nch == 1:
+        return c0, c0, c0, 1.0
+    c1 = _read(tex_u8, tex_u16, tex_f32, kind, i + 1)
+    if nch == 2:
+        return c0, c0, c0, (1.0 if no_alpha else c1)
+    c2 = _read(tex_u8, tex_u16, tex_f32, kind, i + 2)
+    if nch == 3:
+        return c0, c1, c2, 1.0
+    return c0, c1, c2, (1.0 if no_alpha else _read(tex_u8, tex_u16, tex_f32, kind, i + 3))
+
+
+@nb.njit(cache=True, inline=INLINE, error_model="numpy")
+def _weights(cubic, t):
+    """Tap weights: Cycles' SET_CUBIC_SPLINE_WEIGHTS (taps -1..2) or linear (taps 0, 1)."""
+    if not cubic:
+        return 1.0 - t, t, 0.0, 0.0
+    return ((((-1.0 / 6.0) * t + 0.5) * t - 0.5) * t + (1.0 / 6.0),
+            ((0.5 * t - 1.0) * t) * t + (2.0 / 3.0),
+            ((-0.5 * t + 0.5) * t + 0.5) * t + (1.0 / 6.0),
+            (1.0 / 6.0) * t * t * t)
+
+
+@nb.njit(cache=True, error_model="numpy")
+def _interp(tex_u8, tex_u16, tex_f32, tex_info, row, u, v, interp, ext):
+    """kernel_tex_image_interp for one atlas row: stored values, interpolated."""
+    kind = tex_info[row, TI_KIND]
+    off = tex_info[row, TI_OFFSET]
+    w = tex_info[row, TI_WIDTH]
+    h = tex_info[row, TI_HEIGHT]
+    nch = tex_info[row, TI_CHANNELS]
+    no_alpha = tex_info[row, TI_ALPHA] == ALPHA_NONE
+    if interp == INTERP_CLOSEST:
+        ix, _ = _frac(u * w)
+        iy, _ = _frac(v * h)
+        if ext == EXT_CLIP and (ix < 0 or ix >= w or iy < 0 or iy >= h):
+            return 0.0, 0.0, 0.0, 0.0
+        return _texel(tex_u8, tex_u16, tex_f32, kind, off, w, h, nch, no_alpha,
+                      _wrap(ext, ix, w), _wrap(ext, iy, h))
+    ix, tx = _frac(u * w - 0.5)
+    iy, ty = _frac(v * h - 0.5)
+    cubic = interp != INTERP_LINEAR          # Cubic and Smart (CPU: default branch)
+    if ext == EXT_CLIP:
+        lo, hi = (-2, 1) if cubic else (-1, 0)
+        if ix < lo or ix >= w + hi or iy < lo or iy >= h + hi:
+            return 0.0, 0.0, 0.0, 0.0
+    wx = _weights(cubic, tx)
+    wy = _weights(cubic, ty)
+    r = g = b = a = 0.0
+    first, n = (-1, 4) if cubic else (0, 2)
+    for j in range(n):
+        yy = _wrap(ext, iy + first + j, h)
+        for i in range(n):
+            wgt = wy[j] * wx[i]
+            tr, tg, tb, ta = _texel(tex_u8, tex_u16, tex_f32, kind, off, w, h, nch, no_alpha,
+                                    _wrap(ext, ix + first + i, w), yy)
+            r += wgt * tr
+            g += wgt * tg
+            b += wgt * tb
+            a += wgt * ta
+    return r, g, b, a
+
+
+@nb.njit(cache=True, error_model="numpy")
+def tex_image_node(tex_u8, tex_u16, tex_f32, tex_info, tid, u, v, interp, extension, alpha_linked):
+    """Cycles' Image Texture node (svm_image_texture) -> (r, g, b, a), scene-linear.
+
+    Colour is associated with alpha (straight PNG alpha is premultiplied at load)
+    unless ``alpha_linked`` (the node's Alpha output is used), when it is divided by
+    alpha as Cycles does; data colour spaces, CHANNEL_PACKED and NONE are never
+    touched.  Non-finite or |u|, |v| >= 1e12 coordinates give (0, 0, 0, 0).
+    """
+    if tid < 0 or tid >= tex_info.shape[0] or tex_info[tid, TI_MISSING] != 0:
+        return MISSING_RGBA
+    if not (abs(u) < 1e12 and abs(v) < 1e12):          # also NaN; keeps u * width in int64
+        return 0.0, 0.0, 0.0, 0.0
+    row = tid
+    ntile = tex_info[tid, TI_TILE_COUNT]
+    if ntile > 0:
+        tx = int(u)          # C truncation, as svm_node_tex_image
+        ty = int(v)
+        row = -1
+        if tx >= 0 and ty >= 0 and tx < 10:
+            tile = 1001 + 10 * ty + tx
+            first = tex_info[tid, TI_TILE_FIRST]
+            for k in range(first, first + ntile):
+                if tex_info[k, TI_TILE_NUMBER] == tile:
+                    row = k
+                    break
+        if row < 0:
+            return MISSING_RGBA
+        u -= tx
+        v -= ty
+    r, g, b, a = _interp(tex_u8, tex_u16, tex_f32, tex_info, row, u, v, interp, extension)
+    cs = tex_info[row, TI_COLORSPACE]
+    am = tex_info[row, TI_ALPHA]
+    if (alpha_linked and cs != CS_DATA and am != ALPHA_CHANNEL_PACKED and am != ALPHA_NONE
+            and a != 1.0 and a != 0.0):
+        inv = 1.0 / a
+        r *= inv
+        g *= inv
+        b *= inv
+    if cs == CS_SRGB:
+        r = srgb_to_linear(r)
+        g = srgb_to_linear(g)
+        b = srgb_to_linear(b)
+    return r, g, b, a
+
+
+@nb.njit(cache=True, error_model="numpy")
+def tex_lookup(tex_u8, tex_u16, tex_f32, tex_info, tid, u, v, interp, extension):
+    """The node's Color/Alpha when its Alpha output is not linked (tex_image_node)."""
+    return tex_image_node(tex_u8, tex_u16, tex_f32, tex_info, tid, u, v, interp, extension, False)
+
+
+# ------------------------------------------------------------------ files
+
+# Reading image files lives in imagefile.py; re-exported so callers keep working.
+from .imagefile import load_image_file  # noqa: E402,F401
