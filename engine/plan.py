@@ -167,6 +167,20 @@ def is_closed_surface(vertices, triangles):
     return bool(np.all(counts == 2))
 
 
+def _varying_closures(scene, used):
+    """Closure kinds (and "emission", "transparent") the node materials in use
+    that vary over the surface may produce at some hit."""
+    table = scene.shader_table() if hasattr(scene, "shader_table") else None
+    out = set()
+    if table is None:
+        return out
+    for i in used:
+        p = table.programs[int(i)] if int(i) < len(table.programs) else None
+        if p is not None and table.varying[int(i)]:
+            out |= p.uses
+    return out
+
+
 def _used_materials(scene):
     return np.unique(scene.material) if scene.triangle_count else np.zeros(0, np.int32)
 
@@ -229,23 +243,30 @@ def make_plan(scene, settings=None) -> RenderPlan:
     shadowing = [i for i in range(lt.count) if lt.kind[i] != LIGHT_AMBIENT and power[i] > 0]
 
     mu = used
+    # node materials that vary over the surface: their rows are averages, so what
+    # their closures could do at some hit decides (engine/shader: Program.uses)
+    may = _varying_closures(scene, mu)
     # -- specular materials ---------------------------------------------------
     refl = bool(np.any(m.mirror[mu] > 0) or np.any(m.metallic[mu] > 0)) if mu.size else False
     refr = bool(np.any(m.transmittance[mu] > 0) or np.any(m.transmission[mu] > 0)) if mu.size else False
+    refl = refl or bool(may & {"bsdf_principled", "bsdf_glossy", "bsdf_anisotropic", "bsdf_glass",
+                               "bsdf_refraction"})
+    refr = refr or bool(may & {"bsdf_principled", "bsdf_glass", "bsdf_refraction", "transparent"})
     if not refl:
         p.leave_out("reflection", "no material in use has mirror reflectance or metallic")
     if not refr:
         p.leave_out("refraction", "no material in use transmits")
     spec = (m.specular[mu] > 0) | (m.metallic[mu] > 0) | (m.transmission[mu] > 0) if mu.size else np.zeros(0, bool)
     rough = (m.roughness[mu] > 0) & (m.roughness[mu] < 1) if mu.size else np.zeros(0, bool)
-    if not np.any(spec & rough):
+    if not np.any(spec & rough) and not (may & {"bsdf_principled", "bsdf_glossy", "bsdf_anisotropic",
+                                                  "bsdf_glass", "bsdf_refraction"}):
         p.leave_out("glossy", "no rough specular lobe in use")
 
     # -- shadows --------------------------------------------------------------
     # Whatever emits can be shadowed: lights with power, emissive meshes in use
     # (PATH samples them) and a non-black world (PATH samples its directions).
     world_on = bool(np.any(scene.world > 0))
-    emissive_on = bool(mu.size and np.any(m.emission[mu] > 0))
+    emissive_on = bool(mu.size and np.any(m.emission[mu] > 0)) or "emission" in may
     pairs = float(geo.triangle_count) * float(geo.vertices.shape[0]) if geo is not None else math.inf
     # Convexity proofs are about the frame-time geometry: objects moving within
     # the shutter (relative to each other) void them.
@@ -279,7 +300,7 @@ def make_plan(scene, settings=None) -> RenderPlan:
     # -- lights ---------------------------------------------------------------
     if not any(lt.kind[i] == LIGHT_AREA for i in shadowing):
         p.leave_out("area_lights", "no area light with power")
-    if not (mu.size and np.any(m.emission[mu] > 0)):
+    if not emissive_on:
         p.leave_out("emissive_meshes", "no emissive material in use")
     ambient = any(lt.kind[i] == LIGHT_AMBIENT and power[i] > 0 for i in range(lt.count))
     if not (np.any(scene.world > 0) or ambient):

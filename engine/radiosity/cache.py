@@ -29,6 +29,10 @@ def scene_key(scene, options):
     m = scene.materials
     for name in ("base_color", "kd", "emission", "metallic", "transmission", "mirror", "ior"):
         _feed(h, getattr(m, name))
+    table = scene.shader_table()
+    if table.any_varying:              # textured materials: the programs and what they read
+        for a in table.data[:9]:
+            _feed(h, a)
     lt = scene.lights
     for name in ("kind", "color", "power", "matrix", "radius", "spot_size", "spot_blend",
                  "angle", "shape", "size_x", "size_y", "spread"):

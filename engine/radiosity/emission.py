@@ -223,12 +223,62 @@ def environment_irradiance(scene, bvh, patches, pts, rays=64, seed=0):
     return math.pi * frac[:, None] * world[None, :]
 
 
+# barycentric weights (of the patch's corners) of the points a textured patch is averaged over:
+# the centroid and the centres of the four sub-triangles of its midpoint subdivision
+PATCH_POINTS = np.array([[1, 1, 1], [4, 1, 1], [1, 4, 1], [1, 1, 4], [2, 2, 2]], np.float64)
+PATCH_POINTS /= PATCH_POINTS.sum(axis=1, keepdims=True)
+
+
+def textured_patches(scene, patches):
+    """(patch ids, (n, MT_SIZE) BSDF rows averaged over PATCH_POINTS) of the
+    scene patches whose node material varies over the surface (texture averaged
+    over each patch); memoised on ``patches``."""
+    memo = getattr(patches, "_textured", None)
+    if memo is not None:
+        return memo
+    table = scene.shader_table()
+    sel = np.zeros(0, np.int64)
+    rows = np.zeros((0, 0))
+    if table.any_varying and patches.count:
+        scene_patch = patches.tri < scene.triangle_count
+        if patches.light is not None:
+            scene_patch &= patches.light < 0
+        sel = np.flatnonzero(scene_patch & table.varying[np.minimum(patches.material, len(table.varying) - 1)])
+    if sel.size:
+        from ..shader import eval_rows
+        tri = patches.tri[sel]
+        v = scene.vertices.astype(np.float64)[scene.triangles[tri]]          # (n,3,3)
+        pts = np.einsum("kc,ncx->nkx", PATCH_POINTS, patches.corners[sel])    # (n,K,3)
+        e1, e2 = v[:, 1] - v[:, 0], v[:, 2] - v[:, 0]
+        d = pts - v[:, None, 0]
+        g11, g12, g22 = (e1 * e1).sum(1), (e1 * e2).sum(1), (e2 * e2).sum(1)
+        b1, b2 = (d * e1[:, None]).sum(2), (d * e2[:, None]).sum(2)
+        det = np.where(g11 * g22 - g12 * g12 != 0, g11 * g22 - g12 * g12, 1.0)
+        uu = (g22[:, None] * b1 - g12[:, None] * b2) / det[:, None]
+        vv = (g11[:, None] * b2 - g12[:, None] * b1) / det[:, None]
+        K = PATCH_POINTS.shape[0]
+        r = eval_rows(table, scene, np.repeat(tri, K), uu.reshape(-1), vv.reshape(-1))
+        rows = r.reshape(sel.size, K, -1).mean(axis=1)
+    patches._textured = (sel, rows)
+    return patches._textured
+
+
 def patch_albedo(scene, patches):
     """(P, 3) diffuse reflectance ρ: base colour × (1 − metallic) × (1 − transmission);
-    0 on area-light patches."""
+    a node material that varies over the surface: its diffuse albedo (layer
+    weight × base + bare diffuse) averaged over each patch; 0 on area-light
+    patches."""
+    from ..bsdf import layout as L
     m = scene.materials
     rho = m.base_color.astype(np.float64) * ((1.0 - m.metallic) * (1.0 - m.transmission))[:, None]
     out = np.clip(rho, 0.0, 1.0)[patches.material]
+    sel, rows = textured_patches(scene, patches)
+    if sel.size:
+        lam = rows[:, L.MT_TYPE] == L.BSDF_LAMBERT
+        diff = np.where(lam[:, None], rows[:, L.MT_BASE:L.MT_BASE + 3],
+                        rows[:, L.MT_WLAYER, None] * rows[:, L.MT_BASE:L.MT_BASE + 3]
+                        + rows[:, L.MT_DIFF:L.MT_DIFF + 3])
+        out[sel] = np.clip(diff, 0.0, 1.0)
     if patches.light is not None:
         out[patches.light >= 0] = 0.0
     return np.ascontiguousarray(out)
@@ -238,6 +288,10 @@ def patch_emission(scene, patches):
     """(P, 3) emitted radiosity: π Le of emissive materials; colour · P / A
     (= π L) on area-light patches."""
     E = math.pi * scene.materials.emission.astype(np.float64)[patches.material]
+    sel, rows = textured_patches(scene, patches)
+    if sel.size:
+        from ..bsdf import layout as L
+        E[sel] = math.pi * rows[:, L.MT_EMIT:L.MT_EMIT + 3]
     if patches.light is not None and np.any(patches.light >= 0):
         lt = scene.lights
         sel = patches.light >= 0

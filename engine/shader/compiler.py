@@ -96,6 +96,7 @@ class _Compiler:
         if spec is None:
             self.warn(f"node '{src}' ({nd['type']}) {LEFT_OUT_NODE}; its output '{sock}' reads 0")
             return self.alloc(SIZE[kind], [0.0] * SIZE[kind], known=True)
+        self.ensure(src)
         outs = self.outputs_of(src, nd, spec)
         off, okind = _output_slot(spec, nd, sock)
         if off is None:
@@ -148,6 +149,32 @@ class _Compiler:
         self.emit(N.OP_ATTR, mode, col[0], out, col[1], 0, writes=(out, out + 8 if mode == 1 else out + 3))
 
     # -- nodes --------------------------------------------------------------
+    def ensure(self, name):
+        """Compile ``name``'s upstream nodes first, in post-order with an explicit
+        stack, so that a long chain (a 300-node material) never nests Python calls."""
+        nodes = self.g["nodes"]
+        stack, visiting = [(name, False)], set()
+        while stack:
+            n, done = stack.pop()
+            if (n, self.state) in self.memo:
+                continue
+            nd = nodes[n]
+            spec = N.spec_of(nd["type"])
+            if spec is None or spec.closure:
+                continue
+            if done:
+                visiting.discard(n)
+                self.outputs_of(n, nd, spec)
+                continue
+            if n in visiting:
+                raise ValueError(f"material '{self.name}': node '{n}' is part of a cycle of links")
+            visiting.add(n)
+            stack.append((n, True))
+            for ident, v in (nd.get("inputs") or {}).items():
+                if is_link(v) and not (nd["type"] == "BUMP" and ident == "Height") \
+                        and (v[0], self.state) not in self.memo:
+                    stack.append((v[0], False))
+
     def outputs_of(self, name, nd, spec):
         key = (name, self.state)
         if key in self.memo:
@@ -332,6 +359,7 @@ class _Compiler:
         self.emit(spec.op, param, in_base, 0, weight)
         self.uses.add({N.OP_CL_TRANSPARENT: "transparent", N.OP_CL_EMISSION: "emission",
                        N.OP_CL_BACKGROUND: "emission"}.get(spec.op, "bsdf"))
+        self.uses.add(t.lower())
         if t == "BSDF_PRINCIPLED":
             self.uses.update(("transparent", "emission"))   # alpha and emission inputs
 

@@ -13,7 +13,8 @@ Python users build graphs with the two helpers::
                    "bsdf": node("BSDF_PRINCIPLED", **{"Base Color": link("tex", "Color")})},
          "output": {"Surface": link("bsdf", "BSDF")}}
 
-(keyword arguments that are node inputs go to ``inputs``; the rest to ``params``).
+(keyword arguments that are node inputs or links go to ``inputs``; the rest to
+``params``).
 """
 import math
 
@@ -31,9 +32,10 @@ def node(type_, inputs=None, params=None, **kw):
     from .nodes import spec_of
     spec = spec_of(type_)
     names = {i[0] for i in spec.inputs} if spec is not None else set()
+    names |= {"Shader", "Shader_001"}              # Mix / Add Shader's closure inputs
     ins, prm = dict(inputs or {}), dict(params or {})
     for k, v in kw.items():
-        (ins if k in names else prm)[k] = v
+        (ins if k in names or is_link(v) else prm)[k] = v
     return {"type": str(type_), "params": prm, "inputs": ins}
 
 
