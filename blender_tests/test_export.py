@@ -289,7 +289,7 @@ def test_mix_and_add_shaders(empty_scene):
 
 
 def test_unknown_node_warns_and_uses_viewport_colour(empty_scene):
-    m, node = H.node_material("Toon", "ShaderNodeBsdfTranslucent")
+    m, node = H.node_material("Toon", "ShaderNodeBsdfToon")
     m.diffuse_color = (0.1, 0.7, 0.3, 1)
     s = _material_scene(m)
     r = _row(s, "Toon")
@@ -297,12 +297,17 @@ def test_unknown_node_warns_and_uses_viewport_colour(empty_scene):
     assert any("Toon" in w and node.name in w for w in s.warnings)
 
 
-def test_linked_texture_input_warns(empty_scene):
+def test_linked_texture_input_is_evaluated(empty_scene):
+    """A Checker into a Diffuse colour: compiled (varying over the surface, no
+    warning), the material's row the texture's average over the faces."""
     m, node = H.node_material("Tex", "ShaderNodeBsdfDiffuse")
     tex = m.node_tree.nodes.new("ShaderNodeTexChecker")
     m.node_tree.links.new(tex.outputs[0], node.inputs["Color"])
     s = _material_scene(m)
-    assert any("Tex" in w and tex.name in w for w in s.warnings)
+    i = s.materials.names.index("Tex")
+    assert s.shader_table().varying[i] and not s.warnings
+    kd = s.materials.kd[i]
+    assert 0.2 - 1e-6 <= kd.min() and kd.max() <= 0.8 + 1e-6
 
 
 def test_rgb_node_input_is_followed(empty_scene):

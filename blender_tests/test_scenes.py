@@ -32,6 +32,7 @@ COUNTS = {
     "stiff_box": (3, 0, 1),
     "large_mesh": (1, 1, 1),
     "instances": (3, 1, 1),
+    "textured": (6, 2, 1),
 }
 BIG = ("large_mesh", "instances")
 
@@ -416,3 +417,162 @@ def test_instances_has_ten_thousand_instances_of_one_mesh():
     assert n >= 10_000
     assert len(meshes) == 1  # one mesh datablock, not duplicated
     assert [o.data.type for o in scene.objects if o.type == "LIGHT"] == ["SUN"]
+
+
+# --------------------------------------------------------------------------- textured
+
+def _image_array(img):
+    """(H, W, 4) float32 of a bpy image, rows top-down as in its file."""
+    w, h = img.size
+    px = np.empty(w * h * 4, np.float32)
+    img.pixels.foreach_get(px)
+    return px.reshape(h, w, 4)[::-1]
+
+
+TEXTURED_IMAGES = {"checker.png": ((256, 256), False, "sRGB"),
+                   "bumps_normal.png": ((256, 256), False, "Non-Color"),
+                   "leaf.png": ((128, 128), False, "sRGB"),
+                   "gradient.exr": ((128, 16), True, None)}
+
+
+def test_textured_images_are_generated_and_packed():
+    import glob
+    import tempfile
+    from scenes import textured
+    before = set(glob.glob(os.path.join(tempfile.gettempdir(), "illum_textured_*")))
+    catalogue.build("textured")
+    assert set(glob.glob(os.path.join(tempfile.gettempdir(), "illum_textured_*"))) == before
+    assert {i.name for i in bpy.data.images} == set(TEXTURED_IMAGES)
+    for name, (size, is_float, space) in TEXTURED_IMAGES.items():
+        img = bpy.data.images[name]
+        assert img.packed_file is not None and img.source == "FILE", name
+        assert tuple(img.size) == size and img.is_float == is_float, name
+        if space is not None:
+            assert img.colorspace_settings.name == space, name
+    px = {n: _image_array(bpy.data.images[n]) for n in TEXTURED_IMAGES}
+    assert np.allclose(px["checker.png"][..., :3] * 255, textured.checker_pixels(), atol=1e-3)
+    assert np.allclose(px["gradient.exr"][..., :3], textured.gradient_exr_pixels(), rtol=1e-6)
+    assert px["gradient.exr"][..., :3].max() > 2.0                      # HDR: above 1
+    n = px["bumps_normal.png"][..., :3] * 2.0 - 1.0                     # tangent-space normals
+    assert np.all(n[..., 2] > 0.3) and np.allclose(np.linalg.norm(n, axis=-1), 1.0, atol=0.02)
+    assert n[..., 0].min() < -0.4 < 0.4 < n[..., 0].max()               # the bumps tilt them
+    alpha = px["leaf.png"][..., 3]
+    assert alpha.min() == 0.0 and alpha.max() == 1.0 and 0.2 < alpha.mean() < 0.6
+    assert np.all(px["leaf.png"][..., 1] > px["leaf.png"][..., 0])      # green even where alpha is 0
+
+
+def test_textured_node_graphs_and_colour_attribute():
+    scene = catalogue.build("textured")
+    obj = scene.objects
+
+    def nodes(name):
+        return node_types(obj[name].data.materials[0])
+    assert {"ShaderNodeUVMap", "ShaderNodeTexImage", "ShaderNodeBsdfPrincipled"} <= nodes("floor")
+    assert "ShaderNodeNormalMap" in nodes("normal_tile")
+    assert {"ShaderNodeTexImage", "ShaderNodeEmission"} == nodes("exr_sign")
+    assert {"ShaderNodeVertexColor", "ShaderNodeBsdfDiffuse"} == nodes("color_cube")
+    glossy = "ShaderNodeBsdfAnisotropic" if bpy.app.version >= (4, 0, 0) else "ShaderNodeBsdfGlossy"
+    assert {"ShaderNodeLayerWeight", "ShaderNodeMixShader", "ShaderNodeBsdfDiffuse",
+            glossy} == nodes("car_paint_blob")
+    assert {"ShaderNodeTexImage", "ShaderNodeMixShader", "ShaderNodeBsdfTransparent",
+            "ShaderNodeBsdfPrincipled"} == nodes("leaves")
+    leaf = obj["leaves"].data.materials[0].node_tree
+    mix = next(n for n in leaf.nodes if n.bl_idname == "ShaderNodeMixShader")
+    assert mix.inputs[0].links[0].from_socket.name == "Alpha"
+    assert mix.inputs[1].links[0].from_node.bl_idname == "ShaderNodeBsdfTransparent"
+    paint = obj["car_paint_blob"].data.materials[0].node_tree
+    mix = next(n for n in paint.nodes if n.bl_idname == "ShaderNodeMixShader")
+    assert mix.inputs[0].links[0].from_socket.name == "Fresnel"
+    for name in ("floor", "normal_tile", "exr_sign", "leaves"):
+        assert [uv.name for uv in obj[name].data.uv_layers] == ["UVMap"], name
+    me = obj["color_cube"].data
+    attr = me.color_attributes["Col"]
+    assert (attr.data_type, attr.domain) == ("FLOAT_COLOR", "POINT")
+    col = np.empty(len(me.vertices) * 4, np.float32)
+    attr.data.foreach_get("color", col)
+    co = np.empty(len(me.vertices) * 3, np.float32)
+    me.vertices.foreach_get("co", co)
+    co = co.reshape(-1, 3)
+    assert np.allclose(col.reshape(-1, 4)[:, :3], (co - co.min(axis=0)) / 0.7, atol=1e-6)
+    kinds = sorted(o.data.type for o in scene.objects if o.type == "LIGHT")
+    assert kinds == ["POINT", "SUN"]
+    assert max(scene.world.node_tree.nodes["Background"].inputs["Color"].default_value[:3]) < 0.1
+
+
+def test_textured_renders_from_its_blend_without_the_image_files(tmp_path):
+    catalogue.build("textured")
+    path = str(tmp_path / "textured.blend")
+    bpy.ops.wm.save_as_mainfile(filepath=path, check_existing=False)
+    bpy.ops.wm.read_factory_settings(use_empty=True)
+    bpy.ops.wm.open_mainfile(filepath=path)
+    assert os.listdir(tmp_path) == ["textured.blend"]
+    for name, (size, _, _) in TEXTURED_IMAGES.items():
+        img = bpy.data.images[name]
+        assert img.packed_file is not None and tuple(img.size) == size and img.has_data, name
+
+
+@pytest.fixture(scope="module")
+def textured_export():
+    from addon.loader import load_scene
+    return load_scene(catalogue.path("textured"), width=32, height=24)
+
+
+def test_textured_exports_shaders_images_and_attributes(textured_export):
+    sc, _ = textured_export
+    assert sc.warnings == []
+    assert len(sc.shaders) == 6
+    types = {n["type"] for g in sc.shaders for n in g["nodes"].values()}
+    assert {"TEX_IMAGE", "UVMAP", "NORMAL_MAP", "VERTEX_COLOR", "LAYER_WEIGHT", "MIX_SHADER",
+            "BSDF_TRANSPARENT", "EMISSION", "BSDF_PRINCIPLED"} <= types
+    images = {i.name: i for i in sc.images}
+    assert set(images) == set(TEXTURED_IMAGES)
+    assert not any(i.missing for i in sc.images)
+    assert images["gradient.exr"].pixels.dtype == np.float32
+    assert images["gradient.exr"].pixels[..., :3].max() > 2.0
+    assert images["checker.png"].pixels.dtype == np.uint8
+    assert images["bumps_normal.png"].colorspace == "Non-Color"
+    leaf_alpha = images["leaf.png"].pixels[..., 3]
+    assert leaf_alpha.min() == 0 and leaf_alpha.max() == 255
+    attrs = sc.attributes
+    assert {"uv:UVMap", "tangent:UVMap", "color:Col"} <= set(attrs)
+    T = len(sc.triangles)
+    for key in ("uv:UVMap", "tangent:UVMap", "color:Col"):
+        assert attrs[key].shape[:2] == (T, 3) and np.all(np.isfinite(attrs[key])), key
+    oid = {n: i for i, n in enumerate(sc.object_names)}
+    tile = sc.object_index == oid["normal_tile"]
+    t = attrs["tangent:UVMap"][tile]
+    assert np.allclose(np.linalg.norm(t[..., :3], axis=-1), 1.0, atol=1e-4)
+    assert np.all(np.abs(t[..., 3]) == 1.0)
+    # the tile's u runs along its local +x: turned 25 deg about z, leaning back 10 deg
+    assert np.allclose(t[..., :3], [math.cos(math.radians(25)), math.sin(math.radians(25)), 0.0],
+                       atol=1e-4)
+    floor_uv = attrs["uv:UVMap"][sc.object_index == oid["floor"]]
+    assert floor_uv.min() == pytest.approx(0.0) and floor_uv.max() == pytest.approx(3.0)
+    col = attrs["color:Col"][sc.object_index == oid["color_cube"]]
+    assert col[..., :3].min() == pytest.approx(0.0, abs=1e-6)
+    assert col[..., :3].max() == pytest.approx(1.0, abs=1e-6) and np.all(col[..., 3] == 1.0)
+
+
+# HYBRID shades diffuse hits with one albedo per material (engine/radiosity/display.py,
+# hybrid_rows' rho_m), not the per-hit node evaluation: the checker averages out.
+_CHECKER_MODES = [pytest.param(m, marks=pytest.mark.xfail(
+    reason="HYBRID ignores textures at diffuse hits (per-material albedo)", strict=False))
+    if m == "HYBRID" else m for m in catalogue.MODES["textured"]]
+
+
+@pytest.mark.parametrize("mode", _CHECKER_MODES)
+def test_textured_renders_in_its_modes(textured_export, mode):
+    """Each mode the scene is meant for renders it (32 x 24, 2 samples): finite, not black,
+    and the checker texture shows on the floor near the camera (its pixels differ)."""
+    from engine import RenderSettings, render
+    from engine.render import available_modes
+    if mode not in available_modes():
+        pytest.skip(f"{mode} not built")
+    sc, _ = textured_export
+    out = render(sc, RenderSettings(mode=mode, samples=2, max_depth=4))
+    img = out.image
+    assert img.shape == (24, 32, 4) and np.all(np.isfinite(img))
+    assert float(img[..., :3].mean()) > 0.05, "a black image"
+    assert out.stats["nonfinite_samples"] == 0
+    floor = img[-4:, :, :3].mean(axis=-1)             # the bottom rows: floor only
+    assert floor.std() > 0.15, f"no checker on the floor (std {floor.std():.3f})"

@@ -189,6 +189,7 @@ def pack_light_set(scene, mt=None):
         t = scene.triangles
         tri_area[:T] = 0.5 * np.linalg.norm(np.cross(v[t[:, 1]] - v[t[:, 0]], v[t[:, 2]] - v[t[:, 0]]), axis=1)
         emis = scene.materials.emission.astype(np.float64)[scene.material]
+        emis = _textured_emission(scene, emis)
         le = emis @ np.array([0.2126, 0.7152, 0.0722])
         tw = 2 * math.pi * tri_area[:T] * le
         em = np.nonzero(tw > 0)[0]
@@ -360,16 +361,55 @@ def _sample_analytic(ltab, i, px, py, pz, u1, u2):
     return wx, wy, wz, t, Lr, Lg, Lb, 1.0 / (2.0 * math.pi * omc), False
 
 
+# barycentric points (corners 1, 2) a textured emitter's triangle is averaged over for its
+# selection weight: the centroid and six points towards the corners and edges
+_EMIT_POINTS = np.array([[1 / 3, 1 / 3], [0.1, 0.1], [0.8, 0.1], [0.1, 0.8], [0.45, 0.1],
+                         [0.45, 0.45], [0.1, 0.45]])
+TEXTURED_FLOOR = 1e-3      # share of the mean weight kept by a textured triangle that looked dark
+
+
+def _textured_emission(scene, emis):
+    """(T,3) emission per triangle: node materials that vary over the surface and
+    can emit are averaged over _EMIT_POINTS of each triangle.  A triangle whose
+    points all read black keeps a small weight: NEE must be able to pick every
+    triangle that may emit somewhere (unbiased; only the variance depends on
+    the weights)."""
+    table = scene.shader_table()
+    if not table.any_varying:
+        return emis
+    can = np.array([p is not None and table.varying[i] and "emission" in p.uses
+                    for i, p in enumerate(table.programs)] + [False])
+    tris = np.flatnonzero(can[np.minimum(scene.material, len(can) - 1)])
+    if tris.size == 0:
+        return emis
+    from .bsdf.layout import MT_EMIT
+    from .shader import eval_rows
+    K = len(_EMIT_POINTS)
+    rows = eval_rows(table, scene, np.repeat(tris, K), np.tile(_EMIT_POINTS[:, 0], tris.size),
+                     np.tile(_EMIT_POINTS[:, 1], tris.size))
+    e = rows[:, MT_EMIT:MT_EMIT + 3].reshape(tris.size, K, 3).mean(axis=1)
+    emis = emis.copy()
+    emis[tris] = e
+    dark = e.max(axis=1) <= 0
+    if dark.any():
+        floor = TEXTURED_FLOOR * max(float(e.max(axis=1).mean()), 1e-6)
+        emis[tris[dark]] = floor
+    return emis
+
+
 @nb.njit(cache=True)
 def sample_light(ltab, ekind, eidx, ecdf, tri_sel, tri_area, world, verts, tris, mat, mt,
                  px, py, pz, u_sel, u1, u2):
-    """One NEE sample from the point p: (wx, wy, wz, dist, Lr, Lg, Lb, pdf, delta).
+    """One NEE sample from the point p: (wx, wy, wz, dist, Lr, Lg, Lb, pdf, delta,
+    tri, b1, b2).
 
     pdf is per solid angle and includes the selection probability (delta
-    lights: the selection probability alone); pdf 0 means no sample."""
+    lights: the selection probability alone); pdf 0 means no sample.  tri >= 0:
+    the emissive triangle sampled, at barycentrics (b1, b2) of its corners 1, 2
+    (a node material that varies re-evaluates its emission there); -1 otherwise."""
     n = ekind.shape[0]
     if n == 0:
-        return 0.0, 0.0, 1.0, 0.0, 0.0, 0.0, 0.0, 0.0, False
+        return 0.0, 0.0, 1.0, 0.0, 0.0, 0.0, 0.0, 0.0, False, -1, 0.0, 0.0
     lo, hi = 0, n
     while lo + 1 < hi:                   # largest j with ecdf[j] <= u_sel
         mid = (lo + hi) // 2
@@ -380,18 +420,18 @@ def sample_light(ltab, ekind, eidx, ecdf, tri_sel, tri_area, world, verts, tris,
     j = lo
     sel = ecdf[j + 1] - ecdf[j]
     if sel <= 0.0:
-        return 0.0, 0.0, 1.0, 0.0, 0.0, 0.0, 0.0, 0.0, False
+        return 0.0, 0.0, 1.0, 0.0, 0.0, 0.0, 0.0, 0.0, False, -1, 0.0, 0.0
     k = ekind[j]
     if k == E_LIGHT:
         i = eidx[j]
         wx, wy, wz, d, Lr, Lg, Lb, pdf, delta = _sample_analytic(ltab, i, px, py, pz, u1, u2)
-        return wx, wy, wz, d, Lr, Lg, Lb, pdf * sel, delta
+        return wx, wy, wz, d, Lr, Lg, Lb, pdf * sel, delta, -1, 0.0, 0.0
     if k == E_WORLD:
         z = 1.0 - 2.0 * u1
         s = math.sqrt(max(0.0, 1.0 - z * z))
         phi = 2.0 * math.pi * u2
         return (s * math.cos(phi), s * math.sin(phi), z, INF, world[0], world[1], world[2],
-                sel / (4.0 * math.pi), False)
+                sel / (4.0 * math.pi), False, -1, 0.0, 0.0)
     t = eidx[j]
     su = math.sqrt(u1)
     b0 = 1.0 - su
@@ -408,15 +448,15 @@ def sample_light(ltab, ekind, eidx, ecdf, tri_sel, tri_area, world, verts, tris,
     dx, dy, dz = qx - px, qy - py, qz - pz
     d2 = dx * dx + dy * dy + dz * dz
     if d2 <= 0.0 or ln == 0.0:
-        return 0.0, 0.0, 1.0, 0.0, 0.0, 0.0, 0.0, 0.0, False
+        return 0.0, 0.0, 1.0, 0.0, 0.0, 0.0, 0.0, 0.0, False, -1, 0.0, 0.0
     d = math.sqrt(d2)
     wx, wy, wz = dx / d, dy / d, dz / d
     cos_l = abs(wx * nx + wy * ny + wz * nz) / ln
     if cos_l <= 1e-12:
-        return 0.0, 0.0, 1.0, 0.0, 0.0, 0.0, 0.0, 0.0, False
+        return 0.0, 0.0, 1.0, 0.0, 0.0, 0.0, 0.0, 0.0, False, -1, 0.0, 0.0
     m = mat[t]
     return (wx, wy, wz, d, mt[m, MT_EMIT], mt[m, MT_EMIT + 1], mt[m, MT_EMIT + 2],
-            sel * d2 / (cos_l * tri_area[t]), False)
+            sel * d2 / (cos_l * tri_area[t]), False, t, b1, b2)
 
 
 @nb.njit(cache=True)

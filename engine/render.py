@@ -263,6 +263,12 @@ def render(scene: Scene, settings: RenderSettings | None = None, progress=None, 
     bvh = accel.base
     stats["timings"]["bvh"] = time.perf_counter() - t0
 
+    # ---- node materials: what their closures leave out (engine/shader) ------
+    table = scene.shader_table()
+    for msg in table.left_out():
+        left_out.append(msg)
+    stats["shader"] = table.stats()
+
     cam = scene.camera
     film = Film(cam.width, cam.height, settings.filter, settings.filter_width)
     region = region_of(cam)

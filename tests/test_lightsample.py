@@ -27,7 +27,7 @@ def _check(ltab, ekind, eidx, ecdf, tri_sel, tri_area, world, verts, tris, mat, 
     np.random.seed(seed)
     out = np.zeros((n, 4))
     for k in range(n):
-        wx, wy, wz, d, lr, lg, lb, pdf, delta = sample_light(
+        wx, wy, wz, d, lr, lg, lb, pdf, delta, _tri, _b1, _b2 = sample_light(
             ltab, ekind, eidx, ecdf, tri_sel, tri_area, world, verts, tris, mat, mt,
             p[0], p[1], p[2], np.random.random(), np.random.random(), np.random.random())
         best = -1.0

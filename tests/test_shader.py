@@ -268,3 +268,32 @@ def _translate(x, y, z):
     m = np.eye(4)
     m[:3, 3] = (x, y, z)
     return m
+
+
+def test_textured_emitter_same_light_by_nee_and_by_bsdf_rays():
+    """A checker-textured emissive quad over a Lambert floor: next-event
+    estimation (which evaluates the emitter's material at the sampled point) and
+    BSDF sampling (which evaluates it where the ray lands) estimate the same
+    floor radiance (within 4 standard errors)."""
+    from engine.demo import quad as q
+    fv, ft = q([-2, -2, 0], [2, -2, 0], [2, 2, 0], [-2, 2, 0])
+    lv, lt = q([-0.5, -0.5, 1], [-0.5, 0.5, 1], [0.5, 0.5, 1], [0.5, -0.5, 1])   # faces down
+    uv = np.zeros((4, 3, 2), np.float32)
+    uv[2:] = ((lv[lt][:, :, :2] + 0.5)).astype(np.float32)
+    floor = _graph({"d": node("BSDF_DIFFUSE", Color=[0.8, 0.8, 0.8, 1])}, link("d", "BSDF"))
+    lamp = _graph({"tc": node("TEX_COORD"),
+                   "ch": node("TEX_CHECKER", Vector=link("tc", "UV"), Scale=2.0,
+                              Color1=[8.0, 8.0, 8.0, 1], Color2=[0.0, 0.0, 0.0, 1]),
+                   "e": node("EMISSION", Color=link("ch", "Color"), Strength=1.0)}, link("e", "Emission"))
+    cam = Camera(width=8, height=8, kind=1, ortho_scale=3.0, matrix=look_at([0, 0, 0.5], [0, 0, 0], (0, 1, 0)))
+    sc = Scene(vertices=np.concatenate([fv, lv]), triangles=np.concatenate([ft, lt + 4]),
+               materials=Materials.make(2), lights=Lights.empty(), camera=cam,
+               material=np.array([0, 0, 1, 1], np.int32), shaders=[floor, lamp], attributes={"uv:": uv})
+    means = {}
+    for mis in ("light", "bsdf"):
+        out = render(sc, RenderSettings(mode="PATH", samples=512, max_depth=0, filter="GAUSSIAN",
+                                        filter_width=0.01, options={"mis": mis}))
+        img = out.image[..., :3].astype(np.float64)
+        means[mis] = (img.mean(), math.sqrt(out.passes["Variance"].astype(np.float64).sum()) / img.size)
+    (a, sa), (b, sb) = means["light"], means["bsdf"]
+    assert abs(a - b) < 4 * math.hypot(sa, sb), means

@@ -30,6 +30,9 @@ key                 k    value
                          mesh_texture_space), object space; co = the undeformed
                          positions given as ``orco`` (``undeformed_coordinates``)
 ``object``          3    object-space position
+``normal``          3    corner normal (Blender's split normals: the face normal on
+                         flat faces), object space: the Normal Map node's tangent
+                         frame is built on its unnormalised interpolation, as Cycles'
 ==================  ===  ==========================================================
 
 A key the mesh cannot provide (no such UV map / attribute) is left out of the
@@ -89,7 +92,7 @@ def _collect(tree, need, depth):
         elif t in TEXTURE_GENERATED_NODES and not _linked(inputs.get("Vector")):
             need.add("generated")
         elif t == "NORMAL_MAP" and p.get("space", "TANGENT") == "TANGENT":
-            need.update(("tangent:" + p.get("uv_map", ""), "uv:" + p.get("uv_map", "")))
+            need.update(("tangent:" + p.get("uv_map", ""), "uv:" + p.get("uv_map", ""), "normal"))
         elif t == "TANGENT":
             if p.get("direction_type") == "UV_MAP":
                 need.update(("tangent:" + p.get("uv_map", ""), "uv:" + p.get("uv_map", "")))
@@ -236,6 +239,17 @@ def _attr(md, name):
     return md.corners(np.ascontiguousarray(vals), attr.domain)
 
 
+def _corner_normals(mesh):
+    """(L, 3) Blender's corner normals (face normals on flat faces), object space."""
+    n = np.empty(len(mesh.loops) * 3, np.float32)
+    if hasattr(mesh, "corner_normals"):            # 4.1+
+        mesh.corner_normals.foreach_get("vector", n)
+    else:
+        mesh.calc_normals_split()
+        mesh.loops.foreach_get("normal", n)
+    return n.reshape(-1, 3)
+
+
 def generated(co, mesh):
     """Blender's Generated coordinates of object-space points ``co`` (N, 3) (Cycles' formula)."""
     loc = np.asarray(mesh.texspace_location, np.float32)
@@ -365,6 +379,8 @@ def corner_attributes(mesh, names, matrix_world=None, loop_tri_loops=None, warni
             v = generated(md.co if orco is None else orco, mesh)[md.loop_vertex[lt]]
         elif key == "object":
             v = md.co[md.loop_vertex[lt]]
+        elif key == "normal":
+            v = _corner_normals(mesh)[lt]
         else:
             v = None
         if v is not None:

@@ -26,6 +26,11 @@ once.  Rows bottom-up as Blender stores them.  Like Cycles (blender/image.cpp
   alpha, as Cycles' OIIO loader stores them (it interpolates encoded values
   and associates alpha in them).  Where that reader is unavailable (Blender
   3.4's Python) Blender's float buffer is used.
+* EXR files on disk, and 8-bit files whose alpha mode is PREMUL: read by the
+  same engine reader, as OIIO gives them to Cycles: an EXR's values as in the
+  file (premultiplied by the format, even for a STRAIGHT image, which Blender's
+  buffer would premultiply again), a PNG's bytes as in the file (straight by
+  the format; Blender's buffer un-premultiplies a PREMUL image's bytes).
 
 So ``colorspace`` / ``alpha_mode`` always describe the stored pixels.
 
@@ -162,12 +167,64 @@ def _read_png16(path, like):
     return spec.pixels, spec.colorspace, spec.alpha_mode
 
 
+def _read_bytes8(path, like):
+    """(uint8 pixels as in the file, colorspace, alpha_mode) by the engine's reader, or None.
+
+    For a PREMUL 8-bit image Blender un-premultiplies the file's bytes (lossy);
+    Cycles' OIIO reads the bytes themselves (a PNG's are straight by its format)."""
+    try:
+        from .. import _vendor
+        _vendor.load_engine()
+        from importlib import import_module
+        load = import_module("engine.shader.imagefile").load_image_file
+    except (ImportError, AttributeError):
+        return None
+    spec = load(path, colorspace=like.colorspace_settings.name, alpha_mode=like.alpha_mode,
+                name=like.name)
+    if spec.missing or spec.pixels is None or spec.pixels.dtype != np.uint8:
+        return None
+    return spec.pixels, spec.colorspace, spec.alpha_mode
+
+
+def is_exr(path):
+    """True for an OpenEXR file (its magic number)."""
+    try:
+        with open(path, "rb") as f:
+            return f.read(4) == b"\x76\x2f\x31\x01"
+    except OSError:
+        return False
+
+
+def _read_exr(path, like):
+    """(float pixels as in the file, colorspace, alpha_mode) by the engine's reader, or None.
+
+    Cycles reads EXR files with OIIO: the file's values, premultiplied as the format
+    defines them, whatever the image's alpha mode says (STRAIGHT included), where
+    Blender's own float buffer would premultiply a STRAIGHT image once more."""
+    try:
+        from .. import _vendor
+        _vendor.load_engine()
+        from importlib import import_module
+        load = import_module("engine.shader.imagefile").load_image_file
+    except (ImportError, AttributeError):
+        return None
+    spec = load(path, colorspace=like.colorspace_settings.name, alpha_mode=like.alpha_mode,
+                name=like.name)
+    if spec.missing or spec.pixels is None or spec.pixels.dtype.kind != "f":
+        return None                                   # e.g. no OpenEXR module: Blender's buffer
+    return spec.pixels, spec.colorspace, spec.alpha_mode
+
+
 def _read_file(path, like, half_float, scratch=None):
     """Pixels of one file on disk, decoded with ``like``'s colour space and alpha mode."""
     if not path or not os.path.isfile(path):
         return None
     if is_png16(path):
         got = _read_png16(path, like)
+        if got is not None:
+            return got
+    if is_exr(path):
+        got = _read_exr(path, like)
         if got is not None:
             return got
     try:
@@ -308,9 +365,13 @@ class ImageTable:
             return self._missing(image, f"{src.lower()} images are not supported", where)
         path = _abspath(image, image.filepath) if image.filepath else ""
         got = None
-        if (src == "FILE" and image.packed_file is None and not image.is_dirty
-                and image.is_float and is_png16(path)):
-            got = _read_png16(path, image)            # Cycles reads such files with OIIO
+        if src == "FILE" and image.packed_file is None and not image.is_dirty:
+            if image.is_float and is_png16(path):
+                got = _read_png16(path, image)        # Cycles reads such files with OIIO
+            elif image.is_float and is_exr(path):
+                got = _read_exr(path, image)
+            elif not image.is_float and image.alpha_mode == "PREMUL":
+                got = _read_bytes8(path, image)
         if got is None:
             got = read_pixels(image, self.half_float, self._scratch)
         if got is None:

@@ -82,6 +82,8 @@ class MaterialTable:
                 graph = _shader.material_graph(mat, self.images, self.warnings, self.frame)
                 if graph is None:
                     graph = diffuse_graph(mat.diffuse_color)
+                else:            # an unsupported closure renders as the viewport colour
+                    graph["fallback_color"] = [float(x) for x in tuple(mat.diffuse_color)[:3]]
             self.rows.append(row)
             self.graphs.append(graph)
             self.needed.append(_attributes.needed_attributes(graph) if graph is not None else set())

@@ -36,7 +36,7 @@ from . import material as _material
 from .image import sequence_frame
 
 MAX_GROUP_DEPTH = 64
-CURVE_SAMPLES = 256          # Cycles' RAMP_TABLE_SIZE
+CURVE_SAMPLES = 257          # Cycles' RAMP_TABLE_SIZE + 1: what Blender 5.0's sync bakes
 RAMP_SAMPLES = 256
 
 # Principled BSDF 3.x → 4.x socket identifiers (shared/CYCLES.md, Blender 4.0 versioning).
@@ -118,19 +118,28 @@ def _ramp(node, ctx):
 
 
 def _curve_range(mapping, n):
-    """Cycles' curvemapping_minmax: the x extent of the points of the first n curves."""
-    xs = [p.location[0] for c in list(mapping.curves)[:n] for p in c.points]
-    return (min(xs), max(xs)) if xs else (0.0, 1.0)
+    """Cycles' curvemapping_minmax: min of the first points' x, max of the last points' x
+    over the first n curves."""
+    cs = [c for c in list(mapping.curves)[:n] if len(c.points)]
+    if not cs:
+        return 0.0, 1.0
+    return (min(float(c.points[0].location[0]) for c in cs),
+            max(float(c.points[len(c.points) - 1].location[0]) for c in cs))
 
 
 def _curves(n, composite):
     """CURVE_RGB (4 curves, C applied first), CURVE_VEC (3), CURVE_FLOAT (1).
 
-    ``curves``: one 256-sample table per curve in bpy order (RGB: R, G, B, C),
-    sampled over ``range`` = [min_x, max_x] of the curve points as Cycles does
-    (``clip`` holds [clip_min_x, clip_max_x]); ``table``: what Cycles' kernel
-    looks up, per output channel (RGB: R(C(t)), G(C(t)), B(C(t))), same range;
-    ``extrapolate``: extend mode EXTRAPOLATED.
+    As Blender 5.0's Cycles sync bakes them (blender/util.h
+    ``curvemapping_color_to_array`` / ``curvemapping_float_to_array``):
+    ``range`` = [min_x, max_x], the smallest first and largest last point x of
+    the curves used (``curvemapping_minmax``: RGB all 4, Vector 3, Float 1);
+    ``table``: CURVE_SAMPLES rows at x_i = min_x + i / (CURVE_SAMPLES - 1) ·
+    (max_x - min_x) (float32, as Cycles computes it) of what the kernel looks
+    up: RGB [R(C(x)), G(C(x)), B(C(x))], Vector [X(x), Y(x), Z(x)], Float
+    [F(x)]; ``curves``: each curve in bpy order (RGB: R, G, B, C) at the same
+    x_i; ``clip`` = [clip_min_x, clip_max_x]; ``extrapolate``: extend mode
+    EXTRAPOLATED (else the end values hold).
     """
     def read(node, ctx):
         m = node.mapping
@@ -138,15 +147,17 @@ def _curves(n, composite):
             m.initialize()
         m.update()
         curves = list(m.curves)
-        lo, hi = _curve_range(m, len(curves) if composite else n)
-        xs = lo + (hi - lo) * np.arange(CURVE_SAMPLES) / (CURVE_SAMPLES - 1)
-        tables = [[float(m.evaluate(c, float(x))) for x in xs] for c in curves]
-        if composite:       # Cycles' curvemapping_color_to_array(rgb_curve=true)
+        lo, hi = _curve_range(m, 4 if composite else n)
+        lo32, rng = np.float32(lo), np.float32(np.float32(hi) - np.float32(lo))
+        xs = [float(lo32 + np.float32(i) / np.float32(CURVE_SAMPLES - 1) * rng)
+              for i in range(CURVE_SAMPLES)]
+        tables = [[float(m.evaluate(c, x)) for x in xs] for c in curves]
+        if composite:
             ci = curves[3]
-            table = [[float(m.evaluate(c, float(m.evaluate(ci, float(x))))) for x in xs]
-                     for c in curves[:3]]
+            table = [[float(m.evaluate(c, float(m.evaluate(ci, x)))) for c in curves[:3]]
+                     for x in xs]
         else:
-            table = tables[:n]
+            table = [[t[i] for t in tables[:n]] for i in range(CURVE_SAMPLES)]
         return dict(curves=tables, table=table, range=[float(lo), float(hi)],
                     clip=[float(m.clip_min_x), float(m.clip_max_x)],
                     extend=m.extend, extrapolate=m.extend == "EXTRAPOLATED")

@@ -153,6 +153,28 @@ def _transparent_shadow(bvh, shade, mt, mat, sd, regs, cl, row, verts, tris, shn
     return 0.0, 0.0, 0.0, rays
 
 
+@nb.njit(cache=True, error_model="numpy")
+def _emission_at(shade, m, sd, regs, cl, lrow, verts, tris, t, b1, b2, wx, wy, wz, dist):
+    """Emitted radiance of node material m at barycentrics (b1, b2) of emissive
+    triangle t, seen along w from the shading point (a textured emitter)."""
+    i0, i1, i2 = tris[t, 0], tris[t, 1], tris[t, 2]
+    b0 = 1.0 - b1 - b2
+    px = b0 * verts[i0, 0] + b1 * verts[i1, 0] + b2 * verts[i2, 0]
+    py = b0 * verts[i0, 1] + b1 * verts[i1, 1] + b2 * verts[i2, 1]
+    pz = b0 * verts[i0, 2] + b1 * verts[i1, 2] + b2 * verts[i2, 2]
+    ax, ay, az = verts[i1, 0] - verts[i0, 0], verts[i1, 1] - verts[i0, 1], verts[i1, 2] - verts[i0, 2]
+    bx, by, bz = verts[i2, 0] - verts[i0, 0], verts[i2, 1] - verts[i0, 1], verts[i2, 2] - verts[i0, 2]
+    nx, ny, nz = ay * bz - az * by, az * bx - ax * bz, ax * by - ay * bx
+    ln = math.sqrt(nx * nx + ny * ny + nz * nz)
+    nx, ny, nz = nx / ln, ny / ln, nz / ln
+    front = nx * wx + ny * wy + nz * wz < 0.0
+    if not front:
+        nx, ny, nz = -nx, -ny, -nz
+    shade_hit(shade, lrow, m, sd, regs, cl, lrow, verts, tris, t, b1, b2, px, py, pz, nx, ny, nz,
+              nx, ny, nz, wx, wy, wz, front, -1, RAY_SHADOW, dist, dist, 0.0)
+    return lrow[0, MT_EMIT], lrow[0, MT_EMIT + 1], lrow[0, MT_EMIT + 2]
+
+
 @nb.njit(cache=True, inline=INLINE, error_model="numpy")
 def _power(a, b):
     """Power heuristic weight of the strategy with pdf a against pdf b."""
@@ -172,7 +194,8 @@ def _hit_weight(mode, prev_delta, prev_pdf, light_pdf):
 
 
 @nb.njit(cache=True, error_model="numpy")
-def _trace_sample(bvh, cam, table, verts, tris, shn, smooth, mat, mt, shade, sd, regs, cl, row, spread,
+def _trace_sample(bvh, cam, table, verts, tris, shn, smooth, mat, mt, shade, sd, regs, cl, row, lrow,
+                  spread,
                   ltab, ekind, eidx, ecdf, tri_sel, tri_area, world, params, clamp, key, s, x, y,
                   fwx, fwy, fwz):
     """One camera sample of pixel (x, y): (r, g, b, alpha, rays, depth, nx, ny, nz, ar, ag, ab).
@@ -273,9 +296,12 @@ def _trace_sample(bvh, cam, table, verts, tris, shn, smooth, mat, mt, shade, sd,
         ua, ub, uc, ud = dims4(V, sob, key, s, bounce + 1, base)
         # ---- next-event estimation
         if mode != MIS_BSDF and ekind.shape[0] > 0:
-            wx, wy, wz, dist, ler, leg, leb, lpdf, ldelta = sample_light(
+            wx, wy, wz, dist, ler, leg, leb, lpdf, ldelta, ltri, lb1, lb2 = sample_light(
                 ltab, ekind, eidx, ecdf, tri_sel, tri_area, world, verts, tris, mat, mt,
                 px, py, pz, rand(key, s, base + 5), uc, ud)
+            if ltri >= 0 and shade[2][mat[ltri], 1] > 0:
+                ler, leg, leb = _emission_at(shade, mat[ltri], sd, regs, cl, lrow, verts, tris, ltri,
+                                            lb1, lb2, wx, wy, wz, dist)
             if lpdf > 0.0 and (ler > 0.0 or leg > 0.0 or leb > 0.0):
                 wiz = wx * nx + wy * ny + wz * nz
                 cgl = wx * gx + wy * gy + wz * gz
@@ -290,7 +316,7 @@ def _trace_sample(bvh, cam, table, verts, tris, shn, smooth, mat, mt, shade, sd,
                         if cr > 0.0 or cg > 0.0 or cb > 0.0:
                             if params[P_TSHADOW] != 0 and params[P_SHADOW] == 1:
                                 kr, kg, kb, nray = _transparent_shadow(
-                                    bvh, shade, mt, mat, sd, regs, cl, row, verts, tris, shn, smooth,
+                                    bvh, shade, mt, mat, sd, regs, cl, lrow, verts, tris, shn, smooth,
                                     params[P_TRANSP_MAX], front, cgl, px, py, pz, gx, gy, gz,
                                     wx, wy, wz, dist)
                                 rays += nray
@@ -410,6 +436,7 @@ def _path_rows(bvh, cam, table, verts, tris, shn, smooth, mat, mt, shade, nregs,
         regs = np.zeros(nregs)
         cl = np.zeros(CL_SIZE)
         row = np.zeros((1, MT_SIZE))
+        lrow = np.zeros((1, MT_SIZE))         # light / shadow-ray evaluations: row stays the hit's
         nr = 0
         for x in range(x0, x1):
             if active[y, x] == 0:         # converged (adaptive sampling)
@@ -418,7 +445,7 @@ def _path_rows(bvh, cam, table, verts, tris, shn, smooth, mat, mt, shade, nregs,
             for s in range(s0, s1):
                 r, g, b, a, rays, dep, nx, ny, nz, ar, ag, ab = _trace_sample(
                     bvh, cam, table, verts, tris, shn, smooth, mat, mt, shade, sd, regs, cl, row,
-                    spread, ltab, ekind, eidx, ecdf, tri_sel, tri_area, world, params, clamp, key,
+                    lrow, spread, ltab, ekind, eidx, ecdf, tri_sel, tri_area, world, params, clamp, key,
                     s, x, y, fwx, fwy, fwz)
                 nr += rays
                 _accumulate(fsum, fsq, fcount, nonfinite, depthbuf, nsum, albedo, y, x, s,
@@ -440,7 +467,7 @@ def _add_spectral(sp, nlam, basis, r, g, b, w):
 
 @nb.njit(cache=True, error_model="numpy")
 def _trace_sample_spectral(bvh, cam, table, verts, tris, shn, smooth, mat, mt, mtl, disp, basis,
-                           rgbbar, sp, shade, sd, regs, cl, row, spread, ltab, ekind, eidx, ecdf, tri_sel, tri_area, world, params,
+                           rgbbar, sp, shade, sd, regs, cl, row, lrow, spread, ltab, ekind, eidx, ecdf, tri_sel, tri_area, world, params,
                            clamp, key, s, x, y, fwx, fwy, fwz):
     """_trace_sample with 4 hero wavelengths (see Path's doc); same return tuple."""
     V = SOBOL_V
@@ -539,9 +566,12 @@ def _trace_sample_spectral(bvh, cam, table, verts, tris, shn, smooth, mat, mt, m
         ua, ub, uc, ud = dims4(V, sob, key, s, bounce + 1, base)
         # ---- next-event estimation
         if mode != MIS_BSDF and ekind.shape[0] > 0:
-            wx, wy, wz, dist, ler, leg, leb, lpdf, ldelta = sample_light(
+            wx, wy, wz, dist, ler, leg, leb, lpdf, ldelta, ltri, lb1, lb2 = sample_light(
                 ltab, ekind, eidx, ecdf, tri_sel, tri_area, world, verts, tris, mat, mt,
                 px, py, pz, rand(key, s, base + 5), uc, ud)
+            if ltri >= 0 and shade[2][mat[ltri], 1] > 0:
+                ler, leg, leb = _emission_at(shade, mat[ltri], sd, regs, cl, lrow, verts, tris, ltri,
+                                            lb1, lb2, wx, wy, wz, dist)
             if lpdf > 0.0 and (ler > 0.0 or leg > 0.0 or leb > 0.0):
                 wiz = wx * nx + wy * ny + wz * nz
                 cgl = wx * gx + wy * gy + wz * gz
@@ -653,6 +683,7 @@ def _path_rows_spectral(bvh, cam, table, verts, tris, shn, smooth, mat, mt, disp
         regs = np.zeros(nregs)
         cl = np.zeros(CL_SIZE)
         row = np.zeros((1, MT_SIZE))
+        lrow = np.zeros((1, MT_SIZE))         # light / shadow-ray evaluations: row stays the hit's
         nr = 0
         mtl = mt.copy()                       # per-row table: η of dispersive glass at λ_hero
         sp = np.zeros((3, N_LAMBDA))          # λ_k, β_k, L_k
@@ -663,7 +694,7 @@ def _path_rows_spectral(bvh, cam, table, verts, tris, shn, smooth, mat, mt, disp
             for s in range(s0, s1):
                 r, g, b, a, rays, dep, nx, ny, nz, ar, ag, ab = _trace_sample_spectral(
                     bvh, cam, table, verts, tris, shn, smooth, mat, mt, mtl, disp, basis, rgbbar,
-                    sp, shade, sd, regs, cl, row, spread, ltab, ekind, eidx, ecdf, tri_sel, tri_area, world, params, clamp, key, s,
+                    sp, shade, sd, regs, cl, row, lrow, spread, ltab, ekind, eidx, ecdf, tri_sel, tri_area, world, params, clamp, key, s,
                     x, y, fwx, fwy, fwz)
                 nr += rays
                 _accumulate(fsum, fsq, fcount, nonfinite, depthbuf, nsum, albedo, y, x, s,

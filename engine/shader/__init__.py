@@ -60,6 +60,24 @@ class ShaderTable:
         """Materials whose program uses ``what`` ("transparent", "bump", ...)."""
         return [i for i, p in enumerate(self.programs) if p is not None and what in p.uses]
 
+    def left_out(self):
+        """What the node materials ask for that the closures do not model, one
+        line each, with the materials that ask (compile warnings say where)."""
+        by = {}
+        for p in self.programs:
+            if p is None:
+                continue
+            for what in sorted(p.left_out):
+                by.setdefault(what, []).append(p.name)
+        return [f"{what} ({', '.join(repr(n) for n in names[:4])}{', ...' if len(names) > 4 else ''})"
+                for what, names in by.items()]
+
+    def stats(self):
+        """stats["shader"]: materials evaluated per hit, instructions, texture memory."""
+        return {"node_materials": int(sum(p is not None for p in self.programs)),
+                "varying": int(self.varying.sum()), "instructions": int(self.prog[:, 1].sum()),
+                "images": len(self.atlas.names), "texture_bytes": int(self.atlas.nbytes)}
+
     def bsdf_rows(self, mt):
         """``mt`` with the constant node materials' rows replaced (a copy)."""
         out = np.array(mt, np.float64)

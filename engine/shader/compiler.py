@@ -13,9 +13,9 @@ folding.  A material left with only closure instructions on constant inputs is
 evaluated once (``Program.constant``) and costs the integrator nothing.
 
 The Bump node compiles its Height input three times, at the hit and at the hit
-moved along the triangle's two edges (OP_BUMP_ENTER / EXIT shift the
-barycentrics, so every attribute and the position move together), as Cycles
-compiles it at the ray differentials' offsets.
+moved by Filter Width times Cycles' dP.dx / dP.dy (OP_BUMP_ENTER / EXIT shift
+the position and the barycentrics, so every attribute moves with it), as
+Cycles compiles it at the ray differentials' offsets.
 """
 from dataclasses import dataclass, field
 
@@ -23,6 +23,7 @@ import numpy as np
 
 from . import nodes as N
 from .graph import check_constant, flatten, is_link
+from .ops_color import rgb_to_float_luminance
 
 SIZE = {"F": 1, "V": 3, "C": 3, "S": 0}
 ZERO3 = (0.0, 0.0, 0.0)
@@ -39,6 +40,8 @@ class Program:
     constant: bool                     # no instruction depends on the hit
     uses: set = field(default_factory=set)        # "transparent", "emission", "bump", ...
     warnings: list = field(default_factory=list)
+    left_out: set = field(default_factory=set)    # what the closures do not model (stats)
+    name: str = "material"
 
 
 class _Compiler:
@@ -54,6 +57,7 @@ class _Compiler:
         self.memo = {}                  # (node, state) -> output base register
         self.state = 0                  # bump state: 0 hit, 1 / 2 offsets
         self.uses = set()
+        self.left_out = set()
         self.warnings = []
         self._warned = set()
         self.linked = {tuple(v) for nd in graph["nodes"].values()
@@ -95,6 +99,7 @@ class _Compiler:
         spec = N.spec_of(nd["type"])
         if spec is None:
             self.warn(f"node '{src}' ({nd['type']}) {LEFT_OUT_NODE}; its output '{sock}' reads 0")
+            self.left_out.add(f"{nd['type']} node (unsupported: reads 0)")
             return self.alloc(SIZE[kind], [0.0] * SIZE[kind], known=True)
         self.ensure(src)
         outs = self.outputs_of(src, nd, spec)
@@ -229,6 +234,9 @@ class _Compiler:
                 self.warn(f"{where}: no image: renders magenta (1, 0, 1) as Cycles")
                 extra = -1
         extra2 = 0
+        if spec.op == N.OP_NORMAL_MAP:
+            # the interpolated corner normals (object space) the tangent frame is built on
+            extra2 = self.attrs.get("normal", (-1, 0))[0]
         if spec.tables is not None:
             tab = np.asarray(spec.tables(params), np.float32).reshape(-1)
             extra2 = sum(len(t) for t in self.tables)
@@ -288,26 +296,39 @@ class _Compiler:
             self.attr_into(key, 4 if key.startswith("color:") else 3, out, where, mode=1)
 
     def bump(self, name, nd, spec, where):
-        """Strength, Distance, H, H(dx), H(dy), Normal -> OP_BUMP."""
+        """Strength, Distance, H, H(dx), H(dy), Normal, Filter Width -> OP_BUMP.
+
+        The Height is compiled three times: at the hit and at the hit moved by
+        Filter Width times dP.dx and dP.dy (OP_BUMP_ENTER param 1 / 2 reads the
+        width from its IN register), as Cycles' svm_node_bump_P_dx / dy.  The
+        width is the socket's value (Cycles reads it at compile time); a linked
+        one is not supported (0.1 is used, with a warning)."""
         given = nd.get("inputs") or {}
         self.uses.add("bump")
         strength = self.value(given.get("Strength"), "F", 1.0, f"{where} input 'Strength'")
         dist = self.value(given.get("Distance"), "F", 1.0, f"{where} input 'Distance'")
+        fwv = given.get("Filter Width", 0.1)
+        if is_link(fwv):
+            self.warn(f"{where}: a linked 'Filter Width' is not supported: 0.1 is used")
+            fwv = 0.1
+        fw = self.alloc(1, [float(check_constant(fwv, f"{where} input 'Filter Width'")[0])],
+                        known=True)
         heights = []
         for st in (0, 1, 2):
             if st:
-                self.emit(N.OP_BUMP_ENTER, st)
+                self.emit(N.OP_BUMP_ENTER, st, fw)
             saved, self.state = self.state, (st if st else self.state)
             heights.append(self.value(given.get("Height"), "F", 1.0, f"{where} input 'Height'"))
             self.state = saved
             if st:
                 self.emit(N.OP_BUMP_EXIT)
-        normal = self.value(given.get("Normal"), "V", "@N", f"{where} input 'Normal'")
-        base = self.alloc(8)
+        normal = self.value(given.get("Normal"), "V", ZERO3, f"{where} input 'Normal'")
+        base = self.alloc(9)
         for i, (src, n) in enumerate(((strength, 1), (dist, 1), (heights[0], 1), (heights[1], 1),
                                       (heights[2], 1))):
             self.emit(N.OP_MOVE, n, src, base + i, writes=(base + i, base + i + 1))
         self.emit(N.OP_MOVE, 3, normal, base + 5, writes=(base + 5, base + 8))
+        self.emit(N.OP_MOVE, 1, fw, base + 8, writes=(base + 8, base + 9))
         out = self.alloc(3)
         self.emit(N.OP_BUMP, int(bool((nd.get("params") or {}).get("invert", False))), base, out,
                   writes=(out, out + 3))
@@ -323,8 +344,12 @@ class _Compiler:
         spec = N.spec_of(nd["type"])
         here = f"node '{src}' ({nd['type']})"
         if spec is None:
-            self.warn(f"{here} {LEFT_OUT_NODE}: renders as a grey diffuse")
-            spec, nd = N.SPECS["BSDF_DIFFUSE"], {"type": "BSDF_DIFFUSE", "inputs": {}}
+            fb = self.g.get("fallback_color")
+            self.left_out.add(f"{nd['type']} node (unsupported closure)")
+            self.warn(f"{here} {LEFT_OUT_NODE}: renders as a diffuse of "
+                      + ("the material's viewport colour" if fb is not None else "grey 0.8"))
+            spec = N.SPECS["BSDF_DIFFUSE"]
+            nd = {"type": "BSDF_DIFFUSE", "inputs": {} if fb is None else {"Color": list(fb)[:3]}}
         if not spec.closure:
             # a colour linked into a shader socket: Cycles makes it an emission
             col = self.value(v, "C", None, f"{here} output '{sock}' as a shader")
@@ -352,8 +377,16 @@ class _Compiler:
                 if val is not None and (is_link(val) or check_constant(val, here)[:len(np.atleast_1d(dflt))]
                                         != tuple(np.atleast_1d(dflt).astype(float))):
                     self.warn(f"{here}: '{ident}' is not modelled (left out)")
+                    self.left_out.add(f"Principled BSDF {ident}")
         if t in ("BSDF_TRANSLUCENT", "BSDF_SHEEN", "BSDF_VELVET", "HOLDOUT"):
             self.warn(f"{here}: modelled approximately (see engine/shader/closure.py)")
+            self.left_out.add({"BSDF_TRANSLUCENT": "Translucent BSDF: diffuse reflection, no transmission",
+                               "HOLDOUT": "Holdout: the film's alpha is not cut"}.get(
+                                   t, "Sheen / Velvet BSDF: left out (adds nothing)"))
+        if t == "BSDF_DIFFUSE":
+            r = given.get("Roughness")
+            if r is not None and (is_link(r) or check_constant(r, here)[0] > 0.0):
+                self.left_out.add("Diffuse BSDF roughness (Oren-Nayar): Lambert")
         in_base, _known = self.inputs(nd, spec, here)
         param, _ = spec.param(nd.get("params") or {}) if spec.param is not None else (0, 0)
         self.emit(spec.op, param, in_base, 0, weight)
@@ -381,7 +414,7 @@ def _convert_const(vals, kind, from_kind=None):
             return [vals[0]]
         if from_kind == "V":
             return [(vals[0] + vals[1] + vals[2]) / 3.0]
-        return [0.2126 * vals[0] + 0.7152 * vals[1] + 0.0722 * vals[2]]
+        return [rgb_to_float_luminance(vals[0], vals[1], vals[2])]
     if len(vals) == 1:
         return [vals[0]] * 3
     if len(vals) == 2:
@@ -410,4 +443,4 @@ def compile_graph(graph, attrs=None, n_images=0, name="material"):
                    N.OP_CL_EMISSION, N.OP_CL_HOLDOUT, N.OP_CL_BACKGROUND, N.OP_WMIX, N.OP_NOP)
     constant = all(int(o[0]) in closure_ops for o in ops)   # MOVEs exist only for varying values
     return Program(ops=ops, consts=consts, nreg=max(len(c.regs), 1), constant=constant,
-                   uses=c.uses, warnings=c.warnings)
+                   uses=c.uses, warnings=c.warnings, left_out=c.left_out, name=name)

@@ -1,7 +1,9 @@
 """The node-graph description (README section 1): validation and flattening.
 
 A graph is ``{"nodes": {name: node}, "output": {socket: link | constant}}`` with
-``node = {"type": str, "params": dict, "inputs": {identifier: link | constant}}``;
+``node = {"type": str, "params": dict, "inputs": {identifier: link | constant}}``
+and optionally ``"fallback_color": [r, g, b]``, what a closure node the engine does not
+model renders as (the add-on puts the material's viewport colour there);
 a link is ``[node name, output identifier]``, a constant a number or a list of
 3 or 4 numbers.  ``flatten(graph)`` returns an equivalent graph without GROUP,
 GROUP_INPUT and REROUTE nodes (group contents renamed ``group/inner``), which is
@@ -96,7 +98,10 @@ def flatten(graph, where="graph", warnings=None):
     warnings = warnings if warnings is not None else []
     resolved = _inline(graph, "", {}, out_nodes, where, warnings, 0)
     outputs = {k: resolved(v) for k, v in graph["output"].items()}
-    return {"nodes": out_nodes, "output": outputs}
+    flat = {"nodes": out_nodes, "output": outputs}
+    if "fallback_color" in graph:       # what an unsupported closure renders as (the viewport colour)
+        flat["fallback_color"] = graph["fallback_color"]
+    return flat
 
 
 def _inline(graph, prefix, group_inputs, out_nodes, where, warnings, depth):

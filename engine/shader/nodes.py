@@ -110,16 +110,34 @@ def _ramp_param(p):
 
 
 def _curve_tables(p):
-    curves = np.asarray(p.get("curves"), np.float32)
-    return curves.reshape(-1)
+    """[min_x, max_x] then the (TABLE_SIZE, 4) lookup table (ops_color.pack_table).
+
+    ``p["table"]``: what Cycles' kernel looks up, TABLE_SIZE rows sampled at
+    x_i = min_x + i / (TABLE_SIZE - 1) (max_x - min_x): RGB / Vector Curves
+    rows of 3 (RGB: R(C(x)), G(C(x)), B(C(x))), Float Curve one float per row;
+    ``p["range"]`` = [min_x, max_x] (addon/export/shader.py ``_curves``).
+    Without a table: the identity over [0, 1]."""
+    from .ops_color import TABLE_SIZE, pack_table
+    lo, hi = p.get("range", (0.0, 1.0))
+    tab = p.get("table")
+    if tab is None:
+        tab = np.linspace(lo, hi, TABLE_SIZE)
+    tab = np.asarray(tab, np.float64)
+    if tab.ndim == 2 and tab.shape[1] == 1:
+        tab = tab[:, 0]
+    return np.concatenate([np.asarray([lo, hi], np.float32), pack_table(tab).reshape(-1)])
 
 
 def _curve_param(p):
     return int(bool(p.get("extrapolate", True))), 0
 
 
-def _curve_extra(p):
-    return np.asarray([p.get("min_x", 0.0), p.get("max_x", 1.0)], np.float32)
+def _map_range_param(p):
+    kind, _ = _enum("ops_math.MAP_RANGE", "interpolation_type", "LINEAR")(p)
+    dt = str(p.get("data_type", "FLOAT"))
+    if dt not in ("FLOAT", "FLOAT_VECTOR"):
+        raise ValueError(f"data_type {dt!r}: expected one of ['FLOAT', 'FLOAT_VECTOR']")
+    return kind | (int(dt == "FLOAT_VECTOR") << 4), int(bool(p.get("clamp", True)))
 
 
 def _image_param(p):
@@ -175,14 +193,18 @@ SPECS = {
     "VALTORGB": NodeSpec(OP_RAMP, [("Fac", F, 0.5)], [("Color", C), ("Alpha", F)], _ramp_param,
                          _ramp_tables),
     "CURVE_RGB": NodeSpec(OP_CURVE_RGB, [("Fac", F, 1.0), ("Color", C, WHITE)], [("Color", C)],
-                          _curve_param, lambda p: np.concatenate([_curve_extra(p), _curve_tables(p)])),
+                          _curve_param, _curve_tables),
+    "CURVE_VEC": NodeSpec(OP_CURVE_RGB, [("Fac", F, 1.0), ("Vector", V, ZERO3)], [("Vector", V)],
+                          _curve_param, _curve_tables),
     "CURVE_FLOAT": NodeSpec(OP_CURVE_FLOAT, [("Factor", F, 1.0), ("Value", F, 1.0)], [("Value", F)],
-                            _curve_param, lambda p: np.concatenate([_curve_extra(p), _curve_tables(p)])),
+                            _curve_param, _curve_tables),
     "MAP_RANGE": NodeSpec(OP_MAP_RANGE, [("Value", F, 1.0), ("From Min", F, 0.0), ("From Max", F, 1.0),
-                                         ("To Min", F, 0.0), ("To Max", F, 1.0), ("Steps", F, 4.0)],
-                          [("Result", F)],
-                          lambda p: (_enum("ops_math.MAP_RANGE", "interpolation_type", "LINEAR")(p)[0],
-                                     int(bool(p.get("clamp", True))))),
+                                         ("To Min", F, 0.0), ("To Max", F, 1.0), ("Steps", F, 4.0),
+                                         ("Vector", V, ZERO3), ("From_Min_FLOAT3", V, ZERO3),
+                                         ("From_Max_FLOAT3", V, WHITE), ("To_Min_FLOAT3", V, ZERO3),
+                                         ("To_Max_FLOAT3", V, WHITE),
+                                         ("Steps_FLOAT3", V, (4.0, 4.0, 4.0))],
+                          [("Result", F), ("Vector", V)], _map_range_param),
     "CLAMP": NodeSpec(OP_CLAMP, [("Value", F, 1.0), ("Min", F, 0.0), ("Max", F, 1.0)], [("Result", F)],
                       _enum("ops_math.CLAMP", "clamp_type", "MINMAX")),
     "INVERT": NodeSpec(OP_INVERT, [("Fac", F, 1.0), ("Color", C, ZERO3)], [("Color", C)]),
@@ -214,8 +236,8 @@ SPECS = {
                            [("Normal", V)], _const("space", ("TANGENT", "OBJECT", "WORLD",
                                                              "BLENDER_OBJECT", "BLENDER_WORLD")),
                            pure=False),
-    "BUMP": NodeSpec(OP_BUMP, [("Strength", F, 1.0), ("Distance", F, 1.0), ("Height", F, 1.0),
-                               ("Normal", V, "@N")], [("Normal", V)],
+    "BUMP": NodeSpec(OP_BUMP, [("Strength", F, 1.0), ("Distance", F, 1.0), ("Filter Width", F, 0.1),
+                               ("Height", F, 1.0), ("Normal", V, "@N")], [("Normal", V)],
                      lambda p: (int(bool(p.get("invert", False))), 0), pure=False),
     # ------------------------------------------------------------ inputs
     "NEW_GEOMETRY": NodeSpec(OP_GEOMETRY, [], [("Position", V), ("Normal", V), ("Tangent", V),

@@ -16,6 +16,7 @@ import math
 import numba as nb
 import numpy as np
 
+from .._jit import INLINE
 from . import closure as CL
 from . import nodes as N
 from .hit import fill_sd  # noqa: E402
@@ -25,8 +26,8 @@ from .hit import (RAY_CAMERA, RAY_DIFFUSE, RAY_GLOSSY, RAY_REFLECT, RAY_SHADOW, 
                   SD_T, SD_TRANS_DEPTH, SD_TRANSP_DEPTH, SD_U, SD_V)
 from .ops_color import (bright_contrast, combine_color, float_curve, fresnel, gamma_node,
                         hsv_adjust, invert_node, layer_weight, mix_color, mix_legacy, ramp_lookup,
-                        rgb_curves, separate_color)
-from .ops_math import clamp_node, map_range, math_op, vector_math_op
+                        rgb_curves, rgb_to_bw, rgb_to_float_luminance, separate_color)
+from .ops_math import clamp_node, map_range, map_range_vector, math_op, vector_math_op
 from .ops_procedural import (brick_texture, checker, gradient, magic_texture, noise_texture,
                              voronoi_texture, wave_texture, white_noise)
 from .texture import tex_image_node
@@ -34,10 +35,9 @@ from .texture import tex_image_node
 # object info row (ShaderTable.objinfo): location, colour, alpha, pass index, random,
 # world -> object 3x4
 OI_LOC, OI_COLOR, OI_ALPHA, OI_INDEX, OI_RANDOM, OI_INV, OI_SIZE = 0, 3, 6, 7, 8, 9, 21
-BUMP_MAX_STEP = 0.25           # a bump offset never leaves a quarter of its triangle edge
 
 
-@nb.njit(cache=True, inline="always", error_model="numpy")
+@nb.njit(cache=True, inline=INLINE, error_model="numpy")
 def _put3(regs, o, x, y, z):
     regs[o] = x
     regs[o + 1] = y
@@ -103,27 +103,53 @@ def _mapping(kind, regs, i, o):
 
 
 @nb.njit(cache=True, error_model="numpy")
-def _bump_steps(sd):
-    """Barycentric steps (du, dv) of the Bump finite differences (hit.py)."""
+def _orthonormals(nx, ny, nz):
+    """Cycles' make_orthonormals(N) -> (a, b): a from (1, 1, 1) x N, b = N x a."""
+    if nx != ny or nx != nz:
+        ax, ay, az = nz - ny, nx - nz, ny - nx
+    else:
+        ax, ay, az = nz - ny, nx + nz, -ny - nx
+    ax, ay, az = _normalize(ax, ay, az)
+    return ax, ay, az, ny * az - nz * ay, nz * ax - nx * az, nx * ay - ny * ax
+
+
+@nb.njit(cache=True, error_model="numpy")
+def _bump_frame(sd):
+    """Cycles' differential_from_compact(Ng, dP): the Bump node's dP.dx, dP.dy.
+
+    dP is the ray footprint at the hit (hit.py: spread · t), the directions
+    make_orthonormals of the geometric normal facing the ray."""
+    dp = sd[SD_SPREAD] * max(sd[SD_T], 0.0)
+    ax, ay, az, bx, by, bz = _orthonormals(sd[SD_NG], sd[SD_NG + 1], sd[SD_NG + 2])
+    return ax * dp, ay * dp, az * dp, bx * dp, by * dp, bz * dp
+
+
+@nb.njit(cache=True, error_model="numpy")
+def _bary_step(sd, dx, dy, dz):
+    """(du, dv) moving the hit by the in-plane vector d (dpdu du + dpdv dv = d)."""
     ex, ey, ez = sd[SD_DPDU], sd[SD_DPDU + 1], sd[SD_DPDU + 2]
     fx, fy, fz = sd[SD_DPDV], sd[SD_DPDV + 1], sd[SD_DPDV + 2]
-    le = math.sqrt(ex * ex + ey * ey + ez * ez)
-    lf = math.sqrt(fx * fx + fy * fy + fz * fz)
-    step = max(sd[SD_SPREAD] * max(sd[SD_T], 0.0), 1e-7 * max(le, lf))
-    du = min(step / le, BUMP_MAX_STEP) if le > 0.0 else 0.0
-    dv = min(step / lf, BUMP_MAX_STEP) if lf > 0.0 else 0.0
+    nx, ny, nz = ey * fz - ez * fy, ez * fx - ex * fz, ex * fy - ey * fx
+    den = nx * nx + ny * ny + nz * nz
+    if den <= 0.0:
+        return 0.0, 0.0
+    # d x f . n / |n|^2 and e x d . n / |n|^2
+    du = ((dy * fz - dz * fy) * nx + (dz * fx - dx * fz) * ny + (dx * fy - dy * fx) * nz) / den
+    dv = ((ey * dz - ez * dy) * nx + (ez * dx - ex * dz) * ny + (ex * dy - ey * dx) * nz) / den
     return du, dv
 
 
 @nb.njit(cache=True, error_model="numpy")
 def _bump(regs, i, o, sd, invert):
-    """Cycles' svm_node_set_bump: N' from the height's finite differences."""
+    """Cycles' svm_node_set_bump: N' from the height's finite differences at
+    P + w dP.dx and P + w dP.dy (w: the node's Filter Width)."""
     strength, dist = max(regs[i], 0.0), regs[i + 1]
     hc, hx, hy = regs[i + 2], regs[i + 3], regs[i + 4]
-    nx, ny, nz = _normalize(regs[i + 5], regs[i + 6], regs[i + 7])
-    du, dv = _bump_steps(sd)
-    ax, ay, az = du * sd[SD_DPDU], du * sd[SD_DPDU + 1], du * sd[SD_DPDU + 2]   # dP/dx
-    bx, by, bz = dv * sd[SD_DPDV], dv * sd[SD_DPDV + 1], dv * sd[SD_DPDV + 2]   # dP/dy
+    nx, ny, nz = regs[i + 5], regs[i + 6], regs[i + 7]
+    if nx == 0.0 and ny == 0.0 and nz == 0.0:        # unlinked Normal: the shading normal
+        nx, ny, nz = sd[SD_N], sd[SD_N + 1], sd[SD_N + 2]
+    fw = regs[i + 8]
+    ax, ay, az, bx, by, bz = _bump_frame(sd)         # dP.dx, dP.dy
     rxx, rxy, rxz = by * nz - bz * ny, bz * nx - bx * nz, bx * ny - by * nx        # dPdy x N
     ryx, ryy, ryz = ny * az - nz * ay, nz * ax - nx * az, nx * ay - ny * ax        # N x dPdx
     det = ax * rxx + ay * rxy + az * rxz
@@ -132,40 +158,71 @@ def _bump(regs, i, o, sd, invert):
     gz = (hx - hc) * rxz + (hy - hc) * ryz
     if invert:
         dist = -dist
-    sgn = 1.0 if det >= 0.0 else -1.0
-    ad = abs(det)
+    sgn = -1.0 if det < 0.0 else 1.0
+    ad = fw * abs(det)
     ox, oy, oz = _normalize(ad * nx - dist * sgn * gx, ad * ny - dist * sgn * gy,
                             ad * nz - dist * sgn * gz)
-    ox, oy, oz = _normalize(strength * ox + (1.0 - strength) * nx,
-                            strength * oy + (1.0 - strength) * ny,
-                            strength * oz + (1.0 - strength) * nz)
     if ox == 0.0 and oy == 0.0 and oz == 0.0:
         ox, oy, oz = nx, ny, nz
+    else:
+        ox, oy, oz = _normalize(strength * ox + (1.0 - strength) * nx,
+                                strength * oy + (1.0 - strength) * ny,
+                                strength * oz + (1.0 - strength) * nz)
     _put3(regs, o, ox, oy, oz)
 
 
 @nb.njit(cache=True, error_model="numpy")
-def _normal_map(space, regs, i, o, sd, cattr, col, objinfo):
-    """Cycles' svm_node_normal_map (tangent / object / world)."""
+def _object_normal(objinfo, ob, x, y, z):
+    """An object-space normal to world space as Cycles' mesh transform does (the inverse
+    transpose), keeping its length for a rotation and uniform scale (the tangents'
+    export makes the same assumption)."""
+    b = OI_INV
+    wx = objinfo[ob, b] * x + objinfo[ob, b + 4] * y + objinfo[ob, b + 8] * z
+    wy = objinfo[ob, b + 1] * x + objinfo[ob, b + 5] * y + objinfo[ob, b + 9] * z
+    wz = objinfo[ob, b + 2] * x + objinfo[ob, b + 6] * y + objinfo[ob, b + 10] * z
+    m = objinfo[ob]
+    det = (m[b] * (m[b + 5] * m[b + 10] - m[b + 6] * m[b + 9])
+           - m[b + 1] * (m[b + 4] * m[b + 10] - m[b + 6] * m[b + 8])
+           + m[b + 2] * (m[b + 4] * m[b + 9] - m[b + 5] * m[b + 8]))
+    s = abs(det) ** (-1.0 / 3.0) if det != 0.0 else 1.0
+    return wx * s, wy * s, wz * s
+
+
+@nb.njit(cache=True, error_model="numpy")
+def _normal_map(space, regs, i, o, sd, cattr, col, ncol, objinfo):
+    """Cycles' svm_node_normal_map (tangent / object / world / Blender's spaces).
+
+    Tangent space: the colour's x, y scaled by Strength and z mixed towards 1 by it,
+    then applied to (tangent, sign · normal x tangent, normal) with the *unnormalised*
+    interpolated corner normal of the unflipped side (``ncol``: corner attribute
+    "normal", object space; the face normal where it is missing), negated on back faces."""
     strength = regs[i]
-    cx, cy, cz = 2.0 * regs[i + 1] - 1.0, 2.0 * regs[i + 2] - 1.0, 2.0 * regs[i + 3] - 1.0
-    snx, sny, snz = sd[SD_N], sd[SD_N + 1], sd[SD_N + 2]
+    cx, cy, cz = 2.0 * (regs[i + 1] - 0.5), 2.0 * (regs[i + 2] - 0.5), 2.0 * (regs[i + 3] - 0.5)
+    back = sd[SD_BACK] > 0.0
     if space == 0:                                   # TANGENT
         if col < 0:
-            _put3(regs, o, snx, sny, snz)
+            _put3(regs, o, sd[SD_N], sd[SD_N + 1], sd[SD_N + 2])
             return
         tx, ty, tz = _attr(cattr, sd, col, 4, 0), _attr(cattr, sd, col, 4, 1), _attr(cattr, sd, col, 4, 2)
-        sign = 1.0 if _attr(cattr, sd, col, 4, 3) >= 0.0 else -1.0
-        if sd[SD_BACK] > 0.0:                        # tangents belong to the unflipped normal
-            snx, sny, snz = -snx, -sny, -snz
+        sign = _attr(cattr, sd, col, 4, 3)
+        ob = int(sd[SD_OBJ])
+        if ncol >= 0 and ob >= 0 and ob < objinfo.shape[0]:
+            snx, sny, snz = _object_normal(objinfo, ob, _attr(cattr, sd, ncol, 3, 0),
+                                           _attr(cattr, sd, ncol, 3, 1), _attr(cattr, sd, ncol, 3, 2))
+        else:
+            snx, sny, snz = sd[SD_NG], sd[SD_NG + 1], sd[SD_NG + 2]
+            if back:                                 # the unflipped side
+                snx, sny, snz = -snx, -sny, -snz
+        cx *= strength
+        cy *= strength
+        cz = 1.0 + (cz - 1.0) * min(max(strength, 0.0), 1.0)
         bx = sign * (sny * tz - snz * ty)
         by = sign * (snz * tx - snx * tz)
         bz = sign * (snx * ty - sny * tx)
         nx, ny, nz = _normalize(cx * tx + cy * bx + cz * snx, cx * ty + cy * by + cz * sny,
                                 cx * tz + cy * bz + cz * snz)
-        if sd[SD_BACK] > 0.0:
+        if back:
             nx, ny, nz = -nx, -ny, -nz
-            snx, sny, snz = -snx, -sny, -snz
     else:
         if space == 3 or space == 4:                 # Blender's spaces: y and z flipped
             cy, cz = -cy, -cz
@@ -178,11 +235,12 @@ def _normal_map(space, regs, i, o, sd, cattr, col, objinfo):
         else:
             nx, ny, nz = cx, cy, cz
         nx, ny, nz = _normalize(nx, ny, nz)
-        if sd[SD_BACK] > 0.0:
+        if back:
             nx, ny, nz = -nx, -ny, -nz
-    if strength != 1.0:
-        s = max(strength, 0.0)
-        nx, ny, nz = _normalize(snx + (nx - snx) * s, sny + (ny - sny) * s, snz + (nz - snz) * s)
+        if strength != 1.0:
+            snx, sny, snz = sd[SD_N], sd[SD_N + 1], sd[SD_N + 2]
+            st = max(strength, 0.0)
+            nx, ny, nz = _normalize(snx + (nx - snx) * st, sny + (ny - sny) * st, snz + (nz - snz) * st)
     if nx == 0.0 and ny == 0.0 and nz == 0.0:
         nx, ny, nz = sd[SD_N], sd[SD_N + 1], sd[SD_N + 2]
     _put3(regs, o, nx, ny, nz)
@@ -205,7 +263,7 @@ def run_op(op, param, i, o, extra, extra2, regs, consts, tbase, sd, cl, cattr, o
             regs[o + k] = regs[i + k]
     elif op == N.OP_CONVERT:
         if param == N.CONV_C2F:
-            regs[o] = 0.2126 * regs[i] + 0.7152 * regs[i + 1] + 0.0722 * regs[i + 2]
+            regs[o] = rgb_to_float_luminance(regs[i], regs[i + 1], regs[i + 2])
         else:
             regs[o] = (regs[i] + regs[i + 1] + regs[i + 2]) / 3.0
     elif op == N.OP_SD:
@@ -232,18 +290,22 @@ def run_op(op, param, i, o, extra, extra2, regs, consts, tbase, sd, cl, cattr, o
         regs[o] = w * (1.0 - f)
         regs[o + 1] = w * f
     elif op == N.OP_BUMP_ENTER:
+        # the hit moved by Filter Width (regs[i]) times dP.dx (param 1) or dP.dy (param 2)
         sd[SD_SAVE], sd[SD_SAVE + 1] = sd[SD_U], sd[SD_V]
         for k in range(3):
             sd[SD_SAVE + 2 + k] = sd[SD_P + k]
-        du, dv = _bump_steps(sd)
-        at = SD_DPDU if param == 1 else SD_DPDV
-        d = du if param == 1 else dv
+        ax, ay, az, bx, by, bz = _bump_frame(sd)
+        w = regs[i]
         if param == 1:
-            sd[SD_U] += du
+            dx, dy, dz = w * ax, w * ay, w * az
         else:
-            sd[SD_V] += dv
-        for k in range(3):
-            sd[SD_P + k] += d * sd[at + k]
+            dx, dy, dz = w * bx, w * by, w * bz
+        du, dv = _bary_step(sd, dx, dy, dz)
+        sd[SD_U] += du
+        sd[SD_V] += dv
+        sd[SD_P] += dx
+        sd[SD_P + 1] += dy
+        sd[SD_P + 2] += dz
     elif op == N.OP_BUMP_EXIT:
         sd[SD_U], sd[SD_V] = sd[SD_SAVE], sd[SD_SAVE + 1]
         for k in range(3):
@@ -296,8 +358,15 @@ def run_op(op, param, i, o, extra, extra2, regs, consts, tbase, sd, cl, cattr, o
         regs[o] = float_curve(consts, t0 + 2, regs[i], regs[i + 1], consts[t0], consts[t0 + 1],
                               param != 0)
     elif op == N.OP_MAP_RANGE:
-        regs[o] = map_range(param, regs[i], regs[i + 1], regs[i + 2], regs[i + 3], regs[i + 4],
-                            regs[i + 5], extra != 0)
+        kind = param & 15
+        if param & 16:                              # FLOAT_VECTOR: inputs 6.. (nodes.py)
+            for k in range(3):
+                regs[o + 1 + k] = map_range_vector(kind, regs[i + 6 + k], regs[i + 9 + k],
+                                                   regs[i + 12 + k], regs[i + 15 + k],
+                                                   regs[i + 18 + k], regs[i + 21 + k], extra != 0)
+        else:
+            regs[o] = map_range(kind, regs[i], regs[i + 1], regs[i + 2], regs[i + 3], regs[i + 4],
+                                regs[i + 5], extra != 0)
     elif op == N.OP_CLAMP:
         regs[o] = clamp_node(param, regs[i], regs[i + 1], regs[i + 2])
     elif op == N.OP_INVERT:
@@ -320,11 +389,11 @@ def run_op(op, param, i, o, extra, extra2, regs, consts, tbase, sd, cl, cattr, o
         r, g, b = combine_color(param, regs[i], regs[i + 1], regs[i + 2])
         _put3(regs, o, r, g, b)
     elif op == N.OP_RGBTOBW:
-        regs[o] = 0.2126 * regs[i] + 0.7152 * regs[i + 1] + 0.0722 * regs[i + 2]
+        regs[o] = rgb_to_bw(regs[i], regs[i + 1], regs[i + 2])
     elif op == N.OP_MAPPING:
         _mapping(param, regs, i, o)
     elif op == N.OP_NORMAL_MAP:
-        _normal_map(param, regs, i, o, sd, cattr, extra, objinfo)
+        _normal_map(param, regs, i, o, sd, cattr, extra, extra2, objinfo)
     elif op == N.OP_BUMP:
         _bump(regs, i, o, sd, param != 0)
     elif op == N.OP_FRESNEL or op == N.OP_LAYER_WEIGHT:

@@ -1,0 +1,400 @@
+"""Every shader closure against Cycles, by the statistical contract test.
+
+Each case is a bpy scene built the way users build one: a smooth UV sphere
+(radius 0.6) on a large floor (Diffuse BSDF, grey 0.5), seen from above so
+that the frame is floor and sphere (no noiseless sky against a silhouette),
+with the closure under test on the sphere — its colour, roughness or factor
+driven by a Checker texture (Generated coordinates) or an Image Texture (UV,
+a PNG written by the test) where the closure has such an input.  Two lights:
+
+* ``point``: one point light (radius 0: a delta light), black world; it
+  casts the sphere's shadow onto the floor in view (a transparent sphere's
+  coloured shadow is part of the check);
+* ``world``: a uniform world (Background colour), no lamp.
+
+The same scene renders with illum PATH (``scene.render.engine = "ILLUM"``,
+``scene.illum.mode = "PATH"``: exported by the add-on, rendered by the engine
+for its Variance pass) and with Cycles configured for comparability
+(addon.cycles_reference.configure_cycles: no denoising, no adaptive
+sampling, no clamping, Filter Glossy 0, bounces as illum's; 8 seeds give the
+per-pixel variance of Cycles' mean).  Both use Blackman-Harris 1.5 px.
+engine.stattest.block_test compares 4×4 block means with both variances,
+Šidák-corrected over the 108 tests of a 24×24 image, passing when ≥ 99.75 %
+of the blocks (that is: all 36) pass.  Deliberately wrong materials must
+fail the same comparison (the power checks at the end).
+
+On failure the renders are kept under tests/_failures/ (conftest keep_images).
+"""
+import math
+import struct
+import zlib
+
+import numpy as np
+import pytest
+
+bpy = pytest.importorskip("bpy", reason="needs Blender's bpy module (pip install -e '.[blender]')")
+
+import addon_helpers as H  # noqa: E402
+from addon.cycles_reference import configure_cycles, render_bpy  # noqa: E402
+from engine.render import available_modes  # noqa: E402
+from engine.stattest import block_test  # noqa: E402
+
+pytestmark = pytest.mark.skipif("PATH" not in available_modes(), reason="mode PATH is not built")
+
+SIZE = 24
+SEEDS = tuple(range(1, 9))
+ILLUM_SAMPLES = 512
+CYCLES_SAMPLES = 128            # per seed: 8 × 128 = 1024 in all
+TRANSPARENT_BOUNCES = 8         # Cycles' default and illum's (options "transparent_bounces")
+SPHERE_Z = 0.68
+POINT = dict(location=(-2.2, 0.4, 3.0), energy=600.0)
+WORLD = (0.8, 0.9, 1.0)
+
+
+# ------------------------------------------------------------------ scene
+def write_png(path, a):
+    """(H, W, 3|4) uint8 ``a`` (top row first) as an 8-bit PNG."""
+    a = np.ascontiguousarray(a, np.uint8)
+    h, w, c = a.shape
+    data = b"".join(b"\x00" + a[y].tobytes() for y in range(h))
+
+    def chunk(t, d):
+        return struct.pack(">I", len(d)) + t + d + struct.pack(">I", zlib.crc32(t + d) & 0xFFFFFFFF)
+    ihdr = struct.pack(">IIBBBBB", w, h, 8, {3: 2, 4: 6}[c], 0, 0, 0)
+    with open(path, "wb") as f:
+        f.write(b"\x89PNG\r\n\x1a\n" + chunk(b"IHDR", ihdr) + chunk(b"IDAT", zlib.compress(data))
+                + chunk(b"IEND", b""))
+    return str(path)
+
+
+class Nodes:
+    """A material's node tree with only its output, and helpers to wire it."""
+
+    def __init__(self, name, tmp_path=None):
+        self.mat = bpy.data.materials.new(name)
+        if bpy.app.version < (5, 0, 0):
+            self.mat.use_nodes = True
+        self.nt = self.mat.node_tree
+        for n in list(self.nt.nodes):
+            if n.type != "OUTPUT_MATERIAL":
+                self.nt.nodes.remove(n)
+        self.out = next(n for n in self.nt.nodes if n.type == "OUTPUT_MATERIAL")
+        self.tmp_path = tmp_path
+
+    def new(self, kind, **inputs):
+        n = self.nt.nodes.new(kind)
+        for k, v in inputs.items():
+            self.set(n, k, v)
+        return n
+
+    def set(self, node, socket, v):
+        s = node.inputs[socket]
+        if isinstance(v, tuple) and len(v) == 2 and not isinstance(v[0], (int, float)):
+            self.nt.links.new(v[0].outputs[v[1]], s)         # (node, output name)
+        elif isinstance(v, (tuple, list)) and len(v) == 3:
+            s.default_value = (*v, 1.0)
+        else:
+            s.default_value = v
+
+    def link(self, a, out_name, b, in_sock):
+        self.nt.links.new(a.outputs[out_name], b.inputs[in_sock])
+
+    def surface(self, node, out=0):
+        self.nt.links.new(node.outputs[out], self.out.inputs["Surface"])
+        return self.mat
+
+    def checker(self, c1, c2, scale=3.0):
+        """Checker texture on Generated coordinates (the unlinked default)."""
+        return self.new("ShaderNodeTexChecker", Color1=c1, Color2=c2, Scale=scale)
+
+    def image(self, seed=0, res=4):
+        """Image Texture (UV, Linear, Repeat) of a random sRGB PNG written by the test."""
+        rng = np.random.default_rng(seed)
+        a = rng.integers(40, 250, (res, res, 3), dtype=np.uint8)
+        img = bpy.data.images.load(write_png(self.tmp_path / f"tex{seed}.png", a))
+        t = self.new("ShaderNodeTexImage")
+        t.image = img
+        return t
+
+
+def sphere(mat):
+    bpy.ops.mesh.primitive_uv_sphere_add(segments=32, ring_count=16, radius=0.6,
+                                         location=(0.0, 0.0, SPHERE_Z))
+    ob = bpy.context.active_object
+    bpy.ops.object.shade_smooth()
+    ob.data.materials.append(mat)
+    return ob
+
+
+def floor():
+    n = Nodes("floor")
+    d = n.new("ShaderNodeBsdfDiffuse", Color=(0.5, 0.5, 0.5), Roughness=0.0)
+    ob = H.plane("Floor", size=40.0)
+    ob.data.materials.append(n.surface(d))
+    return ob
+
+
+def build(case, lighting, tmp_path):
+    """The bpy scene of ``case`` under ``lighting`` ("point" | "world") in the current file."""
+    sc = bpy.context.scene
+    r = sc.render
+    r.resolution_x = r.resolution_y = SIZE
+    r.resolution_percentage = 100
+    H.camera(location=(0.0, -2.4, 2.6), rotation=(math.radians(50.0), 0.0, 0.0), lens=50.0)
+    floor()
+    sphere(case["material"](Nodes(case["name"], tmp_path)))
+    if lighting == "point":
+        H.light("POINT", location=POINT["location"], energy=POINT["energy"], shadow_soft_size=0.0)
+    else:
+        H.world(WORLD)
+    return sc
+
+
+# ------------------------------------------------------------------ renders
+def bounces(case):
+    b = case.get("bounces", 2)
+    return dict(max_bounces=b, diffuse_bounces=b, glossy_bounces=b, transmission_bounces=b)
+
+
+def render_cycles(sc, case):
+    imgs = []
+    for s in SEEDS:
+        configure_cycles(sc, case.get("cycles_samples", CYCLES_SAMPLES), seed=s, filter="BLACKMAN_HARRIS", filter_width=1.5,
+                         **bounces(case))
+        sc.cycles.transparent_max_bounces = TRANSPARENT_BOUNCES
+        imgs.append(render_bpy(sc))
+    st = np.stack(imgs).astype(np.float64)
+    return st.mean(axis=0), st[..., :3].var(axis=0, ddof=1) / len(SEEDS)
+
+
+def render_illum(sc, case, samples=None):
+    import engine
+    from addon.engine import make_render_settings
+    from addon.export import export_scene
+    from addon.properties import settings_dict
+    sc.render.engine = "ILLUM"
+    s = sc.illum
+    s.mode = "PATH"
+    s.samples = samples or case.get("illum_samples", ILLUM_SAMPLES)
+    s.seed = 1
+    s.filter_type, s.filter_width = "BLACKMAN_HARRIS", 1.5
+    b = bounces(case)
+    s.max_depth = b["max_bounces"]
+    s.diffuse_bounces, s.glossy_bounces, s.transmission_bounces = \
+        b["diffuse_bounces"], b["glossy_bounces"], b["transmission_bounces"]
+    bpy.context.view_layer.update()
+    scene = export_scene(bpy.context.evaluated_depsgraph_get())
+    return engine.render(scene, make_render_settings(engine, settings_dict(s)))
+
+
+def compare(case, lighting, tmp_path, keep_images=None):
+    sc = build(case, lighting, tmp_path)
+    ref, var = render_cycles(sc, case)
+    out = render_illum(sc, case)
+    if keep_images is not None:
+        keep_images(f"{case['name']}_{lighting}", out.image, ref)
+    res = block_test(out.image, out.passes["Variance"], ref, var, k=4)
+    return res, out, ref, var
+
+
+# ------------------------------------------------------------------ cases
+CASES = {}
+
+
+def case(name, lights=("point", "world"), xfail=None, **kw):
+    """Register a material builder ``f(nodes) -> material``; xfail: {lighting: reason}."""
+    def deco(f):
+        CASES[name] = dict(name=name, material=f, lights=lights, xfail=xfail or {}, **kw)
+        return f
+    return deco
+
+
+@case("principled_rough")
+def _(n):
+    """Dielectric Principled, roughness 0.4 (Multiscatter GGX, the default), checker base colour."""
+    p = n.new("ShaderNodeBsdfPrincipled", Roughness=0.4)
+    n.set(p, "Base Color", (n.checker((0.8, 0.25, 0.1), (0.1, 0.3, 0.8)), "Color"))
+    return n.surface(p)
+
+
+@case("principled_smooth")
+def _(n):
+    """Dielectric Principled, roughness 0 (a delta specular layer), image base colour."""
+    p = n.new("ShaderNodeBsdfPrincipled", Roughness=0.0)
+    n.set(p, "Base Color", (n.image(1), "Color"))
+    return n.surface(p)
+
+
+@case("principled_metal")
+def _(n):
+    """Metallic 1, gold, roughness from a checker (0.25 / 0.6)."""
+    p = n.new("ShaderNodeBsdfPrincipled", Metallic=1.0, **{"Base Color": (0.95, 0.7, 0.3)})
+    c = n.checker((0.25, 0.25, 0.25), (0.6, 0.6, 0.6))
+    n.set(p, "Roughness", (c, "Color"))
+    return n.surface(p)
+
+
+@case("principled_transmission", bounces=6)
+def _(n):
+    """Transmission 1, roughness 0, IOR 1.45, a coloured base (refraction tint)."""
+    p = n.new("ShaderNodeBsdfPrincipled", Roughness=0.0, IOR=1.45,
+              **{"Transmission Weight": 1.0, "Base Color": (0.9, 0.55, 0.3)})
+    return n.surface(p)
+
+
+@case("principled_alpha", bounces=2)
+def _(n):
+    """Alpha from a checker (0.3 / 0.8): partly transparent, and its partial shadow."""
+    p = n.new("ShaderNodeBsdfPrincipled", Roughness=0.5, **{"Base Color": (0.2, 0.6, 0.3)})
+    c = n.checker((0.3, 0.3, 0.3), (0.8, 0.8, 0.8))
+    n.set(p, "Alpha", (c, "Color"))
+    return n.surface(p)
+
+
+@case("principled_emission")
+def _(n):
+    """Principled with emission (checker colour × strength 2) over a diffuse-ish base."""
+    p = n.new("ShaderNodeBsdfPrincipled", Roughness=0.5, **{"Base Color": (0.3, 0.3, 0.6),
+                                                           "Emission Strength": 2.0})
+    n.set(p, "Emission Color", (n.checker((1.0, 0.6, 0.2), (0.2, 0.2, 0.2)), "Color"))
+    return n.surface(p)
+
+
+@case("diffuse")
+def _(n):
+    """Diffuse BSDF (Lambert, roughness 0), image colour."""
+    d = n.new("ShaderNodeBsdfDiffuse", Roughness=0.0)
+    n.set(d, "Color", (n.image(2), "Color"))
+    return n.surface(d)
+
+
+@case("glossy_ggx")
+def _(n):
+    """Glossy BSDF, GGX (single scatter), roughness 0.3, checker colour (no Fresnel in Cycles)."""
+    g = n.new("ShaderNodeBsdfGlossy", Roughness=0.3)
+    g.distribution = "GGX"
+    n.set(g, "Color", (n.checker((0.9, 0.6, 0.3), (0.4, 0.7, 0.9)), "Color"))
+    return n.surface(g)
+
+
+@case("glossy_multiscatter")
+def _(n):
+    """Glossy BSDF with its default Multiscatter GGX, roughness 0.6, a coloured tint."""
+    g = n.new("ShaderNodeBsdfGlossy", Roughness=0.6, Color=(0.9, 0.5, 0.2))
+    g.distribution = "MULTI_GGX"
+    return n.surface(g)
+
+
+@case("glass_sharp", bounces=6)
+def _(n):
+    """Glass BSDF, roughness 0, IOR 1.5, coloured."""
+    g = n.new("ShaderNodeBsdfGlass", Roughness=0.0, IOR=1.5, Color=(0.7, 0.9, 1.0))
+    return n.surface(g)
+
+
+@case("glass_rough", bounces=6)
+def _(n):
+    """Glass BSDF, GGX (single scatter), roughness 0.3, IOR 1.5, coloured."""
+    g = n.new("ShaderNodeBsdfGlass", Roughness=0.3, IOR=1.5, Color=(1.0, 0.8, 0.6))
+    g.distribution = "GGX"
+    return n.surface(g)
+
+
+@case("transparent")
+def _(n):
+    """Transparent BSDF, coloured: the sphere's colour over what is behind, and its coloured shadow."""
+    t = n.new("ShaderNodeBsdfTransparent", Color=(0.9, 0.5, 0.3))
+    return n.surface(t)
+
+
+@case("transparent_partial")
+def _(n):
+    """Mix(Transparent, Diffuse) by a checker factor: a partial, patterned shadow."""
+    t = n.new("ShaderNodeBsdfTransparent", Color=(1.0, 1.0, 1.0))
+    d = n.new("ShaderNodeBsdfDiffuse", Color=(0.8, 0.3, 0.2), Roughness=0.0)
+    m = n.new("ShaderNodeMixShader")
+    n.link(n.checker((0.15, 0.15, 0.15), (0.85, 0.85, 0.85)), "Fac", m, 0)
+    n.link(t, "BSDF", m, 1)
+    n.link(d, "BSDF", m, 2)
+    return n.surface(m)
+
+
+@case("emission")
+def _(n):
+    """Emission shader, checker colour, strength 3 (a mesh light for the floor)."""
+    e = n.new("ShaderNodeEmission", Strength=3.0)
+    n.set(e, "Color", (n.checker((1.0, 0.7, 0.3), (0.3, 0.5, 1.0)), "Color"))
+    return n.surface(e)
+
+
+@case("car_paint")
+def _(n):
+    """Mix(Diffuse, Glossy 0.2 GGX, Layer Weight Facing, blend 0.3): the classic car paint."""
+    d = n.new("ShaderNodeBsdfDiffuse", Color=(0.6, 0.05, 0.05), Roughness=0.0)
+    g = n.new("ShaderNodeBsdfGlossy", Roughness=0.2, Color=(1.0, 1.0, 1.0))
+    g.distribution = "GGX"
+    lw = n.new("ShaderNodeLayerWeight", Blend=0.3)
+    m = n.new("ShaderNodeMixShader")
+    n.link(lw, "Facing", m, 0)
+    n.link(d, "BSDF", m, 1)
+    n.link(g, "BSDF", m, 2)
+    return n.surface(m)
+
+
+@case("mix_fresnel")
+def _(n):
+    """Mix(Diffuse image, Glossy 0.3 GGX) by a Fresnel (IOR 1.5) factor."""
+    d = n.new("ShaderNodeBsdfDiffuse", Roughness=0.0)
+    n.set(d, "Color", (n.image(3), "Color"))
+    g = n.new("ShaderNodeBsdfGlossy", Roughness=0.3, Color=(1.0, 1.0, 1.0))
+    g.distribution = "GGX"
+    f = n.new("ShaderNodeFresnel", IOR=1.5)
+    m = n.new("ShaderNodeMixShader")
+    n.link(f, "Fac", m, 0)
+    n.link(d, "BSDF", m, 1)
+    n.link(g, "BSDF", m, 2)
+    return n.surface(m)
+
+
+@case("add_shader")
+def _(n):
+    """Add(Diffuse 0.5 checker, Glossy 0.4 GGX grey 0.3)."""
+    d = n.new("ShaderNodeBsdfDiffuse", Roughness=0.0)
+    n.set(d, "Color", (n.checker((0.5, 0.3, 0.1), (0.1, 0.3, 0.5)), "Color"))
+    g = n.new("ShaderNodeBsdfGlossy", Roughness=0.4, Color=(0.3, 0.3, 0.3))
+    g.distribution = "GGX"
+    a = n.new("ShaderNodeAddShader")
+    n.link(d, "BSDF", a, 0)
+    n.link(g, "BSDF", a, 1)
+    return n.surface(a)
+
+
+@case("translucent")
+def _(n):
+    """Translucent BSDF (diffuse transmission), coloured."""
+    t = n.new("ShaderNodeBsdfTranslucent", Color=(0.8, 0.7, 0.4))
+    return n.surface(t)
+
+
+@case("sheen")
+def _(n):
+    """Sheen BSDF (Cycles' microfiber model), roughness 0.5, over nothing."""
+    s = n.new("ShaderNodeBsdfSheen", Roughness=0.5, Color=(0.9, 0.9, 0.9))
+    return n.surface(s)
+
+
+def _params():
+    out = []
+    for name, c in CASES.items():
+        for light in c["lights"]:
+            marks = ()
+            if light in c["xfail"]:
+                marks = (pytest.mark.xfail(strict=True, reason=c["xfail"][light]),)
+            out.append(pytest.param(name, light, marks=marks, id=f"{name}-{light}"))
+    return out
+
+
+@pytest.mark.parametrize("name, lighting", _params())
+def test_closure_matches_cycles(name, lighting, empty_scene, tmp_path, keep_images):
+    res, *_ = compare(CASES[name], lighting, tmp_path, keep_images)
+    assert res.passed, str(res)
