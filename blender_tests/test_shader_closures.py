@@ -121,6 +121,7 @@ def sphere(mat):
     bpy.ops.mesh.primitive_uv_sphere_add(segments=32, ring_count=16, radius=0.6,
                                          location=(0.0, 0.0, SPHERE_Z))
     ob = bpy.context.active_object
+    ob.name = "Sphere"
     bpy.ops.object.shade_smooth()
     ob.data.materials.append(mat)
     return ob
@@ -187,9 +188,13 @@ def render_illum(sc, case, samples=None):
     return engine.render(scene, make_render_settings(engine, settings_dict(s)))
 
 
-def compare(case, lighting, tmp_path, keep_images=None):
+def compare(case, lighting, tmp_path, keep_images=None, illum_material=None):
+    """Cycles and illum renders of ``case`` and their block test; ``illum_material``
+    (a builder like the cases') replaces the sphere's material for illum only."""
     sc = build(case, lighting, tmp_path)
     ref, var = render_cycles(sc, case)
+    if illum_material is not None:
+        bpy.data.objects["Sphere"].data.materials[0] = illum_material(Nodes("wrong", tmp_path))
     out = render_illum(sc, case)
     if keep_images is not None:
         keep_images(f"{case['name']}_{lighting}", out.image, ref)
@@ -279,8 +284,9 @@ def _(n):
 
 @case("glossy_multiscatter")
 def _(n):
-    """Glossy BSDF with its default Multiscatter GGX, roughness 0.6, a coloured tint."""
-    g = n.new("ShaderNodeBsdfGlossy", Roughness=0.6, Color=(0.9, 0.5, 0.2))
+    """Glossy BSDF with its default Multiscatter GGX, roughness 0.8, a saturated tint (the
+    energy compensation of a constant Fresnel: F_ss = the colour)."""
+    g = n.new("ShaderNodeBsdfGlossy", Roughness=0.8, Color=(0.9, 0.3, 0.05))
     g.distribution = "MULTI_GGX"
     return n.surface(g)
 
@@ -297,6 +303,14 @@ def _(n):
     """Glass BSDF, GGX (single scatter), roughness 0.3, IOR 1.5, coloured."""
     g = n.new("ShaderNodeBsdfGlass", Roughness=0.3, IOR=1.5, Color=(1.0, 0.8, 0.6))
     g.distribution = "GGX"
+    return n.surface(g)
+
+
+@case("glass_rough_multiscatter", bounces=6)
+def _(n):
+    """Glass BSDF with its default Multiscatter GGX, roughness 0.5, IOR 1.5."""
+    g = n.new("ShaderNodeBsdfGlass", Roughness=0.5, IOR=1.5, Color=(1.0, 1.0, 1.0))
+    g.distribution = "MULTI_GGX"
     return n.surface(g)
 
 
@@ -398,3 +412,36 @@ def _params():
 def test_closure_matches_cycles(name, lighting, empty_scene, tmp_path, keep_images):
     res, *_ = compare(CASES[name], lighting, tmp_path, keep_images)
     assert res.passed, str(res)
+
+
+# ------------------------------------------------------------------ power
+def _glossy_with_fresnel(n):
+    """The glossy_ggx sphere as a Principled metal: the same colour, but Schlick Fresnel."""
+    p = n.new("ShaderNodeBsdfPrincipled", Metallic=1.0, Roughness=0.3)
+    p.distribution = "GGX"
+    n.set(p, "Base Color", (n.checker((0.9, 0.6, 0.3), (0.4, 0.7, 0.9)), "Color"))
+    return n.surface(p)
+
+
+def _car_paint_fresnel_output(n):
+    """The car paint mixed by Layer Weight's Fresnel output instead of Facing."""
+    d = n.new("ShaderNodeBsdfDiffuse", Color=(0.6, 0.05, 0.05), Roughness=0.0)
+    g = n.new("ShaderNodeBsdfGlossy", Roughness=0.2, Color=(1.0, 1.0, 1.0))
+    g.distribution = "GGX"
+    lw = n.new("ShaderNodeLayerWeight", Blend=0.3)
+    m = n.new("ShaderNodeMixShader")
+    n.link(lw, "Fresnel", m, 0)
+    n.link(d, "BSDF", m, 1)
+    n.link(g, "BSDF", m, 2)
+    return n.surface(m)
+
+
+@pytest.mark.parametrize("name, lighting, wrong", [
+    ("glossy_ggx", "point", _glossy_with_fresnel),
+    ("car_paint", "world", _car_paint_fresnel_output),
+], ids=["glossy-with-fresnel", "layer-weight-fresnel-for-facing"])
+def test_a_wrong_closure_fails(name, lighting, wrong, empty_scene, tmp_path):
+    """The comparison has the power to see a plausible mistake: Fresnel on Glossy
+    (which Cycles' Glossy BSDF does not have), or the wrong Layer Weight output."""
+    res, *_ = compare(CASES[name], lighting, tmp_path, illum_material=wrong)
+    assert not res.passed, f"a wrong closure went unnoticed: {res}"

@@ -181,10 +181,13 @@ def test_rgb_curves_tables(fresh):
     p = describe(m)[0]["nodes"]["RGB Curves"]["params"]
     assert p["range"] == [0.0, 1.0] and p["extend"] == cu.mapping.extend
     assert p["extrapolate"] == (cu.mapping.extend == "EXTRAPOLATED")
-    assert len(p["curves"]) == 4 and all(len(t) == 256 for t in p["curves"])
-    np.testing.assert_allclose(p["curves"][0], np.linspace(0, 1, 256), atol=1e-4)   # R: identity
-    np.testing.assert_allclose(p["curves"][3], np.linspace(0, 0.5, 256), atol=1e-4)
-    np.testing.assert_allclose(p["table"][1], np.linspace(0, 0.5, 256), atol=1e-4)  # G(C(t))
+    n = S.CURVE_SAMPLES                            # 257: what Blender 5.0's Cycles sync bakes
+    assert len(p["curves"]) == 4 and all(len(t) == n for t in p["curves"])
+    np.testing.assert_allclose(p["curves"][0], np.linspace(0, 1, n), atol=1e-4)   # R: identity
+    np.testing.assert_allclose(p["curves"][3], np.linspace(0, 0.5, n), atol=1e-4)
+    table = np.array(p["table"])                   # rows (R(C(t)), G(C(t)), B(C(t)))
+    assert table.shape == (n, 3)
+    np.testing.assert_allclose(table[:, 1], np.linspace(0, 0.5, n), atol=1e-4)  # G(C(t))
 
 
 def _group(name, inner=None):
@@ -346,8 +349,8 @@ def test_normal_map_and_colour_attribute_needs(fresh):
                                                  "attribute_name": "wear"}
     assert g["nodes"]["Texture Coordinate"]["params"] == {"from_instancer": False, "object": None}
     assert g["nodes"]["Noise Texture"]["params"]["noise_dimensions"] == "3D"
-    assert A.needed_attributes(g) == {"tangent:Bake", "uv:Bake", "color:Dirt", "attr:wear",
-                                      "color:wear", "object"}
+    assert A.needed_attributes(g) == {"tangent:Bake", "uv:Bake", "normal", "color:Dirt",
+                                      "attr:wear", "color:wear", "object"}
 
 
 def test_displacement_is_ignored_with_a_warning(fresh):
@@ -825,8 +828,8 @@ def test_a_rich_material_compiles(fresh, tmp_path):
     nt.links.new(p.outputs[0], out.inputs["Surface"])
     g, images, warnings = describe(m)
     keys = sorted(A.needed_attributes(g))
-    assert keys == ["color:", "tangent:", "uv:"]
-    width = {"uv:": 2, "color:": 4, "tangent:": 4}
+    assert keys == ["color:", "normal", "tangent:", "uv:"]
+    width = {"uv:": 2, "color:": 4, "tangent:": 4, "normal": 3}
     attrs, col = {}, 0
     for k in keys:
         attrs[k] = (col, width[k])

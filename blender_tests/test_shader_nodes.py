@@ -19,12 +19,20 @@ geometric quantity (position, normals, incoming, UV, attributes) use gentle
 ramps instead: small pixels in world units, UVs and attributes that vary
 little per pixel.
 
-Variants that do not match yet are ``xfail(strict=True)`` with the reason;
-on a failure both images and the difference are kept under
-``blender_tests/_failures/shader_nodes/``.
+Outputs that can be negative are shown with an offset added (Vector Math Add):
+illum's Emission drops negative colours, which ``emission/negative`` checks.
+
+Families (one render each): math, emission, vector_math, mix, mixrgb,
+color_ramp, curves, color, sepcomb, clamp_map_range, checker_gradient_magic,
+noise, voronoi, wave, brick_white_noise, geometry, texture_coordinate,
+object_info, attributes, light_path, mapping, fresnel_layer_weight(_perspective),
+image_sampling, image_formats, normal_map, bump, bump_noise, groups.
+
+Variants that do not match yet are ``xfail(strict=True)`` with the reason
+(``XFAIL``); on a failure both images, their difference and every plane's
+error are kept under ``blender_tests/_failures/shader_nodes/``.
 """
 import math
-import os
 import pathlib
 import time
 
@@ -164,8 +172,10 @@ class Mat:
 
 
 class Variant:
-    """One plane: ``build(m) -> socket`` shown by Emission; ``setup(obj)`` edits the
-    object after it is made (attributes, transforms); ``tol`` its tolerance."""
+    """One plane: ``build(m) -> socket`` (or (colour, strength)) shown by Emission;
+    ``make(family, k, material) -> object`` builds a special object instead of the
+    cell's plane; ``setup(obj)`` edits the object after it is made (attributes);
+    ``tol`` its tolerance."""
 
     def __init__(self, name, build, setup=None, tol=TOL, make=None):
         self.name, self.build, self.setup, self.tol, self.make = name, build, setup, tol, make
@@ -183,15 +193,15 @@ def _plane_mesh(name, half):
 
 class Family:
     """A grid of planes (n × n pixels each, 1-pixel gaps) under an orthographic camera
-    looking down -Z; ``px`` world units per pixel."""
+    looking down -Z; ``px`` world units per pixel; ``camera(family, cam)`` may change
+    the camera; ``offset`` is added to every colour shown (outputs that go negative)."""
 
-    def __init__(self, name, variants, n=16, cols=None, px=0.01, camera=None, world=None,
-                 offset=0.0):
+    def __init__(self, name, variants, n=16, cols=None, px=0.01, camera=None, offset=0.0):
         self.name, self.variants, self.n, self.px = name, variants, n, px
         self.offset = offset
         self.cols = cols or max(1, int(math.ceil(math.sqrt(len(variants)))))
         self.rows = int(math.ceil(len(variants) / self.cols))
-        self.camera, self.world = camera, world
+        self.camera = camera
 
     @property
     def size(self):
@@ -239,8 +249,6 @@ class Family:
         sc.camera = cam
         if self.camera is not None:
             self.camera(self, cam)
-        if self.world is not None:
-            self.world(sc)
         return sc
 
     def render(self):
@@ -446,8 +454,7 @@ def _ramp_variant(interp, mode="RGB", hue="NEAR"):
         last = e.new(0.62)
         last.color = (1.0, 0.8, 0.05, 0.1)
         m.put(m.ql(-0.1, 1.2 / 256 + 1e-4), nd.inputs["Fac"])
-        return m.xyz(m.math("ADD", m.out(nd, "Color"), 0.0), nd.outputs["Alpha"], 0.0) \
-            if False else _rgb_alpha(m, nd)
+        return _rgb_alpha(m, nd)
     return Variant(f"{interp} {mode}" + (f" {hue}" if mode != "RGB" else ""), build)
 
 
@@ -626,7 +633,7 @@ def _map_range_variant(interp, clamp, vector=False, reverse=False):
                    f"{' reversed' if reverse else ''}", build)
 
 
-@family("clamp_map_range", offset=4.0)
+@family("clamp_map_range", offset=8.0)
 def clamp_map_range_family():
     vs = [_clamp_variant(k) for k in ("MINMAX", "RANGE")]
     vs += [_map_range_variant(i, c) for i in ("LINEAR", "STEPPED", "SMOOTHSTEP", "SMOOTHERSTEP")
@@ -795,8 +802,10 @@ def tilted_plane(tilt=0.0, axis="X", z=0.0, flip=False, smooth=None, uv=None, sp
     """``make`` callback: a plane covering the cell (+ MARGIN px) seen through the camera,
     rotated by ``tilt`` radians about ``axis`` (X or Y), at height z, flipped (back face
     to the camera) when ``flip``; ``smooth``: per-corner normals (4, 3) for a smooth
-    shaded plane; ``uv``: (4, 2) corner UVs (default the unit square, rotated by
-    ``spin_uv`` radians about its centre); ``spin``: a turn about Z by a multiple of 90
+    shaded plane; ``uv``: (4, 2) corner UVs of "UVMap" (default the unit square, which
+    the pixel quantizer reads); ``spin_uv``: a second UV map "Spun", the unit square
+    turned by that many radians about its centre (a tangent frame not along the
+    plane's edges); ``spin``: a turn about Z by a multiple of 90
     degrees, after the tilt; ``scale``: the object's (uniform) scale, the mesh shrunk to
     match."""
     def make(fam, k, mat):
@@ -809,13 +818,13 @@ def tilted_plane(tilt=0.0, axis="X", z=0.0, flip=False, smooth=None, uv=None, sp
         me = bpy.data.meshes.new(f"P{k}")
         me.from_pydata([(-hx, -hy, 0), (hx, -hy, 0), (hx, hy, 0), (-hx, hy, 0)], [], [(0, 1, 2, 3)])
         me.update()
-        if uv is None:
-            c, s_ = math.cos(spin_uv), math.sin(spin_uv)
-            base = np.array([[0, 0], [1, 0], [1, 1], [0, 1]], np.float64) - 0.5
-            cuv = base @ np.array([[c, s_], [-s_, c]]) + 0.5
-        else:
-            cuv = np.asarray(uv, np.float64)
+        base = np.array([[0, 0], [1, 0], [1, 1], [0, 1]], np.float64)
+        cuv = base if uv is None else np.asarray(uv, np.float64)
         me.uv_layers.new(name="UVMap").data.foreach_set("uv", cuv.astype(np.float32).ravel())
+        if spin_uv:
+            c, s_ = math.cos(spin_uv), math.sin(spin_uv)
+            suv = (base - 0.5) @ np.array([[c, s_], [-s_, c]]) + 0.5
+            me.uv_layers.new(name="Spun").data.foreach_set("uv", suv.astype(np.float32).ravel())
         if smooth is not None:
             me.polygons.foreach_set("use_smooth", [True])
             me.normals_split_custom_set([tuple(map(float, v)) for v in smooth])
@@ -891,6 +900,17 @@ def _texcoord(m, out):
     return m.node("ShaderNodeTexCoord").outputs[out]
 
 
+def _texcoord_from_empty(m):
+    """Texture Coordinate > Object with its Object set: coordinates in that object's space."""
+    em = bpy.data.objects.get("Coords") or bpy.data.objects.new("Coords", None)
+    if em.name not in bpy.context.scene.collection.objects:
+        bpy.context.scene.collection.objects.link(em)
+    em.location = (0.3, -0.2, 0.5)
+    em.rotation_euler = (0.3, -0.5, 1.1)
+    em.scale = (0.5, 0.8, 1.25)
+    return m.node("ShaderNodeTexCoord", object=em).outputs["Object"]
+
+
 def _gen_texspace(ob):
     me = ob.data
     me.use_auto_texspace = False
@@ -928,6 +948,7 @@ def texcoord_family():
                 make=tilted_plane(spin=math.radians(90), scale=1.5)),
         Variant("Reflection", lambda m: _texcoord(m, "Reflection"), make=tilted_plane(t(30))),
         Variant("Reflection Y", lambda m: _texcoord(m, "Reflection"), make=tilted_plane(t(-40), "Y")),
+        Variant("Object from an Empty", _texcoord_from_empty),
         Variant("Camera", lambda m: _texcoord(m, "Camera")),
     ]
 
@@ -947,7 +968,8 @@ def object_info_family():
 
     def all3(m):
         nd = m.node("ShaderNodeObjectInfo")
-        return m.xyz(nd.outputs["Alpha"], nd.outputs["Random"], m.math("MULTIPLY", nd.outputs["Object Index"], 0.1))
+        return m.xyz(nd.outputs["Alpha"], nd.outputs["Random"],
+                     m.math("MULTIPLY", nd.outputs["Object Index"], 0.1))
     return [
         Variant("Location", oi("Location")),
         Variant("Color", oi("Color"), setup=_set_obj((0.2, 0.7, 0.35, 0.6))),
@@ -1261,11 +1283,9 @@ def image(kind, colorspace=None, alpha_mode=None):
     return img
 
 
-def _uv_grid(m, w=8, h=6, out=True):
+def _uv_grid(m, w=8, h=6):
     """UVs that never land within 1/16 texel of a texel edge: x·w = (-71 + 18 i) / 16,
     y·h = (-53 + 14 j) / 16 (odd numerators); -0.55 .. 1.55 and -0.55 .. 1.6."""
-    if not out:
-        return m.xyz(m.qx(1 / 16 / w, (0.875 / 16) / w * 16 / 15), m.qy(1 / 16 / h, (0.875 / 16) / h * 16 / 15), 0.0)
     return m.xyz(m.qx(-71 / 16 / w, 18 / 16 / w), m.qy(-53 / 16 / h, 14 / 16 / h), 0.0)
 
 
@@ -1319,7 +1339,7 @@ def _dot(m, v, w=DOT_WITH):
                   operation="DOT_PRODUCT").outputs["Value"]
 
 
-def _normal_map(space="TANGENT", strength=1.0, show="dot", colour="image"):
+def _normal_map(space="TANGENT", strength=1.0, show="dot", colour="image", uv_map="Spun"):
     def build(m):
         if colour == "image":
             tex = m.node("ShaderNodeTexImage", interpolation="Closest")
@@ -1330,7 +1350,7 @@ def _normal_map(space="TANGENT", strength=1.0, show="dot", colour="image"):
             col = m.xyz(m.qx(0.1, 0.05), m.qy(0.15, 0.045), 0.9)
         nd = m.node("ShaderNodeNormalMap", {"Strength": strength, "Color": col}, space=space)
         if space == "TANGENT":
-            nd.uv_map = "UVMap"
+            nd.uv_map = uv_map
         return _dot(m, nd.outputs[0]) if show == "dot" else nd.outputs[0]
     return build
 
@@ -1343,14 +1363,16 @@ def normal_map_family():
         vs.append(Variant(f"{space}", _normal_map(space), make=tilted_plane(t(25), spin_uv=t(30))))
         vs.append(Variant(f"{space} vector", _normal_map(space, show="vector"),
                           make=tilted_plane(t(25), spin=t(90), spin_uv=t(30))))
-    vs += [Variant(f"TANGENT strength {s}", _normal_map(strength=s), make=tilted_plane(t(-35), "Y"))
-           for s in (0.0, 0.5, 2.0)]
+    vs += [Variant(f"TANGENT strength {s}", _normal_map(strength=s, uv_map="UVMap"),
+                   make=tilted_plane(t(-35), "Y")) for s in (0.0, 0.5, 2.0)]
     vs.append(Variant("TANGENT colour input", _normal_map(colour="coords", show="vector"),
                       make=tilted_plane(t(30), spin_uv=t(-60))))
     vs.append(Variant("TANGENT smooth", _normal_map(show="vector"),
-                      make=tilted_plane(t(15), smooth=_smooth_normals(0.2), spin_uv=t(45))))
+                      make=tilted_plane(t(15), smooth=_smooth_normals(0.05), spin_uv=t(45))))
     vs.append(Variant("TANGENT back face", _normal_map(show="vector"),
                       make=tilted_plane(t(25), flip=True, spin_uv=t(30))))
+    vs.append(Variant("TANGENT default UV map", _normal_map(show="vector", uv_map=""),
+                      make=tilted_plane(t(25), spin_uv=t(30))))
     vs.append(Variant("OBJECT back face", _normal_map("OBJECT", show="vector"),
                       make=tilted_plane(t(25), flip=True)))
     return vs
@@ -1361,14 +1383,15 @@ def _position_height(m, k=(3.0, -2.0, 0.5)):
     return _dot(m, pos, k)
 
 
-def _bump(height="linear", strength=1.0, distance=0.1, invert=False, normal=None, show="dot"):
+def _bump(height="linear", strength=1.0, distance=0.1, invert=False, normal=None, show="dot",
+          fw=None, scale=3.0):
     def build(m):
         nd = m.node("ShaderNodeBump", invert=invert)
         if height == "linear":
             h = _position_height(m)
         elif height == "noise":
             tc = m.node("ShaderNodeTexCoord").outputs["Object"]
-            h = m.node("ShaderNodeTexNoise", {"Vector": tc, "Scale": 20.0, "Detail": 0.0}).outputs["Fac"]
+            h = m.node("ShaderNodeTexNoise", {"Vector": tc, "Scale": scale, "Detail": 0.0}).outputs["Fac"]
         else:                                   # a gentle quadratic: |P|^2 in object space
             tc = m.node("ShaderNodeTexCoord").outputs["Object"]
             h = m.node("ShaderNodeVectorMath", {"Vector": tc, "Vector_001": tc},
@@ -1376,13 +1399,15 @@ def _bump(height="linear", strength=1.0, distance=0.1, invert=False, normal=None
         m.put(h, nd.inputs["Height"])
         m.put(strength, nd.inputs["Strength"])
         m.put(distance, nd.inputs["Distance"])
+        if fw is not None:
+            m.put(fw, nd.inputs["Filter Width"])
         if normal is not None:
             m.put(normal(m), nd.inputs["Normal"])
         return _dot(m, nd.outputs[0]) if show == "dot" else nd.outputs[0]
     return build
 
 
-@family("bump", n=16, px=0.01, offset=1.0)
+@family("bump", n=16, px=0.003, offset=1.0)
 def bump_family():
     t = math.radians
     return [
@@ -1394,9 +1419,21 @@ def bump_family():
         Variant("linear distance -0.3", _bump(distance=-0.3)),
         Variant("linear normal input", _bump(normal=_qnormal, show="vector")),
         Variant("linear back face", _bump(show="vector"), make=tilted_plane(t(20), flip=True)),
-        Variant("quadratic", _bump("quadratic", distance=1.0, show="vector"), make=tilted_plane(t(20))),
-        Variant("noise", _bump("noise", distance=0.05, show="vector")),
+        Variant("quadratic", _bump("quadratic", distance=1.0, show="vector")),
+        Variant("quadratic tilted", _bump("quadratic", distance=0.5, show="vector"),
+                make=tilted_plane(t(20))),
+        Variant("quadratic far", _bump("quadratic", distance=1.0, show="vector"),
+                make=tilted_plane(z=-2.0)),
     ]
+
+
+@family("bump_noise", n=16, px=0.005, offset=1.0)
+def bump_noise_family():
+    """A procedural height: its finite differences are float32-noisy in Cycles, so the
+    offsets are a whole pixel (Filter Width 1) and the texture gentle."""
+    return [Variant("noise filter width 1", _bump("noise", distance=0.1, show="vector", fw=1.0,
+                                                   scale=1.0)),
+            Variant("noise filter width 0.5", _bump("noise", distance=0.1, fw=0.5, scale=1.0))]
 
 
 # ------------------------------------------------------------------ groups, reroutes, muting
@@ -1504,6 +1541,10 @@ def groups_family():
 
 
 # ==================================================================== tests
+_HALF_ZERO = ("Cycles 5.0's CPU half-float decoder reads a half 0 as 2^-15 (Blender bug #152763): "
+              "an alpha-0 texel of a half EXR has alpha 3.05e-5 and, with the Alpha output "
+              "linked, colour (2^-15 / 2^-15) = 1; illum decodes halves exactly "
+              "(engine/shader/texture.py, on purpose)")
 XFAIL = {
     ("emission", "negative"):
         "engine/shader/closure.py cl_emission clamps negative colour channels to 0 "
@@ -1512,6 +1553,14 @@ XFAIL = {
     ("emission", "strength"):
         "engine/shader/closure.py cl_emission drops a negative Strength (w * strength with "
         "the colour clamped); Cycles renders colour x strength, negative included",
+    ("image_formats", "exr_half Linear Rec.709 STRAIGHT alpha"): _HALF_ZERO,
+    ("image_formats", "exr_half Linear Rec.709 PREMUL alpha"): _HALF_ZERO,
+    ("bump", "quadratic far"):
+        "an orthographic camera's dP does not grow with distance in Cycles (ray.dP = pixel "
+        "width, ray.dD = 0) but engine/camera.py pixel_spread gives the pixel width as a "
+        "per-distance spread, so the Bump offsets are scaled by the ray length t "
+        "(hit.py: a negative spread means a constant footprint; pixel_spread should "
+        "return -width for ORTHO)",
     ("texture_coordinate", "Camera"):
         "Texture Coordinate > Camera is not implemented: OP_TEXCOORD writes 0; it needs the "
         "world-to-camera matrix in the shader data (engine/shader/__init__.py ShaderTable)",
@@ -1539,11 +1588,16 @@ def family_result(name):
 
 
 def _keep(name, res):
+    """Both renders, their difference and every plane's error, once per family."""
     if res.get("kept"):
         return
     res["kept"] = True
     from engine.imageio import write_exr
     FAILURES.mkdir(parents=True, exist_ok=True)
+    with open(FAILURES / f"{name}_errors.txt", "w") as f:
+        for v, e in res["errs"].items():
+            f.write(f"{v}: {e['err']:.3g} (tol {e['tol']:g}) at {e['at']} ch {e['channel']}: "
+                    f"Cycles {e['ref']} illum {e['got']}\n")
     write_exr(str(FAILURES / f"{name}_cycles.exr"), res["ref"].astype(np.float32))
     write_exr(str(FAILURES / f"{name}_illum.exr"), res["got"].astype(np.float32))
     write_exr(str(FAILURES / f"{name}_diff.exr"), np.abs(res["got"] - res["ref"]).astype(np.float32))
@@ -1553,7 +1607,7 @@ def _keep(name, res):
 def test_node_matches_cycles(fam, variant):
     res = family_result(fam)
     e = res["errs"][variant]
-    if not e["err"] <= e["tol"]:
+    if not e["err"] <= e["tol"] and (fam, variant) not in XFAIL:
         _keep(fam, res)
     assert e["err"] <= e["tol"], (
         f"{fam}/{variant}: max |illum - Cycles| = {e['err']:.3g} > {e['tol']:g} at plane pixel "

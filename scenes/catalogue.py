@@ -29,6 +29,9 @@ SCENES = {
                  "patch: a slowly converging radiosity system",
     "large_mesh": "A displaced grid of 1,036,800 triangles, one sun",
     "instances": "10,000 vertex instances of one small cube, one sun",
+    "textured": "Generated, packed image textures as users wire them: a checker PNG through a "
+                "UV map, a tangent-space normal map, an HDR EXR on an emissive strip, a colour "
+                "attribute, Layer Weight car paint and alpha-cut leaves casting shadows",
 }
 
 # Which illum modes each scene is meant to exercise (README.md's table says the same).
@@ -44,6 +47,7 @@ MODES = {
     "stiff_box": ("RADIOSITY", "PATH"),
     "large_mesh": ("LOCAL", "WHITTED", "PATH"),
     "instances": ("LOCAL", "WHITTED", "PATH"),
+    "textured": ("PATH", "DISTRIBUTED", "WHITTED", "LOCAL", "HYBRID"),
 }
 
 

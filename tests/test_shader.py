@@ -238,9 +238,11 @@ def test_local_shading_of_a_texture_under_a_sun(shading):
         assert np.abs(img - _checker_truth(n)).max() < 1e-5
 
 
-def test_transparent_sheet_tints_the_shadow():
+@pytest.mark.parametrize("mode", ["PATH", "WHITTED", "DISTRIBUTED"])
+def test_transparent_sheet_tints_the_shadow(mode):
     """A sheet of Transparent BSDF colour c between a point light and a Lambert
-    floor: the floor under it receives c × the unshadowed irradiance."""
+    floor: the floor under it receives c × the unshadowed irradiance (Cycles'
+    transparent shadows), and the camera sees it through the sheet (× c)."""
     from engine.demo import quad as q
     from engine.scene import LIGHT_POINT
     fv, ft = q([-3, -3, 0], [3, -3, 0], [3, 3, 0], [-3, 3, 0])
@@ -255,7 +257,8 @@ def test_transparent_sheet_tints_the_shadow():
     mats = Materials.make(2)
     sc = Scene(vertices=verts, triangles=tris, materials=mats, lights=lights, camera=cam,
                material=np.array([0, 0, 1, 1], np.int32), shaders=[floor, sheet])
-    out = render(sc, RenderSettings(mode="PATH", samples=64, max_depth=0, filter="GAUSSIAN",
+    out = render(sc, RenderSettings(mode=mode, samples=64 if mode == "PATH" else 4,
+                                    max_depth=0 if mode == "PATH" else 2, filter="GAUSSIAN",
                                     filter_width=0.01))
     # camera ray passes the sheet (transparent: weight c), then sees the floor lit through it (c)
     e = 1000.0 / (4 * math.pi * 4.0)

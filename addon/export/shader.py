@@ -177,9 +177,19 @@ def _image(node, ctx):
 
 
 def _tex_coord(node, ctx):
+    """``object``: the node's Object (its name) or None; ``object_matrix``: that object's
+    world-to-object 3×4 (rows), what Cycles' NODE_TEXCO_OBJECT_WITH_TRANSFORM applies to
+    the hit position for the Object output."""
     ob = getattr(node, "object", None)
-    return {"from_instancer": bool(getattr(node, "from_instancer", False)),
-            "object": ob.name if ob is not None else None}
+    p = {"from_instancer": bool(getattr(node, "from_instancer", False)),
+         "object": ob.name if ob is not None else None}
+    if ob is not None:
+        try:
+            inv = np.linalg.inv(np.array(ob.matrix_world, np.float64))
+        except np.linalg.LinAlgError:
+            inv = np.eye(4)
+        p["object_matrix"] = [[float(x) for x in row] for row in inv[:3]]
+    return p
 
 
 def _output_value(node, ctx):

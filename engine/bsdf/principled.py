@@ -28,7 +28,9 @@ GGX, E_avg(r) its cosine-weighted mean and F_ss the lobe's average Fresnel,
     d    = E + F_ms (1 − E)        (the closure weight's factor, which
                                      Cycles' albedo estimate A includes),
 
-per channel, with F_ss = F0 + (1 − F0)/21 for the (Schlick) metal, and
+per channel, with F_ss = F0 + (1 − F0)/21 for the (Schlick) metal, F_ss =
+the colour for a Glossy BSDF's metal lobe (MT_MFRES = 0: no Fresnel, Cycles'
+constant Fresnel), and
 F_ss = clamp(F_avg(η), F0, 1), the hemispherical average of the dielectric
 Fresnel, for the specular.  A white metal (F0 = 1, F_ms = 1) gets f_single/E:
 directional albedo 1 up to the tables' interpolation.  The factor depends on
@@ -116,12 +118,15 @@ def _probs(mt, m, woz):
 
 
 @nb.njit(cache=True, inline=INLINE, error_model="numpy")
-def _metal_ms(c, missing, eavg):
-    """MS factor of the Schlick metal channel with F0 = c."""
+def _metal_ms(c, mfres, missing, eavg):
+    """MS factor of the metal channel with F0 = c: F_ss = c + (1 − c)/21 for
+    the Schlick part (mfres = 1, Principled), F_ss = c for Glossy BSDF's
+    constant Fresnel (mfres = 0; Cycles' bsdf_microfacet_setup_fresnel_constant
+    passes the colour itself to microfacet_ggx_preserve_energy)."""
     if missing == 0.0:
         return 1.0
     c = min(c, 1.0)
-    return 1.0 + _fms(c + (1.0 - c) * (1.0 / 21.0), eavg) * missing
+    return 1.0 + _fms(c + (1.0 - c) * (1.0 / 21.0) * mfres, eavg) * missing
 
 
 @nb.njit(cache=True)
@@ -147,12 +152,13 @@ def principled_eval(mt, m, front, wox, woy, woz, wix, wiy, wiz):
             f0, p0, oh = ggx_reflect_eval(wox, woy, woz, wix, wiy, wiz, alpha)
             if f0 > 0.0:
                 if pm > 0.0:
-                    w = schlick_weight(oh) * mt[m, L.MT_MFRES]
+                    mf = mt[m, L.MT_MFRES]
+                    w = schlick_weight(oh) * mf
                     k = metal * f0
                     mr, mg, mb = mt[m, L.MT_MCOL], mt[m, L.MT_MCOL + 1], mt[m, L.MT_MCOL + 2]
-                    fr += k * (mr + (1.0 - mr) * w) * _metal_ms(mr, missing, eavg)
-                    fg += k * (mg + (1.0 - mg) * w) * _metal_ms(mg, missing, eavg)
-                    fb += k * (mb + (1.0 - mb) * w) * _metal_ms(mb, missing, eavg)
+                    fr += k * (mr + (1.0 - mr) * w) * _metal_ms(mr, mf, missing, eavg)
+                    fg += k * (mg + (1.0 - mg) * w) * _metal_ms(mg, mf, missing, eavg)
+                    fb += k * (mb + (1.0 - mb) * w) * _metal_ms(mb, mf, missing, eavg)
                     pdf += pm * p0
                 if ps > 0.0:
                     k = layer * f0 * fresnel_dielectric(oh, mt[m, L.MT_ETA]) * ms_s

@@ -11,6 +11,7 @@ import math
 import numpy as np
 
 from ..radiosity import options_from, solve_scene
+from ..camera import pixel_spread
 from ..radiosity.display import hybrid_rows, radiosity_rows
 from ..radiosity.emission import pack_radiosity_lights
 from ..render import register_mode
@@ -100,6 +101,8 @@ class Hybrid(_Base):
         self.trans_m = np.ascontiguousarray(m.transmission.astype(np.float64))
         self.ior_m = np.ascontiguousarray(m.ior.astype(np.float64))
         self.lr = pack_radiosity_lights(sc.lights)
+        self.shade = sc.shader_table()
+        self.spread = pixel_spread(sc.camera)
         self.light_samples = int(ctx.settings.options.get("hybrid_light_samples", 4))
         self.light_vis = ctx.bvh
         if self.unoccluded[1]:          # the plan: nothing can block a lamp
@@ -121,7 +124,8 @@ class Hybrid(_Base):
                     self.light_samples, c.settings.max_depth, sc.world, f.width,
                     x0, x1, y0, y1, s0, s1, c.settings.seed,
                     f.sum, f.sum_sq, f.count, f.nonfinite, f.depth, f.normal_sum,
-                    sc.vertices, sc.triangles, self.shn, sc.smooth)
+                    sc.vertices, sc.triangles, self.shn, sc.smooth, self.shade.data,
+                    self.shade.max_regs + 1, self.spread)
         return (x1 - x0) * (y1 - y0) * (s1 - s0)
 
 

@@ -82,6 +82,7 @@ from ..film import film_add, filter_sample
 from ..lights import LP_DIR, LP_KIND, LP_POS, LP_RGB, light_incident, spot_factor
 from ..materials.models import classic_factors
 from ..motion import hit_matrix, new_mats, scene_any, scene_closest, set_time
+from ..bsdf import layout as BL
 from ..sampling import DIM_LENS_U, DIM_LENS_V, DIM_TIME, concentric_disk, mix32, pixel_key, rand
 from ..scene import (AREA_DISK, AREA_ELLIPSE, LIGHT_AREA, LIGHT_POINT, LIGHT_SPOT,
                      LIGHT_SUN)
@@ -91,8 +92,8 @@ from .common import ESCAPE_NONE, escapes, hit_frame, plan_flags
 from ..bsdf.layout import MT_SIZE as BSDF_SIZE
 from ..camera import pixel_spread
 from ..shader.closure import (CL_SIZE, CT_EMIT, CT_IOR, CT_KA, CT_KD, CT_KS, CT_MIRROR, CT_N,
-                              CT_ROUGH, CT_SIZE, CT_TRANS, classic_row)
-from ..shader.hit import RAY_CAMERA, RAY_GLOSSY, RAY_REFLECT, RAY_SINGULAR, RAY_TRANSMIT, SD_SIZE
+                              CT_ROUGH, CT_SIZE, CT_TRANS, CT_TROUGH, classic_row)
+from ..shader.hit import RAY_CAMERA, RAY_GLOSSY, RAY_REFLECT, RAY_SHADOW, RAY_SINGULAR, RAY_TRANSMIT, SD_SIZE
 from ..shader.svm import shade_hit
 from .._jit import INLINE
 
@@ -105,15 +106,16 @@ KIND_CAMERA, KIND_REFLECT, KIND_REFRACT, KIND_GLOSSY = 0, 1, 2, 3
 
 # Packed material row (pack_materials): the classic layout engine/shader/closure.py derives
 # node materials into.
-MT_KA, MT_KD, MT_KS, MT_N, MT_MIRROR, MT_TRANS, MT_IOR, MT_EMIT, MT_ROUGH, MT_SIZE = \
-    CT_KA, CT_KD, CT_KS, CT_N, CT_MIRROR, CT_TRANS, CT_IOR, CT_EMIT, CT_ROUGH, CT_SIZE
+MT_KA, MT_KD, MT_KS, MT_N, MT_MIRROR, MT_TRANS, MT_IOR, MT_EMIT, MT_ROUGH, MT_TROUGH, MT_SIZE = \
+    CT_KA, CT_KD, CT_KS, CT_N, CT_MIRROR, CT_TRANS, CT_IOR, CT_EMIT, CT_ROUGH, CT_TROUGH, CT_SIZE
 # Extra light row (pack_light_shapes), beside engine.lights.pack_lights.
 LX_RADIUS, LX_SOFT, LX_ANGLE, LX_SHAPE, LX_AX, LX_AY, LX_AREA, LX_NORMAL, LX_SPREAD, LX_SIZE = \
     0, 1, 2, 3, 4, 7, 10, 11, 14, 16
 # Parameters (RayTreeParams.pack).
 P_MAXD, P_CUTOFF, P_FRESNEL, P_GLOSSY, P_SOFT, P_SHADOW_M, P_MODEL, P_AA, P_AA_N, \
     P_ADAPTIVE, P_AD_THR, P_AD_DEPTH, P_RECORD, P_GLOSSY_KS, P_SPECTRAL, P_VIS, P_ESCAPE, \
-    P_SIZE = range(18)
+    P_TSHADOW, P_SIZE = range(19)
+TRANSPARENT_SHADOW_MAX = 8       # Cycles' transparent_max_bounces default
 # P_VIS / P_ESCAPE: the render plan's shadow test and escaping child rays
 # (integrators/common.py: plan_flags)
 # Per-row counters.
@@ -147,6 +149,7 @@ def pack_materials(m):
     out[:m.count, MT_IOR] = m.ior
     out[:m.count, MT_EMIT:MT_EMIT + 3] = m.emission
     out[:m.count, MT_ROUGH] = m.roughness
+    out[:m.count, MT_TROUGH] = m.roughness
     return out
 
 
@@ -401,8 +404,44 @@ def _record(rec, rpos, slot, ox, oy, oz, dx, dy, dz, tmax):
 
 # ------------------------------------------------------------ direct light
 @nb.njit(cache=True, error_model="numpy")
+def shadow_transmit(bvh, mo, mats, nmov, shd, scr, tsp, verts, tris, shn, smooth, mat,
+                    ox, oy, oz, dx, dy, dz, tmax, cnt):
+    """(r, g, b) a shadow segment lets through: Cycles' transparent shadows — each
+    surface met multiplies by its transparent colour (Transparent BSDF, alpha),
+    an opaque one blocks; at most TRANSPARENT_SHADOW_MAX surfaces."""
+    tr = tg = tb = 1.0
+    left = tmax
+    for _b in range(TRANSPARENT_SHADOW_MAX + 1):
+        cnt[C_SHADOW] += 1
+        t, prim, u, v, k = scene_closest(bvh, mo, mats, nmov, ox, oy, oz, dx, dy, dz, left)
+        if prim < 0:
+            return tr, tg, tb
+        m = mat[prim]
+        cr, cg, cb = tsp[m, 0], tsp[m, 1], tsp[m, 2]
+        px, py, pz, gx, gy, gz, nx, ny, nz = hit_frame(verts, tris, shn, smooth, prim, u, v,
+                                                       hit_matrix(bvh, mats, nmov, k), k)
+        front = dx * gx + dy * gy + dz * gz < 0.0
+        if not front:
+            gx, gy, gz, nx, ny, nz = -gx, -gy, -gz, -nx, -ny, -nz
+        if shd[2][m, 1] > 0:
+            shade_hit(shd, scr[3], m, scr[0], scr[1], scr[2], scr[3], verts, tris, prim, u, v,
+                      px, py, pz, gx, gy, gz, nx, ny, nz, dx, dy, dz, front, k, RAY_SHADOW, t, t, 0.0)
+            cr, cg, cb = scr[3][0, BL.MT_TRANSP], scr[3][0, BL.MT_TRANSP + 1], scr[3][0, BL.MT_TRANSP + 2]
+        tr, tg, tb = tr * cr, tg * cg, tb * cb
+        if tr <= 0.0 and tg <= 0.0 and tb <= 0.0:
+            return 0.0, 0.0, 0.0
+        ox, oy, oz = offset_ray_origin(px, py, pz, -gx, -gy, -gz)
+        if left < math.inf:
+            left -= t
+            if left <= 0.0:
+                return tr, tg, tb
+    return 0.0, 0.0, 0.0
+
+
+@nb.njit(cache=True, error_model="numpy")
 def direct_light(bvh, mo, mats, nmov, lp, lx, prm, spd, lam, mt, m, px, py, pz,
-                 nx, ny, nz, gx, gy, gz, sg, vx, vy, vz, nkey, s, cnt, rec_a, rpos):
+                 nx, ny, nz, gx, gy, gz, sg, vx, vy, vz, nkey, s, cnt, rec_a, rpos,
+                 shd, scr, tsp, verts, tris, shn, smooth, mat):
     """Σ over lights of Ii·(kd (L·N) + ks spec) where the shadow ray is free.
 
     N (shading) and Ng (geometric) face the viewer; sg = +1 when that is the
@@ -447,7 +486,14 @@ def direct_light(bvh, mo, mats, nmov, lp, lx, prm, spd, lam, mt, m, px, py, pz,
                 cnt[C_SHADOW] += 1
                 if record:
                     _record(rec_a, rpos, 1, ox, oy, oz, lx_, ly_, lz_, tmax)
-                if scene_any(bvh, mo, mats, nmov, ox, oy, oz, lx_, ly_, lz_, tmax):
+                if prm[P_TSHADOW] > 0.0:           # transparent surfaces tint, not block
+                    cnt[C_SHADOW] -= 1
+                    kr, kg, kb = shadow_transmit(bvh, mo, mats, nmov, shd, scr, tsp, verts, tris, shn,
+                                                 smooth, mat, ox, oy, oz, lx_, ly_, lz_, tmax, cnt)
+                    if kr <= 0.0 and kg <= 0.0 and kb <= 0.0:
+                        continue
+                    ir, ig, ib = ir * kr, ig * kg, ib * kb
+                elif scene_any(bvh, mo, mats, nmov, ox, oy, oz, lx_, ly_, lz_, tmax):
                     continue
             ir, ig, ib = chan3(spd, lam, ir, ig, ib)
             r += inv * ir * (kdr * dfac + ksr * sfac)
@@ -570,7 +616,7 @@ def trace_tree(bvh, mo, mats, nmov, verts, tris, shn, smooth, mat, mt, shd, scr,
                 + tab[mi, MT_KS + 2]) > 0.0:
             dr, dg, db = direct_light(bvh, mo, mats, nmov, lp, lx, prm, spd, lam, tab, mi, px, py, pz,
                                       nx, ny, nz, gx, gy, gz, sg, -rdx, -rdy, -rdz, nkey, s, cnt,
-                                      rec_a, rpos)
+                                      rec_a, rpos, shd, scr, scr[5], verts, tris, shn, smooth, mat)
             lr += dr
             lg += dg
             lb += db
@@ -625,7 +671,7 @@ def trace_tree(bvh, mo, mats, nmov, verts, tris, shn, smooth, mat, mt, shd, scr,
                     krr, krg, krb = f, f, f
                     ktr, ktg, ktb = (1.0 - f) * ktr, (1.0 - f) * ktg, (1.0 - f) * ktb
                     has_r = True
-                if rough:
+                if glossy and tab[mi, MT_TROUGH] >= GLOSSY_ROUGHNESS:   # not a Transparent part
                     tx, ty, tz = phong_lobe_dir(tx, ty, tz, nexp, rand(nkey, s, 2), rand(nkey, s, 3))
                 cgl = tx * gx + ty * gy + tz * gz
                 if cgl < 0.0:
@@ -780,7 +826,7 @@ def adaptive_pixel(bvh, mo, mats, nmov, cam, verts, tris, shn, smooth, mat,
 
 @nb.njit(cache=True, parallel=True, error_model="numpy")
 def tree_rows(bvh, mtop, blist, mdeltas, mtimes, mslot, nmov, cam, table, verts, tris, shn, smooth, mat, mt,
-              shd, nregs, spread,
+              shd, nregs, spread, tsp,
               lp, lx, ia, world, prm, spd, disp, W, x0, x1, y0, y1, s0, s1, seed,
               fsum, fsq, fcount, nonfinite, depth, nsum, aa_pass, counts, rec_c, rec_a, rec_off):
     """Rows [y0, y1) × columns [x0, x1) for samples [s0, s1) into the film.
@@ -803,7 +849,7 @@ def tree_rows(bvh, mtop, blist, mdeltas, mtimes, mslot, nmov, cam, table, verts,
         shd = (h0, h1, h2, h3, h4, h5, h6, h7, h8, h9)
         # node-material scratch: sd, registers, closure, BSDF row, classic row
         scr = (np.zeros(SD_SIZE), np.zeros(nregs), np.zeros(CL_SIZE), np.zeros((1, BSDF_SIZE)),
-               np.zeros((1, MT_SIZE)))
+               np.zeros((1, MT_SIZE)), tsp)
         stf = np.empty((STACK, 10))
         sti = np.empty((STACK, 4), np.int64)
         mats = new_mats(nmov)
@@ -873,6 +919,9 @@ class RayTreeIntegrator:
         self.mt = pack_materials(sc.materials)
         self.shade = sc.shader_table()
         self.spread = pixel_spread(sc.camera)
+        from ..bsdf import pack_materials as pack_bsdf
+        bs = self.shade.bsdf_rows(pack_bsdf(sc.materials))
+        self.tsp = np.ascontiguousarray(bs[:, BL.MT_TRANSP:BL.MT_TRANSP + 3])     # transparent shadows
         lp = pack_lights(sc.lights)
         lx = pack_light_shapes(sc.lights)
         keep = lp[:, LP_KIND] != LIGHT_AMBIENT if len(lp) else np.zeros(0, bool)
@@ -886,6 +935,7 @@ class RayTreeIntegrator:
         sm = max(1, int(math.ceil(math.sqrt(max(ss, 1)) - 1e-9)))
         prm = np.zeros(P_SIZE, np.float64)
         prm[P_MAXD] = maxd
+        prm[P_TSHADOW] = 1.0 if (np.any(self.tsp > 0) or self.shade.uses("transparent")) else 0.0
         prm[P_CUTOFF] = st.cutoff
         prm[P_FRESNEL] = 1.0 if opts.get("fresnel", False) else 0.0
         prm[P_GLOSSY] = 1.0 if (self.distributed and opts.get("glossy", True)) else 0.0
@@ -977,7 +1027,7 @@ class RayTreeIntegrator:
         mtop, blist, mdeltas, mtimes, mslot = mo.data
         tree_rows(self.bvh_data, mtop, blist, mdeltas, mtimes, mslot, mo.count, c.cam, film.table,
                   sc.vertices, sc.triangles, self.shn, sc.smooth, sc.material, self.mt,
-                  self.shade.data, self.shade.max_regs + 1, self.spread, self.lp,
+                  self.shade.data, self.shade.max_regs + 1, self.spread, self.tsp, self.lp,
                   self.lx, self.ia, self.world, self.prm, SPD, self.disp, film.width, x0, x1, y0, y1, s0, s1,
                   c.settings.seed, film.sum, film.sum_sq, film.count, film.nonfinite, film.depth,
                   film.normal_sum, self.aa_pass, self.counts, self.rec_c, self.rec_a, self.rec_off)

@@ -28,6 +28,10 @@ from ..integrators.common import geometric_normal, hit_point, hit_surface, prima
 from ..sampling import DIM_BOUNCE, pixel_key, rand
 from .emission import light_irradiance
 from .._jit import INLINE
+from ..bsdf import layout as BL
+from ..shader.closure import CL_SIZE, CT_IOR, CT_MIRROR, CT_SIZE, classic_row
+from ..shader.hit import RAY_CAMERA, SD_SIZE
+from ..shader.svm import shade_hit
 
 
 @nb.njit(cache=True, inline=INLINE, error_model="numpy")
@@ -121,17 +125,51 @@ def _fresnel_dielectric(cosi, eta):
     return 0.5 * (rs * rs + rp * rp), cost
 
 
+@nb.njit(cache=True, error_model="numpy")
+def _node_surface(shd, scr, m, verts, tris, prim, u, v, px, py, pz, gx, gy, gz, nx, ny, nz,
+                  dx, dy, dz, front, spread, t, surf):
+    """A node material that varies, at a HYBRID hit: surf[0:3] diffuse albedo,
+    [3:6] emission, [6:9] mirror weight, [9] transmission weight, [10] IOR (the
+    per-material tables' meaning, from the evaluated closure); returns the
+    closure's normal."""
+    sd, regs, cl, row, crow = scr
+    _t, _i, nx, ny, nz = shade_hit(shd, row, m, sd, regs, cl, row, verts, tris, prim, u, v,
+                                   px, py, pz, gx, gy, gz, nx, ny, nz, dx, dy, dz, front, -1,
+                                   RAY_CAMERA, t, t, spread)
+    classic_row(row, 0, crow, 0)
+    lam = row[0, BL.MT_TYPE] == BL.BSDF_LAMBERT
+    for k in range(3):
+        base = row[0, BL.MT_BASE + k]
+        rho = base if lam else row[0, BL.MT_WLAYER] * base + row[0, BL.MT_DIFF + k]
+        surf[k] = min(max(rho, 0.0), 1.0)
+        surf[3 + k] = row[0, BL.MT_EMIT + k]
+        surf[6 + k] = min(max(crow[0, CT_MIRROR + k] + row[0, BL.MT_METAL] * row[0, BL.MT_MCOL + k],
+                              0.0), 1.0)
+    surf[9] = min(row[0, BL.MT_WGLASS] + max(row[0, BL.MT_TRANSP], max(row[0, BL.MT_TRANSP + 1],
+                                                                      row[0, BL.MT_TRANSP + 2])), 1.0)
+    surf[10] = crow[0, CT_IOR]
+    return nx, ny, nz
+
+
 @nb.njit(cache=True, parallel=True)
 def hybrid_rows(bvh, lvis, cam, table, tri_level, tri_patch0, tri_node0, node_map, node_G, mat,
                 rho_m, emit_m, mirror_m, trans_m, ior_m, lr, light_samples, max_depth,
                 world, W, x0, x1, y0, y1, s0, s1, seed,
-                fsum, fsq, fcount, nonfinite, depth, nsum, verts, tris, shn, smooth):
+                fsum, fsq, fcount, nonfinite, depth, nsum, verts, tris, shn, smooth, shd, nregs,
+                spread):
     """HYBRID display (module doc) into the film; ``lvis`` answers the shadow
     rays to lamps (``bvh`` itself, or an empty BVH where the plan proves
-    nothing can block a light)."""
+    nothing can block a light).  Node materials that vary over the surface are
+    evaluated at each hit (their albedo times the solution's irradiance: the
+    texture at pixel resolution, the indirect light at patch resolution)."""
     fwx, fwy, fwz = camera_forward(cam)
     inv_pi = 1.0 / math.pi
+    h0, h1, h2, h3, h4, h5, h6, h7, h8, h9 = shd
     for y in nb.prange(y0, y1):
+        shd = (h0, h1, h2, h3, h4, h5, h6, h7, h8, h9)
+        scr = (np.zeros(SD_SIZE), np.zeros(nregs), np.zeros(CL_SIZE), np.zeros((1, BL.MT_SIZE)),
+               np.zeros((1, CT_SIZE)))
+        surf = np.zeros(11)
         for x in range(x0, x1):
             key = pixel_key(seed, y * W + x)
             for s in range(s0, s1):
@@ -157,16 +195,27 @@ def hybrid_rows(bvh, lvis, cam, table, tri_level, tri_patch0, tri_node0, node_ma
                         if s == 0:
                             depth[y, x] = (t + tmin) * (dx * fwx + dy * fwy + dz * fwz)
                     m = mat[prim]
-                    cr += tr * emit_m[m, 0]
-                    cg += tg * emit_m[m, 1]
-                    cb += tb * emit_m[m, 2]
                     front = gx * dx + gy * dy + gz * dz < 0.0
                     if not front:            # shade the side the ray arrives on
                         gx, gy, gz = -gx, -gy, -gz
                     if nx * gx + ny * gy + nz * gz < 0.0:
                         nx, ny, nz = -nx, -ny, -nz
                     px, py, pz = hit_point(verts, tris, prim, u, v)
-                    if rho_m[m, 0] + rho_m[m, 1] + rho_m[m, 2] > 0.0:
+                    if h2[m, 1] > 0:
+                        nx, ny, nz = _node_surface(shd, scr, m, verts, tris, prim, u, v, px, py, pz,
+                                                   gx, gy, gz, nx, ny, nz, dx, dy, dz, front, spread,
+                                                   t, surf)
+                    else:
+                        for k in range(3):
+                            surf[k] = rho_m[m, k]
+                            surf[3 + k] = emit_m[m, k]
+                            surf[6 + k] = mirror_m[m, k]
+                        surf[9] = trans_m[m]
+                        surf[10] = ior_m[m]
+                    cr += tr * surf[3]
+                    cg += tg * surf[4]
+                    cb += tb * surf[5]
+                    if surf[0] + surf[1] + surf[2] > 0.0:
                         hr, hg, hb = light_irradiance(lvis, lr, px, py, pz, nx, ny, nz, key,
                                                       s, light_samples)
                         p, n0, n1, n2, w0, w1, w2 = grid_lookup(tri_level, tri_patch0, tri_node0,
@@ -174,16 +223,16 @@ def hybrid_rows(bvh, lvis, cam, table, tri_level, tri_patch0, tri_node0, node_ma
                         hr += interp(node_G, n0, n1, n2, w0, w1, w2, 0)
                         hg += interp(node_G, n0, n1, n2, w0, w1, w2, 1)
                         hb += interp(node_G, n0, n1, n2, w0, w1, w2, 2)
-                        cr += tr * rho_m[m, 0] * inv_pi * hr
-                        cg += tg * rho_m[m, 1] * inv_pi * hg
-                        cb += tb * rho_m[m, 2] * inv_pi * hb
+                        cr += tr * surf[0] * inv_pi * hr
+                        cg += tg * surf[1] * inv_pi * hg
+                        cb += tb * surf[2] * inv_pi * hb
                     if d == max_depth:
                         break
                     cosi = -(dx * nx + dy * ny + dz * nz)
-                    kt = trans_m[m]
+                    kt = surf[9]
                     refract = False
                     if kt > 0.0:
-                        eta = ior_m[m] if front else 1.0 / ior_m[m]
+                        eta = surf[10] if front else 1.0 / surf[10]
                         fr, cost = _fresnel_dielectric(max(cosi, 0.0), eta)
                         # choose reflection or refraction by the Fresnel weight (unbiased)
                         refract = rand(key, s, DIM_BOUNCE + 16 * d) >= fr
@@ -191,9 +240,9 @@ def hybrid_rows(bvh, lvis, cam, table, tri_level, tri_patch0, tri_node0, node_ma
                         tg *= kt
                         tb *= kt
                     else:
-                        tr *= mirror_m[m, 0]
-                        tg *= mirror_m[m, 1]
-                        tb *= mirror_m[m, 2]
+                        tr *= surf[6]
+                        tg *= surf[7]
+                        tb *= surf[8]
                     if tr + tg + tb <= 0.0:
                         break
                     if refract:

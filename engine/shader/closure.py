@@ -45,8 +45,9 @@ CL_RW, CL_R, CL_IW, CL_IOR, CL_SPEC, CL_MS, CL_NW, CL_N, CL_MFRES, CL_HOLD = \
 CL_SIZE = 36
 
 # classic row (the ray-tree and local modes' table): Phong 1975 coefficients
-CT_KA, CT_KD, CT_KS, CT_N, CT_MIRROR, CT_TRANS, CT_IOR, CT_EMIT, CT_ROUGH, CT_SIZE = \
-    0, 3, 6, 9, 10, 13, 16, 17, 20, 21
+CT_KA, CT_KD, CT_KS, CT_N, CT_MIRROR, CT_TRANS, CT_IOR, CT_EMIT, CT_ROUGH, CT_TROUGH, CT_SIZE = \
+    0, 3, 6, 9, 10, 13, 16, 17, 20, 21, 22
+# CT_TROUGH: roughness of the transmitted part (0 when it is only Transparent: straight through)
 MIRROR_ROUGHNESS = 0.05        # below this roughness a lobe is an ideal mirror / refractor
 
 
@@ -263,3 +264,4 @@ def classic_row(bsdf, m, out, o):
         ior = 1.0                                   # transparent only: straight through
     out[o, CT_IOR] = ior
     out[o, CT_ROUGH] = rough
+    out[o, CT_TROUGH] = rough if wg > 0.0 else 0.0

@@ -206,8 +206,15 @@ class _Compiler:
             return out
         if spec.op == N.OP_TEXCOORD:
             cols = [self.attrs.get(k, (-1, 0))[0] for k in ("generated", "uv:", "object")]
+            mtx = 0             # Object output from another object: its world-to-object 3x4
+            if params.get("object_matrix") is not None:
+                m34 = np.asarray(params["object_matrix"], np.float64).reshape(3, 4)
+                mtx = self.alloc(12, m34.reshape(-1), known=True) + 1
+            elif params.get("object"):
+                self.warn(f"{where}: Object '{params['object']}' has no matrix: "
+                          "the Object output is the mesh's own")
             out = self.alloc(n_out)
-            self.emit(N.OP_TEXCOORD, 0, cols[0], out, cols[1], cols[2], writes=(out, out + n_out))
+            self.emit(N.OP_TEXCOORD, mtx, cols[0], out, cols[1], cols[2], writes=(out, out + n_out))
             self.memo[key] = out
             return out
         in_base, all_known = self.inputs(nd, spec, where)

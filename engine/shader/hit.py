@@ -5,10 +5,13 @@ ray arrived from (Cycles flips N and Ng on back faces and sets ``backfacing``).
 ``u, v`` are the barycentric weights of corners 1 and 2 (corner 0 has
 1 − u − v), the same as the BVH's hit coordinates, so a corner attribute
 ``cattr[prim, k, a]`` interpolates as Σ_k w_k cattr[prim, k, a].
-``dpdu, dpdv`` are the triangle's world edges p1 − p0 and p2 − p0 (the Bump
-node's finite differences move along them); ``spread`` is the width of the
-ray's footprint per unit distance (radians; the camera's pixel angle), so the
-Bump step is ``spread · ray length``, clamped to a fraction of the triangle.
+``dpdu, dpdv`` are the triangle's world edges p1 − p0 and p2 − p0; ``spread``
+gives Cycles' compact differential ``sd->dP`` (ray.dP + t · ray.dD): a value
+>= 0 is the footprint's growth per unit distance (radians: a perspective
+camera's pixel angle), dP = spread · t; a negative value is a constant
+footprint, dP = -spread (an orthographic camera's pixel width, which Cycles
+does not grow with distance).  The Bump node moves the hit by Filter Width ·
+dP along make_orthonormals(Ng), as Cycles' differential_from_compact.
 """
 import numba as nb
 

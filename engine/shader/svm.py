@@ -117,9 +117,11 @@ def _orthonormals(nx, ny, nz):
 def _bump_frame(sd):
     """Cycles' differential_from_compact(Ng, dP): the Bump node's dP.dx, dP.dy.
 
-    dP is the ray footprint at the hit (hit.py: spread · t), the directions
-    make_orthonormals of the geometric normal facing the ray."""
-    dp = sd[SD_SPREAD] * max(sd[SD_T], 0.0)
+    dP is the ray footprint at the hit (hit.py: spread · t, or -spread for an
+    orthographic camera's rays), the directions make_orthonormals of the geometric
+    normal facing the ray."""
+    sp = sd[SD_SPREAD]
+    dp = -sp if sp < 0.0 else sp * max(sd[SD_T], 0.0)
     ax, ay, az, bx, by, bz = _orthonormals(sd[SD_NG], sd[SD_NG + 1], sd[SD_NG + 2])
     return ax * dp, ay * dp, az * dp, bx * dp, by * dp, bz * dp
 
@@ -195,7 +197,7 @@ def _normal_map(space, regs, i, o, sd, cattr, col, ncol, objinfo):
     Tangent space: the colour's x, y scaled by Strength and z mixed towards 1 by it,
     then applied to (tangent, sign · normal x tangent, normal) with the *unnormalised*
     interpolated corner normal of the unflipped side (``ncol``: corner attribute
-    "normal", object space; the face normal where it is missing), negated on back faces."""
+    "normal", object space; the shading normal where it is missing), negated on back faces."""
     strength = regs[i]
     cx, cy, cz = 2.0 * (regs[i + 1] - 0.5), 2.0 * (regs[i + 2] - 0.5), 2.0 * (regs[i + 3] - 0.5)
     back = sd[SD_BACK] > 0.0
@@ -209,8 +211,8 @@ def _normal_map(space, regs, i, o, sd, cattr, col, ncol, objinfo):
         if ncol >= 0 and ob >= 0 and ob < objinfo.shape[0]:
             snx, sny, snz = _object_normal(objinfo, ob, _attr(cattr, sd, ncol, 3, 0),
                                            _attr(cattr, sd, ncol, 3, 1), _attr(cattr, sd, ncol, 3, 2))
-        else:
-            snx, sny, snz = sd[SD_NG], sd[SD_NG + 1], sd[SD_NG + 2]
+        else:                                        # no corner normals: the shading normal
+            snx, sny, snz = sd[SD_N], sd[SD_N + 1], sd[SD_N + 2]
             if back:                                 # the unflipped side
                 snx, sny, snz = -snx, -sny, -snz
         cx *= strength
@@ -416,11 +418,18 @@ def run_op(op, param, i, o, extra, extra2, regs, consts, tbase, sd, cl, cattr, o
         regs[o + 19] = 0.5
         regs[o + 20] = 0.0
     elif op == N.OP_TEXCOORD:
-        # Generated (i = column or -1), Normal, UV (extra), Object (extra2), Camera, Window, Reflection
+        # Generated (i = column or -1), Normal, UV (extra), Object (extra2; or, param > 0,
+        # the world-to-object 3x4 of the node's Object at regs[param - 1:]), Camera, Window,
+        # Reflection
         for j in range(3):
             regs[o + j] = _attr(cattr, sd, i, 3, j)
             regs[o + 6 + j] = _attr(cattr, sd, extra, 2, j)
-            regs[o + 9 + j] = _attr(cattr, sd, extra2, 3, j)
+            if param > 0:
+                b = param - 1 + 4 * j
+                regs[o + 9 + j] = (regs[b] * sd[SD_P] + regs[b + 1] * sd[SD_P + 1]
+                                   + regs[b + 2] * sd[SD_P + 2] + regs[b + 3])
+            else:
+                regs[o + 9 + j] = _attr(cattr, sd, extra2, 3, j)
             regs[o + 12 + j] = 0.0
             regs[o + 15 + j] = 0.0
         ob = int(sd[SD_OBJ])
