@@ -262,13 +262,45 @@ def render_bpy(bscene, path=None):
     return img
 
 
-def render_cycles(scene, samples=64, seeds=(0,), cache=True, **settings):
+def needs_source(scene):
+    """True where ``scene_to_bpy`` cannot rebuild the scene: node materials
+    (graphs, images, corner attributes) — Cycles must render the original."""
+    return getattr(scene, "shaders", None) is not None and any(g is not None for g in scene.shaders) \
+        and (bool(getattr(scene, "images", None)) or bool(getattr(scene, "attributes", None))
+             or scene.shader_table().any_varying)
+
+
+def _source_scene(source, width, height):
+    """The bpy scene of a .blend or a scenes/*.py builder at the given resolution."""
+    import bpy
+    from .loader import _run_builder
+    ext = os.path.splitext(source)[1].lower()
+    if ext == ".blend":
+        bpy.ops.wm.open_mainfile(filepath=os.path.abspath(source))
+        bscene = bpy.context.scene
+    else:
+        bscene = _run_builder(source)
+    r = bscene.render
+    r.resolution_x, r.resolution_y, r.resolution_percentage = int(width), int(height), 100
+    return bscene
+
+
+def render_cycles(scene, samples=64, seeds=(0,), cache=True, source=None, **settings):
     """Cycles' image of ``scene``: (mean (H,W,4), variance of the mean (H,W,3) or None for one seed, seconds).
 
     Each seed is a full render of ``samples``; with several seeds the
     variance of the mean is estimated from their spread.  ``settings`` go to
     ``configure_cycles`` (max_bounces, diffuse_bounces, filter, ...).
+    source: the .blend or builder ``scene`` was exported from; where the scene
+    has node materials (``needs_source``) Cycles renders that file itself at
+    the exported resolution (cached by the file's bytes), since rebuilding it
+    from the engine's arrays would drop the node trees and images.
     """
+    if source is not None and needs_source(scene):
+        return _render_source(scene, source, samples, seeds, cache, settings)
+    if needs_source(scene):
+        raise ValueError("cycles_reference: the scene has node materials; pass source= (the .blend "
+                         "or builder it came from) so that Cycles renders the original")
     key = scene_key(scene, samples=samples, seeds=list(seeds), **settings)
     f = CACHE / f"{key}.npz"
     if cache and f.exists():
@@ -279,6 +311,41 @@ def render_cycles(scene, samples=64, seeds=(0,), cache=True, **settings):
     images, seconds = [], 0.0
     for s in seeds:
         configure_cycles(bscene, samples, seed=s, **settings)
+        t0 = time.perf_counter()
+        images.append(render_bpy(bscene))
+        seconds += time.perf_counter() - t0
+    stack = np.stack(images)
+    mean = stack.mean(axis=0).astype(np.float32)
+    var = (stack[..., :3].var(axis=0, ddof=1) / len(seeds)).astype(np.float32) if len(seeds) > 1 else None
+    if cache:
+        CACHE.mkdir(parents=True, exist_ok=True)
+        np.savez_compressed(f, mean=mean, var=var if var is not None else np.zeros(0), seconds=seconds)
+    return mean, var, seconds / len(seeds)
+
+
+def _render_source(scene, source, samples, seeds, cache, settings):
+    import hashlib
+    import json
+    import time
+    w, h = scene.camera.width, scene.camera.height
+    files = [source]
+    if source.endswith(".py"):                          # builders import _common beside them
+        common = os.path.join(os.path.dirname(source), "_common.py")
+        files += [common] if os.path.exists(common) else []
+    digest = hashlib.sha256()
+    for fn in files:
+        with open(fn, "rb") as fh:
+            digest.update(fh.read())
+    digest.update(json.dumps([w, h, samples, list(seeds), settings, blender_version()],
+                             sort_keys=True, default=str).encode())
+    f = CACHE / f"source_{digest.hexdigest()[:24]}.npz"
+    if cache and f.exists():
+        d = np.load(f)
+        return d["mean"], (d["var"] if d["var"].size else None), float(d["seconds"])
+    images, seconds = [], 0.0
+    for sd in seeds:
+        bscene = _source_scene(source, w, h)
+        configure_cycles(bscene, samples, seed=sd, **settings)
         t0 = time.perf_counter()
         images.append(render_bpy(bscene))
         seconds += time.perf_counter() - t0

@@ -6,18 +6,13 @@ every mode the catalogue lists for them, against Cycles — one command:
 Each scene goes through `illum compare` (engine/compare.py): references are
 Cycles renders cached under .cache/cycles; plots, CSV/JSON and an HTML report
 land in docs/results/<scene>/, and docs/results.md collects the tables.
-Scenes with image textures or mesh attributes (``textured``) get their Cycles
-renders from the builder's own bpy scene (``native_cycles``):
-addon.cycles_reference rebuilds a scene from its flat material rows, which
-drop node graphs, images and attributes.
+Scenes with node materials (``textured``) get their Cycles renders from the
+builder's own bpy scene (``compare(..., source=)``, addon.cycles_reference).
 ``--merge`` regenerates only the scenes given: their sections of the existing
 docs/results.md are replaced (or added, in DEFAULT_SCENES order) and the other
 sections and the header are kept as they were.
 """
 import argparse
-import contextlib
-import hashlib
-import json
 import os
 import sys
 import time
@@ -53,57 +48,6 @@ def merged(old_text, new_head, new_secs):
     return "\n".join(lines) + "\n"
 
 
-def needs_native_cycles(scene):
-    """True where the exported scene has what cycles_reference.scene_to_bpy drops:
-    images or corner attributes (UVs, tangents, colours) that node materials read."""
-    return bool(getattr(scene, "images", None)) or bool(getattr(scene, "attributes", None))
-
-
-@contextlib.contextmanager
-def native_cycles(name):
-    """While active, ``addon.cycles_reference.render_cycles`` (what engine.compare calls)
-    renders catalogue scene ``name`` as its builder builds it, at the exported camera's
-    resolution, with the same comparable settings (configure_cycles); cached under
-    .cache/cycles/native_* by the builder sources, settings and Blender version."""
-    import numpy as np
-    from addon import cycles_reference as cy
-    from scenes import catalogue
-    here = os.path.dirname(catalogue.path(name))
-    src = b"".join(open(os.path.join(here, f), "rb").read() for f in (name + ".py", "_common.py"))
-    original = cy.render_cycles
-
-    def render_cycles(scene, samples=64, seeds=(0,), cache=True, **settings):
-        w, h = scene.camera.width, scene.camera.height
-        key = hashlib.sha256(src + json.dumps([name, w, h, samples, list(seeds), settings, cy.blender_version()],
-                                              sort_keys=True, default=str).encode()).hexdigest()[:24]
-        f = cy.CACHE / f"native_{key}.npz"
-        if cache and f.exists():
-            d = np.load(f)
-            return d["mean"], (d["var"] if d["var"].size else None), float(d["seconds"])
-        images, seconds = [], 0.0
-        for s in seeds:
-            bscene = catalogue.build(name)
-            r = bscene.render
-            r.resolution_x, r.resolution_y, r.resolution_percentage = w, h, 100
-            cy.configure_cycles(bscene, samples, seed=s, **settings)
-            t0 = time.perf_counter()
-            images.append(cy.render_bpy(bscene))
-            seconds += time.perf_counter() - t0
-        stack = np.stack(images)
-        mean = stack.mean(axis=0).astype(np.float32)
-        var = (stack[..., :3].var(axis=0, ddof=1) / len(seeds)).astype(np.float32) if len(seeds) > 1 else None
-        if cache:
-            cy.CACHE.mkdir(parents=True, exist_ok=True)
-            np.savez_compressed(f, mean=mean, var=var if var is not None else np.zeros(0), seconds=seconds)
-        return mean, var, seconds / len(seeds)
-
-    cy.render_cycles = render_cycles
-    try:
-        yield
-    finally:
-        cy.render_cycles = original
-
-
 def main(argv=None):
     p = argparse.ArgumentParser(description=__doc__.split("\n")[0])
     p.add_argument("--budget", type=float, default=8.0, help="seconds per entry")
@@ -130,16 +74,15 @@ def main(argv=None):
         scene, _ = load_scene(catalogue.path(name), width=a.width, height=a.height)
         modes = [m for m in catalogue.MODES[name]]
         d = os.path.join(ROOT, "docs", "results", name)
-        native = needs_native_cycles(scene)
-        with native_cycles(name) if native else contextlib.nullcontext():
-            rows = compare(scene, modes, a.budget, d, a.reference_samples,
-                           progress=lambda m: print(m, file=sys.stderr))
+        from addon.cycles_reference import needs_source
+        native = needs_source(scene)
+        rows = compare(scene, modes, a.budget, d, a.reference_samples,
+                       progress=lambda m: print(m, file=sys.stderr), source=catalogue.path(name))
         sec = [f"## {name}", "", catalogue.SCENES[name], ""]
         if native:
             sec += ["Cycles (references and its own runs) renders the scene as the builder makes it "
                     "(node materials, packed images, UVs, tangents, colour attributes), not the "
-                    "exported arrays rebuilt by addon/cycles_reference.py, which keeps only flat "
-                    "material rows.", ""]
+                    "exported arrays (addon/cycles_reference.render_cycles with source=).", ""]
         sec += [f"![error against time](results/{name}/error_vs_time.png)", "",
                 f"[report](results/{name}/report.html) · [CSV](results/{name}/results.csv)", "",
                 "| renderer | mode | spp | seconds | RMSE contract | RMSE full | relMSE full | FLIP full |",

@@ -68,8 +68,10 @@ def _schedule(budget, first=1, limit=4096):
 
 
 def compare(scene, modes=("PATH",), budget=30.0, out_dir="compare", reference_samples=1024,
-            max_depth=8, cycles_runs=True, progress=print, settings_overrides=None):
-    """Run the comparison; returns the list of result rows (also written to out_dir)."""
+            max_depth=8, cycles_runs=True, progress=print, settings_overrides=None, source=None):
+    """Run the comparison; returns the list of result rows (also written to out_dir).
+    source: the .blend / builder the scene came from — Cycles renders it itself
+    where the scene has node materials (addon.cycles_reference.render_cycles)."""
     from .imageio import write_png
     from .render import RenderSettings, available_modes, render
     cy = _cycles()
@@ -84,7 +86,8 @@ def compare(scene, modes=("PATH",), budget=30.0, out_dir="compare", reference_sa
         if key not in refs:
             progress(f"reference {name}: Cycles {reference_samples} spp {settings}")
             img, _, secs = cy.render_cycles(scene, samples=reference_samples, seeds=(7919,),
-                                            filter="BLACKMAN_HARRIS", filter_width=1.5, **settings)
+                                            filter="BLACKMAN_HARRIS", filter_width=1.5, source=source,
+                                            **settings)
             refs[key] = img
             write_png(os.path.join(img_dir, f"reference_{name}.png"), img)
         return refs[key]
@@ -122,7 +125,8 @@ def compare(scene, modes=("PATH",), budget=30.0, out_dir="compare", reference_sa
         for spp in _schedule(budget):
             t0 = time.perf_counter()
             img, _, secs = cy.render_cycles(scene, samples=spp, seeds=(1,), cache=False,
-                                            filter="BLACKMAN_HARRIS", filter_width=1.5, **FULL)
+                                            filter="BLACKMAN_HARRIS", filter_width=1.5, source=source,
+                                            **FULL)
             dt = time.perf_counter() - t0
             spent += dt
             row = {"renderer": "cycles", "mode": "CYCLES", "samples": spp, "seconds": dt, "render_seconds": secs}
@@ -250,8 +254,10 @@ def main(argv):
         scene, _ = _load_scene(args.scene, None, args.width, args.height)
         modes = [m.strip().upper() for m in args.modes.split(",") if m.strip()]
         out = args.output or f"compare_{scene.name}"
+        source = args.scene if os.path.splitext(args.scene)[1].lower() in (".blend", ".py") else None
         compare(scene, modes, args.budget, out, args.reference_samples, args.max_depth,
-                cycles_runs=not args.no_cycles_runs, progress=lambda m: print(m, file=sys.stderr))
+                cycles_runs=not args.no_cycles_runs, progress=lambda m: print(m, file=sys.stderr),
+                source=source)
     except ValueError as exc:
         print(f"illum compare: error: {exc}", file=sys.stderr)
         return 2
