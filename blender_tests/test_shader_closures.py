@@ -54,7 +54,7 @@ SEEDS = tuple(range(1, 9))
 ILLUM_SAMPLES = 512
 CYCLES_SAMPLES = 128            # per seed: 8 × 128 = 1024 in all
 TRANSPARENT_BOUNCES = 8         # Cycles' default and illum's (options "transparent_bounces")
-SPHERE_Z = 0.68
+SPHERE_Z = 0.68                 # radius 0.6: 0.08 above the floor
 POINT = dict(location=(-2.2, 0.4, 3.0), energy=600.0)
 WORLD = (0.8, 0.9, 1.0)
 
@@ -161,15 +161,17 @@ def build(case, lighting, tmp_path):
 
 # ------------------------------------------------------------------ renders
 def bounces(case):
+    """Max bounces (the case's "bounces", default 2) for every lobe kind, as both renderers take them."""
     b = case.get("bounces", 2)
     return dict(max_bounces=b, diffuse_bounces=b, glossy_bounces=b, transmission_bounces=b)
 
 
 def render_cycles(sc, case):
+    """Cycles' mean over SEEDS and the per-pixel variance of that mean."""
     imgs = []
     for s in SEEDS:
-        configure_cycles(sc, case.get("cycles_samples", CYCLES_SAMPLES), seed=s, filter="BLACKMAN_HARRIS", filter_width=1.5,
-                         **bounces(case))
+        configure_cycles(sc, case.get("cycles_samples", CYCLES_SAMPLES), seed=s,
+                         filter="BLACKMAN_HARRIS", filter_width=1.5, **bounces(case))
         sc.cycles.transparent_max_bounces = TRANSPARENT_BOUNCES
         imgs.append(render_bpy(sc))
     st = np.stack(imgs).astype(np.float64)
@@ -177,6 +179,7 @@ def render_cycles(sc, case):
 
 
 def render_illum(sc, case, samples=None):
+    """illum PATH as the add-on runs it (scene.illum settings, export_scene), with its film."""
     import engine
     from addon.engine import make_render_settings
     from addon.export import export_scene
@@ -219,14 +222,14 @@ TINT = ("Principled transmission tint: illum tints every refraction by the base 
         "(closure.py cl_principled MT_TCOL = base, and engine/bsdf pack_materials the same for "
         "plain rows); Cycles' Principled BSDF uses transmission_tint = sqrt(clamped base) per "
         "interface (kernel/svm/closure.h), so a closed object is tinted base, not base^2: "
-        "illum -5.6 % (point) / -6.3 % (world), |z| up to 540.  sqrt in both places makes both "
+        "illum -5.7 % (point) / -6.7 % (world), |z| up to 570.  sqrt in both places makes both "
         "pass; closure.py alone would break tests/test_shader.py::"
         "test_constants_fold_to_the_principled_row, which wants node and plain rows equal")
 TRANSPARENT_RNG = ("PATH reuses a bounce's random numbers at the next surface after a transparent "
                    "pass-through (integrators/path.py: `base` and dims4 depend on `bounce`, which a "
                    "transparent continuation does not advance; Cycles advances rng_offset), so the "
                    "lobe choices of two partly transparent surfaces on one ray are correlated: "
-                   "biased, illum +1.3 % (point, |z| 19-30) / +0.8 % (world, |z| 13-14).  Indexing "
+                   "biased, illum +1.3 % (point, |z| 19) / +0.8 % (world, |z| 14).  Indexing "
                    "the dimensions by bounce + transparent count makes it pass")
 TERMINATE_TRANSPARENT = ("PATH stops a path whose bounce budget is spent at the next surface even "
                          "when it is transparent (integrators/path.py: `if terminate: break` before "
@@ -241,7 +244,7 @@ GLASS_MS = ("Rough Glass with Multiscatter GGX (the node's default): illum's gla
             "(world), |z| up to 16")
 TRANSLUCENT = ("Translucent BSDF is approximated as Lambert reflection (closure.py); Cycles' "
                "bsdf_translucent scatters diffusely to the OTHER side of the surface (f = colour/pi "
-               "for wi below N): illum +11 % (point) / +15 % (world), |z| up to 490.  Needs a "
+               "for wi below N): illum +11 % (point) / +15 % (world), |z| up to 390.  Needs a "
                "diffuse-transmission lobe, which engine/bsdf/layout.py has no column for")
 SHEEN = ("Sheen BSDF adds nothing in illum (closure.py); Cycles' microfiber sheen (bsdf_sheen.h, "
          "LTC fit of Zeltner et al. 2022 from its own tables) reflects: illum -6.4 % (point) / "
@@ -249,7 +252,8 @@ SHEEN = ("Sheen BSDF adds nothing in illum (closure.py); Cycles' microfiber shee
 
 
 def case(name, lights=("point", "world"), xfail=None, **kw):
-    """Register a material builder ``f(nodes) -> material``; xfail: {lighting: reason}."""
+    """Register a material builder ``f(nodes) -> material``; xfail: {lighting: reason};
+    kw: "bounces", and "illum_samples" / "cycles_samples" to override the counts."""
     def deco(f):
         CASES[name] = dict(name=name, material=f, lights=lights, xfail=xfail or {}, **kw)
         return f
@@ -300,7 +304,7 @@ def _(n):
 
 @case("principled_emission")
 def _(n):
-    """Principled with emission (checker colour × strength 2) over a diffuse-ish base."""
+    """Principled with emission (checker colour × strength 2) on a rough dielectric base."""
     p = n.new("ShaderNodeBsdfPrincipled", Roughness=0.5, **{"Base Color": (0.3, 0.3, 0.6),
                                                            "Emission Strength": 2.0})
     n.set(p, "Emission Color", (n.checker((1.0, 0.6, 0.2), (0.2, 0.2, 0.2)), "Color"))
@@ -487,11 +491,13 @@ def _car_paint_fresnel_output(n):
 
 
 @pytest.mark.parametrize("name, lighting, wrong", [
-    ("glossy_ggx", "point", _glossy_with_fresnel),
+    ("glossy_ggx", "world", _glossy_with_fresnel),
     ("car_paint", "world", _car_paint_fresnel_output),
 ], ids=["glossy-with-fresnel", "layer-weight-fresnel-for-facing"])
 def test_a_wrong_closure_fails(name, lighting, wrong, empty_scene, tmp_path):
     """The comparison has the power to see a plausible mistake: Fresnel on Glossy
-    (which Cycles' Glossy BSDF does not have), or the wrong Layer Weight output."""
+    (which Cycles' Glossy BSDF does not have: Schlick brightens the grazing
+    reflections of the world, 75 % of the blocks pass, |z| 8), or the wrong
+    Layer Weight output (|z| 90)."""
     res, *_ = compare(CASES[name], lighting, tmp_path, illum_material=wrong)
     assert not res.passed, f"a wrong closure went unnoticed: {res}"

@@ -191,9 +191,11 @@ def generate_rays(cam, fx, fy, lu, lv):
 
 
 def pixel_spread(cam: Camera, film=None):
-    """Width of one pixel's footprint per unit distance (radians) for
-    perspective cameras; for orthographic ones the pixel width in metres (the
-    Bump node's finite-difference step, engine/shader/hit.py)."""
+    """The ray footprint the Bump node differentiates over (engine/shader/hit.py):
+    for perspective cameras one pixel's width per unit distance (radians, the
+    footprint grows with the ray length); for orthographic ones minus the pixel
+    width in metres (a fixed footprint: Cycles' ray.dP = pixel width, dD = 0)."""
     left, right, _b, _t = view_plane(cam)
     width = cam.width if film is None else film.width
-    return float(abs(right - left) / max(width, 1))
+    w = float(abs(right - left) / max(width, 1))
+    return -w if cam.kind == CAMERA_ORTHO else w

@@ -400,8 +400,11 @@ class _Compiler:
         self.uses.add({N.OP_CL_TRANSPARENT: "transparent", N.OP_CL_EMISSION: "emission",
                        N.OP_CL_BACKGROUND: "emission"}.get(spec.op, "bsdf"))
         self.uses.add(t.lower())
-        if t == "BSDF_PRINCIPLED":
-            self.uses.update(("transparent", "emission"))   # alpha and emission inputs
+        if t == "BSDF_PRINCIPLED":          # alpha < 1 is transparent, a strength != 0 emits
+            for ident, what, idle in (("Alpha", "transparent", 1.0), ("Emission Strength", "emission", 0.0)):
+                val = given.get(ident)
+                if val is not None and (is_link(val) or check_constant(val, here)[0] != idle):
+                    self.uses.add(what)
 
 
 def _output_slot(spec, nd, sock):

@@ -254,7 +254,7 @@ def _closure_normal_in(regs, i, sd):
     return regs[i], regs[i + 1], regs[i + 2]
 
 
-@nb.njit(cache=True, error_model="numpy")
+@nb.njit(cache=True, inline=INLINE, error_model="numpy")
 def run_op(op, param, i, o, extra, extra2, regs, consts, tbase, sd, cl, cattr, objinfo,
            tex_u8, tex_u16, tex_f32, tex_info):
     """One instruction (module doc)."""

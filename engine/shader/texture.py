@@ -251,6 +251,8 @@ def _associate(dst, kind, cs, alpha):
         blk = dst[y0:y0 + 256]
         if kind in (KIND_U8, KIND_U16):
             top = 255 if kind == KIND_U8 else 65535
+            if (blk[..., 3] == top).all():          # opaque rows: c * top // top = c, nothing to do
+                continue
             blk[..., :3] = (blk[..., :3].astype(np.uint32) * blk[..., 3:4]) // top
         else:
             f = blk.astype(np.float32)
