@@ -27,15 +27,13 @@ transmission, transparent 8 in both.  Deliberately wrong materials must fail
 the same comparison (the power checks at the end).
 
 Cases that disagree with Cycles are strict xfails whose reason gives the
-measured error and its source (TINT, TRANSPARENT_RNG, TERMINATE_TRANSPARENT,
-GLASS_MS, TRANSLUCENT, SHEEN below): a fix turns them into XPASS, which fails
+measured error and its source (GLASS_MS, TRANSLUCENT, SHEEN below; the Principled
+refraction tint and two transparency bugs of PATH were fixed): a fix turns them into XPASS, which fails
 until the mark is removed.
 
 On failure the renders are kept under tests/_failures/ (conftest keep_images).
 """
 import math
-import struct
-import zlib
 
 import numpy as np
 import pytest
@@ -61,17 +59,9 @@ WORLD = (0.8, 0.9, 1.0)
 
 # ------------------------------------------------------------------ scene
 def write_png(path, a):
-    """(H, W, 3|4) uint8 ``a`` (top row first) as an 8-bit PNG."""
-    a = np.ascontiguousarray(a, np.uint8)
-    h, w, c = a.shape
-    data = b"".join(b"\x00" + a[y].tobytes() for y in range(h))
-
-    def chunk(t, d):
-        return struct.pack(">I", len(d)) + t + d + struct.pack(">I", zlib.crc32(t + d) & 0xFFFFFFFF)
-    ihdr = struct.pack(">IIBBBBB", w, h, 8, {3: 2, 4: 6}[c], 0, 0, 0)
-    with open(path, "wb") as f:
-        f.write(b"\x89PNG\r\n\x1a\n" + chunk(b"IHDR", ihdr) + chunk(b"IDAT", zlib.compress(data))
-                + chunk(b"IEND", b""))
+    """(H, W, 3|4) uint8 ``a`` (top row first) as an 8-bit PNG (pillow)."""
+    from PIL import Image
+    Image.fromarray(np.ascontiguousarray(a, np.uint8)).save(str(path))
     return str(path)
 
 
@@ -218,26 +208,6 @@ CASES = {}
 
 # Known disagreements, each measured with this file's settings (mean of the
 # image illum/Cycles − 1, worst block |z|) and traced to its source.
-TINT = ("Principled transmission tint: illum tints every refraction by the base colour "
-        "(closure.py cl_principled MT_TCOL = base, and engine/bsdf pack_materials the same for "
-        "plain rows); Cycles' Principled BSDF uses transmission_tint = sqrt(clamped base) per "
-        "interface (kernel/svm/closure.h), so a closed object is tinted base, not base^2: "
-        "illum -5.7 % (point) / -6.7 % (world), |z| up to 570.  sqrt in both places makes both "
-        "pass; closure.py alone would break tests/test_shader.py::"
-        "test_constants_fold_to_the_principled_row, which wants node and plain rows equal")
-TRANSPARENT_RNG = ("PATH reuses a bounce's random numbers at the next surface after a transparent "
-                   "pass-through (integrators/path.py: `base` and dims4 depend on `bounce`, which a "
-                   "transparent continuation does not advance; Cycles advances rng_offset), so the "
-                   "lobe choices of two partly transparent surfaces on one ray are correlated: "
-                   "biased, illum +1.3 % (point, |z| 19) / +0.8 % (world, |z| 14).  Indexing "
-                   "the dimensions by bounce + transparent count makes it pass")
-TERMINATE_TRANSPARENT = ("PATH stops a path whose bounce budget is spent at the next surface even "
-                         "when it is transparent (integrators/path.py: `if terminate: break` before "
-                         "the transparent continuation); Cycles' PATH_RAY_TERMINATE_AFTER_TRANSPARENT "
-                         "goes on straight through transparency (only the transparent closure is "
-                         "kept) to reach emission and the world: under the world illum is darker, "
-                         "-4.8 % with max bounces 0 (|z| 78), -0.55 % with 1 (|z| 7).  Continuing "
-                         "through MT_TRANSP there makes both pass")
 GLASS_MS = ("Rough Glass with Multiscatter GGX (the node's default): illum's glass lobe is single "
             "scattering (engine/bsdf/principled.py; the engine has no ggx_glass_E / E_avg tables "
             "of Cycles' microfacet_ggx_preserve_energy for glass): illum -7.3 % (point) / -5.9 % "
@@ -285,7 +255,7 @@ def _(n):
     return n.surface(p)
 
 
-@case("principled_transmission", bounces=6, xfail={"point": TINT, "world": TINT})
+@case("principled_transmission", bounces=6)
 def _(n):
     """Transmission 1, roughness 0, IOR 1.45, a coloured base (refraction tint)."""
     p = n.new("ShaderNodeBsdfPrincipled", Roughness=0.0, IOR=1.45,
@@ -293,7 +263,7 @@ def _(n):
     return n.surface(p)
 
 
-@case("principled_alpha", xfail={"point": TRANSPARENT_RNG, "world": TRANSPARENT_RNG})
+@case("principled_alpha")
 def _(n):
     """Alpha from a checker (0.3 / 0.8): partly transparent, and its partial shadow."""
     p = n.new("ShaderNodeBsdfPrincipled", Roughness=0.5, **{"Base Color": (0.2, 0.6, 0.3)})
@@ -367,7 +337,7 @@ def _(n):
     return n.surface(t)
 
 
-@case("transparent_partial", bounces=1, xfail={"world": TERMINATE_TRANSPARENT})
+@case("transparent_partial", bounces=1)
 def _(n):
     """Mix(Transparent, Diffuse) by a checker factor: a partial, patterned shadow."""
     t = n.new("ShaderNodeBsdfTransparent", Color=(1.0, 1.0, 1.0))
@@ -379,7 +349,7 @@ def _(n):
     return n.surface(m)
 
 
-@case("transparent_direct", bounces=0, xfail={"world": TERMINATE_TRANSPARENT})
+@case("transparent_direct", bounces=0)
 def _(n):
     """Transparent BSDF, coloured, with max bounces 0 (direct light only): a camera ray
     still passes through and so does a path after its last bounce (Cycles)."""

@@ -7,8 +7,6 @@ reroutes, MixRGB, Normal Map, colour attributes) and the graph descriptions
 through files written here; attributes are compared with Blender's own data.
 """
 import os
-import struct
-import zlib
 
 import numpy as np
 import pytest
@@ -24,19 +22,21 @@ from addon.export import shader as S  # noqa: E402
 
 # -------------------------------------------------------------------- helpers
 def write_png(path, a):
-    """Write (H, W, C) uint8 / uint16 ``a`` (rows top-down, as in the file) as a PNG."""
+    """Write (H, W, C) uint8 / uint16 ``a`` (rows top-down, as in the file) as a PNG.
+
+    uint16 -> 16-bit PNG through pypng; anything else is cast to uint8 and written by Pillow.
+    """
     a = np.ascontiguousarray(a)
     h, w, c = a.shape
-    depth = 16 if a.dtype == np.uint16 else 8
-    raw = a.astype(">u2" if depth == 16 else np.uint8).reshape(h, -1).view(np.uint8)
-    data = b"".join(b"\x00" + raw[y].tobytes() for y in range(h))
-
-    def chunk(t, d):
-        return struct.pack(">I", len(d)) + t + d + struct.pack(">I", zlib.crc32(t + d) & 0xFFFFFFFF)
-    ihdr = struct.pack(">IIBBBBB", w, h, depth, {1: 0, 2: 4, 3: 2, 4: 6}[c], 0, 0, 0)
-    with open(path, "wb") as f:
-        f.write(b"\x89PNG\r\n\x1a\n" + chunk(b"IHDR", ihdr) + chunk(b"IDAT", zlib.compress(data))
-                + chunk(b"IEND", b""))
+    if a.dtype == np.uint16:
+        import png
+        with open(path, "wb") as f:
+            png.Writer(w, h, greyscale=c < 3, alpha=c in (2, 4), bitdepth=16).write(
+                f, a.reshape(h, w * c).tolist())
+    else:
+        from PIL import Image
+        a = a.astype(np.uint8)
+        Image.fromarray(a[..., 0] if c == 1 else a).save(path, format="PNG")
     return str(path)
 
 

@@ -19,8 +19,8 @@ geometric quantity (position, normals, incoming, UV, attributes) use gentle
 ramps instead: small pixels in world units, UVs and attributes that vary
 little per pixel.
 
-Outputs that can be negative are shown with an offset added (Vector Math Add):
-illum's Emission drops negative colours, which ``emission/negative`` checks.
+Outputs that can be negative are shown with an offset added (Vector Math Add);
+``emission/negative`` checks that negative emission renders as Cycles does.
 
 Families (one render each): math, emission, vector_math, mix, mixrgb,
 color_ramp, curves, color, sepcomb, clamp_map_range, checker_gradient_magic,
@@ -1546,21 +1546,8 @@ _HALF_ZERO = ("Cycles 5.0's CPU half-float decoder reads a half 0 as 2^-15 (Blen
               "linked, colour (2^-15 / 2^-15) = 1; illum decodes halves exactly "
               "(engine/shader/texture.py, on purpose)")
 XFAIL = {
-    ("emission", "negative"):
-        "engine/shader/closure.py cl_emission clamps negative colour channels to 0 "
-        "(max(r, 0)); Cycles' Emission keeps them (a pixel of colour (-2, 0.875, -0.5) "
-        "renders -2 there)",
-    ("emission", "strength"):
-        "engine/shader/closure.py cl_emission drops a negative Strength (w * strength with "
-        "the colour clamped); Cycles renders colour x strength, negative included",
     ("image_formats", "exr_half Linear Rec.709 STRAIGHT alpha"): _HALF_ZERO,
     ("image_formats", "exr_half Linear Rec.709 PREMUL alpha"): _HALF_ZERO,
-    ("bump", "quadratic far"):
-        "an orthographic camera's dP does not grow with distance in Cycles (ray.dP = pixel "
-        "width, ray.dD = 0) but engine/camera.py pixel_spread gives the pixel width as a "
-        "per-distance spread, so the Bump offsets are scaled by the ray length t "
-        "(hit.py: a negative spread means a constant footprint; pixel_spread should "
-        "return -width for ORTHO)",
     ("texture_coordinate", "Camera"):
         "Texture Coordinate > Camera is not implemented: OP_TEXCOORD writes 0; it needs the "
         "world-to-camera matrix in the shader data (engine/shader/__init__.py ShaderTable)",

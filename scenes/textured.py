@@ -12,7 +12,7 @@ renders after reopening with no folder beside it):
   round bumps with numpy) through a Normal Map node into a Principled Normal,
   raked by a point light from its side;
 * sign: a 2.2 × 0.4 m emissive strip standing at the back whose Emission colour is a
-  float EXR (OpenEXR; a plain uncompressed EXR writer here where that package is
+  float EXR (OpenEXR; Blender's own EXR writer where that package is
   absent, as in Blender 3.4's Python): an HDR hue gradient, 0.1 to 3.6 W/(m² sr);
 * colour cube: a 0.7 m box whose point-domain FLOAT_COLOR attribute ``Col``
   (``color_attributes``, ``foreach_set``) is its corner's position in the unit
@@ -148,36 +148,26 @@ def write_png(path, px):
     Image.fromarray(px, "RGBA" if px.shape[2] == 4 else "RGB").save(path)
 
 
-def _write_exr_plain(path, px):
-    """A single-part scanline EXR, FLOAT B, G, R channels, no compression (the file
-    layout of the OpenEXR specification), for Pythons without the OpenEXR package
-    (Blender 3.4's): Blender's own writer would store display-encoded values."""
-    import struct
-    h, w, _ = px.shape
-
-    def attr(name, kind, data):
-        return name.encode() + b"\0" + kind.encode() + b"\0" + struct.pack("<i", len(data)) + data
-    chlist = b"".join(c.encode() + b"\0" + struct.pack("<iB3xii", 2, 0, 1, 1) for c in "BGR") + b"\0"
-    box = struct.pack("<4i", 0, 0, w - 1, h - 1)
-    header = (struct.pack("<ii", 20000630, 2) + attr("channels", "chlist", chlist)
-              + attr("compression", "compression", b"\0") + attr("dataWindow", "box2i", box)
-              + attr("displayWindow", "box2i", box) + attr("lineOrder", "lineOrder", b"\0")
-              + attr("pixelAspectRatio", "float", struct.pack("<f", 1.0))
-              + attr("screenWindowCenter", "v2f", struct.pack("<2f", 0.0, 0.0))
-              + attr("screenWindowWidth", "float", struct.pack("<f", 1.0)) + b"\0")
-    rows = [struct.pack("<ii", y, 12 * w)
-            + np.ascontiguousarray(px[y, :, ::-1].T, "<f4").tobytes() for y in range(h)]
-    start = len(header) + 8 * h
-    offsets = np.cumsum([start] + [len(r) for r in rows[:-1]]).astype("<u8")
-    with open(path, "wb") as f:
-        f.write(header + offsets.tobytes() + b"".join(rows))
+def _write_exr_with_blender(path, px):
+    """Blender's own EXR writer (Pythons without the OpenEXR package: Blender
+    3.4's): a float image saved raw with Image.save (no view transform)."""
+    h, w, c = px.shape
+    img = bpy.data.images.new("_exr_tmp", w, h, alpha=True, float_buffer=True)
+    img.colorspace_settings.name = "Linear" if bpy.app.version < (4, 0, 0) else "Linear Rec.709"
+    rgba = np.ones((h, w, 4), np.float32)
+    rgba[..., :c] = px[::-1]                  # Blender's rows are bottom-up
+    img.pixels.foreach_set(rgba.ravel())
+    img.filepath_raw = path
+    img.file_format = "OPEN_EXR"
+    img.save()
+    bpy.data.images.remove(img)
 
 
 def write_exr(path, px):
     try:
         import OpenEXR
     except ImportError:
-        return _write_exr_plain(path, px)
+        return _write_exr_with_blender(path, px)
     header = {"compression": OpenEXR.ZIP_COMPRESSION, "type": OpenEXR.scanlineimage}
     with OpenEXR.File(header, {"RGB": np.ascontiguousarray(px, np.float32)}) as f:
         f.write(path)

@@ -1,7 +1,5 @@
 """engine/shader/texture.py against an independent numpy statement of Cycles' CPU
 image lookup (kernel/device/cpu/image.h, kernel/svm/image.h, scene/image.cpp)."""
-import struct
-import zlib
 
 import numpy as np
 import pytest
@@ -350,31 +348,13 @@ def test_atlas_memory_within_ten_percent():
 
 # ------------------------------------------------------------ files
 
-def write_png16(path, a, filters=True):
-    """16-bit PNG writer (top row first); row y uses filter y % 5 when filters."""
+def write_png16(path, a):
+    """16-bit PNG writer through pypng: (H, W, C) ``a``, top row first, C = 1..4."""
+    import png
     h, w, c = a.shape
-    raw = a.astype(">u2").view(np.uint8).reshape(h, w * c * 2).astype(np.int64)
-    bpp = 2 * c
-    left = np.zeros_like(raw)
-    left[:, bpp:] = raw[:, :-bpp]
-    up = np.zeros_like(raw)
-    up[1:] = raw[:-1]
-    ul = np.zeros_like(raw)
-    ul[1:, bpp:] = raw[:-1, :-bpp]
-    p = left + up - ul
-    pa, pb, pc = abs(p - left), abs(p - up), abs(p - ul)
-    paeth = np.where((pa <= pb) & (pa <= pc), left, np.where(pb <= pc, up, ul))
-    preds = [0 * raw, left, up, (left + up) // 2, paeth]
-    out = b""
-    for y in range(h):
-        f = y % 5 if filters else 0
-        out += bytes([f]) + ((raw[y] - preds[f][y]) % 256).astype(np.uint8).tobytes()
-
-    def chunk(t, d):
-        return struct.pack(">I", len(d)) + t + d + struct.pack(">I", zlib.crc32(t + d) & 0xFFFFFFFF)
-    ihdr = struct.pack(">IIBBBBB", w, h, 16, {1: 0, 2: 4, 3: 2, 4: 6}[c], 0, 0, 0)
-    path.write_bytes(b"\x89PNG\r\n\x1a\n" + chunk(b"IHDR", ihdr) + chunk(b"IDAT", zlib.compress(out))
-                     + chunk(b"IEND", b""))
+    with open(path, "wb") as fh:
+        png.Writer(w, h, greyscale=c < 3, alpha=c in (2, 4), bitdepth=16).write(
+            fh, a.astype(np.uint16).reshape(h, w * c).tolist())
 
 
 def test_png_8bit(tmp_path):

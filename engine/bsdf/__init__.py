@@ -86,8 +86,10 @@ def pack_materials(materials, model="PRINCIPLED"):
     trans = mt[:, MT_TRANS]
     mt[:, MT_WLAYER] = (1.0 - metal) * (1.0 - trans)
     mt[:, MT_WGLASS] = (1.0 - metal) * trans
-    for col in (MT_MCOL, MT_TCOL):
-        mt[:, col:col + 3] = mt[:, MT_BASE:MT_BASE + 3]
+    mt[:, MT_MCOL:MT_MCOL + 3] = mt[:, MT_BASE:MT_BASE + 3]
+    # Cycles' Principled tints each refraction by sqrt(base): a glass body (two refractions)
+    # shows the base colour
+    mt[:, MT_TCOL:MT_TCOL + 3] = np.sqrt(np.clip(mt[:, MT_BASE:MT_BASE + 3], 0.0, 1.0))
     mt[:, MT_GRCOL:MT_GRCOL + 3] = 1.0
     mt[:, MT_MFRES] = 1.0
     mt[:, MT_ETA] = eta

@@ -277,23 +277,37 @@ def _trace_sample(bvh, cam, table, verts, tris, shn, smooth, mat, mt, shade, sd,
             else:
                 ar, ag, ab = tab[mi, MT_BASE], tab[mi, MT_BASE + 1], tab[mi, MT_BASE + 2]
         er, eg, eb = tab[mi, MT_EMIT], tab[mi, MT_EMIT + 1], tab[mi, MT_EMIT + 2]
-        if er > 0.0 or eg > 0.0 or eb > 0.0:
+        if er != 0.0 or eg != 0.0 or eb != 0.0:   # negative emission too (as Cycles)
             if camera:
                 w = 1.0
             else:
-                lpdf = tri_sel[prim] * t * t / (max(abs(cos_g), 1e-12) * tri_area[prim])
+                # the distance from the last scattering vertex (through transparent surfaces)
+                lpdf = tri_sel[prim] * raylen * raylen / (max(abs(cos_g), 1e-12) * tri_area[prim])
                 w = _hit_weight(mode, prev_delta, prev_pdf, lpdf)
             Lr += br * er * w
             Lg += bg * eg * w
             Lb += bb * eb * w
         if terminate:
+            # a spent bounce budget still passes through transparency (Cycles'
+            # PATH_RAY_TERMINATE_AFTER_TRANSPARENT), within the transparent limit
+            tpr, tpg, tpb = tab[mi, MT_TRANSP], tab[mi, MT_TRANSP + 1], tab[mi, MT_TRANSP + 2]
+            if tpr + tpg + tpb > 0.0 and ntp < params[P_TRANSP_MAX]:
+                ntp += 1
+                br *= tpr
+                bg *= tpg
+                bb *= tpb
+                ox, oy, oz = offset_ray_origin(px, py, pz, -gx, -gy, -gz)
+                if tlim < INF:
+                    tlim = max(tlim - t, 0.0)
+                continue
             break
         # local shading frame
         tx, ty, tz, bx, by, bz = make_frame(nx, ny, nz)
         wox, woy, woz = -(dx * tx + dy * ty + dz * tz), -(dx * bx + dy * by + dz * bz), \
             -(dx * nx + dy * ny + dz * nz)
-        base = DIM_BOUNCE + DIMS_PER_BOUNCE * bounce
-        ua, ub, uc, ud = dims4(V, sob, key, s, bounce + 1, base)
+        # transparent pass-throughs are not bounces but must not reuse a bounce's numbers
+        base = DIM_BOUNCE + DIMS_PER_BOUNCE * (bounce + ntp)
+        ua, ub, uc, ud = dims4(V, sob, key, s, bounce + ntp + 1, base)
         # ---- next-event estimation
         if mode != MIS_BSDF and ekind.shape[0] > 0:
             wx, wy, wz, dist, ler, leg, leb, lpdf, ldelta, ltri, lb1, lb2 = sample_light(
@@ -542,7 +556,7 @@ def _trace_sample_spectral(bvh, cam, table, verts, tris, shn, smooth, mat, mt, m
             else:
                 ar, ag, ab = tab[mi, MT_BASE], tab[mi, MT_BASE + 1], tab[mi, MT_BASE + 2]
         er, eg, eb = tab[mi, MT_EMIT], tab[mi, MT_EMIT + 1], tab[mi, MT_EMIT + 2]
-        if er > 0.0 or eg > 0.0 or eb > 0.0:
+        if er != 0.0 or eg != 0.0 or eb != 0.0:   # negative emission too (as Cycles)
             if camera:
                 w = 1.0
             else:

@@ -218,13 +218,11 @@ def derive_material_rows(scene, table):
             + wg * r[L.MT_TCOL:L.MT_TCOL + 3]
         total = wl + wm + wg + (max(0.0, 1.0 - (wl + wm + wg)) if diff.max() > 0 else 0.0)
         m.base_color[i] = np.clip(base, 0, None)
-        lambert = r[L.MT_TYPE] == L.BSDF_LAMBERT
-        m.roughness[i] = 0.0 if lambert else np.clip(np.sqrt(r[L.MT_ALPHA]), 0, 1)
+        glossy = wm > 0 or wg > 0 or (wl > 0 and r[L.MT_F0] > 0)     # a GGX lobe at all
+        m.roughness[i] = np.clip(np.sqrt(r[L.MT_ALPHA]), 0, 1) if glossy else 0.0
         m.metallic[i] = np.clip(wm / total, 0, 1) if total > 0 else 0.0
         m.transmission[i] = np.clip(r[L.MT_TRANS], 0, 1)
         m.specular[i] = 0.5 if r[L.MT_F0] > 0 else 0.0
-        m.ior[i] = max(r[L.MT_ETA], 1e-3)
-        m.emission[i] = np.clip(r[L.MT_EMIT:L.MT_EMIT + 3], 0, None)
         m.multiscatter[i] = float(r[L.MT_MS] > 0.5)
         m.ka[i] = ct[0, CT_KA:CT_KA + 3]
         m.kd[i] = ct[0, CT_KD:CT_KD + 3]
@@ -232,5 +230,5 @@ def derive_material_rows(scene, table):
         m.n[i] = ct[0, CT_N]
         m.mirror[i] = ct[0, CT_MIRROR:CT_MIRROR + 3]
         m.transmittance[i] = ct[0, CT_TRANS:CT_TRANS + 3]
-        m.ior[i] = ct[0, CT_IOR]
-        m.emission[i] = ct[0, CT_EMIT:CT_EMIT + 3]
+        m.ior[i] = max(ct[0, CT_IOR], 1e-3)
+        m.emission[i] = np.clip(ct[0, CT_EMIT:CT_EMIT + 3], 0, None)   # the table stays >= 0

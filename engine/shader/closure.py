@@ -104,7 +104,8 @@ def cl_principled(cl, w, r, g, b, metallic, rough, ior, alpha, nx, ny, nz, spec,
     _add3(cl, CL_MCOL, wm, r, g, b)
     cl[CL_MFRES] += wm
     cl[CL_WG] += wg
-    _add3(cl, CL_TCOL, wg, r, g, b)
+    # Cycles' Principled tints each refraction by sqrt(base) (two refractions: base)
+    _add3(cl, CL_TCOL, wg, math.sqrt(min(r, 1.0)), math.sqrt(min(g, 1.0)), math.sqrt(min(b, 1.0)))
     _add3(cl, CL_GRCOL, wg, 1.0, 1.0, 1.0)
     cl[CL_WL] += wl
     _add3(cl, CL_LBASE, wl, r, g, b)
@@ -149,8 +150,11 @@ def cl_transparent(cl, w, r, g, b):
 
 @nb.njit(cache=True, error_model="numpy")
 def cl_emission(cl, w, r, g, b, strength):
+    """Emission += w · colour · strength, negative values kept (as Cycles: a
+    negative emitter darkens what it is added to; the light sampler never picks
+    it, BSDF rays still find it)."""
     if w > 0.0 and strength != 0.0:
-        _add3(cl, CL_EMIT, w * strength, max(r, 0.0), max(g, 0.0), max(b, 0.0))
+        _add3(cl, CL_EMIT, w * strength, r, g, b)
 
 
 @nb.njit(cache=True, inline=INLINE, error_model="numpy")
