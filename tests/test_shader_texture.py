@@ -368,13 +368,13 @@ def test_png_8bit(tmp_path):
         np.testing.assert_array_equal(im.pixels, a[::-1])              # bottom-up
 
 
-@pytest.mark.parametrize("ties", [False, True])
+@pytest.mark.parametrize("small", [False, True])
 @pytest.mark.parametrize("c", [1, 2, 3, 4])
-def test_png_16bit(tmp_path, c, ties):
+def test_png_16bit(tmp_path, c, small):
     from PIL import Image
     rng = np.random.default_rng(c)
     a = rng.integers(0, 65536, (20, 7, c)).astype(np.uint16)
-    if ties:                     # bytes 0..4: Paeth ties between b and c (e.g. a=1, b=4, c=2) occur
+    if small:                    # every byte 0..4: high and low bytes both matter, many repeats
         a = (rng.integers(0, 5, a.shape) * 256 + rng.integers(0, 5, a.shape)).astype(np.uint16)
     if c == 1:
         Image.fromarray(a[..., 0]).save(tmp_path / "g.png")             # Pillow writes I;16 itself
