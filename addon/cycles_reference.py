@@ -302,15 +302,26 @@ def render_cycles(scene, samples=64, seeds=(0,), cache=True, source=None, **sett
         raise ValueError("cycles_reference: the scene has node materials; pass source= (the .blend "
                          "or builder it came from) so that Cycles renders the original")
     key = scene_key(scene, samples=samples, seeds=list(seeds), **settings)
-    f = CACHE / f"{key}.npz"
+    made = []
+
+    def once():                       # one bpy scene for every seed, built only when not cached
+        if not made:
+            made.append(scene_to_bpy(scene))
+        return made[0]
+    return _seeded(once, samples, seeds, CACHE / f"{key}.npz", cache, settings)
+
+
+def _seeded(make_bscene, samples, seeds, f, cache, settings):
+    """Render ``make_bscene()`` once per seed (configure_cycles), mean and variance
+    of the mean, cached in ``f``: (mean, var or None, seconds per render)."""
+    import time
     if cache and f.exists():
         d = np.load(f)
         return d["mean"], (d["var"] if d["var"].size else None), float(d["seconds"])
-    import time
-    bscene = scene_to_bpy(scene)
     images, seconds = [], 0.0
-    for s in seeds:
-        configure_cycles(bscene, samples, seed=s, **settings)
+    for sd in seeds:
+        bscene = make_bscene()
+        configure_cycles(bscene, samples, seed=sd, **settings)
         t0 = time.perf_counter()
         images.append(render_bpy(bscene))
         seconds += time.perf_counter() - t0
@@ -326,7 +337,6 @@ def render_cycles(scene, samples=64, seeds=(0,), cache=True, source=None, **sett
 def _render_source(scene, source, samples, seeds, cache, settings):
     import hashlib
     import json
-    import time
     w, h = scene.camera.width, scene.camera.height
     files = [source]
     if source.endswith(".py"):                          # builders import _common beside them
@@ -338,21 +348,5 @@ def _render_source(scene, source, samples, seeds, cache, settings):
             digest.update(fh.read())
     digest.update(json.dumps([w, h, samples, list(seeds), settings, blender_version()],
                              sort_keys=True, default=str).encode())
-    f = CACHE / f"source_{digest.hexdigest()[:24]}.npz"
-    if cache and f.exists():
-        d = np.load(f)
-        return d["mean"], (d["var"] if d["var"].size else None), float(d["seconds"])
-    images, seconds = [], 0.0
-    for sd in seeds:
-        bscene = _source_scene(source, w, h)
-        configure_cycles(bscene, samples, seed=sd, **settings)
-        t0 = time.perf_counter()
-        images.append(render_bpy(bscene))
-        seconds += time.perf_counter() - t0
-    stack = np.stack(images)
-    mean = stack.mean(axis=0).astype(np.float32)
-    var = (stack[..., :3].var(axis=0, ddof=1) / len(seeds)).astype(np.float32) if len(seeds) > 1 else None
-    if cache:
-        CACHE.mkdir(parents=True, exist_ok=True)
-        np.savez_compressed(f, mean=mean, var=var if var is not None else np.zeros(0), seconds=seconds)
-    return mean, var, seconds / len(seeds)
+    return _seeded(lambda: _source_scene(source, w, h), samples, seeds,
+                   CACHE / f"source_{digest.hexdigest()[:24]}.npz", cache, settings)
