@@ -45,8 +45,12 @@ _RUN = {}
 def _env():
     # numba 0.56 and the venv's numba share cache file names in engine/__pycache__ and
     # evict each other's entries: give the binary its own cache folder.
+    # Named by the engine's sources (engine/_cache.py): numba validates a cache only against
+    # the defining file, so a folder kept across edits would serve stale kernels.
+    from engine._cache import source_hash
     return dict(os.environ, NUMBA_CACHE_DIR=os.path.join(
-        os.environ.get("XDG_CACHE_HOME", os.path.expanduser("~/.cache")), "illum", "numba-blender34"))
+        os.environ.get("XDG_CACHE_HOME", os.path.expanduser("~/.cache")), "illum",
+        "numba-blender34-" + source_hash()))
 
 
 def start():
@@ -348,10 +352,15 @@ for mode in catalogue.MODES[name]:
 """
 
 
+SMOKE_34 = ("textured",)     # node materials, images and attributes in every mode it is meant for
+
+
 def _catalogue_names():
+    """Catalogue scenes; outside SMOKE_34 marked slow (pytest -m slow): each compiles its
+    modes' kernels cold for numba 0.56, and the default run keeps Blender 3.4 to a smoke set."""
     sys.path.insert(0, ROOT)
     from scenes import catalogue
-    return list(catalogue.SCENES)
+    return [n if n in SMOKE_34 else pytest.param(n, marks=pytest.mark.slow) for n in catalogue.SCENES]
 
 
 @pytest.mark.parametrize("name", _catalogue_names())
