@@ -553,14 +553,7 @@ def test_textured_exports_shaders_images_and_attributes(textured_export):
     assert col[..., :3].max() == pytest.approx(1.0, abs=1e-6) and np.all(col[..., 3] == 1.0)
 
 
-# HYBRID shades diffuse hits with one albedo per material (engine/radiosity/display.py,
-# hybrid_rows' rho_m), not the per-hit node evaluation: the checker averages out.
-_CHECKER_MODES = [pytest.param(m, marks=pytest.mark.xfail(
-    reason="HYBRID ignores textures at diffuse hits (per-material albedo)", strict=False))
-    if m == "HYBRID" else m for m in catalogue.MODES["textured"]]
-
-
-@pytest.mark.parametrize("mode", _CHECKER_MODES)
+@pytest.mark.parametrize("mode", catalogue.MODES["textured"])
 def test_textured_renders_in_its_modes(textured_export, mode):
     """Each mode the scene is meant for renders it (32 x 24, 2 samples): finite, not black,
     and the checker texture shows on the floor near the camera (its pixels differ)."""
