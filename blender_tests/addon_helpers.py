@@ -52,8 +52,9 @@ def light(kind="POINT", location=(0, 0, 3), scene=None, **data):
     return ob
 
 
-def node_material(name, node_type, **inputs):
-    """A material whose output is one shader node with ``inputs`` set."""
+def empty_material(name):
+    """(material, node tree, Material Output): only the output node (5.0 starts with a
+    Principled BSDF)."""
     m = bpy.data.materials.new(name)
     if bpy.app.version < (5, 0, 0):
         m.use_nodes = True
@@ -61,7 +62,12 @@ def node_material(name, node_type, **inputs):
     for n in list(nt.nodes):
         if n.type != "OUTPUT_MATERIAL":
             nt.nodes.remove(n)
-    out = next(n for n in nt.nodes if n.type == "OUTPUT_MATERIAL")
+    return m, nt, next(n for n in nt.nodes if n.type == "OUTPUT_MATERIAL")
+
+
+def node_material(name, node_type, **inputs):
+    """A material whose output is one shader node with ``inputs`` set."""
+    m, nt, out = empty_material(name)
     node = nt.nodes.new(node_type)
     for k, v in inputs.items():
         node.inputs[k].default_value = v

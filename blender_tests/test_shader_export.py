@@ -50,14 +50,7 @@ def by_id(sockets, identifier):
 
 def new_material(name="M"):
     """A material with only its Material Output (5.0 starts with a Principled BSDF)."""
-    m = bpy.data.materials.new(name)
-    if bpy.app.version < (5, 0, 0):
-        m.use_nodes = True
-    nt = m.node_tree
-    for n in list(nt.nodes):
-        if n.type != "OUTPUT_MATERIAL":
-            nt.nodes.remove(n)
-    return m, nt, nt.nodes["Material Output"]
+    return H.empty_material(name)
 
 
 def describe(mat, images=None):

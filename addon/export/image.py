@@ -151,8 +151,12 @@ def is_png16(path):
     return len(head) == 25 and head[:8] == b"\x89PNG\r\n\x1a\n" and head[24] == 16
 
 
-def _read_png16(path, like):
-    """(uint16 pixels, colorspace, alpha_mode) by the engine's file reader, or None."""
+def _read_with_engine(path, like, dtype):
+    """(pixels as in the file, colorspace, alpha_mode) by the engine's file reader when it
+    stores them as ``dtype``, else None (no reader, e.g. no pypng: Blender's buffer instead).
+
+    uint16: 16-bit PNGs as Cycles' OIIO stores them.  uint8: for a PREMUL 8-bit image
+    Blender un-premultiplies the file's bytes (lossy); OIIO reads the bytes themselves."""
     try:
         from .. import _vendor
         _vendor.load_engine()
@@ -162,26 +166,7 @@ def _read_png16(path, like):
         return None
     spec = load(path, colorspace=like.colorspace_settings.name, alpha_mode=like.alpha_mode,
                 name=like.name)
-    if spec.missing or spec.pixels is None or spec.pixels.dtype != np.uint16:
-        return None                                   # e.g. no pypng: Blender's buffer instead
-    return spec.pixels, spec.colorspace, spec.alpha_mode
-
-
-def _read_bytes8(path, like):
-    """(uint8 pixels as in the file, colorspace, alpha_mode) by the engine's reader, or None.
-
-    For a PREMUL 8-bit image Blender un-premultiplies the file's bytes (lossy);
-    Cycles' OIIO reads the bytes themselves (a PNG's are straight by its format)."""
-    try:
-        from .. import _vendor
-        _vendor.load_engine()
-        from importlib import import_module
-        load = import_module("engine.shader.imagefile").load_image_file
-    except (ImportError, AttributeError):
-        return None
-    spec = load(path, colorspace=like.colorspace_settings.name, alpha_mode=like.alpha_mode,
-                name=like.name)
-    if spec.missing or spec.pixels is None or spec.pixels.dtype != np.uint8:
+    if spec.missing or spec.pixels is None or spec.pixels.dtype != dtype:
         return None
     return spec.pixels, spec.colorspace, spec.alpha_mode
 
@@ -220,7 +205,7 @@ def _read_file(path, like, half_float, scratch=None):
     if not path or not os.path.isfile(path):
         return None
     if is_png16(path):
-        got = _read_png16(path, like)
+        got = _read_with_engine(path, like, np.uint16)
         if got is not None:
             return got
     if is_exr(path):
@@ -367,11 +352,11 @@ class ImageTable:
         got = None
         if src == "FILE" and image.packed_file is None and not image.is_dirty:
             if image.is_float and is_png16(path):
-                got = _read_png16(path, image)        # Cycles reads such files with OIIO
+                got = _read_with_engine(path, image, np.uint16)        # Cycles reads such files with OIIO
             elif image.is_float and is_exr(path):
                 got = _read_exr(path, image)
             elif not image.is_float and image.alpha_mode == "PREMUL":
-                got = _read_bytes8(path, image)
+                got = _read_with_engine(path, image, np.uint8)
         if got is None:
             got = read_pixels(image, self.half_float, self._scratch)
         if got is None:
