@@ -120,8 +120,9 @@ class IllumSceneSettings(bpy.types.PropertyGroup):
     hemicube_res: IntProperty(name="Hemicube Resolution", default=128, min=8, soft_max=1024,
                               description="Hemicube: pixels across the top face")
     ff_normalize: EnumProperty(
-        name="Normalize Rows", default="OVER",
-        items=(("OVER", "Over 1", "Rescale rows whose form factors sum above 1"),
+        name="Normalize Rows", default="AUTO",
+        items=(("AUTO", "Auto", "All where the scene is proved closed, else Over 1"),
+               ("OVER", "Over 1", "Rescale rows whose form factors sum above 1"),
                ("ALL", "All", "Rescale every row to sum 1 (closed scenes)"),
                ("NONE", "None", "Keep the form factors as computed")),
         description="Form-factor row normalisation")
@@ -129,7 +130,9 @@ class IllumSceneSettings(bpy.types.PropertyGroup):
                                 description="Average A_i F_ij and A_j F_ji (reciprocity; hemicube)")
     rad_solver: EnumProperty(
         name="Solver", default="AUTO",
-        items=(("AUTO", "Auto", "Gauss-Seidel with a stored matrix, else progressive"),
+        items=(("AUTO", "Auto", "Direct or conjugate gradient with a stored matrix, else progressive"),
+               ("DIRECT", "Direct", "LU factorisation in float64 (exact; P² · 8 bytes)"),
+               ("CG", "Conjugate Gradient", "Preconditioned conjugate gradient (stiff scenes, ρ near 1)"),
                ("JACOBI", "Jacobi", "Jacobi iteration"),
                ("GAUSS_SEIDEL", "Gauss-Seidel", "Gauss-Seidel iteration"),
                ("SOR", "SOR", "Successive over-relaxation"),

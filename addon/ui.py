@@ -245,7 +245,7 @@ class ILLUM_PT_radiosity_solver(IllumModePanel, bpy.types.Panel):
         col = self._layout().column()
         col.prop(s, "rad_solver")
         sub = col.column()
-        sub.active = s.rad_solver in ("AUTO", "GAUSS_SEIDEL", "SOR")
+        sub.active = s.rad_solver in ("GAUSS_SEIDEL", "SOR")
         sub.prop(s, "rad_omega")
         col.prop(s, "rad_tol")
         col.prop(s, "rad_max_iter")

@@ -12,7 +12,14 @@
    reference being Cycles at 1024 spp from tests/data/cycles/), both in this
    run.  Targets (issue #6): 10k patches ≤ 30 s; 100k to 1 % unshot ≤ 5 min.
 
-    python bench/radiosity.py [--cap 300] [--quick] [--only-100k]
+3. Stiff solves (issue 17): the closed 2 m cube of 1200 patches (0.2 m),
+   Le = 0.1, at ρ = 0.99 / 0.999 / 0.9999: solve time, iterations, halt and
+   the solved radiance against Le / (1 − ρ) for direct (float64 LU), CG
+   (two-level preconditioned) and Gauss–Seidel (the chapter's method; capped
+   at --gs-cap seconds).  Target: the 1200-patch cube at ρ = 0.999 well under
+   a second (Gauss–Seidel took 112 s before, to a wrong 0.134).
+
+    python bench/radiosity.py [--cap 300] [--quick] [--only-100k] [--only-stiff]
 
 --only-100k runs the 100k row alone (in a fresh process, so its peak RSS is
 its own) and merges it into the existing bench/results/radiosity.json
@@ -137,13 +144,66 @@ def only_100k(cap):
     print("merged into", out)
 
 
+def stiff_cube(rho, le=0.1):
+    from engine import Camera, Lights, Materials, Scene
+    from engine.demo import box, look_at
+    v, t = box([-1, -1, -1], [1, 1, 1])
+    m = Materials.make(1, kd=[[rho] * 3], specular=[0.0], emission=[[le] * 3])
+    cam = Camera(width=8, height=8, matrix=look_at([0, 0, 0], [0, 1, 0]), clip_start=1e-3)
+    return Scene(vertices=v.astype(np.float32), triangles=t[:, ::-1].copy(), materials=m,
+                 lights=Lights.empty(), camera=cam)
+
+
+def stiff(gs_cap=120.0):
+    """Section 3 (module doc): rows of {rho, solver, solve_s, iterations, halt, value, exact}."""
+    rows = []
+    for solver in ("direct", "cg", "gauss_seidel"):          # warm the JIT on a small cube
+        solve_scene(stiff_cube(0.9), None, {"patch_size": 1.0, "cache": False, "solver": solver})
+    for rho in (0.99, 0.999, 0.9999):
+        sc = stiff_cube(rho)
+        exact = float(np.float32(0.1)) / (1 - float(np.float32(rho)))
+        for solver in ("direct", "cg", "gauss_seidel"):
+            sol = solve_scene(sc, None, {"patch_size": 0.2, "cache": False, "solver": solver,
+                                         "solve_time_limit": gs_cap})
+            st = sol.stats
+            L = sol.display_B()[:, 0] / np.pi
+            row = {"rho": rho, "solver": solver, "patches": st["patches"],
+                   "solve_s": st["timings"]["solve"], "form_factors_s": st["timings"]["form_factors"],
+                   "iterations": st["iterations"], "halt": st["halt"], "error_bound": st["error_bound"],
+                   "value_min": float(L.min()), "value_max": float(L.max()), "exact": exact,
+                   "max_rel_error": float(np.max(np.abs(L / exact - 1))),
+                   "row_sum_raw": st["row_sum_raw"], "row_sum": st["row_sum"],
+                   "reciprocity": st["reciprocity"]}
+            rows.append(row)
+            print(json.dumps(row), flush=True)
+    return rows
+
+
+def only_stiff(gs_cap):
+    out = ROOT / "bench" / "results" / "radiosity.json"
+    res = json.loads(out.read_text()) if out.exists() else {}
+    res["stiff"] = {"date": datetime.datetime.now().isoformat(timespec="seconds"),
+                    "machine": {"platform": platform.platform(), "cpu_count": os.cpu_count()},
+                    "scene": "closed 2 m cube, normals in, Le 0.1, 0.2 m patches (1200)",
+                    "target": "1200-patch cube at rho 0.999 in well under 1 s",
+                    "rows": stiff(gs_cap)}
+    out.write_text(json.dumps(res, indent=1, default=float))
+    print("merged into", out)
+
+
 def main():
     ap = argparse.ArgumentParser()
     ap.add_argument("--cap", type=float, default=300.0, help="time cap of the 100k solve, s")
     ap.add_argument("--quick", action="store_true", help="skip the 100k run")
     ap.add_argument("--only-100k", action="store_true",
                     help="run only the 100k row and merge it into the existing json")
+    ap.add_argument("--only-stiff", action="store_true",
+                    help="run only the stiff-cube solves and merge them into the existing json")
+    ap.add_argument("--gs-cap", type=float, default=120.0, help="time cap of a Gauss-Seidel stiff solve, s")
     a = ap.parse_args()
+    if a.only_stiff:
+        only_stiff(a.gs_cap)
+        return
     if a.only_100k:
         only_100k(a.cap)
         return
@@ -180,6 +240,8 @@ def main():
     except ImportError as exc:
         tte.append({"renderer": "cycles", "skipped": str(exc)})
     res["time_to_error"] = tte
+    res["stiff"] = {"scene": "closed 2 m cube, normals in, Le 0.1, 0.2 m patches (1200)",
+                    "target": "1200-patch cube at rho 0.999 in well under 1 s", "rows": stiff(a.gs_cap)}
     res["reference"] = {"renderer": "Cycles", "spp": int(ref["spp"]), "seconds": float(ref["seconds"]),
                         "blender": str(ref["blender"])}
     out = ROOT / "bench" / "results" / "radiosity.json"

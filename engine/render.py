@@ -200,6 +200,30 @@ def region_of(cam):
     return max(0, x0), max(0, y0), min(W, x1), min(H, y1)
 
 
+def _bounce_limit_bias(scene, settings, stats):
+    """A warning naming what the bounce limit cuts in a closed scene (issue 17):
+    a path of d bounces has d + 2 emitting vertices, so of the furnace answer
+    E/(1 − ρ) the fraction ρ^(d+2) is missing (biased low, as Cycles at its cap)."""
+    from .radiosity.enclosure import prove_closed
+    d = int(settings.max_depth)
+    db = settings.options.get("diffuse_bounces")
+    if db is not None:
+        d = min(d, int(db))
+    m = scene.materials
+    used = np.unique(scene.material) if scene.triangle_count else np.zeros(0, np.int64)
+    if used.size == 0:
+        return
+    rho = float(np.max(m.kd[used]))
+    if not 0.0 < rho < 1.0 or rho ** (d + 2) < 0.01 or not prove_closed(scene.vertices, scene.triangles)[0]:
+        return
+    need = int(np.ceil(np.log(0.01) / np.log(rho))) - 2
+    stats["bounce_limit_bias"] = rho ** (d + 2)
+    stats["warnings"].append(
+        f"bounce limit {d} in a closed scene of albedo up to {rho:g}: paths past {d} bounces are cut, "
+        f"so up to ρ^(d+2) = {100 * rho ** (d + 2):.3g} % of the light is missing (biased low, as Cycles "
+        f"at its cap); a limit of {need} bounces keeps it under 1 %, RADIOSITY solves it exactly")
+
+
 def render(scene: Scene, settings: RenderSettings | None = None, progress=None, cancel=None) -> RenderOutput:
     """Render ``scene``; see the module docstring.  ``progress(event)`` gets a
     ProgressEvent; ``cancel()`` returning True stops within one chunk and the
@@ -279,6 +303,8 @@ def render(scene: Scene, settings: RenderSettings | None = None, progress=None, 
     t0 = time.perf_counter()
     integrator = _REGISTRY[mode](ctx)
     stats["timings"]["prepare"] = time.perf_counter() - t0
+    if mode in ("PATH", "AUTO"):
+        _bounce_limit_bias(scene, settings, stats)
     total = int(getattr(integrator, "samples_per_pixel", settings.samples))
     stats["samples_requested"] = total
 

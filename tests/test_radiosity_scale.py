@@ -32,7 +32,7 @@ from test_radiosity import _scene, inside_cube, small_box
 def _gs_on(scene, patches, opt):
     """Gauss–Seidel with the stored matrix on exactly these elements."""
     from engine.accel import build_bvh
-    o = R.options_from(dict(opt, tol=1e-6))
+    o = R.options_from(dict(opt, tol=1e-6, solver="gauss_seidel"))
     st = {"timings": {}, "warnings": [], "left_out": [], "log": []}
     pm, _ = R._em.patch_lights(scene, o["area_lights"])
     lg = R.light_geometry(scene.lights, pm) if pm.any() else None

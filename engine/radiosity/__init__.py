@@ -15,11 +15,17 @@ it fits ``ff_memory_mb``, else rows on the fly), the solver — and returns a
   ff_method       "raycast" | "hemicube"
   ff_samples      4      point pairs for near patch pairs (ray cast; square numbers)
   hemicube_res    128    pixels across the hemicube's top face
-  normalize       "over" rows summing above 1 are rescaled ("all": closed scenes; "none")
+  normalize       "auto"  "all" where enclosure.prove_closed proves the scene closed,
+                  else "over"; "over": rows summing above 1 are brought to 1; "all":
+                  every row balanced to 1 (closed scenes); "none".  Both keep
+                  reciprocity (formfactors.normalize_rows)
   symmetrize      False  average A_i F_ij and A_j F_ji (hemicube)
-  solver          "auto" | "jacobi" | "gauss_seidel" | "sor" | "progressive"
-                  (auto: Gauss–Seidel with a stored matrix, else progressive,
-                  substructured when shoot_from allows; shoot_from "patches" → progressive)
+  solver          "auto" | "direct" | "cg" | "jacobi" | "gauss_seidel" | "sor" | "progressive"
+                  (auto with a stored matrix: direct (float64 LU) up to
+                  DIRECT_MAX_PATCHES = 2500, else CG where the matrix is reciprocal,
+                  else direct where its float64 copy fits DIRECT_MEMORY_MB = 1024,
+                  else Gauss–Seidel; without one progressive, substructured when
+                  shoot_from allows; shoot_from "patches" → progressive)
   shoot_from      "auto"  progressive shooters: "elements" (every patch shoots),
                   "patches" (substructuring, Cohen et al. 1986: coarse patches of
                   about k² elements shoot to all elements, rows on the fly), "auto"
@@ -32,8 +38,13 @@ it fits ``ff_memory_mb``, else rows on the fly), the solver — and returns a
                   Cycles' default) or are shot once as direct light; a spread < 180°
                   is always shot once (stats["left_out"] says so)
   omega           1.0 (1.5 for "sor")
-  tol             1e-4 relative error (Jacobi/GS: the residual must reach tol·(1 − ‖ρF‖∞),
-                  since error ≤ residual / (1 − ‖ρF‖∞)), 1e-2 unshot energy (progressive)
+  tol             1e-4 relative error (Jacobi/GS/CG: the float64 residual must reach
+                  tol·(1 − ‖ρF‖∞), since error ≤ residual / (1 − ‖ρF‖∞)), 1e-2 unshot
+                  energy (progressive).  stats: "halt" (converged / stagnated /
+                  iterations / time / cancel), "residual", "error_bound" (relative,
+                  None where ‖ρF‖∞ ≥ 1), "row_sum" / "row_sum_raw" (after / before
+                  normalisation, scene patches), "reciprocity" (relative
+                  Σ_j |A_i F_ij − A_j F_ji| per row, max and total), "closed"
   max_iter        None → max(10000, 2 ln(1/tol)/(1 − ‖ρF‖∞)) sweeps / 50 P shots
   solve_time_limit 0 (s, 0 = none)
   ff_memory_mb    2048   the largest matrix stored (float32 P² bytes)
@@ -53,6 +64,7 @@ import numpy as np
 
 from . import cache as _cache
 from . import emission as _em
+from . import enclosure as _enc
 from . import formfactors as _ff
 from . import solvers as _sol
 from .display import bake_vertex_colors  # noqa: F401
@@ -61,7 +73,8 @@ from .patches import (Patches, default_patch_size, light_geometry, make_patches,
 
 DEFAULTS = {
     "patch_size": None, "ff_method": "raycast", "ff_samples": 4, "hemicube_res": 128,
-    "normalize": "over", "symmetrize": False, "solver": "auto", "omega": None, "tol": None,
+    "normalize": "auto", "symmetrize": False, "solver": "auto",
+    "omega": None, "tol": None,
     "max_iter": None, "solve_time_limit": 0.0, "ff_memory_mb": 2048, "light_samples": 16,
     "env_rays": 64, "refine": 0, "refine_threshold": 0.15, "cache": True,
     "area_lights": "patches", "shoot_from": "auto", "substructure": 0, "shooters": 1500,
@@ -177,6 +190,65 @@ def _light_patch_irradiance(patches, FL, light_ids, sol, F):
     return out
 
 
+SOLVERS = ("direct", "cg", "jacobi", "gauss_seidel", "sor", "progressive")
+DIRECT_MAX_PATCHES = 2500   # auto: the largest system solved directly (LU 2500³·2/3 ≈ 10 GFLOP)
+DIRECT_MEMORY_MB = 1024     # the largest float64 matrix (P² · 8 bytes) the direct solve builds
+
+
+def _row_sum_stats(F, rows):
+    if rows.size == 0:
+        return {"min": 0.0, "max": 0.0, "mean": 0.0}
+    rs = F[rows].sum(axis=1, dtype=np.float64)
+    return {"min": float(rs.min()), "max": float(rs.max()), "mean": float(rs.mean())}
+
+
+def _auto_solver(P, stats, opt):
+    """auto with a stored matrix (module doc)."""
+    fits = P * P * 8 / 2 ** 20 <= DIRECT_MEMORY_MB
+    if P <= DIRECT_MAX_PATCHES and fits:
+        return "direct"
+    if stats.get("reciprocity", {}).get("max", 1.0) <= 1e-3:
+        return "cg"
+    return "direct" if fits else "gauss_seidel"
+
+
+def _check_singular(F, rho, patches, stats):
+    """A closed scene whose every reflecting patch has ρ·rowsum = 1 in some
+    channel: (I − ρF) is singular, no finite radiosity exists.  Raise."""
+    if not stats.get("closed") or stats.get("normalize") != "all":
+        return
+    scene = patches.light < 0 if patches.light is not None else np.ones(patches.count, bool)
+    rs = np.empty(F.shape[0])
+    _ff._row_sums(F, scene.astype(np.float64), rs)
+    rs = rs[scene]
+    active = rs >= 0.5                      # rows of the enclosure (formfactors.balance_rows)
+    for ch in range(3):
+        r = rho[scene, ch][active]
+        if r.size and np.all(r * rs[active] >= 1.0 - 1e-9):
+            raise ValueError(f"radiosity: the scene is closed ({stats.get('closed_why')}) and every "
+                             f"surface reflects all light (ρ = {float(r.min()):g} in channel {'RGB'[ch]}): "
+                             "(I − ρF) is singular, there is no finite radiosity.  Lower the albedo "
+                             "below 1 or open the scene")
+
+
+def _solve_stats(F, c, sol, stats, solver):
+    """Residual, error bound and halt warnings of a finished solve."""
+    stats["residual"] = sol.residual
+    if F is not None and c is not None and solver != "progressive":
+        sol.error_bound = _sol.error_bound(F, sol.rho, sol.E, sol.B, c)
+    elif F is not None and c is not None:
+        # progressive: the bound of what is displayed (B + ρ · ambient)
+        D = sol.B + sol.rho * sol.ambient[None, :]
+        sol.error_bound = _sol.error_bound(F, sol.rho, sol.E, D, c)
+    stats["error_bound"] = sol.error_bound
+    if sol.halt in ("stagnated", "iterations", "time"):
+        eb = "unknown" if sol.error_bound is None else f"{sol.error_bound:.3g}"
+        stats["warnings"].append(f"radiosity solver {solver} stopped ({sol.halt}) before its tolerance "
+                                 f"after {sol.iterations} iterations: relative residual "
+                                 f"{sol.residual if sol.residual is not None else float('nan'):.3g}, "
+                                 f"error bound {eb}")
+
+
 def _solve_once(scene, bvh, opt, patches, progress, cancel, stats, light_geo=None, light_bvh=None):
     """One solve on ``patches``.  ``bvh`` answers patch-to-patch visibility,
     ``light_bvh`` (default: the same) visibility to lights and the world — an
@@ -188,15 +260,14 @@ def _solve_once(scene, bvh, opt, patches, progress, cancel, stats, light_geo=Non
     stats["matrix_mb"] = matrix_mb
     store = matrix_mb <= float(opt["ff_memory_mb"])
     solver = opt["solver"]
+    if solver not in ("auto",) + SOLVERS:
+        raise ValueError(f"options.solver = {solver!r}: expected auto, " + ", ".join(SOLVERS))
     if solver == "auto":
-        solver = "gauss_seidel" if store and opt["shoot_from"] != "patches" else "progressive"
+        solver = "matrix" if store and opt["shoot_from"] != "patches" else "progressive"
     if not store and solver != "progressive":
         stats["warnings"].append(f"{P} patches need {matrix_mb:.0f} MB > ff_memory_mb: "
                                  f"{solver} replaced by progressive refinement on the fly")
         solver = "progressive"
-    if solver not in ("jacobi", "gauss_seidel", "sor", "progressive"):
-        raise ValueError(f"options.solver = {solver!r}: expected auto, jacobi, gauss_seidel, "
-                         "sor or progressive")
     shoot_from = opt["shoot_from"]
     if shoot_from not in ("auto", "patches", "elements"):
         raise ValueError(f"options.shoot_from = {shoot_from!r}: expected auto, patches or elements")
@@ -246,11 +317,20 @@ def _solve_once(scene, bvh, opt, patches, progress, cancel, stats, light_geo=Non
         if opt["symmetrize"]:
             _ff.symmetrize(F, area)
         lcols = _light_columns(F, patches, FL, light_ids)
-        stats["rows_normalized"] = _ff.normalize_rows(F, opt["normalize"])
+        scene_rows = np.flatnonzero(patches.light < 0) if patches.light is not None else np.arange(P)
+        stats["row_sum_raw"] = _row_sum_stats(F, scene_rows)
+        normalize = opt["normalize"]
+        if normalize == "auto":
+            normalize = "all" if stats.get("closed") else "over"
+        if normalize not in ("over", "all", "none"):
+            raise ValueError(f"options.normalize = {normalize!r}: expected auto, over, all or none")
+        stats["normalize"] = normalize
+        stats["rows_normalized"] = _ff.normalize_rows(F, normalize)
+        # the enclosure's rules, on the scene's patches (lamps are transparent: added below)
+        stats["row_sum"] = _row_sum_stats(F, scene_rows)
+        stats["reciprocity"] = _ff.reciprocity_stats(F, area, scene_rows)
         if lcols is not None:
             F[:, lcols[0]] = lcols[1]
-        rs = F.sum(axis=1)
-        stats["row_sum"] = {"min": float(rs.min()), "max": float(rs.max()), "mean": float(rs.mean())}
         stats["peak_matrix_mb"] = F.nbytes / 2 ** 20
     else:
         stats["peak_matrix_mb"] = 0.0
@@ -258,25 +338,39 @@ def _solve_once(scene, bvh, opt, patches, progress, cancel, stats, light_geo=Non
     t0 = time.perf_counter()
     tol = opt["tol"]
     max_iter = opt["max_iter"]
-    if store and solver in ("jacobi", "gauss_seidel", "sor") and F is not None:
+    c = None
+    if store and F is not None:
+        _check_singular(F, rho, patches, stats)
+        c = _sol.contraction(F, rho)
+        stats["contraction"] = c
+        if solver == "matrix":
+            solver = _auto_solver(P, stats, opt)
+        stats["solver"] = solver
+    if store and solver in ("jacobi", "gauss_seidel", "sor", "cg") and F is not None:
         # The error of an iterate is bounded by residual / (1 − ‖ρF‖∞): on a stiff
         # system (ρ → 1 in a closed room) a small residual is not a small error.
         # tol is made to bound the relative ERROR: the residual must reach tol·(1 − ‖ρF‖∞).
-        contraction = float(np.max(rho.max(axis=1) * F.sum(axis=1)))
-        stats["contraction"] = contraction
-        if contraction < 1.0 - 1e-9:
-            tol = (tol or 1e-4) * (1.0 - contraction)
-            if max_iter is None:
+        # The residual is accumulated in float64, so the tolerance is reachable.
+        if c < 1.0 - 1e-12:
+            tol = (tol or 1e-4) * (1.0 - c)
+            if max_iter is None and solver != "cg":
                 # Jacobi needs about ln(1/tol)/(1 − ρ) sweeps; give it twice that
-                max_iter = int(min(1e6, max(10000, 2 * math.log(1.0 / tol) / (1.0 - contraction))))
+                max_iter = int(min(1e6, max(10000, 2 * math.log(1.0 / tol) / (1.0 - c))))
         else:
-            # ρ = 1 in a closed room: (I − ρF) is singular, B grows without bound;
-            # the sweeps stop at max_iter (default 10000) and the result says so
-            stats["warnings"].append(f"‖ρF‖ = {contraction:.6f} >= 1: no finite radiosity solution; "
-                                     "stopped at the iteration cap")
+            stats["warnings"].append(f"‖ρF‖∞ = {c:.6f} >= 1: the residual bounds no error; "
+                                     "the solve stops at the residual tolerance or the cap")
         stats["residual_tolerance"] = tol
     tl = float(opt["solve_time_limit"] or 0.0)
-    if solver == "jacobi":
+    if solver == "direct":
+        mb = P * P * 8 / 2 ** 20
+        if mb > DIRECT_MEMORY_MB:
+            raise ValueError(f"solver 'direct' needs a {mb:.0f} MB float64 matrix > DIRECT_MEMORY_MB "
+                             f"= {DIRECT_MEMORY_MB}: use cg or gauss_seidel")
+        sol = _sol.direct(F, rho, E, area)
+    elif solver == "cg":
+        sol = _sol.cg(F, rho, E, area, tol or 1e-4, max_iter, tl, cancel,
+                      groups=patches.surface[patches.tri])
+    elif solver == "jacobi":
         sol = _sol.jacobi(F, rho, E, area, tol or 1e-4, max_iter or 10000, tl, cancel)
     elif solver in ("gauss_seidel", "sor"):
         omega = opt["omega"] or (1.5 if solver == "sor" else 1.0)
@@ -290,7 +384,7 @@ def _solve_once(scene, bvh, opt, patches, progress, cancel, stats, light_geo=Non
         stats["timings"]["form_factors"] = float("nan")   # inside the solve
     elif store:
         sol = _sol.progressive(rho, E, area, F=F, tol=tol or 1e-2, max_iter=max_iter,
-                               time_limit=tl, cancel=cancel)
+                               time_limit=tl, cancel=cancel, closed=stats.get("normalize") == "all")
     else:
         if opt["ff_method"] == "hemicube":
             base = _ff.HemicubeRows(_no_lamps(patches), opt["hemicube_res"])
@@ -318,6 +412,7 @@ def _solve_once(scene, bvh, opt, patches, progress, cancel, stats, light_geo=Non
     stats["timings"]["solve"] = time.perf_counter() - t0
     stats["iterations"] = sol.iterations
     stats["halt"] = sol.halt
+    _solve_stats(F, c, sol, stats, solver)
     if sol.halt == "diverged" or not np.all(np.isfinite(sol.B)):
         raise FloatingPointError(f"radiosity solver {solver} diverged (row sums "
                                  f"{stats.get('row_sum')}, max rho {float(rho.max()):.3f})")
@@ -354,6 +449,9 @@ def solve_scene(scene, bvh=None, options=None, progress=None, cancel=None, unocc
         stats["left_out"].append("patch-to-patch visibility rays: the plan proves no surface can block another")
     if unoccluded[1]:
         stats["left_out"].append("visibility rays to lights and the world: the plan proves nothing can block them")
+    closed, why = _enc.prove_closed(scene.vertices, scene.triangles)
+    stats["closed"] = bool(closed)
+    stats["closed_why"] = why
     t0 = time.perf_counter()
     pmask, notes = _em.patch_lights(scene, opt["area_lights"])
     stats["left_out"].extend(notes)

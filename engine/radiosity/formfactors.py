@@ -1,16 +1,18 @@
 """Form factors F_ij: the fraction of the power leaving patch i (diffusely)
 that arrives at patch j.  Two estimators:
 
-* ray-cast area-to-area (Wallace, Elmquist & Haines 1989): far pairs take
-  one point pair (x on i, y on j), a shadow ray through the BVH, and the
-  point-to-disk kernel  A_i F_ij ≈ A_i A_j cosθi cosθj / (π r² + Ā)  with Ā
-  the mean of the two patch areas, finite for close patches where the bare
-  1/(π r²) kernel diverges.  Near pairs (centroids closer than 4 √max(A))
-  integrate over the other patch exactly instead: Lambert's contour
-  integral from each of k stratified points, clipped to the point's tangent
-  plane, one shadow ray per point, averaged over both directions.  A_i F_ij
-  is estimated once per unordered pair and both F_ij and F_ji are written,
-  so reciprocity A_i F_ij = A_j F_ji holds exactly.
+* ray-cast area-to-area (Wallace, Elmquist & Haines 1989, with the exact
+  differential-to-polygon factor in place of the point-to-disk kernel): far
+  pairs take one point pair (x on i, y on j), a shadow ray through the BVH,
+  and A_i F_ij ≈ (A_i F_x→j + A_j F_y→i) / 2 with F_x→j Lambert's contour
+  integral over the whole of triangle j.  Near pairs (centroids closer than
+  4 √max(A)) take it from each of k stratified points per side, clipped to
+  the point's tangent plane, one shadow ray per point.  Because the
+  point-to-triangle factor integrates over the receiver exactly, the factors
+  from one point to all the patches of an enclosure sum to 1: rows lose only
+  the sampling error of the point on the sender (and of visibility), never
+  a kernel bias.  A_i F_ij is estimated once per unordered pair and both F_ij
+  and F_ji are written, so reciprocity A_i F_ij = A_j F_ji holds exactly.
 * the hemicube (Cohen & Greenberg 1985), in five steps: (1) put a unit
   hemicube on patch i's centroid, aligned with its normal; (2) project every
   patch onto its five faces (top res x res, four sides res x res/2),
@@ -19,10 +21,16 @@ that arrives at patch j.  Two estimators:
   delta form factor, top ΔA / (π (x² + y² + 1)²), side y ΔA / (π (x² + y² + 1)²);
   (5) sum the deltas per patch seen: F_ij.
 
-``normalize_rows`` keeps every row sum <= 1 (point sampling overestimates
-close pairs; a row sum above one makes the Jacobi iteration diverge for
-ρ near 1); ``mode="all"`` rescales every row to one, valid for closed
-enclosures only.
+``normalize_rows`` keeps every row sum <= 1 (quadrature scatter can put a
+row above one, and a row sum above one makes the iteration diverge for
+ρ near 1); ``mode="all"`` balances every row to one, valid for closed
+enclosures only (enclosure.prove_closed).  Both keep reciprocity: they scale
+the symmetric matrix G_ij = A_i F_ij as d_i G_ij d_j (a symmetric diagonal
+scaling, Sinkhorn & Knopp 1967 in its symmetric form), never a row alone, so
+A_i F_ij = A_j F_ji and Σ_j F_ij = 1 hold at once.  Rounding F to float32
+leaves rows 1 ± 1e-7, which ρ = 0.9999 would amplify 10⁴ times; the
+remainder 1 − Σ_j≠i F_ij (float64) is put on the diagonal F_ii, where it is
+symmetric by itself.
 """
 import math
 
@@ -147,23 +155,25 @@ def pair_factor(bvh, pts, nrm, area, cen, corners, i, j):
                 sub += f
             acc += area[a] * sub / k
         return 0.5 * acc
-    # far pair: one point pair, disk-corrected kernel
+    # far pair: one point pair, the exact point-to-triangle factor from each
+    # end, averaged (A_i F_x→j + A_j F_y→i) / 2, one shadow ray x → y.  The
+    # factor from x integrates over all of j, so Σ_j F_x→j = 1 for a point of an
+    # enclosure: no energy is lost to the kernel.  (The point-to-disk kernel
+    # cosθi cosθj / (π r² + Ā) used before is biased low by Ā / (π r²), 2 % at
+    # the near/far boundary: in a closed cube rows summed to 0.945 .. 1.)
     si = np.int64(shift)
     sj = np.int64((shift + 1) % k)
     xx, xy, xz = pts[i, si, 0], pts[i, si, 1], pts[i, si, 2]
     yx, yy, yz = pts[j, sj, 0], pts[j, sj, 1], pts[j, sj, 2]
-    rx, ry, rz = yx - xx, yy - xy, yz - xz
-    d2 = rx * rx + ry * ry + rz * rz
-    ci = nrm[i, 0] * rx + nrm[i, 1] * ry + nrm[i, 2] * rz
-    cj = -(nrm[j, 0] * rx + nrm[j, 1] * ry + nrm[j, 2] * rz)
-    if ci <= 0.0 or cj <= 0.0 or d2 <= 0.0:
+    fi = point_triangle_ff(corners, j, xx, xy, xz, nrm[i, 0], nrm[i, 1], nrm[i, 2])
+    fj = point_triangle_ff(corners, i, yx, yy, yz, nrm[j, 0], nrm[j, 1], nrm[j, 2])
+    if fi <= 0.0 and fj <= 0.0:
         return 0.0
     ox, oy, oz = offset_ray_origin(xx, xy, xz, nrm[i, 0], nrm[i, 1], nrm[i, 2])
     ex, ey, ez = offset_ray_origin(yx, yy, yz, nrm[j, 0], nrm[j, 1], nrm[j, 2])
     if any_hit(bvh, ox, oy, oz, ex - ox, ey - oy, ez - oz, 1.0):
         return 0.0
-    abar = 0.5 * (area[i] + area[j])
-    return (ci * cj / d2) / (math.pi * d2 + abar) * area[i] * area[j]
+    return 0.5 * (area[i] * fi + area[j] * fj)
 
 
 @nb.njit(cache=True, parallel=True)
@@ -236,7 +246,10 @@ def hemicube_deltas(res):
     cy = (np.arange(res // 2) + 0.5) * h
     SX, SY = np.meshgrid(c, cy, indexing="xy")
     side = SY * h * h / (math.pi * (SX * SX + SY * SY + 1.0) ** 2)
-    return top, side
+    # the midpoint rule sums the deltas to 1 − O(1/res²), not 1: every row of
+    # an enclosure (every pixel covered) would lose that much.  Scale to 1.
+    total = top.sum() + 4.0 * side.sum()
+    return top / total, side / total
 
 
 @nb.njit(cache=True, inline=INLINE, error_model="numpy")
@@ -434,16 +447,95 @@ class HemicubeRows:
 
 
 # ------------------------------------------------------------- conditioning
+@nb.njit(cache=True, parallel=True)
+def _row_sums(F, d, out):
+    """out[i] = Σ_j F_ij d_j (float64 accumulation)."""
+    P = F.shape[0]
+    for i in nb.prange(P):
+        acc = 0.0
+        for j in range(P):
+            acc += F[i, j] * d[j]
+        out[i] = acc
+
+
+@nb.njit(cache=True, parallel=True)
+def _scale_pairs(F, d):
+    """F_ij *= d_i d_j (G = A F stays symmetric)."""
+    P = F.shape[0]
+    for i in nb.prange(P):
+        di = d[i]
+        for j in range(P):
+            F[i, j] = F[i, j] * (di * d[j])
+
+
+@nb.njit(cache=True, parallel=True)
+def _scale_pairs_min(F, c):
+    """F_ij *= min(c_i, c_j): rows with c < 1 come to at most 1, pairs symmetric."""
+    P = F.shape[0]
+    for i in nb.prange(P):
+        ci = c[i]
+        for j in range(P):
+            F[i, j] = F[i, j] * min(ci, c[j])
+
+
+@nb.njit(cache=True, parallel=True)
+def _diagonal_remainder(F, active):
+    """F_ii = 1 − Σ_j≠i F_ij (float64) on active rows: unit rows despite float32."""
+    P = F.shape[0]
+    for i in nb.prange(P):
+        if not active[i]:
+            continue
+        acc = 0.0
+        for j in range(P):
+            if j != i:
+                acc += F[i, j]
+        F[i, i] = 1.0 - acc
+
+
+def balance_rows(F, tol=1e-12, max_iter=200, hidden=0.5):
+    """Every row of an enclosure to sum 1 with reciprocity kept (module doc).
+
+    Symmetric Sinkhorn: d ← sqrt(d / (F d)) until |d_i (F d)_i − 1| < tol.
+    Rows whose estimated sum is below ``hidden`` (patches under furniture,
+    seeing the back of a face) are not rows of the enclosure: they keep d = 1.
+    Then the float32 remainder goes to the diagonal.  In place; returns
+    (rows balanced, iterations, largest |row sum − 1| before)."""
+    P = F.shape[0]
+    s = np.empty(P)
+    _row_sums(F, np.ones(P), s)
+    active = s >= hidden
+    before = float(np.max(np.abs(s[active] - 1.0))) if active.any() else 0.0
+    d = np.ones(P)
+    it = 0
+    for it in range(1, max_iter + 1):
+        _row_sums(F, d, s)
+        r = d * s
+        err = float(np.max(np.abs(r[active] - 1.0))) if active.any() else 0.0
+        if err < tol:
+            break
+        d[active] = np.sqrt(d[active] / np.maximum(s[active], 1e-300))
+    _scale_pairs(F, d)
+    _diagonal_remainder(F, active)
+    return int(active.sum()), it, before
+
+
 def normalize_rows(F, mode="over"):
-    """Rescale rows: mode "over" → rows summing above 1 are scaled to 1;
-    "all" → every non-empty row to 1 (closed enclosures); "none".
-    Returns the number of rows changed.  In place."""
+    """mode "over" → rows summing above 1 brought to 1, "all" → every row of
+    an enclosure balanced to 1 (``balance_rows``), "none".  Reciprocity kept
+    by either (module doc).  Returns the number of rows that were above 1
+    ("over") or balanced ("all").  In place."""
     if mode == "none":
         return 0
-    s = F.sum(axis=1, dtype=np.float64)
-    sel = (s > 1.0) if mode == "over" else (s > 0)
+    if mode == "all":
+        return balance_rows(F)[0]
+    P = F.shape[0]
+    s = np.empty(P)
+    _row_sums(F, np.ones(P), s)
+    sel = s > 1.0
     if sel.any():
-        F[sel] *= (1.0 / s[sel])[:, None].astype(F.dtype)
+        c = np.ones(P)
+        c[sel] = 1.0 / s[sel]
+        _scale_pairs_min(F, c)
     return int(sel.sum())
 
 
@@ -461,6 +553,36 @@ def reciprocity_error(F, area):
     G = F.astype(np.float64) * area[:, None]
     m = float(np.abs(G).max()) if G.size else 0.0
     return float(np.abs(G - G.T).max()) / m if m > 0 else 0.0
+
+
+@nb.njit(cache=True, parallel=True)
+def _reciprocity_rows(F, area, out):
+    P = F.shape[0]
+    for i in nb.prange(P):
+        err = 0.0
+        tot = 0.0
+        for j in range(P):
+            g = area[i] * F[i, j]
+            h = area[j] * F[j, i]
+            err += abs(g - h)
+            tot += abs(g)
+        out[i, 0] = err
+        out[i, 1] = tot
+
+
+def reciprocity_stats(F, area, rows=None):
+    """{"max": max_i Σ_j |A_i F_ij − A_j F_ji| / Σ_j A_i F_ij (per row, relative),
+    "total": Σ_ij |…| / Σ_ij A_i F_ij} over ``rows`` (default all), without a
+    P x P float64 copy."""
+    out = np.zeros((F.shape[0], 2))
+    _reciprocity_rows(F, np.ascontiguousarray(area, np.float64), out)
+    if rows is not None:
+        out = out[rows]
+    ok = out[:, 1] > 0
+    if not ok.any():
+        return {"max": 0.0, "total": 0.0}
+    return {"max": float(np.max(out[ok, 0] / out[ok, 1])),
+            "total": float(out[:, 0].sum() / out[:, 1].sum())}
 
 
 # ------------------------------------------------------ substructuring rows

@@ -30,10 +30,32 @@ returns G = F B, the irradiance each patch receives from the other patches
   adds Σ_j A_j ρ_j F_jc ΔB̄_c ≤ max ρ · A_c ΔB̄_c (rows normalised to ≤ 1), so
   the unshot energy decreases monotonically.
 
-Stops: ``tol`` on the relative residual (Jacobi/GS: Σ A |E + ρ F B − B| /
-Σ A |B|; progressive: unshot energy Σ A |ΔB| / Σ A |E|), ``max_iter``
-sweeps/shots, ``time_limit`` seconds, or ``cancel()``.  Each returns a
-``Solution`` with its convergence log (iteration, residual, unshot, time).
+* ``cg``: preconditioned conjugate gradient (Hestenes & Stiefel 1952) on
+  the symmetric form.  With reciprocity A_i F_ij = A_j F_ji, multiplying
+  (I − ρF) B = E by diag(A/ρ) gives  M B = diag(A/ρ) E,  M = diag(A/ρ) − G,
+  G_ij = A_i F_ij symmetric; M is positive definite while ρ·rowsum < 1
+  (diagonally dominant).  Patches with ρ = 0 (lamps) are known, B = E, and
+  move to the right-hand side.  Jacobi-preconditioned CG needs O(√κ)
+  iterations, κ ~ (1 + ρ)/(1 − ρ): √ of what Jacobi / Gauss–Seidel need.
+  The slow mode of a closed stiff scene is the near-uniform one (it decays
+  by ρ per sweep), so the preconditioner adds a coarse correction on
+  aggregates (the scene's smooth surfaces, ``groups``): P⁻¹ r = D⁻¹ r +
+  Z (Zᵀ M Z)⁻¹ Zᵀ r, Z the aggregate indicators (two-level additive
+  Schwarz).  Then κ is bounded by the coupling between surfaces, not by
+  1/(1 − ρ): the iteration count does not grow as ρ → 1.
+* ``direct``: LU in float64 of (I − ρ_c F) per distinct reflectance channel
+  (numpy.linalg.solve; O(P³), P² · 8 bytes), exact up to rounding.
+
+Stops: ``tol`` on the relative residual (Jacobi/GS/CG: Σ A |E + ρ F B − B| /
+Σ A |B|, products accumulated in float64 (``matvec``): the float32 matrix's
+entries are exact, so the floor is float64's, not float32's 1e-7;
+progressive: unshot energy Σ A |ΔB| / Σ A |E|), ``max_iter`` sweeps/shots,
+``time_limit`` seconds, ``cancel()``, or stagnation: a residual that makes no
+new low (by 0.1 %) over ``STALL_WINDOW`` checks has hit rounding's floor and
+ends the solve with halt "stagnated" (a warning upstream), not an iteration
+cap.  Each returns a ``Solution`` with its convergence log (iteration,
+residual, unshot, time); ``error_bound`` gives the relative error bound
+‖r‖∞ / ((1 − ‖ρF‖∞) ‖B‖∞) where the contraction is below 1.
 """
 from __future__ import annotations
 
@@ -60,14 +82,92 @@ class Solution:
     iterations: int = 0
     method: str = ""
     unshot: np.ndarray | None = None      # (P,3) ΔB left unshot (progressive), else None
+    residual: float | None = None         # final relative residual (float64), matrix solvers
+    error_bound: float | None = None      # relative error bound (module doc), None if unknown
+
+
+STALL_WINDOW = 50       # residual checks without a new low (by STALL_GAIN) → stagnated
+STALL_GAIN = 1e-3
 
 
 def _wsum(area, x):
     return float(np.sum(area[:, None] * np.abs(x)))
 
 
+@nb.njit(cache=True, parallel=True)
+def _matvec(F, X, out):
+    """out = F @ X for X (P, 3) float64, accumulated in float64 whatever F's dtype."""
+    P = F.shape[0]
+    for i in nb.prange(P):
+        g0 = 0.0
+        g1 = 0.0
+        g2 = 0.0
+        for j in range(P):
+            f = np.float64(F[i, j])
+            if f != 0.0:
+                g0 += f * X[j, 0]
+                g1 += f * X[j, 1]
+                g2 += f * X[j, 2]
+        out[i, 0] = g0
+        out[i, 1] = g1
+        out[i, 2] = g2
+
+
+def matvec(F, X, out=None):
+    """(P,3) float64 F @ X (float64 accumulation, one pass over F for 3 channels)."""
+    X = np.ascontiguousarray(X, np.float64)
+    out = np.empty_like(X) if out is None else out
+    _matvec(F, X, out)
+    return out
+
+
 def _residual(F, rho, E, B, area):
-    return _wsum(area, E + rho * (F @ B.astype(F.dtype)) - B) / max(_wsum(area, B), 1e-300)
+    return _wsum(area, E + rho * matvec(F, B) - B) / max(_wsum(area, B), 1e-300)
+
+
+def contraction(F, rho):
+    """‖ρF‖∞ = max_i max_c ρ_ic Σ_j |F_ij| (float64)."""
+    s = np.empty(F.shape[0])
+    _abs_row_sums(F, s)
+    return float(np.max(np.max(rho, axis=1) * s)) if s.size else 0.0
+
+
+@nb.njit(cache=True, parallel=True)
+def _abs_row_sums(F, out):
+    P = F.shape[0]
+    for i in nb.prange(P):
+        acc = 0.0
+        for j in range(P):
+            acc += abs(np.float64(F[i, j]))
+        out[i] = acc
+
+
+def error_bound(F, rho, E, B, c=None):
+    """(relative residual Σ A|r| / Σ A|B| is computed by the solvers; this is)
+    the relative error bound ‖r‖∞ / ((1 − c) ‖B‖∞), r = E + ρFB − B, c = ‖ρF‖∞;
+    None where c ≥ 1 (no bound from the contraction)."""
+    c = contraction(F, rho) if c is None else c
+    if c >= 1.0:
+        return None
+    r = E + rho * matvec(F, B) - B
+    return float(np.abs(r).max() / ((1.0 - c) * max(float(np.abs(B).max()), 1e-300)))
+
+
+class _Stall:
+    """Stagnation: no new low by STALL_GAIN over ``window`` checks."""
+
+    def __init__(self, window=STALL_WINDOW):
+        self.window = window
+        self.best = np.inf
+        self.since = 0
+
+    def __call__(self, res):
+        if res < self.best * (1.0 - STALL_GAIN):
+            self.best = res
+            self.since = 0
+            return False
+        self.since += 1
+        return self.since >= self.window
 
 
 def _halt(it, max_iter, t0, time_limit, cancel):
@@ -85,13 +185,14 @@ def jacobi(F, rho, E, area, tol=1e-4, max_iter=10000, time_limit=0.0, cancel=Non
     t0 = time.perf_counter()
     rho = np.asarray(rho, np.float64)
     E = np.asarray(E, np.float64)
-    Ff = F            # products in F's precision (float32 for the big matrices)
     B = E.copy()
+    G = np.empty_like(B)
     log = []
     it = 0
     halt = ""
+    stall = _Stall()
     while True:
-        G = (Ff @ B.astype(Ff.dtype)).astype(np.float64)
+        matvec(F, B, G)                 # float64 accumulation: no float32 floor
         Bn = E + rho * G
         res = _wsum(area, Bn - B) / max(_wsum(area, B), 1e-300)   # residual of the previous iterate
         B = Bn
@@ -108,11 +209,15 @@ def jacobi(F, rho, E, area, tol=1e-4, max_iter=10000, time_limit=0.0, cancel=Non
         if res > 1e30:
             halt = "diverged"
             break
+        if stall(res):
+            halt = "stagnated"
+            break
         halt = _halt(it, max_iter, t0, time_limit, cancel)
         if halt:
             break
-    G = (Ff @ B.astype(Ff.dtype)).astype(np.float64)
-    return Solution(B=B, G=G, E=E, rho=rho, log=log, halt=halt, iterations=it, method="jacobi")
+    G = matvec(F, B)
+    return Solution(B=B, G=G, E=E, rho=rho, log=log, halt=halt, iterations=it, method="jacobi",
+                    residual=_residual(F, rho, E, B, area))
 
 
 @nb.njit(cache=True)
@@ -149,6 +254,8 @@ def gauss_seidel(F, rho, E, area, omega=1.0, tol=1e-4, max_iter=10000, time_limi
     it = 0
     halt = ""
     check = 1
+    stall = _Stall()
+    res = None
     while True:
         _gs_sweep(F, rho, E, B, float(omega))
         it += 1
@@ -165,14 +272,185 @@ def gauss_seidel(F, rho, E, area, omega=1.0, tol=1e-4, max_iter=10000, time_limi
             if res > 1e30:
                 halt = "diverged"
                 break
+            if stall(res):
+                halt = "stagnated"
+                break
             # the residual costs a sweep's worth of work: check less often on slow systems
             check = 1 if it < 50 else 5
         halt = _halt(it, max_iter, t0, time_limit, cancel)
         if halt:
             break
-    G = (F @ B.astype(F.dtype)).astype(np.float64)
+    G = matvec(F, B)
     return Solution(B=B, G=G, E=E, rho=rho, log=log, halt=halt, iterations=it,
-                    method="gauss_seidel" if omega == 1.0 else f"sor({omega:g})")
+                    method="gauss_seidel" if omega == 1.0 else f"sor({omega:g})",
+                    residual=_residual(F, rho, E, B, area))
+
+
+# ------------------------------------------------------------ CG and direct
+@nb.njit(cache=True)
+def _aggregate(F, area, groups, S, mask, out):
+    """out[c, s, t] = Σ_{i∈s, j∈t} A_i F_ij over unknowns (mask[i, c] and mask[j, c])."""
+    P = F.shape[0]
+    for i in range(P):
+        s = groups[i]
+        for j in range(P):
+            f = np.float64(F[i, j])
+            if f == 0.0:
+                continue
+            t = groups[j]
+            for c in range(3):
+                if mask[i, c] and mask[j, c]:
+                    out[c, s, t] += area[i] * f
+
+
+class _TwoLevel:
+    """P⁻¹ r = D⁻¹ r + Z (Zᵀ M Z)⁻¹ Zᵀ r per channel (module doc, ``cg``)."""
+
+    def __init__(self, F, area, w, U, groups):
+        P = F.shape[0]
+        fd = np.diagonal(F).astype(np.float64)
+        self.D = np.where(U, w - area[:, None] * fd[:, None], 1.0)
+        if groups is None:
+            groups = np.zeros(P, np.int64)
+        if len(groups) != P:
+            raise ValueError(f"cg: groups has {len(groups)} entries for {P} patches")
+        _, groups = np.unique(np.asarray(groups), return_inverse=True)
+        S = int(groups.max()) + 1 if P else 1
+        if S > 512:                          # too many aggregates for a dense coarse solve
+            groups = np.zeros(P, np.int64)
+            S = 1
+        self.groups = groups.astype(np.int64)
+        self.S = S
+        self.U = U
+        Gc = np.zeros((3, S, S))
+        _aggregate(F, np.ascontiguousarray(area, np.float64), self.groups, S, U, Gc)
+        self.inv = np.empty((3, S, S))
+        for c in range(3):
+            Mc = np.diag(np.bincount(self.groups, weights=np.where(U[:, c], w[:, c], 0.0),
+                                     minlength=S)) - Gc[c]
+            empty = np.bincount(self.groups, weights=U[:, c].astype(np.float64), minlength=S) == 0
+            Mc[empty, empty] = 1.0
+            try:
+                self.inv[c] = np.linalg.inv(Mc)
+            except np.linalg.LinAlgError:
+                self.inv[c] = 0.0             # singular coarse system: Jacobi alone
+
+    def coarse(self, R):
+        Y = np.zeros_like(R)
+        for c in range(3):
+            rc = np.bincount(self.groups, weights=R[:, c] * self.U[:, c], minlength=self.S)
+            Y[:, c] = (self.inv[c] @ rc)[self.groups] * self.U[:, c]
+        return Y
+
+    def __call__(self, R):
+        return R / self.D + self.coarse(R)
+
+
+def cg(F, rho, E, area, tol=1e-4, max_iter=None, time_limit=0.0, cancel=None, groups=None):
+    """Preconditioned conjugate gradient on the symmetric form (module doc).
+
+    F (P,P) with A_i F_ij = A_j F_ji (up to float32 rounding: CG tolerates
+    that, and the stop tests the true residual of the stored system);
+    groups (P,) int: aggregates of the coarse correction (smooth surfaces);
+    tol: relative residual Σ A|E + ρFB − B| / Σ A|B|.  Three channels run
+    together (one pass over F per iteration)."""
+    t0 = time.perf_counter()
+    P = F.shape[0]
+    rho = np.ascontiguousarray(rho, np.float64)
+    E = np.ascontiguousarray(E, np.float64)
+    area = np.ascontiguousarray(area, np.float64)
+    max_iter = max(100, 2 * P) if max_iter is None else int(max_iter)
+    U = rho > 0.0
+    w = np.where(U, area[:, None] / np.where(U, rho, 1.0), 0.0)     # A/ρ on unknowns
+    Bk = np.where(U, 0.0, E)                                        # known: B = E
+    a3 = area[:, None]
+    b = np.where(U, w * E + a3 * matvec(F, Bk), 0.0)
+    buf = np.empty((P, 3))
+
+    def op(X):
+        matvec(F, X, buf)
+        return np.where(U, w * X - a3 * buf, 0.0)
+    prec = _TwoLevel(F, area, w, U, groups)
+    X = prec.coarse(b)                       # start from the coarse solution
+    R = b - op(X)
+    Z = prec(R)
+    Pd = Z.copy()
+    rz = np.sum(R * Z, axis=0)
+    log = []
+    it = 0
+    halt = ""
+    stall = _Stall()
+
+    def rel(R, X):
+        # the original system's residual E + ρFB − B = R / (A/ρ) on the unknowns
+        r = np.where(U, R / np.where(U, w, 1.0), 0.0)
+        return _wsum(area, r) / max(_wsum(area, X + Bk), 1e-300)
+    res = rel(R, X)
+    log.append({"iteration": 0, "residual": res, "unshot": None, "time": time.perf_counter() - t0})
+    while True:
+        if res < tol:
+            halt = "converged"
+            break
+        if not np.isfinite(res) or res > 1e30:
+            halt = "diverged"
+            break
+        if stall(res):
+            halt = "stagnated"
+            break
+        halt = _halt(it, max_iter, t0, time_limit, cancel)
+        if halt:
+            break
+        Q = op(Pd)
+        pq = np.sum(Pd * Q, axis=0)
+        alpha = np.where(pq > 0, rz / np.where(pq > 0, pq, 1.0), 0.0)
+        X += alpha * Pd
+        R -= alpha * Q
+        it += 1
+        if it % 50 == 0:
+            R = b - op(X)                    # the recursive residual drifts: refresh it
+        Z = prec(R)
+        rzn = np.sum(R * Z, axis=0)
+        beta = np.where(rz > 0, rzn / np.where(rz > 0, rz, 1.0), 0.0)
+        rz = rzn
+        Pd = Z + beta * Pd
+        res = rel(R, X)
+        log.append({"iteration": it, "residual": res, "unshot": None, "time": time.perf_counter() - t0})
+    B = X + Bk
+    G = matvec(F, B)
+    true = _wsum(area, E + rho * G - B) / max(_wsum(area, B), 1e-300)
+    return Solution(B=B, G=G, E=E, rho=rho, log=log, halt=halt, iterations=it, method="cg",
+                    residual=true)
+
+
+def direct(F, rho, E, area):
+    """B from an LU factorisation in float64 of (I − ρ_c F) for each distinct
+    reflectance channel c (module doc).  Raises ValueError where the system is
+    singular (ρ = 1 in a closed scene)."""
+    t0 = time.perf_counter()
+    P = F.shape[0]
+    rho = np.ascontiguousarray(rho, np.float64)
+    E = np.ascontiguousarray(E, np.float64)
+    B = np.empty_like(E)
+    done = []
+    for c in range(3):
+        if c in done:
+            continue
+        same = [d for d in range(c, 3) if d not in done and np.array_equal(rho[:, d], rho[:, c])]
+        M = F.astype(np.float64)
+        M *= -rho[:, c:c + 1]
+        M[np.diag_indices(P)] += 1.0
+        try:
+            B[:, same] = np.linalg.solve(M, E[:, same])
+        except np.linalg.LinAlgError as exc:
+            raise ValueError("radiosity system (I − ρF) is singular (ρ = 1 in a closed scene?): "
+                             f"{exc}") from None
+        del M
+        done += same
+    G = matvec(F, B)
+    res = _wsum(area, E + rho * G - B) / max(_wsum(area, B), 1e-300)
+    log = [{"iteration": 1, "residual": res, "unshot": None, "time": time.perf_counter() - t0}]
+    return Solution(B=B, G=G, E=E, rho=rho, log=log, halt="converged" if np.isfinite(res) else "diverged",
+                    iterations=1, method="direct", residual=res)
 
 
 @nb.njit(cache=True, inline=INLINE, error_model="numpy")
@@ -248,17 +526,36 @@ def ambient_term(rho, area, dB):
     """Cohen et al. 1988's ambient radiosity (3,) for the unshot dB."""
     at = float(area.sum())
     rbar = np.sum(area[:, None] * rho, axis=0) / max(at, 1e-300)
-    R = 1.0 / np.maximum(1.0 - rbar, 1e-6)
-    return R * np.sum(area[:, None] * dB, axis=0) / max(at, 1e-300)
+    mean = np.sum(area[:, None] * dB, axis=0) / max(at, 1e-300)
+    if np.any((rbar >= 1.0) & (mean != 0.0)):
+        raise ValueError("Cohen's ambient term 1/(1 − ρ̄) is unbounded: the mean reflectance is 1 "
+                         "(a closed scene of albedo 1 has no finite radiosity)")
+    return np.where(mean != 0.0, mean / np.where(rbar < 1.0, 1.0 - rbar, 1.0), 0.0)
+
+
+def _uniform_part(rho, area, dB, norm):
+    """Σ A |ΔB − ΔB̄| / norm, ΔB̄ the area mean: the unshot energy the ambient
+    term does not carry exactly."""
+    m = np.sum(area[:, None] * dB, axis=0) / max(float(area.sum()), 1e-300)
+    return _wsum(area, dB - m[None, :]) / norm
 
 
 def progressive(rho, E, area, F=None, row=None, tol=1e-2, max_iter=None, time_limit=0.0,
-                cancel=None, log_every=None, row_normalize=True):
+                cancel=None, log_every=None, row_normalize=True, closed=False):
     """Progressive refinement, shooting (module doc).
 
     F: the stored (P,P) matrix, or row(i, out) -> out: a callable filling the
     (P,) row F_i· on the fly (O(P) memory).  ``row_normalize`` rescales an
     on-the-fly row whose sum exceeds 1.  tol: unshot energy fraction.
+
+    closed: the rows are those of an enclosure (sum 1, reciprocal).  With one
+    reflectance everywhere the constant vector is then an eigenvector of ρF
+    (eigenvalue ρ) and the area-mean-zero vectors an invariant subspace, so the
+    ambient term ρ R ΔB̄ carries the uniform part of the unshot radiosity
+    exactly, however close ρ is to 1, and only the rest must be shot: the stop
+    tests Σ A |ΔB − ΔB̄| / Σ A |E| < tol (it decays at the rate of F's second
+    eigenvalue, not ρ's).  Otherwise (or with several reflectances) it tests
+    the whole unshot energy, which takes ~ ln(1/tol) / (1 − ρ) sweeps of shots.
     """
     t0 = time.perf_counter()
     P = area.shape[0]
@@ -276,8 +573,11 @@ def progressive(rho, E, area, F=None, row=None, tol=1e-2, max_iter=None, time_li
     halt = ""
     buf = np.empty(P)
     log_every = log_every or max(1, min(1000, P // 10))
+    ambient_exact = bool(closed) and P > 0 and float(np.ptp(rho, axis=0).max()) <= 1e-12
     while True:
         unshot = float(power.sum()) / norm
+        if ambient_exact and unshot >= tol:
+            unshot = _uniform_part(rho, area, dB, norm)
         if shots % log_every == 0 or unshot < tol:
             log.append({"iteration": shots, "residual": None, "unshot": unshot,
                         "time": time.perf_counter() - t0})

@@ -30,6 +30,7 @@ class Case:
     samples: int = 4
     max_depth: int = 8
     options: dict = field(default_factory=dict)
+    raises: dict = field(default_factory=dict)   # mode -> (exception type, message part) expected
 
 
 def finite(out):
@@ -98,22 +99,37 @@ def closed_box(albedo, emission=1.0):
 
 def furnace_check(albedo, emission=1.0, depth=8):
     """A closed box of albedo ρ and emission E: radiance E/(1 − ρ) with unbounded
-    bounces; with Cycles' bounce limit d (d = 0: direct light only) the path
-    has d + 2 vertices that emit, E (1 − ρ^(d+2)) / (1 − ρ).  At ρ = 1 there is
-    no finite answer: radiosity stops at its iteration cap (finite, reported)."""
+    bounces (RADIOSITY, HYBRID: within 0.5 %, the float32 ρ the scene stores);
+    with Cycles' bounce limit d (d = 0: direct light only) the path has d + 2
+    vertices that emit, E (1 − ρ^(d+2)) / (1 − ρ) (within 5 %: Monte Carlo).
+    At ρ = 1 there is no finite answer: RADIOSITY and HYBRID refuse it (Case.raises)."""
     def check(out, scene, mode):
         ok, d = finite(out)
         if not ok or mode in ("PREVIEW", "LOCAL", "WHITTED", "DISTRIBUTED"):
             return ok, d + " (no interreflection in this mode)"
         c = float(out.image[..., :3].mean())
-        if albedo >= 1 - 1e-6 and mode in ("RADIOSITY", "HYBRID"):
-            return ok, f"mean {c:.4g}: ρ = 1 has no finite answer; bounded by the solver's cap"
-        full = emission / (1 - albedo)
-        trunc = emission * (1 - albedo ** (depth + 2)) / (1 - albedo)
-        expect = full if mode in ("RADIOSITY", "HYBRID") and albedo < 1 - 1e-6 else trunc
-        good = abs(c - expect) / expect < 0.05
-        return good, f"mean {c:.4g}; expected {expect:.4g} (E/(1-ρ) = {full:.4g}, {depth}-bounce answer {trunc:.4g})"
+        r = float(np.float32(albedo))
+        full = emission / (1 - r)
+        trunc = emission * (1 - r ** (depth + 2)) / (1 - r)
+        rad = mode in ("RADIOSITY", "HYBRID")
+        expect = full if rad else trunc
+        tol = 0.005 if rad else 0.05
+        good = abs(c - expect) / expect < tol
+        return good, (f"mean {c:.6g}; expected {expect:.6g} (±{100 * tol:g} %; E/(1-ρ) = {full:.6g}, "
+                      f"{depth}-bounce answer {trunc:.4g})")
     return check
+
+
+def stiff_cases():
+    """Closed boxes at ρ → 1 per radiosity solver: auto (direct LU), CG, and the
+    chapter's Gauss–Seidel; the solved value against E/(1 − ρ)."""
+    out = []
+    for rho in (0.99, 0.999, 0.9999):
+        for solver, tag in (("auto", ""), ("cg", "_cg"), ("gauss_seidel", "_gs")):
+            out.append(Case(f"stiff_{rho}_box{tag}", f"closed box, albedo {rho}, radiosity solver {solver}",
+                            (lambda r: lambda: closed_box(r))(rho), furnace_check(rho, depth=64),
+                            max_depth=64, samples=16, options={"patch_size": 1.0, "solver": solver}))
+    return out
 
 
 def with_extra(scene_fn, extra_v, extra_t):
@@ -253,19 +269,13 @@ CASES = [
     Case("ior_10", "glass of IOR 10", lambda: material_scene(ior=10.0, transmittance=[1.0] * 3, transmission=1.0, roughness=0.0), None),
     Case("roughness_0", "metal of roughness 0", lambda: material_scene(roughness=0.0, metallic=1.0, mirror=[1.0] * 3), None),
     Case("roughness_1", "metal of roughness 1", lambda: material_scene(roughness=1.0, metallic=1.0), None),
-    Case("albedo_1_box", "closed box, albedo 1, emission 1, depth 8 (radiosity: 1 m patches, capped sweeps)",
-         lambda: closed_box(1.0), furnace_check(1.0 - 1e-9, depth=8), options={"patch_size": 1.0}),
-    Case("albedo_0.9_box", "closed box, albedo 0.9, emission 1 (radiosity rows normalised: a closed scene)",
-         lambda: closed_box(0.9), furnace_check(0.9, depth=64), max_depth=64, samples=16,
-         options={"normalize": "all"}),
-    # Stiff radiosity: Gauss-Seidel on 1 m patches, rows normalised (a closed scene); the
-    # solver's stop bounds the error, so the sweeps grow like ln(1/tol)/(1 − ρ).
-    Case("stiff_0.99_box", "closed box, albedo 0.99", lambda: closed_box(0.99), furnace_check(0.99, depth=64),
-         max_depth=64, samples=16, options={"normalize": "all", "patch_size": 1.0, "solver": "gauss_seidel"}),
-    Case("stiff_0.999_box", "closed box, albedo 0.999", lambda: closed_box(0.999), furnace_check(0.999, depth=64),
-         max_depth=64, samples=16, options={"normalize": "all", "patch_size": 1.0, "solver": "gauss_seidel"}),
-    Case("stiff_0.9999_box", "closed box, albedo 0.9999", lambda: closed_box(0.9999),
-         furnace_check(0.9999, depth=64), max_depth=64, samples=16,
-         options={"normalize": "all", "patch_size": 1.0, "solver": "gauss_seidel"}),
+    Case("albedo_1_box", "closed box, albedo 1, emission 1, depth 8 (radiosity: a singular system, refused)",
+         lambda: closed_box(1.0), furnace_check(1.0 - 1e-9, depth=8), options={"patch_size": 1.0},
+         raises={"RADIOSITY": (ValueError, "singular"), "HYBRID": (ValueError, "singular")}),
+    Case("albedo_0.9_box", "closed box, albedo 0.9, emission 1 (radiosity rows balanced: a closed scene)",
+         lambda: closed_box(0.9), furnace_check(0.9, depth=64), max_depth=64, samples=16),
+    # Stiff radiosity: 1 m patches, rows balanced (the scene is proved closed); the
+    # solved value against E/(1 − ρ) per solver.
+    *stiff_cases(),
     Case("film_overflow", "emission 1e30 in a closed box", huge_emission, overflow_check),
 ]

@@ -25,6 +25,15 @@ def main(path="docs/stability.md"):
         cells = []
         for mode in modes:
             t0 = time.perf_counter()
+            if mode in case.raises:
+                exc_t, match = case.raises[mode]
+                try:
+                    run_case(case, mode)
+                    ok, detail = False, f"expected {exc_t.__name__} ({match}), rendered instead"
+                except exc_t as exc:
+                    ok, detail = match in str(exc), f"refused: {type(exc).__name__}: {str(exc)[:160]}"
+                cells.append(f"{'ok' if ok else '**FAIL**'} — {detail} ({time.perf_counter() - t0:.2f} s)")
+                continue
             try:
                 scene, out = run_case(case, mode)
                 finite = bool(np.all(np.isfinite(out.image)))
@@ -36,10 +45,14 @@ def main(path="docs/stability.md"):
                 if out.stats.get("clamped_samples"):
                     extra.append(f"{out.stats['clamped_samples']} samples clamped")
                 rad = out.stats.get("radiosity") or {}
-                if rad.get("iterations"):
+                if rad.get("iterations") is not None and rad.get("solver"):
                     c = rad.get("contraction")
-                    extra.append(f"{rad['iterations']} {rad.get('solver', '')} sweeps, {rad.get('halt')}"
-                                 + (f"; ‖ρF‖ = {c:.6f}, 1/(1−‖ρF‖) = {1 / max(1 - c, 1e-300):.4g}" if c else ""))
+                    eb = rad.get("error_bound")
+                    extra.append(f"{rad.get('solver', '')}: {rad['iterations']} iterations, {rad.get('halt')}"
+                                 + (f", error bound {eb:.2g}" if eb is not None else "")
+                                 + (f"; ‖ρF‖ = {c:.6f}, 1/(1−‖ρF‖) = {1 / max(1 - c, 1e-300):.4g}" if c else "")
+                                 + (f"; rows {rad['row_sum']['min']:.6f}..{rad['row_sum']['max']:.6f}"
+                                    if rad.get("row_sum") else ""))
                 if scene.dropped_degenerate:
                     extra.append(f"{scene.dropped_degenerate} degenerate triangles dropped")
                 detail = "; ".join([detail] + extra)

@@ -21,6 +21,11 @@ def run_case(case, mode, **kw):
 @pytest.mark.parametrize("mode", MODES)
 @pytest.mark.parametrize("case", CASES, ids=[c.name for c in CASES])
 def test_case(case, mode, keep_images):
+    if mode in case.raises:
+        exc, match = case.raises[mode]
+        with pytest.raises(exc, match=match):
+            run_case(case, mode)
+        return
     scene, out = run_case(case, mode)
     keep_images(f"{case.name}_{mode}", out.image)
     assert np.all(np.isfinite(out.image)), "non-finite pixels"
