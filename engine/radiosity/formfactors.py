@@ -39,7 +39,7 @@ import numpy as np
 
 from ..accel.offset import offset_ray_origin
 from ..accel.traverse import any_hit
-from ..sampling import mix32, pixel_key, rand
+from ..sampling import mix32, rand
 from .._jit import INLINE
 
 NEAR_FACTOR = 4.0       # pairs closer than this many patch sizes get k samples
