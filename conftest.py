@@ -1,5 +1,17 @@
-"""Fixtures shared by tests/ and blender_tests/ (no bpy needed here)."""
+"""Fixtures shared by tests/ and blender_tests/ (no bpy needed here).
+
+The suite compiles its kernels with called helpers (``ILLUM_NUMBA_INLINE=never``,
+engine/_jit.py) unless the caller sets the variable: the same sources, the same
+images (tests/test_inline.py renders with both and compares), 3-5x less cold
+compile time — the suite's largest cost on a fresh machine.  The product's
+default (IR-inlined helpers, faster renders) is what tests/test_inline.py and
+the benchmarks run.  Set before anything imports the engine; subprocesses
+(the CLI, Blender 3.4) inherit it.
+"""
+import os
 import pathlib
+
+os.environ.setdefault("ILLUM_NUMBA_INLINE", "never")
 
 import numpy as np
 import pytest

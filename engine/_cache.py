@@ -5,15 +5,18 @@ but the render kernels compile code from many files into themselves (the
 shader evaluator, the BSDFs, the traversal): after an edit to
 ``engine/shader/svm.py`` a kernel of ``engine/integrators/path.py`` would be
 loaded from the cache with the old evaluator inside.  So the cache lives in
-``engine/__pycache__/numba-<hash>``, the hash taken over every ``engine/**/*.py``
-and the numba version: any change to any source is a fresh cache, never a
-stale kernel.  Older ``numba-*`` siblings are removed.  A NUMBA_CACHE_DIR set
+``engine/__pycache__/numba-<ILLUM_NUMBA_INLINE or default>-<hash>``, the hash
+taken over every ``engine/**/*.py`` and the numba version: any change to any
+source is a fresh cache, never a stale kernel.  Older siblings of the same
+inlining setting are removed (inlined and called helpers keep a cache each).
+A NUMBA_CACHE_DIR set
 by the caller (benchmarks, the Blender 3.4 tests) is left alone.  Where the
 package directory is not writable the user's cache directory is used.
 """
 import glob
 import hashlib
 import os
+import re
 import shutil
 import sys
 
@@ -49,13 +52,18 @@ def _writable(d):
 def configure():
     if os.environ.get("NUMBA_CACHE_DIR"):
         return os.environ["NUMBA_CACHE_DIR"]
-    name = "numba-" + source_hash()
+    # inlined and called helpers (engine/_jit.py) compile to different kernels: a cache each,
+    # neither removing the other's
+    prefix = "numba-" + (os.environ.get("ILLUM_NUMBA_INLINE") or "default") + "-"
+    name = prefix + source_hash()
     base = os.path.join(_ROOT, "__pycache__")
     if not _writable(os.path.join(base, name)):
         base = os.path.join(os.environ.get("XDG_CACHE_HOME") or os.path.expanduser("~/.cache"), "illum")
         os.makedirs(os.path.join(base, name), exist_ok=True)
     for old in glob.glob(os.path.join(base, "numba-*")):
-        if os.path.basename(old) != name:
+        stem = os.path.basename(old)
+        legacy = re.fullmatch(r"numba-[0-9a-f]{16}", stem) is not None   # before the prefix
+        if stem != name and (stem.startswith(prefix) or legacy):
             shutil.rmtree(old, ignore_errors=True)
     d = os.path.join(base, name)
     os.environ["NUMBA_CACHE_DIR"] = d

@@ -160,8 +160,17 @@ def set_time(mats, nmov, t):
     mats[nmov, 0] = t
 
 
-@nb.njit(cache=True, error_model="numpy")
+@nb.njit(cache=True, inline=INLINE, error_model="numpy")
 def scene_closest(acc, mo, mats, nmov, ox, oy, oz, dx, dy, dz, tmax):
+    """_scene_closest with the ray in float64 whatever the caller holds (float32
+    origins after offset_ray_origin): one specialisation of the traversal, not
+    one per caller's scalar types (each a cold compile of the whole traversal)."""
+    f = np.float64
+    return _scene_closest(acc, mo, mats, nmov, f(ox), f(oy), f(oz), f(dx), f(dy), f(dz), f(tmax))
+
+
+@nb.njit(cache=True, error_model="numpy")
+def _scene_closest(acc, mo, mats, nmov, ox, oy, oz, dx, dy, dz, tmax):
     """Nearest hit over the static scene (``SceneAccel.data``: base geometry and
     instances) and the moving slots (``MotionSet.data``) at the time in ``mats``.
 
@@ -183,8 +192,15 @@ def scene_closest(acc, mo, mats, nmov, ox, oy, oz, dx, dy, dz, tmax):
     return t, prim, u, v, k_hit
 
 
-@nb.njit(cache=True, error_model="numpy")
+@nb.njit(cache=True, inline=INLINE, error_model="numpy")
 def scene_any(acc, mo, mats, nmov, ox, oy, oz, dx, dy, dz, tmax):
+    """_scene_any with the segment in float64 (as scene_closest)."""
+    f = np.float64
+    return _scene_any(acc, mo, mats, nmov, f(ox), f(oy), f(oz), f(dx), f(dy), f(dz), f(tmax))
+
+
+@nb.njit(cache=True, error_model="numpy")
+def _scene_any(acc, mo, mats, nmov, ox, oy, oz, dx, dy, dz, tmax):
     """True when the static scene (base and instances) or a moving slot (at
     the time in ``mats``) blocks the segment."""
     if occluded(acc, ox, oy, oz, dx, dy, dz, tmax):

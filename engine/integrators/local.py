@@ -283,7 +283,7 @@ def _local_row(acc, cam, table, verts, tris, gsign, cn, shn, smooth, fmode, face
                                                   gx, gy, gz, snx, sny, snz, dx, dy, dz, inst,
                                                   t + tmin, spread, one)
                     r, g, b, a1, a2 = shade_point(px, py, pz, snx, sny, snz, gx, gy, gz,
-                                                  -dx, -dy, -dz, 0, one[0], one[1], one[2], one[3],
+                                                  -dx, -dy, -dz, np.int32(0), one[0], one[1], one[2], one[3],
                                                   one[4], lp, ia, model, shadows, acc)
                     nl += a1
                     ns += a2

@@ -743,7 +743,7 @@ def adaptive_pixel(bvh, mo, mats, nmov, cam, verts, tris, shn, smooth, mat,
     Returns (r, g, b, rays)."""
     thr = prm[P_AD_THR]
     maxl = int(prm[P_AD_DEPTH])
-    nr = 0
+    nr = np.int64(0)      # not Literal[int](0): one specialisation of trace_camera (and all below it)
     # Corners (0,0), (1,0), (0,1), (1,1) and the centre.
     ast[0, AD_X], ast[0, AD_Y], ast[0, AD_SIZE], ast[0, AD_LEVEL] = 0.0, 0.0, 1.0, 0.0
     for c in range(5):

@@ -570,7 +570,7 @@ def run_program(ops, consts, o0, n, c0, nreg, regs, sd, cl, cattr, objinfo, tex_
                tbase, sd, cl, cattr, objinfo, tex_u8, tex_u16, tex_f32, tex_info)
 
 
-@nb.njit(cache=True, error_model="numpy")
+@nb.njit(cache=True, inline=INLINE, error_model="numpy")
 def eval_closure(shade, m, sd, regs, cl, row):
     """Material m at the hit ``sd``: BSDF row into row[0], normal into sd[SD_N]."""
     ops, consts, prog, cattr, objinfo, tex_u8, tex_u16, tex_f32, tex_info, _tri_obj = shade
@@ -646,16 +646,33 @@ def eval_at_points(shade, mats, prims, us, vs, verts, tris, normals, rows):
             rows[j, k] = row[0, k]
 
 
-@nb.njit(cache=True, error_model="numpy")
+@nb.njit(cache=True, inline=INLINE, error_model="numpy")
 def shade_hit(shade, mt, m, sd, regs, cl, row, verts, tris, prim, u, v, px, py, pz, gx, gy, gz,
               nx, ny, nz, dx, dy, dz, front, inst, ray, t, raylen, spread):
     """(table, index, nx, ny, nz): the BSDF of material m at a hit and its shading
     normal.  A constant material returns (mt, m) and n unchanged, evaluating
     nothing; a varying one fills ``sd`` (g and n already face the ray), runs
-    its program and returns (row, 0) and the closure's normal."""
+    its program and returns (row, 0) and the closure's normal.
+
+    The scalars are cast here, in the caller, so that ``_shade_hit`` (which holds
+    the whole evaluator) has one specialisation whatever the callers pass
+    (float32 barycentrics, an int32 primitive, a literal ray type): each
+    specialisation is the evaluator compiled again, into every kernel above it."""
     if shade[2][m, 1] == 0:
         return mt, m, nx, ny, nz
+    f = np.float64
+    nxo, nyo, nzo = _shade_hit(shade, m, sd, regs, cl, row, verts, tris, np.int64(prim), f(u), f(v),
+                               f(px), f(py), f(pz), f(gx), f(gy), f(gz), f(nx), f(ny), f(nz), f(dx),
+                               f(dy), f(dz), bool(front), np.int64(inst), np.int64(ray), f(t),
+                               f(raylen), f(spread))
+    return row, 0, nxo, nyo, nzo
+
+
+@nb.njit(cache=True, error_model="numpy")
+def _shade_hit(shade, m, sd, regs, cl, row, verts, tris, prim, u, v, px, py, pz, gx, gy, gz,
+               nx, ny, nz, dx, dy, dz, front, inst, ray, t, raylen, spread):
+    """shade_hit's evaluation of a varying material (scalars already cast)."""
     fill_sd(sd, verts, tris, prim, u, v, px, py, pz, gx, gy, gz, nx, ny, nz, dx, dy, dz,
             not front, shade[9][prim], inst, m, ray, t, raylen, spread)
     eval_closure(shade, m, sd, regs, cl, row)
-    return row, 0, sd[SD_N], sd[SD_N + 1], sd[SD_N + 2]
+    return sd[SD_N], sd[SD_N + 1], sd[SD_N + 2]
