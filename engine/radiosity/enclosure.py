@@ -27,7 +27,12 @@ room is not proved: its rows keep the estimator's accuracy).
 """
 from __future__ import annotations
 
+import numba as nb
 import numpy as np
+
+# the convexity test is O(vertices x faces) per inward component: beyond this many
+# faces a component is not proved convex (its rows keep the estimator's values)
+CONVEX_MAX_FACES = 20000
 
 
 def _weld(vertices):
@@ -40,20 +45,31 @@ def _weld(vertices):
     return weld.reshape(-1)
 
 
+@nb.njit(cache=True)
+def _union_find(t, nv):
+    parent = np.arange(nv)
+    for i in range(t.shape[0]):
+        r = t[i, 0]
+        while parent[r] != r:
+            r = parent[r]
+        for k in (1, 2):
+            q = t[i, k]
+            while parent[q] != q:
+                parent[q] = parent[parent[q]]
+                q = parent[q]
+            if q != r:
+                parent[q] = r
+    for a in range(nv):
+        r = a
+        while parent[r] != r:
+            r = parent[r]
+        parent[a] = r
+    return parent
+
+
 def _components(t, nv):
     """Connected components of triangles sharing a welded vertex (union-find)."""
-    parent = np.arange(nv)
-
-    def find(a):
-        while parent[a] != a:
-            parent[a] = parent[parent[a]]
-            a = parent[a]
-        return a
-    for a, b, c in t:
-        ra, rb, rc = find(a), find(b), find(c)
-        parent[rb] = ra
-        parent[find(rc)] = ra
-    roots = np.array([find(a) for a in range(nv)])
+    roots = _union_find(np.ascontiguousarray(t, np.int64), nv)
     _, comp = np.unique(roots[t[:, 0]], return_inverse=True)
     return comp
 
@@ -96,10 +112,14 @@ def prove_closed(vertices, triangles):
         vol = float(np.einsum("ij,ij->i", np.cross(a, b), cc).sum()) / 6.0
         pts = v[np.unique(sel)]
         if vol < 0:
+            if sel.shape[0] > CONVEX_MAX_FACES:
+                return False, (f"component {c} faces inwards with {sel.shape[0]} faces, more than "
+                               f"{CONVEX_MAX_FACES} to test for convexity")
             n, d = _planes_of(v, sel)
             # inward normals of a convex shell: every vertex on or in front of every plane
-            if np.any(pts @ n.T - d[None, :] < -tol):
-                return False, f"component {c} faces inwards but is not convex"
+            for k in range(0, n.shape[0], 1024):       # chunks of planes: bounded memory
+                if np.any(pts @ n[k:k + 1024].T - d[None, k:k + 1024] < -tol):
+                    return False, f"component {c} faces inwards but is not convex"
             shells.append((n, d))
         else:
             furniture.append(pts)

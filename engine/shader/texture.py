@@ -243,20 +243,27 @@ class Atlas:
         return self.u8.nbytes + self.u16.nbytes + self.f32.nbytes + self.info.nbytes
 
 
+@nb.njit(cache=True, error_model="numpy")
+def _associate_int(px, top):
+    """c <- c * a // top for the colour of every (n, 4) integer texel whose alpha is not full."""
+    for i in range(px.shape[0]):
+        a = np.uint32(px[i, 3])
+        if a != top:
+            for k in range(3):
+                px[i, k] = (np.uint32(px[i, k]) * a) // np.uint32(top)
+
+
 def _associate(dst, kind, cs, alpha):
     """Cycles' load-time association of straight alpha, in place, in stored values."""
     if dst.shape[2] != 4 or alpha != ALPHA_STRAIGHT or cs == CS_DATA:
         return
+    if kind in (KIND_U8, KIND_U16):
+        _associate_int(dst.reshape(-1, 4), 255 if kind == KIND_U8 else 65535)
+        return
     for y0 in range(0, dst.shape[0], 256):          # bounded temporaries
         blk = dst[y0:y0 + 256]
-        if kind in (KIND_U8, KIND_U16):
-            top = 255 if kind == KIND_U8 else 65535
-            if (blk[..., 3] == top).all():          # opaque rows: c * top // top = c, nothing to do
-                continue
-            blk[..., :3] = (blk[..., :3].astype(np.uint32) * blk[..., 3:4]) // top
-        else:
-            f = blk.astype(np.float32)
-            blk[..., :3] = f[..., :3] * f[..., 3:4]
+        f = blk.astype(np.float32)
+        blk[..., :3] = f[..., :3] * f[..., 3:4]
 
 
 def build_atlas(images: list) -> Atlas:
