@@ -240,3 +240,36 @@ def test_1200_patch_cube_at_0999_in_well_under_a_second(solver):
     assert sol.stats["timings"]["solve"] < 1.0
     L = sol.display_B()[:, 0] / math.pi
     assert np.max(np.abs(L / exact(0.999) - 1)) < 5e-3
+
+
+# ----------------------------------------------------------- PATH at rho -> 1
+def _pixel_mean_and_error(img):
+    """Mean radiance and its standard error over pixels (each an independent estimate)."""
+    px = img[..., :3].mean(axis=2).reshape(-1)
+    return float(px.mean()), float(px.std(ddof=1) / math.sqrt(px.size))
+
+
+def test_path_with_the_bounce_limit_warns_and_shows_the_truncated_series():
+    """max_depth d: the emission seen plus direct light at d + 1 vertices is
+    Le (1 − ρ^(d+2)) / (1 − ρ) — at ρ = 0.999 and d = 8 under 1 % of Le / (1 − ρ),
+    so the render warns, naming the bias ρ^(d+2)."""
+    rho, d = 0.999, 8
+    out = engine.render(cube(rho), RenderSettings(mode="PATH", samples=16, max_depth=d, seed=5))
+    r = float(np.float32(rho))
+    want = exact(rho) * (1 - r ** (d + 2))
+    mean, se = _pixel_mean_and_error(out.image)
+    assert abs(mean - want) < 4 * se + 1e-6 * want, (mean, se, want)
+    assert out.stats["bounce_limit_bias"] == pytest.approx(r ** (d + 2), rel=1e-6)
+    assert any("bounce limit 8" in w and "RADIOSITY solves it exactly" in w for w in out.stats["warnings"])
+
+
+def test_path_without_a_bounce_limit_converges_to_le_over_one_minus_rho():
+    """Russian roulette alone (max_depth far above the mean path length 1/(1 − ρ)
+    = 1000): the estimate is unbiased for Le / (1 − ρ), and nothing warns."""
+    rho = 0.999
+    out = engine.render(cube(rho), RenderSettings(mode="PATH", samples=32, max_depth=1_000_000, seed=7))
+    mean, se = _pixel_mean_and_error(out.image)
+    assert se < 0.05 * exact(rho)                     # a test that can tell 5 % apart
+    assert abs(mean - exact(rho)) < 4 * se, (mean, se, exact(rho))
+    assert "bounce_limit_bias" not in out.stats
+    assert np.all(np.isfinite(out.image))

@@ -53,7 +53,6 @@ import bpy
 import numpy as np
 
 MAGENTA = np.array([[[1.0, 0.0, 1.0, 1.0]]], np.float32)   # Cycles' TEX_IMAGE_MISSING_R/G/B/A
-_CHUNK = 1 << 20                                           # floats converted per step (cache-sized)
 
 
 def _linear_name():
@@ -79,15 +78,11 @@ class _Row:
 
 # ------------------------------------------------------------ pixels
 def float_to_uint8(buf):
-    """round(buf · 255) as uint8, in cache-sized chunks (``buf`` float32 is overwritten)."""
-    out = np.empty(buf.shape, np.uint8)
-    flat, oflat = buf.reshape(-1), out.reshape(-1)
-    for s in range(0, flat.size, _CHUNK):
-        b = flat[s:s + _CHUNK]
-        np.multiply(b, 255.0, out=b)        # byte images hold k / 255: no clipping needed
-        np.add(b, 0.5, out=b)
-        np.copyto(oflat[s:s + _CHUNK], b, casting="unsafe")   # truncation of x + 0.5 = rounding
-    return out
+    """round(buf · 255) as uint8 (engine.shader.texture.float_to_uint8: one numba pass)."""
+    from .. import _vendor
+    _vendor.load_engine()
+    from importlib import import_module
+    return import_module("engine.shader.texture").float_to_uint8(buf)
 
 
 _DATA_NAMES = {"Non-Color", "Raw", "Generic Data"}

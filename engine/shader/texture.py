@@ -244,6 +244,22 @@ class Atlas:
 
 
 @nb.njit(cache=True, error_model="numpy")
+def _to_u8(src, dst):
+    for i in range(src.size):
+        x = src[i] * np.float32(255.0) + np.float32(0.5)       # float32, as numpy's in-place ops
+        dst[i] = np.uint8(min(max(x, np.float32(0.0)), np.float32(255.0)))
+
+
+def float_to_uint8(buf):
+    """round(buf · 255) as uint8 in one pass (a byte image's k / 255 floats back to k;
+    Blender hands byte images to Python as float32)."""
+    buf = np.ascontiguousarray(buf, np.float32)
+    out = np.empty(buf.shape, np.uint8)
+    _to_u8(buf.reshape(-1), out.reshape(-1))
+    return out
+
+
+@nb.njit(cache=True, error_model="numpy")
 def _associate_int(px, top):
     """c <- c * a // top for the colour of every (n, 4) integer texel whose alpha is not full."""
     for i in range(px.shape[0]):
