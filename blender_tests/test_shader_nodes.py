@@ -1548,9 +1548,6 @@ _HALF_ZERO = ("Cycles 5.0's CPU half-float decoder reads a half 0 as 2^-15 (Blen
 XFAIL = {
     ("image_formats", "exr_half Linear Rec.709 STRAIGHT alpha"): _HALF_ZERO,
     ("image_formats", "exr_half Linear Rec.709 PREMUL alpha"): _HALF_ZERO,
-    ("texture_coordinate", "Camera"):
-        "Texture Coordinate > Camera is not implemented: OP_TEXCOORD writes 0; it needs the "
-        "world-to-camera matrix in the shader data (engine/shader/__init__.py ShaderTable)",
 }
 
 

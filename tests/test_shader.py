@@ -185,6 +185,25 @@ def add_emission_of(color):
     return emission(color=color)
 
 
+def test_texture_coordinate_camera_is_the_point_in_camera_space():
+    """Texture Coordinate > Camera: Cycles' worldtocamera (x right, y up, +z in front,
+    the camera's scale cleared) — for the plane z = 0 under an orthographic camera
+    at z = 5 looking down, (x, y, 5) at each pixel centre; a scaled camera object
+    gives the same."""
+    n = 8
+    g = _graph({"tc": node("TEX_COORD"), "e": node("EMISSION", Color=link("tc", "Camera"))},
+               link("e", "Emission"))
+    c = (np.arange(n) + 0.5) / n * 2 - 1
+    xx, yy = np.meshgrid(c, c[::-1])
+    want = np.dstack([xx, yy, np.full((n, n), 5.0)])
+    for scale in (1.0, 3.0):
+        sc = _plane_scene(g, n=n, world=0.0)
+        sc.camera.matrix = sc.camera.matrix @ np.diag([scale, scale, scale, 1.0])
+        out = render(sc, RenderSettings(mode="PATH", samples=1, max_depth=0, filter="GAUSSIAN",
+                                        filter_width=0.01))
+        assert np.abs(out.image[..., :3] - want).max() < 2e-3, scale
+
+
 # ------------------------------------------------------------------ every mode
 @pytest.mark.parametrize("mode", ["LOCAL", "WHITTED", "RADIOSITY"])
 def test_textured_plane_under_a_uniform_world_exact(mode):

@@ -30,7 +30,7 @@ class ShaderTable:
     consts: np.ndarray              # (K,) float32
     prog: np.ndarray                # (M, 5) int32
     cattr: np.ndarray               # (T, 3, A) float32 corner attributes
-    objinfo: np.ndarray             # (O, 21) float32 (svm.OI_*)
+    objinfo: np.ndarray             # (O + 1, 21) float32 (svm.OI_*): the objects, then camera_row
     atlas: object                   # texture.Atlas
     programs: list                  # Program or None per material
     const_rows: np.ndarray          # (M, MT_SIZE) float64: evaluated constant rows (NaN: none)
@@ -91,12 +91,27 @@ def empty_atlas():
     return build_atlas([])
 
 
+def camera_row(camera_matrix):
+    """The object-info row (OI_INV = world -> camera 3x4) that Texture Coordinate's
+    Camera output reads: Cycles' worldtocamera — the camera's matrix with its
+    scale cleared and local Z flipped (+Z in front of the camera)."""
+    m = np.asarray(camera_matrix, np.float64).reshape(4, 4)
+    r = m[:3, :3] / np.maximum(np.linalg.norm(m[:3, :3], axis=0), 1e-30)
+    r = r * np.array([1.0, 1.0, -1.0])
+    w2c = np.concatenate([r.T, -(r.T @ m[:3, 3])[:, None]], axis=1)
+    row = np.zeros(21, np.float32)
+    row[9:21] = w2c.reshape(-1)
+    return row
+
+
 def build_table(graphs, materials_count, images=(), attributes=None, object_info=None,
-                triangles=None, names=None, object_index=None):
+                triangles=None, names=None, object_index=None, camera_matrix=None):
     """Compile the node materials of a scene.
 
     graphs: list (one per material row) of graph dicts or None (the Materials
-    row as given); attributes: {key: (T, 3, k) float32}; object_info (O, 21).
+    row as given); attributes: {key: (T, 3, k) float32}; object_info (O, 21);
+    camera_matrix: the camera's camera-to-world 4x4 (Texture Coordinate > Camera;
+    its row is appended after the objects' rows, objinfo[-1]).
     """
     from .svm import run_program
     from .texture import build_atlas
@@ -137,6 +152,8 @@ def build_table(graphs, materials_count, images=(), attributes=None, object_info
     consts_a = np.ascontiguousarray(np.concatenate(consts) if consts else np.zeros(1, np.float32), np.float32)
     objinfo = np.zeros((1, 21), np.float32) if object_info is None else \
         np.ascontiguousarray(object_info, np.float32).reshape(-1, 21)
+    objinfo = np.ascontiguousarray(np.concatenate(
+        [objinfo, camera_row(np.eye(4) if camera_matrix is None else camera_matrix)[None]]), np.float32)
     table = ShaderTable(ops=ops_a, consts=consts_a, prog=prog, cattr=cattr, objinfo=objinfo,
                         atlas=atlas, programs=programs,
                         const_rows=np.full((max(materials_count, 1), L.MT_SIZE), np.nan),

@@ -419,8 +419,9 @@ def run_op(op, param, i, o, extra, extra2, regs, consts, tbase, sd, cl, cattr, o
         regs[o + 20] = 0.0
     elif op == N.OP_TEXCOORD:
         # Generated (i = column or -1), Normal, UV (extra), Object (extra2; or, param > 0,
-        # the world-to-object 3x4 of the node's Object at regs[param - 1:]), Camera, Window,
-        # Reflection
+        # the world-to-object 3x4 of the node's Object at regs[param - 1:]), Camera (the
+        # world-to-camera 3x4 in objinfo's last row, build_table), Window, Reflection
+        cb = objinfo.shape[0] - 1
         for j in range(3):
             regs[o + j] = _attr(cattr, sd, i, 3, j)
             regs[o + 6 + j] = _attr(cattr, sd, extra, 2, j)
@@ -430,7 +431,9 @@ def run_op(op, param, i, o, extra, extra2, regs, consts, tbase, sd, cl, cattr, o
                                    + regs[b + 2] * sd[SD_P + 2] + regs[b + 3])
             else:
                 regs[o + 9 + j] = _attr(cattr, sd, extra2, 3, j)
-            regs[o + 12 + j] = 0.0
+            c4 = OI_INV + 4 * j
+            regs[o + 12 + j] = (objinfo[cb, c4] * sd[SD_P] + objinfo[cb, c4 + 1] * sd[SD_P + 1]
+                                + objinfo[cb, c4 + 2] * sd[SD_P + 2] + objinfo[cb, c4 + 3])
             regs[o + 15 + j] = 0.0
         ob = int(sd[SD_OBJ])
         nx, ny, nz = sd[SD_N], sd[SD_N + 1], sd[SD_N + 2]
