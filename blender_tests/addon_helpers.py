@@ -101,3 +101,21 @@ def blender_corner_normals(me):
         me.calc_normals_split()
         me.loops.foreach_get("normal", n)
     return n.reshape(-1, 3)
+
+
+def exr_output(sc, path):
+    """Render output: 32-bit OpenEXR at ``path`` (Blender 5's media_type set where it exists)."""
+    st = sc.render.image_settings
+    if hasattr(st, "media_type"):
+        st.media_type = "IMAGE"
+    st.file_format, st.color_depth = "OPEN_EXR", "32"
+    sc.render.filepath = str(path)
+
+
+def load_pixels(path):
+    """(H, W, C) float32 pixels of an image file, bottom row first (Blender's order)."""
+    img = bpy.data.images.load(str(path))
+    px = np.array(img.pixels[:], np.float32).reshape(img.size[1], img.size[0], img.channels)
+    bpy.data.images.remove(img)
+    return px
+

@@ -154,9 +154,9 @@ def test_distributed_render_uses_spectral(tiny, tmp_path):
     s = sc.illum
     s.mode, s.samples, s.dist_shadow_samples = "DISTRIBUTED", 2, 1
     s.spectral, s.dispersion = True, 30.0
-    _exr(sc, tmp_path / "spectral.exr")
+    H.exr_output(sc, tmp_path / "spectral.exr")
     bpy.ops.render.render(write_still=True)
-    px = _load(tmp_path / "spectral.exr")
+    px = H.load_pixels(tmp_path / "spectral.exr")
     assert px.shape == (12, 16, 4) and np.isfinite(px).all() and px[..., :3].max() > 0.01
     assert LAST_RENDER["stats"]["raytree"]["spectral"]["wavelengths"] == 3
 
@@ -210,21 +210,6 @@ def test_mode_panels_show_for_their_modes(tiny):
 
 
 # ---------------------------------------------------------------- renders
-def _exr(sc, path):
-    st = sc.render.image_settings
-    if hasattr(st, "media_type"):
-        st.media_type = "IMAGE"
-    st.file_format, st.color_depth = "OPEN_EXR", "32"
-    sc.render.filepath = str(path)
-
-
-def _load(path):
-    img = bpy.data.images.load(str(path))
-    px = np.array(img.pixels[:], np.float32).reshape(img.size[1], img.size[0], img.channels)
-    bpy.data.images.remove(img)
-    return px
-
-
 def _open_scene(sc):
     H.camera(location=(0, -5, 1), rotation=(math.radians(80), 0, 0))
     H.cube()
@@ -246,9 +231,9 @@ def test_radiosity_render_uses_changed_options(tiny, tmp_path):
     s = sc.illum
     s.mode, s.samples = "RADIOSITY", 1
     s.patch_size, s.rad_solver, s.rad_cache = 0.5, "JACOBI", False
-    _exr(sc, tmp_path / "rad.exr")
+    H.exr_output(sc, tmp_path / "rad.exr")
     bpy.ops.render.render(write_still=True)
-    px = _load(tmp_path / "rad.exr")
+    px = H.load_pixels(tmp_path / "rad.exr")
     assert px.shape == (12, 16, 4) and np.isfinite(px).all() and px[..., :3].max() > 0.01
     rad = LAST_RENDER["stats"]["radiosity"]
     assert rad["solver"] == "jacobi"
@@ -260,13 +245,13 @@ def test_path_render_uses_changed_options(tiny, tmp_path):
     sc = _open_scene(tiny)
     s = sc.illum
     s.mode, s.samples, s.diffuse_bounces = "PATH", 2, 1
-    _exr(sc, tmp_path / "opaque.exr")
+    H.exr_output(sc, tmp_path / "opaque.exr")
     bpy.ops.render.render(write_still=True)
-    a = _load(tmp_path / "opaque.exr")
+    a = H.load_pixels(tmp_path / "opaque.exr")
     sc.render.film_transparent = True               # → options["film_transparent"]
-    _exr(sc, tmp_path / "clear.exr")
+    H.exr_output(sc, tmp_path / "clear.exr")
     bpy.ops.render.render(write_still=True)
-    b = _load(tmp_path / "clear.exr")
+    b = H.load_pixels(tmp_path / "clear.exr")
     assert np.isfinite(a).all() and np.isfinite(b).all()
     assert a[..., 3].min() == pytest.approx(1.0)     # no world: black, but opaque
     assert b[..., 3].min() < 0.5 < b[..., 3].max()   # sky is transparent, the cube is not

@@ -35,21 +35,6 @@ def _closed_cube(sc, rho, size=2.0):
     return ob
 
 
-def _exr(sc, path):
-    st = sc.render.image_settings
-    if hasattr(st, "media_type"):
-        st.media_type = "IMAGE"
-    st.file_format, st.color_depth = "OPEN_EXR", "32"
-    sc.render.filepath = str(path)
-
-
-def _load(path):
-    img = bpy.data.images.load(str(path))
-    px = np.array(img.pixels[:], np.float32).reshape(img.size[1], img.size[0], img.channels)
-    bpy.data.images.remove(img)
-    return px
-
-
 @pytest.mark.parametrize("mode", ["RADIOSITY", "HYBRID"])
 @pytest.mark.parametrize("rho", [0.5, 0.9, 0.99, 0.999, 0.9999])
 def test_closed_cube_through_blender_is_le_over_one_minus_rho(empty_scene, tmp_path, mode, rho):
@@ -59,9 +44,9 @@ def test_closed_cube_through_blender_is_le_over_one_minus_rho(empty_scene, tmp_p
     s = sc.illum
     s.mode, s.samples, s.patch_size, s.rad_cache = mode, 2, 0.5, False
     path = tmp_path / f"cube_{mode}_{rho}.exr"
-    _exr(sc, path)
+    H.exr_output(sc, path)
     bpy.ops.render.render(write_still=True)
-    img = _load(path)[..., :3]
+    img = H.load_pixels(path)[..., :3]
     rad = LAST_RENDER["stats"]["radiosity"]
     assert rad["closed"] and rad["normalize"] == "all", rad.get("closed_why")
     exact = float(np.float32(0.1)) / (1 - float(np.float32(rho)))     # the float32 values Blender stores

@@ -23,30 +23,14 @@ def _scene(sc):
     return sc
 
 
-def _exr(sc, path):
-    s = sc.render.image_settings
-    if hasattr(s, "media_type"):
-        s.media_type = "IMAGE"
-    s.file_format = "OPEN_EXR"
-    s.color_depth = "32"
-    sc.render.filepath = str(path)
-
-
-def _load(path):
-    img = bpy.data.images.load(str(path))
-    px = np.array(img.pixels[:], np.float32).reshape(img.size[1], img.size[0], img.channels)
-    bpy.data.images.remove(img)
-    return px
-
-
 def test_render_writes_exr_with_passes(empty_scene, tmp_path):
     from addon.engine import LAST_RENDER
     sc = _scene(empty_scene)
     out = tmp_path / "still.exr"
-    _exr(sc, out)
+    H.exr_output(sc, out)
     bpy.ops.render.render(write_still=True)
     assert out.exists()
-    px = _load(out)
+    px = H.load_pixels(out)
     assert px.shape == (24, 32, 4)
     assert np.isfinite(px).all()
     assert px[..., :3].max() > 0.01 and px[..., :3].std() > 1e-3      # not blank, not flat
@@ -63,9 +47,9 @@ def test_rows_are_bottom_up(empty_scene, tmp_path):
     p = H.plane(size=400, location=(0, 0, -1))        # horizon at the image centre; floor below
     sc.illum.mode, sc.illum.samples = "PREVIEW", 1
     out = tmp_path / "half.exr"
-    _exr(sc, out)
+    H.exr_output(sc, out)
     bpy.ops.render.render(write_still=True)
-    px = _load(out)                                   # bpy image rows: bottom first
+    px = H.load_pixels(out)                                   # bpy image rows: bottom first
     assert px[:6, :, 3].mean() > 0.9 and px[-6:, :, 3].mean() < 0.1
     assert p is not None
 
@@ -78,7 +62,7 @@ def test_unbuilt_mode_reports_error_without_crash(empty_scene, tmp_path):
         pytest.skip("every mode is built")
     sc = _scene(empty_scene)
     sc.illum.mode = missing[0]
-    _exr(sc, tmp_path / "err.exr")
+    H.exr_output(sc, tmp_path / "err.exr")
     try:
         bpy.ops.render.render(write_still=True)
     except RuntimeError as exc:                       # Blender turns ERROR reports into this
@@ -113,11 +97,11 @@ def test_animation_three_frames(empty_scene, tmp_path):
         ob.location.x = x
         ob.keyframe_insert("location", frame=f)
     sc.frame_start, sc.frame_end = 1, 3
-    _exr(sc, tmp_path / "anim_")
+    H.exr_output(sc, tmp_path / "anim_")
     bpy.ops.render.render(animation=True)
     files = sorted(os.listdir(tmp_path))
     assert files == ["anim_0001.exr", "anim_0002.exr", "anim_0003.exr"]
-    imgs = [_load(tmp_path / f) for f in files]
+    imgs = [H.load_pixels(tmp_path / f) for f in files]
     assert all(np.isfinite(i).all() for i in imgs)
     assert np.abs(imgs[0] - imgs[2]).max() > 0.05                  # the cube moved
 
@@ -128,9 +112,9 @@ def test_render_border(empty_scene, tmp_path):
     sc.render.use_crop_to_border = False
     sc.render.border_min_x, sc.render.border_max_x = 0.0, 0.5
     sc.render.border_min_y, sc.render.border_max_y = 0.0, 1.0
-    _exr(sc, tmp_path / "border.exr")
+    H.exr_output(sc, tmp_path / "border.exr")
     bpy.ops.render.render(write_still=True)
-    px = _load(tmp_path / "border.exr")
+    px = H.load_pixels(tmp_path / "border.exr")
     assert px.shape == (24, 32, 4)
     assert px[:, 16:, 3].max() == 0.0 and px[:, :16, 3].max() > 0.5
 
@@ -143,9 +127,9 @@ def test_motion_blur_render(empty_scene, tmp_path):
         ob.keyframe_insert("location", frame=f)
     sc.frame_set(2)
     sc.render.use_motion_blur = True
-    _exr(sc, tmp_path / "mb.exr")
+    H.exr_output(sc, tmp_path / "mb.exr")
     bpy.ops.render.render(write_still=True)
-    assert np.isfinite(_load(tmp_path / "mb.exr")).all()
+    assert np.isfinite(H.load_pixels(tmp_path / "mb.exr")).all()
     assert sc.frame_current == 2
 
 
@@ -196,7 +180,7 @@ def test_exception_becomes_error_report(empty_scene, tmp_path, monkeypatch):
     def boom(*a, **k):
         raise ValueError("synthetic export failure")
     monkeypatch.setattr(ae, "export_scene", boom)
-    _exr(sc, tmp_path / "boom.exr")
+    H.exr_output(sc, tmp_path / "boom.exr")
     try:
         bpy.ops.render.render(write_still=True)
     except RuntimeError as exc:
@@ -215,7 +199,7 @@ def test_classic_modes_render(empty_scene, tmp_path, mode):
     sc.objects["Cube"].data.materials.append(m)
     sc.illum.mode = mode
     sc.illum.samples = 1
-    _exr(sc, tmp_path / "classic.exr")
+    H.exr_output(sc, tmp_path / "classic.exr")
     bpy.ops.render.render(write_still=True)
-    px = _load(tmp_path / "classic.exr")
+    px = H.load_pixels(tmp_path / "classic.exr")
     assert np.isfinite(px).all() and px[..., 0].max() > px[..., 2].max() * 0 + 0.01

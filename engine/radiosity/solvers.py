@@ -170,6 +170,17 @@ class _Stall:
         return self.since >= self.window
 
 
+def _residual_halt(res, tol, stall):
+    """"converged" / "diverged" / "stagnated" for a residual, else ""."""
+    if res < tol:
+        return "converged"
+    if not np.isfinite(res) or res > 1e30:
+        return "diverged"
+    if stall(res):
+        return "stagnated"
+    return ""
+
+
 def _halt(it, max_iter, t0, time_limit, cancel):
     if cancel is not None and cancel():
         return "cancel"
@@ -203,16 +214,7 @@ def jacobi(F, rho, E, area, tol=1e-4, max_iter=10000, time_limit=0.0, cancel=Non
         if it % log_every == 0 or res < tol:
             log.append({"iteration": it, "residual": res, "unshot": None,
                         "time": time.perf_counter() - t0})
-        if res < tol:
-            halt = "converged"
-            break
-        if res > 1e30:
-            halt = "diverged"
-            break
-        if stall(res):
-            halt = "stagnated"
-            break
-        halt = _halt(it, max_iter, t0, time_limit, cancel)
+        halt = _residual_halt(res, tol, stall) or _halt(it, max_iter, t0, time_limit, cancel)
         if halt:
             break
     G = matvec(F, B)
@@ -388,16 +390,7 @@ def cg(F, rho, E, area, tol=1e-4, max_iter=None, time_limit=0.0, cancel=None, gr
     res = rel(R, X)
     log.append({"iteration": 0, "residual": res, "unshot": None, "time": time.perf_counter() - t0})
     while True:
-        if res < tol:
-            halt = "converged"
-            break
-        if not np.isfinite(res) or res > 1e30:
-            halt = "diverged"
-            break
-        if stall(res):
-            halt = "stagnated"
-            break
-        halt = _halt(it, max_iter, t0, time_limit, cancel)
+        halt = _residual_halt(res, tol, stall) or _halt(it, max_iter, t0, time_limit, cancel)
         if halt:
             break
         Q = op(Pd)
