@@ -214,7 +214,13 @@ def _bounce_limit_bias(scene, settings, stats):
     if used.size == 0:
         return
     rho = float(np.max(m.kd[used]))
-    if not 0.0 < rho < 1.0 or rho ** (d + 2) < 0.01 or not prove_closed(scene.vertices, scene.triangles)[0]:
+    if not 0.0 < rho or rho ** (d + 2) < 0.01 or not prove_closed(scene.vertices, scene.triangles)[0]:
+        return
+    if rho >= 1.0:
+        stats["bounce_limit_bias"] = 1.0
+        stats["warnings"].append(
+            f"albedo {rho:g} in a closed scene: no light is ever absorbed, so the image grows with the "
+            f"bounce limit ({d} here) without bound (Cycles the same); RADIOSITY refuses it as singular")
         return
     need = int(np.ceil(np.log(0.01) / np.log(rho))) - 2
     stats["bounce_limit_bias"] = rho ** (d + 2)

@@ -109,8 +109,12 @@ def furnace_check(albedo, emission=1.0, depth=8):
             return ok, d + " (no interreflection in this mode)"
         c = float(out.image[..., :3].mean())
         r = float(np.float32(albedo))
-        full = emission / (1 - r)
-        trunc = emission * (1 - r ** (depth + 2)) / (1 - r)
+        if r < 1.0:
+            full = emission / (1 - r)
+            trunc = emission * (1 - r ** (depth + 2)) / (1 - r)
+        else:                 # ρ = 1: no finite answer; d bounces see E at each of d + 2 vertices
+            full = math.inf
+            trunc = emission * (depth + 2)
         rad = mode in ("RADIOSITY", "HYBRID")
         expect = full if rad else trunc
         tol = 0.005 if rad else 0.05
@@ -270,7 +274,7 @@ CASES = [
     Case("roughness_0", "metal of roughness 0", lambda: material_scene(roughness=0.0, metallic=1.0, mirror=[1.0] * 3), None),
     Case("roughness_1", "metal of roughness 1", lambda: material_scene(roughness=1.0, metallic=1.0), None),
     Case("albedo_1_box", "closed box, albedo 1, emission 1, depth 8 (radiosity: a singular system, refused)",
-         lambda: closed_box(1.0), furnace_check(1.0 - 1e-9, depth=8), options={"patch_size": 1.0},
+         lambda: closed_box(1.0), furnace_check(1.0, depth=8), options={"patch_size": 1.0},
          raises={"RADIOSITY": (ValueError, "singular"), "HYBRID": (ValueError, "singular")}),
     Case("albedo_0.9_box", "closed box, albedo 0.9, emission 1 (radiosity rows balanced: a closed scene)",
          lambda: closed_box(0.9), furnace_check(0.9, depth=64), max_depth=64, samples=16),
