@@ -1,7 +1,7 @@
 """Node materials and image textures (issue: shader nodes): PATH cost per sample,
 texture memory, image export (bench/results/shader.json).
 
-    .venv/bin/python bench/shader.py [--quick] [--runs N]
+    .venv/bin/python bench/shader.py [--quick] [--runs N] [--only-export]
 
 The scene is built with bpy as a user builds one: a smooth UV sphere on a
 subdivided floor plane (both with the primitives' UV maps), a sun, a grey world,
@@ -514,9 +514,28 @@ def main(argv=None):
     ap.add_argument("--quick", action="store_true", help="3 runs instead of --runs")
     ap.add_argument("--note", default="", help="machine note recorded in the JSON (e.g. 'loaded')")
     ap.add_argument("-o", "--output", default=str(OUT))
+    ap.add_argument("--only-export", action="store_true",
+                    help="rerun the export section alone and replace it in the existing JSON")
     a = ap.parse_args(argv)
     runs = 3 if a.quick else a.runs
     load0 = list(os.getloadavg())
+    if a.only_export:
+        res = json.loads(pathlib.Path(a.output).read_text())
+        addon.register()
+        export = export_section(runs)
+        machine, _versions = machine_info()
+        export["date"] = datetime.datetime.now().isoformat(timespec="seconds")
+        export["load_average"] = [load0, list(os.getloadavg())]
+        export["note"] = a.note
+        res["export"] = export
+        res["summary"].update(export_seconds=export["export_scene"]["seconds_median"],
+                              image_table_seconds=export["image_table"]["seconds_median"],
+                              export_met=export["met"])
+        pathlib.Path(a.output).write_text(json.dumps(res, indent=2))
+        print(f"export 4x{EXPORT_SIZE}²: export_scene {export['export_scene']['seconds_median']:.3f} s "
+              f"(target <= {TARGET_EXPORT_S} s: {'met' if export['met'] else 'MISSED'}), ImageTable "
+              f"{export['image_table']['seconds_median']:.3f} s")
+        return
 
     scene, objects = build_scene()
     addon.register()
