@@ -220,8 +220,8 @@ def test_direct_solve_of_a_singular_system_raises():
 @pytest.mark.slow
 @pytest.mark.parametrize("rho", RHOS)
 def test_sphere_of_5000_patches(rho):
-    s = sphere(rho, 64, 32)
-    sol = solve_scene(s, options={"patch_size": 0.07, "cache": False})
+    s = sphere(rho, 72, 36)                   # 2 · 72 · 35 = 5040 triangles, one patch each
+    sol = solve_scene(s, options={"patch_size": 0.2, "cache": False})
     st = sol.stats
     assert st["closed"] and 4500 <= st["patches"] <= 6000, st["patches"]
     L = sol.display_B()[:, 0] / math.pi
