@@ -2,7 +2,8 @@
 closed cube with its normals flipped inward, every wall one node material
 Add Shader(Emission 0.1 white, Diffuse 0.9 white), the camera inside.  The
 radiance is Le / (1 − ρ) everywhere; RADIOSITY and HYBRID must show it within
-0.5 % for ρ up to 0.9999, and refuse ρ = 1 (a singular system)."""
+0.5 % for ρ up to 0.9999, and refuse ρ = 1 (a singular system).  The same in a
+closed room with two pieces of furniture (scaled cubes) at ρ = 0.5 and 0.999."""
 import math
 
 import numpy as np
@@ -13,12 +14,7 @@ bpy = pytest.importorskip("bpy", reason="bpy (Blender as a Python module) is not
 import addon_helpers as H  # noqa: E402
 
 
-def _closed_cube(sc, rho, size=2.0):
-    ob = H.cube("Room", size=size)
-    me = ob.data
-    for poly in me.polygons:                     # normals inward, as Mesh > Normals > Flip does
-        poly.flip()
-    me.update()
+def _wall_material(rho):
     m, nt, out = H.empty_material("Wall")
     em = nt.nodes.new("ShaderNodeEmission")
     em.inputs["Color"].default_value = (1, 1, 1, 1)
@@ -29,7 +25,16 @@ def _closed_cube(sc, rho, size=2.0):
     nt.links.new(em.outputs[0], add.inputs[0])
     nt.links.new(di.outputs[0], add.inputs[1])
     nt.links.new(add.outputs[0], out.inputs["Surface"])
-    me.materials.append(m)
+    return m
+
+
+def _closed_cube(sc, rho, size=2.0):
+    ob = H.cube("Room", size=size)
+    me = ob.data
+    for poly in me.polygons:                     # normals inward, as Mesh > Normals > Flip does
+        poly.flip()
+    me.update()
+    me.materials.append(_wall_material(rho))
     H.camera(location=(0, 0, 0), rotation=(math.pi / 2, 0, 0))
     sc.render.resolution_x = sc.render.resolution_y = 8
     return ob
@@ -55,6 +60,44 @@ def test_closed_cube_through_blender_is_le_over_one_minus_rho(empty_scene, tmp_p
     assert abs(rad["row_sum"]["min"] - 1) < 2e-3 and abs(rad["row_sum"]["max"] - 1) < 2e-3
     assert rad["reciprocity"]["max"] < 5e-3
     assert rad["halt"] == "converged" and rad["error_bound"] < 5e-3
+
+
+def _room_with_furniture(sc, rho):
+    """A 4 x 3 x 2.5 m room (a scaled cube, normals flipped inward) with a table top and
+    a cabinet floating in it (scaled cubes, normals out), one material everywhere."""
+    m = _wall_material(rho)
+    parts = (("Room", (0, 0, 1.25), (4, 3, 2.5), True), ("Table", (-0.1, -0.05, 0.74), (1.4, 0.9, 0.08), False),
+             ("Cabinet", (1.4, 0.95, 0.9), (0.8, 0.7, 1.4), False))
+    for name, loc, scale, inward in parts:
+        ob = H.cube(name, size=1.0, location=loc)
+        ob.scale = scale
+        if inward:
+            for poly in ob.data.polygons:
+                poly.flip()
+            ob.data.update()
+        ob.data.materials.append(m)
+    H.camera(location=(-1.5, -1.2, 1.8), rotation=(math.pi / 2, 0, -math.pi / 4))
+    sc.render.resolution_x = sc.render.resolution_y = 8
+
+
+@pytest.mark.parametrize("mode", ["RADIOSITY", "HYBRID"])
+@pytest.mark.parametrize("rho", [0.5, 0.999])
+def test_closed_room_with_furniture_through_blender(empty_scene, tmp_path, mode, rho):
+    from addon.engine import LAST_RENDER
+    sc = empty_scene
+    _room_with_furniture(sc, rho)
+    s = sc.illum
+    s.mode, s.samples, s.patch_size, s.rad_cache = mode, 2, 0.35, False
+    path = tmp_path / f"room_{mode}_{rho}.exr"
+    H.exr_output(sc, path)
+    bpy.ops.render.render(write_still=True)
+    img = H.load_pixels(path)[..., :3]
+    rad = LAST_RENDER["stats"]["radiosity"]
+    assert rad["closed"], rad.get("closed_why")
+    exact = float(np.float32(0.1)) / (1 - float(np.float32(rho)))
+    assert np.all(np.isfinite(img))
+    assert np.max(np.abs(img / exact - 1)) < 5e-3, (mode, rho, img.min(), img.max(), exact)
+    assert rad["reciprocity"]["max"] < 5e-3
 
 
 def test_closed_cube_of_albedo_one_is_refused(empty_scene):
