@@ -273,3 +273,13 @@ def test_path_without_a_bounce_limit_converges_to_le_over_one_minus_rho():
     assert abs(mean - exact(rho)) < 4 * se, (mean, se, exact(rho))
     assert "bounce_limit_bias" not in out.stats
     assert np.all(np.isfinite(out.image))
+
+
+def test_path_at_albedo_one_warns_that_the_image_grows_with_the_bounce_limit():
+    """ρ = 1 in a closed scene: no finite answer; PATH shows Le (d + 2) (every vertex
+    emits, nothing is absorbed) and says so."""
+    out = engine.render(cube(1.0), RenderSettings(mode="PATH", samples=4, max_depth=8, seed=2))
+    mean, se = _pixel_mean_and_error(out.image)
+    assert abs(mean - LE * 10) < 4 * se + 1e-6, (mean, se)
+    assert out.stats["bounce_limit_bias"] == 1.0
+    assert any("albedo 1 in a closed scene" in w for w in out.stats["warnings"])
