@@ -40,25 +40,32 @@ def _closed_cube(sc, rho, size=2.0):
     return ob
 
 
-@pytest.mark.parametrize("mode", ["RADIOSITY", "HYBRID"])
-@pytest.mark.parametrize("rho", [0.5, 0.9, 0.99, 0.999, 0.9999])
-def test_closed_cube_through_blender_is_le_over_one_minus_rho(empty_scene, tmp_path, mode, rho):
+def _render_closed(sc, tmp_path, mode, rho, patch_size):
+    """F12 of the scene in ``mode`` -> (pixels, radiosity stats); checks the image is
+    Le / (1 − ρ) within 0.5 % (the float32 values Blender stores) and reciprocity."""
     from addon.engine import LAST_RENDER
-    sc = empty_scene
-    _closed_cube(sc, rho)
     s = sc.illum
-    s.mode, s.samples, s.patch_size, s.rad_cache = mode, 2, 0.5, False
-    path = tmp_path / f"cube_{mode}_{rho}.exr"
+    s.mode, s.samples, s.patch_size, s.rad_cache = mode, 2, patch_size, False
+    path = tmp_path / f"{mode}_{rho}.exr"
     H.exr_output(sc, path)
     bpy.ops.render.render(write_still=True)
     img = H.load_pixels(path)[..., :3]
     rad = LAST_RENDER["stats"]["radiosity"]
-    assert rad["closed"] and rad["normalize"] == "all", rad.get("closed_why")
-    exact = float(np.float32(0.1)) / (1 - float(np.float32(rho)))     # the float32 values Blender stores
+    assert rad["closed"], rad.get("closed_why")
+    exact = float(np.float32(0.1)) / (1 - float(np.float32(rho)))
     assert np.all(np.isfinite(img))
     assert np.max(np.abs(img / exact - 1)) < 5e-3, (mode, rho, img.min(), img.max(), exact)
-    assert abs(rad["row_sum"]["min"] - 1) < 2e-3 and abs(rad["row_sum"]["max"] - 1) < 2e-3
     assert rad["reciprocity"]["max"] < 5e-3
+    return img, rad
+
+
+@pytest.mark.parametrize("mode", ["RADIOSITY", "HYBRID"])
+@pytest.mark.parametrize("rho", [0.5, 0.9, 0.99, 0.999, 0.9999])
+def test_closed_cube_through_blender_is_le_over_one_minus_rho(empty_scene, tmp_path, mode, rho):
+    _closed_cube(empty_scene, rho)
+    _img, rad = _render_closed(empty_scene, tmp_path, mode, rho, 0.5)
+    assert rad["normalize"] == "all"
+    assert abs(rad["row_sum"]["min"] - 1) < 2e-3 and abs(rad["row_sum"]["max"] - 1) < 2e-3
     assert rad["halt"] == "converged" and rad["error_bound"] < 5e-3
 
 
@@ -83,21 +90,8 @@ def _room_with_furniture(sc, rho):
 @pytest.mark.parametrize("mode", ["RADIOSITY", "HYBRID"])
 @pytest.mark.parametrize("rho", [0.5, 0.999])
 def test_closed_room_with_furniture_through_blender(empty_scene, tmp_path, mode, rho):
-    from addon.engine import LAST_RENDER
-    sc = empty_scene
-    _room_with_furniture(sc, rho)
-    s = sc.illum
-    s.mode, s.samples, s.patch_size, s.rad_cache = mode, 2, 0.35, False
-    path = tmp_path / f"room_{mode}_{rho}.exr"
-    H.exr_output(sc, path)
-    bpy.ops.render.render(write_still=True)
-    img = H.load_pixels(path)[..., :3]
-    rad = LAST_RENDER["stats"]["radiosity"]
-    assert rad["closed"], rad.get("closed_why")
-    exact = float(np.float32(0.1)) / (1 - float(np.float32(rho)))
-    assert np.all(np.isfinite(img))
-    assert np.max(np.abs(img / exact - 1)) < 5e-3, (mode, rho, img.min(), img.max(), exact)
-    assert rad["reciprocity"]["max"] < 5e-3
+    _room_with_furniture(empty_scene, rho)
+    _render_closed(empty_scene, tmp_path, mode, rho, 0.35)
 
 
 def test_closed_cube_of_albedo_one_is_refused(empty_scene):
