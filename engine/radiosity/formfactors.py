@@ -459,23 +459,14 @@ def _row_sums(F, d, out):
 
 
 @nb.njit(cache=True, parallel=True)
-def _scale_pairs(F, d):
-    """F_ij *= d_i d_j (G = A F stays symmetric)."""
+def _scale_pairs(F, d, use_min):
+    """F_ij *= d_i d_j (use_min False: G = A F stays symmetric) or F_ij *= min(d_i, d_j)
+    (True: rows with d < 1 come to at most 1, pairs symmetric)."""
     P = F.shape[0]
     for i in nb.prange(P):
         di = d[i]
         for j in range(P):
-            F[i, j] = F[i, j] * (di * d[j])
-
-
-@nb.njit(cache=True, parallel=True)
-def _scale_pairs_min(F, c):
-    """F_ij *= min(c_i, c_j): rows with c < 1 come to at most 1, pairs symmetric."""
-    P = F.shape[0]
-    for i in nb.prange(P):
-        ci = c[i]
-        for j in range(P):
-            F[i, j] = F[i, j] * min(ci, c[j])
+            F[i, j] = F[i, j] * (min(di, d[j]) if use_min else di * d[j])
 
 
 @nb.njit(cache=True, parallel=True)
@@ -514,7 +505,7 @@ def balance_rows(F, tol=1e-12, max_iter=200, hidden=0.5):
         if err < tol:
             break
         d[active] = np.sqrt(d[active] / np.maximum(s[active], 1e-300))
-    _scale_pairs(F, d)
+    _scale_pairs(F, d, False)
     _diagonal_remainder(F, active)
     return int(active.sum()), it, before
 
@@ -535,7 +526,7 @@ def normalize_rows(F, mode="over"):
     if sel.any():
         c = np.ones(P)
         c[sel] = 1.0 / s[sel]
-        _scale_pairs_min(F, c)
+        _scale_pairs(F, c, True)
     return int(sel.sum())
 
 
