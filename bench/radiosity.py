@@ -18,6 +18,11 @@
    (two-level preconditioned) and Gauss–Seidel (the chapter's method; capped
    at --gs-cap seconds).  Target: the 1200-patch cube at ρ = 0.999 well under
    a second (Gauss–Seidel took 112 s before, to a wrong 0.134).
+   3b. The same closed room with furniture as the tests, lit by a point lamp
+   (a non-uniform field), ρ = 0.9 … 0.9999: direct, CG and progressive
+   refinement (tol 1e-2 and 1e-3), shots and each patch against the direct
+   solve — progressive's stop rule at ρ → 1 (it stopped at the 50·P shot
+   cap before the ambient-exact shooting).
 
     python bench/radiosity.py [--cap 300] [--quick] [--only-100k] [--only-stiff]
 
@@ -179,6 +184,54 @@ def stiff(gs_cap=120.0):
     return rows
 
 
+def lamp_room(rho):
+    """A closed 4 x 3 x 2.5 m room (normals in) with a table top and a cabinet
+    (closed boxes, normals out), lit by a 100 W point lamp under the ceiling, no
+    emission: a non-uniform stiff field (tests/test_radiosity_stiff.py's)."""
+    from engine import Camera, Lights, Materials, Scene
+    from engine.demo import box, look_at
+    parts = [box([-2, -1.5, 0], [2, 1.5, 2.5]), box([-0.8, -0.5, 0.7], [0.6, 0.4, 0.78]),
+             box([1.0, 0.6, 0.2], [1.8, 1.3, 1.6])]
+    vs, ts, off = [], [], 0
+    for k, (v, t) in enumerate(parts):
+        vs.append(v)
+        ts.append((t[:, ::-1] if k == 0 else t) + off)
+        off += len(v)
+    m = Materials.make(1, kd=[[rho] * 3], specular=[0.0])
+    lm = np.eye(4)
+    lm[:3, 3] = (0, 0, 2.4)
+    cam = Camera(width=8, height=8, matrix=look_at([-1.5, -1.2, 1.8], [0.5, 0.5, 0.8]), clip_start=1e-3)
+    return Scene(vertices=np.concatenate(vs).astype(np.float32), triangles=np.concatenate(ts).astype(np.int32),
+                 materials=m, lights=Lights.make(["POINT"], power=[100.0], matrix=[lm]), camera=cam)
+
+
+def stiff_lamp():
+    """Section 3b: the lamp-lit room at rho 0.9 ... 0.9999, each solver's patch
+    values against the direct solve (max relative error), progressive refinement
+    at its default tol 1e-2 and at 1e-3."""
+    rows = []
+    runs = [("direct", {}), ("cg", {}), ("progressive", {}), ("progressive", {"tol": 1e-3})]
+    for solver, extra in runs:                                 # warm the JIT
+        solve_scene(lamp_room(0.9), None, {"patch_size": 1.0, "cache": False, "solver": solver, **extra})
+    for rho in (0.9, 0.99, 0.999, 0.9999):
+        sc = lamp_room(rho)
+        ref = None
+        for solver, extra in runs:
+            sol = solve_scene(sc, None, {"patch_size": 0.35, "cache": False, "solver": solver, **extra})
+            st = sol.stats
+            D = sol.display_B()
+            ref = D if ref is None else ref
+            row = {"rho": rho, "solver": solver, "tol": extra.get("tol"), "patches": st["patches"],
+                   "solve_s": st["timings"]["solve"], "iterations": st["iterations"], "halt": st["halt"],
+                   "max_rel_error_vs_direct": float(np.max(np.abs(D / ref - 1)))}
+            rows.append(row)
+            print(json.dumps(row), flush=True)
+    return rows
+
+
+LAMP_SCENE = "closed room with furniture lit by a point lamp, 0.35 m patches; values against the direct solve"
+
+
 def only_stiff(gs_cap):
     out = ROOT / "bench" / "results" / "radiosity.json"
     res = json.loads(out.read_text()) if out.exists() else {}
@@ -187,6 +240,7 @@ def only_stiff(gs_cap):
                     "scene": "closed 2 m cube, normals in, Le 0.1, 0.2 m patches (1200)",
                     "target": "1200-patch cube at rho 0.999 in well under 1 s",
                     "rows": stiff(gs_cap)}
+    res["stiff_lamp"] = {"date": res["stiff"]["date"], "scene": LAMP_SCENE, "rows": stiff_lamp()}
     out.write_text(json.dumps(res, indent=1, default=float))
     print("merged into", out)
 
@@ -242,6 +296,7 @@ def main():
     res["time_to_error"] = tte
     res["stiff"] = {"scene": "closed 2 m cube, normals in, Le 0.1, 0.2 m patches (1200)",
                     "target": "1200-patch cube at rho 0.999 in well under 1 s", "rows": stiff(a.gs_cap)}
+    res["stiff_lamp"] = {"scene": LAMP_SCENE, "rows": stiff_lamp()}
     res["reference"] = {"renderer": "Cycles", "spp": int(ref["spp"]), "seconds": float(ref["seconds"]),
                         "blender": str(ref["blender"])}
     out = ROOT / "bench" / "results" / "radiosity.json"

@@ -77,6 +77,23 @@ def _arrays(s):
     return s.vertices, s.triangles
 
 
+def test_one_proof_per_scene_in_a_render_that_asks_twice(monkeypatch):
+    # AUTO → HYBRID on a stiff closed cube asks in the bounce-limit check and in the
+    # solve; the proof is remembered by the arrays' content, so a changed scene is
+    # proved anew
+    calls = []
+    real = enclosure._prove_closed
+    monkeypatch.setattr(enclosure, "_prove_closed", lambda v, t: calls.append(1) or real(v, t))
+    monkeypatch.setattr(enclosure, "_PROOFS", {})
+    s = cube(0.999)
+    out = engine.render(s, RenderSettings(mode="AUTO", samples=1, max_depth=8,
+                                          options={"patch_size": 1.0, "cache": False}))
+    assert out.stats["auto"]["mode"] == "HYBRID" and "bounce_limit_bias" in out.stats
+    assert out.stats["radiosity"]["closed"] and len(calls) == 1
+    assert enclosure.prove_closed(s.vertices, s.triangles)[0] and len(calls) == 1
+    assert not enclosure.prove_closed(s.vertices, s.triangles[:-2])[0] and len(calls) == 2   # a face off
+
+
 @pytest.fixture(scope="module")
 def cube_solution():
     return solve_scene(cube(0.9), options={"patch_size": 0.25, "cache": False})
@@ -283,3 +300,24 @@ def test_path_at_albedo_one_warns_that_the_image_grows_with_the_bounce_limit():
     assert abs(mean - LE * 10) < 4 * se + 1e-6, (mean, se)
     assert out.stats["bounce_limit_bias"] == 1.0
     assert any("albedo 1 in a closed scene" in w for w in out.stats["warnings"])
+
+
+@pytest.mark.parametrize("rho", [0.9, 0.99, 0.999, 0.9999])
+def test_progressive_refinement_stops_on_its_rule_at_rho_near_one(rho):
+    # the lamp-lit room: one reflectance, a non-uniform field.  The ambient term
+    # carries the uniform part of the unshot radiosity exactly, shots send only the
+    # deviation from it, so the stop (deviation energy < tol) is met in a few sweeps
+    # of shots at any ρ — not at the shot cap — and bounds the area-weighted
+    # relative error by ρ · tol (‖ρF‖ = ρ in the area-weighted 1-norm, module doc).
+    s = lamp_room(rho)
+    ref = solve_scene(s, options={"patch_size": 0.35, "cache": False, "solver": "direct"}).display_B()
+    P = ref.shape[0]
+    for tol in (1e-2, 1e-3):
+        sol = solve_scene(s, options={"patch_size": 0.35, "cache": False, "solver": "progressive", "tol": tol})
+        st = sol.stats
+        assert st["halt"] == "converged" and st["iterations"] < 10 * P, (st["halt"], st["iterations"], P)
+        D = sol.display_B()
+        area = sol.patches.area[:, None]
+        l1 = np.sum(area * np.abs(D - ref), axis=0) / np.sum(area * np.abs(ref), axis=0)
+        assert np.all(l1 <= rho * tol), (tol, l1)
+    assert np.max(np.abs(D / ref - 1)) < 5e-3      # tol 1e-3: every patch within 0.5 %

@@ -27,6 +27,8 @@ room is not proved: its rows keep the estimator's accuracy).
 """
 from __future__ import annotations
 
+import hashlib
+
 import numba as nb
 import numpy as np
 
@@ -84,8 +86,32 @@ def _planes_of(v, tri):
     return n, np.einsum("ij,ij->i", n, a[keep])
 
 
+_PROOFS: dict = {}          # content digest -> (closed, why); a few scenes
+_PROOFS_MAX = 8
+
+
 def prove_closed(vertices, triangles):
-    """(closed: bool, why: str) — module doc."""
+    """(closed: bool, why: str) — module doc.  Proofs are remembered by the
+    content of the two arrays (a digest costs far less than the weld's sort), so
+    a render that asks twice — AUTO's bounce-limit check, then the radiosity
+    solve — proves once."""
+    va = np.ascontiguousarray(vertices)
+    ta = np.ascontiguousarray(triangles)
+    h = hashlib.blake2b(digest_size=16)
+    for a in (va, ta):
+        h.update(f"{a.dtype.str}{a.shape}".encode())
+        h.update(a.data)
+    key = h.digest()
+    hit = _PROOFS.get(key)
+    if hit is None:
+        hit = _prove_closed(va, ta)
+        if len(_PROOFS) >= _PROOFS_MAX:
+            _PROOFS.pop(next(iter(_PROOFS)))
+        _PROOFS[key] = hit
+    return hit
+
+
+def _prove_closed(vertices, triangles):
     v = np.asarray(vertices, np.float64)
     tri = np.asarray(triangles, np.int64)
     if tri.shape[0] == 0:

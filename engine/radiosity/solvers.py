@@ -16,7 +16,11 @@ returns G = F B, the irradiance each patch receives from the other patches
   form-factor row per shot, so it runs with O(P) memory by computing rows on
   the fly; the display adds Cohen's ambient term ρ · A_mb, the unshot
   radiosity spread uniformly, A_mb = R̄ Σ ΔB_i A_i / Σ A_i with
-  R̄ = 1 / (1 − ρ̄) for the area-weighted mean reflectance ρ̄.
+  R̄ = 1 / (1 − ρ̄) for the area-weighted mean reflectance ρ̄.  In a proved
+  enclosure of one reflectance that term is exact for the uniform part of
+  ΔB, so shots send only the deviation ΔB_i − ΔB̄ and the stop tests its
+  energy: met in a few sweeps of shots at any ρ, bounding the area-weighted
+  relative error by ρ · tol (``progressive``).
 
 * ``progressive_substructured``: progressive refinement with patches and
   elements (Cohen, Greenberg, Immel & Brock 1986).  Shooters are coarse
@@ -49,7 +53,8 @@ returns G = F B, the irradiance each patch receives from the other patches
 Stops: ``tol`` on the relative residual (Jacobi/GS/CG: Σ A |E + ρ F B − B| /
 Σ A |B|, products accumulated in float64 (``matvec``): the float32 matrix's
 entries are exact, so the floor is float64's, not float32's 1e-7;
-progressive: unshot energy Σ A |ΔB| / Σ A |E|), ``max_iter`` sweeps/shots,
+progressive: unshot energy Σ A |ΔB| / Σ A |E|, or of ΔB − ΔB̄ in a closed scene
+of one reflectance), ``max_iter`` sweeps/shots,
 ``time_limit`` seconds, ``cancel()``, or stagnation: a residual that makes no
 new low (by 0.1 %) over ``STALL_WINDOW`` checks has hit rounding's floor and
 ends the solve with halt "stagnated" (a warning upstream), not an iteration
@@ -473,40 +478,70 @@ def _receive(j, f, d0, d1, d2, rho, area, B, G, dB, power):
 
 
 @nb.njit(cache=True)
-def _shoot_matrix(F, rho, area, B, G, dB, power, nshots, tol_abs):
+def _shoot_matrix(F, rho, area, B, G, dB, power, nshots, tol_abs, deviation):
     """Up to ``nshots`` Southwell shots with the stored matrix (column i = F_ji).
-    Returns shots taken."""
+    deviation: shoot ΔB_i − ΔB̄ (ΔB̄ the area mean, kept in float64 as the
+    shots change it) and choose the shooter by A_i |ΔB_i − ΔB̄|: the uniform
+    part is left to the ambient term (``progressive``, closed).  Returns shots
+    taken."""
     P = F.shape[0]
+    at = 0.0
+    s0 = 0.0
+    s1 = 0.0
+    s2 = 0.0
+    if deviation:
+        for j in range(P):
+            at += area[j]
+            s0 += area[j] * dB[j, 0]
+            s1 += area[j] * dB[j, 1]
+            s2 += area[j] * dB[j, 2]
     for s in range(nshots):
+        m0 = 0.0
+        m1 = 0.0
+        m2 = 0.0
+        if deviation:
+            m0 = s0 / at
+            m1 = s1 / at
+            m2 = s2 / at
         i = 0
         best = -1.0
         for j in range(P):
-            if power[j] > best:
-                best = power[j]
+            pj = power[j]
+            if deviation:
+                pj = (abs(dB[j, 0] - m0) + abs(dB[j, 1] - m1) + abs(dB[j, 2] - m2)) * area[j]
+            if pj > best:
+                best = pj
                 i = j
         if best <= tol_abs:
             return s
-        d0, d1, d2 = dB[i, 0], dB[i, 1], dB[i, 2]
-        dB[i, 0] = 0.0
-        dB[i, 1] = 0.0
-        dB[i, 2] = 0.0
-        power[i] = 0.0
+        d0, d1, d2 = dB[i, 0] - m0, dB[i, 1] - m1, dB[i, 2] - m2
+        dB[i, 0] -= d0
+        dB[i, 1] -= d1
+        dB[i, 2] -= d2
+        power[i] = (abs(dB[i, 0]) + abs(dB[i, 1]) + abs(dB[i, 2])) * area[i]
+        s0 -= area[i] * d0
+        s1 -= area[i] * d1
+        s2 -= area[i] * d2
         for j in range(P):
             f = F[j, i]
             if f == 0.0:
                 continue
-            _receive(j, f, d0, d1, d2, rho, area, B, G, dB, power)
+            a0, a1, a2 = _reflect(j, f, d0, d1, d2, rho, B, G, dB)
+            power[j] = (abs(dB[j, 0]) + abs(dB[j, 1]) + abs(dB[j, 2])) * area[j]
+            s0 += area[j] * a0
+            s1 += area[j] * a1
+            s2 += area[j] * a2
     return nshots
 
 
 @nb.njit(cache=True)
-def _shoot_row(row, i, rho, area, B, G, dB, power):
-    """One shot from patch i given its form-factor row F_i· (F_ji = F_ij A_i / A_j)."""
-    d0, d1, d2 = dB[i, 0], dB[i, 1], dB[i, 2]
-    dB[i, 0] = 0.0
-    dB[i, 1] = 0.0
-    dB[i, 2] = 0.0
-    power[i] = 0.0
+def _shoot_row(row, i, d0, d1, d2, rho, area, B, G, dB, power):
+    """One shot of d from patch i given its form-factor row F_i·
+    (F_ji = F_ij A_i / A_j); ΔB_i loses d."""
+    dB[i, 0] -= d0
+    dB[i, 1] -= d1
+    dB[i, 2] -= d2
+    power[i] = (abs(dB[i, 0]) + abs(dB[i, 1]) + abs(dB[i, 2])) * area[i]
     ai = area[i]
     for j in range(row.shape[0]):
         if row[j] == 0.0:
@@ -544,11 +579,17 @@ def progressive(rho, E, area, F=None, row=None, tol=1e-2, max_iter=None, time_li
     closed: the rows are those of an enclosure (sum 1, reciprocal).  With one
     reflectance everywhere the constant vector is then an eigenvector of ρF
     (eigenvalue ρ) and the area-mean-zero vectors an invariant subspace, so the
-    ambient term ρ R ΔB̄ carries the uniform part of the unshot radiosity
-    exactly, however close ρ is to 1, and only the rest must be shot: the stop
-    tests Σ A |ΔB − ΔB̄| / Σ A |E| < tol (it decays at the rate of F's second
-    eigenvalue, not ρ's).  Otherwise (or with several reflectances) it tests
-    the whole unshot energy, which takes ~ ln(1/tol) / (1 − ρ) sweeps of shots.
+    ambient term ρ ΔB̄ / (1 − ρ) carries the uniform part of the unshot
+    radiosity exactly, however close ρ is to 1.  Each shot then sends only the
+    deviation ΔB_i − ΔB̄ (Southwell on the mean-zero part; shooting any amount
+    keeps B_true = B + ρF(I − ρF)⁻¹ ΔB, so this is exact), the shooter is the
+    patch with the largest A_i |ΔB_i − ΔB̄|, and the stop tests
+    Σ A |ΔB − ΔB̄| / Σ A |E| < tol: it decays at the rate of F's second
+    eigenvalue, not of ρ.  (Shooting all of ΔB_i instead moves the uniform
+    part from patch to patch and keeps re-creating a deviation, so the
+    deviation decays only like ρ per sweep: ~ ln(1/tol) / (1 − ρ) sweeps.)
+    Otherwise (open, or several reflectances) it tests the whole unshot
+    energy, which takes ~ ln(1/tol) / (1 − ρ) sweeps of shots.
     """
     t0 = time.perf_counter()
     P = area.shape[0]
@@ -583,19 +624,25 @@ def progressive(rho, E, area, F=None, row=None, tol=1e-2, max_iter=None, time_li
         if F is not None:
             n = min(log_every - shots % log_every, max_iter - shots)
             # stop the batch when the unshot power reaches tol (absolute per patch bound)
-            done = _shoot_matrix(F, rho, area, B, G, dB, power, n, 0.0)
+            done = _shoot_matrix(F, rho, area, B, G, dB, power, n, 0.0, ambient_exact)
             shots += max(done, 1)
             if done == 0:
                 halt = "converged"
                 break
         else:
-            i = int(np.argmax(power))
+            if ambient_exact:
+                m = np.sum(area[:, None] * dB, axis=0) / float(area.sum())
+                i = int(np.argmax(np.abs(dB - m[None, :]).sum(axis=1) * area))
+                d = dB[i] - m
+            else:
+                i = int(np.argmax(power))
+                d = dB[i].copy()
             row(i, buf)
             if row_normalize:
                 s = buf.sum()
                 if s > 1.0:
                     buf /= s
-            _shoot_row(buf, i, rho, area, B, G, dB, power)
+            _shoot_row(buf, i, d[0], d[1], d[2], rho, area, B, G, dB, power)
             shots += 1
     if log[-1]["iteration"] != shots:
         log.append({"iteration": shots, "residual": None, "unshot": float(power.sum()) / norm,
