@@ -88,7 +88,7 @@ def _room_with_furniture(sc, rho):
 
 
 @pytest.mark.parametrize("mode", ["RADIOSITY", "HYBRID"])
-@pytest.mark.parametrize("rho", [0.5, 0.999])
+@pytest.mark.parametrize("rho", [0.5, 0.9, 0.99, 0.999, 0.9999])
 def test_closed_room_with_furniture_through_blender(empty_scene, tmp_path, mode, rho):
     _room_with_furniture(empty_scene, rho)
     _render_closed(empty_scene, tmp_path, mode, rho, 0.35)

@@ -166,7 +166,7 @@ def test_render_of_the_closed_cube_shows_le_over_one_minus_rho(mode, rho):
     assert rad["solver"] == "direct" and abs(rad["row_sum"]["min"] - 1) < 2e-3
 
 
-@pytest.mark.parametrize("rho", [0.5, 0.999])
+@pytest.mark.parametrize("rho", RHOS)
 def test_closed_room_with_furniture(rho):
     s = room(rho)
     for solver in ("direct", "cg"):
