@@ -27,7 +27,7 @@ transmission, transparent 8 in both.  Deliberately wrong materials must fail
 the same comparison (the power checks at the end).
 
 Cases that disagree with Cycles are strict xfails whose reason gives the
-measured error and its source (GLASS_MS, TRANSLUCENT, SHEEN below; the Principled
+measured error and its source (SHEEN below; the Principled
 refraction tint and two transparency bugs of PATH were fixed): a fix turns them into XPASS, which fails
 until the mark is removed.
 
@@ -208,14 +208,6 @@ CASES = {}
 
 # Known disagreements, each measured with this file's settings (mean of the
 # image illum/Cycles − 1, worst block |z|) and traced to its source.
-GLASS_MS = ("Rough Glass with Multiscatter GGX (the node's default): illum's glass lobe is single "
-            "scattering (engine/bsdf/principled.py; the engine has no ggx_glass_E / E_avg tables "
-            "of Cycles' microfacet_ggx_preserve_energy for glass): illum -7.3 % (point) / -5.9 % "
-            "(world), |z| up to 16")
-TRANSLUCENT = ("Translucent BSDF is approximated as Lambert reflection (closure.py); Cycles' "
-               "bsdf_translucent scatters diffusely to the OTHER side of the surface (f = colour/pi "
-               "for wi below N): illum +11 % (point) / +15 % (world), |z| up to 390.  Needs a "
-               "diffuse-transmission lobe, which engine/bsdf/layout.py has no column for")
 SHEEN = ("Sheen BSDF adds nothing in illum (closure.py); Cycles' microfiber sheen (bsdf_sheen.h, "
          "LTC fit of Zeltner et al. 2022 from its own tables) reflects: illum -6.4 % (point) / "
          "-6.8 % (world), |z| up to 2400.  Needs a sheen lobe in engine/bsdf")
@@ -235,6 +227,16 @@ def _(n):
     """Dielectric Principled, roughness 0.4 (Multiscatter GGX, the default), checker base colour."""
     p = n.new("ShaderNodeBsdfPrincipled", Roughness=0.4)
     n.set(p, "Base Color", (n.checker((0.8, 0.25, 0.1), (0.1, 0.3, 0.8)), "Color"))
+    return n.surface(p)
+
+
+@case("principled_diffuse_rough")
+def _(n):
+    """Principled BSDF with Diffuse Roughness 0.7 (4.3+: the base's Oren–Nayar under the
+    specular layer), roughness 0.3, a saturated base colour."""
+    p = n.new("ShaderNodeBsdfPrincipled", Roughness=0.3)
+    n.set(p, "Base Color", (0.2, 0.5, 0.9))
+    n.set(p, "Diffuse Roughness", 0.7)
     return n.surface(p)
 
 
@@ -289,6 +291,14 @@ def _(n):
     return n.surface(d)
 
 
+@case("diffuse_rough")
+def _(n):
+    """Diffuse BSDF, roughness 0.8 (Cycles' Oren–Nayar with its multiple-scattering
+    term, which depends on the colour: a saturated one)."""
+    d = n.new("ShaderNodeBsdfDiffuse", Roughness=0.8, Color=(0.9, 0.4, 0.1))
+    return n.surface(d)
+
+
 @case("glossy_ggx")
 def _(n):
     """Glossy BSDF, GGX (single scatter), roughness 0.3, checker colour (no Fresnel in Cycles)."""
@@ -322,10 +332,19 @@ def _(n):
     return n.surface(g)
 
 
-@case("glass_rough_multiscatter", bounces=6, xfail={"point": GLASS_MS, "world": GLASS_MS})
+@case("glass_rough_multiscatter", bounces=6)
 def _(n):
     """Glass BSDF with its default Multiscatter GGX, roughness 0.5, IOR 1.5."""
     g = n.new("ShaderNodeBsdfGlass", Roughness=0.5, IOR=1.5, Color=(1.0, 1.0, 1.0))
+    g.distribution = "MULTI_GGX"
+    return n.surface(g)
+
+
+@case("glass_rough_multiscatter_tinted", bounces=6)
+def _(n):
+    """Glass BSDF, Multiscatter GGX, roughness 0.4, IOR 1.45, tinted (the compensation's
+    darkening with F_ss = the tint)."""
+    g = n.new("ShaderNodeBsdfGlass", Roughness=0.4, IOR=1.45, Color=(0.9, 0.6, 0.3))
     g.distribution = "MULTI_GGX"
     return n.surface(g)
 
@@ -407,7 +426,7 @@ def _(n):
     return n.surface(a)
 
 
-@case("translucent", xfail={"point": TRANSLUCENT, "world": TRANSLUCENT})
+@case("translucent")
 def _(n):
     """Translucent BSDF (diffuse transmission), coloured."""
     t = n.new("ShaderNodeBsdfTranslucent", Color=(0.8, 0.7, 0.4))

@@ -25,7 +25,9 @@ _ROOT = os.path.dirname(os.path.abspath(__file__))
 
 def source_hash():
     h = hashlib.sha1()
-    for path in sorted(glob.glob(os.path.join(_ROOT, "**", "*.py"), recursive=True)):
+    # sources, and the data some kernels read as compile-time constants (albedo tables)
+    for path in sorted(glob.glob(os.path.join(_ROOT, "**", "*.py"), recursive=True)
+                       + glob.glob(os.path.join(_ROOT, "data", "*.npz"))):
         h.update(os.path.relpath(path, _ROOT).encode())
         with open(path, "rb") as fh:
             h.update(fh.read())

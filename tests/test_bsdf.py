@@ -272,3 +272,100 @@ def test_specular_level_zero_is_lambert():
     mt2 = _mat(base_color=(0.7, 0.7, 0.7), specular=0.0, roughness=0.3, metallic=1e-12)
     ev = _pdf_many(mt2, 0, True, _dir(30), np.array([_dir(50, 90)]))
     np.testing.assert_allclose(ev[0, :3], 0.7 * (1 - 1e-12) / math.pi, rtol=1e-6)
+
+
+def _translucent(colour=(0.8, 0.7, 0.4), **kw):
+    """A Principled row plus the Translucent BSDF's diffuse transmission column;
+    with no kw, the Translucent BSDF alone (no layer)."""
+    from engine.bsdf import layout as L
+    mt = _mat(**kw) if kw else _mat(base_color=(0, 0, 0), specular=0.0)
+    if not kw:
+        mt[0, L.MT_WLAYER] = 0.0
+        mt[0, L.MT_F0] = 0.0
+    mt[0, L.MT_TYPE] = L.BSDF_PRINCIPLED
+    mt[0, L.MT_TRANSL:L.MT_TRANSL + 3] = colour
+    return mt
+
+
+@pytest.mark.parametrize("kw,theta", [({}, 30), (dict(roughness=0.4), 50), (dict(metallic=0.3, roughness=0.3), 70)])
+@pytest.mark.parametrize("front", [True, False], ids=["front", "back"])
+def test_translucent_lobe_sampling_agrees_with_its_pdf(kw, theta, front):
+    mt = _translucent(**kw)
+    wo = _dir(theta, 20.0)
+    p, nbins, s, ok = chi2_test(mt, 0, front, wo, np.array([0, 0, 1.0]))
+    assert nbins > 3 and p > 1e-4, (kw, p, nbins)
+    d = _draw(mt, 0, front, wo, 5000, 11)
+    ok = d[:, 6] > 0
+    ev = _pdf_many(mt, 0, front, wo, np.ascontiguousarray(d[ok, :3]))
+    np.testing.assert_allclose(ev[:, 3], d[ok, 6], rtol=1e-9)
+    np.testing.assert_allclose(ev[:, 0] * np.abs(d[ok, 2]) / ev[:, 3], d[ok, 3], rtol=1e-9)
+    assert np.any(d[ok, 2] < 0) and (not kw or np.any(d[ok, 2] > 0))
+
+
+def test_translucent_alone_sends_its_colour_to_the_other_side():
+    # Cycles' bsdf_translucent: f = colour / π below the surface, nothing above;
+    # its directional albedo is the colour at every angle, and it is a diffuse
+    # transmission (flags DIFFUSE | TRANSMIT: a transmission bounce, as in Cycles)
+    from engine.bsdf import LOBE_DIFFUSE, LOBE_TRANSMIT
+    mt = _translucent()
+    for theta in (0.0, 45.0, 85.0):
+        s = _draw(mt, 0, True, _dir(theta), 20000, 5)
+        assert np.all(s[:, 2] < 0)
+        assert np.all(s[:, 7].astype(int) == (LOBE_DIFFUSE | LOBE_TRANSMIT))
+        np.testing.assert_allclose(s[:, 3:6].mean(axis=0), [0.8, 0.7, 0.4], rtol=1e-12)
+    up = _pdf_many(mt, 0, True, _dir(30.0), np.array([_dir(10.0)]))
+    assert np.all(up == 0.0)
+    down = _pdf_many(mt, 0, True, _dir(30.0), np.array([-_dir(10.0)]))
+    np.testing.assert_allclose(down[0, :3], np.array([0.8, 0.7, 0.4]) / math.pi, rtol=1e-12)
+
+
+def _oren_nayar_row(colour, sigma):
+    """The Diffuse BSDF with roughness σ as a node material's row: a bare diffuse lobe."""
+    from engine.bsdf import layout as L
+    mt = _mat(base_color=(0, 0, 0), specular=0.0)
+    mt[0, L.MT_WLAYER] = 0.0
+    mt[0, L.MT_F0] = 0.0
+    mt[0, L.MT_TYPE] = L.BSDF_PRINCIPLED
+    mt[0, L.MT_DIFF:L.MT_DIFF + 3] = colour
+    mt[0, L.MT_DWT] = 1.0
+    mt[0, L.MT_ONR] = sigma
+    return mt
+
+
+@pytest.mark.parametrize("sigma", [0.3, 1.0])
+def test_oren_nayar_is_reciprocal_and_white_conserves_energy(sigma):
+    """Cycles' Oren–Nayar (Fujii's improved model + OpenPBR's multiple-scattering
+    term) is symmetric in wo, wi, and a white one reflects (almost) all light at
+    every angle — the term exists to restore the energy the single-scatter
+    model loses (22 % at σ = 1, normal incidence)."""
+    mt = _oren_nayar_row((1.0, 1.0, 1.0), sigma)
+    rng = np.random.default_rng(4)
+    d = rng.normal(size=(200, 3))
+    d[:, 2] = np.abs(d[:, 2])
+    d /= np.linalg.norm(d, axis=1)[:, None]
+    for k in range(0, 200, 2):
+        a = _pdf_many(mt, 0, True, d[k], d[k + 1:k + 2])[0, 0]
+        b = _pdf_many(mt, 0, True, d[k + 1], d[k:k + 1])[0, 0]
+        assert a == pytest.approx(b, rel=1e-12)
+    for theta in (0.0, 45.0, 80.0):
+        s = _draw(mt, 0, True, _dir(theta), 100_000, 9)
+        mean = s[:, 3].mean()
+        assert abs(mean - 1.0) < 0.015, (theta, mean)
+    # without the multiple-scattering term (it goes as colour²: gone at colour 1e-9) the
+    # same lobe loses energy: at normal incidence its albedo is A·π = π / (π + (π/2 − 2/3) σ)
+    mt_ss = _oren_nayar_row((1e-9, 1e-9, 1e-9), sigma)
+    s = _draw(mt_ss, 0, True, _dir(0.0), 100_000, 9)
+    want = math.pi / (math.pi + (math.pi / 2 - 2 / 3) * sigma)
+    assert abs(s[:, 3].mean() * 1e9 - want) < 5e-3 and want < 0.93
+
+
+@pytest.mark.parametrize("front", [True, False], ids=["front", "back"])
+def test_oren_nayar_sampling_agrees_with_its_pdf(front):
+    mt = _oren_nayar_row((0.8, 0.5, 0.2), 0.7)
+    wo = _dir(60.0, 20.0)
+    p, nbins, s, ok = chi2_test(mt, 0, front, wo, np.array([0, 0, 1.0]))
+    assert nbins > 3 and p > 1e-4, (p, nbins)
+    d = _draw(mt, 0, front, wo, 5000, 13)
+    ok = d[:, 6] > 0
+    ev = _pdf_many(mt, 0, front, wo, np.ascontiguousarray(d[ok, :3]))
+    np.testing.assert_allclose(ev[:, 0] * np.abs(d[ok, 2]) / ev[:, 3], d[ok, 3], rtol=1e-9)

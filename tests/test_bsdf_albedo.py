@@ -62,6 +62,10 @@ def test_shipped_tables_are_the_integrals():
     np.testing.assert_allclose(fresh["EAVG"], A.EAVG_TAB, atol=2e-3)
     np.testing.assert_allclose(fresh["S"], A.S_TAB, atol=2e-3)
     np.testing.assert_allclose(fresh["FAVG"], A.FAVG_TAB, atol=1e-9)
+    for k in ("GLASS_E", "GLASS_E_INV"):
+        np.testing.assert_allclose(fresh[k], getattr(A, k + "_TAB"), atol=6e-3)   # grazing: slow
+    np.testing.assert_allclose(fresh["GLASS_EAVG"], A.GLASS_EAVG_TAB[0], atol=3e-3)
+    np.testing.assert_allclose(fresh["GLASS_EAVG_INV"], A.GLASS_EAVG_INV_TAB[0], atol=3e-3)
     # an independent quadrature (over wi, not over visible normals) of E at table nodes
     for j, i in ((11, 31), (20, 20), (31, 31), (5, 16), (26, 14)):
         r, mu = i / 31, max(j / 31, 1e-4)
@@ -131,3 +135,37 @@ def test_multiscatter_brightens_coloured_metal_like_kulla_conty():
         out.append(np.mean(s, axis=0))
     gain = out[1] / out[0]
     assert np.all(gain > 1.0) and gain[0] > gain[1] > gain[2]
+
+
+@nb.njit(cache=True)
+def _glass_furnace(mt, front, wo, eta2, n, seed):
+    """Mean and standard error of the sample weight with refraction's radiance
+    factor 1/η² undone (energy, not radiance), white glass."""
+    np.random.seed(seed)
+    s = s2 = 0.0
+    for _ in range(n):
+        r = bsdf_sample(mt, 0, front, wo[0], wo[1], wo[2], np.random.random(), np.random.random(),
+                        np.random.random())
+        w = r[3] * (eta2 if r[2] < 0.0 else 1.0)
+        s += w
+        s2 += w * w
+    m = s / n
+    return m, math.sqrt(max(s2 / n - m * m, 0.0) / n)
+
+
+@pytest.mark.parametrize("front", [True, False], ids=["entering", "leaving"])
+@pytest.mark.parametrize("i,j,z", [(6, 10, 6), (15, 4, 3), (10, 13, 9)])
+def test_rough_glass_albedo_is_its_table_and_multiscatter_makes_it_one(front, i, j, z):
+    """At table nodes (roughness i/15, μ = j/15, η = ior(z/15)): single-scatter
+    glass conserves the table's energy E (the integral the table claims), and
+    Multiscatter GGX (Cycles' default) scales it to 1: a white glass furnace."""
+    ior = float(A.ior_of_z(z / 15))
+    eta = ior if front else 1.0 / ior
+    wo = _dir(math.degrees(math.acos(j / 15)))
+    tab = A.GLASS_E_TAB if front else A.GLASS_E_INV_TAB
+    E = tab[z, j, i]
+    for ms, want in ((0.0, E), (1.0, 1.0)):
+        mt = _mat(transmission=1.0, roughness=i / 15, ior=ior, base_color=(1, 1, 1), multiscatter=ms)
+        mean, se = _glass_furnace(mt, front, wo, eta * eta, 400_000, 3)
+        assert abs(mean - want) < 4 * se + 2e-3, (ms, mean, se, want, E)
+    assert E < 0.999 or i == 0

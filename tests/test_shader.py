@@ -319,3 +319,25 @@ def test_textured_emitter_same_light_by_nee_and_by_bsdf_rays():
         means[mis] = (img.mean(), math.sqrt(out.passes["Variance"].astype(np.float64).sum()) / img.size)
     (a, sa), (b, sb) = means["light"], means["bsdf"]
     assert abs(a - b) < 4 * math.hypot(sa, sb), means
+
+
+def test_holdout_cuts_the_alpha_of_a_transparent_film_in_path():
+    """Mix(Holdout, Diffuse) at factor f: with Film › Transparent the plane's alpha
+    is 1 − w_holdout = f (Cycles: alpha = 1 − w_holdout where camera
+    rays see it, colour from the rest of the mix; without a transparent film the
+    alpha stays 1 and the holdout part is black."""
+    fac = 0.3            # Mix Shader: (1 − fac) of the first input, fac of the second
+    g = _graph({"h": node("HOLDOUT"), "d": node("BSDF_DIFFUSE", Color=[0.8, 0.8, 0.8, 1]),
+                "m": node("MIX_SHADER", Fac=fac, Shader=link("h", "Holdout"), Shader_001=link("d", "BSDF"))},
+               link("m", "Shader"))
+    table, _ = build_table([g], 1)
+    assert table.const_rows[0][L.MT_HOLD] == pytest.approx(1 - fac)
+    sc = _plane_scene(g, n=8)
+    for spectral in (False, True):
+        for transparent, want_alpha in ((True, fac), (False, 1.0)):
+            out = render(sc, RenderSettings(mode="PATH", samples=16, max_depth=0, filter="GAUSSIAN",
+                                            filter_width=0.01,
+                                            options={"film_transparent": transparent, "spectral": spectral}))
+            np.testing.assert_allclose(out.image[..., 3], want_alpha, rtol=1e-6)
+            # direct world light on a Lambert plane: E = albedo · Lw, of which the mix keeps fac
+            assert abs(float(out.image[..., :3].mean()) - 0.8 * fac) < 0.03

@@ -22,6 +22,15 @@ Cycles' rather than add to the difference:
     without the G2/G1 factor, i.e. it assumes an energy-preserving lobe).
     z = k/15 (clamped to [1e-4, 0.99]) parametrises η by F0 = z⁴:
     z = sqrt(|η − 1| / (η + 1)).
+``GLASS_E[z, μ, r]``, ``GLASS_E_INV[z, μ, r]`` (16 × 16 × 16 each)
+    single-scatter albedo of the white rough dielectric (GGX reflection and
+    refraction, lobe chosen by the Fresnel term at the microfacet),
+    E = ∫ D_wo(h) [F · G2(wo, wr) + (1 − F) · G2(wo, wt)] / G1(wo) dh over valid
+    directions, for η = ior(z) (entering) and 1 / ior(z) (leaving) — energy,
+    without refraction's radiance factor 1/η² (Cycles' ``ggx_glass_E`` /
+    ``ggx_glass_inv_E``; the same grid as S).
+``GLASS_EAVG[z, r]``, ``GLASS_EAVG_INV[z, r]`` (16 × 16)
+    their cosine-weighted averages ∫₀¹ 2 μ E dμ (Gauss–Legendre).
 ``FAVG[z]``, ``FAVG_INV[z]`` (64 each)
     hemispherical average of the smooth dielectric Fresnel,
     F_avg(η) = ∫₀¹ 2 μ F(μ, η) dμ, for η = ior(z) and η = 1 / ior(z)
@@ -62,9 +71,28 @@ def ior_of_z(z):
 
 
 @nb.njit(cache=True)
+def _glass_weight(wox, woz, hx, hz, oh, wrz, eta, alpha, lo):
+    """F · G2/G1 of the reflection (wr·n = wrz) plus (1 − F) · G2/G1 of the
+    refraction through the microfacet h (zero if invalid or total internal
+    reflection) for wo = (wox, 0, woz)."""
+    F = fresnel_dielectric(oh, eta)
+    acc = 0.0
+    if wrz > 0.0:
+        acc += F * (1.0 + lo) / (1.0 + lo + ggx_lambda(wrz, alpha))
+    sin2_t = max(0.0, 1.0 - oh * oh) / (eta * eta)
+    if F < 1.0 and sin2_t < 1.0:
+        k = oh / eta - math.sqrt(1.0 - sin2_t)
+        wtz = -woz / eta + k * hz
+        if wtz < 0.0:
+            acc += (1.0 - F) * (1.0 + lo) / (1.0 + lo + ggx_lambda(-wtz, alpha))
+    return acc
+
+
+@nb.njit(cache=True)
 def _vndf_average(alpha, mu, eta, n, what):
     """∫ over visible normals of wo = (sin, 0, μ): what 0 → G2/G1 (albedo),
-    1 → the Fresnel interpolation factor s_h; invalid reflections count 0."""
+    1 → the Fresnel interpolation factor s_h, 2 → the rough dielectric's
+    albedo (``_glass_weight``); invalid reflections count 0."""
     wox, woz = math.sqrt(max(0.0, 1.0 - mu * mu)), mu
     f0 = ((eta - 1.0) / (eta + 1.0)) ** 2
     lo = ggx_lambda(woz, alpha)
@@ -81,10 +109,12 @@ def _vndf_average(alpha, mu, eta, n, what):
             hx, hy, hz = ggx_sample_vndf(wox, 0.0, woz, alpha, u1, u2)
             oh = wox * hx + woz * hz
             wiz = 2.0 * oh * hz - woz
-            if wiz <= 0.0 or oh <= 0.0:
+            if oh <= 0.0 or (wiz <= 0.0 and what != 2):
                 continue
             if what == 0:
                 acc += wa * (1.0 + lo) / (1.0 + lo + ggx_lambda(wiz, alpha))
+            elif what == 2:
+                acc += wa * _glass_weight(wox, woz, hx, hz, oh, wiz, eta, alpha, lo)
             else:
                 s = (fresnel_dielectric(oh, eta) - f0) / (1.0 - f0)
                 acc += wa * min(max(s, 0.0), 1.0)
@@ -101,13 +131,13 @@ def _table_E(rough, mus, n):
 
 
 @nb.njit(cache=True, parallel=True)
-def _table_S(rough, mus, etas, n):
+def _table_S(rough, mus, etas, n, what=1):
     out = np.zeros((etas.shape[0], mus.shape[0], rough.shape[0]))
     nr, nm = rough.shape[0], mus.shape[0]
     for k in nb.prange(etas.shape[0] * nm * nr):
         z, r = k // (nm * nr), k % (nm * nr)
         j, i = r // nr, r % nr
-        out[z, j, i] = _vndf_average(rough[i] * rough[i], mus[j], etas[z], n, 1)
+        out[z, j, i] = _vndf_average(rough[i] * rough[i], mus[j], etas[z], n, what)
     return out
 
 
@@ -134,19 +164,31 @@ def compute_tables(n=512, nmu=32):
     etas = ior_of_z(_grid(N_S, 1e-4, 0.99))
     S = _table_S(rS, _grid(N_S), etas, n)
     eF = ior_of_z(_grid(N_F, 1e-4, 0.99))
-    return dict(E=E, EAVG=EAVG, S=S, FAVG=_favg(eF), FAVG_INV=_favg(1.0 / eF), n=np.int64(n))
+    out = dict(E=E, EAVG=EAVG, S=S, FAVG=_favg(eF), FAVG_INV=_favg(1.0 / eF), n=np.int64(n))
+    for key, e in (("GLASS_E", etas), ("GLASS_E_INV", 1.0 / etas)):
+        out[key] = np.minimum(_table_S(rS, _grid(N_S), e, n, 2), 1.0)
+        Emu = _table_S(rS, mu, e, max(n // 2, 16), 2)           # (16, nmu, 16)
+        out[key.replace("_E", "_EAVG")] = np.minimum((Emu * (2.0 * mu * w)[None, :, None]).sum(axis=1), 1.0)
+    return out
+
+
+KEYS = ("E", "EAVG", "S", "FAVG", "FAVG_INV", "GLASS_E", "GLASS_E_INV", "GLASS_EAVG", "GLASS_EAVG_INV")
 
 
 def _load():
     if TABLE_FILE.exists():
         with np.load(TABLE_FILE) as f:
-            return {k: np.ascontiguousarray(f[k], np.float64) for k in ("E", "EAVG", "S", "FAVG", "FAVG_INV")}
+            if all(k in f for k in KEYS):
+                return {k: np.ascontiguousarray(f[k], np.float64) for k in KEYS}
     t = compute_tables(n=128)
-    return {k: np.ascontiguousarray(t[k], np.float64) for k in ("E", "EAVG", "S", "FAVG", "FAVG_INV")}
+    return {k: np.ascontiguousarray(t[k], np.float64) for k in KEYS}
 
 
 _T = _load()
 E_TAB, EAVG_TAB, S_TAB, FAVG_TAB, FAVG_INV_TAB = _T["E"], _T["EAVG"], _T["S"], _T["FAVG"], _T["FAVG_INV"]
+GLASS_E_TAB, GLASS_E_INV_TAB = _T["GLASS_E"], _T["GLASS_E_INV"]
+GLASS_EAVG_TAB = _T["GLASS_EAVG"].reshape(1, N_S, N_S)
+GLASS_EAVG_INV_TAB = _T["GLASS_EAVG_INV"].reshape(1, N_S, N_S)
 
 
 # ------------------------------------------------------------ lookups (kernels)
@@ -197,6 +239,23 @@ def spec_s(rough, mu, eta):
     if t == 0.0:
         return a
     return (1.0 - t) * a + t * _read2(S_TAB, k1, rough, mu)
+
+
+@nb.njit(cache=True, inline=INLINE, error_model="numpy")
+def glass_E(rough, mu, eta):
+    """(E, E_avg) of the white rough dielectric of relative IOR η (η < 1:
+    leaving the medium, the inverse tables) at roughness r, cosθo μ — read as
+    Cycles' microfacet_ggx_preserve_energy reads its glass tables."""
+    inv = eta < 1.0
+    z = eta_z(1.0 / eta if inv else eta)
+    k0, k1, t = _idx(z, N_S)
+    if inv:
+        e = (1.0 - t) * _read2(GLASS_E_INV_TAB, k0, rough, mu) + t * _read2(GLASS_E_INV_TAB, k1, rough, mu)
+        ea = _read2(GLASS_EAVG_INV_TAB, 0, rough, z)
+    else:
+        e = (1.0 - t) * _read2(GLASS_E_TAB, k0, rough, mu) + t * _read2(GLASS_E_TAB, k1, rough, mu)
+        ea = _read2(GLASS_EAVG_TAB, 0, rough, z)
+    return e, ea
 
 
 @nb.njit(cache=True, inline=INLINE, error_model="numpy")

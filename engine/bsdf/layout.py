@@ -23,7 +23,12 @@ MT_GRCOL = 29      # 3: glass reflection tint (white for Principled, the colour 
 MT_DIFF = 32       # 3: bare Lambert albedo (Diffuse BSDF), not under the specular layer
 MT_TRANSP = 35     # 3: transparent (straight-through) weight (Transparent BSDF, 1 - alpha)
 MT_MFRES = 38      # fraction of the metal lobe with Schlick Fresnel (Principled) vs none (Glossy)
-MT_SIZE = 39
+MT_TRANSL = 39     # 3: diffuse transmission albedo (Translucent BSDF): colour / pi below the surface
+MT_ONR = 42        # Oren–Nayar roughness σ of the diffuse lobes (Diffuse BSDF roughness, Principled
+                   # Diffuse Roughness; one weight-averaged σ); 0: Lambert
+MT_DWT = 43        # summed closure weight of the bare diffuse lobe (MT_DIFF / MT_DWT: its colour)
+MT_HOLD = 44       # Holdout weight: cuts the film's alpha where camera rays see it (PATH)
+MT_SIZE = 45
 
 BSDF_LAMBERT = 0
 BSDF_PRINCIPLED = 1

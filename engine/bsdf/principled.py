@@ -34,8 +34,10 @@ constant Fresnel), and
 F_ss = clamp(F_avg(η), F0, 1), the hemispherical average of the dielectric
 Fresnel, for the specular.  A white metal (F0 = 1, F_ms = 1) gets f_single/E:
 directional albedo 1 up to the tables' interpolation.  The factor depends on
-wo only (like Cycles, not reciprocal).  The glass lobe is single scattering
-(Cycles compensates it from further tables, not reproduced here).  Delta
+wo only (like Cycles, not reciprocal).  The glass lobe
+is compensated as Cycles does from
+the white dielectric's own albedo tables (``albedo.glass_E``; F_ss = the
+transmission tint, so a white glass gets f_single / E).  Delta
 lobes (α² ≤ 1e-7, Cycles' threshold) need no compensation.
 
 Adjusted η: F0 = ((ior − 1)/(ior + 1))² · 2 · specular_level, η = (1 + √F0)/(1 − √F0)
@@ -45,9 +47,15 @@ Adjusted η: F0 = ((ior − 1)/(ior + 1))² · 2 · specular_level, η = (1 + �
 Node materials (engine/shader) generalise the weights: W = MT_WLAYER, m =
 MT_METAL, (1−m) t = MT_WGLASS, each lobe with its own colour (MT_MCOL metal,
 MT_TCOL / MT_GRCOL glass refraction / reflection tint), plus a bare Lambert
-term MT_DIFF (Diffuse BSDF, not under the layer) and a transparent
-straight-through lobe MT_TRANSP (Transparent BSDF, 1 − alpha).  A Principled
-row has every colour = base and MT_DIFF = MT_TRANSP = 0: the lobes above.
+term MT_DIFF (Diffuse BSDF, not under the layer; with roughness MT_ONR > 0
+Cycles' Oren–Nayar: Fujii's improved model plus OpenPBR's energy-preserving
+multiple-scattering term, ``_oren_nayar``) and a transparent
+straight-through lobe MT_TRANSP (Transparent BSDF, 1 − alpha) and a
+diffuse transmission lobe MT_TRANSL (Translucent BSDF: f = colour / π for wi
+on the other side, Cycles' bsdf_translucent; sampled with the diffuse
+probability split by luminance, flags DIFFUSE | TRANSMIT, so it counts as a
+transmission bounce as in Cycles).  A Principled row has every colour = base
+and MT_DIFF = MT_TRANSP = MT_TRANSL = 0: the lobes above.
 
 Sampling picks one lobe with probabilities ∝ (m, (1−m) t, W d A(μ),
 W (1 − d A(μ)) lum(base) + lum(diff), lum(transparent)); the pdf of a direction is the mixture of the
@@ -58,7 +66,7 @@ import math
 import numba as nb
 
 from . import layout as L
-from .albedo import fresnel_avg, ggx_E, ggx_Eavg, spec_s
+from .albedo import fresnel_avg, ggx_E, ggx_Eavg, glass_E, spec_s
 from .frame import INV_PI, fresnel_dielectric, luminance, schlick_weight
 from .ggx import (ggx_glass_eval, ggx_glass_sample, ggx_reflect_eval, ggx_reflect_sample)
 from .lambert import cosine_hemisphere
@@ -76,6 +84,23 @@ LOBE_TRANSPARENT = 16      # straight through (Transparent BSDF / alpha): not a 
 def _fms(fss, eavg):
     """Kulla–Conty multiple-scattering Fresnel (one F_ss cancelled, as Cycles)."""
     return fss * eavg / (1.0 - fss * (1.0 - eavg))
+
+
+@nb.njit(cache=True, inline=INLINE, error_model="numpy")
+def _transl_lum(mt, m):
+    return luminance(mt[m, L.MT_TRANSL], mt[m, L.MT_TRANSL + 1], mt[m, L.MT_TRANSL + 2])
+
+
+@nb.njit(cache=True, inline=INLINE, error_model="numpy")
+def _transl_frac(mt, m, kdw):
+    """Of the diffuse probability pd, the part that samples the translucent
+    (diffuse transmission) lobe: its luminance over all diffuse luminance."""
+    lt = _transl_lum(mt, m)
+    if lt <= 0.0:
+        return 0.0
+    ld = mt[m, L.MT_WLAYER] * kdw * luminance(mt[m, L.MT_BASE], mt[m, L.MT_BASE + 1], mt[m, L.MT_BASE + 2]) \
+        + luminance(mt[m, L.MT_DIFF], mt[m, L.MT_DIFF + 1], mt[m, L.MT_DIFF + 2])
+    return lt / (ld + lt)
 
 
 @nb.njit(cache=True, inline=INLINE, error_model="numpy")
@@ -109,7 +134,8 @@ def _probs(mt, m, woz):
     pg = mt[m, L.MT_WGLASS]
     ps = layer * A
     pd = layer * kdw * luminance(mt[m, L.MT_BASE], mt[m, L.MT_BASE + 1], mt[m, L.MT_BASE + 2]) \
-        + luminance(mt[m, L.MT_DIFF], mt[m, L.MT_DIFF + 1], mt[m, L.MT_DIFF + 2])
+        + luminance(mt[m, L.MT_DIFF], mt[m, L.MT_DIFF + 1], mt[m, L.MT_DIFF + 2]) \
+        + _transl_lum(mt, m)
     pt = luminance(mt[m, L.MT_TRANSP], mt[m, L.MT_TRANSP + 1], mt[m, L.MT_TRANSP + 2])
     tot = pm + pg + ps + pd + pt
     if tot <= 0.0:
@@ -129,6 +155,67 @@ def _metal_ms(c, mfres, missing, eavg):
     return 1.0 + _fms(c + (1.0 - c) * (1.0 / 21.0) * mfres, eavg) * missing
 
 
+@nb.njit(cache=True, inline=INLINE, error_model="numpy")
+def _on_G(c):
+    """Fujii's G(θ) for the directional albedo of the improved Oren–Nayar
+    model, E(μ) = A π + B G(μ) (a series near grazing, where tanθ blows up)."""
+    if c < 1e-6:
+        return (0.5 * math.pi - 2.0 / 3.0) - c
+    s = math.sqrt(max(0.0, 1.0 - c * c))
+    th = math.acos(min(c, 1.0))
+    return s * (th - 2.0 / 3.0 - s * c) + 2.0 / 3.0 * (s / c) * (1.0 - s * s * s)
+
+
+@nb.njit(cache=True, inline=INLINE, error_model="numpy")
+def _on_ms(c, eavg, ev, el):
+    """The multiple-scattering term of colour c (OpenPBR's energy-preserving
+    Oren–Nayar): (1/π) c² E_avg/(1 − E_avg) / (1 − c (1 − E_avg)) (1 − E_v)(1 − E_l)."""
+    c = min(max(c, 0.0), 1.0)
+    return INV_PI * c * c * (eavg / (1.0 - eavg)) / (1.0 - c * (1.0 - eavg)) * (1.0 - ev) * (1.0 - el)
+
+
+@nb.njit(cache=True, inline=INLINE, error_model="numpy")
+def _oren_nayar(mt, m, wox, woy, woz, wix, wiy, wiz):
+    """(f_ss, E_avg, E_v, E_l) of the diffuse lobes with roughness σ = MT_ONR
+    (Cycles' bsdf_oren_nayar: Fujii's improved Oren–Nayar, A = 1/(π + (π/2 −
+    2/3) σ), B = σ A, f_ss = A + B s/t); f / colour = f_ss + ``_on_ms`` of the
+    lobe's colour (the base, or the Diffuse BSDFs' MT_DIFF / MT_DWT)."""
+    sigma = min(mt[m, L.MT_ONR], 1.0)
+    a = 1.0 / (math.pi + sigma * (0.5 * math.pi - 2.0 / 3.0))
+    b = sigma * a
+    nl, nv = max(wiz, 0.0), max(woz, 0.0)
+    t = wix * wox + wiy * woy
+    if t > 0.0:
+        t /= max(nl, nv) + 1e-38
+    ss = a + b * t
+    eavg = a * math.pi + ((2.0 * math.pi - 5.6) / 3.0) * b
+    el = a * math.pi + b * _on_G(nl)
+    ev = a * math.pi + b * _on_G(nv)
+    return ss, eavg, ev, el
+
+
+@nb.njit(cache=True, inline=INLINE, error_model="numpy")
+def _glass_ms(mt, m, rough, woz, eta):
+    """Per-channel multiple-scattering factor of the rough glass lobe (Cycles'
+    microfacet_ggx_preserve_energy for glass): 1 + F_ms (1 − E)/E with E, E_avg
+    the white dielectric's albedo tables (``albedo.glass_E``) and F_ss the
+    transmission tint (the reflection tint × F_avg(η) where there is none); a
+    white glass gets f_single / E."""
+    E, eavg = glass_E(rough, woz, eta)
+    if E <= 0.0 or E >= 1.0:
+        return 1.0, 1.0, 1.0
+    missing = (1.0 - E) / E
+    c = L.MT_TCOL
+    k = 1.0
+    if mt[m, L.MT_TCOL] + mt[m, L.MT_TCOL + 1] + mt[m, L.MT_TCOL + 2] <= 0.0:
+        c = L.MT_GRCOL
+        k = fresnel_avg(eta)
+    out0 = 1.0 + _fms(min(k * mt[m, c], 1.0), eavg) * missing
+    out1 = 1.0 + _fms(min(k * mt[m, c + 1], 1.0), eavg) * missing
+    out2 = 1.0 + _fms(min(k * mt[m, c + 2], 1.0), eavg) * missing
+    return out0, out1, out2
+
+
 @nb.njit(cache=True)
 def principled_eval(mt, m, front, wox, woy, woz, wix, wiy, wiz):
     """(fr, fg, fb, pdf) of the non-delta lobes; wo above the surface."""
@@ -141,13 +228,29 @@ def principled_eval(mt, m, front, wox, woy, woz, wix, wiy, wiz):
     layer = mt[m, L.MT_WLAYER]
     br, bg, bb = mt[m, L.MT_BASE], mt[m, L.MT_BASE + 1], mt[m, L.MT_BASE + 2]
     fr = fg = fb = pdf = 0.0
+    q = _transl_frac(mt, m, kdw) if pd > 0.0 else 0.0
+    if wiz < 0.0 and q > 0.0:      # Translucent BSDF: colour / π to the other side (Cycles)
+        fr += mt[m, L.MT_TRANSL] * INV_PI
+        fg += mt[m, L.MT_TRANSL + 1] * INV_PI
+        fb += mt[m, L.MT_TRANSL + 2] * INV_PI
+        pdf += pd * q * (-wiz) * INV_PI
     if wiz > 0.0:
-        if pd > 0.0:
-            k = layer * kdw * INV_PI
-            fr += k * br + mt[m, L.MT_DIFF] * INV_PI
-            fg += k * bg + mt[m, L.MT_DIFF + 1] * INV_PI
-            fb += k * bb + mt[m, L.MT_DIFF + 2] * INV_PI
-            pdf += pd * wiz * INV_PI
+        if pd > 0.0 and q < 1.0:
+            if mt[m, L.MT_ONR] > 0.0:
+                k = layer * kdw
+                ss, eavg, ev, el = _oren_nayar(mt, m, wox, woy, woz, wix, wiy, wiz)
+                w = mt[m, L.MT_DWT]
+                inv = 1.0 / w if w > 0.0 else 0.0
+                dr, dg, db = mt[m, L.MT_DIFF], mt[m, L.MT_DIFF + 1], mt[m, L.MT_DIFF + 2]
+                fr += k * br * (ss + _on_ms(br, eavg, ev, el)) + dr * (ss + _on_ms(dr * inv, eavg, ev, el))
+                fg += k * bg * (ss + _on_ms(bg, eavg, ev, el)) + dg * (ss + _on_ms(dg * inv, eavg, ev, el))
+                fb += k * bb * (ss + _on_ms(bb, eavg, ev, el)) + db * (ss + _on_ms(db * inv, eavg, ev, el))
+            else:
+                k = layer * kdw * INV_PI
+                fr += k * br + mt[m, L.MT_DIFF] * INV_PI
+                fg += k * bg + mt[m, L.MT_DIFF + 1] * INV_PI
+                fb += k * bb + mt[m, L.MT_DIFF + 2] * INV_PI
+            pdf += pd * (1.0 - q) * wiz * INV_PI
         if not delta and (pm > 0.0 or ps > 0.0):
             f0, p0, oh = ggx_reflect_eval(wox, woy, woz, wix, wiy, wiz, alpha)
             if f0 > 0.0:
@@ -169,10 +272,14 @@ def principled_eval(mt, m, front, wox, woy, woz, wix, wiy, wiz):
     if not delta and pg > 0.0:
         eta = mt[m, L.MT_ETA] if front else 1.0 / mt[m, L.MT_ETA]
         f_r, f_t, p = ggx_glass_eval(wox, woy, woz, wix, wiy, wiz, alpha, eta)
-        wg = mt[m, L.MT_WGLASS]
-        fr += wg * (f_r * mt[m, L.MT_GRCOL] + f_t * mt[m, L.MT_TCOL])
-        fg += wg * (f_r * mt[m, L.MT_GRCOL + 1] + f_t * mt[m, L.MT_TCOL + 1])
-        fb += wg * (f_r * mt[m, L.MT_GRCOL + 2] + f_t * mt[m, L.MT_TCOL + 2])
+        if f_r > 0.0 or f_t > 0.0:
+            wg = mt[m, L.MT_WGLASS]
+            sr = sg = sb = 1.0
+            if mt[m, L.MT_MS] > 0.0:
+                sr, sg, sb = _glass_ms(mt, m, math.sqrt(alpha), woz, eta)
+            fr += wg * (f_r * mt[m, L.MT_GRCOL] + f_t * mt[m, L.MT_TCOL]) * sr
+            fg += wg * (f_r * mt[m, L.MT_GRCOL + 1] + f_t * mt[m, L.MT_TCOL + 1]) * sg
+            fb += wg * (f_r * mt[m, L.MT_GRCOL + 2] + f_t * mt[m, L.MT_TCOL + 2]) * sb
         pdf += pg * p
     return fr, fg, fb, pdf
 
@@ -185,7 +292,7 @@ def principled_sample(mt, m, front, wox, woy, woz, u1, u2, u3):
     a delta lobe; flags 0 (and zero weight) when no direction was produced."""
     if woz <= 0.0:
         return 0.0, 0.0, 1.0, 0.0, 0.0, 0.0, 0.0, 0
-    pm, pg, ps, pd, pt, _kdw, _ms, _miss, _eavg = _probs(mt, m, woz)
+    pm, pg, ps, pd, pt, kdw, _ms, _miss, _eavg = _probs(mt, m, woz)
     delta = mt[m, L.MT_DELTA] > 0.0
     alpha = mt[m, L.MT_ALPHA]
     metal = mt[m, L.MT_METAL]
@@ -194,6 +301,10 @@ def principled_sample(mt, m, front, wox, woy, woz, u1, u2, u3):
     if u3 < pd:
         wix, wiy, wiz, _p = cosine_hemisphere(u1, u2)
         flags = LOBE_DIFFUSE
+        q = _transl_frac(mt, m, kdw)
+        if q > 0.0 and u3 < pd * q:            # the translucent part: the other side
+            wiz = -wiz
+            flags = LOBE_DIFFUSE | LOBE_TRANSMIT
     elif u3 < pd + pm + ps:
         if delta:
             wix, wiy, wiz = -wox, -woy, woz

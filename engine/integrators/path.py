@@ -66,7 +66,7 @@ import numpy as np
 from ..accel.offset import offset_ray_origin
 from ..accel.instance import closest, occluded
 from ..bsdf import (LOBE_DELTA, LOBE_DIFFUSE, LOBE_TRANSMIT, LOBE_TRANSPARENT, MT_BASE, MT_EMIT,
-                    MT_ETA, MT_F0, MT_KD, MT_TRANSP, MT_TYPE,
+                    MT_ETA, MT_F0, MT_HOLD, MT_KD, MT_TRANSP, MT_TYPE,
                     BSDF_PHONG, bsdf_eval, bsdf_sample, make_frame, pack_materials)
 from ..camera import camera_forward, camera_ray, pixel_spread
 from ..film import film_add, filter_sample
@@ -270,6 +270,8 @@ def _trace_sample(bvh, cam, table, verts, tris, shn, smooth, mat, mt, shade, sd,
                                         px, py, pz, gx, gy, gz, nx, ny, nz, dx, dy, dz, front, inst,
                                         ray, t, raylen, spread)
         if camera:
+            if params[P_TRANSPARENT] != 0 and tab[mi, MT_HOLD] > 0.0:   # Holdout (Cycles)
+                alpha = max(alpha - tab[mi, MT_HOLD] * (br + bg + bb) / 3.0, 0.0)
             depth = t * (dx * fwx + dy * fwy + dz * fwz) + tmin
             pnx, pny, pnz = nx, ny, nz
             if int(tab[mi, MT_TYPE]) >= BSDF_PHONG:
@@ -549,6 +551,11 @@ def _trace_sample_spectral(bvh, cam, table, verts, tris, shn, smooth, mat, mt, m
                                         px, py, pz, gx, gy, gz, nx, ny, nz, dx, dy, dz, front, inst,
                                         RAY_CAMERA if camera else RAY_REFLECT, t, t, spread)
         if camera:
+            if params[P_TRANSPARENT] != 0 and tab[mi, MT_HOLD] > 0.0:   # Holdout (Cycles)
+                thr = 0.0
+                for k in range(nlam):
+                    thr += sp[1, k]
+                alpha = max(alpha - tab[mi, MT_HOLD] * thr / max(nlam, 1), 0.0)
             depth = t * (dx * fwx + dy * fwy + dz * fwz) + tmin
             pnx, pny, pnz = nx, ny, nz
             if int(tab[mi, MT_TYPE]) >= BSDF_PHONG:

@@ -140,7 +140,7 @@ def _node_surface(shd, scr, m, verts, tris, prim, u, v, px, py, pz, gx, gy, gz, 
     lam = row[0, BL.MT_TYPE] == BL.BSDF_LAMBERT
     for k in range(3):
         base = row[0, BL.MT_BASE + k]
-        rho = base if lam else row[0, BL.MT_WLAYER] * base + row[0, BL.MT_DIFF + k]
+        rho = base if lam else row[0, BL.MT_WLAYER] * base + row[0, BL.MT_DIFF + k] + row[0, BL.MT_TRANSL + k]
         surf[k] = min(max(rho, 0.0), 1.0)
         surf[3 + k] = row[0, BL.MT_EMIT + k]
         surf[6 + k] = min(max(crow[0, CT_MIRROR + k] + row[0, BL.MT_METAL] * row[0, BL.MT_MCOL + k],

@@ -277,7 +277,7 @@ def patch_albedo(scene, patches):
         lam = rows[:, L.MT_TYPE] == L.BSDF_LAMBERT
         diff = np.where(lam[:, None], rows[:, L.MT_BASE:L.MT_BASE + 3],
                         rows[:, L.MT_WLAYER, None] * rows[:, L.MT_BASE:L.MT_BASE + 3]
-                        + rows[:, L.MT_DIFF:L.MT_DIFF + 3])
+                        + rows[:, L.MT_DIFF:L.MT_DIFF + 3] + rows[:, L.MT_TRANSL:L.MT_TRANSL + 3])
         out[sel] = np.clip(diff, 0.0, 1.0)
     if patches.light is not None:
         out[patches.light >= 0] = 0.0

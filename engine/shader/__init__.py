@@ -230,7 +230,7 @@ def derive_material_rows(scene, table):
         bs[0] = r
         classic_row(bs, 0, ct, 0)
         wl, wm, wg = r[L.MT_WLAYER], r[L.MT_METAL], r[L.MT_WGLASS]
-        diff = r[L.MT_DIFF:L.MT_DIFF + 3]
+        diff = r[L.MT_DIFF:L.MT_DIFF + 3] + r[L.MT_TRANSL:L.MT_TRANSL + 3]
         base = wl * r[L.MT_BASE:L.MT_BASE + 3] + diff + wm * r[L.MT_MCOL:L.MT_MCOL + 3] \
             + wg * r[L.MT_TCOL:L.MT_TCOL + 3]
         total = wl + wm + wg + (max(0.0, 1.0 - (wl + wm + wg)) if diff.max() > 0 else 0.0)

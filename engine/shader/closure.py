@@ -13,17 +13,24 @@ Closure -> lobes (w = the closure's weight from Mix / Add Shader):
 Principled BSDF    alpha a: transparent += w(1−a), then w ×= a; metal += w m (colour
                    base, Schlick); glass += w (1−m) t (tint base, white reflection);
                    layer += w (1−m)(1−t) (specular of the adjusted η over Lambert base);
-                   emission += w · colour · strength.  Coat, sheen, subsurface,
+                   emission += w · colour · strength; Diffuse Roughness (4.3+): the
+                   base's Oren–Nayar as the Diffuse BSDF's.  Coat, sheen, subsurface,
                    anisotropy and specular tint are left out (compiler warning).
-Diffuse BSDF       bare Lambert += w colour (roughness > 0: Oren–Nayar is left out)
+Diffuse BSDF       bare diffuse += w colour; roughness σ > 0: Cycles' Oren–Nayar (Fujii's
+                   improved model with the OpenPBR multiple-scattering term; σ
+                   weight-averaged over the Diffuse BSDFs of a material)
 Glossy BSDF        metal += w with colour as a plain tint (no Fresnel, as Cycles)
 Glass BSDF         glass += w, reflection and refraction tinted by the colour
 Refraction BSDF    as Glass (its reflection is not removed: approximate)
 Transparent BSDF   transparent += w colour
-Translucent BSDF   approximated as bare Lambert (no diffuse transmission)
+Translucent BSDF   translucent += w colour: diffuse transmission, colour / π to the other
+                   side (PATH; the classic modes and radiosity, which have no diffuse
+                   transmission, take it as diffuse reflection kd)
 Sheen / Velvet     left out (adds nothing)
 Emission           emission += w colour strength
-Holdout            left out (the film's alpha is not cut)
+Holdout            holdout += w: PATH with a transparent film cuts the alpha by w × the
+                   throughput where camera rays see it (Cycles); the rest of the
+                   closures shade as usual; other modes ignore it
 =================  ==================================================================
 
 Exact for any mix of closures of different kinds; closures of the same kind
@@ -42,7 +49,10 @@ CL_WL, CL_LBASE, CL_WM, CL_MCOL, CL_WG, CL_TCOL, CL_GRCOL, CL_DIFF, CL_TRANSP, C
     0, 1, 4, 5, 8, 9, 12, 15, 18, 21
 CL_RW, CL_R, CL_IW, CL_IOR, CL_SPEC, CL_MS, CL_NW, CL_N, CL_MFRES, CL_HOLD = \
     24, 25, 26, 27, 28, 29, 30, 31, 34, 35
-CL_SIZE = 36
+CL_TRANSL = 36
+# bare diffuse closure weight; Oren–Nayar roughness of every diffuse lobe, weighted, and its weight
+CL_DW, CL_DR, CL_DRW = 39, 40, 41
+CL_SIZE = 42
 
 # classic row (the ray-tree and local modes' table): Phong 1975 coefficients
 CT_KA, CT_KD, CT_KS, CT_N, CT_MIRROR, CT_TRANS, CT_IOR, CT_EMIT, CT_ROUGH, CT_TROUGH, CT_SIZE = \
@@ -85,7 +95,7 @@ def _normal(cl, w, nx, ny, nz):
 
 @nb.njit(cache=True, error_model="numpy")
 def cl_principled(cl, w, r, g, b, metallic, rough, ior, alpha, nx, ny, nz, spec, trans, er, eg, eb,
-                  estr, ms):
+                  estr, ms, drough=0.0):
     if w <= 0.0:
         return
     a = min(max(alpha, 0.0), 1.0)
@@ -109,16 +119,29 @@ def cl_principled(cl, w, r, g, b, metallic, rough, ior, alpha, nx, ny, nz, spec,
     _add3(cl, CL_GRCOL, wg, 1.0, 1.0, 1.0)
     cl[CL_WL] += wl
     _add3(cl, CL_LBASE, wl, r, g, b)
+    cl[CL_DRW] += wl
+    cl[CL_DR] += wl * min(max(drough, 0.0), 1.0)
     _spec_params(cl, w, rough, ior, spec, ms, nx, ny, nz)
     if estr != 0.0:
         _add3(cl, CL_EMIT, w * estr, max(er, 0.0), max(eg, 0.0), max(eb, 0.0))
 
 
 @nb.njit(cache=True, error_model="numpy")
-def cl_diffuse(cl, w, r, g, b, nx, ny, nz):
+def cl_diffuse(cl, w, r, g, b, nx, ny, nz, rough=0.0):
     if w <= 0.0:
         return
     _add3(cl, CL_DIFF, w, max(r, 0.0), max(g, 0.0), max(b, 0.0))
+    cl[CL_DW] += w
+    cl[CL_DRW] += w
+    cl[CL_DR] += w * min(max(rough, 0.0), 1.0)
+    _normal(cl, w, nx, ny, nz)
+
+
+@nb.njit(cache=True, error_model="numpy")
+def cl_translucent(cl, w, r, g, b, nx, ny, nz):
+    if w <= 0.0:
+        return
+    _add3(cl, CL_TRANSL, w, max(r, 0.0), max(g, 0.0), max(b, 0.0))
     _normal(cl, w, nx, ny, nz)
 
 
@@ -182,7 +205,13 @@ def finish(cl, row, m):
         row[m, L.MT_GRCOL + k] = cl[CL_GRCOL + k] / wg if wg > 0.0 else 0.0
         row[m, L.MT_DIFF + k] = cl[CL_DIFF + k]
         row[m, L.MT_TRANSP + k] = cl[CL_TRANSP + k]
+        row[m, L.MT_TRANSL + k] = cl[CL_TRANSL + k]
         row[m, L.MT_EMIT + k] = cl[CL_EMIT + k]
+    row[m, L.MT_DWT] = cl[CL_DW]
+    row[m, L.MT_HOLD] = min(max(cl[CL_HOLD], 0.0), 1.0)
+    row[m, L.MT_ONR] = cl[CL_DR] / cl[CL_DRW] if cl[CL_DRW] > 0.0 else 0.0
+    if row[m, L.MT_ONR] < 1e-5:          # Cycles' diffuse_roughness_is_almost_zero
+        row[m, L.MT_ONR] = 0.0
     rough = cl[CL_R] / cl[CL_RW] if cl[CL_RW] > 0.0 else 0.5
     ior = cl[CL_IOR] / cl[CL_IW] if cl[CL_IW] > 0.0 else 1.5
     spec = cl[CL_SPEC] / cl[CL_IW] if cl[CL_IW] > 0.0 else 0.5
@@ -202,10 +231,11 @@ def finish(cl, row, m):
     n = 2.0 / (a * a) - 2.0
     row[m, L.MT_N] = max(n, 1.0)
     for k in range(3):
-        row[m, L.MT_KD + k] = wl * row[m, L.MT_BASE + k] + row[m, L.MT_DIFF + k]
+        row[m, L.MT_KD + k] = wl * row[m, L.MT_BASE + k] + row[m, L.MT_DIFF + k] + row[m, L.MT_TRANSL + k]
         row[m, L.MT_KS + k] = wl * row[m, L.MT_F0] + wm * row[m, L.MT_MCOL + k]
     lambert = wm == 0.0 and wg == 0.0 and (wl == 0.0 or row[m, L.MT_F0] == 0.0) and \
-        cl[CL_TRANSP] + cl[CL_TRANSP + 1] + cl[CL_TRANSP + 2] == 0.0
+        cl[CL_TRANSP] + cl[CL_TRANSP + 1] + cl[CL_TRANSP + 2] == 0.0 and \
+        cl[CL_TRANSL] + cl[CL_TRANSL + 1] + cl[CL_TRANSL + 2] == 0.0 and row[m, L.MT_ONR] == 0.0
     if lambert:
         for k in range(3):
             row[m, L.MT_BASE + k] = row[m, L.MT_KD + k]
@@ -232,7 +262,7 @@ def closure_normal(cl, sd_n):
 def classic_row(bsdf, m, out, o):
     """Phong 1975 coefficients ``out[o]`` (CT_* layout) of BSDF row ``bsdf[m]``:
 
-    kd = W_layer · base + diff (ka = kd: the world as ambient Ia reproduces an
+    kd = W_layer · base + diff + translucent (ka = kd: the world as ambient Ia reproduces an
     unoccluded world), ks = W_layer · F0 + W_metal · metal colour, n = 2/α² − 2
     (the Phong exponent whose lobe width matches GGX α; α = max(r², 0.01)),
     roughness < 0.05: the specular part is ideal, mirror = ks and ks = 0;
@@ -251,7 +281,7 @@ def classic_row(bsdf, m, out, o):
             kd = base
             ks = 0.0
         else:
-            kd = wl * base + bsdf[m, L.MT_DIFF + k]
+            kd = wl * base + bsdf[m, L.MT_DIFF + k] + bsdf[m, L.MT_TRANSL + k]
             ks = wl * f0 + wm * bsdf[m, L.MT_MCOL + k]
         mirror = 0.0
         if ideal:

@@ -541,11 +541,13 @@ def run_op(op, param, i, o, extra, extra2, regs, consts, tbase, sd, cl, cattr, o
         CL.cl_principled(cl, regs[extra], regs[i], regs[i + 1], regs[i + 2], regs[i + 3],
                          regs[i + 4], regs[i + 5], regs[i + 6], nx, ny, nz, regs[i + 10],
                          regs[i + 14], regs[i + 15], regs[i + 16], regs[i + 17], regs[i + 18],
-                         float(param))
-    elif op == N.OP_CL_DIFFUSE or op == N.OP_CL_TRANSLUCENT:
-        j = 4 if op == N.OP_CL_DIFFUSE else 3
-        CL.cl_diffuse(cl, regs[extra], regs[i], regs[i + 1], regs[i + 2], regs[i + j],
-                      regs[i + j + 1], regs[i + j + 2])
+                         float(param), regs[i + 33])
+    elif op == N.OP_CL_DIFFUSE:
+        CL.cl_diffuse(cl, regs[extra], regs[i], regs[i + 1], regs[i + 2], regs[i + 4],
+                      regs[i + 5], regs[i + 6], regs[i + 3])
+    elif op == N.OP_CL_TRANSLUCENT:
+        CL.cl_translucent(cl, regs[extra], regs[i], regs[i + 1], regs[i + 2], regs[i + 3],
+                          regs[i + 4], regs[i + 5])
     elif op == N.OP_CL_GLOSSY:
         CL.cl_glossy(cl, regs[extra], regs[i], regs[i + 1], regs[i + 2], regs[i + 3], regs[i + 4],
                      regs[i + 5], regs[i + 6], float(param))
