@@ -213,14 +213,21 @@ class _Compiler:
             elif params.get("object"):
                 self.warn(f"{where}: Object '{params['object']}' has no matrix: "
                           "the Object output is the mesh's own")
+            # outputs no link reads are not computed (bit k of param >> 24: output k unused)
+            unused = sum(1 << k for k, (ident, _kind) in enumerate(spec.outputs)
+                         if (name, ident) not in self.linked)
             out = self.alloc(n_out)
-            self.emit(N.OP_TEXCOORD, mtx, cols[0], out, cols[1], cols[2], writes=(out, out + n_out))
+            self.emit(N.OP_TEXCOORD, mtx | (unused << 24), cols[0], out, cols[1], cols[2],
+                      writes=(out, out + n_out))
             self.memo[key] = out
             return out
         in_base, all_known = self.inputs(nd, spec, where)
         if spec.op == N.OP_TEX_IMAGE:
             # Cycles unassociates the colour only when the Alpha output is used
             params = dict(params, alpha_output=int((name, "Alpha") in self.linked))
+        if spec.op == N.OP_NOISE:
+            # and computes the Noise's colour (two more fractals) only when it is used
+            params = dict(params, color_output=(name, "Color") in self.linked)
         try:
             param, extra = spec.param(params) if spec.param is not None else (0, 0)
         except ValueError as e:

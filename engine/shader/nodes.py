@@ -266,7 +266,8 @@ SPECS = {
                           [("Fac", F), ("Color", C)],
                           lambda p: (int(str(p.get("noise_dimensions", "3D"))[0]),
                                      _enum("ops_procedural.NOISE_TYPES", "noise_type", "FBM")(p)[0]
-                                     | (int(bool(p.get("normalize", True))) << 8))),
+                                     | (int(bool(p.get("normalize", True))) << 8)
+                                     | (int(not p.get("color_output", True)) << 9))),
     "TEX_WHITE_NOISE": NodeSpec(OP_WHITE_NOISE, [TEX_VEC, ("W", F, 0.0)], [("Value", F), ("Color", C)],
                                 lambda p: (int(str(p.get("noise_dimensions", "3D"))[0]), 0)),
     "TEX_VORONOI": NodeSpec(OP_VORONOI, [TEX_VEC, ("W", F, 0.0), ("Scale", F, 5.0), ("Detail", F, 0.0),

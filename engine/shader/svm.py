@@ -66,9 +66,10 @@ def _attr(cattr, sd, col, k, j):
 @nb.njit(cache=True, error_model="numpy")
 def _rotate_euler(rx, ry, rz, x, y, z, inverse):
     """R = Rz Ry Rx (Blender's XYZ Euler) applied to (x, y, z); inverse: Rᵀ."""
-    cx, sx = math.cos(rx), math.sin(rx)
-    cy, sy = math.cos(ry), math.sin(ry)
-    cz, sz = math.cos(rz), math.sin(rz)
+    # a zero angle (the usual case) skips its cos / sin: cos(±0) = 1, sin(±0) = ±0 exactly
+    cx, sx = (1.0, rx) if rx == 0.0 else (math.cos(rx), math.sin(rx))
+    cy, sy = (1.0, ry) if ry == 0.0 else (math.cos(ry), math.sin(ry))
+    cz, sz = (1.0, rz) if rz == 0.0 else (math.cos(rz), math.sin(rz))
     m00, m01, m02 = cy * cz, sx * sy * cz - cx * sz, cx * sy * cz + sx * sz
     m10, m11, m12 = cy * sz, sx * sy * sz + cx * cz, cx * sy * sz - sx * cz
     m20, m21, m22 = -sy, sx * cy, cx * cy
@@ -254,312 +255,330 @@ def _closure_normal_in(regs, i, sd):
     return regs[i], regs[i + 1], regs[i + 2]
 
 
-@nb.njit(cache=True, inline=INLINE, error_model="numpy")
-def run_op(op, param, i, o, extra, extra2, regs, consts, tbase, sd, cl, cattr, objinfo,
-           tex_u8, tex_u16, tex_f32, tex_info):
-    """One instruction (module doc)."""
-    if op == N.OP_NOP:
-        return
-    if op == N.OP_MOVE:
-        for k in range(param):
-            regs[o + k] = regs[i + k]
-    elif op == N.OP_CONVERT:
-        if param == N.CONV_C2F:
-            regs[o] = rgb_to_float_luminance(regs[i], regs[i + 1], regs[i + 2])
-        else:
-            regs[o] = (regs[i] + regs[i + 1] + regs[i + 2]) / 3.0
-    elif op == N.OP_SD:
-        src = SD_N if param == 0 else SD_P if param == 1 else SD_I if param == 2 else SD_NG
-        _put3(regs, o, sd[src], sd[src + 1], sd[src + 2])
-    elif op == N.OP_ATTR:
-        k = extra
-        if param == 0:                              # UV map / generic vector
-            _put3(regs, o, _attr(cattr, sd, i, k, 0), _attr(cattr, sd, i, k, 1), _attr(cattr, sd, i, k, 2))
-        elif param == 2:                            # colour attribute: Color, Alpha
-            _put3(regs, o, _attr(cattr, sd, i, k, 0), _attr(cattr, sd, i, k, 1), _attr(cattr, sd, i, k, 2))
-            regs[o + 3] = _attr(cattr, sd, i, k, 3) if k == 4 else 1.0
-        else:                                       # Attribute node: Color, Vector, Fac, Alpha
-            a, b, c = _attr(cattr, sd, i, k, 0), _attr(cattr, sd, i, k, 1), _attr(cattr, sd, i, k, 2)
-            if k == 1:
-                b = c = a
-            _put3(regs, o, a, b, c)
-            _put3(regs, o + 3, a, b, c)
-            regs[o + 6] = a if k == 1 else (a + b + c) / 3.0
-            regs[o + 7] = _attr(cattr, sd, i, k, 3) if k == 4 else 1.0
-    elif op == N.OP_WMIX:
-        f = min(max(regs[i], 0.0), 1.0)
-        w = regs[extra]
-        regs[o] = w * (1.0 - f)
-        regs[o + 1] = w * f
-    elif op == N.OP_BUMP_ENTER:
-        # the hit moved by Filter Width (regs[i]) times dP.dx (param 1) or dP.dy (param 2)
-        sd[SD_SAVE], sd[SD_SAVE + 1] = sd[SD_U], sd[SD_V]
-        for k in range(3):
-            sd[SD_SAVE + 2 + k] = sd[SD_P + k]
-        ax, ay, az, bx, by, bz = _bump_frame(sd)
-        w = regs[i]
-        if param == 1:
-            dx, dy, dz = w * ax, w * ay, w * az
-        else:
-            dx, dy, dz = w * bx, w * by, w * bz
-        du, dv = _bary_step(sd, dx, dy, dz)
-        sd[SD_U] += du
-        sd[SD_V] += dv
-        sd[SD_P] += dx
-        sd[SD_P + 1] += dy
-        sd[SD_P + 2] += dz
-    elif op == N.OP_BUMP_EXIT:
-        sd[SD_U], sd[SD_V] = sd[SD_SAVE], sd[SD_SAVE + 1]
-        for k in range(3):
-            sd[SD_P + k] = sd[SD_SAVE + 2 + k]
-    elif op == N.OP_MATH:
-        r = math_op(param, regs[i], regs[i + 1], regs[i + 2])
-        if extra:
-            r = min(max(r, 0.0), 1.0)
-        regs[o] = r
-    elif op == N.OP_VMATH:
-        x, y, z, val = vector_math_op(param, regs[i], regs[i + 1], regs[i + 2], regs[i + 3],
-                                      regs[i + 4], regs[i + 5], regs[i + 6], regs[i + 7],
-                                      regs[i + 8], regs[i + 9])
-        _put3(regs, o, x, y, z)
-        regs[o + 3] = val
-    elif op == N.OP_MIX_FLOAT or op == N.OP_MIX_VECTOR or op == N.OP_MIX_COLOR:
-        f = regs[i]
-        if extra & 1:
-            f = min(max(f, 0.0), 1.0)
-        if op == N.OP_MIX_FLOAT:
-            regs[o] = (1.0 - f) * regs[i + 4] + f * regs[i + 5]
-        elif op == N.OP_MIX_VECTOR:
-            for k in range(3):
-                fk = f
-                if extra & 4:
-                    fk = regs[i + 1 + k]
-                    if extra & 1:
-                        fk = min(max(fk, 0.0), 1.0)
-                regs[o + 1 + k] = (1.0 - fk) * regs[i + 6 + k] + fk * regs[i + 9 + k]
-        else:
-            r, g, b = mix_color(param, regs[i], regs[i + 12], regs[i + 13], regs[i + 14],
-                                regs[i + 15], regs[i + 16], regs[i + 17], (extra & 1) != 0,
-                                (extra & 2) != 0)
-            _put3(regs, o + 4, r, g, b)
-    elif op == N.OP_MIXRGB:
-        r, g, b = mix_legacy(param, regs[i], regs[i + 1], regs[i + 2], regs[i + 3], regs[i + 4],
-                             regs[i + 5], regs[i + 6], (extra & 2) != 0)
-        _put3(regs, o, r, g, b)
-    elif op == N.OP_RAMP:
-        r, g, b, a = ramp_lookup(consts, tbase + extra2, regs[i], param != 0)
-        _put3(regs, o, r, g, b)
-        regs[o + 3] = a
-    elif op == N.OP_CURVE_RGB:
-        t0 = tbase + extra2
-        r, g, b = rgb_curves(consts, t0 + 2, regs[i], regs[i + 1], regs[i + 2], regs[i + 3],
-                             consts[t0], consts[t0 + 1], param != 0)
-        _put3(regs, o, r, g, b)
-    elif op == N.OP_CURVE_FLOAT:
-        t0 = tbase + extra2
-        regs[o] = float_curve(consts, t0 + 2, regs[i], regs[i + 1], consts[t0], consts[t0 + 1],
-                              param != 0)
-    elif op == N.OP_MAP_RANGE:
-        kind = param & 15
-        if param & 16:                              # FLOAT_VECTOR: inputs 6.. (nodes.py)
-            for k in range(3):
-                regs[o + 1 + k] = map_range_vector(kind, regs[i + 6 + k], regs[i + 9 + k],
-                                                   regs[i + 12 + k], regs[i + 15 + k],
-                                                   regs[i + 18 + k], regs[i + 21 + k], extra != 0)
-        else:
-            regs[o] = map_range(kind, regs[i], regs[i + 1], regs[i + 2], regs[i + 3], regs[i + 4],
-                                regs[i + 5], extra != 0)
-    elif op == N.OP_CLAMP:
-        regs[o] = clamp_node(param, regs[i], regs[i + 1], regs[i + 2])
-    elif op == N.OP_INVERT:
-        r, g, b = invert_node(regs[i], regs[i + 1], regs[i + 2], regs[i + 3])
-        _put3(regs, o, r, g, b)
-    elif op == N.OP_GAMMA:
-        r, g, b = gamma_node(regs[i], regs[i + 1], regs[i + 2], regs[i + 3])
-        _put3(regs, o, r, g, b)
-    elif op == N.OP_BRIGHT:
-        r, g, b = bright_contrast(regs[i], regs[i + 1], regs[i + 2], regs[i + 3], regs[i + 4])
-        _put3(regs, o, r, g, b)
-    elif op == N.OP_HSV:
-        r, g, b = hsv_adjust(regs[i], regs[i + 1], regs[i + 2], regs[i + 3], regs[i + 4],
-                             regs[i + 5], regs[i + 6])
-        _put3(regs, o, r, g, b)
-    elif op == N.OP_SEP_RGB:
-        r, g, b = separate_color(param, regs[i], regs[i + 1], regs[i + 2])
-        _put3(regs, o, r, g, b)
-    elif op == N.OP_COMB_RGB:
-        r, g, b = combine_color(param, regs[i], regs[i + 1], regs[i + 2])
-        _put3(regs, o, r, g, b)
-    elif op == N.OP_RGBTOBW:
-        regs[o] = rgb_to_bw(regs[i], regs[i + 1], regs[i + 2])
-    elif op == N.OP_MAPPING:
-        _mapping(param, regs, i, o)
-    elif op == N.OP_NORMAL_MAP:
-        _normal_map(param, regs, i, o, sd, cattr, extra, extra2, objinfo)
-    elif op == N.OP_BUMP:
-        _bump(regs, i, o, sd, param != 0)
-    elif op == N.OP_FRESNEL or op == N.OP_LAYER_WEIGHT:
-        nx, ny, nz = regs[i + 1], regs[i + 2], regs[i + 3]
-        cos_i = nx * sd[SD_I] + ny * sd[SD_I + 1] + nz * sd[SD_I + 2]
-        if op == N.OP_FRESNEL:
-            regs[o] = fresnel(regs[i], cos_i, sd[SD_BACK] > 0.0)
-        else:
-            fr, fc = layer_weight(regs[i], cos_i, sd[SD_BACK] > 0.0)
-            regs[o] = fr
-            regs[o + 1] = fc
-    elif op == N.OP_GEOMETRY:
-        _put3(regs, o, sd[SD_P], sd[SD_P + 1], sd[SD_P + 2])
-        _put3(regs, o + 3, sd[SD_N], sd[SD_N + 1], sd[SD_N + 2])
-        _put3(regs, o + 6, 0.0, 0.0, 0.0)
-        _put3(regs, o + 9, sd[SD_NG], sd[SD_NG + 1], sd[SD_NG + 2])
-        _put3(regs, o + 12, sd[SD_I], sd[SD_I + 1], sd[SD_I + 2])
-        _put3(regs, o + 15, 1.0 - sd[SD_U] - sd[SD_V], sd[SD_U], 0.0)
-        regs[o + 18] = sd[SD_BACK]
-        regs[o + 19] = 0.5
-        regs[o + 20] = 0.0
-    elif op == N.OP_TEXCOORD:
-        # Generated (i = column or -1), Normal, UV (extra), Object (extra2; or, param > 0,
-        # the world-to-object 3x4 of the node's Object at regs[param - 1:]), Camera (the
-        # world-to-camera 3x4 in objinfo's last row, build_table), Window, Reflection
-        cb = objinfo.shape[0] - 1
-        for j in range(3):
-            regs[o + j] = _attr(cattr, sd, i, 3, j)
-            regs[o + 6 + j] = _attr(cattr, sd, extra, 2, j)
-            if param > 0:
-                b = param - 1 + 4 * j
-                regs[o + 9 + j] = (regs[b] * sd[SD_P] + regs[b + 1] * sd[SD_P + 1]
-                                   + regs[b + 2] * sd[SD_P + 2] + regs[b + 3])
+@nb.njit(cache=True, error_model="numpy")
+def run_ops(ops, k0, k1, regs, consts, tbase, sd, cl, cattr, objinfo, tex_u8, tex_u16, tex_f32,
+            tex_info):
+    """Instructions ops[k0:k1] in order (module doc).
+
+    The switch sits in the loop itself rather than in an inlined one-instruction
+    helper: an IR-inlined callee binds its ten array arguments afresh at every
+    instruction, and numba then increfs and decrefs each of them per instruction
+    (20 NRT calls, about 55 ns: half the time of a 110-instruction material)."""
+    for pc in range(k0, k1):
+        op, param, i, o, extra, extra2 = ops[pc, 0], ops[pc, 1], ops[pc, 2], ops[pc, 3], ops[pc, 4], \
+            ops[pc, 5]
+        if op == N.OP_NOP:
+            continue
+        if op == N.OP_MOVE:
+            for k in range(param):
+                regs[o + k] = regs[i + k]
+        elif op == N.OP_CONVERT:
+            if param == N.CONV_C2F:
+                regs[o] = rgb_to_float_luminance(regs[i], regs[i + 1], regs[i + 2])
             else:
-                regs[o + 9 + j] = _attr(cattr, sd, extra2, 3, j)
-            c4 = OI_INV + 4 * j
-            regs[o + 12 + j] = (objinfo[cb, c4] * sd[SD_P] + objinfo[cb, c4 + 1] * sd[SD_P + 1]
-                                + objinfo[cb, c4 + 2] * sd[SD_P + 2] + objinfo[cb, c4 + 3])
-            regs[o + 15 + j] = 0.0
-        ob = int(sd[SD_OBJ])
-        nx, ny, nz = sd[SD_N], sd[SD_N + 1], sd[SD_N + 2]
-        b = OI_INV
-        if ob >= 0 and ob < objinfo.shape[0]:
-            # normals to object space: the transpose of the world->object matrix's inverse... for
-            # a rotation and uniform scale the world->object linear part, renormalised
-            ox = objinfo[ob, b] * nx + objinfo[ob, b + 1] * ny + objinfo[ob, b + 2] * nz
-            oy = objinfo[ob, b + 4] * nx + objinfo[ob, b + 5] * ny + objinfo[ob, b + 6] * nz
-            oz = objinfo[ob, b + 8] * nx + objinfo[ob, b + 9] * ny + objinfo[ob, b + 10] * nz
-            nx, ny, nz = _normalize(ox, oy, oz)
-        _put3(regs, o + 3, nx, ny, nz)
-        ix, iy, iz = sd[SD_I], sd[SD_I + 1], sd[SD_I + 2]
-        wx, wy, wz = sd[SD_N], sd[SD_N + 1], sd[SD_N + 2]
-        d = 2.0 * (wx * ix + wy * iy + wz * iz)
-        _put3(regs, o + 18, d * wx - ix, d * wy - iy, d * wz - iz)
-    elif op == N.OP_OBJINFO:
-        ob = int(sd[SD_OBJ])
-        if ob >= 0 and ob < objinfo.shape[0]:
+                regs[o] = (regs[i] + regs[i + 1] + regs[i + 2]) / 3.0
+        elif op == N.OP_SD:
+            src = SD_N if param == 0 else SD_P if param == 1 else SD_I if param == 2 else SD_NG
+            _put3(regs, o, sd[src], sd[src + 1], sd[src + 2])
+        elif op == N.OP_ATTR:
+            k = extra
+            if param == 0:                              # UV map / generic vector
+                _put3(regs, o, _attr(cattr, sd, i, k, 0), _attr(cattr, sd, i, k, 1),
+                      _attr(cattr, sd, i, k, 2))
+            elif param == 2:                            # colour attribute: Color, Alpha
+                _put3(regs, o, _attr(cattr, sd, i, k, 0), _attr(cattr, sd, i, k, 1),
+                      _attr(cattr, sd, i, k, 2))
+                regs[o + 3] = _attr(cattr, sd, i, k, 3) if k == 4 else 1.0
+            else:                                       # Attribute node: Color, Vector, Fac, Alpha
+                a, b, c = _attr(cattr, sd, i, k, 0), _attr(cattr, sd, i, k, 1), _attr(cattr, sd, i, k, 2)
+                if k == 1:
+                    b = c = a
+                _put3(regs, o, a, b, c)
+                _put3(regs, o + 3, a, b, c)
+                regs[o + 6] = a if k == 1 else (a + b + c) / 3.0
+                regs[o + 7] = _attr(cattr, sd, i, k, 3) if k == 4 else 1.0
+        elif op == N.OP_WMIX:
+            f = min(max(regs[i], 0.0), 1.0)
+            w = regs[extra]
+            regs[o] = w * (1.0 - f)
+            regs[o + 1] = w * f
+        elif op == N.OP_BUMP_ENTER:
+            # the hit moved by Filter Width (regs[i]) times dP.dx (param 1) or dP.dy (param 2)
+            sd[SD_SAVE], sd[SD_SAVE + 1] = sd[SD_U], sd[SD_V]
+            for k in range(3):
+                sd[SD_SAVE + 2 + k] = sd[SD_P + k]
+            ax, ay, az, bx, by, bz = _bump_frame(sd)
+            w = regs[i]
+            if param == 1:
+                dx, dy, dz = w * ax, w * ay, w * az
+            else:
+                dx, dy, dz = w * bx, w * by, w * bz
+            du, dv = _bary_step(sd, dx, dy, dz)
+            sd[SD_U] += du
+            sd[SD_V] += dv
+            sd[SD_P] += dx
+            sd[SD_P + 1] += dy
+            sd[SD_P + 2] += dz
+        elif op == N.OP_BUMP_EXIT:
+            sd[SD_U], sd[SD_V] = sd[SD_SAVE], sd[SD_SAVE + 1]
+            for k in range(3):
+                sd[SD_P + k] = sd[SD_SAVE + 2 + k]
+        elif op == N.OP_MATH:
+            r = math_op(param, regs[i], regs[i + 1], regs[i + 2])
+            if extra:
+                r = min(max(r, 0.0), 1.0)
+            regs[o] = r
+        elif op == N.OP_VMATH:
+            x, y, z, val = vector_math_op(param, regs[i], regs[i + 1], regs[i + 2], regs[i + 3],
+                                          regs[i + 4], regs[i + 5], regs[i + 6], regs[i + 7],
+                                          regs[i + 8], regs[i + 9])
+            _put3(regs, o, x, y, z)
+            regs[o + 3] = val
+        elif op == N.OP_MIX_FLOAT or op == N.OP_MIX_VECTOR or op == N.OP_MIX_COLOR:
+            f = regs[i]
+            if extra & 1:
+                f = min(max(f, 0.0), 1.0)
+            if op == N.OP_MIX_FLOAT:
+                regs[o] = (1.0 - f) * regs[i + 4] + f * regs[i + 5]
+            elif op == N.OP_MIX_VECTOR:
+                for k in range(3):
+                    fk = f
+                    if extra & 4:
+                        fk = regs[i + 1 + k]
+                        if extra & 1:
+                            fk = min(max(fk, 0.0), 1.0)
+                    regs[o + 1 + k] = (1.0 - fk) * regs[i + 6 + k] + fk * regs[i + 9 + k]
+            else:
+                r, g, b = mix_color(param, regs[i], regs[i + 12], regs[i + 13], regs[i + 14],
+                                    regs[i + 15], regs[i + 16], regs[i + 17], (extra & 1) != 0,
+                                    (extra & 2) != 0)
+                _put3(regs, o + 4, r, g, b)
+        elif op == N.OP_MIXRGB:
+            r, g, b = mix_legacy(param, regs[i], regs[i + 1], regs[i + 2], regs[i + 3], regs[i + 4],
+                                 regs[i + 5], regs[i + 6], (extra & 2) != 0)
+            _put3(regs, o, r, g, b)
+        elif op == N.OP_RAMP:
+            r, g, b, a = ramp_lookup(consts, tbase + extra2, regs[i], param != 0)
+            _put3(regs, o, r, g, b)
+            regs[o + 3] = a
+        elif op == N.OP_CURVE_RGB:
+            t0 = tbase + extra2
+            r, g, b = rgb_curves(consts, t0 + 2, regs[i], regs[i + 1], regs[i + 2], regs[i + 3],
+                                 consts[t0], consts[t0 + 1], param != 0)
+            _put3(regs, o, r, g, b)
+        elif op == N.OP_CURVE_FLOAT:
+            t0 = tbase + extra2
+            regs[o] = float_curve(consts, t0 + 2, regs[i], regs[i + 1], consts[t0], consts[t0 + 1],
+                                  param != 0)
+        elif op == N.OP_MAP_RANGE:
+            kind = param & 15
+            if param & 16:                              # FLOAT_VECTOR: inputs 6.. (nodes.py)
+                for k in range(3):
+                    regs[o + 1 + k] = map_range_vector(kind, regs[i + 6 + k], regs[i + 9 + k],
+                                                       regs[i + 12 + k], regs[i + 15 + k],
+                                                       regs[i + 18 + k], regs[i + 21 + k], extra != 0)
+            else:
+                regs[o] = map_range(kind, regs[i], regs[i + 1], regs[i + 2], regs[i + 3], regs[i + 4],
+                                    regs[i + 5], extra != 0)
+        elif op == N.OP_CLAMP:
+            regs[o] = clamp_node(param, regs[i], regs[i + 1], regs[i + 2])
+        elif op == N.OP_INVERT:
+            r, g, b = invert_node(regs[i], regs[i + 1], regs[i + 2], regs[i + 3])
+            _put3(regs, o, r, g, b)
+        elif op == N.OP_GAMMA:
+            r, g, b = gamma_node(regs[i], regs[i + 1], regs[i + 2], regs[i + 3])
+            _put3(regs, o, r, g, b)
+        elif op == N.OP_BRIGHT:
+            r, g, b = bright_contrast(regs[i], regs[i + 1], regs[i + 2], regs[i + 3], regs[i + 4])
+            _put3(regs, o, r, g, b)
+        elif op == N.OP_HSV:
+            r, g, b = hsv_adjust(regs[i], regs[i + 1], regs[i + 2], regs[i + 3], regs[i + 4],
+                                 regs[i + 5], regs[i + 6])
+            _put3(regs, o, r, g, b)
+        elif op == N.OP_SEP_RGB:
+            r, g, b = separate_color(param, regs[i], regs[i + 1], regs[i + 2])
+            _put3(regs, o, r, g, b)
+        elif op == N.OP_COMB_RGB:
+            r, g, b = combine_color(param, regs[i], regs[i + 1], regs[i + 2])
+            _put3(regs, o, r, g, b)
+        elif op == N.OP_RGBTOBW:
+            regs[o] = rgb_to_bw(regs[i], regs[i + 1], regs[i + 2])
+        elif op == N.OP_MAPPING:
+            _mapping(param, regs, i, o)
+        elif op == N.OP_NORMAL_MAP:
+            _normal_map(param, regs, i, o, sd, cattr, extra, extra2, objinfo)
+        elif op == N.OP_BUMP:
+            _bump(regs, i, o, sd, param != 0)
+        elif op == N.OP_FRESNEL or op == N.OP_LAYER_WEIGHT:
+            nx, ny, nz = regs[i + 1], regs[i + 2], regs[i + 3]
+            cos_i = nx * sd[SD_I] + ny * sd[SD_I + 1] + nz * sd[SD_I + 2]
+            if op == N.OP_FRESNEL:
+                regs[o] = fresnel(regs[i], cos_i, sd[SD_BACK] > 0.0)
+            else:
+                fr, fc = layer_weight(regs[i], cos_i, sd[SD_BACK] > 0.0)
+                regs[o] = fr
+                regs[o + 1] = fc
+        elif op == N.OP_GEOMETRY:
+            _put3(regs, o, sd[SD_P], sd[SD_P + 1], sd[SD_P + 2])
+            _put3(regs, o + 3, sd[SD_N], sd[SD_N + 1], sd[SD_N + 2])
+            _put3(regs, o + 6, 0.0, 0.0, 0.0)
+            _put3(regs, o + 9, sd[SD_NG], sd[SD_NG + 1], sd[SD_NG + 2])
+            _put3(regs, o + 12, sd[SD_I], sd[SD_I + 1], sd[SD_I + 2])
+            _put3(regs, o + 15, 1.0 - sd[SD_U] - sd[SD_V], sd[SD_U], 0.0)
+            regs[o + 18] = sd[SD_BACK]
+            regs[o + 19] = 0.5
+            regs[o + 20] = 0.0
+        elif op == N.OP_TEXCOORD:
+            # Generated (i = column or -1), Normal, UV (extra), Object (extra2; or, mtx > 0,
+            # the world-to-object 3x4 of the node's Object at regs[mtx - 1:]), Camera (the
+            # world-to-camera 3x4 in objinfo's last row, build_table), Window, Reflection;
+            # bit k of param >> 24: output k is unused (not computed)
+            mtx, unused = param & 0xFFFFFF, param >> 24
+            cb = objinfo.shape[0] - 1
             for j in range(3):
-                regs[o + j] = objinfo[ob, OI_LOC + j]
-                regs[o + 3 + j] = objinfo[ob, OI_COLOR + j]
-            regs[o + 6] = objinfo[ob, OI_ALPHA]
-            regs[o + 7] = objinfo[ob, OI_INDEX]
-            regs[o + 8] = 0.0
-            regs[o + 9] = objinfo[ob, OI_RANDOM]
-        else:
-            for j in range(10):
-                regs[o + j] = 0.0
-    elif op == N.OP_LIGHTPATH:
-        ray = int(sd[SD_RAY])
-        regs[o] = 1.0 if ray & RAY_CAMERA else 0.0
-        regs[o + 1] = 1.0 if ray & RAY_SHADOW else 0.0
-        regs[o + 2] = 1.0 if ray & RAY_DIFFUSE else 0.0
-        regs[o + 3] = 1.0 if ray & RAY_GLOSSY else 0.0
-        regs[o + 4] = 1.0 if ray & RAY_SINGULAR else 0.0
-        regs[o + 5] = 1.0 if ray & RAY_REFLECT else 0.0
-        regs[o + 6] = 1.0 if ray & RAY_TRANSMIT else 0.0
-        regs[o + 7] = 0.0
-        regs[o + 8] = sd[SD_RAYLEN]
-        regs[o + 9] = sd[SD_DEPTH]
-        regs[o + 10] = sd[SD_DIFF_DEPTH]
-        regs[o + 11] = sd[SD_GLOSSY_DEPTH]
-        regs[o + 12] = sd[SD_TRANSP_DEPTH]
-        regs[o + 13] = sd[SD_TRANS_DEPTH]
-    elif op == N.OP_TEX_IMAGE:
-        interp, ext = param & 15, (param >> 4) & 15
-        r, g, b, a = tex_image_node(tex_u8, tex_u16, tex_f32, tex_info, extra, regs[i], regs[i + 1],
-                                    interp, ext, (param >> 8) & 1)
-        _put3(regs, o, r, g, b)
-        regs[o + 3] = a
-    elif op == N.OP_CHECKER:
-        f = checker(regs[i], regs[i + 1], regs[i + 2], regs[i + 9])
-        if f > 0.5:
-            _put3(regs, o, regs[i + 3], regs[i + 4], regs[i + 5])
-        else:
-            _put3(regs, o, regs[i + 6], regs[i + 7], regs[i + 8])
-        regs[o + 3] = f
-    elif op == N.OP_GRADIENT:
-        f = gradient(param, regs[i], regs[i + 1], regs[i + 2])
-        _put3(regs, o, f, f, f)
-        regs[o + 3] = f
-    elif op == N.OP_NOISE:
-        f, r, g, b = noise_texture(param, extra & 255, regs[i], regs[i + 1], regs[i + 2], regs[i + 3],
-                                   regs[i + 4], regs[i + 5], regs[i + 6], regs[i + 7], regs[i + 8],
-                                   regs[i + 9], regs[i + 10], (extra >> 8) & 1)
-        regs[o] = f
-        _put3(regs, o + 1, r, g, b)
-    elif op == N.OP_WHITE_NOISE:
-        val, r, g, b = white_noise(param, regs[i], regs[i + 1], regs[i + 2], regs[i + 3])
-        regs[o] = val
-        _put3(regs, o + 1, r, g, b)
-    elif op == N.OP_VORONOI:
-        d, r, g, b, px, py, pz, pw, rad = voronoi_texture(
-            param, extra & 255, (extra >> 8) & 255, regs[i], regs[i + 1], regs[i + 2], regs[i + 3],
-            regs[i + 4], regs[i + 5], regs[i + 6], regs[i + 7], regs[i + 8], regs[i + 9],
-            regs[i + 10], (extra >> 16) & 1)
-        regs[o] = d
-        _put3(regs, o + 1, r, g, b)
-        _put3(regs, o + 4, px, py, pz)
-        regs[o + 7] = pw
-        regs[o + 8] = rad
-    elif op == N.OP_WAVE:
-        r, g, b, f = wave_texture(param, extra & 255, (extra >> 8) & 255, (extra >> 16) & 255,
-                                  regs[i], regs[i + 1], regs[i + 2], regs[i + 3], regs[i + 4],
-                                  regs[i + 5], regs[i + 6], regs[i + 7], regs[i + 8])
-        _put3(regs, o, r, g, b)
-        regs[o + 3] = f
-    elif op == N.OP_BRICK:
-        t0 = tbase + extra2
-        r, g, b, f = brick_texture(regs[i], regs[i + 1], regs[i + 2], regs[i + 3], regs[i + 4],
-                                   regs[i + 5], regs[i + 6], regs[i + 7], regs[i + 8], regs[i + 9],
-                                   regs[i + 10], regs[i + 11], regs[i + 12], regs[i + 13],
-                                   regs[i + 14], regs[i + 15], regs[i + 16], regs[i + 17],
-                                   consts[t0], param & 255, consts[t0 + 1], (param >> 8) & 255)
-        _put3(regs, o, r, g, b)
-        regs[o + 3] = f
-    elif op == N.OP_MAGIC:
-        r, g, b, f = magic_texture(param, regs[i], regs[i + 1], regs[i + 2], regs[i + 3], regs[i + 4])
-        _put3(regs, o, r, g, b)
-        regs[o + 3] = f
-    # ---------------------------------------------------------------- closures
-    elif op == N.OP_CL_PRINCIPLED:
-        nx, ny, nz = _closure_normal_in(regs, i + 7, sd)
-        CL.cl_principled(cl, regs[extra], regs[i], regs[i + 1], regs[i + 2], regs[i + 3],
-                         regs[i + 4], regs[i + 5], regs[i + 6], nx, ny, nz, regs[i + 10],
-                         regs[i + 14], regs[i + 15], regs[i + 16], regs[i + 17], regs[i + 18],
-                         float(param), regs[i + 33])
-    elif op == N.OP_CL_DIFFUSE:
-        CL.cl_diffuse(cl, regs[extra], regs[i], regs[i + 1], regs[i + 2], regs[i + 4],
-                      regs[i + 5], regs[i + 6], regs[i + 3])
-    elif op == N.OP_CL_TRANSLUCENT:
-        CL.cl_translucent(cl, regs[extra], regs[i], regs[i + 1], regs[i + 2], regs[i + 3],
-                          regs[i + 4], regs[i + 5])
-    elif op == N.OP_CL_GLOSSY:
-        CL.cl_glossy(cl, regs[extra], regs[i], regs[i + 1], regs[i + 2], regs[i + 3], regs[i + 4],
-                     regs[i + 5], regs[i + 6], float(param))
-    elif op == N.OP_CL_GLASS or op == N.OP_CL_REFRACTION:
-        CL.cl_glass(cl, regs[extra], regs[i], regs[i + 1], regs[i + 2], regs[i + 3], regs[i + 4],
-                    regs[i + 5], regs[i + 6], regs[i + 7], float(param))
-    elif op == N.OP_CL_TRANSPARENT:
-        CL.cl_transparent(cl, regs[extra], regs[i], regs[i + 1], regs[i + 2])
-    elif op == N.OP_CL_EMISSION or op == N.OP_CL_BACKGROUND:
-        CL.cl_emission(cl, regs[extra], regs[i], regs[i + 1], regs[i + 2], regs[i + 3])
-    elif op == N.OP_CL_HOLDOUT:
-        cl[CL.CL_HOLD] += regs[extra]
+                if not unused & 1:
+                    regs[o + j] = _attr(cattr, sd, i, 3, j)
+                if not unused & 4:
+                    regs[o + 6 + j] = _attr(cattr, sd, extra, 2, j)
+                if mtx > 0 and not unused & 8:
+                    b = mtx - 1 + 4 * j
+                    regs[o + 9 + j] = (regs[b] * sd[SD_P] + regs[b + 1] * sd[SD_P + 1]
+                                       + regs[b + 2] * sd[SD_P + 2] + regs[b + 3])
+                elif not unused & 8:
+                    regs[o + 9 + j] = _attr(cattr, sd, extra2, 3, j)
+                if not unused & 16:
+                    c4 = OI_INV + 4 * j
+                    regs[o + 12 + j] = (objinfo[cb, c4] * sd[SD_P] + objinfo[cb, c4 + 1] * sd[SD_P + 1]
+                                        + objinfo[cb, c4 + 2] * sd[SD_P + 2] + objinfo[cb, c4 + 3])
+                regs[o + 15 + j] = 0.0
+            if not unused & 2:
+                ob = int(sd[SD_OBJ])
+                nx, ny, nz = sd[SD_N], sd[SD_N + 1], sd[SD_N + 2]
+                b = OI_INV
+                if ob >= 0 and ob < objinfo.shape[0]:
+                    # normals to object space: the transpose of the world->object matrix's inverse...
+                    # for a rotation and uniform scale the world->object linear part, renormalised
+                    ox = objinfo[ob, b] * nx + objinfo[ob, b + 1] * ny + objinfo[ob, b + 2] * nz
+                    oy = objinfo[ob, b + 4] * nx + objinfo[ob, b + 5] * ny + objinfo[ob, b + 6] * nz
+                    oz = objinfo[ob, b + 8] * nx + objinfo[ob, b + 9] * ny + objinfo[ob, b + 10] * nz
+                    nx, ny, nz = _normalize(ox, oy, oz)
+                _put3(regs, o + 3, nx, ny, nz)
+            if not unused & 64:
+                ix, iy, iz = sd[SD_I], sd[SD_I + 1], sd[SD_I + 2]
+                wx, wy, wz = sd[SD_N], sd[SD_N + 1], sd[SD_N + 2]
+                d = 2.0 * (wx * ix + wy * iy + wz * iz)
+                _put3(regs, o + 18, d * wx - ix, d * wy - iy, d * wz - iz)
+        elif op == N.OP_OBJINFO:
+            ob = int(sd[SD_OBJ])
+            if ob >= 0 and ob < objinfo.shape[0]:
+                for j in range(3):
+                    regs[o + j] = objinfo[ob, OI_LOC + j]
+                    regs[o + 3 + j] = objinfo[ob, OI_COLOR + j]
+                regs[o + 6] = objinfo[ob, OI_ALPHA]
+                regs[o + 7] = objinfo[ob, OI_INDEX]
+                regs[o + 8] = 0.0
+                regs[o + 9] = objinfo[ob, OI_RANDOM]
+            else:
+                for j in range(10):
+                    regs[o + j] = 0.0
+        elif op == N.OP_LIGHTPATH:
+            ray = int(sd[SD_RAY])
+            regs[o] = 1.0 if ray & RAY_CAMERA else 0.0
+            regs[o + 1] = 1.0 if ray & RAY_SHADOW else 0.0
+            regs[o + 2] = 1.0 if ray & RAY_DIFFUSE else 0.0
+            regs[o + 3] = 1.0 if ray & RAY_GLOSSY else 0.0
+            regs[o + 4] = 1.0 if ray & RAY_SINGULAR else 0.0
+            regs[o + 5] = 1.0 if ray & RAY_REFLECT else 0.0
+            regs[o + 6] = 1.0 if ray & RAY_TRANSMIT else 0.0
+            regs[o + 7] = 0.0
+            regs[o + 8] = sd[SD_RAYLEN]
+            regs[o + 9] = sd[SD_DEPTH]
+            regs[o + 10] = sd[SD_DIFF_DEPTH]
+            regs[o + 11] = sd[SD_GLOSSY_DEPTH]
+            regs[o + 12] = sd[SD_TRANSP_DEPTH]
+            regs[o + 13] = sd[SD_TRANS_DEPTH]
+        elif op == N.OP_TEX_IMAGE:
+            interp, ext = param & 15, (param >> 4) & 15
+            r, g, b, a = tex_image_node(tex_u8, tex_u16, tex_f32, tex_info, extra, regs[i], regs[i + 1],
+                                        interp, ext, (param >> 8) & 1)
+            _put3(regs, o, r, g, b)
+            regs[o + 3] = a
+        elif op == N.OP_CHECKER:
+            f = checker(regs[i], regs[i + 1], regs[i + 2], regs[i + 9])
+            if f > 0.5:
+                _put3(regs, o, regs[i + 3], regs[i + 4], regs[i + 5])
+            else:
+                _put3(regs, o, regs[i + 6], regs[i + 7], regs[i + 8])
+            regs[o + 3] = f
+        elif op == N.OP_GRADIENT:
+            f = gradient(param, regs[i], regs[i + 1], regs[i + 2])
+            _put3(regs, o, f, f, f)
+            regs[o + 3] = f
+        elif op == N.OP_NOISE:
+            f, r, g, b = noise_texture(param, extra & 255, regs[i], regs[i + 1], regs[i + 2], regs[i + 3],
+                                       regs[i + 4], regs[i + 5], regs[i + 6], regs[i + 7], regs[i + 8],
+                                       regs[i + 9], regs[i + 10], (extra >> 8) & 1,
+                                       ((extra >> 9) & 1) == 0)
+            regs[o] = f
+            _put3(regs, o + 1, r, g, b)
+        elif op == N.OP_WHITE_NOISE:
+            val, r, g, b = white_noise(param, regs[i], regs[i + 1], regs[i + 2], regs[i + 3])
+            regs[o] = val
+            _put3(regs, o + 1, r, g, b)
+        elif op == N.OP_VORONOI:
+            d, r, g, b, px, py, pz, pw, rad = voronoi_texture(
+                param, extra & 255, (extra >> 8) & 255, regs[i], regs[i + 1], regs[i + 2], regs[i + 3],
+                regs[i + 4], regs[i + 5], regs[i + 6], regs[i + 7], regs[i + 8], regs[i + 9],
+                regs[i + 10], (extra >> 16) & 1)
+            regs[o] = d
+            _put3(regs, o + 1, r, g, b)
+            _put3(regs, o + 4, px, py, pz)
+            regs[o + 7] = pw
+            regs[o + 8] = rad
+        elif op == N.OP_WAVE:
+            r, g, b, f = wave_texture(param, extra & 255, (extra >> 8) & 255, (extra >> 16) & 255,
+                                      regs[i], regs[i + 1], regs[i + 2], regs[i + 3], regs[i + 4],
+                                      regs[i + 5], regs[i + 6], regs[i + 7], regs[i + 8])
+            _put3(regs, o, r, g, b)
+            regs[o + 3] = f
+        elif op == N.OP_BRICK:
+            t0 = tbase + extra2
+            r, g, b, f = brick_texture(regs[i], regs[i + 1], regs[i + 2], regs[i + 3], regs[i + 4],
+                                       regs[i + 5], regs[i + 6], regs[i + 7], regs[i + 8], regs[i + 9],
+                                       regs[i + 10], regs[i + 11], regs[i + 12], regs[i + 13],
+                                       regs[i + 14], regs[i + 15], regs[i + 16], regs[i + 17],
+                                       consts[t0], param & 255, consts[t0 + 1], (param >> 8) & 255)
+            _put3(regs, o, r, g, b)
+            regs[o + 3] = f
+        elif op == N.OP_MAGIC:
+            r, g, b, f = magic_texture(param, regs[i], regs[i + 1], regs[i + 2], regs[i + 3], regs[i + 4])
+            _put3(regs, o, r, g, b)
+            regs[o + 3] = f
+        # ---------------------------------------------------------------- closures
+        elif op == N.OP_CL_PRINCIPLED:
+            nx, ny, nz = _closure_normal_in(regs, i + 7, sd)
+            CL.cl_principled(cl, regs[extra], regs[i], regs[i + 1], regs[i + 2], regs[i + 3],
+                             regs[i + 4], regs[i + 5], regs[i + 6], nx, ny, nz, regs[i + 10],
+                             regs[i + 14], regs[i + 15], regs[i + 16], regs[i + 17], regs[i + 18],
+                             float(param), regs[i + 33])
+        elif op == N.OP_CL_DIFFUSE:
+            CL.cl_diffuse(cl, regs[extra], regs[i], regs[i + 1], regs[i + 2], regs[i + 4],
+                          regs[i + 5], regs[i + 6], regs[i + 3])
+        elif op == N.OP_CL_TRANSLUCENT:
+            CL.cl_translucent(cl, regs[extra], regs[i], regs[i + 1], regs[i + 2], regs[i + 3],
+                              regs[i + 4], regs[i + 5])
+        elif op == N.OP_CL_GLOSSY:
+            CL.cl_glossy(cl, regs[extra], regs[i], regs[i + 1], regs[i + 2], regs[i + 3], regs[i + 4],
+                         regs[i + 5], regs[i + 6], float(param))
+        elif op == N.OP_CL_GLASS or op == N.OP_CL_REFRACTION:
+            CL.cl_glass(cl, regs[extra], regs[i], regs[i + 1], regs[i + 2], regs[i + 3], regs[i + 4],
+                        regs[i + 5], regs[i + 6], regs[i + 7], float(param))
+        elif op == N.OP_CL_TRANSPARENT:
+            CL.cl_transparent(cl, regs[extra], regs[i], regs[i + 1], regs[i + 2])
+        elif op == N.OP_CL_EMISSION or op == N.OP_CL_BACKGROUND:
+            CL.cl_emission(cl, regs[extra], regs[i], regs[i + 1], regs[i + 2], regs[i + 3])
+        elif op == N.OP_CL_HOLDOUT:
+            cl[CL.CL_HOLD] += regs[extra]
 
 
 @nb.njit(cache=True, error_model="numpy")
@@ -569,10 +588,8 @@ def run_program(ops, consts, o0, n, c0, nreg, regs, sd, cl, cattr, objinfo, tex_
     for r in range(nreg):
         regs[r] = consts[c0 + r]
     CL.cl_clear(cl)
-    tbase = c0 + nreg
-    for k in range(o0, o0 + n):
-        run_op(ops[k, 0], ops[k, 1], ops[k, 2], ops[k, 3], ops[k, 4], ops[k, 5], regs, consts,
-               tbase, sd, cl, cattr, objinfo, tex_u8, tex_u16, tex_f32, tex_info)
+    run_ops(ops, o0, o0 + n, regs, consts, c0 + nreg, sd, cl, cattr, objinfo, tex_u8, tex_u16,
+            tex_f32, tex_info)
 
 
 @nb.njit(cache=True, inline=INLINE, error_model="numpy")
@@ -616,8 +633,8 @@ def _fold(ins, regs, consts, sd, cl, cattr):
     tex_u16 = np.zeros(1, np.uint16)
     tex_f32 = np.zeros(1, np.float32)
     tex_info = np.zeros((1, 12), np.int64)
-    run_op(ins[0], ins[1], ins[2], ins[3], ins[4], ins[5], regs, consts, 0, sd, cl, cattr, objinfo,
-           tex_u8, tex_u16, tex_f32, tex_info)
+    run_ops(ins.reshape(1, 6), 0, 1, regs, consts, 0, sd, cl, cattr, objinfo, tex_u8, tex_u16, tex_f32,
+            tex_info)
 
 
 @nb.njit(cache=True, error_model="numpy")

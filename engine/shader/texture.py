@@ -373,7 +373,7 @@ def _frac(x):
 def _wrap(ext, x, n):
     """Texel index x wrapped into [0, n) by the extension; CLIP leaves it as is."""
     if ext == EXT_REPEAT:
-        return x % n
+        return x if 0 <= x < n else x % n         # the modulo (an integer division) when needed
     if ext == EXT_EXTEND:
         return 0 if x < 0 else (n - 1 if x >= n else x)
     if ext == EXT_MIRROR:
@@ -395,7 +395,8 @@ def _read(tex_u8, tex_u16, tex_f32, kind, i):
 
 @nb.njit(cache=True, inline=INLINE, error_model="numpy")
 def _texel(tex_u8, tex_u16, tex_f32, kind, off, w, h, nch, no_alpha, x, y):
-    """One texel as RGBA (C=1 grey, 2 grey+alpha, 3 RGB, 4 RGBA); (0,0,0,0) outside."""
+    """One texel as RGBA (C=1 grey, 2 grey+alpha, 3 RGB, 4 RGBA); (0,0,0,0) outside
+    (Closest; _taps reads the linear and cubic footprints)."""
     if x < 0 or x >= w or y < 0 or y >= h:
         return 0.0, 0.0, 0.0, 0.0
     i = off + (y * w + x) * nch
@@ -423,6 +424,40 @@ def _weights(cubic, t):
 
 
 @nb.njit(cache=True, error_model="numpy")
+def _taps(px, scale, half, off, w, h, nch, no_alpha, ext, ix, iy, first, n, wx, wy):
+    """Σ_j Σ_i wy[j] wx[i] texel(ix + first + i, iy + first + j) as RGBA over the n x n
+    footprint in one storage array ``px`` (a value is px[k] · scale, or half bits).
+    The reads sit in this loop, not in an inlined helper taking the arrays (numba
+    would incref and decref all three at every tap)."""
+    r = g = b = a = 0.0
+    for j in range(n):
+        y = _wrap(ext, iy + first + j, h)
+        for i in range(n):
+            x = _wrap(ext, ix + first + i, w)
+            if x < 0 or x >= w or y < 0 or y >= h:             # CLIP: (0, 0, 0, 0) outside
+                tr = tg = tb = ta = 0.0
+            else:
+                k = off + (y * w + x) * nch
+                tr = half_to_float(px[k]) if half else px[k] * scale
+                tg = tb = tr
+                ta = 1.0
+                if nch == 2:
+                    if not no_alpha:
+                        ta = half_to_float(px[k + 1]) if half else px[k + 1] * scale
+                elif nch >= 3:
+                    tg = half_to_float(px[k + 1]) if half else px[k + 1] * scale
+                    tb = half_to_float(px[k + 2]) if half else px[k + 2] * scale
+                    if nch == 4 and not no_alpha:
+                        ta = half_to_float(px[k + 3]) if half else px[k + 3] * scale
+            wgt = wy[j] * wx[i]
+            r += wgt * tr
+            g += wgt * tg
+            b += wgt * tb
+            a += wgt * ta
+    return r, g, b, a
+
+
+@nb.njit(cache=True, error_model="numpy")
 def _interp(tex_u8, tex_u16, tex_f32, tex_info, row, u, v, interp, ext):
     """kernel_tex_image_interp for one atlas row: stored values, interpolated."""
     kind = tex_info[row, TI_KIND]
@@ -447,19 +482,15 @@ def _interp(tex_u8, tex_u16, tex_f32, tex_info, row, u, v, interp, ext):
             return 0.0, 0.0, 0.0, 0.0
     wx = _weights(cubic, tx)
     wy = _weights(cubic, ty)
-    r = g = b = a = 0.0
     first, n = (-1, 4) if cubic else (0, 2)
-    for j in range(n):
-        yy = _wrap(ext, iy + first + j, h)
-        for i in range(n):
-            wgt = wy[j] * wx[i]
-            tr, tg, tb, ta = _texel(tex_u8, tex_u16, tex_f32, kind, off, w, h, nch, no_alpha,
-                                    _wrap(ext, ix + first + i, w), yy)
-            r += wgt * tr
-            g += wgt * tg
-            b += wgt * tb
-            a += wgt * ta
-    return r, g, b, a
+    if kind == KIND_U8:
+        return _taps(tex_u8, 1.0 / 255.0, False, off, w, h, nch, no_alpha, ext, ix, iy, first, n, wx, wy)
+    if kind == KIND_U16:
+        return _taps(tex_u16, 1.0 / 65535.0, False, off, w, h, nch, no_alpha, ext, ix, iy, first, n,
+                     wx, wy)
+    if kind == KIND_HALF:
+        return _taps(tex_u16, 1.0, True, off, w, h, nch, no_alpha, ext, ix, iy, first, n, wx, wy)
+    return _taps(tex_f32, 1.0, False, off, w, h, nch, no_alpha, ext, ix, iy, first, n, wx, wy)
 
 
 @nb.njit(cache=True, error_model="numpy")
@@ -502,9 +533,12 @@ def tex_image_node(tex_u8, tex_u16, tex_f32, tex_info, tid, u, v, interp, extens
         g *= inv
         b *= inv
     if cs == CS_SRGB:
-        r = srgb_to_linear(r)
-        g = srgb_to_linear(g)
-        b = srgb_to_linear(b)
+        # a channel equal to one already decoded (grey images) reuses its pow (same input,
+        # same float; zeros are decoded anyway, keeping the sign of a -0)
+        rl = srgb_to_linear(r)
+        gl = rl if g == r and r != 0.0 else srgb_to_linear(g)
+        b = rl if b == r and r != 0.0 else (gl if b == g and g != 0.0 else srgb_to_linear(b))
+        r, g = rl, gl
     return r, g, b, a
 
 
