@@ -46,6 +46,10 @@ pytestmark = pytest.mark.blender
 
 TOL = 1e-4              # per-pixel absolute agreement
 TOL_FILTERED = 2e-3     # filtered (Linear / Cubic / Smart) image textures
+# Texture Coordinate > Window changes by 1/W (≈ 0.013 here) per pixel: illum's one sample through
+# the 0.01-px Gaussian filter lands up to ~0.015 px off the pixel centre (Cycles' first sample
+# is centred), so the two agree to ~0.015/W ≈ 2e-4, not 1e-4 (measured 1.5e-4 and 2.1e-4)
+TOL_WINDOW = 3e-4
 FAILURES = pathlib.Path(__file__).resolve().parent / "_failures" / "shader_nodes"
 
 
@@ -950,6 +954,7 @@ def texcoord_family():
         Variant("Reflection Y", lambda m: _texcoord(m, "Reflection"), make=tilted_plane(t(-40), "Y")),
         Variant("Object from an Empty", _texcoord_from_empty),
         Variant("Camera", lambda m: _texcoord(m, "Camera")),
+        Variant("Window", lambda m: _texcoord(m, "Window"), tol=TOL_WINDOW),
     ]
 
 
@@ -1193,6 +1198,7 @@ def fresnel_persp_family():
                           make=tilted_plane(t(a))))
     vs.append(Variant("Incoming", lambda m: m.node("ShaderNodeNewGeometry").outputs["Incoming"],
                       make=tilted_plane(t(30))))
+    vs.append(Variant("Window", lambda m: _texcoord(m, "Window"), make=tilted_plane(t(30)), tol=TOL_WINDOW))
     return vs
 
 

@@ -821,7 +821,7 @@ class Scene:
             raise ValueError(f"shaders: has {len(self.shaders)} entries for {M} materials")
         table, _keys = build_table(self.shaders, M, self.images, self.attributes, self.object_info,
                                    self.triangles, self.materials.names, self.object_index,
-                                   camera_matrix=self.camera.matrix if self.camera is not None else None)
+                                   camera=self.camera)
         self.warnings.extend(w for w in table.warnings if w not in self.warnings)
         self._shader_table = table
         derive_material_rows(self, table)

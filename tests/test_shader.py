@@ -204,6 +204,29 @@ def test_texture_coordinate_camera_is_the_point_in_camera_space():
         assert np.abs(out.image[..., :3] - want).max() < 2e-3, scale
 
 
+@pytest.mark.parametrize("kind", [1, 0], ids=["ortho", "persp"])
+def test_texture_coordinate_window_is_the_position_on_the_frame(kind):
+    """Texture Coordinate > Window: Cycles' NDC, (0, 0) at the frame's bottom left,
+    (1, 1) at its top right, z = 0 — at each pixel centre, for an orthographic
+    camera and for a perspective one whose frame just covers the plane (lens
+    90 mm, 36 mm sensor, 5 m away: ±1 m)."""
+    n = 8
+    g = _graph({"tc": node("TEX_COORD"), "e": node("EMISSION", Color=link("tc", "Window"))},
+               link("e", "Emission"))
+    c = (np.arange(n) + 0.5) / n
+    xx, yy = np.meshgrid(c, c[::-1])
+    want = np.dstack([xx, yy, np.zeros((n, n))])
+    sc = _plane_scene(g, n=n, world=0.0)
+    sc.camera.kind = kind
+    sc.camera.lens_mm = 90.0
+    sc = Scene(vertices=sc.vertices, triangles=sc.triangles, materials=sc.materials, camera=sc.camera,
+               lights=sc.lights, shaders=sc.shaders, images=sc.images, attributes=sc.attributes,
+               world=sc.world)
+    out = render(sc, RenderSettings(mode="PATH", samples=1, max_depth=0, filter="GAUSSIAN",
+                                    filter_width=0.01))
+    assert np.abs(out.image[..., :3] - want).max() < 2e-3
+
+
 # ------------------------------------------------------------------ every mode
 @pytest.mark.parametrize("mode", ["LOCAL", "WHITTED", "RADIOSITY"])
 def test_textured_plane_under_a_uniform_world_exact(mode):

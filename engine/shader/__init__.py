@@ -91,27 +91,44 @@ def empty_atlas():
     return build_atlas([])
 
 
-def camera_row(camera_matrix):
-    """The object-info row (OI_INV = world -> camera 3x4) that Texture Coordinate's
-    Camera output reads: Cycles' worldtocamera — the camera's matrix with its
-    scale cleared and local Z flipped (+Z in front of the camera)."""
+def camera_row(camera_matrix, plane=None, ortho=False):
+    """The object-info row that Texture Coordinate's Camera and Window outputs
+    read: OI_INV = world -> camera 3x4, Cycles' worldtocamera — the camera's
+    matrix with its scale cleared and local Z flipped (+Z in front of the
+    camera); slots 0-3 the view plane (left, right, bottom, top; camera.view_plane:
+    at z = 1 for a perspective camera) and slot 4 1 for an orthographic camera,
+    so that Window is the point's position on the frame, 0..1 (Cycles' NDC).
+    Without a plane Window reads 0."""
     m = np.asarray(camera_matrix, np.float64).reshape(4, 4)
     r = m[:3, :3] / np.maximum(np.linalg.norm(m[:3, :3], axis=0), 1e-30)
     r = r * np.array([1.0, 1.0, -1.0])
     w2c = np.concatenate([r.T, -(r.T @ m[:3, 3])[:, None]], axis=1)
     row = np.zeros(21, np.float32)
     row[9:21] = w2c.reshape(-1)
+    if plane is not None:
+        row[0:4] = plane
+        row[4] = 1.0 if ortho else 0.0
     return row
 
 
+def _camera_row(camera, camera_matrix):
+    if camera is not None:
+        from ..camera import view_plane
+        from ..scene import CAMERA_ORTHO
+        return camera_row(camera.matrix, view_plane(camera), camera.kind == CAMERA_ORTHO)
+    return camera_row(np.eye(4) if camera_matrix is None else camera_matrix)
+
+
 def build_table(graphs, materials_count, images=(), attributes=None, object_info=None,
-                triangles=None, names=None, object_index=None, camera_matrix=None):
+                triangles=None, names=None, object_index=None, camera_matrix=None, camera=None):
     """Compile the node materials of a scene.
 
     graphs: list (one per material row) of graph dicts or None (the Materials
     row as given); attributes: {key: (T, 3, k) float32}; object_info (O, 21);
     camera_matrix: the camera's camera-to-world 4x4 (Texture Coordinate > Camera;
-    its row is appended after the objects' rows, objinfo[-1]).
+    its row is appended after the objects' rows, objinfo[-1]); camera: the scene's
+    engine.Camera instead (its matrix, and its view plane for Texture Coordinate >
+    Window).
     """
     from .svm import run_program
     from .texture import build_atlas
@@ -153,7 +170,7 @@ def build_table(graphs, materials_count, images=(), attributes=None, object_info
     objinfo = np.zeros((1, 21), np.float32) if object_info is None else \
         np.ascontiguousarray(object_info, np.float32).reshape(-1, 21)
     objinfo = np.ascontiguousarray(np.concatenate(
-        [objinfo, camera_row(np.eye(4) if camera_matrix is None else camera_matrix)[None]]), np.float32)
+        [objinfo, _camera_row(camera, camera_matrix)[None]]), np.float32)
     table = ShaderTable(ops=ops_a, consts=consts_a, prog=prog, cattr=cattr, objinfo=objinfo,
                         atlas=atlas, programs=programs,
                         const_rows=np.full((max(materials_count, 1), L.MT_SIZE), np.nan),

@@ -446,11 +446,23 @@ def run_ops(ops, k0, k1, regs, consts, tbase, sd, cl, cattr, objinfo, tex_u8, te
                                        + regs[b + 2] * sd[SD_P + 2] + regs[b + 3])
                 elif not unused & 8:
                     regs[o + 9 + j] = _attr(cattr, sd, extra2, 3, j)
-                if not unused & 16:
+                if (unused & 48) != 48:           # Camera, or Window (which needs it)
                     c4 = OI_INV + 4 * j
                     regs[o + 12 + j] = (objinfo[cb, c4] * sd[SD_P] + objinfo[cb, c4 + 1] * sd[SD_P + 1]
                                         + objinfo[cb, c4 + 2] * sd[SD_P + 2] + objinfo[cb, c4 + 3])
                 regs[o + 15 + j] = 0.0
+            if not unused & 32:
+                # Window: the camera-space point on the view plane, 0..1 over the frame (Cycles'
+                # camera_world_to_ndc): x/z, y/z for a perspective camera, x, y for an orthographic
+                xs, ys, zs = regs[o + 12], regs[o + 13], regs[o + 14]
+                if objinfo[cb, 4] == 0.0:
+                    zs = zs if abs(zs) > 1e-30 else 1e-30
+                    xs, ys = xs / zs, ys / zs
+                w = objinfo[cb, 1] - objinfo[cb, 0]
+                h = objinfo[cb, 3] - objinfo[cb, 2]
+                if w != 0.0 and h != 0.0:
+                    regs[o + 15] = (xs - objinfo[cb, 0]) / w
+                    regs[o + 16] = (ys - objinfo[cb, 2]) / h
             if not unused & 2:
                 ob = int(sd[SD_OBJ])
                 nx, ny, nz = sd[SD_N], sd[SD_N + 1], sd[SD_N + 2]
