@@ -471,10 +471,17 @@ def _reflect(j, f, d0, d1, d2, rho, B, G, dB):
 
 
 @nb.njit(cache=True, inline=INLINE, error_model="numpy")
+def _unshot_power(dB, area, j):
+    """A_j |ΔB_j| summed over the channels."""
+    return (abs(dB[j, 0]) + abs(dB[j, 1]) + abs(dB[j, 2])) * area[j]
+
+
+@nb.njit(cache=True, inline=INLINE, error_model="numpy")
 def _receive(j, f, d0, d1, d2, rho, area, B, G, dB, power):
-    """_reflect, and patch j's unshot power updated."""
-    _reflect(j, f, d0, d1, d2, rho, B, G, dB)
-    power[j] = (abs(dB[j, 0]) + abs(dB[j, 1]) + abs(dB[j, 2])) * area[j]
+    """_reflect, and patch j's unshot power updated; returns the reflected part."""
+    a0, a1, a2 = _reflect(j, f, d0, d1, d2, rho, B, G, dB)
+    power[j] = _unshot_power(dB, area, j)
+    return a0, a1, a2
 
 
 @nb.njit(cache=True)
@@ -518,7 +525,7 @@ def _shoot_matrix(F, rho, area, B, G, dB, power, nshots, tol_abs, deviation):
         dB[i, 0] -= d0
         dB[i, 1] -= d1
         dB[i, 2] -= d2
-        power[i] = (abs(dB[i, 0]) + abs(dB[i, 1]) + abs(dB[i, 2])) * area[i]
+        power[i] = _unshot_power(dB, area, i)
         s0 -= area[i] * d0
         s1 -= area[i] * d1
         s2 -= area[i] * d2
@@ -526,8 +533,7 @@ def _shoot_matrix(F, rho, area, B, G, dB, power, nshots, tol_abs, deviation):
             f = F[j, i]
             if f == 0.0:
                 continue
-            a0, a1, a2 = _reflect(j, f, d0, d1, d2, rho, B, G, dB)
-            power[j] = (abs(dB[j, 0]) + abs(dB[j, 1]) + abs(dB[j, 2])) * area[j]
+            a0, a1, a2 = _receive(j, f, d0, d1, d2, rho, area, B, G, dB, power)
             s0 += area[j] * a0
             s1 += area[j] * a1
             s2 += area[j] * a2
@@ -541,7 +547,7 @@ def _shoot_row(row, i, d0, d1, d2, rho, area, B, G, dB, power):
     dB[i, 0] -= d0
     dB[i, 1] -= d1
     dB[i, 2] -= d2
-    power[i] = (abs(dB[i, 0]) + abs(dB[i, 1]) + abs(dB[i, 2])) * area[i]
+    power[i] = _unshot_power(dB, area, i)
     ai = area[i]
     for j in range(row.shape[0]):
         if row[j] == 0.0:
@@ -550,11 +556,15 @@ def _shoot_row(row, i, d0, d1, d2, rho, area, B, G, dB, power):
         _receive(j, f, d0, d1, d2, rho, area, B, G, dB, power)
 
 
+def _area_mean(area, x):
+    """(3,) area-weighted mean of the per-patch (P,3) values x."""
+    return np.sum(area[:, None] * x, axis=0) / max(float(area.sum()), 1e-300)
+
+
 def ambient_term(rho, area, dB):
     """Cohen et al. 1988's ambient radiosity (3,) for the unshot dB."""
-    at = float(area.sum())
-    rbar = np.sum(area[:, None] * rho, axis=0) / max(at, 1e-300)
-    mean = np.sum(area[:, None] * dB, axis=0) / max(at, 1e-300)
+    rbar = _area_mean(area, rho)
+    mean = _area_mean(area, dB)
     if np.any((rbar >= 1.0) & (mean != 0.0)):
         raise ValueError("Cohen's ambient term 1/(1 − ρ̄) is unbounded: the mean reflectance is 1 "
                          "(a closed scene of albedo 1 has no finite radiosity)")
@@ -564,8 +574,7 @@ def ambient_term(rho, area, dB):
 def _uniform_part(rho, area, dB, norm):
     """Σ A |ΔB − ΔB̄| / norm, ΔB̄ the area mean: the unshot energy the ambient
     term does not carry exactly."""
-    m = np.sum(area[:, None] * dB, axis=0) / max(float(area.sum()), 1e-300)
-    return _wsum(area, dB - m[None, :]) / norm
+    return _wsum(area, dB - _area_mean(area, dB)[None, :]) / norm
 
 
 def progressive(rho, E, area, F=None, row=None, tol=1e-2, max_iter=None, time_limit=0.0,
@@ -631,7 +640,7 @@ def progressive(rho, E, area, F=None, row=None, tol=1e-2, max_iter=None, time_li
                 break
         else:
             if ambient_exact:
-                m = np.sum(area[:, None] * dB, axis=0) / float(area.sum())
+                m = _area_mean(area, dB)
                 i = int(np.argmax(np.abs(dB - m[None, :]).sum(axis=1) * area))
                 d = dB[i] - m
             else:
