@@ -29,7 +29,8 @@ SUN angle a             L = colour · S / (π sin²(a/2)) over the cone a/2,
 AREA                    L = colour · P / (π A), one-sided along local −Z,
                         × spread factor; sampled uniformly on the shape
 emissive triangle       L = material emission, two-sided; uniform on the triangle
-world                   uniform radiance, uniform sphere sampling
+world                   uniform radiance, uniform sphere sampling; a world program:
+                        its importance map (engine/world.py), radiance re-evaluated
 =====================  ======================================================
 
 ``sample_light`` returns the incident direction, distance, radiance
@@ -48,6 +49,7 @@ from .bsdf.layout import MT_EMIT
 from .scene import (AREA_DISK, AREA_ELLIPSE, LIGHT_AREA, LIGHT_POINT, LIGHT_SPOT,
                     LIGHT_SUN)
 from ._jit import INLINE
+from .world import W_MW, world_sample
 
 LT_KIND = 0
 LT_RGB = 1          # 3: intensity (delta point/spot), radiance (sized lights), irradiance (delta sun)
@@ -211,7 +213,7 @@ def pack_light_set(scene, mt=None):
         ecdf[1:] = np.cumsum(weights) / total
         ecdf[-1] = 1.0
     sel = weights / total if total > 0 else weights
-    world = np.zeros(4)
+    world = scene.world_light()[0].copy()        # engine/world.py: (r, g, b, sel, program, map...)
     world[:3] = scene.world
     for j, (k, ix) in enumerate(zip(kinds, idx)):
         if k == E_LIGHT:
@@ -406,7 +408,9 @@ def sample_light(ltab, ekind, eidx, ecdf, tri_sel, tri_area, world, verts, tris,
     pdf is per solid angle and includes the selection probability (delta
     lights: the selection probability alone); pdf 0 means no sample.  tri >= 0:
     the emissive triangle sampled, at barycentrics (b1, b2) of its corners 1, 2
-    (a node material that varies re-evaluates its emission there); -1 otherwise."""
+    (a node material that varies re-evaluates its emission there); -2 the world (a world
+    program re-evaluates its radiance along w; the radiance returned is the world's mean);
+    -1 otherwise."""
     n = ekind.shape[0]
     if n == 0:
         return 0.0, 0.0, 1.0, 0.0, 0.0, 0.0, 0.0, 0.0, False, -1, 0.0, 0.0
@@ -427,11 +431,14 @@ def sample_light(ltab, ekind, eidx, ecdf, tri_sel, tri_area, world, verts, tris,
         wx, wy, wz, d, Lr, Lg, Lb, pdf, delta = _sample_analytic(ltab, i, px, py, pz, u1, u2)
         return wx, wy, wz, d, Lr, Lg, Lb, pdf * sel, delta, -1, 0.0, 0.0
     if k == E_WORLD:
+        if world[W_MW] > 0.0:                       # the world's importance map
+            wx, wy, wz, pdf = world_sample(world, u1, u2)
+            return wx, wy, wz, INF, world[0], world[1], world[2], pdf * sel, False, -2, 0.0, 0.0
         z = 1.0 - 2.0 * u1
         s = math.sqrt(max(0.0, 1.0 - z * z))
         phi = 2.0 * math.pi * u2
         return (s * math.cos(phi), s * math.sin(phi), z, INF, world[0], world[1], world[2],
-                sel / (4.0 * math.pi), False, -1, 0.0, 0.0)
+                sel / (4.0 * math.pi), False, -2, 0.0, 0.0)
     t = eidx[j]
     su = math.sqrt(u1)
     b0 = 1.0 - su

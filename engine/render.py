@@ -298,6 +298,7 @@ def render(scene: Scene, settings: RenderSettings | None = None, progress=None, 
     for msg in table.left_out():
         left_out.append(msg)
     stats["shader"] = table.stats()
+    stats["world"] = dict(scene.world_light()[1])       # uniform, or a program and its map
 
     cam = scene.camera
     film = Film(cam.width, cam.height, settings.filter, settings.filter_width)

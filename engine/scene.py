@@ -569,6 +569,14 @@ class Scene:
       render layers.
     object_info: None or (O,21) float32 per object: location, colour, alpha,
       pass index, random, world-to-object 3x4 (engine/shader/svm.py OI_*).
+    world_shader: None, or the World's node graph (engine/shader/README.md; output
+      "Surface" -> Background closures; Environment Texture, Mapping, Mix/Add Shader,
+      Light Path...).  One that folds to a constant replaces ``world``; one that
+      varies is evaluated per ray and importance sampled (engine/world.py), and
+      ``world`` becomes its mean radiance.
+    world_map_resolution: the world's importance map: -1 automatic (Cycles'
+      AUTOMATIC: the largest Environment Texture image, else 1024 x 512), 0 none
+      (uniform sphere sampling), N > 0 an N x N/2 map (Cycles' MANUAL).
     """
     vertices: np.ndarray
     triangles: np.ndarray
@@ -588,6 +596,8 @@ class Scene:
     images: list = field(default_factory=list)
     attributes: dict | None = None
     object_info: np.ndarray | None = None
+    world_shader: dict | None = None
+    world_map_resolution: int = -1
     name: str = "scene"
     dropped_degenerate: int = 0
     warnings: list = field(default_factory=list)
@@ -731,6 +741,7 @@ class Scene:
                      motion_times=self.motion_times, world=self.world, name=self.name,
                      dropped_degenerate=self.dropped_degenerate, warnings=list(self.warnings),
                      shaders=self.shaders, images=self.images,
+                     world_shader=self.world_shader, world_map_resolution=self.world_map_resolution,
                      attributes={k: np.concatenate(v) for k, v in aparts.items()} or None,
                      object_info=None if self.object_info is None else np.concatenate(
                          [self.object_info[:n_obj], self.object_info[ins.object]]))
@@ -810,21 +821,51 @@ class Scene:
         if self.instances is not None:
             self._validate_instances()
         self._shader_table = None
-        if self.shaders is not None:
+        self._world_light = None
+        if self.world_shader is not None and not isinstance(self.world_shader, dict):
+            raise ValueError(f"world_shader: expected a node-graph dict, got {type(self.world_shader).__name__}")
+        r = self.world_map_resolution
+        if isinstance(r, bool) or not isinstance(r, (int, np.integer)) or r < -1:
+            raise ValueError(f"world_map_resolution: expected an int >= -1 (-1 automatic, 0 none), got {r!r}")
+        self.world_map_resolution = int(r)
+        if self.shaders is not None or self.world_shader is not None:
             self._compile_shaders()
 
     # -- node materials ---------------------------------------------------
     def _compile_shaders(self):
         from .shader import build_table, derive_material_rows
         M = self.materials.count
-        if len(self.shaders) != M:
+        if self.shaders is not None and len(self.shaders) != M:
             raise ValueError(f"shaders: has {len(self.shaders)} entries for {M} materials")
         table, _keys = build_table(self.shaders, M, self.images, self.attributes, self.object_info,
                                    self.triangles, self.materials.names, self.object_index,
-                                   camera=self.camera)
+                                   camera=self.camera, world=self.world_shader)
         self.warnings.extend(w for w in table.warnings if w not in self.warnings)
         self._shader_table = table
         derive_material_rows(self, table)
+        if table.world_const is not None:
+            c = table.world_const
+            if np.any(c < 0):
+                self.warnings.append("world: negative background radiance clipped to 0")
+            self.world = np.clip(c, 0, None).astype(np.float32)
+        elif table.world_index >= 0:
+            from .world import build_world
+            packed, mean, info = build_world(self, table, self.world_map_resolution)
+            self._world_light = (packed, info)
+            self.world = mean.astype(np.float32)
+
+    def world_light(self):
+        """(packed world array (engine/world.py), info dict): what every mode reads
+        of the world; a uniform world when there is no varying world program."""
+        if self._world_light is None:
+            from .world import uniform_world
+            self._world_light = (uniform_world(self.world.astype(np.float64)), {"kind": "uniform"})
+        return self._world_light
+
+    @property
+    def world_varies(self):
+        """The world is a program evaluated per ray (not one colour)."""
+        return self._world_light is not None and self._world_light[1].get("kind") == "program"
 
     def shader_table(self):
         """engine.shader.ShaderTable of the node materials; without graphs an

@@ -165,7 +165,8 @@ def export_scene(depsgraph, *, frame_set=None, width=None, height=None, name=Non
         add_part(md, v, tri, nrm, oid, md.transformed_attrs(m))
 
     cam = _camera.export_camera(engine, depsgraph, scene, width, height)
-    world_rgb = _world.export_world(scene.world, warnings)
+    # the world's images join the materials' ImageTable before build() reads its specs
+    wld = _world.export(scene.world, mats.images, warnings, int(scene.frame_current))
     lights = _light.build_lights(engine, light_rows)
     materials, graphs, images = mats.build(engine)
     warnings = mats.warnings + warnings
@@ -200,6 +201,7 @@ def export_scene(depsgraph, *, frame_set=None, width=None, height=None, name=Non
                                                 matrix=np.array(inst_mat, np.float64),
                                                 names=inst_names, motion=inst_motion)
 
-    return engine.Scene(materials=materials, lights=lights, camera=cam, world=world_rgb,
+    return engine.Scene(materials=materials, lights=lights, camera=cam, world=wld.color,
+                        world_shader=wld.graph, world_map_resolution=wld.map_resolution,
                         object_names=object_names, name=name or scene.name,
                         warnings=warnings, **kw)

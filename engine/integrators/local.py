@@ -65,6 +65,7 @@ from ..camera import pixel_spread
 from ..shader.closure import CL_SIZE, CT_EMIT, CT_KA, CT_KD, CT_KS, CT_N, CT_SIZE, classic_row
 from ..shader.hit import RAY_CAMERA, SD_SIZE
 from ..shader.svm import shade_hit
+from ..world import ambient_at, background, classic_ambient
 
 FACE_FLAT, FACE_GOURAUD, FACE_PHONG = 0, 1, 2
 SHADOW_EPS = 1e-6
@@ -75,9 +76,10 @@ def shade_point(px, py, pz, nx, ny, nz, gx, gy, gz, vx, vy, vz, m,
                 ka, kd, ks, nexp, emission, lp, ia, model, shadows, acc):
     """The classic model at one point.  N (shading) and Ng (geometric) must
     already face the viewer.  Returns (r, g, b, lights evaluated, shadow rays)."""
-    r = emission[m, 0] + ka[m, 0] * ia[0]
-    g = emission[m, 1] + ka[m, 1] * ia[1]
-    b = emission[m, 2] + ka[m, 2] * ia[2]
+    iar, iag, iab = ambient_at(ia, nx, ny, nz)      # the world's SH irradiance when it varies
+    r = emission[m, 0] + ka[m, 0] * iar
+    g = emission[m, 1] + ka[m, 1] * iag
+    b = emission[m, 2] + ka[m, 2] * iab
     n = np.float64(nexp[m])
     nl = 0
     ns = 0
@@ -242,7 +244,8 @@ def _local_row(acc, cam, table, verts, tris, gsign, cn, shn, smooth, fmode, face
         for s in range(s0, s1):
             dx, dy, dz, tmin, t, prim, u, v, inst = camera_hit(acc, cam, table, key, x, y, s)
             if prim < 0:
-                film_add(fsum, fsq, fcount, nonfinite, y, x, world[0], world[1], world[2], 0.0)
+                wr, wg, wb = background(shd, world, scr[0], scr[1], scr[2], dx, dy, dz, RAY_CAMERA)
+                film_add(fsum, fsq, fcount, nonfinite, y, x, wr, wg, wb, 0.0)
                 continue
             row = instance_row(acc, inst)
             px, py, pz, gx, gy, gz, mx, my, mz = hit_frame(verts, tris, shn, smooth, prim, u, v,
@@ -275,9 +278,10 @@ def _local_row(acc, cam, table, verts, tris, gsign, cn, shn, smooth, fmode, face
                         sgg = w * cornerspec[prim, 0, 1] + u * cornerspec[prim, 1, 1] + v * cornerspec[prim, 2, 1]
                         sb = w * cornerspec[prim, 0, 2] + u * cornerspec[prim, 1, 2] + v * cornerspec[prim, 2, 2]
                         ka1, kd1, ks1, _n1, em1 = one
-                        r = em1[0, 0] + ka1[0, 0] * ia[0] + kd1[0, 0] * r + ks1[0, 0] * sr
-                        g = em1[0, 1] + ka1[0, 1] * ia[1] + kd1[0, 1] * g + ks1[0, 1] * sgg
-                        b = em1[0, 2] + ka1[0, 2] * ia[2] + kd1[0, 2] * b + ks1[0, 2] * sb
+                        iar, iag, iab = ambient_at(ia, snx, sny, snz)
+                        r = em1[0, 0] + ka1[0, 0] * iar + kd1[0, 0] * r + ks1[0, 0] * sr
+                        g = em1[0, 1] + ka1[0, 1] * iag + kd1[0, 1] * g + ks1[0, 1] * sgg
+                        b = em1[0, 2] + ka1[0, 2] * iab + kd1[0, 2] * b + ks1[0, 2] * sb
                 elif prog[m, 1] > 0:
                     snx, sny, snz = _node_classic(shd, scr, m, verts, tris, prim, u, v, px, py, pz,
                                                   gx, gy, gz, snx, sny, snz, dx, dy, dz, inst,
@@ -393,8 +397,8 @@ class Local:
         self.emission = np.ascontiguousarray(m.emission, np.float64)
         lp = pack_lights(sc.lights)
         self.lp = np.ascontiguousarray(lp[lp[:, LP_KIND] != LIGHT_AMBIENT]) if len(lp) else lp
-        self.ia = ambient(sc)
-        self.world = np.ascontiguousarray(sc.world, np.float64)
+        self.ia = classic_ambient(sc, ambient(sc))
+        self.world = np.ascontiguousarray(sc.world_light()[0], np.float64)
         self.row_counts = np.zeros((sc.camera.height, 2), np.int64)
         self.snsum = ctx.film.add_pass("Shading Normal", 3)
 

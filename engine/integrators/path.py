@@ -10,8 +10,9 @@ Conventions that match Cycles 5.0 (shared/CYCLES.md):
 
 * lights are invisible to camera rays (``options["lights_visible_camera"]``
   turns that on, for lamps with ``visible_camera``), seen by every other ray;
-* mesh emission is two-sided; the world is a uniform radiance seen by camera
-  rays; alpha is 1 for every sample (Cycles without a transparent film;
+* mesh emission is two-sided; the world (a uniform radiance, or a world program
+  evaluated per ray and importance sampled from its map, engine/world.py) is seen by
+  camera rays; alpha is 1 for every sample (Cycles without a transparent film;
   ``options["film_transparent"]`` writes alpha 0 where camera rays miss);
 * bounce limits as Cycles' path_state_next: ``settings.max_depth`` is the total
   (max_bounces), ``options`` "diffuse_bounces", "glossy_bounces",
@@ -80,9 +81,10 @@ from .path_sampler import SOBOL_V, dims4
 from ..shader.hit import (RAY_CAMERA, RAY_DIFFUSE, RAY_GLOSSY, RAY_REFLECT, RAY_SHADOW, RAY_SINGULAR,
                           RAY_TRANSMIT, SD_SIZE, set_depths)
 from ..shader.closure import CL_SIZE
-from ..shader.svm import shade_hit
+from ..shader.svm import shade_hit, world_radiance
 from ..bsdf.layout import MT_SIZE
 from .._jit import INLINE
+from ..world import W_PROG, world_pdf
 
 MIS_BOTH, MIS_BSDF, MIS_LIGHT = 0, 1, 2
 _MIS = {"mis": MIS_BOTH, "bsdf": MIS_BSDF, "light": MIS_LIGHT}
@@ -247,7 +249,15 @@ def _trace_sample(bvh, cam, table, verts, tris, shn, smooth, mat, mt, shade, sd,
                     Lg += bg * eg * w
                     Lb += bb * eb * w
         if prim < 0:
-            if world[0] > 0.0 or world[1] > 0.0 or world[2] > 0.0:
+            if world[W_PROG] >= 0.0:                 # a world program: evaluated, map pdf
+                set_depths(sd, bounce, nd, ngl, ntp, ntr)
+                er, eg, eb = world_radiance(shade, int(world[W_PROG]), sd, regs, cl, dx, dy, dz, ray)
+                w = 1.0 if camera else _hit_weight(mode, prev_delta, prev_pdf,
+                                                   world[3] * world_pdf(world, dx, dy, dz))
+                Lr += br * er * w
+                Lg += bg * eg * w
+                Lb += bb * eb * w
+            elif world[0] > 0.0 or world[1] > 0.0 or world[2] > 0.0:
                 w = 1.0 if camera else _hit_weight(mode, prev_delta, prev_pdf, world[3] / (4.0 * math.pi))
                 Lr += br * world[0] * w
                 Lg += bg * world[1] * w
@@ -318,6 +328,9 @@ def _trace_sample(bvh, cam, table, verts, tris, shn, smooth, mat, mt, shade, sd,
             if ltri >= 0 and shade[2][mat[ltri], 1] > 0:
                 ler, leg, leb = _emission_at(shade, mat[ltri], sd, regs, cl, lrow, verts, tris, ltri,
                                             lb1, lb2, wx, wy, wz, dist)
+            elif ltri == -2 and world[W_PROG] >= 0.0:
+                ler, leg, leb = world_radiance(shade, int(world[W_PROG]), sd, regs, cl, wx, wy, wz,
+                                               RAY_SHADOW)
             if lpdf > 0.0 and (ler > 0.0 or leg > 0.0 or leb > 0.0):
                 wiz = wx * nx + wy * ny + wz * nz
                 cgl = wx * gx + wy * gy + wz * gz
@@ -532,7 +545,14 @@ def _trace_sample_spectral(bvh, cam, table, verts, tris, shn, smooth, mat, mt, m
                     w = 1.0 if camera else _hit_weight(mode, prev_delta, prev_pdf, lpdf)
                     _add_spectral(sp, nlam, basis, er, eg, eb, w)
         if prim < 0:
-            if world[0] > 0.0 or world[1] > 0.0 or world[2] > 0.0:
+            if world[W_PROG] >= 0.0:                 # a world program: evaluated, map pdf
+                set_depths(sd, bounce, nd, ngl, 0, ntr)
+                er, eg, eb = world_radiance(shade, int(world[W_PROG]), sd, regs, cl, dx, dy, dz,
+                                            RAY_CAMERA if camera else RAY_REFLECT)
+                w = 1.0 if camera else _hit_weight(mode, prev_delta, prev_pdf,
+                                                   world[3] * world_pdf(world, dx, dy, dz))
+                _add_spectral(sp, nlam, basis, er, eg, eb, w)
+            elif world[0] > 0.0 or world[1] > 0.0 or world[2] > 0.0:
                 w = 1.0 if camera else _hit_weight(mode, prev_delta, prev_pdf, world[3] / (4.0 * math.pi))
                 _add_spectral(sp, nlam, basis, world[0], world[1], world[2], w)
             if camera and params[P_TRANSPARENT] != 0:
@@ -593,6 +613,9 @@ def _trace_sample_spectral(bvh, cam, table, verts, tris, shn, smooth, mat, mt, m
             if ltri >= 0 and shade[2][mat[ltri], 1] > 0:
                 ler, leg, leb = _emission_at(shade, mat[ltri], sd, regs, cl, lrow, verts, tris, ltri,
                                             lb1, lb2, wx, wy, wz, dist)
+            elif ltri == -2 and world[W_PROG] >= 0.0:
+                ler, leg, leb = world_radiance(shade, int(world[W_PROG]), sd, regs, cl, wx, wy, wz,
+                                               RAY_SHADOW)
             if lpdf > 0.0 and (ler > 0.0 or leg > 0.0 or leb > 0.0):
                 wiz = wx * nx + wy * ny + wz * nz
                 cgl = wx * gx + wy * gy + wz * gz

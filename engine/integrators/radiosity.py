@@ -76,10 +76,12 @@ class Radiosity(_Base):
         c = self.ctx
         sc, f = c.scene, c.film
         x0, _, x1, _ = c.region
+        shade = sc.shader_table()
         radiosity_rows(c.bvh.data, c.cam, f.table, *self.grid, self.node_rad, self.patch_B,
-                       sc.world, f.width, x0, x1, y0, y1, s0, s1, c.settings.seed,
+                       sc.world_light()[0], f.width, x0, x1, y0, y1, s0, s1, c.settings.seed,
                        f.sum, f.sum_sq, f.count, f.nonfinite, f.depth, f.normal_sum,
-                       sc.vertices, sc.triangles, self.shn, sc.smooth, self.pidx, self.rad)
+                       sc.vertices, sc.triangles, self.shn, sc.smooth, self.pidx, self.rad,
+                       shade.data, shade.max_regs + 1)
         return (x1 - x0) * (y1 - y0) * (s1 - s0 + 1)
 
 
@@ -121,7 +123,7 @@ class Hybrid(_Base):
         x0, _, x1, _ = c.region
         hybrid_rows(c.bvh.data, self.light_vis.data, c.cam, f.table, *self.grid, self.node_G, sc.material,
                     self.rho_m, self.emit_m, self.mirror_m, self.trans_m, self.ior_m, self.lr,
-                    self.light_samples, c.settings.max_depth, sc.world, f.width,
+                    self.light_samples, c.settings.max_depth, sc.world_light()[0], f.width,
                     x0, x1, y0, y1, s0, s1, c.settings.seed,
                     f.sum, f.sum_sq, f.count, f.nonfinite, f.depth, f.normal_sum,
                     sc.vertices, sc.triangles, self.shn, sc.smooth, self.shade.data,

@@ -95,6 +95,7 @@ from ..shader.closure import (CL_SIZE, CT_EMIT, CT_IOR, CT_KA, CT_KD, CT_KS, CT_
                               CT_ROUGH, CT_SIZE, CT_TRANS, CT_TROUGH, classic_row)
 from ..shader.hit import RAY_CAMERA, RAY_GLOSSY, RAY_REFLECT, RAY_SHADOW, RAY_SINGULAR, RAY_TRANSMIT, SD_SIZE
 from ..shader.svm import shade_hit
+from ..world import ambient_at, background, classic_ambient
 from .._jit import INLINE
 
 MAX_DEPTH = 64
@@ -578,7 +579,9 @@ def trace_tree(bvh, mo, mats, nmov, verts, tris, shn, smooth, mat, mt, shd, scr,
             t, prim, u, v, k = scene_closest(bvh, mo, mats, nmov, rox, roy, roz, rdx, rdy, rdz, rtmax)
         if prim < 0:
             cnt[C_MISS] += 1
-            er, eg, eb = chan3(spd, lam, world[0], world[1], world[2])
+            er, eg, eb = background(shd, world, scr[0], scr[1], scr[2], rdx, rdy, rdz,
+                                    RAY_CAMERA if kind == KIND_CAMERA else RAY_REFLECT | RAY_GLOSSY)
+            er, eg, eb = chan3(spd, lam, er, eg, eb)
             ar += wr * er
             ag += wg * eg
             ab += wb * eb
@@ -607,7 +610,8 @@ def trace_tree(bvh, mo, mats, nmov, verts, tris, shn, smooth, mat, mt, shd, scr,
         # -- emission, ambient, lights -----------------------------------
         er, eg, eb = chan3(spd, lam, tab[mi, MT_EMIT], tab[mi, MT_EMIT + 1], tab[mi, MT_EMIT + 2])
         kar, kag, kab = chan3(spd, lam, tab[mi, MT_KA], tab[mi, MT_KA + 1], tab[mi, MT_KA + 2])
-        iar, iag, iab = chan3(spd, lam, ia[0], ia[1], ia[2])
+        iar, iag, iab = ambient_at(ia, nx, ny, nz)       # the world's SH irradiance when it varies
+        iar, iag, iab = chan3(spd, lam, iar, iag, iab)
         lr = er + kar * iar
         lg = eg + kag * iag
         lb = eb + kab * iab
@@ -927,8 +931,8 @@ class RayTreeIntegrator:
         keep = lp[:, LP_KIND] != LIGHT_AMBIENT if len(lp) else np.zeros(0, bool)
         self.lp = np.ascontiguousarray(lp[keep])
         self.lx = np.ascontiguousarray(lx[keep]) if len(lx) else np.zeros((0, LX_SIZE))
-        self.ia = np.ascontiguousarray(ambient(sc), np.float64)
-        self.world = np.ascontiguousarray(sc.world, np.float64)
+        self.ia = np.ascontiguousarray(classic_ambient(sc, ambient(sc)), np.float64)
+        self.world = np.ascontiguousarray(sc.world_light()[0], np.float64)
         self.adaptive = bool(opts.get("adaptive", False))
         self.samples_per_pixel = 1 if self.adaptive else samples_for(st.aa_pattern, st.samples)
         ss = int(opts.get("shadow_samples", 16)) if self.distributed else 1
@@ -989,7 +993,10 @@ class RayTreeIntegrator:
             lo.append("area light spread (treated as 180°)")
         if LIGHT_AREA in kinds or (self.distributed and np.any(lt.radius > 0)):
             lo.append("lights seen in reflections/refractions (lights are not geometry; Cycles shows them)")
-        if np.any(sc.world > 0):
+        if sc.world_varies:
+            lo.append("world light on diffuse surfaces is ka·Ia(N), Ia the irradiance of the world's "
+                      "order-2 spherical harmonics / π, unoccluded (Cycles: the world itself, occluded)")
+        elif np.any(sc.world > 0):
             lo.append("world light on diffuse surfaces is ka·Ia, unoccluded (Cycles: occluded by geometry)")
         lo.append("shadow rays are blocked by transmissive surfaces (as Cycles without caustics)")
         if self.spectral and np.any(self.disp[:, 1] != 0):

@@ -94,7 +94,7 @@ def options_from(settings_options):
 class RadiositySolution:
     """A solved scene.  patches: ``Patches``; solution: ``solvers.Solution``;
     H_direct (P,3) irradiance from the lamps shot once, H_env (P,3) from the
-    world, H_light_patches (P,3) the part of G that came straight from
+    world and from the back faces of emissive meshes (both shot once), H_light_patches (P,3) the part of G that came straight from
     area-light patches (direct light, which HYBRID traces itself);
     stats: timings (s), memory (MB), convergence log, counts."""
     patches: Patches
@@ -293,6 +293,10 @@ def _solve_once(scene, bvh, opt, patches, progress, cancel, stats, light_geo=Non
     light_ids = np.unique(patches.light[patches.light >= 0]) if patches.light is not None else np.zeros(0, int)
     H_dir = _em.direct_irradiance(scene, light_bvh, patches, pts, opt["light_samples"], mask=~pmask)
     H_env = _em.environment_irradiance(scene, light_bvh, patches, pts, opt["env_rays"])
+    H_back, back_note = _em.back_emission_irradiance(scene, light_bvh, patches, pts, opt["light_samples"])
+    if back_note:
+        stats.setdefault("left_out", []).append(back_note)
+    H_env = H_env + H_back      # shot once and added to HYBRID's indirect light, as the world's
     E = _em.patch_emission(scene, patches) + rho * (H_dir + H_env)
     FL = _em.light_patch_factors(scene, light_bvh, patches, pts, light_ids, opt["light_samples"])
     stats["timings"]["emission"] = time.perf_counter() - t0

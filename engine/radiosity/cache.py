@@ -30,9 +30,10 @@ def scene_key(scene, options):
     for name in ("base_color", "kd", "emission", "metallic", "transmission", "mirror", "ior"):
         _feed(h, getattr(m, name))
     table = scene.shader_table()
-    if table.any_varying:              # textured materials: the programs and what they read
+    if table.any_varying or scene.world_varies:   # textured materials / a world program
         for a in table.data[:9]:
             _feed(h, a)
+        _feed(h, scene.world_light()[0])
     lt = scene.lights
     for name in ("kind", "color", "power", "matrix", "radius", "spot_size", "spot_blend",
                  "angle", "shape", "size_x", "size_y", "spread"):

@@ -30,8 +30,9 @@ from .emission import light_irradiance
 from .._jit import INLINE
 from ..bsdf import layout as BL
 from ..shader.closure import CL_SIZE, CT_IOR, CT_MIRROR, CT_SIZE, classic_row
-from ..shader.hit import RAY_CAMERA, SD_SIZE
+from ..shader.hit import RAY_CAMERA, RAY_REFLECT, RAY_SINGULAR, SD_SIZE
 from ..shader.svm import shade_hit
+from ..world import background
 
 
 @nb.njit(cache=True, inline=INLINE, error_model="numpy")
@@ -76,10 +77,14 @@ def interp(vals, n0, n1, n2, w0, w1, w2, c):
 def radiosity_rows(bvh, cam, table, tri_level, tri_patch0, tri_node0, node_map, node_rad,
                    patch_B, world, W, x0, x1, y0, y1, s0, s1, seed,
                    fsum, fsq, fcount, nonfinite, depth, nsum, verts, tris, shn, smooth,
-                   pidx_pass, rad_pass):
-    """Gouraud-interpolated radiosity display (module doc) into the film."""
+                   pidx_pass, rad_pass, shd, nregs):
+    """Gouraud-interpolated radiosity display (module doc) into the film; misses show
+    the world (its program along the ray when it has one, engine/world.py)."""
     fwx, fwy, fwz = camera_forward(cam)
+    h0, h1, h2, h3, h4, h5, h6, h7, h8, h9 = shd
     for y in nb.prange(y0, y1):
+        shd = (h0, h1, h2, h3, h4, h5, h6, h7, h8, h9)
+        wsd, wregs, wcl = np.zeros(SD_SIZE), np.zeros(nregs), np.zeros(CL_SIZE)
         for x in range(x0, x1):
             key = pixel_key(seed, y * W + x)
             # pixel-centre patch id for the "Patch Index" pass (ids do not average)
@@ -94,7 +99,8 @@ def radiosity_rows(bvh, cam, table, tri_level, tri_patch0, tri_node0, node_map, 
                 ox, oy, oz, dx, dy, dz, tmin, tmax = primary_ray(cam, table, key, x, y, s)
                 t, prim, u, v = closest_hit(bvh, ox, oy, oz, dx, dy, dz, tmax - tmin)
                 if prim < 0:
-                    film_add(fsum, fsq, fcount, nonfinite, y, x, world[0], world[1], world[2], 0.0)
+                    wr, wg, wb = background(shd, world, wsd, wregs, wcl, dx, dy, dz, RAY_CAMERA)
+                    film_add(fsum, fsq, fcount, nonfinite, y, x, wr, wg, wb, 0.0)
                     continue
                 p, n0, n1, n2, w0, w1, w2 = grid_lookup(tri_level, tri_patch0, tri_node0,
                                                         node_map, prim, u, v)
@@ -181,9 +187,11 @@ def hybrid_rows(bvh, lvis, cam, table, tri_level, tri_patch0, tri_node0, node_ma
                 for d in range(max_depth + 1):
                     t, prim, u, v = closest_hit(bvh, ox, oy, oz, dx, dy, dz, tlim)
                     if prim < 0:
-                        cr += tr * world[0]
-                        cg += tg * world[1]
-                        cb += tb * world[2]
+                        wr, wg, wb = background(shd, world, scr[0], scr[1], scr[2], dx, dy, dz,
+                                                RAY_CAMERA if d == 0 else RAY_REFLECT | RAY_SINGULAR)
+                        cr += tr * wr
+                        cg += tg * wg
+                        cb += tb * wb
                         break
                     nx, ny, nz = hit_surface(verts, tris, shn, smooth, prim, u, v)
                     gx, gy, gz = geometric_normal(verts, tris, prim)

@@ -20,6 +20,8 @@ patch, in W/m² (radiosity units, B = π L for a Lambert surface).
     - POINT / SPOT: E = P cosθ / (4π d²) (× Cycles' spot smoothstep); the
       radius is ignored (a point at the centre).
     - SUN: E = S cosθ, angle ignored.
+* Mesh emission is two-sided (Cycles): a patch emits from its front; the back
+  faces of emissive triangles are shot once (back_emission_irradiance).
 * The world background (uniform radiance Lw) reaches a patch through the
   directions that escape the scene: H_env = π Lw × (fraction of cosine-
   distributed rays that miss everything).
@@ -38,6 +40,9 @@ from ..lights import LP_INV, LP_SIZE, pack_lights, spot_factor
 from ..scene import AREA_DISK, AREA_ELLIPSE, LIGHT_AREA, LIGHT_POINT, LIGHT_SPOT, LIGHT_SUN
 from ..sampling import concentric_disk, mix32, rand
 from .formfactors import point_polygon_ff
+from ..shader.closure import CL_SIZE
+from ..shader.hit import RAY_DIFFUSE, RAY_REFLECT, SD_SIZE
+from ..world import background
 
 # Extra columns after pack_lights' layout (area light frame).
 LR_U = LP_SIZE          # 3: world half-extent axis x (size_x / 2 along local X)
@@ -213,11 +218,56 @@ def _escape_fraction(bvh, pts, nrm, nrays, seed, out):
         out[i] = miss / nrays
 
 
+@nb.njit(cache=True, parallel=True)
+def _escape_radiance(bvh, pts, nrm, nrays, seed, shd, world, nregs, out):
+    """_escape_fraction's rays, each escaping one adding the world program's radiance
+    along it: out = π / n Σ L(ω) over the escaping cosine-weighted directions."""
+    P = pts.shape[0]
+    k = pts.shape[1]
+    h0, h1, h2, h3, h4, h5, h6, h7, h8, h9 = shd
+    for i in nb.prange(P):
+        shd = (h0, h1, h2, h3, h4, h5, h6, h7, h8, h9)
+        sd, regs, cl = np.zeros(SD_SIZE), np.zeros(nregs), np.zeros(CL_SIZE)
+        key = mix32(np.uint32(i) ^ np.uint32((seed + 7) * 0x85EBCA77 & 0xFFFFFFFF))
+        nx, ny, nz = nrm[i, 0], nrm[i, 1], nrm[i, 2]
+        sign = 1.0 if nz >= 0.0 else -1.0
+        a = -1.0 / (sign + nz)
+        b = nx * ny * a
+        tx, ty, tz = 1.0 + sign * nx * nx * a, sign * b, -sign * nx
+        sx, sy, sz = b, sign + ny * ny * a, -ny
+        er = eg = eb = 0.0
+        for s in range(nrays):
+            p = pts[i, s % k]
+            ox, oy, oz = offset_ray_origin(p[0], p[1], p[2], nx, ny, nz)
+            dx, dy = concentric_disk(rand(key, s, 0), rand(key, s, 1))      # Malley: cosine-weighted
+            dz = math.sqrt(max(0.0, 1.0 - dx * dx - dy * dy))
+            wx = dx * tx + dy * sx + dz * nx
+            wy = dx * ty + dy * sy + dz * ny
+            wz = dx * tz + dy * sz + dz * nz
+            if not any_hit(bvh, ox, oy, oz, wx, wy, wz, math.inf):
+                lr, lg, lb = background(shd, world, sd, regs, cl, wx, wy, wz, RAY_DIFFUSE | RAY_REFLECT)
+                er += lr
+                eg += lg
+                eb += lb
+        out[i, 0] = math.pi * er / nrays
+        out[i, 1] = math.pi * eg / nrays
+        out[i, 2] = math.pi * eb / nrays
+
+
 def environment_irradiance(scene, bvh, patches, pts, rays=64, seed=0):
-    """(P, 3) irradiance from the uniform world background: π Lw × escape fraction."""
+    """(P, 3) irradiance from the world background: π Lw × escape fraction for a
+    uniform world; for a world program π × the mean radiance along the escaping
+    cosine-weighted rays (the same rays: the sky as an emitter at infinity with
+    per-patch visibility)."""
     world = np.asarray(scene.world, np.float64)
     if not np.any(world > 0) or patches.count == 0:
         return np.zeros((patches.count, 3))
+    if scene.world_varies:
+        shade = scene.shader_table()
+        out = np.zeros((patches.count, 3))
+        _escape_radiance(bvh.data, pts, patches.normal, int(rays), int(seed), shade.data,
+                         scene.world_light()[0], shade.max_regs + 1, out)
+        return out
     frac = np.empty(patches.count)
     _escape_fraction(bvh.data, pts, patches.normal, int(rays), int(seed), frac)
     return math.pi * frac[:, None] * world[None, :]
@@ -378,6 +428,115 @@ def _light_patch_ff(bvh, lr, tri_c, tri0, pts, nrm, plight, lid, nvis, seed, out
                 if wsum > 0.0:
                     acc += f * wvis / wsum
             out[j, L] = acc / k
+
+
+@nb.njit(cache=True, parallel=True)
+def _back_emission(bvh, tri_c, tri_n, tri_le, pts, nrm, plight, nvis, seed, out):
+    P = pts.shape[0]
+    k = pts.shape[1]
+    nE = tri_c.shape[0]
+    m = int(math.ceil(math.sqrt(nvis)))
+    ns = m * m
+    for j in nb.prange(P):
+        key = mix32(np.uint32(j) ^ np.uint32((seed + 11) * 0x165667B1 & 0xFFFFFFFF))
+        nx, ny, nz = nrm[j, 0], nrm[j, 1], nrm[j, 2]
+        out[j, 0] = out[j, 1] = out[j, 2] = 0.0
+        if plight[j] >= 0:
+            continue                             # light patches receive nothing
+        for e in range(nE):
+            ex, ey, ez = tri_n[e, 0], tri_n[e, 1], tri_n[e, 2]
+            acc = 0.0
+            for s in range(k):
+                px, py, pz = pts[j, s, 0], pts[j, s, 1], pts[j, s, 2]
+                if (px - tri_c[e, 0, 0]) * ex + (py - tri_c[e, 0, 1]) * ey + (pz - tri_c[e, 0, 2]) * ez >= 0.0:
+                    continue                     # in front: the emitter's own patches shoot there
+                f = point_polygon_ff(tri_c, e, px, py, pz, nx, ny, nz)
+                if f <= 0.0:
+                    continue
+                ox, oy, oz = offset_ray_origin(px, py, pz, nx, ny, nz)
+                wsum = 0.0
+                wvis = 0.0
+                for q in range(ns):
+                    a = (q % m + rand(key, s * ns + q, 2 * e)) / m
+                    b = (q // m + rand(key, s * ns + q, 2 * e + 1)) / m
+                    sa = math.sqrt(a)                # uniform on the triangle
+                    b0, b1 = 1.0 - sa, b * sa
+                    b2 = 1.0 - b0 - b1
+                    qx = b0 * tri_c[e, 0, 0] + b1 * tri_c[e, 1, 0] + b2 * tri_c[e, 2, 0]
+                    qy = b0 * tri_c[e, 0, 1] + b1 * tri_c[e, 1, 1] + b2 * tri_c[e, 2, 1]
+                    qz = b0 * tri_c[e, 0, 2] + b1 * tri_c[e, 1, 2] + b2 * tri_c[e, 2, 2]
+                    wx, wy, wz = qx - px, qy - py, qz - pz
+                    d2 = wx * wx + wy * wy + wz * wz
+                    if d2 <= 0.0:
+                        continue
+                    c = wx * nx + wy * ny + wz * nz
+                    cl = wx * ex + wy * ey + wz * ez     # > 0: p sees the back face
+                    if c <= 0.0 or cl <= 0.0:
+                        continue
+                    w = c * cl / (d2 * d2)
+                    wsum += w
+                    # the emitter itself is in the BVH: stop just short of it
+                    if not any_hit(bvh, ox, oy, oz, qx - ox, qy - oy, qz - oz, 1.0 - 1e-4):
+                        wvis += w
+                if wsum > 0.0:
+                    acc += f * wvis / wsum
+            acc /= k
+            out[j, 0] += math.pi * tri_le[e, 0] * acc
+            out[j, 1] += math.pi * tri_le[e, 1] * acc
+            out[j, 2] += math.pi * tri_le[e, 2] * acc
+
+
+MAX_BACK_EMITTERS = 512
+BACK_RAY_BUDGET = 200_000_000     # (emitter, patch point) pairs x rays before the rays thin out
+
+
+def back_emission_irradiance(scene, bvh, patches, pts, light_samples=16, seed=0):
+    """((P, 3) irradiance, note or None) from the BACK faces of emissive scene
+    triangles.  Cycles' mesh emission is two-sided; a patch emits from its front
+    only, so the back side is shot once, like a lamp: at each of a patch's sample
+    points the exact unoccluded point-to-triangle factor of the emitter seen from
+    behind (its patches' orientation) times a cosine-weighted visibility ratio over
+    ``light_samples`` stratified shadow rays (light_patch_factors' estimator),
+    × π Le (fewer rays per pair beyond BACK_RAY_BUDGET).  More than MAX_BACK_EMITTERS
+    emissive triangles: the brightest ones (by power) and a note."""
+    P = patches.count
+    out = np.zeros((P, 3))
+    if P == 0 or patches.scene_triangles == 0:
+        return out, None
+    T = patches.scene_triangles
+    le = scene.materials.emission.astype(np.float64)[scene.material[:T]]
+    sel, rows = textured_patches(scene, patches)
+    if sel.size:                                  # a textured emitter: its patches' mean
+        from ..bsdf import layout as L
+        tri = patches.tri[sel]
+        acc = np.zeros((T, 3))
+        cnt = np.zeros(T)
+        np.add.at(acc, tri, rows[:, L.MT_EMIT:L.MT_EMIT + 3])
+        np.add.at(cnt, tri, 1)
+        have = cnt > 0
+        le[have] = acc[have] / cnt[have, None]
+    lum = le @ np.array([0.2126, 0.7152, 0.0722])
+    em = np.flatnonzero(lum > 0)
+    if em.size == 0:
+        return out, None
+    v = scene.vertices.astype(np.float64)
+    corners = v[scene.triangles[em]]
+    area = 0.5 * np.linalg.norm(np.cross(corners[:, 1] - corners[:, 0], corners[:, 2] - corners[:, 0]), axis=1)
+    note = None
+    if em.size > MAX_BACK_EMITTERS:
+        keep = np.argsort(-(area * lum[em]), kind="stable")[:MAX_BACK_EMITTERS]
+        note = (f"the back faces of {em.size - MAX_BACK_EMITTERS} of {em.size} emissive triangles "
+                f"(two-sided mesh emission: only the {MAX_BACK_EMITTERS} brightest are shot from behind)")
+        em, corners = em[keep], corners[keep]
+    n = patches.normal[patches.tri_patch0[em]]          # the orientation the patches took
+    # a work budget: many emitters x many patches get fewer visibility rays per pair
+    # (the factor stays exact; the visibility ratio gets noisier), never fewer than one
+    nvis = int(max(1, min(int(light_samples), BACK_RAY_BUDGET // max(1, em.size * P * pts.shape[1]))))
+    _back_emission(bvh.data, np.ascontiguousarray(corners), np.ascontiguousarray(n),
+                   np.ascontiguousarray(le[em]), pts, patches.normal,
+                   (patches.light if patches.light is not None else np.full(P, -1, np.int32)).astype(np.int64),
+                   nvis, int(seed), out)
+    return out, note
 
 
 def light_patch_factors(scene, bvh, patches, pts, light_ids, light_samples=16, seed=0):

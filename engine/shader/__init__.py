@@ -14,7 +14,7 @@ from dataclasses import dataclass, field
 import numpy as np
 
 from ..bsdf import layout as L
-from .closure import CL_SIZE, CT_SIZE, classic_row, finish  # noqa: F401
+from .closure import CL_EMIT, CL_SIZE, CT_SIZE, classic_row, finish  # noqa: F401
 from .compiler import Program, compile_graph  # noqa: F401
 from .graph import flatten, link, node, validate  # noqa: F401
 from .hit import SD_SIZE  # noqa: F401
@@ -35,10 +35,13 @@ class ShaderTable:
     programs: list                  # Program or None per material
     const_rows: np.ndarray          # (M, MT_SIZE) float64: evaluated constant rows (NaN: none)
     warnings: list = field(default_factory=list)
+    world_index: int = -1           # prog row of a varying world program; -1: none
+    world_const: np.ndarray = None  # (3,) radiance of a world graph that folds to a constant
+    world_program: object = None    # its Program
 
     @property
     def varying(self):
-        return self.prog[:, PROG_NOPS] > 0
+        return self.prog[:len(self.programs), PROG_NOPS] > 0
 
     @property
     def any_varying(self):
@@ -64,7 +67,7 @@ class ShaderTable:
         """What the node materials ask for that the closures do not model, one
         line each, with the materials that ask (compile warnings say where)."""
         by = {}
-        for p in self.programs:
+        for p in self.programs + [self.world_program]:
             if p is None:
                 continue
             for what in sorted(p.left_out):
@@ -120,7 +123,8 @@ def _camera_row(camera, camera_matrix):
 
 
 def build_table(graphs, materials_count, images=(), attributes=None, object_info=None,
-                triangles=None, names=None, object_index=None, camera_matrix=None, camera=None):
+                triangles=None, names=None, object_index=None, camera_matrix=None, camera=None,
+                world=None):
     """Compile the node materials of a scene.
 
     graphs: list (one per material row) of graph dicts or None (the Materials
@@ -128,7 +132,9 @@ def build_table(graphs, materials_count, images=(), attributes=None, object_info
     camera_matrix: the camera's camera-to-world 4x4 (Texture Coordinate > Camera;
     its row is appended after the objects' rows, objinfo[-1]); camera: the scene's
     engine.Camera instead (its matrix, and its view plane for Texture Coordinate >
-    Window).
+    Window); world: the World's graph (compiled for ray directions, its program in
+    the row after the materials' — ``table.world_index`` — or, when it folds to a
+    constant, ``table.world_const``).
     """
     from .svm import run_program
     from .texture import build_atlas
@@ -150,9 +156,20 @@ def build_table(graphs, materials_count, images=(), attributes=None, object_info
     cattr = np.ascontiguousarray(np.concatenate(cols, axis=2)) if cols else np.zeros((max(T, 1), 3, 1), np.float32)
     atlas = build_atlas(list(images))
     warnings = list(atlas.warnings)
-    ops, consts, prog, programs = [], [], np.zeros((max(materials_count, 1), 5), np.int32), []
+    n_rows = max(materials_count, 1)
+    ops, consts, prog, programs = [], [], np.zeros((n_rows + (world is not None), 5), np.int32), []
     n_ops = n_consts = 0
-    for m in range(materials_count):
+    wprog = None
+    for m in range(materials_count + (world is not None)):
+        if m == materials_count:                    # the world, after the materials
+            wprog = p = compile_graph(world, {}, len(images), "World", world=True)
+            warnings.extend(p.warnings)
+            prog[n_rows] = (n_ops, len(p.ops), n_consts, p.nreg, int(p.constant))
+            ops.append(p.ops)
+            consts.append(p.consts)
+            n_ops += len(p.ops)
+            n_consts += len(p.consts)
+            break
         g = graphs[m] if graphs is not None and m < len(graphs) else None
         if g is None:
             programs.append(None)
@@ -194,6 +211,18 @@ def build_table(graphs, materials_count, images=(), attributes=None, object_info
         finish(cl, row, 0)
         table.const_rows[m] = row[0]
         prog[m, PROG_NOPS] = 0
+    if wprog is not None:
+        table.world_program = wprog
+        if wprog.constant:
+            from .hit import fill_background
+            fill_background(sd, 0.0, 0.0, 1.0, 1)
+            run_program(data[0], data[1], prog[n_rows, 0], prog[n_rows, 1], prog[n_rows, 2],
+                        prog[n_rows, 3], regs, sd, cl, data[3], data[4], data[5], data[6], data[7],
+                        data[8])
+            table.world_const = np.array(cl[CL_EMIT:CL_EMIT + 3], np.float64)
+            prog[n_rows, PROG_NOPS] = 0
+        else:
+            table.world_index = n_rows
     return table, keys
 
 

@@ -50,6 +50,7 @@ class _Compiler:
         self.attrs = attrs              # attribute key -> (column, k)
         self.n_images = n_images
         self.name = name
+        self.world = False              # compile_graph(world=True): the World's graph
         self.ops = []
         self.regs = []                  # initial values (float)
         self.known = []                 # register value known at compile time
@@ -134,6 +135,10 @@ class _Compiler:
         out = self.alloc(3)
         if what in SD_SOURCES:
             self.emit(N.OP_SD, SD_SOURCES[what], 0, out, writes=(out, out + 3))
+        elif what == "@UV" and self.world:
+            return self.alloc(3, [0.0, 0.0, 0.0], known=True)     # no UVs in a world (Cycles: 0)
+        elif what == "@GENERATED" and self.world:
+            self.emit(N.OP_SD, SD_SOURCES["@P"], 0, out, writes=(out, out + 3))  # the direction
         elif what == "@UV":
             self.attr_into("uv:", 2, out, where)
         elif what == "@GENERATED":
@@ -222,7 +227,7 @@ class _Compiler:
             self.memo[key] = out
             return out
         in_base, all_known = self.inputs(nd, spec, where)
-        if spec.op == N.OP_TEX_IMAGE:
+        if spec.op == N.OP_TEX_IMAGE or spec.op == N.OP_TEX_ENV:
             # Cycles unassociates the colour only when the Alpha output is used
             params = dict(params, alpha_output=int((name, "Alpha") in self.linked))
         if spec.op == N.OP_NOISE:
@@ -243,7 +248,7 @@ class _Compiler:
             extra = self.attrs.get(tkey, (-1, 0))[0]
             if extra < 0:
                 self.warn(f"{where}: no tangents '{tkey}' exported: the normal map is ignored")
-        if spec.op == N.OP_TEX_IMAGE:
+        if spec.op == N.OP_TEX_IMAGE or spec.op == N.OP_TEX_ENV:
             if not (0 <= extra < self.n_images):
                 self.warn(f"{where}: no image: renders magenta (1, 0, 1) as Cycles")
                 extra = -1
@@ -434,11 +439,14 @@ def _convert_const(vals, kind, from_kind=None):
     return list(vals[:3])
 
 
-def compile_graph(graph, attrs=None, n_images=0, name="material"):
-    """Program of one material graph (module doc)."""
+def compile_graph(graph, attrs=None, n_images=0, name="material", world=False):
+    """Program of one material graph (module doc); ``world``: the World's graph, shaded
+    for a ray direction as Cycles' shader_setup_from_background (P = the direction,
+    N = Ng = I = -direction, no object or primitive): Generated defaults to P, UV reads 0."""
     warnings = []
-    flat = flatten(graph, f"material '{name}'", warnings)
+    flat = flatten(graph, f"{'world' if world else 'material'} '{name}'", warnings)
     c = _Compiler(flat, attrs or {}, n_images, name)
+    c.world = world
     c.warnings.extend(warnings)
     w = c.alloc(1, [1.0], known=True)
     surface = flat["output"].get("Surface")

@@ -61,3 +61,22 @@ def set_depths(sd, depth, diffuse, glossy, transparent, transmission):
     sd[SD_GLOSSY_DEPTH] = glossy
     sd[SD_TRANSP_DEPTH] = transparent
     sd[SD_TRANS_DEPTH] = transmission
+
+
+@nb.njit(cache=True, inline=INLINE, error_model="numpy")
+def fill_background(sd, dx, dy, dz, ray):
+    """Fill ``sd`` for the world seen along the unit direction d (Cycles'
+    shader_setup_from_background): P = d, N = Ng = I = -d, no primitive or object
+    (prim, obj, inst, mat = -1), ray length FLT_MAX, no footprint."""
+    for k in range(SD_SIZE):
+        sd[k] = 0.0
+    sd[SD_P], sd[SD_P + 1], sd[SD_P + 2] = dx, dy, dz
+    sd[SD_N], sd[SD_N + 1], sd[SD_N + 2] = -dx, -dy, -dz
+    sd[SD_NG], sd[SD_NG + 1], sd[SD_NG + 2] = -dx, -dy, -dz
+    sd[SD_I], sd[SD_I + 1], sd[SD_I + 2] = -dx, -dy, -dz
+    sd[SD_PRIM] = -1.0
+    sd[SD_OBJ] = -1.0
+    sd[SD_INST] = -1.0
+    sd[SD_MAT] = -1.0
+    sd[SD_RAY] = ray
+    sd[SD_RAYLEN] = 3.4028234663852886e38

@@ -31,7 +31,9 @@ import numpy as np
  OP_WHITE_NOISE,
  # closures
  OP_CL_PRINCIPLED, OP_CL_DIFFUSE, OP_CL_GLOSSY, OP_CL_GLASS, OP_CL_REFRACTION, OP_CL_TRANSPARENT,
- OP_CL_TRANSLUCENT, OP_CL_SHEEN, OP_CL_EMISSION, OP_CL_HOLDOUT, OP_CL_BACKGROUND) = range(61)
+ OP_CL_TRANSLUCENT, OP_CL_SHEEN, OP_CL_EMISSION, OP_CL_HOLDOUT, OP_CL_BACKGROUND,
+ # appended (opcodes above keep their numbers)
+ OP_TEX_ENV) = range(62)
 
 # OP_CONVERT kinds
 CONV_C2F, CONV_V2F = 0, 1
@@ -151,6 +153,21 @@ def _image_param(p):
     return interp | (ext << 4) | (int(p.get("alpha_output", 1)) << 8), int(p.get("image", -1))
 
 
+ENV_PROJECTION = ("EQUIRECTANGULAR", "MIRROR_BALL")
+
+
+def _env_param(p):
+    """Environment Texture: the image lookup's PARAM (interpolation, REPEAT, alpha) with
+    the projection in bit 9."""
+    proj = str(p.get("projection", "EQUIRECTANGULAR"))
+    if proj not in ENV_PROJECTION:
+        raise ValueError(f"projection {proj!r}: expected one of {list(ENV_PROJECTION)}")
+    q = dict(p)
+    q["extension"] = "REPEAT"                 # Cycles' EnvironmentTextureNode: always periodic
+    param, image = _image_param(q)
+    return param | (ENV_PROJECTION.index(proj) << 9), image
+
+
 def _const(key, allowed, shift=0):
     def f(p):
         v = str(p.get(key, allowed[0]))
@@ -256,6 +273,9 @@ SPECS = {
     # ------------------------------------------------------------ textures
     "TEX_IMAGE": NodeSpec(OP_TEX_IMAGE, [("Vector", V, "@UV")], [("Color", C), ("Alpha", F)],
                           _image_param, pure=False),
+    # Cycles' LINK_POSITION default: the hit position, in a world the ray direction
+    "TEX_ENVIRONMENT": NodeSpec(OP_TEX_ENV, [("Vector", V, "@P")], [("Color", C), ("Alpha", F)],
+                                _env_param, pure=False),
     "TEX_CHECKER": NodeSpec(OP_CHECKER, [TEX_VEC, ("Color1", C, GREY), ("Color2", C, (0.2, 0.2, 0.2)),
                                          ("Scale", F, 5.0)], [("Color", C), ("Fac", F)]),
     "TEX_GRADIENT": NodeSpec(OP_GRADIENT, [TEX_VEC], [("Color", C), ("Fac", F)],

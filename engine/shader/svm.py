@@ -19,7 +19,7 @@ import numpy as np
 from .._jit import INLINE
 from . import closure as CL
 from . import nodes as N
-from .hit import fill_sd  # noqa: E402
+from .hit import fill_background, fill_sd  # noqa: E402
 from .hit import (RAY_CAMERA, RAY_DIFFUSE, RAY_GLOSSY, RAY_REFLECT, RAY_SHADOW, RAY_SINGULAR,
                   RAY_TRANSMIT, SD_BACK, SD_DEPTH, SD_DIFF_DEPTH, SD_DPDU, SD_DPDV, SD_GLOSSY_DEPTH,
                   SD_I, SD_N, SD_NG, SD_OBJ, SD_P, SD_PRIM, SD_RAY, SD_RAYLEN, SD_SAVE, SD_SIZE, SD_SPREAD,
@@ -55,12 +55,32 @@ def _normalize(x, y, z):
 @nb.njit(cache=True, error_model="numpy")
 def _attr(cattr, sd, col, k, j):
     """Component j of corner attribute columns [col, col + k) at the hit."""
-    if col < 0 or j >= k:
-        return 0.0
     p = int(sd[SD_PRIM])
+    if col < 0 or j >= k or p < 0:              # p < 0: the world (no primitive): 0, as Cycles
+        return 0.0
     u, v = sd[SD_U], sd[SD_V]
     w = 1.0 - u - v
     return w * cattr[p, 0, col + j] + u * cattr[p, 1, col + j] + v * cattr[p, 2, col + j]
+
+
+@nb.njit(cache=True, inline=INLINE, error_model="numpy")
+def env_uv(x, y, z, mirror_ball):
+    """Environment Texture's image coordinates of direction (x, y, z) (Cycles'
+    direction_to_equirectangular: u = (atan2(y, x) - pi) / -2pi, v = (acos z - pi) / -pi,
+    so +Z is the image's top row and +X its centre column; direction_to_mirrorball).
+    The vector is normalised first; a zero vector gives (0, 0)."""
+    ln = math.sqrt(x * x + y * y + z * z)
+    if not ln > 0.0:
+        return 0.0, 0.0
+    x, y, z = x / ln, y / ln, z / ln
+    if mirror_ball == 0:
+        return ((math.atan2(y, x) - math.pi) / (-2.0 * math.pi),
+                (math.acos(min(max(z, -1.0), 1.0)) - math.pi) / (-math.pi))
+    y -= 1.0
+    div = 2.0 * math.sqrt(max(-0.5 * y, 0.0))
+    if div > 0.0:
+        x, z = x / div, z / div
+    return 0.5 * (x + 1.0), 0.5 * (z + 1.0)
 
 
 @nb.njit(cache=True, error_model="numpy")
@@ -435,8 +455,11 @@ def run_ops(ops, k0, k1, regs, consts, tbase, sd, cl, cattr, objinfo, tex_u8, te
             # bit k of param >> 24: output k is unused (not computed)
             mtx, unused = param & 0xFFFFFF, param >> 24
             cb = objinfo.shape[0] - 1
+            bg = sd[SD_PRIM] < 0.0       # the world: Generated and Object are the direction P
             for j in range(3):
-                if not unused & 1:
+                if bg:
+                    regs[o + j] = sd[SD_P + j]
+                elif not unused & 1:
                     regs[o + j] = _attr(cattr, sd, i, 3, j)
                 if not unused & 4:
                     regs[o + 6 + j] = _attr(cattr, sd, extra, 2, j)
@@ -444,12 +467,15 @@ def run_ops(ops, k0, k1, regs, consts, tbase, sd, cl, cattr, objinfo, tex_u8, te
                     b = mtx - 1 + 4 * j
                     regs[o + 9 + j] = (regs[b] * sd[SD_P] + regs[b + 1] * sd[SD_P + 1]
                                        + regs[b + 2] * sd[SD_P + 2] + regs[b + 3])
+                elif bg:
+                    regs[o + 9 + j] = sd[SD_P + j]
                 elif not unused & 8:
                     regs[o + 9 + j] = _attr(cattr, sd, extra2, 3, j)
                 if (unused & 48) != 48:           # Camera, or Window (which needs it)
                     c4 = OI_INV + 4 * j
                     regs[o + 12 + j] = (objinfo[cb, c4] * sd[SD_P] + objinfo[cb, c4 + 1] * sd[SD_P + 1]
-                                        + objinfo[cb, c4 + 2] * sd[SD_P + 2] + objinfo[cb, c4 + 3])
+                                        + objinfo[cb, c4 + 2] * sd[SD_P + 2]
+                                        + (0.0 if bg else objinfo[cb, c4 + 3]))   # world: P + camera
                 regs[o + 15 + j] = 0.0
             if not unused & 32:
                 # Window: the camera-space point on the view plane, 0..1 over the frame (Cycles'
@@ -512,6 +538,13 @@ def run_ops(ops, k0, k1, regs, consts, tbase, sd, cl, cattr, objinfo, tex_u8, te
         elif op == N.OP_TEX_IMAGE:
             interp, ext = param & 15, (param >> 4) & 15
             r, g, b, a = tex_image_node(tex_u8, tex_u16, tex_f32, tex_info, extra, regs[i], regs[i + 1],
+                                        interp, ext, (param >> 8) & 1)
+            _put3(regs, o, r, g, b)
+            regs[o + 3] = a
+        elif op == N.OP_TEX_ENV:
+            interp, ext = param & 15, (param >> 4) & 15
+            eu, ev = env_uv(regs[i], regs[i + 1], regs[i + 2], (param >> 9) & 1)
+            r, g, b, a = tex_image_node(tex_u8, tex_u16, tex_f32, tex_info, extra, eu, ev,
                                         interp, ext, (param >> 8) & 1)
             _put3(regs, o, r, g, b)
             regs[o + 3] = a
@@ -710,3 +743,24 @@ def _shade_hit(shade, m, sd, regs, cl, row, verts, tris, prim, u, v, px, py, pz,
             not front, shade[9][prim], inst, m, ray, t, raylen, spread)
     eval_closure(shade, m, sd, regs, cl, row)
     return sd[SD_N], sd[SD_N + 1], sd[SD_N + 2]
+
+
+@nb.njit(cache=True, error_model="numpy")
+def world_radiance(shade, w, sd, regs, cl, dx, dy, dz, ray):
+    """(r, g, b) radiance of the world program ``w`` (prog row) along the unit
+    direction d, for a ray of type ``ray`` (Light Path flags; the caller's depths
+    in sd stay as set_depths left them: fill_background clears them, so they are
+    passed back).  Non-finite results read 0 (counted nowhere: the map build
+    reports them)."""
+    ops, consts, prog, cattr, objinfo, tex_u8, tex_u16, tex_f32, tex_info, _tri_obj = shade
+    d0, d1, d2, d3, d4 = sd[SD_DEPTH], sd[SD_DEPTH + 1], sd[SD_DEPTH + 2], sd[SD_DEPTH + 3], \
+        sd[SD_DEPTH + 4]
+    fill_background(sd, dx, dy, dz, ray)
+    sd[SD_DEPTH], sd[SD_DEPTH + 1], sd[SD_DEPTH + 2], sd[SD_DEPTH + 3], sd[SD_DEPTH + 4] = \
+        d0, d1, d2, d3, d4
+    run_program(ops, consts, prog[w, 0], prog[w, 1], prog[w, 2], prog[w, 3], regs, sd, cl, cattr,
+                objinfo, tex_u8, tex_u16, tex_f32, tex_info)
+    r, g, b = cl[CL.CL_EMIT], cl[CL.CL_EMIT + 1], cl[CL.CL_EMIT + 2]
+    if not (math.isfinite(r) and math.isfinite(g) and math.isfinite(b)):
+        return 0.0, 0.0, 0.0
+    return r, g, b
