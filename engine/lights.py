@@ -23,6 +23,9 @@ direct light exactly:
   ``Ii = colour · P · max(cos θ_l, 0) / (π² d²)`` with θ_l the angle between
   the light's emission axis and the direction to P.  Exact as d ≫ size;
   spread is ignored.  Size and soft shadows belong to DISTRIBUTED.
+* emissive triangles (``mesh_lights``, kind LIGHT_MESH): a point at the
+  centroid with a two-sided cosine lobe, ``Ii = A Le |cos θ_l| / (π d²)`` (the
+  AREA rule with P = π A Le); DISTRIBUTED samples the triangle.
 * AMBIENT lights are not directional: ``ambient(scene)`` returns
   ``Ia = world radiance + Σ colour · power`` of the AMBIENT lights, so
   ``ka = kd`` reproduces an unoccluded uniform world.
@@ -47,6 +50,10 @@ LP_INV = 10         # 9: inverse of the light matrix' 3x3 part, row-major (spot 
 LP_COS_HALF = 19    # cos(spot_size / 2)
 LP_SMOOTH = 20      # (1 - cos_half) * blend: width of the smoothstep in cos alpha
 LP_SIZE = 24
+
+LIGHT_MESH = 5      # engine-internal: one emissive triangle as a light (mesh_lights)
+MAX_MESH_LIGHTS = 256   # emissive triangles the classic modes take as lights (the brightest)
+MESH_LIGHT_EPS = 1e-4   # relative: a shadow ray to a point on an emissive triangle stops this short
 
 INV_4PI2 = 1.0 / (4.0 * math.pi * math.pi)
 INV_PI = 1.0 / math.pi
@@ -97,6 +104,55 @@ def smoothstep01(f):
     if f >= 1.0:
         return 1.0
     return f * f * (3.0 - 2.0 * f)
+
+
+def mesh_lights(scene, limit=MAX_MESH_LIGHTS):
+    """Emissive triangles as lights for the classic modes: (lp rows (n, LP_SIZE),
+    corners (n, 3, 3) float64, notes).  A row is kind LIGHT_MESH, LP_POS the
+    centroid, LP_DIR the unit face normal, LP_RGB = π A Le (the power of a
+    two-sided Lambert emitter of radiance Le over one side, so that
+    light_incident's point approximation is Ii = A Le |cos θ_l| / (π d²) and
+    the sampled area light of DISTRIBUTED is exact: Cycles' mesh emission is
+    two-sided).  Textured emitters take their mean over the triangle
+    (engine.lightsample).  More than ``limit`` emissive triangles: the brightest
+    ``limit`` (by A · lum(Le)) and a note; instanced prototypes' emitters are
+    left out (their triangles are not in world space)."""
+    notes = []
+    T = scene.triangle_count
+    if T == 0:
+        return np.zeros((0, LP_SIZE)), np.zeros((0, 3, 3)), notes
+    emis = scene.materials.emission.astype(np.float64)[scene.material]
+    lum = emis @ np.array([0.2126, 0.7152, 0.0722])
+    if not np.any(lum > 0):
+        return np.zeros((0, LP_SIZE)), np.zeros((0, 3, 3)), notes
+    from .lightsample import _textured_emission
+    emis = _textured_emission(scene, emis)
+    lum = emis @ np.array([0.2126, 0.7152, 0.0722])
+    ok = lum > 0
+    if scene.instances is not None:
+        proto = np.isin(scene.object_index, np.unique(scene.instances.object))
+        if np.any(ok & proto):
+            notes.append(f"{int(np.sum(ok & proto))} emissive triangles of instanced objects are "
+                         "not lights in this mode (they still show their emission)")
+        ok &= ~proto
+    idx = np.flatnonzero(ok)
+    c = scene.vertices.astype(np.float64)[scene.triangles[idx]]
+    cr = np.cross(c[:, 1] - c[:, 0], c[:, 2] - c[:, 0])
+    area = 0.5 * np.linalg.norm(cr, axis=1)
+    keep = area > 0
+    idx, c, cr, area = idx[keep], c[keep], cr[keep], area[keep]
+    if idx.size > limit:
+        order = np.argsort(-(area * lum[idx]), kind="stable")[:limit]
+        notes.append(f"{idx.size - limit} of {idx.size} emissive triangles are not lights in this "
+                     f"mode (the {limit} brightest are; they all show their emission)")
+        idx, c, cr, area = idx[order], c[order], cr[order], area[order]
+    lp = np.zeros((idx.size, LP_SIZE))
+    lp[:, LP_KIND] = LIGHT_MESH
+    lp[:, LP_RGB:LP_RGB + 3] = math.pi * area[:, None] * emis[idx]
+    lp[:, LP_POS:LP_POS + 3] = c.mean(axis=1)
+    lp[:, LP_DIR:LP_DIR + 3] = cr / (2.0 * area[:, None])
+    lp[:, LP_INV:LP_INV + 9] = np.eye(3).reshape(-1)
+    return np.ascontiguousarray(lp), np.ascontiguousarray(c), notes
 
 
 @nb.njit(cache=True, inline=INLINE, error_model="numpy")
@@ -151,6 +207,12 @@ def light_incident(lp, i, px, py, pz):
     elif kind == LIGHT_AREA:
         c = -(lp[i, LP_DIR] * lx + lp[i, LP_DIR + 1] * ly + lp[i, LP_DIR + 2] * lz)
         s = INV_PI2 / d2 * c if c > 0.0 else 0.0
+    elif kind == LIGHT_MESH:                 # an emissive triangle: two-sided, at its centroid
+        c = abs(lp[i, LP_DIR] * lx + lp[i, LP_DIR + 1] * ly + lp[i, LP_DIR + 2] * lz)
+        s = INV_PI2 / d2 * c
+        # the point lies ON a triangle of the BVH: the shadow ray must stop short of it by
+        # more than float32 intersection error (the returned distance is its tmax)
+        return r * s, g * s, b * s, lx, ly, lz, d * (1.0 - MESH_LIGHT_EPS)
     else:
         s = 0.0
     return r * s, g * s, b * s, lx, ly, lz, d

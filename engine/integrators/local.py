@@ -53,7 +53,7 @@ from ..accel.offset import offset_ray_origin
 from ..accel.instance import occluded
 from ..camera import C_KIND, C_MAT, camera_forward
 from ..film import film_add
-from ..lights import LP_KIND, ambient, light_incident, pack_lights
+from ..lights import LP_KIND, ambient, light_incident, mesh_lights, pack_lights
 from ..materials.models import classic_factors, model_id, normalize_coefficients
 from ..render import register_mode
 from ..sampling import pixel_key
@@ -396,7 +396,14 @@ class Local:
         self.nexp = np.ascontiguousarray(m.n, np.float64)
         self.emission = np.ascontiguousarray(m.emission, np.float64)
         lp = pack_lights(sc.lights)
-        self.lp = np.ascontiguousarray(lp[lp[:, LP_KIND] != LIGHT_AMBIENT]) if len(lp) else lp
+        lp = lp[lp[:, LP_KIND] != LIGHT_AMBIENT] if len(lp) else lp
+        mlp, _corners, notes = mesh_lights(sc)          # emissive triangles: points at centroids
+        if len(mlp):
+            lp = np.concatenate([lp, mlp])
+            ctx.left_out.append(f"{len(mlp)} emissive triangles light LOCAL as points at their "
+                                "centroids (two-sided cosine lobes; no extent)")
+        ctx.left_out.extend(notes)
+        self.lp = np.ascontiguousarray(lp)
         self.ia = classic_ambient(sc, ambient(sc))
         self.world = np.ascontiguousarray(sc.world_light()[0], np.float64)
         self.row_counts = np.zeros((sc.camera.height, 2), np.int64)
@@ -434,7 +441,8 @@ class Local:
                           or m.transmission[used].max() > 0):
             lo.append("mirror/transmission (WHITTED)")
         if used.size and m.emission[used].max() > 0:
-            lo.append("mesh emission lighting other surfaces (PATH); own emission is shown")
+            lo.append("the extent of emissive meshes (each triangle lights as a point; DISTRIBUTED "
+                      "samples them)")
         if np.any(lt.kind == LIGHT_AREA):
             lo.append("area light size (LOCAL: a point at the centre with a cosine lobe; DISTRIBUTED)")
         if np.any(((lt.kind == LIGHT_POINT) | (lt.kind == LIGHT_SPOT)) & (lt.radius > 0)):

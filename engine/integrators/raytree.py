@@ -79,7 +79,8 @@ from ..aa import ADAPTIVE_MAX_DEPTH, AD_C, AD_CC, AD_LEVEL, AD_SIZE, AD_SIZEOF, 
 from ..accel.offset import offset_ray_origin
 from ..camera import C_APERTURE, C_SHUTTER0, C_SHUTTER1, camera_forward, camera_ray
 from ..film import film_add, filter_sample
-from ..lights import LP_DIR, LP_KIND, LP_POS, LP_RGB, light_incident, spot_factor
+from ..lights import (LIGHT_MESH, LP_DIR, MESH_LIGHT_EPS, LP_KIND, LP_POS, LP_RGB, light_incident, mesh_lights,
+                      spot_factor)
 from ..materials.models import classic_factors
 from ..motion import hit_matrix, new_mats, scene_any, scene_closest, set_time
 from ..bsdf import layout as BL
@@ -271,7 +272,7 @@ def hero_rgb(spd, lam, l0, l1, l2):
 def light_is_soft(lp, lx, i):
     """Whether light i has extent (an area, a radius, a sun angle)."""
     kind = int(lp[i, LP_KIND])
-    if kind == LIGHT_AREA:
+    if kind == LIGHT_AREA or kind == LIGHT_MESH:
         return True
     if kind == LIGHT_POINT or kind == LIGHT_SPOT:
         return lx[i, LX_RADIUS] > 0.0
@@ -291,6 +292,8 @@ def sample_light(lp, lx, i, px, py, pz, u1, u2):
     * AREA (radiance L = P/(πA), one-sided along its normal n_l): point q
       uniform on the shape (pdf 1/A): I = L·A·cos θ_l / (π r²)
       = P·cos θ_l / (π² r²);
+    * an emissive triangle (engine.lights.mesh_lights, P = π A Le): the same with
+      |cos θ_l| (two-sided), q uniform on the triangle;
     * POINT/SPOT radius r, soft falloff (a disk facing P, L = P/(4π²r²)):
       I = P·cos θ_l / (4π² r_q²), q uniform on the disk, times the spot factor;
     * POINT/SPOT radius r, no soft falloff (a sphere): w uniform in the cone
@@ -315,6 +318,26 @@ def sample_light(lp, lx, i, px, py, pz, u1, u2):
     cx = lp[i, LP_POS]
     cy = lp[i, LP_POS + 1]
     cz = lp[i, LP_POS + 2]
+    if kind == LIGHT_MESH:
+        # an emissive triangle (two-sided, radiance Le, LP_RGB = π A Le): q uniform on it
+        ax, ay, az = lx[i, LX_AX], lx[i, LX_AX + 1], lx[i, LX_AX + 2]
+        bx, by, bz = lx[i, LX_AY], lx[i, LX_AY + 1], lx[i, LX_AY + 2]
+        su = math.sqrt(u1)
+        b1 = 1.0 - su
+        b2 = u2 * su
+        # corner 0 = centroid - (a + b) / 3
+        qx = cx - (ax + bx) / 3.0 + b1 * ax + b2 * bx
+        qy = cy - (ay + by) / 3.0 + b1 * ay + b2 * by
+        qz = cz - (az + bz) / 3.0 + b1 * az + b2 * bz
+        vx, vy, vz = qx - px, qy - py, qz - pz
+        d2 = vx * vx + vy * vy + vz * vz
+        if not (d2 > 0.0):
+            return 0.0, 0.0, 0.0, 0.0, 0.0, 1.0, 0.0
+        d = math.sqrt(d2)
+        wx, wy, wz = vx / d, vy / d, vz / d
+        cos_l = abs(lx[i, LX_NORMAL] * wx + lx[i, LX_NORMAL + 1] * wy + lx[i, LX_NORMAL + 2] * wz)
+        s = cos_l / (math.pi * math.pi * d2)
+        return r * s, g * s, b * s, wx, wy, wz, d * (1.0 - MESH_LIGHT_EPS)   # q is on a BVH triangle
     if kind == LIGHT_AREA:
         ax, ay, az = lx[i, LX_AX], lx[i, LX_AX + 1], lx[i, LX_AX + 2]
         bx, by, bz = lx[i, LX_AY], lx[i, LX_AY + 1], lx[i, LX_AY + 2]
@@ -929,8 +952,24 @@ class RayTreeIntegrator:
         lp = pack_lights(sc.lights)
         lx = pack_light_shapes(sc.lights)
         keep = lp[:, LP_KIND] != LIGHT_AMBIENT if len(lp) else np.zeros(0, bool)
-        self.lp = np.ascontiguousarray(lp[keep])
-        self.lx = np.ascontiguousarray(lx[keep]) if len(lx) else np.zeros((0, LX_SIZE))
+        lp = lp[keep]
+        lx = lx[keep] if len(lx) else np.zeros((0, LX_SIZE))
+        mlp, corners, notes = mesh_lights(sc)          # emissive triangles as two-sided area lights
+        if len(mlp):
+            mlx = np.zeros((len(mlp), LX_SIZE))
+            mlx[:, LX_SHAPE] = -1                      # a triangle: corner 0, edge vectors
+            mlx[:, LX_AX:LX_AX + 3] = corners[:, 1] - corners[:, 0]
+            mlx[:, LX_AY:LX_AY + 3] = corners[:, 2] - corners[:, 0]
+            mlx[:, LX_AREA] = 0.5 * np.linalg.norm(np.cross(mlx[:, LX_AX:LX_AX + 3], mlx[:, LX_AY:LX_AY + 3]), axis=1)
+            mlx[:, LX_NORMAL:LX_NORMAL + 3] = mlp[:, LP_DIR:LP_DIR + 3]
+            mlx[:, LX_SPREAD] = math.pi
+            lp = np.concatenate([lp, mlp])
+            lx = np.concatenate([lx, mlx])
+            ctx.left_out.append(
+                f"{len(mlp)} emissive triangles are lights: {'m x m stratified samples on each' if self.distributed else 'each one point (its centroid, two-sided cosine lobe) with one shadow ray'}")
+        ctx.left_out.extend(notes)
+        self.lp = np.ascontiguousarray(lp)
+        self.lx = np.ascontiguousarray(lx)
         self.ia = np.ascontiguousarray(classic_ambient(sc, ambient(sc)), np.float64)
         self.world = np.ascontiguousarray(sc.world_light()[0], np.float64)
         self.adaptive = bool(opts.get("adaptive", False))
