@@ -172,6 +172,14 @@ class IllumRenderEngine(bpy.types.RenderEngine):
         self.update_stats("", msg)
         for item in st.get("left_out", []) or []:
             self.report({'INFO'}, f"Illum: left out: {item}")
+        cyc = st.get("cycles_light_paths")
+        if cyc:             # export/cycles_settings.py: what Cycles' light paths set, and what not
+            v = cyc["values"]
+            self.report({'INFO'}, (
+                f"Illum: Cycles light paths: bounces {v['max_bounces']}/{v['diffuse_bounces']}/"
+                f"{v['glossy_bounces']}/{v['transmission_bounces']}/{v['transparent_max_bounces']}, "
+                f"clamp {v['sample_clamp_direct']:g}/{v['sample_clamp_indirect']:g}, filter glossy "
+                f"{v['blur_glossy']:g}; not modelled: {', '.join(cyc.get('not_modelled', {}))}"))
 
     def _fill(self, result, images, W, H, region, combined_only=False):
         x0, y0, w, h = region

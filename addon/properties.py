@@ -8,6 +8,8 @@ import bpy
 from bpy.props import (BoolProperty, EnumProperty, FloatProperty, FloatVectorProperty,
                        IntProperty, PointerProperty)
 
+from .export.cycles_settings import apply_cycles_light_paths
+
 # Mode names are a public contract (shared/DESIGN.md).  Modes the renderer has
 # not built yet stay in the list (files keep their setting) and the panel marks
 # them "(not built)"; rendering one is refused with an ERROR report.
@@ -210,6 +212,15 @@ class IllumSceneSettings(bpy.types.PropertyGroup):
                                       description="Maximum refractions")
     lights_visible_camera: BoolProperty(name="Lights Visible to Camera", default=False,
                                         description="Camera rays see lamps (Cycles 5.0: off)")
+    use_cycles_light_paths: BoolProperty(
+        name="Use Cycles Light Paths", default=True,
+        description="PATH and AUTO take Cycles' Light Paths settings of this scene (where Cycles is "
+                    "available), so switching engines keeps the look: Cycles' Max / Diffuse / Glossy / "
+                    "Transmission / Transparent bounces, Clamp Direct / Indirect (per contribution, as "
+                    "Cycles), Filter Glossy, Reflective / Refractive Caustics and pixel filter win, and "
+                    "illum's Max Depth, bounces, Clamp, Filter and Filter Width are ignored. Not "
+                    "modelled: Light Threshold (Cycles uses it only with the light tree off), light "
+                    "tree, volume bounces, Fast GI. Off: illum's own settings")
 
     # -- LOCAL (engine/integrators/local.py) -----------------------------------------
     flat_at: EnumProperty(
@@ -237,9 +248,11 @@ def settings_dict(s, preview=False):
     """``scene.illum`` → keyword arguments of ``engine.RenderSettings``.
 
     Keys the engine's dataclass does not (yet) have go into ``options``
-    (``make_render_settings`` in engine.py sorts them at render time).
+    (``make_render_settings`` in engine.py sorts them at render time).  For PATH and
+    AUTO with ``use_cycles_light_paths`` on, Cycles' light-path settings replace
+    illum's (export/cycles_settings.py says which).
     """
-    return {
+    d = {
         "mode": s.mode,
         "samples": int(s.preview_samples if preview else s.samples),
         "max_depth": int(s.max_depth),
@@ -256,6 +269,8 @@ def settings_dict(s, preview=False):
         "cutoff": _fl(s.cutoff),
         "options": mode_options(s),
     }
+    scene = getattr(s, "id_data", None)
+    return apply_cycles_light_paths(d, scene, s) if scene is not None else d
 
 
 def _or_none(v):

@@ -9,6 +9,7 @@ previews) and ``unregister()`` removes it again from exactly those it changed.
 import bpy
 
 from . import _vendor
+from .export.cycles_settings import applies as cycles_light_paths_apply
 from .properties import MODES
 
 ENGINE_ID = "ILLUM"
@@ -92,7 +93,9 @@ class ILLUM_PT_sampling(IllumPanel, bpy.types.Panel):
         col.prop(s, "samples")
         col.prop(s, "preview_samples")
         col.prop(s, "aa_pattern")
-        col.prop(s, "max_depth")
+        sub = col.column()
+        sub.active = not cycles_light_paths_apply(context.scene, s)   # Cycles' Max Bounces instead
+        sub.prop(s, "max_depth")
         col.prop(s, "noise_threshold")
         sub = col.column()
         sub.active = s.noise_threshold > 0
@@ -111,10 +114,20 @@ class ILLUM_PT_film(IllumPanel, bpy.types.Panel):
         layout = self.layout
         layout.use_property_split = True
         layout.use_property_decorate = False
-        layout.prop(s, "filter_type")
-        row = layout.row()
+        cycles = cycles_light_paths_apply(context.scene, s)
+        col = layout.column()
+        col.active = not cycles
+        col.prop(s, "filter_type")
+        row = col.row()
         row.enabled = s.filter_type != "BOX"
         row.prop(s, "filter_width")
+        if cycles:        # Cycles' pixel filter wins (export/cycles_settings.py)
+            cy = context.scene.cycles
+            layout.label(text="Cycles' pixel filter (Use Cycles Light Paths):", icon='INFO')
+            layout.prop(cy, "pixel_filter_type")
+            row = layout.row()
+            row.enabled = cy.pixel_filter_type != "BOX"
+            row.prop(cy, "filter_width")
 
 
 class IllumModePanel(IllumPanel):
@@ -270,7 +283,9 @@ class ILLUM_PT_path(IllumModePanel, bpy.types.Panel):
         col.prop(s, "path_sampler")
         col.prop(s, "path_bsdf")
         col.prop(s, "rr_depth")
-        col.prop(s, "path_clamp")
+        sub = col.column()
+        sub.active = not cycles_light_paths_apply(context.scene, s)   # Cycles' clamps instead
+        sub.prop(s, "path_clamp")
         col.prop(s, "lights_visible_camera")
         col.prop(context.scene.render, "film_transparent", text="Transparent Film")
         _draw_spectral(col, s)
@@ -283,11 +298,39 @@ class ILLUM_PT_path_bounces(IllumModePanel, bpy.types.Panel):
 
     def draw(self, context):
         s = context.scene.illum
-        col = self._layout().column(align=True)
+        layout = self._layout()
+        layout.prop(s, "use_cycles_light_paths")
+        cycles = cycles_light_paths_apply(context.scene, s)
+        if s.use_cycles_light_paths and not cycles:
+            layout.label(text="Cycles is not available: illum's settings are used", icon='INFO')
+        if cycles:
+            _draw_cycles_light_paths(layout, context.scene.cycles)
+        col = layout.column(align=True)
+        col.active = not cycles
         col.prop(s, "max_depth", text="Total")
         col.prop(s, "diffuse_bounces")
         col.prop(s, "glossy_bounces")
         col.prop(s, "transmission_bounces")
+
+
+def _draw_cycles_light_paths(layout, cy):
+    """Cycles' own Light Paths properties (editing them here edits Cycles' settings: one source)."""
+    col = layout.column(align=True)
+    col.label(text="Cycles' Light Paths:")
+    col.prop(cy, "max_bounces", text="Total")
+    col.prop(cy, "diffuse_bounces", text="Diffuse")
+    col.prop(cy, "glossy_bounces", text="Glossy")
+    col.prop(cy, "transmission_bounces", text="Transmission")
+    col.prop(cy, "transparent_max_bounces", text="Transparent")
+    col = layout.column(align=True)
+    col.prop(cy, "sample_clamp_direct", text="Clamp Direct")
+    col.prop(cy, "sample_clamp_indirect", text="Clamp Indirect")
+    col.prop(cy, "blur_glossy", text="Filter Glossy")
+    col.prop(cy, "caustics_reflective", text="Reflective Caustics")
+    col.prop(cy, "caustics_refractive", text="Refractive Caustics")
+    row = layout.row()
+    row.active = False
+    row.prop(cy, "light_sampling_threshold", text="Light Threshold (not modelled)")
 
 
 class ILLUM_PT_material(IllumPanel, bpy.types.Panel):

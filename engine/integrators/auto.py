@@ -64,6 +64,11 @@ def make_auto(ctx):
         mode = "PATH"
     ctx.stats["auto"] = {"mode": mode, "why": why}
     ctx.stats["mode"] = f"AUTO→{mode}"
+    cyc = (ctx.settings.options or {}).get("cycles_light_paths")
+    if cyc and mode != "PATH":     # the add-on's Cycles light paths (PATH records its own)
+        ctx.stats["cycles_light_paths"] = dict(
+            cyc, applied_by=mode, note=f"AUTO chose {mode}: the pixel filter and Max Bounces (its "
+                                       "depth) apply; clamps, Filter Glossy and caustics are PATH's")
     if mode == "LOCAL":       # a copy: the caller's settings stay as they were
         ctx.settings = dataclasses.replace(ctx.settings, shadows=True, shading="AUTO", model="PHONG")
     return _REGISTRY[mode](ctx)

@@ -30,10 +30,31 @@ Options (``settings.options``):
   rr_depth: bounces before Russian roulette (3); survival probability
     min(1, max(throughput)), throughput divided by it (unbiased);
   clamp: 0 = off (default); else each sample's RGB is scaled so that its
-    largest component is at most clamp;
+    largest component is at most clamp (illum's own whole-sample clamp, applied after
+    the two below);
+  clamp_direct / clamp_indirect: Cycles' sample_clamp_direct / _indirect (0 = off, the
+    default here; Cycles' own defaults are 0 and 10).  As Cycles' film_clamp_light
+    (kernel/film/light_passes.h), each contribution — one NEE sample, one emitter / lamp /
+    world found by a ray — is scaled on its own so that |R| + |G| + |B| <= 3 x clamp
+    (scene/integrator.cpp stores the limit × 3).  Direct: light found by the camera ray
+    (emission seen directly — Cycles clamps it too, bounce − 1 < 1) and by the first
+    vertex (its NEE, its BSDF ray's hit); indirect: everything after;
+  filter_glossy: Cycles' Filter Glossy (0 = off, the default here; Cycles' 1.0).  With
+    p the smallest non-singular BSDF pdf along the path so far (Cycles' min_ray_pdf) and
+    p < filter_glossy, every GGX lobe at the vertex gets α = max(α, ½ √(1 − p/filter_glossy))
+    (surface_shader_prepare_closures → bsdf_microfacet_blur): a delta lobe becomes a rough
+    one that NEE can see.  The blur is applied to a per-hit copy of the BSDF row; a lobe
+    blurred out of a delta one loses the energy compensation (Cycles set it up for the
+    sharp lobe); a rough lobe's compensation and layering albedo follow the blurred α
+    (Cycles keeps the unblurred ones: a small difference);
+  caustics_reflective / caustics_refractive: True (default) | False — Cycles' caustics
+    tricks (svm/closure.h): on a ray that left a diffuse bounce (the last scattering,
+    transparent pass-throughs not counted: PATH_RAY_VISIBILITY_DIFFUSE) the glossy
+    reflection lobes (metal, specular layer, glass reflection; ks for PHONG rows) or glass
+    refraction are dropped, the layers below keeping their weight;
   bsdf: "PRINCIPLED" (default) | "PHONG" | "BLINN_PHONG" (engine.bsdf);
   diffuse_bounces / glossy_bounces / transmission_bounces, lights_visible_camera,
-  film_transparent: see above;
+  film_transparent: see above; transparent_bounces: Cycles' transparent_max_bounces (8);
   spectral: False (default) | True — hero-wavelength spectral rendering (a
     separate kernel, _trace_sample_spectral; the RGB kernel is unchanged).  Each
     camera sample carries 4 wavelengths (engine.spectral: hero λ uniform in
@@ -58,6 +79,17 @@ Options (``settings.options``):
 
 Passes: Combined, Depth, Normal (first-hit shading normal facing the camera),
 Albedo (first-hit base colour), Variance (film).
+
+Which setting wins (issue 16): the Blender add-on's "Use Cycles Light Paths"
+(``scene.illum.use_cycles_light_paths``, on by default; addon/export/cycles_settings.py)
+makes PATH and AUTO take, where Cycles is registered, ``settings.max_depth`` from
+max_bounces, the bounce options above from diffuse / glossy / transmission /
+transparent_max_bounces, clamp_direct / clamp_indirect / filter_glossy / caustics_* from
+Cycles' sample clamps, Filter Glossy (``blur_glossy``) and caustics, and
+``settings.filter`` / ``filter_width`` from Cycles' pixel filter; illum's own Max Depth,
+bounce, Clamp and Filter settings are then ignored (options["clamp"] = 0).  Off, illum's
+settings are used and the Cycles-only options stay at the defaults here.  What it mapped and
+what it could not (light_sampling_threshold, ...) is ``stats["cycles_light_paths"]``.
 """
 import math
 
@@ -66,9 +98,11 @@ import numpy as np
 
 from ..accel.offset import offset_ray_origin
 from ..accel.instance import closest, occluded
-from ..bsdf import (LOBE_DELTA, LOBE_DIFFUSE, LOBE_TRANSMIT, LOBE_TRANSPARENT, MT_BASE, MT_EMIT,
-                    MT_ETA, MT_F0, MT_HOLD, MT_KD, MT_TRANSP, MT_TYPE,
-                    BSDF_PHONG, bsdf_eval, bsdf_sample, make_frame, pack_materials)
+from ..bsdf import (LOBE_DELTA, LOBE_DIFFUSE, LOBE_TRANSMIT, LOBE_TRANSPARENT, MT_ALPHA, MT_BASE,
+                    MT_DELTA, MT_EMIT, MT_ETA, MT_F0, MT_GRCOL, MT_HOLD, MT_KD, MT_KS, MT_METAL,
+                    MT_MS, MT_TCOL, MT_TRANSP, MT_TYPE, MT_WGLASS, BSDF_LAMBERT, BSDF_PHONG,
+                    BSDF_PRINCIPLED, DELTA_ALPHA2, bsdf_eval, bsdf_sample, make_frame,
+                    pack_materials)
 from ..camera import camera_forward, camera_ray, pixel_spread
 from ..film import film_add, filter_sample
 from ..lightsample import INF, light_hit, pack_light_set, sample_light
@@ -90,8 +124,15 @@ MIS_BOTH, MIS_BSDF, MIS_LIGHT = 0, 1, 2
 _MIS = {"mis": MIS_BOTH, "bsdf": MIS_BSDF, "light": MIS_LIGHT}
 # params (int64) layout
 P_MAX_DEPTH, P_DIFFUSE, P_GLOSSY, P_TRANSMIT, P_RR, P_MIS, P_SOBOL, P_VIS_CAM, P_TRANSPARENT, \
-    P_SHADOW, P_ESCAPE, P_TRANSP_MAX, P_TSHADOW = range(13)
-P_SIZE = 13
+    P_SHADOW, P_ESCAPE, P_TRANSP_MAX, P_TSHADOW, P_CAUSTICS = range(14)
+P_SIZE = 14
+# P_CAUSTICS: bits of the caustics Cycles leaves out after a diffuse bounce
+C_NO_REFLECT, C_NO_REFRACT = 1, 2
+# fparams (float64) layout: the whole-sample clamp (options["clamp"]), the per-contribution
+# limits of Cycles' film_clamp_light (3 x sample_clamp_direct / _indirect; inf = off) and
+# Filter Glossy (0 = off)
+F_CLAMP, F_LIM_DIRECT, F_LIM_INDIRECT, F_FILTER_GLOSSY = range(4)
+F_SIZE = 4
 # P_TRANSP_MAX: Cycles' transparent_max_bounces (straight-through surfaces: alpha, Transparent
 # BSDF); P_TSHADOW: 1 when some material is transparent: shadow rays pass through them.
 # P_SHADOW, P_ESCAPE: the render plan's shadow test and escaping bounce rays
@@ -111,8 +152,25 @@ def _light_visible(bvh, shadow, front, cgl, px, py, pz, gx, gy, gz, wx, wy, wz, 
         sx, sy, sz = offset_ray_origin(px, py, pz, gx, gy, gz)
     else:
         sx, sy, sz = offset_ray_origin(px, py, pz, -gx, -gy, -gz)
-    smax = dist * (1.0 - 1e-4) if dist < INF else INF
+    wx, wy, wz, smax = _shadow_segment(px, py, pz, sx, sy, sz, wx, wy, wz, dist)
     return not occluded(bvh, sx, sy, sz, wx, wy, wz, smax), 1
+
+
+@nb.njit(cache=True, inline=INLINE, error_model="numpy")
+def _shadow_segment(px, py, pz, sx, sy, sz, wx, wy, wz, dist):
+    """(direction, tmax) of a shadow ray from the offset origin s to the light point
+    q = p + w·dist, stopping 1e-4 of the way short of q.  Aimed at q from s, not along
+    w from s: s lies up to a few hundred ulps off the surface, and along w the ray's end
+    would cross the plane of an emitter close by (an emissive triangle the sample lies
+    on), which then blocks its own light.  Infinitely far lights keep w."""
+    if not dist < INF:
+        return wx, wy, wz, INF
+    qx, qy, qz = px + wx * dist, py + wy * dist, pz + wz * dist
+    dx, dy, dz = qx - sx, qy - sy, qz - sz
+    ln = math.sqrt(dx * dx + dy * dy + dz * dz)
+    if not ln > 0.0:
+        return wx, wy, wz, 0.0
+    return dx / ln, dy / ln, dz / ln, ln * (1.0 - 1e-4)
 
 
 @nb.njit(cache=True, error_model="numpy")
@@ -125,7 +183,7 @@ def _transparent_shadow(bvh, shade, mt, mat, sd, regs, cl, row, verts, tris, shn
         ox, oy, oz = offset_ray_origin(px, py, pz, gx, gy, gz)
     else:
         ox, oy, oz = offset_ray_origin(px, py, pz, -gx, -gy, -gz)
-    left = dist * (1.0 - 1e-4) if dist < INF else INF
+    wx, wy, wz, left = _shadow_segment(px, py, pz, ox, oy, oz, wx, wy, wz, dist)
     tr = tg = tb = 1.0
     rays = 0
     for _b in range(maxb + 1):
@@ -195,10 +253,70 @@ def _hit_weight(mode, prev_delta, prev_pdf, light_pdf):
     return _power(prev_pdf, light_pdf)
 
 
+@nb.njit(cache=True, inline=INLINE, error_model="numpy")
+def _clamp_light(r, g, b, limit):
+    """Cycles' film_clamp_light: one contribution scaled so that |r| + |g| + |b| <= limit
+    (limit = 3 x the clamp the user set; inf = off)."""
+    s = abs(r) + abs(g) + abs(b)
+    if s > limit:
+        k = limit / s
+        return r * k, g * k, b * k
+    return r, g, b
+
+
+@nb.njit(cache=True, error_model="numpy")
+def _light_path_row(tab, mi, row, ray, min_pdf, caustics, filter_glossy):
+    """(table, index) of the BSDF at a hit after Cycles' light-path tricks, applied to a
+    copy in the scratch ``row`` (the material table is shared by every thread):
+
+    * caustics (svm/closure.h, ``caustics_reflective`` / ``_refractive`` off): on a ray
+      that left a diffuse bounce (``ray & RAY_DIFFUSE``, Cycles' PATH_RAY_VISIBILITY_DIFFUSE:
+      the last scattering, transparent pass-throughs not counted) the glossy reflection
+      closures (metal / Glossy, the specular layer, glass reflection) or the refraction of
+      glass are not built; the layers below keep their weight (no specular albedo taken off
+      the diffuse base), as in Cycles;
+    * Filter Glossy (integrator/surface_shader.h, surface_shader_prepare_closures): with
+      p = the path's smallest non-singular BSDF pdf so far (min_ray_pdf) below
+      filter_glossy, every GGX lobe gets alpha = max(alpha, 0.5 sqrt(1 - p / filter_glossy))
+      (bsdf_microfacet_blur); a lobe blurred out of a delta one has no energy compensation,
+      as Cycles set it up for the sharp lobe."""
+    t = int(tab[mi, MT_TYPE])
+    if t == BSDF_LAMBERT:
+        return tab, mi
+    diffuse_ray = (ray & RAY_DIFFUSE) != 0
+    drop_refl = diffuse_ray and (caustics & C_NO_REFLECT) != 0
+    drop_refr = diffuse_ray and (caustics & C_NO_REFRACT) != 0
+    blur = 0.0
+    if filter_glossy > 0.0 and min_pdf < filter_glossy and t == BSDF_PRINCIPLED:
+        blur = 0.5 * math.sqrt(1.0 - min_pdf / filter_glossy)
+    if not (drop_refl or drop_refr or blur > tab[mi, MT_ALPHA]):
+        return tab, mi
+    for k in range(row.shape[1]):
+        row[0, k] = tab[mi, k]
+    if t != BSDF_PRINCIPLED:                   # classic Phong / Blinn-Phong: the ks lobe
+        if drop_refl:
+            row[0, MT_KS] = row[0, MT_KS + 1] = row[0, MT_KS + 2] = 0.0
+        return row, 0
+    if drop_refl:
+        row[0, MT_METAL] = 0.0
+        row[0, MT_F0] = 0.0
+        row[0, MT_GRCOL] = row[0, MT_GRCOL + 1] = row[0, MT_GRCOL + 2] = 0.0
+    if drop_refr:
+        row[0, MT_TCOL] = row[0, MT_TCOL + 1] = row[0, MT_TCOL + 2] = 0.0
+    if drop_refl and drop_refr:
+        row[0, MT_WGLASS] = 0.0
+    if blur > row[0, MT_ALPHA]:
+        if row[0, MT_DELTA] > 0.0:
+            row[0, MT_MS] = 0.0
+        row[0, MT_ALPHA] = blur
+        row[0, MT_DELTA] = 1.0 if blur * blur <= DELTA_ALPHA2 else 0.0
+    return row, 0
+
+
 @nb.njit(cache=True, error_model="numpy")
 def _trace_sample(bvh, cam, table, verts, tris, shn, smooth, mat, mt, shade, sd, regs, cl, row, lrow,
                   spread,
-                  ltab, ekind, eidx, ecdf, tri_sel, tri_area, world, params, clamp, key, s, x, y,
+                  ltab, ekind, eidx, ecdf, tri_sel, tri_area, world, params, fparams, key, s, x, y,
                   fwx, fwy, fwz):
     """One camera sample of pixel (x, y): (r, g, b, alpha, rays, depth, nx, ny, nz, ar, ag, ab).
     Node materials are evaluated per hit (shade_hit) into the scratch ``row``."""
@@ -232,6 +350,9 @@ def _trace_sample(bvh, cam, table, verts, tris, shn, smooth, mat, mt, shade, sd,
     ray = RAY_CAMERA
     ntp = 0
     raylen = 0.0
+    min_pdf = INF                            # Cycles' min_ray_pdf (Filter Glossy)
+    caustics = params[P_CAUSTICS]
+    fglossy = fparams[F_FILTER_GLOSSY]
     while True:
         if escaped:                          # the plan proved this ray meets no geometry
             t, prim, hu, hv, inst = np.float32(np.inf), np.int32(-1), np.float32(0.0), np.float32(0.0), \
@@ -240,28 +361,33 @@ def _trace_sample(bvh, cam, table, verts, tris, shn, smooth, mat, mt, shade, sd,
             t, prim, hu, hv, inst = closest(bvh, ox, oy, oz, dx, dy, dz, tlim)
             rays += 1
         tsurf = np.float64(t) if prim >= 0 else INF
+        # light this ray finds: Cycles clamps it as bounce - 1 (camera and first-bounce rays direct)
+        lim = fparams[F_LIM_DIRECT] if bounce <= 1 else fparams[F_LIM_INDIRECT]
         if not camera or params[P_VIS_CAM] != 0:
             for i in range(nl):
                 tl, er, eg, eb, lpdf = light_hit(ltab, i, ox, oy, oz, dx, dy, dz, tsurf)
                 if tl > 0.0:
                     w = 1.0 if camera else _hit_weight(mode, prev_delta, prev_pdf, lpdf)
-                    Lr += br * er * w
-                    Lg += bg * eg * w
-                    Lb += bb * eb * w
+                    cr, cg, cb = _clamp_light(br * er * w, bg * eg * w, bb * eb * w, lim)
+                    Lr += cr
+                    Lg += cg
+                    Lb += cb
         if prim < 0:
             if world[W_PROG] >= 0.0:                 # a world program: evaluated, map pdf
                 set_depths(sd, bounce, nd, ngl, ntp, ntr)
                 er, eg, eb = world_radiance(shade, int(world[W_PROG]), sd, regs, cl, dx, dy, dz, ray)
                 w = 1.0 if camera else _hit_weight(mode, prev_delta, prev_pdf,
                                                    world[3] * world_pdf(world, dx, dy, dz))
-                Lr += br * er * w
-                Lg += bg * eg * w
-                Lb += bb * eb * w
+                cr, cg, cb = _clamp_light(br * er * w, bg * eg * w, bb * eb * w, lim)
+                Lr += cr
+                Lg += cg
+                Lb += cb
             elif world[0] > 0.0 or world[1] > 0.0 or world[2] > 0.0:
                 w = 1.0 if camera else _hit_weight(mode, prev_delta, prev_pdf, world[3] / (4.0 * math.pi))
-                Lr += br * world[0] * w
-                Lg += bg * world[1] * w
-                Lb += bb * world[2] * w
+                cr, cg, cb = _clamp_light(br * world[0] * w, bg * world[1] * w, bb * world[2] * w, lim)
+                Lr += cr
+                Lg += cg
+                Lb += cb
             if camera and params[P_TRANSPARENT] != 0:
                 alpha = 0.0
             break
@@ -279,6 +405,7 @@ def _trace_sample(bvh, cam, table, verts, tris, shn, smooth, mat, mt, shade, sd,
         tab, mi, nx, ny, nz = shade_hit(shade, mt, m, sd, regs, cl, row, verts, tris, prim, hu, hv,
                                         px, py, pz, gx, gy, gz, nx, ny, nz, dx, dy, dz, front, inst,
                                         ray, t, raylen, spread)
+        tab, mi = _light_path_row(tab, mi, row, ray, min_pdf, caustics, fglossy)
         if camera:
             if params[P_TRANSPARENT] != 0 and tab[mi, MT_HOLD] > 0.0:   # Holdout (Cycles)
                 alpha = max(alpha - tab[mi, MT_HOLD] * (br + bg + bb) / 3.0, 0.0)
@@ -296,9 +423,10 @@ def _trace_sample(bvh, cam, table, verts, tris, shn, smooth, mat, mt, shade, sd,
                 # the distance from the last scattering vertex (through transparent surfaces)
                 lpdf = tri_sel[prim] * raylen * raylen / (max(abs(cos_g), 1e-12) * tri_area[prim])
                 w = _hit_weight(mode, prev_delta, prev_pdf, lpdf)
-            Lr += br * er * w
-            Lg += bg * eg * w
-            Lb += bb * eb * w
+            cr, cg, cb = _clamp_light(br * er * w, bg * eg * w, bb * eb * w, lim)
+            Lr += cr
+            Lg += cg
+            Lb += cb
         if terminate:
             # a spent bounce budget still passes through transparency (Cycles'
             # PATH_RAY_TERMINATE_AFTER_TRANSPARENT), within the transparent limit
@@ -320,7 +448,8 @@ def _trace_sample(bvh, cam, table, verts, tris, shn, smooth, mat, mt, shade, sd,
         # transparent pass-throughs are not bounces but must not reuse a bounce's numbers
         base = DIM_BOUNCE + DIMS_PER_BOUNCE * (bounce + ntp)
         ua, ub, uc, ud = dims4(V, sob, key, s, bounce + ntp + 1, base)
-        # ---- next-event estimation
+        # ---- next-event estimation (clamped as Cycles' shadow path: direct at the first vertex)
+        limn = fparams[F_LIM_DIRECT] if bounce == 0 else fparams[F_LIM_INDIRECT]
         if mode != MIS_BSDF and ekind.shape[0] > 0:
             wx, wy, wz, dist, ler, leg, leb, lpdf, ldelta, ltri, lb1, lb2 = sample_light(
                 ltab, ekind, eidx, ecdf, tri_sel, tri_area, world, verts, tris, mat, mt,
@@ -349,14 +478,16 @@ def _trace_sample(bvh, cam, table, verts, tris, shn, smooth, mat, mt, shade, sd,
                                     params[P_TRANSP_MAX], front, cgl, px, py, pz, gx, gy, gz,
                                     wx, wy, wz, dist)
                                 rays += nray
-                                Lr += cr * kr
-                                Lg += cg * kg
-                                Lb += cb * kb
+                                cr, cg, cb = _clamp_light(cr * kr, cg * kg, cb * kb, limn)
+                                Lr += cr
+                                Lg += cg
+                                Lb += cb
                             else:
                                 vis, nray = _light_visible(bvh, params[P_SHADOW], front, cgl, px, py,
                                                            pz, gx, gy, gz, wx, wy, wz, dist)
                                 rays += nray
                                 if vis:
+                                    cr, cg, cb = _clamp_light(cr, cg, cb, limn)
                                     Lr += cr
                                     Lg += cg
                                     Lb += cb
@@ -408,6 +539,8 @@ def _trace_sample(bvh, cam, table, verts, tris, shn, smooth, mat, mt, shade, sd,
         bb *= wb
         prev_pdf = pdf
         prev_delta = (flags & LOBE_DELTA) != 0
+        if not prev_delta:                   # singular pdfs are 1e6 x in Cycles: no blur from them
+            min_pdf = min(min_pdf, pdf)
         camera = False
         ray = (RAY_TRANSMIT if flags & LOBE_TRANSMIT else RAY_REFLECT) | \
             (RAY_DIFFUSE if flags & LOBE_DIFFUSE else RAY_GLOSSY) | \
@@ -429,6 +562,7 @@ def _trace_sample(bvh, cam, table, verts, tris, shn, smooth, mat, mt, shade, sd,
             ox, oy, oz = offset_ray_origin(px, py, pz, -gx, -gy, -gz)
         dx, dy, dz = ndx, ndy, ndz
         tlim = INF
+    clamp = fparams[F_CLAMP]
     if clamp > 0.0:
         c = max(Lr, max(Lg, Lb))
         if c > clamp:
@@ -453,7 +587,7 @@ def _accumulate(fsum, fsq, fcount, nonfinite, depthbuf, nsum, albedo, y, x, s,
 
 @nb.njit(cache=True, parallel=True, error_model="numpy")
 def _path_rows(bvh, cam, table, verts, tris, shn, smooth, mat, mt, shade, nregs, spread, ltab, ekind,
-               eidx, ecdf, tri_sel, tri_area, world, params, clamp, W, x0, x1, y0, y1, s0, s1, seed,
+               eidx, ecdf, tri_sel, tri_area, world, params, fparams, W, x0, x1, y0, y1, s0, s1, seed,
                fsum, fsq, fcount, nonfinite, depthbuf, nsum, albedo, rays_row, active):
     fwx, fwy, fwz = camera_forward(cam)
     b0, b1, b2, b3, b4 = bvh                 # parfors cannot pass nested tuples: unpack
@@ -474,7 +608,7 @@ def _path_rows(bvh, cam, table, verts, tris, shn, smooth, mat, mt, shade, nregs,
             for s in range(s0, s1):
                 r, g, b, a, rays, dep, nx, ny, nz, ar, ag, ab = _trace_sample(
                     bvh, cam, table, verts, tris, shn, smooth, mat, mt, shade, sd, regs, cl, row,
-                    lrow, spread, ltab, ekind, eidx, ecdf, tri_sel, tri_area, world, params, clamp, key,
+                    lrow, spread, ltab, ekind, eidx, ecdf, tri_sel, tri_area, world, params, fparams, key,
                     s, x, y, fwx, fwy, fwz)
                 nr += rays
                 _accumulate(fsum, fsq, fcount, nonfinite, depthbuf, nsum, albedo, y, x, s,
@@ -488,16 +622,47 @@ DIM_WAVELENGTH = 7        # free camera dimension (engine.sampling: 0..6 are nam
 
 
 @nb.njit(cache=True, inline=INLINE, error_model="numpy")
-def _add_spectral(sp, nlam, basis, r, g, b, w):
-    """L_k += β_k · S_rgb(λ_k) · w for the live wavelengths."""
+def _spectral_clamp(sp, rgbbar, c0, c1, c2, c3, limit):
+    """The factor that scales a spectral contribution (c_k at the 4 wavelengths) so that
+    its film RGB, (Δ/N) Σ_k c_k rgb̄(λ_k), has |R| + |G| + |B| <= limit (_clamp_light)."""
+    if not limit < INF:
+        return 1.0
+    R = G = B = 0.0
+    for k in range(N_LAMBDA):
+        c = c0 if k == 0 else (c1 if k == 1 else (c2 if k == 2 else c3))
+        v = c * (LAMBDA_RANGE / N_LAMBDA)
+        R += v * table_lookup(rgbbar, sp[0, k], 0)
+        G += v * table_lookup(rgbbar, sp[0, k], 1)
+        B += v * table_lookup(rgbbar, sp[0, k], 2)
+    t = abs(R) + abs(G) + abs(B)
+    return limit / t if t > limit else 1.0
+
+
+@nb.njit(cache=True, inline=INLINE, error_model="numpy")
+def _add_spectral(sp, nlam, basis, rgbbar, r, g, b, w, limit):
+    """L_k += β_k · S_rgb(λ_k) · w for the live wavelengths, clamped as one contribution."""
+    c0 = c1 = c2 = c3 = 0.0
     for k in range(nlam):
-        sp[2, k] += sp[1, k] * upsample(basis, sp[0, k], r, g, b) * w
+        c = sp[1, k] * upsample(basis, sp[0, k], r, g, b) * w
+        if k == 0:
+            c0 = c
+        elif k == 1:
+            c1 = c
+        elif k == 2:
+            c2 = c
+        else:
+            c3 = c
+    f = _spectral_clamp(sp, rgbbar, c0, c1, c2, c3, limit)
+    sp[2, 0] += c0 * f
+    sp[2, 1] += c1 * f
+    sp[2, 2] += c2 * f
+    sp[2, 3] += c3 * f
 
 
 @nb.njit(cache=True, error_model="numpy")
 def _trace_sample_spectral(bvh, cam, table, verts, tris, shn, smooth, mat, mt, mtl, disp, basis,
                            rgbbar, sp, shade, sd, regs, cl, row, lrow, spread, ltab, ekind, eidx, ecdf, tri_sel, tri_area, world, params,
-                           clamp, key, s, x, y, fwx, fwy, fwz):
+                           fparams, key, s, x, y, fwx, fwy, fwz):
     """_trace_sample with 4 hero wavelengths (see Path's doc); same return tuple."""
     V = SOBOL_V
     sob = params[P_SOBOL] != 0
@@ -530,6 +695,10 @@ def _trace_sample_spectral(bvh, cam, table, verts, tris, shn, smooth, mat, mt, m
     terminate = False
     nl = ltab.shape[0]
     escaped = False
+    min_pdf = INF                            # Cycles' min_ray_pdf (Filter Glossy)
+    dray = 0                                 # RAY_DIFFUSE when the last bounce was diffuse
+    caustics = params[P_CAUSTICS]
+    fglossy = fparams[F_FILTER_GLOSSY]
     while True:
         if escaped:                          # the plan proved this ray meets no geometry
             t, prim, hu, hv, inst = np.float32(np.inf), np.int32(-1), np.float32(0.0), np.float32(0.0), \
@@ -538,12 +707,13 @@ def _trace_sample_spectral(bvh, cam, table, verts, tris, shn, smooth, mat, mt, m
             t, prim, hu, hv, inst = closest(bvh, ox, oy, oz, dx, dy, dz, tlim)
             rays += 1
         tsurf = np.float64(t) if prim >= 0 else INF
+        lim = fparams[F_LIM_DIRECT] if bounce <= 1 else fparams[F_LIM_INDIRECT]
         if not camera or params[P_VIS_CAM] != 0:
             for i in range(nl):
                 tl, er, eg, eb, lpdf = light_hit(ltab, i, ox, oy, oz, dx, dy, dz, tsurf)
                 if tl > 0.0:
                     w = 1.0 if camera else _hit_weight(mode, prev_delta, prev_pdf, lpdf)
-                    _add_spectral(sp, nlam, basis, er, eg, eb, w)
+                    _add_spectral(sp, nlam, basis, rgbbar, er, eg, eb, w, lim)
         if prim < 0:
             if world[W_PROG] >= 0.0:                 # a world program: evaluated, map pdf
                 set_depths(sd, bounce, nd, ngl, 0, ntr)
@@ -551,10 +721,10 @@ def _trace_sample_spectral(bvh, cam, table, verts, tris, shn, smooth, mat, mt, m
                                             RAY_CAMERA if camera else RAY_REFLECT)
                 w = 1.0 if camera else _hit_weight(mode, prev_delta, prev_pdf,
                                                    world[3] * world_pdf(world, dx, dy, dz))
-                _add_spectral(sp, nlam, basis, er, eg, eb, w)
+                _add_spectral(sp, nlam, basis, rgbbar, er, eg, eb, w, lim)
             elif world[0] > 0.0 or world[1] > 0.0 or world[2] > 0.0:
                 w = 1.0 if camera else _hit_weight(mode, prev_delta, prev_pdf, world[3] / (4.0 * math.pi))
-                _add_spectral(sp, nlam, basis, world[0], world[1], world[2], w)
+                _add_spectral(sp, nlam, basis, rgbbar, world[0], world[1], world[2], w, lim)
             if camera and params[P_TRANSPARENT] != 0:
                 alpha = 0.0
             break
@@ -589,7 +759,7 @@ def _trace_sample_spectral(bvh, cam, table, verts, tris, shn, smooth, mat, mt, m
             else:
                 lpdf = tri_sel[prim] * t * t / (max(abs(cos_g), 1e-12) * tri_area[prim])
                 w = _hit_weight(mode, prev_delta, prev_pdf, lpdf)
-            _add_spectral(sp, nlam, basis, er, eg, eb, w)
+            _add_spectral(sp, nlam, basis, rgbbar, er, eg, eb, w, lim)
         if terminate:
             break
         if disp[m, 1] != 0.0:
@@ -600,12 +770,14 @@ def _trace_sample_spectral(bvh, cam, table, verts, tris, shn, smooth, mat, mt, m
             eta, f0 = eta_at(disp[m, 0], disp[m, 1], disp[m, 2], sp[0, 0])
             tab[mi, MT_ETA] = eta
             tab[mi, MT_F0] = f0
+        tab, mi = _light_path_row(tab, mi, row, dray, min_pdf, caustics, fglossy)
         tx, ty, tz, bx, by, bz = make_frame(nx, ny, nz)
         wox, woy, woz = -(dx * tx + dy * ty + dz * tz), -(dx * bx + dy * by + dz * bz), \
             -(dx * nx + dy * ny + dz * nz)
         base = DIM_BOUNCE + DIMS_PER_BOUNCE * bounce
         ua, ub, uc, ud = dims4(V, sob, key, s, bounce + 1, base)
         # ---- next-event estimation
+        limn = fparams[F_LIM_DIRECT] if bounce == 0 else fparams[F_LIM_INDIRECT]
         if mode != MIS_BSDF and ekind.shape[0] > 0:
             wx, wy, wz, dist, ler, leg, leb, lpdf, ldelta, ltri, lb1, lb2 = sample_light(
                 ltab, ekind, eidx, ecdf, tri_sel, tri_area, world, verts, tris, mat, mt,
@@ -644,10 +816,11 @@ def _trace_sample_spectral(bvh, cam, table, verts, tris, shn, smooth, mat, mt, m
                                                        gx, gy, gz, wx, wy, wz, dist)
                             rays += nray
                             if vis:
-                                sp[2, 0] += c0
-                                sp[2, 1] += c1
-                                sp[2, 2] += c2
-                                sp[2, 3] += c3
+                                f = _spectral_clamp(sp, rgbbar, c0, c1, c2, c3, limn)
+                                sp[2, 0] += c0 * f
+                                sp[2, 1] += c1 * f
+                                sp[2, 2] += c2 * f
+                                sp[2, 3] += c3 * f
         # ---- BSDF sampling
         wix, wiy, wiz, wr, wg, wb, pdf, flags = bsdf_sample(tab, mi, front, wox, woy, woz, ua, ub,
                                                             rand(key, s, base + 4))
@@ -682,6 +855,9 @@ def _trace_sample_spectral(bvh, cam, table, verts, tris, shn, smooth, mat, mt, m
             q = max(q, abs(sp[1, k]))
         prev_pdf = pdf
         prev_delta = (flags & LOBE_DELTA) != 0
+        if not prev_delta:
+            min_pdf = min(min_pdf, pdf)
+        dray = RAY_DIFFUSE if flags & LOBE_DIFFUSE else 0
         camera = False
         if q <= 0.0:
             break
@@ -705,6 +881,7 @@ def _trace_sample_spectral(bvh, cam, table, verts, tris, shn, smooth, mat, mt, m
         Lr += v * table_lookup(rgbbar, lam, 0)
         Lg += v * table_lookup(rgbbar, lam, 1)
         Lb += v * table_lookup(rgbbar, lam, 2)
+    clamp = fparams[F_CLAMP]
     if clamp > 0.0:
         c = max(Lr, max(Lg, Lb))
         if c > clamp:
@@ -715,7 +892,7 @@ def _trace_sample_spectral(bvh, cam, table, verts, tris, shn, smooth, mat, mt, m
 @nb.njit(cache=True, parallel=True, error_model="numpy")
 def _path_rows_spectral(bvh, cam, table, verts, tris, shn, smooth, mat, mt, disp, basis, rgbbar,
                         shade, nregs, spread, ltab, ekind, eidx, ecdf, tri_sel, tri_area, world,
-                        params, clamp, W, x0, x1, y0, y1, s0, s1, seed, fsum, fsq, fcount, nonfinite,
+                        params, fparams, W, x0, x1, y0, y1, s0, s1, seed, fsum, fsq, fcount, nonfinite,
                         depthbuf, nsum, albedo, rays_row, active):
     fwx, fwy, fwz = camera_forward(cam)
     b0, b1, b2, b3, b4 = bvh                 # parfors cannot pass nested tuples: unpack
@@ -738,7 +915,7 @@ def _path_rows_spectral(bvh, cam, table, verts, tris, shn, smooth, mat, mt, disp
             for s in range(s0, s1):
                 r, g, b, a, rays, dep, nx, ny, nz, ar, ag, ab = _trace_sample_spectral(
                     bvh, cam, table, verts, tris, shn, smooth, mat, mt, mtl, disp, basis, rgbbar,
-                    sp, shade, sd, regs, cl, row, lrow, spread, ltab, ekind, eidx, ecdf, tri_sel, tri_area, world, params, clamp, key, s,
+                    sp, shade, sd, regs, cl, row, lrow, spread, ltab, ekind, eidx, ecdf, tri_sel, tri_area, world, params, fparams, key, s,
                     x, y, fwx, fwy, fwz)
                 nr += rays
                 _accumulate(fsum, fsq, fcount, nonfinite, depthbuf, nsum, albedo, y, x, s,
@@ -751,6 +928,13 @@ def _int_option(opts, name, default):
     if int(v) != v or v < 0:
         raise ValueError(f"settings.options[{name!r}] = {v!r}: must be an integer >= 0")
     return int(v)
+
+
+def _float_option(opts, name, default=0.0):
+    v = float(opts.get(name, default) or 0.0)
+    if not math.isfinite(v) or v < 0:
+        raise ValueError(f"settings.options[{name!r}] = {v}: must be a finite number >= 0")
+    return v
 
 
 class Path:
@@ -768,11 +952,19 @@ class Path:
         sampler = str(opts.get("sampler", "random")).lower()
         if sampler not in ("random", "sobol"):
             raise ValueError(f"settings.options['sampler'] = {sampler!r}: expected 'random' or 'sobol'")
-        clamp = float(opts.get("clamp", 0.0) or 0.0)
-        if not math.isfinite(clamp) or clamp < 0:
-            raise ValueError(f"settings.options['clamp'] = {clamp}: must be >= 0")
-        self.clamp = clamp
+        fp = np.zeros(F_SIZE, np.float64)
+        fp[F_CLAMP] = _float_option(opts, "clamp")
+        lights = {}
+        for name, k in (("clamp_direct", F_LIM_DIRECT), ("clamp_indirect", F_LIM_INDIRECT)):
+            lights[name] = _float_option(opts, name)
+            fp[k] = 3.0 * lights[name] if lights[name] > 0.0 else math.inf   # Cycles' kernel limit
+        lights["filter_glossy"] = fp[F_FILTER_GLOSSY] = _float_option(opts, "filter_glossy")
+        lights["caustics_reflective"] = bool(opts.get("caustics_reflective", True))
+        lights["caustics_refractive"] = bool(opts.get("caustics_refractive", True))
+        self.fparams = fp
         p = np.zeros(P_SIZE, np.int64)
+        p[P_CAUSTICS] = (0 if lights["caustics_reflective"] else C_NO_REFLECT) | \
+            (0 if lights["caustics_refractive"] else C_NO_REFRACT)
         p[P_MAX_DEPTH] = st.max_depth
         p[P_DIFFUSE] = _int_option(opts, "diffuse_bounces", st.max_depth)
         p[P_GLOSSY] = _int_option(opts, "glossy_bounces", st.max_depth)
@@ -806,8 +998,17 @@ class Path:
             lo.append("Diffuse BSDF roughness (Oren-Nayar): Lambert is used")
         if sc.has_motion:
             lo.append("motion blur: PATH renders the frame-time geometry")
+        bsdf = str(opts.get("bsdf", "PRINCIPLED")).upper()
+        if lights["filter_glossy"] > 0.0 and bsdf != "PRINCIPLED":
+            lo.append(f"filter glossy: the {bsdf} BSDF has no GGX lobe to blur")
         ctx.stats["path"] = {"mis": mis, "sampler": sampler, "emitters": self.lights.count,
-                             "rr_depth": int(p[P_RR])}
+                             "rr_depth": int(p[P_RR]), "clamp": float(fp[F_CLAMP]), **lights,
+                             "bounces": {"max": int(p[P_MAX_DEPTH]), "diffuse": int(p[P_DIFFUSE]),
+                                         "glossy": int(p[P_GLOSSY]), "transmission": int(p[P_TRANSMIT]),
+                                         "transparent": int(p[P_TRANSP_MAX])}}
+        cyc = opts.get("cycles_light_paths")
+        if cyc:                  # the add-on's record of the Cycles settings it mapped (addon/export)
+            ctx.stats["cycles_light_paths"] = dict(cyc, applied_by="PATH")
         if self.spectral:
             ctx.stats["path"]["spectral"] = {"wavelengths": N_LAMBDA,
                                              "dispersive_materials": int(np.sum(self.disp[:, 1] != 0))}
@@ -823,14 +1024,14 @@ class Path:
                 c.scene_accel().data, c.cam, f.table, sc.vertices, sc.triangles, self.shn, sc.smooth,
                 sc.material, self.mt, self.disp, BASIS, RGB_BAR, self.shade.data,
                 self.shade.max_regs + 1, self.spread, ls.ltab, ls.ekind, ls.eidx, ls.ecdf,
-                ls.tri_sel, ls.tri_area, ls.world, self.params, self.clamp, f.width, x0, x1, y0, y1,
+                ls.tri_sel, ls.tri_area, ls.world, self.params, self.fparams, f.width, x0, x1, y0, y1,
                 s0, s1, c.settings.seed, f.sum, f.sum_sq, f.count, f.nonfinite, f.depth,
                 f.normal_sum, self.albedo, self.rays_row, f.active)
             return int(self.rays_row.sum()) - before
         _path_rows(c.scene_accel().data, c.cam, f.table, sc.vertices, sc.triangles, self.shn, sc.smooth,
                    sc.material, self.mt, self.shade.data, self.shade.max_regs + 1, self.spread,
                    ls.ltab, ls.ekind, ls.eidx, ls.ecdf, ls.tri_sel,
-                   ls.tri_area, ls.world, self.params, self.clamp, f.width, x0, x1, y0, y1, s0, s1,
+                   ls.tri_area, ls.world, self.params, self.fparams, f.width, x0, x1, y0, y1, s0, s1,
                    c.settings.seed, f.sum, f.sum_sq, f.count, f.nonfinite, f.depth, f.normal_sum,
                    self.albedo, self.rays_row, f.active)
         return int(self.rays_row.sum()) - before
