@@ -264,7 +264,10 @@ def render_bpy(bscene, path=None):
 
 def needs_source(scene):
     """True where ``scene_to_bpy`` cannot rebuild the scene: node materials
-    (graphs, images, corner attributes) — Cycles must render the original."""
+    (graphs, images, corner attributes) or a world program (an environment, a
+    gradient: scene_to_bpy writes one uniform colour) — Cycles must render the original."""
+    if getattr(scene, "world_varies", False):
+        return True
     return getattr(scene, "shaders", None) is not None and any(g is not None for g in scene.shaders) \
         and (bool(getattr(scene, "images", None)) or bool(getattr(scene, "attributes", None))
              or scene.shader_table().any_varying)
@@ -299,8 +302,8 @@ def render_cycles(scene, samples=64, seeds=(0,), cache=True, source=None, **sett
     if source is not None and needs_source(scene):
         return _render_source(scene, source, samples, seeds, cache, settings)
     if needs_source(scene):
-        raise ValueError("cycles_reference: the scene has node materials; pass source= (the .blend "
-                         "or builder it came from) so that Cycles renders the original")
+        raise ValueError("cycles_reference: the scene has node materials or a world program; pass "
+                         "source= (the .blend or builder it came from) so that Cycles renders the original")
     key = scene_key(scene, samples=samples, seeds=list(seeds), **settings)
     made = []
 

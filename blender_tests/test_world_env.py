@@ -279,7 +279,6 @@ def hdri_scene(tmp_path):
     return sc
 
 
-@pytest.mark.slow
 @pytest.mark.skipif("PATH" not in available_modes(), reason="mode PATH is not built")
 def test_hdri_world_matches_cycles(empty_scene, tmp_path, keep_images):
     sc = hdri_scene(tmp_path)

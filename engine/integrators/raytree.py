@@ -318,31 +318,15 @@ def sample_light(lp, lx, i, px, py, pz, u1, u2):
     cx = lp[i, LP_POS]
     cy = lp[i, LP_POS + 1]
     cz = lp[i, LP_POS + 2]
-    if kind == LIGHT_MESH:
-        # an emissive triangle (two-sided, radiance Le, LP_RGB = π A Le): q uniform on it
+    if kind == LIGHT_MESH or kind == LIGHT_AREA:
         ax, ay, az = lx[i, LX_AX], lx[i, LX_AX + 1], lx[i, LX_AX + 2]
         bx, by, bz = lx[i, LX_AY], lx[i, LX_AY + 1], lx[i, LX_AY + 2]
-        su = math.sqrt(u1)
-        b1 = 1.0 - su
-        b2 = u2 * su
-        # corner 0 = centroid - (a + b) / 3
-        qx = cx - (ax + bx) / 3.0 + b1 * ax + b2 * bx
-        qy = cy - (ay + by) / 3.0 + b1 * ay + b2 * by
-        qz = cz - (az + bz) / 3.0 + b1 * az + b2 * bz
-        vx, vy, vz = qx - px, qy - py, qz - pz
-        d2 = vx * vx + vy * vy + vz * vz
-        if not (d2 > 0.0):
-            return 0.0, 0.0, 0.0, 0.0, 0.0, 1.0, 0.0
-        d = math.sqrt(d2)
-        wx, wy, wz = vx / d, vy / d, vz / d
-        cos_l = abs(lx[i, LX_NORMAL] * wx + lx[i, LX_NORMAL + 1] * wy + lx[i, LX_NORMAL + 2] * wz)
-        s = cos_l / (math.pi * math.pi * d2)
-        return r * s, g * s, b * s, wx, wy, wz, d * (1.0 - MESH_LIGHT_EPS)   # q is on a BVH triangle
-    if kind == LIGHT_AREA:
-        ax, ay, az = lx[i, LX_AX], lx[i, LX_AX + 1], lx[i, LX_AX + 2]
-        bx, by, bz = lx[i, LX_AY], lx[i, LX_AY + 1], lx[i, LX_AY + 2]
-        shape = int(lx[i, LX_SHAPE])
-        if shape == AREA_DISK or shape == AREA_ELLIPSE:
+        if kind == LIGHT_MESH:
+            # an emissive triangle (two-sided, radiance Le, LP_RGB = π A Le): q uniform on it,
+            # corner 0 = centroid - (a + b) / 3
+            su = math.sqrt(u1)
+            du, dv = 1.0 - su - 1.0 / 3.0, u2 * su - 1.0 / 3.0
+        elif int(lx[i, LX_SHAPE]) == AREA_DISK or int(lx[i, LX_SHAPE]) == AREA_ELLIPSE:
             du, dv = concentric_disk(u1, u2)
             du *= 0.5
             dv *= 0.5
@@ -359,6 +343,10 @@ def sample_light(lp, lx, i, px, py, pz, u1, u2):
         d = math.sqrt(d2)
         wx, wy, wz = vx / d, vy / d, vz / d
         cos_l = -(lx[i, LX_NORMAL] * wx + lx[i, LX_NORMAL + 1] * wy + lx[i, LX_NORMAL + 2] * wz)
+        if kind == LIGHT_MESH:
+            # two-sided; q lies on a BVH triangle: the shadow ray stops short of it
+            cos_l = abs(cos_l)
+            d *= 1.0 - MESH_LIGHT_EPS
         if not (cos_l > 0.0):
             return 0.0, 0.0, 0.0, wx, wy, wz, d
         s = cos_l / (math.pi * math.pi * d2)

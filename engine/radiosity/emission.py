@@ -40,9 +40,10 @@ from ..lights import LP_INV, LP_SIZE, pack_lights, spot_factor
 from ..scene import AREA_DISK, AREA_ELLIPSE, LIGHT_AREA, LIGHT_POINT, LIGHT_SPOT, LIGHT_SUN
 from ..sampling import concentric_disk, mix32, rand
 from .formfactors import point_polygon_ff
+from .._jit import INLINE
 from ..shader.closure import CL_SIZE
 from ..shader.hit import RAY_DIFFUSE, RAY_REFLECT, SD_SIZE
-from ..world import background
+from ..world import W_PROG, background
 
 # Extra columns after pack_lights' layout (area light frame).
 LR_U = LP_SIZE          # 3: world half-extent axis x (size_x / 2 along local X)
@@ -193,37 +194,13 @@ def direct_irradiance(scene, bvh, patches, pts, light_samples=16, seed=0, mask=N
 
 
 @nb.njit(cache=True, parallel=True)
-def _escape_fraction(bvh, pts, nrm, nrays, seed, out):
+def _escape(bvh, pts, nrm, nrays, seed, shd, world, nregs, out):
+    """Cosine-weighted rays from each patch's sample points: without a world program
+    (world[W_PROG] < 0) out[i] = the fraction that meets nothing; with one,
+    out[i] = π / n Σ L(ω) over the escaping directions (the irradiance)."""
     P = pts.shape[0]
     k = pts.shape[1]
-    for i in nb.prange(P):
-        key = mix32(np.uint32(i) ^ np.uint32((seed + 7) * 0x85EBCA77 & 0xFFFFFFFF))
-        nx, ny, nz = nrm[i, 0], nrm[i, 1], nrm[i, 2]
-        sign = 1.0 if nz >= 0.0 else -1.0
-        a = -1.0 / (sign + nz)
-        b = nx * ny * a
-        tx, ty, tz = 1.0 + sign * nx * nx * a, sign * b, -sign * nx
-        sx, sy, sz = b, sign + ny * ny * a, -ny
-        miss = 0
-        for s in range(nrays):
-            p = pts[i, s % k]
-            ox, oy, oz = offset_ray_origin(p[0], p[1], p[2], nx, ny, nz)
-            dx, dy = concentric_disk(rand(key, s, 0), rand(key, s, 1))      # Malley: cosine-weighted
-            dz = math.sqrt(max(0.0, 1.0 - dx * dx - dy * dy))
-            wx = dx * tx + dy * sx + dz * nx
-            wy = dx * ty + dy * sy + dz * ny
-            wz = dx * tz + dy * sz + dz * nz
-            if not any_hit(bvh, ox, oy, oz, wx, wy, wz, math.inf):
-                miss += 1
-        out[i] = miss / nrays
-
-
-@nb.njit(cache=True, parallel=True)
-def _escape_radiance(bvh, pts, nrm, nrays, seed, shd, world, nregs, out):
-    """_escape_fraction's rays, each escaping one adding the world program's radiance
-    along it: out = π / n Σ L(ω) over the escaping cosine-weighted directions."""
-    P = pts.shape[0]
-    k = pts.shape[1]
+    program = world[W_PROG] >= 0.0
     h0, h1, h2, h3, h4, h5, h6, h7, h8, h9 = shd
     for i in nb.prange(P):
         shd = (h0, h1, h2, h3, h4, h5, h6, h7, h8, h9)
@@ -235,6 +212,7 @@ def _escape_radiance(bvh, pts, nrm, nrays, seed, shd, world, nregs, out):
         b = nx * ny * a
         tx, ty, tz = 1.0 + sign * nx * nx * a, sign * b, -sign * nx
         sx, sy, sz = b, sign + ny * ny * a, -ny
+        miss = 0
         er = eg = eb = 0.0
         for s in range(nrays):
             p = pts[i, s % k]
@@ -245,13 +223,18 @@ def _escape_radiance(bvh, pts, nrm, nrays, seed, shd, world, nregs, out):
             wy = dx * ty + dy * sy + dz * ny
             wz = dx * tz + dy * sz + dz * nz
             if not any_hit(bvh, ox, oy, oz, wx, wy, wz, math.inf):
-                lr, lg, lb = background(shd, world, sd, regs, cl, wx, wy, wz, RAY_DIFFUSE | RAY_REFLECT)
-                er += lr
-                eg += lg
-                eb += lb
-        out[i, 0] = math.pi * er / nrays
-        out[i, 1] = math.pi * eg / nrays
-        out[i, 2] = math.pi * eb / nrays
+                miss += 1
+                if program:
+                    lr, lg, lb = background(shd, world, sd, regs, cl, wx, wy, wz, RAY_DIFFUSE | RAY_REFLECT)
+                    er += lr
+                    eg += lg
+                    eb += lb
+        if program:
+            out[i, 0] = math.pi * er / nrays
+            out[i, 1] = math.pi * eg / nrays
+            out[i, 2] = math.pi * eb / nrays
+        else:
+            out[i, 0] = out[i, 1] = out[i, 2] = miss / nrays
 
 
 def environment_irradiance(scene, bvh, patches, pts, rays=64, seed=0):
@@ -262,15 +245,13 @@ def environment_irradiance(scene, bvh, patches, pts, rays=64, seed=0):
     world = np.asarray(scene.world, np.float64)
     if not np.any(world > 0) or patches.count == 0:
         return np.zeros((patches.count, 3))
+    shade = scene.shader_table()
+    out = np.zeros((patches.count, 3))
+    _escape(bvh.data, pts, patches.normal, int(rays), int(seed), shade.data, scene.world_light()[0],
+            shade.max_regs + 1, out)
     if scene.world_varies:
-        shade = scene.shader_table()
-        out = np.zeros((patches.count, 3))
-        _escape_radiance(bvh.data, pts, patches.normal, int(rays), int(seed), shade.data,
-                         scene.world_light()[0], shade.max_regs + 1, out)
         return out
-    frac = np.empty(patches.count)
-    _escape_fraction(bvh.data, pts, patches.normal, int(rays), int(seed), frac)
-    return math.pi * frac[:, None] * world[None, :]
+    return math.pi * out[:, :1] * world[None, :]
 
 
 # barycentric weights (of the patch's corners) of the points a textured patch is averaged over:
@@ -372,6 +353,25 @@ def patch_lights(scene, mode="patches"):
     return mask, notes
 
 
+@nb.njit(cache=True, inline=INLINE, error_model="numpy")
+def _vis_weight(bvh, ox, oy, oz, px, py, pz, qx, qy, qz, nx, ny, nz, fx, fy, fz, stop):
+    """(w, w · V): the point-to-area weight w = cos θ cos θ_l / r⁴ of the light point q
+    seen from p (normal n; the light emits along f) and w times q's visibility from the
+    offset origin o (the ray stops at the fraction ``stop`` of o → q)."""
+    wx, wy, wz = qx - px, qy - py, qz - pz
+    d2 = wx * wx + wy * wy + wz * wz
+    if d2 <= 0.0:
+        return 0.0, 0.0
+    c = wx * nx + wy * ny + wz * nz
+    cl = -(wx * fx + wy * fy + wz * fz)
+    if c <= 0.0 or cl <= 0.0:
+        return 0.0, 0.0
+    w = c * cl / (d2 * d2)
+    if any_hit(bvh, ox, oy, oz, qx - ox, qy - oy, qz - oz, stop):
+        return w, 0.0
+    return w, w
+
+
 @nb.njit(cache=True, parallel=True)
 def _light_patch_ff(bvh, lr, tri_c, tri0, pts, nrm, plight, lid, nvis, seed, out):
     P = pts.shape[0]
@@ -413,18 +413,10 @@ def _light_patch_ff(bvh, lr, tri_c, tri0, pts, nrm, plight, lid, nvis, seed, out
                     qx = cxl + a * ux + b * vx
                     qy = cyl + a * uy + b * vy
                     qz = czl + a * uz + b * vz
-                    wx, wy, wz = qx - px, qy - py, qz - pz
-                    d2 = wx * wx + wy * wy + wz * wz
-                    if d2 <= 0.0:
-                        continue
-                    c = wx * nx + wy * ny + wz * nz
-                    cl = -(wx * dzx + wy * dzy + wz * dzz)
-                    if c <= 0.0 or cl <= 0.0:
-                        continue
-                    w = c * cl / (d2 * d2)
+                    w, wv = _vis_weight(bvh, ox, oy, oz, px, py, pz, qx, qy, qz, nx, ny, nz,
+                                        dzx, dzy, dzz, 1.0 - 1e-6)
                     wsum += w
-                    if not any_hit(bvh, ox, oy, oz, qx - ox, qy - oy, qz - oz, 1.0 - 1e-6):
-                        wvis += w
+                    wvis += wv
                 if wsum > 0.0:
                     acc += f * wvis / wsum
             out[j, L] = acc / k
@@ -465,19 +457,12 @@ def _back_emission(bvh, tri_c, tri_n, tri_le, pts, nrm, plight, nvis, seed, out)
                     qx = b0 * tri_c[e, 0, 0] + b1 * tri_c[e, 1, 0] + b2 * tri_c[e, 2, 0]
                     qy = b0 * tri_c[e, 0, 1] + b1 * tri_c[e, 1, 1] + b2 * tri_c[e, 2, 1]
                     qz = b0 * tri_c[e, 0, 2] + b1 * tri_c[e, 1, 2] + b2 * tri_c[e, 2, 2]
-                    wx, wy, wz = qx - px, qy - py, qz - pz
-                    d2 = wx * wx + wy * wy + wz * wz
-                    if d2 <= 0.0:
-                        continue
-                    c = wx * nx + wy * ny + wz * nz
-                    cl = wx * ex + wy * ey + wz * ez     # > 0: p sees the back face
-                    if c <= 0.0 or cl <= 0.0:
-                        continue
-                    w = c * cl / (d2 * d2)
+                    # p sees the back face (it emits along -e); the emitter itself is in the
+                    # BVH: the ray stops just short of it
+                    w, wv = _vis_weight(bvh, ox, oy, oz, px, py, pz, qx, qy, qz, nx, ny, nz,
+                                        -ex, -ey, -ez, 1.0 - 1e-4)
                     wsum += w
-                    # the emitter itself is in the BVH: stop just short of it
-                    if not any_hit(bvh, ox, oy, oz, qx - ox, qy - oy, qz - oz, 1.0 - 1e-4):
-                        wvis += w
+                    wvis += wv
                 if wsum > 0.0:
                     acc += f * wvis / wsum
             acc /= k
