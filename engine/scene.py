@@ -857,15 +857,15 @@ class Scene:
     def world_light(self):
         """(packed world array (engine/world.py), info dict): what every mode reads
         of the world; a uniform world when there is no varying world program."""
-        if self._world_light is None:
+        if self._world_light is None:            # from ``world`` as it is now (not memoised)
             from .world import uniform_world
-            self._world_light = (uniform_world(self.world.astype(np.float64)), {"kind": "uniform"})
+            return uniform_world(np.asarray(self.world, np.float64).reshape(3)), {"kind": "uniform"}
         return self._world_light
 
     @property
     def world_varies(self):
         """The world is a program evaluated per ray (not one colour)."""
-        return self._world_light is not None and self._world_light[1].get("kind") == "program"
+        return self._world_light is not None
 
     def shader_table(self):
         """engine.shader.ShaderTable of the node materials; without graphs an

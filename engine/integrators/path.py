@@ -405,7 +405,8 @@ def _trace_sample(bvh, cam, table, verts, tris, shn, smooth, mat, mt, shade, sd,
         tab, mi, nx, ny, nz = shade_hit(shade, mt, m, sd, regs, cl, row, verts, tris, prim, hu, hv,
                                         px, py, pz, gx, gy, gz, nx, ny, nz, dx, dy, dz, front, inst,
                                         ray, t, raylen, spread)
-        tab, mi = _light_path_row(tab, mi, row, ray, min_pdf, caustics, fglossy)
+        if caustics != 0 or fglossy > 0.0:        # Cycles' light-path tricks: only when asked
+            tab, mi = _light_path_row(tab, mi, row, ray, min_pdf, caustics, fglossy)
         if camera:
             if params[P_TRANSPARENT] != 0 and tab[mi, MT_HOLD] > 0.0:   # Holdout (Cycles)
                 alpha = max(alpha - tab[mi, MT_HOLD] * (br + bg + bb) / 3.0, 0.0)
@@ -770,7 +771,8 @@ def _trace_sample_spectral(bvh, cam, table, verts, tris, shn, smooth, mat, mt, m
             eta, f0 = eta_at(disp[m, 0], disp[m, 1], disp[m, 2], sp[0, 0])
             tab[mi, MT_ETA] = eta
             tab[mi, MT_F0] = f0
-        tab, mi = _light_path_row(tab, mi, row, dray, min_pdf, caustics, fglossy)
+        if caustics != 0 or fglossy > 0.0:        # Cycles' light-path tricks: only when asked
+            tab, mi = _light_path_row(tab, mi, row, dray, min_pdf, caustics, fglossy)
         tx, ty, tz, bx, by, bz = make_frame(nx, ny, nz)
         wox, woy, woz = -(dx * tx + dy * ty + dz * tz), -(dx * bx + dy * by + dz * bz), \
             -(dx * nx + dy * ny + dz * nz)
