@@ -90,6 +90,13 @@ class IllumSceneSettings(bpy.types.PropertyGroup):
                               "more than this", 0.05, 0.0, 10.0, precision=3)
     rt_adaptive_depth: IntProperty(name="Adaptive Depth", default=3, min=0, max=8,
                                    description="Maximum subdivision depth of adaptive anti-aliasing")
+    rt_world_shadows: BoolProperty(name="World Shadows", default=True,
+                                   description="WHITTED / DISTRIBUTED: the world lights surfaces "
+                                               "through shadow rays (off: the classic unoccluded "
+                                               "ambient ka·Ia)")
+    rt_world_samples: IntProperty(name="World Samples", default=16, min=1, soft_max=256,
+                                  description="WHITTED / DISTRIBUTED: world shadow rays per shading "
+                                              "point (rounded up to a square)")
     dist_shadow_samples: IntProperty(name="Shadow Samples", default=16, min=1, soft_max=256,
                                      description="DISTRIBUTED: shadow rays per light (rounded up "
                                                  "to a square)")
@@ -293,6 +300,8 @@ def mode_options(s):
         "adaptive_threshold": _fl(s.rt_adaptive_threshold),
         "adaptive_depth": int(s.rt_adaptive_depth),
         "shadow_samples": int(s.dist_shadow_samples),
+        "world_shadows": bool(s.rt_world_shadows),
+        "world_samples": int(s.rt_world_samples),
         "glossy": bool(s.dist_glossy),
         "glossy_ks": bool(s.dist_glossy_ks),
         "motion_blur": bool(s.dist_motion_blur),

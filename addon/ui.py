@@ -185,6 +185,10 @@ class ILLUM_PT_raytree(IllumModePanel, bpy.types.Panel):
         sub.active = s.rt_adaptive
         sub.prop(s, "rt_adaptive_threshold")
         sub.prop(s, "rt_adaptive_depth")
+        col.prop(s, "rt_world_shadows")
+        sub = col.column()
+        sub.active = s.rt_world_shadows
+        sub.prop(s, "rt_world_samples")
         if s.mode == "DISTRIBUTED":
             col.separator()
             col.prop(s, "dist_shadow_samples")

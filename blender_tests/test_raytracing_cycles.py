@@ -120,6 +120,38 @@ def test_whitted_without_fresnel_differs_from_cycles_glass():
     assert not compare(out, ref, var_ref).passed
 
 
+WORLD = (0.3, 0.35, 0.45)
+
+
+def world_mats():
+    """MATS with ka = kd: the classic ambient term is then Lambert's response to the world."""
+    import copy
+    m = copy.deepcopy(MATS)
+    m.ka = np.ascontiguousarray(m.kd.copy())
+    return m
+
+
+@pytest.mark.parametrize("mode", ["WHITTED", "DISTRIBUTED"])
+def test_world_shadow_rays_match_cycles(mode):
+    # A uniform world lights the floor around the mirror and glass spheres: with
+    # world_shadows the floor is darker where the spheres hide the sky, as in Cycles
+    # (diffuse_bounces = 0: the world's direct light, occluded); off, it is not.
+    sc = whitted_scene()
+    sc = Scene(vertices=sc.vertices, triangles=sc.triangles, normals=sc.normals, smooth=sc.smooth,
+               material=sc.material, object_index=sc.object_index, materials=world_mats(),
+               lights=sc.lights, camera=sc.camera, world=np.asarray(WORLD, np.float32))
+    depth = 8
+    ref, var_ref, _ = cycles(sc, 256, depth, filter="BOX", filter_width=1.0)
+    st = dict(mode=mode, samples=64, max_depth=depth, cutoff=0.0, filter="BOX", aa_pattern="RANDOM")
+    out = render(sc, RenderSettings(**st, options={"fresnel": True, "shadow_samples": 1}))
+    res = compare(out, ref, var_ref)
+    assert res.passed, str(res)
+    assert out.stats["raytree"]["world_samples"] == 16
+    off = render(sc, RenderSettings(**st, options={"fresnel": True, "shadow_samples": 1,
+                                                   "world_shadows": False}))
+    assert not compare(off, ref, var_ref).passed
+
+
 # ----------------------------------------------------------------- DISTRIBUTED
 def box(lo, hi):
     """Closed box, faces wound counter-clockwise from outside."""

@@ -212,10 +212,15 @@ def test_sh_ambient_is_exact_for_a_linear_world():
 @pytest.mark.parametrize("mode", ["LOCAL", "WHITTED", "DISTRIBUTED"])
 def test_classic_modes_ambient_is_the_world_irradiance(mode):
     # ka = kd: the ambient term is what a Lambert floor receives from the world
+    # (WHITTED / DISTRIBUTED with world_shadows off: the SH ambient; on, tests/test_world_shadows.py)
     sc = plane_scene(gradient_world(), ka=0.5)
-    out = render(sc, RenderSettings(mode=mode, samples=1, max_depth=1))
+    out = render(sc, RenderSettings(mode=mode, samples=1, max_depth=1, options={"world_shadows": False}))
     assert out.image[..., 0].mean() == pytest.approx(0.5 * (A + 2 * B / 3), rel=2e-3)
     assert any("spherical harmonics" in s for s in out.stats["left_out"]) or mode == "LOCAL"
+    if mode != "LOCAL":            # shadow rays: the same irradiance, sampled (no SH)
+        out = render(sc, RenderSettings(mode=mode, samples=4, max_depth=1))
+        z = _z(out.image[..., 0], _var(out), 0.5 * (A + 2 * B / 3))
+        assert abs(z) < 4.0, (out.image[..., 0].mean(), z)
 
 
 @pytest.mark.parametrize("mode", ["LOCAL", "WHITTED", "PATH", "RADIOSITY"])

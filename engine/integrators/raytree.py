@@ -37,6 +37,14 @@ Cook, Porter & Carpenter (1984) distribute the same rays (``glossy``,
   samples is the shadow's strength, and diffuse surfaces get exactly Cycles'
   direct light (area: by area with pdf 1/A, radiance P/(πA), cosines, 1/r²).
 
+The world is a light in both modes (``world_shadows``, on unless the world is
+black): a diffuse hit's ambient term ka·Ia takes Ia = (1/π) ∫ L_world V cos θ dω
+from m × m stratified directions (``world_samples`` 16), each with a shadow ray
+(``world_direct``): Cycles' occluded direct world light on a Lambert surface
+with ka = kd.  The glossy (ks) highlight of the world is not a term of the
+model; mirrors and glossy rays see the world itself.  Off: the classic
+unoccluded ambient (the SH irradiance of a varying world, engine/world.py).
+
 Spectral mode (``options["spectral"]``, both modes): hero-wavelength sampling
 (Wilkie et al. 2014, engine/spectral.py) with the tree's three weight
 channels as three wavelengths — per camera sample a hero λ_0 uniform in
@@ -96,7 +104,8 @@ from ..shader.closure import (CL_SIZE, CT_EMIT, CT_IOR, CT_KA, CT_KD, CT_KS, CT_
                               CT_ROUGH, CT_SIZE, CT_TRANS, CT_TROUGH, classic_row)
 from ..shader.hit import RAY_CAMERA, RAY_GLOSSY, RAY_REFLECT, RAY_SHADOW, RAY_SINGULAR, RAY_TRANSMIT, SD_SIZE
 from ..shader.svm import shade_hit
-from ..world import ambient_at, background, classic_ambient
+from ..world import W_MW, W_PROG, ambient_at, background, classic_ambient, world_pdf, world_sample
+from ..bsdf.lambert import cosine_hemisphere
 from .._jit import INLINE
 
 MAX_DEPTH = 64
@@ -116,7 +125,7 @@ LX_RADIUS, LX_SOFT, LX_ANGLE, LX_SHAPE, LX_AX, LX_AY, LX_AREA, LX_NORMAL, LX_SPR
 # Parameters (RayTreeParams.pack).
 P_MAXD, P_CUTOFF, P_FRESNEL, P_GLOSSY, P_SOFT, P_SHADOW_M, P_MODEL, P_AA, P_AA_N, \
     P_ADAPTIVE, P_AD_THR, P_AD_DEPTH, P_RECORD, P_GLOSSY_KS, P_SPECTRAL, P_VIS, P_ESCAPE, \
-    P_TSHADOW, P_SIZE = range(19)
+    P_TSHADOW, P_WORLD_M, P_SIZE = range(20)
 TRANSPARENT_SHADOW_MAX = 8       # Cycles' transparent_max_bounces default
 # P_VIS / P_ESCAPE: the render plan's shadow test and escaping child rays
 # (integrators/common.py: plan_flags)
@@ -129,6 +138,7 @@ COUNTER_NAMES = ("camera_rays", "reflection_rays", "refraction_rays", "glossy_ra
 REC_SIZE = 7                     # recorded ray: origin, direction, tmax (float32)
 
 INV_PI = 1.0 / math.pi
+WORLD_DIM = 1 << 20              # first random dimension of the world's shadow-ray samples
 
 # Spectral mode (options["spectral"]): the three weight channels of the tree
 # hold three wavelengths; SPD = [B_r B_g B_b | r̄ ḡ b̄] on engine.spectral's 1 nm grid.
@@ -514,6 +524,75 @@ def direct_light(bvh, mo, mats, nmov, lp, lx, prm, spd, lam, mt, m, px, py, pz,
     return r, g, b
 
 
+@nb.njit(cache=True, error_model="numpy")
+def world_direct(bvh, mo, mats, nmov, shd, scr, tsp, world, prm, px, py, pz, nx, ny, nz,
+                 gx, gy, gz, nkey, s, cnt, rec_a, rpos, verts, tris, shn, smooth, mat):
+    """(r, g, b) Ia of the world at a surface: (1/π) ∫ L_world(ω) V(ω) cos θ dω over the
+    hemisphere of the shading normal n (facing the viewer), by m × m stratified samples
+    (m = prm[P_WORLD_M]) with a shadow ray each; directions below the face's own plane
+    (geometric normal g, facing the viewer) see nothing.
+
+    A uniform world (or one without an importance map) is sampled by the cosine lobe
+    alone: an unoccluded flat surface gets exactly L, with no noise.  A world program
+    with a map adds one map sample per stratum (engine/world.py world_sample) and the
+    two are weighted by the balance heuristic (Veach 1997), so a small bright sun is
+    found by the map and a broad sky by the lobe.  Radiance is the program's (RAY_SHADOW);
+    shadow rays pass transparent surfaces as direct_light's (prm[P_TSHADOW]) and are
+    not traced when the plan proves nothing can block (prm[P_VIS] != 1)."""
+    wm = int(prm[P_WORLD_M])
+    ns = wm * wm
+    inv = 1.0 / ns
+    vis = int(prm[P_VIS])
+    record = prm[P_RECORD] > 0.0
+    use_map = world[W_PROG] >= 0.0 and world[W_MW] > 0.0
+    nstrat = 2 if use_map else 1
+    t1x, t1y, t1z, t2x, t2y, t2z = onb(nx, ny, nz)
+    ox, oy, oz = offset_ray_origin(px, py, pz, gx, gy, gz)
+    r = 0.0
+    g = 0.0
+    b = 0.0
+    for j in range(ns):
+        for k in range(nstrat):
+            dim = WORLD_DIM + 4 * j + 2 * k
+            u1 = ((j % wm) + rand(nkey, s, dim)) / wm
+            u2 = ((j // wm) + rand(nkey, s, dim + 1)) / wm
+            if k == 0:
+                ax, ay, az, _p = cosine_hemisphere(u1, u2)
+                dx = ax * t1x + ay * t2x + az * nx
+                dy = ax * t1y + ay * t2y + az * ny
+                dz = ax * t1z + ay * t2z + az * nz
+                cn = az
+            else:
+                dx, dy, dz, pm = world_sample(world, u1, u2)
+                if not (pm > 0.0):
+                    continue
+                cn = dx * nx + dy * ny + dz * nz
+            if not (cn > 0.0) or dx * gx + dy * gy + dz * gz <= 0.0:
+                continue
+            pc = cn * INV_PI
+            w = 1.0
+            if use_map:
+                w = pc / (pc + world_pdf(world, dx, dy, dz))
+            lr, lg, lb = background(shd, world, scr[0], scr[1], scr[2], dx, dy, dz, RAY_SHADOW)
+            if not (lr > 0.0 or lg > 0.0 or lb > 0.0):
+                continue
+            if vis == 1:
+                cnt[C_SHADOW] += 1
+                if record:
+                    _record(rec_a, rpos, 1, ox, oy, oz, dx, dy, dz, math.inf)
+                if prm[P_TSHADOW] > 0.0:
+                    cnt[C_SHADOW] -= 1
+                    kr, kg, kb = shadow_transmit(bvh, mo, mats, nmov, shd, scr, tsp, verts, tris, shn,
+                                                 smooth, mat, ox, oy, oz, dx, dy, dz, math.inf, cnt)
+                    lr, lg, lb = lr * kr, lg * kg, lb * kb
+                elif scene_any(bvh, mo, mats, nmov, ox, oy, oz, dx, dy, dz, math.inf):
+                    continue
+            r += inv * w * lr
+            g += inv * w * lg
+            b += inv * w * lb
+    return r, g, b
+
+
 # ------------------------------------------------------------ the tree
 @nb.njit(cache=True, inline=INLINE, error_model="numpy")
 def _push(stf, sti, sp, cnt, ox, oy, oz, dx, dy, dz, wr, wg, wb, depth, nid, kind, hero, maxd,
@@ -622,11 +701,16 @@ def trace_tree(bvh, mo, mats, nmov, verts, tris, shn, smooth, mat, mt, shd, scr,
         er, eg, eb = chan3(spd, lam, tab[mi, MT_EMIT], tab[mi, MT_EMIT + 1], tab[mi, MT_EMIT + 2])
         kar, kag, kab = chan3(spd, lam, tab[mi, MT_KA], tab[mi, MT_KA + 1], tab[mi, MT_KA + 2])
         iar, iag, iab = ambient_at(ia, nx, ny, nz)       # the world's SH irradiance when it varies
+        nkey = node_key(key, nid)
+        if prm[P_WORLD_M] > 0.0 and kar + kag + kab > 0.0:     # the world as a light: shadow rays
+            war, wag, wab = world_direct(bvh, mo, mats, nmov, shd, scr, scr[5], world, prm, px, py, pz,
+                                         nx, ny, nz, gx, gy, gz, nkey, s, cnt, rec_a, rpos, verts,
+                                         tris, shn, smooth, mat)
+            iar, iag, iab = iar + war, iag + wag, iab + wab
         iar, iag, iab = chan3(spd, lam, iar, iag, iab)
         lr = er + kar * iar
         lg = eg + kag * iag
         lb = eb + kab * iab
-        nkey = node_key(key, nid)
         if (tab[mi, MT_KD] + tab[mi, MT_KD + 1] + tab[mi, MT_KD + 2] + tab[mi, MT_KS] + tab[mi, MT_KS + 1]
                 + tab[mi, MT_KS + 2]) > 0.0:
             dr, dg, db = direct_light(bvh, mo, mats, nmov, lp, lx, prm, spd, lam, tab, mi, px, py, pz,
@@ -906,7 +990,9 @@ class RayTreeIntegrator:
     adaptive_depth (3, ≤ 8), spectral (bool, False), dispersion (Abbe number
     > 0 or {material: V_d}; spectral only — see the module doc); DISTRIBUTED
     also shadow_samples (16, rounded up to a square), glossy (True), glossy_ks
-    (True), motion_blur (True).  stats["raytree"]["spectral"] = {wavelengths,
+    (True), motion_blur (True); both world_shadows (True: the world lights surfaces
+    through shadow rays, world_direct; False: the classic unoccluded ka·Ia) and
+    world_samples (16, rounded up to a square).  stats["raytree"]["spectral"] = {wavelengths,
     dispersive_materials} in spectral mode.
     """
     mode = "WHITTED"
@@ -958,8 +1044,16 @@ class RayTreeIntegrator:
         ctx.left_out.extend(notes)
         self.lp = np.ascontiguousarray(lp)
         self.lx = np.ascontiguousarray(lx)
-        self.ia = np.ascontiguousarray(classic_ambient(sc, ambient(sc)), np.float64)
         self.world = np.ascontiguousarray(sc.world_light()[0], np.float64)
+        # The world as a light with shadow rays (world_direct) unless turned off or black;
+        # AMBIENT lights stay the classic unoccluded ka·Ia.
+        wss = int(opts.get("world_samples", 16))
+        self.world_lit = (bool(opts.get("world_shadows", True)) and wss > 0
+                          and (sc.world_varies or bool(np.any(np.asarray(sc.world) > 0))))
+        if self.world_lit:
+            self.ia = np.maximum(ambient(sc) - np.asarray(sc.world, np.float64), 0.0)
+        else:
+            self.ia = np.ascontiguousarray(classic_ambient(sc, ambient(sc)), np.float64)
         self.adaptive = bool(opts.get("adaptive", False))
         self.samples_per_pixel = 1 if self.adaptive else samples_for(st.aa_pattern, st.samples)
         ss = int(opts.get("shadow_samples", 16)) if self.distributed else 1
@@ -973,6 +1067,7 @@ class RayTreeIntegrator:
         prm[P_GLOSSY_KS] = 1.0 if opts.get("glossy_ks", True) else 0.0
         prm[P_SOFT] = 1.0 if self.distributed else 0.0
         prm[P_SHADOW_M] = sm
+        prm[P_WORLD_M] = max(1, int(math.ceil(math.sqrt(wss) - 1e-9))) if self.world_lit else 0.0
         prm[P_MODEL] = model_id(st.model)
         prm[P_AA] = pattern_id(st.aa_pattern)
         prm[P_AA_N] = self.samples_per_pixel
@@ -1020,11 +1115,20 @@ class RayTreeIntegrator:
             lo.append("area light spread (treated as 180°)")
         if LIGHT_AREA in kinds or (self.distributed and np.any(lt.radius > 0)):
             lo.append("lights seen in reflections/refractions (lights are not geometry; Cycles shows them)")
-        if sc.world_varies:
+        if self.world_lit:
+            m = int(self.prm[P_WORLD_M])
+            how = ("cosine-lobe and importance-map samples weighted by the balance heuristic"
+                   if self.world[W_PROG] >= 0 and self.world[W_MW] > 0 else "cosine-lobe samples")
+            lo.append(f"world light on surfaces is ka·Ia, Ia = (1/π)∫ L_world V cos from {m}x{m} stratified "
+                      f"{how}, a shadow ray each; its glossy (ks) highlight is not modelled "
+                      "(seen only in mirror / glossy rays)")
+        elif sc.world_varies:
             lo.append("world light on diffuse surfaces is ka·Ia(N), Ia the irradiance of the world's "
-                      "order-2 spherical harmonics / π, unoccluded (Cycles: the world itself, occluded)")
+                      "order-2 spherical harmonics / π, unoccluded (world_shadows off; Cycles: the world "
+                      "itself, occluded)")
         elif np.any(sc.world > 0):
-            lo.append("world light on diffuse surfaces is ka·Ia, unoccluded (Cycles: occluded by geometry)")
+            lo.append("world light on diffuse surfaces is ka·Ia, unoccluded (world_shadows off; Cycles: "
+                      "occluded by geometry)")
         lo.append("shadow rays are blocked by transmissive surfaces (as Cycles without caustics)")
         if self.spectral and np.any(self.disp[:, 1] != 0):
             lo.append("dispersion shows in what is seen through glass only: no dispersed caustics "
@@ -1039,6 +1143,7 @@ class RayTreeIntegrator:
                  fresnel=bool(self.prm[P_FRESNEL]), adaptive=self.adaptive,
                  aa_pattern=self.ctx.settings.aa_pattern, samples_per_pixel=self.samples_per_pixel,
                  shadow_samples=int(self.prm[P_SHADOW_M]) ** 2 if self.distributed else 1,
+                 world_samples=int(self.prm[P_WORLD_M]) ** 2,
                  moving_objects=len(self.motion.moving_objects),
                  moving_instances=len(self.motion.moving_instances))
         if self.spectral:

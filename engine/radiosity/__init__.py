@@ -292,7 +292,7 @@ def _solve_once(scene, bvh, opt, patches, progress, cancel, stats, light_geo=Non
     pmask, _ = _em.patch_lights(scene, opt["area_lights"])
     light_ids = np.unique(patches.light[patches.light >= 0]) if patches.light is not None else np.zeros(0, int)
     H_dir = _em.direct_irradiance(scene, light_bvh, patches, pts, opt["light_samples"], mask=~pmask)
-    H_env = _em.environment_irradiance(scene, light_bvh, patches, pts, opt["env_rays"])
+    H_env = H_sky_rays = _em.environment_irradiance(scene, light_bvh, patches, pts, opt["env_rays"])
     H_back, back_note = _em.back_emission_irradiance(scene, light_bvh, patches, pts, opt["light_samples"])
     if back_note:
         stats.setdefault("left_out", []).append(back_note)
@@ -330,6 +330,15 @@ def _solve_once(scene, bvh, opt, patches, progress, cancel, stats, light_geo=Non
             raise ValueError(f"options.normalize = {normalize!r}: expected auto, over, all or none")
         stats["normalize"] = normalize
         stats["rows_normalized"] = _ff.normalize_rows(F, normalize)
+        if normalize != "all" and not scene.world_varies and np.any(np.asarray(scene.world) > 0):
+            # A uniform sky sees each patch through what its form factors leave:
+            # f_sky,i = 1 − Σ_j F_ij (scene patches; lamps do not block the world), so
+            # that ρ = 1 walls come out at the sky's radiance exactly (the furnace
+            # test) instead of with the escape rays' independent noise.
+            H_sky = _em.sky_complement(scene, F, patches)
+            E = E + rho * (H_sky - H_sky_rays)
+            H_env = H_env + H_sky - H_sky_rays
+            stats["sky"] = "1 - form-factor row sum (uniform world)"
         # the enclosure's rules, on the scene's patches (lamps are transparent: added below)
         stats["row_sum"] = _row_sum_stats(F, scene_rows)
         stats["reciprocity"] = _ff.reciprocity_stats(F, area, scene_rows)

@@ -254,6 +254,16 @@ def environment_irradiance(scene, bvh, patches, pts, rays=64, seed=0):
     return math.pi * out[:, :1] * world[None, :]
 
 
+def sky_complement(scene, F, patches):
+    """(P, 3) irradiance from a uniform world Lw through what the stored form
+    factors leave: π Lw · max(0, 1 − Σ_j F_ij) over scene patches (area-light
+    patches neither block the world nor receive it)."""
+    scene_cols = patches.light < 0 if patches.light is not None else np.ones(patches.count, bool)
+    free = np.clip(1.0 - F[:, scene_cols].sum(axis=1, dtype=np.float64), 0.0, 1.0)
+    free[~scene_cols] = 0.0
+    return math.pi * free[:, None] * np.asarray(scene.world, np.float64)[None, :]
+
+
 # barycentric weights (of the patch's corners) of the points a textured patch is averaged over:
 # the centroid and the centres of the four sub-triangles of its midpoint subdivision
 PATCH_POINTS = np.array([[1, 1, 1], [4, 1, 1], [1, 4, 1], [1, 1, 4], [2, 2, 2]], np.float64)
