@@ -33,6 +33,7 @@ COUNTS = {
     "large_mesh": (1, 1, 1),
     "instances": (3, 1, 1),
     "textured": (6, 2, 1),
+    "veach_plates": (10, 0, 1),
 }
 BIG = ("large_mesh", "instances")
 

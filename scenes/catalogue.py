@@ -32,6 +32,8 @@ SCENES = {
     "textured": "Generated, packed image textures as users wire them: a checker PNG through a "
                 "UV map, a tangent-space normal map, an HDR EXR on an emissive strip, a colour "
                 "attribute, Layer Weight car paint and alpha-cut leaves casting shadows",
+    "veach_plates": "Veach's MIS plates: four metal plates, roughness 0.05 to 0.45, reflecting four "
+                    "emissive-mesh spheres of radii 0.03 to 0.9 m and equal power",
 }
 
 # Which illum modes each scene is meant to exercise (README.md's table says the same).
@@ -48,6 +50,7 @@ MODES = {
     "large_mesh": ("LOCAL", "WHITTED", "PATH"),
     "instances": ("LOCAL", "WHITTED", "PATH"),
     "textured": ("PATH", "DISTRIBUTED", "WHITTED", "LOCAL", "HYBRID"),
+    "veach_plates": ("PATH", "DISTRIBUTED"),
 }
 
 
