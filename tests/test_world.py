@@ -289,3 +289,23 @@ def test_extreme_environment_images_render_finite():
     img = out.image[..., 0]
     assert img.std() < 0.25 * img.mean(), (img.mean(), img.std())
     assert sc.world_light()[0][W_MW] == 128
+
+
+@pytest.mark.slow
+def test_a_16384_x_8192_environment_is_sampled_from_a_capped_map():
+    # A 16K HDRI (2 GiB of float32 RGBA): the map is capped at 4096 x 2048 (a cell averages
+    # 4 x 4 texels' directions at its centre), PATH's image is finite and is the analytic
+    # irradiance of the smooth sky within noise.
+    H, W = 8192, 16384
+    px = np.empty((H, W, 4), np.float32)
+    v = ((np.arange(H, dtype=np.float32) + 0.5) / H)[:, None]      # row 0: the nadir
+    px[..., :3] = (A + B * np.cos(np.pi * (1 - v)))[..., None]        # L = A + B cos(theta)
+    px[..., 3] = 1
+    spec = ImageSpec(name="16k", pixels=px, colorspace="Linear Rec.709", alpha_mode="STRAIGHT")
+    sc = plane_scene(env_world(), [spec])
+    w = sc.world_light()[0]
+    assert (w[W_MW], w[W_MW + 1]) == (4096, 2048)                  # (W_MW, W_MH)
+    out = render(sc, RenderSettings(mode="PATH", samples=16, max_depth=1, seed=3))
+    assert np.isfinite(out.image).all()
+    # L = A + B cos(theta) over the upper hemisphere: E / pi = A + 2B/3; the floor shows 0.5 of it
+    assert abs(_z(out.image[..., 0], _var(out), 0.5 * (A + 2 * B / 3))) < 4, out.image[..., 0].mean()
