@@ -283,12 +283,15 @@ class ILLUM_PT_path(IllumModePanel, bpy.types.Panel):
     def draw(self, context):
         s = context.scene.illum
         col = self._layout().column()
+        cycles = cycles_light_paths_apply(context.scene, s)
         col.prop(s, "path_mis")
-        col.prop(s, "path_sampler")
+        sub = col.column()
+        sub.active = not cycles                  # Cycles' sampling pattern: Sobol' instead
+        sub.prop(s, "path_sampler")
         col.prop(s, "path_bsdf")
         col.prop(s, "rr_depth")
         sub = col.column()
-        sub.active = not cycles_light_paths_apply(context.scene, s)   # Cycles' clamps instead
+        sub.active = not cycles                  # Cycles' clamps instead
         sub.prop(s, "path_clamp")
         col.prop(s, "lights_visible_camera")
         col.prop(context.scene.render, "film_transparent", text="Transparent Film")
@@ -332,6 +335,8 @@ def _draw_cycles_light_paths(layout, cy):
     col.prop(cy, "blur_glossy", text="Filter Glossy")
     col.prop(cy, "caustics_reflective", text="Reflective Caustics")
     col.prop(cy, "caustics_refractive", text="Refractive Caustics")
+    if hasattr(cy, "sampling_pattern"):
+        layout.prop(cy, "sampling_pattern", text="Pattern (illum: Sobol')")
     row = layout.row()
     row.active = False
     row.prop(cy, "light_sampling_threshold", text="Light Threshold (not modelled)")

@@ -197,6 +197,10 @@ def _common_film(sc, spp, seed):
     cy.use_denoising = False
     cy.use_adaptive_sampling = False
     sc.view_settings.view_transform = "Standard"
+    sc.view_settings.exposure = 0.0
+    sc.view_settings.look = "None"
+    im = sc.render.image_settings
+    im.file_format, im.color_depth, im.color_mode = "OPEN_EXR", "32", "RGBA"
 
 
 def cycles_render(sc, spp, seed=0):

@@ -60,6 +60,7 @@ def test_settings_dict_builds_engine_render_settings():
     eng = _vendor.load_engine()
     s = bpy.context.scene.illum
     s.samples, s.max_depth, s.seed, s.reflection_model = 7, 3, 11, "BLINN_PHONG"
+    s.use_cycles_light_paths = False         # illum's own values (a PATH scene would take Cycles')
     rs = make_render_settings(eng, properties.settings_dict(s)).validate()
     assert (rs.samples, rs.max_depth, rs.seed, rs.model) == (7, 3, 11, "BLINN_PHONG")
     assert rs.mode == s.mode

@@ -66,8 +66,9 @@ def test_cycles_light_paths_reach_path_and_its_stats(lit, tmp_path):
     st = _render(lit, tmp_path)                                # the RenderEngine path
     rec = st["cycles_light_paths"]
     assert rec["applied_by"] == "PATH"
-    want = dict(CYCLES, max_bounces=3, film_transparent=True)
+    want = dict(CYCLES, max_bounces=3, film_transparent=True, sampling_pattern=lit.cycles.sampling_pattern)
     assert rec["values"] == want
+    assert o["sampler"] == "sobol" and st["path"]["sampler"] == "sobol"   # Cycles' patterns are QMC
     nm = rec["not_modelled"]
     assert nm["light_sampling_threshold"]["value"] == pytest.approx(0.05)
     assert "not modelled" in nm["light_sampling_threshold"]["why"]
@@ -161,7 +162,7 @@ def test_panel_draws_cycles_light_paths_and_greys_out_what_they_replace(lit):
     own = {n: a for owner, n, a in log if owner == "IllumSceneSettings"}
     assert own["use_cycles_light_paths"] is True
     for n in ("max_depth", "diffuse_bounces", "glossy_bounces", "transmission_bounces", "path_clamp",
-              "filter_type", "filter_width"):
+              "filter_type", "filter_width", "path_sampler"):
         assert own[n] is False, n                          # shown, inactive: Cycles' value wins
     thr = [a for owner, n, a in log if n == "light_sampling_threshold"]
     assert thr == [False]                                  # shown as not modelled

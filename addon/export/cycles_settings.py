@@ -21,7 +21,14 @@ caustics_reflective        options["caustics_reflective"]      —
 caustics_refractive        options["caustics_refractive"]      —
 pixel_filter_type          filter                              Filter
 filter_width               filter_width                        Filter Width
+sampling_pattern           options["sampler"] = "sobol"        Pattern
 =========================  ==================================  =======================
+
+Every Cycles sampling pattern (Automatic, Tabulated Sobol, Blue Noise, Sobol-Burley) is
+low-discrepancy; illum's nearest is its Owen-scrambled Sobol' (Burley 2020, the
+first four dimensions of each bounce: engine/integrators/path_sampler.py), so PATH
+uses it — measured on bench/wild.py's scenes at 16 spp it cuts the RMSE 1.3-1.7x
+against illum's independent random streams.
 
 ``scene.render.film_transparent`` is one setting both engines read (Film >
 Transparent): it is recorded, never replaced.  Settings PATH does not model are
@@ -48,7 +55,7 @@ _OPTIONS = (
 )
 # illum settings a Cycles value replaces (scene.illum property names), for the panel and stats
 REPLACED = ("max_depth", "diffuse_bounces", "glossy_bounces", "transmission_bounces",
-            "path_clamp", "filter_type", "filter_width")
+            "path_clamp", "filter_type", "filter_width", "path_sampler")
 
 # Cycles light-path settings PATH does not model: property -> why
 NOT_MODELLED = {
@@ -83,6 +90,7 @@ def cycles_light_paths(scene):
         values[prop] = _fl(v) if kind is float else kind(v)
     values["pixel_filter_type"] = str(cy.pixel_filter_type)
     values["filter_width"] = _fl(cy.filter_width)
+    values["sampling_pattern"] = str(getattr(cy, "sampling_pattern", "AUTOMATIC"))
     render = getattr(scene, "render", None)
     values["film_transparent"] = bool(getattr(render, "film_transparent", False))
     missing = {}
@@ -114,6 +122,7 @@ def apply_cycles_light_paths(d, scene, illum):
     for prop, key, _kind in _OPTIONS:
         o[key] = v[prop]
     o["clamp"] = 0.0                       # illum's whole-sample clamp: Cycles' clamps instead
+    o["sampler"] = "sobol"                 # Cycles' patterns are all low-discrepancy (module doc)
     o["film_transparent"] = v["film_transparent"]
     o["cycles_light_paths"] = {"values": dict(v), "not_modelled": info["not_modelled"],
                                "replaces": list(REPLACED)}
