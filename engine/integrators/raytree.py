@@ -90,6 +90,7 @@ from ..film import film_add, filter_sample
 from ..lights import (LIGHT_MESH, LP_DIR, MESH_LIGHT_EPS, LP_KIND, LP_POS, LP_RGB, light_incident, mesh_lights,
                       spot_factor)
 from ..materials.models import classic_factors
+from ..sphtri import sample as sph_sample, use_solid_angle
 from ..motion import hit_matrix, new_mats, scene_any, scene_closest, set_time
 from ..bsdf import layout as BL
 from ..sampling import DIM_LENS_U, DIM_LENS_V, DIM_TIME, concentric_disk, mix32, pixel_key, rand
@@ -303,7 +304,8 @@ def sample_light(lp, lx, i, px, py, pz, u1, u2):
       uniform on the shape (pdf 1/A): I = L·A·cos θ_l / (π r²)
       = P·cos θ_l / (π² r²);
     * an emissive triangle (engine.lights.mesh_lights, P = π A Le): the same with
-      |cos θ_l| (two-sided), q uniform on the triangle;
+      |cos θ_l| (two-sided), q uniform on the triangle; where it is near and large
+      (engine.sphtri.use_solid_angle) w uniform in its solid angle Ω: I = Le·Ω/π;
     * POINT/SPOT radius r, soft falloff (a disk facing P, L = P/(4π²r²)):
       I = P·cos θ_l / (4π² r_q²), q uniform on the disk, times the spot factor;
     * POINT/SPOT radius r, no soft falloff (a sphere): w uniform in the cone
@@ -332,8 +334,23 @@ def sample_light(lp, lx, i, px, py, pz, u1, u2):
         ax, ay, az = lx[i, LX_AX], lx[i, LX_AX + 1], lx[i, LX_AX + 2]
         bx, by, bz = lx[i, LX_AY], lx[i, LX_AY + 1], lx[i, LX_AY + 2]
         if kind == LIGHT_MESH:
-            # an emissive triangle (two-sided, radiance Le, LP_RGB = π A Le): q uniform on it,
-            # corner 0 = centroid - (a + b) / 3
+            # an emissive triangle (two-sided, radiance Le, LP_RGB = π A Le), corner 0 =
+            # centroid - (a + b) / 3.  Near and large (engine/sphtri.py's rule): w uniform in
+            # its solid angle Ω, I = Le Ω / π; else q uniform on it.
+            v0x = cx - (ax + bx) / 3.0
+            v0y = cy - (ay + by) / 3.0
+            v0z = cz - (az + bz) / 3.0
+            if use_solid_angle(px, py, pz, v0x, v0y, v0z, v0x + ax, v0y + ay, v0z + az,
+                               v0x + bx, v0y + by, v0z + bz):
+                wx, wy, wz, om = sph_sample(px, py, pz, v0x, v0y, v0z, v0x + ax, v0y + ay, v0z + az,
+                                            v0x + bx, v0y + by, v0z + bz, u1, u2)
+                nlx, nly, nlz = lx[i, LX_NORMAL], lx[i, LX_NORMAL + 1], lx[i, LX_NORMAL + 2]
+                den = wx * nlx + wy * nly + wz * nlz
+                if not (om > 0.0) or den == 0.0:
+                    return 0.0, 0.0, 0.0, wx, wy, wz, 0.0
+                t = ((v0x - px) * nlx + (v0y - py) * nly + (v0z - pz) * nlz) / den
+                s = om / (math.pi * math.pi * lx[i, LX_AREA])
+                return r * s, g * s, b * s, wx, wy, wz, max(t, 0.0) * (1.0 - MESH_LIGHT_EPS)
             su = math.sqrt(u1)
             du, dv = 1.0 - su - 1.0 / 3.0, u2 * su - 1.0 / 3.0
         elif int(lx[i, LX_SHAPE]) == AREA_DISK or int(lx[i, LX_SHAPE]) == AREA_ELLIPSE:

@@ -1,0 +1,90 @@
+"""Spherical-triangle sampling (engine/sphtri.py, Arvo 1995): the solid angle against
+an independent quadrature, samples inside the triangle and uniform in solid angle
+(chi-square over sub-triangles), the strategy rule, degenerate input."""
+import math
+
+import numpy as np
+import pytest
+from scipy import stats
+
+from engine import sphtri as S
+
+
+def _ray_hits(p, tri, d):
+    """Möller–Trumbore: does the ray p + t d (t > 0) cross the triangle?"""
+    a, b, c = tri
+    e1, e2 = b - a, c - a
+    h = np.cross(d, e2)
+    det = e1 @ h
+    if abs(det) < 1e-14:
+        return False
+    s = p - a
+    u = (s @ h) / det
+    q = np.cross(s, e1)
+    v = (d @ q) / det
+    t = (e2 @ q) / det
+    return u >= -1e-9 and v >= -1e-9 and u + v <= 1 + 1e-9 and t > 0
+
+
+TRIS = [np.array([[0.0, 0, 1], [1, 0, 1], [0, 1, 1]]),               # near, above
+        np.array([[-3.0, -1, 0.05], [3, -1, 0.05], [0, 4, 0.05]]),      # huge and grazing
+        np.array([[10.0, 10, 10], [10.1, 10, 10], [10, 10.1, 10.05]])]  # small and far
+
+
+@pytest.mark.parametrize("k", range(len(TRIS)))
+def test_solid_angle_matches_a_quadrature(k):
+    tri = TRIS[k]
+    p = np.zeros(3)
+    # independent: integrate over the triangle's area, dA cos / r²
+    n = np.cross(tri[1] - tri[0], tri[2] - tri[0])
+    A = np.linalg.norm(n) / 2
+    n /= np.linalg.norm(n)
+    m = 600
+    u, v = np.meshgrid((np.arange(m) + 0.5) / m, (np.arange(m) + 0.5) / m)
+    keep = u + v < 1
+    pts = tri[0] + u[keep, None] * (tri[1] - tri[0]) + v[keep, None] * (tri[2] - tri[0])
+    r = pts - p
+    d2 = (r * r).sum(1)
+    om = np.sum(np.abs(r @ n) / d2 ** 1.5) * A / keep.sum()
+    got = S.solid_angle(*p, *tri.ravel())
+    assert got == pytest.approx(om, rel=2e-3)
+
+
+@pytest.mark.parametrize("k", range(len(TRIS)))
+def test_samples_are_inside_and_uniform_in_solid_angle(k):
+    tri = TRIS[k]
+    p = np.zeros(3)
+    rng = np.random.default_rng(k)
+    om = S.solid_angle(*p, *tri.ravel())
+    # split the triangle at its centroid into three: each sub-triangle's share is its solid angle
+    g = tri.mean(0)
+    subs = [np.array([tri[0], tri[1], g]), np.array([tri[1], tri[2], g]), np.array([tri[2], tri[0], g])]
+    share = np.array([S.solid_angle(*p, *s.ravel()) for s in subs]) / om
+    assert share.sum() == pytest.approx(1.0, rel=1e-6)
+    counts = np.zeros(3)
+    N = 6000
+    for u1, u2 in rng.random((N, 2)):
+        x, y, z, a = S.sample(*p, *tri.ravel(), u1, u2)
+        assert a == pytest.approx(om, rel=1e-6)
+        d = np.array([x, y, z])
+        assert abs(np.linalg.norm(d) - 1) < 1e-9
+        assert _ray_hits(p, tri, d)
+        hit = [j for j, s in enumerate(subs) if _ray_hits(p, s, d)]
+        counts[hit[0]] += 1
+    chi = stats.chisquare(counts, share * N)
+    assert chi.pvalue > 1e-4, (counts, share * N)
+
+
+def test_strategy_rule_and_degenerate_triangles():
+    p = (0.0, 0.0, 0.0)
+    assert S.use_solid_angle(*p, *TRIS[0].ravel())             # 1 m edges, plane 1 m away: close call
+    assert S.use_solid_angle(*p, *TRIS[1].ravel())             # 6 m edge 5 cm above p
+    assert not S.use_solid_angle(*p, *TRIS[2].ravel())         # small and far: area sampling
+    line = np.array([[0.0, 0, 1], [1, 0, 1], [2, 0, 1]])
+    assert not S.use_solid_angle(*p, *line.ravel())
+    assert S.sample(*p, *line.ravel(), 0.3, 0.6)[3] == 0.0
+    at_vertex = TRIS[0].copy()
+    assert S.sample(*at_vertex[0], *at_vertex.ravel(), 0.3, 0.6)[3] == 0.0
+    for u in (0.0, 1.0 - 1e-12):
+        x, y, z, a = S.sample(*p, *TRIS[1].ravel(), u, u)
+        assert np.isfinite([x, y, z, a]).all() and a > 0
