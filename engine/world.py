@@ -21,6 +21,14 @@ kernel/light/background.h):
   the program's, not the map's, so the estimator is unbiased whatever the map's
   resolution; cells whose centre is black have pdf 0 and are found by BSDF
   sampling alone (MIS weight 1 there);
+* a Sky Texture's sun disc (0.545°: smaller than a cell, so point samples at cell
+  centres would miss it or hit it by chance) is left out of the bake (RAY_BAKE,
+  Cycles' PATH_RAY_IMPORTANCE_BAKE with sun guiding) and sampled on its own: a
+  uniform cone about the sun chosen with probability ``P_sun / (P_sun + P_map)``,
+  P_sun = average(|rgb|) at the disc centre · solid angle · 0.8 (limb darkening's
+  mean), the pdf the mixture of the cone's and the map's (scene/light.cpp samples
+  the sun of a sky the same way); the SH and the mean get the sun's power back as
+  a point source;
 * ``Scene.world`` of a varying world is the map's mean radiance (the uniform
   stand-in that a reader of one colour sees: the plan, radiosity's sky);
 * the classic models' ambient term becomes directional: the irradiance of the
@@ -41,12 +49,14 @@ import numpy as np
 
 from ._jit import INLINE
 from .shader.closure import CL_SIZE
-from .shader.hit import SD_SIZE
+from .shader.hit import RAY_BAKE, RAY_DIFFUSE, SD_SIZE
 from .shader.svm import world_radiance
 
 W_R, W_SEL, W_PROG, W_MW, W_MH, W_TOTAL = 0, 3, 4, 5, 6, 7
 W_SH = 8              # 27: SH irradiance / π coefficients, (9, 3) row-major (Ramamoorthi-Hanrahan)
-W_DATA = W_SH + 27    # marginal cdf (H + 1), conditional cdfs (H, W + 1), cell weights (H, W)
+W_SUN = W_SH + 27     # 5: a Sky Texture's sun disc sampled on its own: direction, cos(half angle),
+                      # selection probability within the world (0: none)
+W_DATA = W_SUN + 5    # marginal cdf (H + 1), conditional cdfs (H, W + 1), cell weights (H, W)
 MAX_MAP_WIDTH = 4096
 DEFAULT_MAP = (1024, 512)
 AMB_SIZE = 31         # the classic ambient: r, g, b (uniform part), has-SH flag, 27 SH coefficients
@@ -102,12 +112,39 @@ def sh_coefficients(pixels):
     return L * _SH_A[:, None]
 
 
-def pack_world(rgb_mean, prog, pixels):
+def _sun_slots(w, sun, map_power):
+    """Fill W_SUN of ``w`` for ``sun`` = (direction (3,), half angle, rgb power (3,)) or None."""
+    if sun is None:
+        return
+    d, half, power = sun
+    p = float(np.mean(np.abs(power)))
+    if not (p > 0.0 and half > 0.0):
+        return
+    w[W_SUN:W_SUN + 3] = np.asarray(d, np.float64) / np.linalg.norm(d)
+    w[W_SUN + 3] = math.cos(half)
+    w[W_SUN + 4] = p / (p + max(map_power, 0.0))
+
+
+def sun_sh(sun):
+    """(9, 3) SH irradiance / π coefficients of the sun as a point source of rgb power."""
+    d, _half, power = sun
+    x, y, z = np.asarray(d, np.float64) / np.linalg.norm(d)
+    Y = np.array([0.282095, 0.488603 * y, 0.488603 * z, 0.488603 * x, 1.092548 * x * y,
+                  1.092548 * y * z, 0.315392 * (3 * z * z - 1), 1.092548 * x * z,
+                  0.546274 * (x * x - y * y)])
+    return Y[:, None] * np.asarray(power, np.float64)[None, :] * _SH_A[:, None]
+
+
+def pack_world(rgb_mean, prog, pixels, sun=None):
     """The packed array of a varying world: program row ``prog`` (-1: none), the
-    baked map ``pixels`` (H, W, 3) or None (no map: uniform sphere sampling)."""
+    baked map ``pixels`` (H, W, 3) or None (no map: uniform sphere sampling), the
+    sun disc sampled on its own ``sun`` = (direction, half angle, rgb power) or None
+    (its power is not in ``pixels``, it is in ``rgb_mean``)."""
     if pixels is None:
         w = uniform_world(rgb_mean)
         w[W_PROG] = prog
+        w = np.concatenate([w, np.zeros(max(0, W_DATA - w.shape[0]))])
+        _sun_slots(w, sun, float(np.mean(np.abs(rgb_mean))) * 4 * math.pi)
         return w
     H, W = pixels.shape[:2]
     func = np.abs(pixels).mean(axis=2) * np.sin(math.pi * (np.arange(H) + 0.5) / H)[:, None]
@@ -120,7 +157,11 @@ def pack_world(rgb_mean, prog, pixels):
     w = np.zeros(W_DATA + (H + 1) + H * (W + 1) + H * W)
     w[:3] = rgb_mean
     w[W_PROG] = prog
-    w[W_SH:W_SH + 27] = sh_coefficients(pixels).reshape(-1)
+    sh = sh_coefficients(pixels)
+    if sun is not None:
+        sh = sh + sun_sh(sun)
+    w[W_SH:W_SH + 27] = sh.reshape(-1)
+    _sun_slots(w, sun, total * 2 * math.pi * math.pi)
     if total > 0:
         w[W_MW], w[W_MH], w[W_TOTAL] = W, H, total
         o = W_DATA
@@ -197,10 +238,50 @@ def _find(cdf, o, n, u):
     return lo
 
 
+@nb.njit(cache=True, inline=INLINE, error_model="numpy")
+def _sun_pdf(world, dx, dy, dz):
+    """Solid-angle pdf of the sun cone at unit d (0 outside it)."""
+    ct = world[W_SUN + 3]
+    if dx * world[W_SUN] + dy * world[W_SUN + 1] + dz * world[W_SUN + 2] < ct:
+        return 0.0
+    return 1.0 / (2.0 * math.pi * (1.0 - ct))
+
+
 @nb.njit(cache=True, error_model="numpy")
 def world_sample(world, u1, u2):
-    """(dx, dy, dz, pdf) a direction drawn from the world's map and its solid-angle
-    pdf (without the selection probability); pdf 0: no sample.  Without a map:
+    """(dx, dy, dz, pdf) a direction drawn from the world (its sun cone with its
+    selection probability, else its map) and its solid-angle pdf (without the
+    world's selection probability); pdf 0: no sample."""
+    ps = world[W_SUN + 4] if world.shape[0] >= W_DATA else 0.0
+    if ps <= 0.0:
+        return _map_sample(world, u1, u2)
+    if u1 < ps:
+        u1 = u1 / ps
+        ct = world[W_SUN + 3]
+        cz = 1.0 - u1 * (1.0 - ct)
+        sz = math.sqrt(max(0.0, 1.0 - cz * cz))
+        phi = 2.0 * math.pi * u2
+        sx, sy, s3 = world[W_SUN], world[W_SUN + 1], world[W_SUN + 2]
+        # an orthonormal frame about the sun (Duff et al. 2017)
+        sg = 1.0 if s3 >= 0.0 else -1.0
+        a = -1.0 / (sg + s3)
+        b = sx * sy * a
+        tx, ty, tz = 1.0 + sg * sx * sx * a, sg * b, -sg * sx
+        bx, by, bz = b, sg + sy * sy * a, -sy
+        lx, ly = sz * math.cos(phi), sz * math.sin(phi)
+        dx, dy, dz = lx * tx + ly * bx + cz * sx, lx * ty + ly * by + cz * sy, lx * tz + ly * bz + cz * s3
+        n = math.sqrt(dx * dx + dy * dy + dz * dz)
+        dx, dy, dz = dx / n, dy / n, dz / n
+    else:
+        dx, dy, dz, p = _map_sample(world, min((u1 - ps) / (1.0 - ps), 1.0 - 1e-12), u2)
+        if p <= 0.0:
+            return 0.0, 0.0, 1.0, 0.0
+    return dx, dy, dz, world_pdf(world, dx, dy, dz)
+
+
+@nb.njit(cache=True, error_model="numpy")
+def _map_sample(world, u1, u2):
+    """(dx, dy, dz, pdf) a direction from the map alone (module doc); without a map:
     uniform on the sphere, pdf 1 / 4π."""
     W, H = int(world[W_MW]), int(world[W_MH])
     if W == 0:
@@ -235,6 +316,15 @@ def world_sample(world, u1, u2):
 @nb.njit(cache=True, inline=INLINE, error_model="numpy")
 def world_pdf(world, dx, dy, dz):
     """Solid-angle pdf world_sample has for the unit direction d (no selection)."""
+    ps = world[W_SUN + 4] if world.shape[0] >= W_DATA else 0.0
+    if ps <= 0.0:
+        return _map_pdf(world, dx, dy, dz)
+    return ps * _sun_pdf(world, dx, dy, dz) + (1.0 - ps) * _map_pdf(world, dx, dy, dz)
+
+
+@nb.njit(cache=True, inline=INLINE, error_model="numpy")
+def _map_pdf(world, dx, dy, dz):
+    """Solid-angle pdf of the map's sampling alone at unit d."""
     W, H = int(world[W_MW]), int(world[W_MH])
     if W == 0:
         return 1.0 / (4.0 * math.pi)
@@ -251,7 +341,7 @@ def world_pdf(world, dx, dy, dz):
 
 
 @nb.njit(cache=True, parallel=True, error_model="numpy")
-def _bake(shade, w, dirs, out, nregs):
+def _bake(shade, w, dirs, out, nregs, ray):
     H, W = dirs.shape[0], dirs.shape[1]
     for y in nb.prange(H):
         sd = np.zeros(SD_SIZE)
@@ -259,16 +349,46 @@ def _bake(shade, w, dirs, out, nregs):
         cl = np.zeros(CL_SIZE)
         for x in range(W):
             r, g, b = world_radiance(shade, w, sd, regs, cl, dirs[y, x, 0], dirs[y, x, 1],
-                                     dirs[y, x, 2], 4)      # a diffuse ray (not the camera's)
+                                     dirs[y, x, 2], ray)
             out[y, x, 0], out[y, x, 1], out[y, x, 2] = r, g, b
 
 
 def bake_map(table, W, H):
-    """(H, W, 3) the world program's radiance at the map's cell centres."""
-    dirs = np.ascontiguousarray(cell_directions(W, H))
-    out = np.zeros((H, W, 3))
-    _bake(table.data, table.world_index, dirs, out, table.max_regs + 1)
+    """(H, W, 3) the world program's radiance at the map's cell centres, seen by a
+    diffuse ray (not the camera's) of the bake (a Sky Texture's sun disc left out)."""
+    return eval_world(table, cell_directions(W, H), RAY_DIFFUSE | RAY_BAKE)
+
+
+def eval_world(table, dirs, ray=RAY_DIFFUSE):
+    """(H, W, 3) the world program's radiance along the unit directions ``dirs``
+    (H, W, 3) for a ray of type ``ray`` (hit.py RAY_* flags)."""
+    dirs = np.ascontiguousarray(dirs, np.float64)
+    out = np.zeros(dirs.shape[:2] + (3,))
+    _bake(table.data, table.world_index, dirs, out, table.max_regs + 1, ray)
     return out
+
+
+def _world_sun(scene, table):
+    """(direction, half angle, rgb power) of the brightest sun disc of a Sky Texture in
+    the world graph whose Vector is the world direction (unlinked), or None.  The power
+    is what the program shows at the disc centre beyond its bake (sun left out), times
+    the disc's solid angle and 0.8 (the mean of Cycles' limb darkening)."""
+    from .sky import sun_of
+    g = scene.world_shader or {}
+    best = None
+    for nd in (g.get("nodes") or {}).values():
+        if nd.get("type") != "TEX_SKY" or "Vector" in (nd.get("inputs") or {}):
+            continue
+        s = sun_of(nd.get("params") or {})
+        if s is None:
+            continue
+        d, half, _rgb = s
+        dd = np.asarray(d, np.float64).reshape(1, 1, 3)
+        seen = eval_world(table, dd)[0, 0] - eval_world(table, dd, RAY_DIFFUSE | RAY_BAKE)[0, 0]
+        power = np.maximum(seen, 0.0) * 2 * math.pi * (1 - math.cos(half)) * 0.8
+        if best is None or power.mean() > best[2].mean():
+            best = (d, half, power)
+    return best
 
 
 def build_world(scene, table, resolution=-1):
@@ -278,15 +398,23 @@ def build_world(scene, table, resolution=-1):
         return uniform_world(rgb), rgb, {"kind": "uniform"}
     env = [(int(s.pixels.shape[1]), int(s.pixels.shape[0])) for s in _env_images(scene, table)]
     W, H = map_size(resolution, env)
+    sun = _world_sun(scene, table)
+    sun_mean = 0.0 if sun is None else sun[2] / (4 * math.pi)
+    info = {} if sun is None else {"sun": {"direction": [float(c) for c in sun[0]],
+                                           "half_angle": float(sun[1]),
+                                           "power": [float(c) for c in sun[2]]}}
     if W == 0:
-        # no map: the mean from a coarse bake, sampled uniformly
+        # no map: the mean from a coarse bake, sampled uniformly (and the sun on its own)
         px = bake_map(table, 64, 32)
-        mean = _mean(px)
-        return pack_world(mean, table.world_index, None), mean, {"kind": "program", "map": None}
+        mean = _mean(px) + sun_mean
+        return pack_world(mean, table.world_index, None, sun), mean, \
+            {"kind": "program", "map": None, **info}
     px = bake_map(table, W, H)
-    mean = _mean(px)
-    return pack_world(mean, table.world_index, px), mean, \
-        {"kind": "program", "map": [W, H], "mean": [float(c) for c in mean]}
+    mean = _mean(px) + sun_mean
+    w = pack_world(mean, table.world_index, px, sun)
+    if sun is not None:
+        info["sun"]["probability"] = float(w[W_SUN + 4])
+    return w, mean, {"kind": "program", "map": [W, H], "mean": [float(c) for c in mean], **info}
 
 
 def _mean(px):

@@ -252,6 +252,10 @@ class _Compiler:
             if not (0 <= extra < self.n_images):
                 self.warn(f"{where}: no image: renders magenta (1, 0, 1) as Cycles")
                 extra = -1
+        if spec.op == N.OP_TEX_SKY and params.get("sky_type") == "HOSEK_WILKIE":
+            self.left_out.add("Sky Texture HOSEK_WILKIE (needs Hosek-Wilkie's fitted coefficient "
+                              "tables, not carried: reads 0)")
+            self.warn(f"{where}: sky type HOSEK_WILKIE is not modelled: reads 0")
         extra2 = 0
         if spec.op == N.OP_NORMAL_MAP:
             # the interpolated corner normals (object space) the tangent frame is built on

@@ -26,6 +26,9 @@ SD_SIZE = 39      # SD_SAVE: 5 slots where the Bump offsets keep u, v and P
 # ray type flags (Light Path node)
 RAY_CAMERA, RAY_SHADOW, RAY_DIFFUSE, RAY_GLOSSY, RAY_SINGULAR, RAY_REFLECT, RAY_TRANSMIT = \
     1, 2, 4, 8, 16, 32, 64
+# the world's importance-map bake (Cycles' PATH_RAY_IMPORTANCE_BAKE): a Sky Texture leaves
+# its sun disc out, which engine/world.py samples on its own (Cycles' sun guiding)
+RAY_BAKE = 128
 
 
 @nb.njit(cache=True, inline=INLINE, error_model="numpy")

@@ -33,7 +33,7 @@ import numpy as np
  OP_CL_PRINCIPLED, OP_CL_DIFFUSE, OP_CL_GLOSSY, OP_CL_GLASS, OP_CL_REFRACTION, OP_CL_TRANSPARENT,
  OP_CL_TRANSLUCENT, OP_CL_SHEEN, OP_CL_EMISSION, OP_CL_HOLDOUT, OP_CL_BACKGROUND,
  # appended (opcodes above keep their numbers)
- OP_TEX_ENV) = range(62)
+ OP_TEX_ENV, OP_TEX_SKY) = range(63)
 
 # OP_CONVERT kinds
 CONV_C2F, CONV_V2F = 0, 1
@@ -168,6 +168,19 @@ def _env_param(p):
     return param | (ENV_PROJECTION.index(proj) << 9), image
 
 
+def _sky_param(p):
+    from ..sky import SKY_TYPES
+    t = str(p.get("sky_type", "MULTIPLE_SCATTERING"))
+    if t not in SKY_TYPES:
+        raise ValueError(f"sky_type {t!r}: expected one of {list(SKY_TYPES)}")
+    return SKY_TYPES.index(t), 0
+
+
+def _sky_tables(p):
+    from ..sky import sky_table
+    return sky_table(p)
+
+
 def _const(key, allowed, shift=0):
     def f(p):
         v = str(p.get(key, allowed[0]))
@@ -276,6 +289,11 @@ SPECS = {
     # Cycles' LINK_POSITION default: the hit position, in a world the ray direction
     "TEX_ENVIRONMENT": NodeSpec(OP_TEX_ENV, [("Vector", V, "@P")], [("Color", C), ("Alpha", F)],
                                 _env_param, pure=False),
+    # Sky Texture: the table (engine/sky.py sky_table: the precomputed sky image and the
+    # sun disc's parameters) goes to the constants; the Vector defaults to the world
+    # direction, as Cycles' LINK_TEXTURE_GENERATED gives in a world
+    "TEX_SKY": NodeSpec(OP_TEX_SKY, [("Vector", V, "@P")], [("Color", C)], _sky_param,
+                        _sky_tables, pure=False),
     "TEX_CHECKER": NodeSpec(OP_CHECKER, [TEX_VEC, ("Color1", C, GREY), ("Color2", C, (0.2, 0.2, 0.2)),
                                          ("Scale", F, 5.0)], [("Color", C), ("Fac", F)]),
     "TEX_GRADIENT": NodeSpec(OP_GRADIENT, [TEX_VEC], [("Color", C), ("Fac", F)],

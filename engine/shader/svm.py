@@ -20,8 +20,8 @@ from .._jit import INLINE
 from . import closure as CL
 from . import nodes as N
 from .hit import fill_background, fill_sd  # noqa: E402
-from .hit import (RAY_CAMERA, RAY_DIFFUSE, RAY_GLOSSY, RAY_REFLECT, RAY_SHADOW, RAY_SINGULAR,
-                  RAY_TRANSMIT, SD_BACK, SD_DEPTH, SD_DIFF_DEPTH, SD_DPDU, SD_DPDV, SD_GLOSSY_DEPTH,
+from .hit import (RAY_BAKE, RAY_CAMERA, RAY_DIFFUSE, RAY_GLOSSY, RAY_REFLECT, RAY_SHADOW,
+                  RAY_SINGULAR, RAY_TRANSMIT, SD_BACK, SD_DEPTH, SD_DIFF_DEPTH, SD_DPDU, SD_DPDV, SD_GLOSSY_DEPTH,
                   SD_I, SD_N, SD_NG, SD_OBJ, SD_P, SD_PRIM, SD_RAY, SD_RAYLEN, SD_SAVE, SD_SIZE, SD_SPREAD,
                   SD_T, SD_TRANS_DEPTH, SD_TRANSP_DEPTH, SD_U, SD_V)
 from .ops_color import (bright_contrast, combine_color, float_curve, fresnel, gamma_node,
@@ -31,6 +31,7 @@ from .ops_math import clamp_node, map_range, map_range_vector, math_op, vector_m
 from .ops_procedural import (brick_texture, checker, gradient, magic_texture, noise_texture,
                              voronoi_texture, wave_texture, white_noise)
 from .texture import tex_image_node
+from ..sky import sky_eval
 
 # object info row (ShaderTable.objinfo): location, colour, alpha, pass index, random,
 # world -> object 3x4
@@ -548,6 +549,10 @@ def run_ops(ops, k0, k1, regs, consts, tbase, sd, cl, cattr, objinfo, tex_u8, te
                                         interp, ext, (param >> 8) & 1)
             _put3(regs, o, r, g, b)
             regs[o + 3] = a
+        elif op == N.OP_TEX_SKY:
+            r, g, b = sky_eval(consts, tbase + extra2, regs[i], regs[i + 1], regs[i + 2],
+                               (int(sd[SD_RAY]) & RAY_BAKE) != 0)
+            _put3(regs, o, r, g, b)
         elif op == N.OP_CHECKER:
             f = checker(regs[i], regs[i + 1], regs[i + 2], regs[i + 9])
             if f > 0.5:
