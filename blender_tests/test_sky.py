@@ -184,7 +184,6 @@ CASES = {"default": ({}, dict(name="sky_default", bounces=3, illum_samples=256, 
          "single": (NON_DEFAULT, dict(name="sky_single", bounces=3, illum_samples=256, cycles_samples=64))}
 
 
-@pytest.mark.slow
 @pytest.mark.skipif("PATH" not in available_modes(), reason="mode PATH is not built")
 @pytest.mark.parametrize("which", sorted(CASES))
 def test_sun_lit_exterior_matches_cycles(empty_scene, which, keep_images):
