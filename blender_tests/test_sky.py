@@ -198,3 +198,14 @@ def test_sun_lit_exterior_matches_cycles(empty_scene, which, keep_images):
     print(f"{which}: illum / Cycles = {ratio:.4f}; {res}")
     assert abs(ratio - 1.0) < MEAN_TOL, f"image mean illum / Cycles = {ratio:.4f}; {res}"
     assert res.passed, f"{res}; image mean illum / Cycles = {ratio:.4f}"
+
+
+def test_blender_4_sky_is_versioned_as_5_0_does():
+    """A 3.x / 4.x node (NISHITA, dust_density) reads as 5.0's SINGLE_SCATTERING, aerosol."""
+    from types import SimpleNamespace
+
+    from addon.export.shader import _sky_legacy
+    old = SimpleNamespace(sky_type="NISHITA", dust_density=2.5)
+    assert _sky_legacy(old) == {"sky_type": "SINGLE_SCATTERING", "aerosol_density": 2.5}
+    new = SimpleNamespace(sky_type="PREETHAM", aerosol_density=1.0)
+    assert _sky_legacy(new) == {}

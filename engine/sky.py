@@ -46,6 +46,7 @@ from .color import XYZ_TO_RGB
 
 SKY_TYPES = ("PREETHAM", "HOSEK_WILKIE", "SINGLE_SCATTERING", "MULTIPLE_SCATTERING")
 SKY_PREETHAM, SKY_HOSEK, SKY_SINGLE, SKY_MULTIPLE = range(4)
+SKY_ALIASES = {"NISHITA": "SINGLE_SCATTERING"}     # Blender < 5.0's name (5.0 versions it so)
 LUT_W, LUT_H = 512, 256              # Cycles 5.0 SkyLoader::load_metadata
 HEADER = 14
 MIN_SUN_SIZE = 0.0005                # SkyTextureNode::get_sun_size clamps the diameter here
@@ -395,6 +396,7 @@ def _preetham(sun_dir, turbidity):
 def _p(params, key):
     v = params.get(key, DEFAULTS[key])
     if key == "sky_type":
+        v = SKY_ALIASES.get(v, v)
         if v not in SKY_TYPES:
             raise ValueError(f"sky_type {v!r}: expected one of {list(SKY_TYPES)}")
         return v

@@ -54,9 +54,10 @@ from .shader.svm import world_radiance
 
 W_R, W_SEL, W_PROG, W_MW, W_MH, W_TOTAL = 0, 3, 4, 5, 6, 7
 W_SH = 8              # 27: SH irradiance / π coefficients, (9, 3) row-major (Ramamoorthi-Hanrahan)
-W_SUN = W_SH + 27     # 5: a Sky Texture's sun disc sampled on its own: direction, cos(half angle),
-                      # selection probability within the world (0: none)
-W_DATA = W_SUN + 5    # marginal cdf (H + 1), conditional cdfs (H, W + 1), cell weights (H, W)
+W_SUN = W_SH + 27     # 8: a Sky Texture's sun disc sampled on its own: direction, cos(half angle),
+                      # selection probability within the world (0: none), rgb irradiance at normal
+                      # incidence (radiosity's escape rays add it with a shadow ray)
+W_DATA = W_SUN + 8    # marginal cdf (H + 1), conditional cdfs (H, W + 1), cell weights (H, W)
 MAX_MAP_WIDTH = 4096
 DEFAULT_MAP = (1024, 512)
 AMB_SIZE = 31         # the classic ambient: r, g, b (uniform part), has-SH flag, 27 SH coefficients
@@ -123,6 +124,7 @@ def _sun_slots(w, sun, map_power):
     w[W_SUN:W_SUN + 3] = np.asarray(d, np.float64) / np.linalg.norm(d)
     w[W_SUN + 3] = math.cos(half)
     w[W_SUN + 4] = p / (p + max(map_power, 0.0))
+    w[W_SUN + 5:W_SUN + 8] = power
 
 
 def sun_sh(sun):
@@ -353,10 +355,11 @@ def _bake(shade, w, dirs, out, nregs, ray):
             out[y, x, 0], out[y, x, 1], out[y, x, 2] = r, g, b
 
 
-def bake_map(table, W, H):
+def bake_map(table, W, H, no_sun=True):
     """(H, W, 3) the world program's radiance at the map's cell centres, seen by a
-    diffuse ray (not the camera's) of the bake (a Sky Texture's sun disc left out)."""
-    return eval_world(table, cell_directions(W, H), RAY_DIFFUSE | RAY_BAKE)
+    diffuse ray (not the camera's) of the bake (``no_sun``: a Sky Texture's sun disc
+    left out, for a world that samples it on its own)."""
+    return eval_world(table, cell_directions(W, H), RAY_DIFFUSE | (RAY_BAKE if no_sun else 0))
 
 
 def eval_world(table, dirs, ray=RAY_DIFFUSE):
@@ -405,11 +408,11 @@ def build_world(scene, table, resolution=-1):
                                            "power": [float(c) for c in sun[2]]}}
     if W == 0:
         # no map: the mean from a coarse bake, sampled uniformly (and the sun on its own)
-        px = bake_map(table, 64, 32)
+        px = bake_map(table, 64, 32, sun is not None)
         mean = _mean(px) + sun_mean
         return pack_world(mean, table.world_index, None, sun), mean, \
             {"kind": "program", "map": None, **info}
-    px = bake_map(table, W, H)
+    px = bake_map(table, W, H, sun is not None)
     mean = _mean(px) + sun_mean
     w = pack_world(mean, table.world_index, px, sun)
     if sun is not None:

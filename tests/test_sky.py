@@ -240,3 +240,17 @@ def test_local_ambient_carries_the_sun():
     out = render(sc, RenderSettings(mode="LOCAL", samples=1))
     got = out.image[..., :3].mean(axis=(0, 1))
     np.testing.assert_allclose(got, E / math.pi, rtol=0.2)
+
+
+@pytest.mark.parametrize("mode", ["RADIOSITY", "AUTO"])
+def test_radiosity_and_auto_floor_see_the_sun(mode):
+    """Radiosity's escape rays leave the disc out and add it by a shadow ray (a 0.545° sun
+    is met by 1 cosine ray in ~4e4): the floor within 3 % of the quadrature (measured
+    1.008-1.010; before, 0.15 / 0.28 / 0.53 of it: the sky alone).  AUTO picks HYBRID here."""
+    params = dict(sky_type="MULTIPLE_SCATTERING")
+    want = RHO / math.pi * floor_irradiance(params)
+    sc = plane_scene(sky_world(**params), res=256)
+    out = render(sc, RenderSettings(mode=mode, samples=16, max_depth=2, seed=1))
+    got = out.image[..., :3].mean(axis=(0, 1))
+    assert np.isfinite(out.image).all()
+    np.testing.assert_allclose(got, want, rtol=0.03)

@@ -104,6 +104,17 @@ def _tex_mapping(node, ctx):
     return {} if identity else {"texture_mapping": d}
 
 
+def _sky_legacy(node):
+    """Blender < 5.0's Sky Texture as 5.0 versions it: NISHITA is SINGLE_SCATTERING,
+    dust_density is aerosol_density."""
+    out = {}
+    if getattr(node, "sky_type", None) == "NISHITA":
+        out["sky_type"] = "SINGLE_SCATTERING"
+    if not hasattr(node, "aerosol_density") and hasattr(node, "dust_density"):
+        out["aerosol_density"] = float(node.dust_density)
+    return out
+
+
 def _texture(*names):
     return _with(_props(*names), _tex_mapping)
 
@@ -214,9 +225,10 @@ _PARAMS = {
     "CLAMP": _props("clamp_type"),
     "TEX_IMAGE": _image,
     "TEX_ENVIRONMENT": _image,
-    "TEX_SKY": _texture("sky_type", "sun_disc", "sun_size", "sun_intensity", "sun_elevation",
-                        "sun_rotation", "altitude", "air_density", "aerosol_density",
-                        "ozone_density", "sun_direction", "turbidity", "ground_albedo"),
+    "TEX_SKY": _with(_texture("sky_type", "sun_disc", "sun_size", "sun_intensity", "sun_elevation",
+                              "sun_rotation", "altitude", "air_density", "aerosol_density",
+                              "ozone_density", "sun_direction", "turbidity", "ground_albedo"),
+                     lambda node, ctx: _sky_legacy(node)),
     "TEX_COORD": _tex_coord,
     "UVMAP": _props("uv_map", "from_instancer"),
     "ATTRIBUTE": _props("attribute_type", "attribute_name"),

@@ -42,8 +42,8 @@ from ..sampling import concentric_disk, mix32, rand
 from .formfactors import point_polygon_ff
 from .._jit import INLINE
 from ..shader.closure import CL_SIZE
-from ..shader.hit import RAY_DIFFUSE, RAY_REFLECT, SD_SIZE
-from ..world import W_PROG, background
+from ..shader.hit import RAY_BAKE, RAY_DIFFUSE, RAY_REFLECT, SD_SIZE
+from ..world import W_DATA, W_PROG, W_SUN, background
 
 # Extra columns after pack_lights' layout (area light frame).
 LR_U = LP_SIZE          # 3: world half-extent axis x (size_x / 2 along local X)
@@ -201,6 +201,9 @@ def _escape(bvh, pts, nrm, nrays, seed, shd, world, nregs, out):
     P = pts.shape[0]
     k = pts.shape[1]
     program = world[W_PROG] >= 0.0
+    # a Sky Texture's sun disc (engine/world.py W_SUN): left out of the escape rays' radiance,
+    # added by a shadow ray towards it from each sample point
+    sun = program and world.shape[0] >= W_DATA and world[W_SUN + 4] > 0.0
     h0, h1, h2, h3, h4, h5, h6, h7, h8, h9 = shd
     for i in nb.prange(P):
         shd = (h0, h1, h2, h3, h4, h5, h6, h7, h8, h9)
@@ -214,6 +217,8 @@ def _escape(bvh, pts, nrm, nrays, seed, shd, world, nregs, out):
         sx, sy, sz = b, sign + ny * ny * a, -ny
         miss = 0
         er = eg = eb = 0.0
+        es = 0.0
+        ray = RAY_DIFFUSE | RAY_REFLECT | (RAY_BAKE if sun else 0)
         for s in range(nrays):
             p = pts[i, s % k]
             ox, oy, oz = offset_ray_origin(p[0], p[1], p[2], nx, ny, nz)
@@ -225,14 +230,19 @@ def _escape(bvh, pts, nrm, nrays, seed, shd, world, nregs, out):
             if not any_hit(bvh, ox, oy, oz, wx, wy, wz, math.inf):
                 miss += 1
                 if program:
-                    lr, lg, lb = background(shd, world, sd, regs, cl, wx, wy, wz, RAY_DIFFUSE | RAY_REFLECT)
+                    lr, lg, lb = background(shd, world, sd, regs, cl, wx, wy, wz, ray)
                     er += lr
                     eg += lg
                     eb += lb
+            if sun:
+                c = nx * world[W_SUN] + ny * world[W_SUN + 1] + nz * world[W_SUN + 2]
+                if c > 0.0 and not any_hit(bvh, ox, oy, oz, world[W_SUN], world[W_SUN + 1],
+                                           world[W_SUN + 2], math.inf):
+                    es += c
         if program:
-            out[i, 0] = math.pi * er / nrays
-            out[i, 1] = math.pi * eg / nrays
-            out[i, 2] = math.pi * eb / nrays
+            out[i, 0] = (math.pi * er + es * world[W_SUN + 5]) / nrays
+            out[i, 1] = (math.pi * eg + es * world[W_SUN + 6]) / nrays
+            out[i, 2] = (math.pi * eb + es * world[W_SUN + 7]) / nrays
         else:
             out[i, 0] = out[i, 1] = out[i, 2] = miss / nrays
 

@@ -169,8 +169,9 @@ def _env_param(p):
 
 
 def _sky_param(p):
-    from ..sky import SKY_TYPES
+    from ..sky import SKY_ALIASES, SKY_TYPES
     t = str(p.get("sky_type", "MULTIPLE_SCATTERING"))
+    t = SKY_ALIASES.get(t, t)
     if t not in SKY_TYPES:
         raise ValueError(f"sky_type {t!r}: expected one of {list(SKY_TYPES)}")
     return SKY_TYPES.index(t), 0
