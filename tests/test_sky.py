@@ -254,3 +254,17 @@ def test_radiosity_and_auto_floor_see_the_sun(mode):
     got = out.image[..., :3].mean(axis=(0, 1))
     assert np.isfinite(out.image).all()
     np.testing.assert_allclose(got, want, rtol=0.03)
+
+
+@pytest.mark.slow
+def test_spectral_path_floor_under_the_sky():
+    """PATH's spectral kernel (its own compile) samples the same world: within 3 %."""
+    params = dict(sky_type="MULTIPLE_SCATTERING")
+    want = RHO / math.pi * floor_irradiance(params)
+    sc = plane_scene(sky_world(**params), res=256)
+    out = render(sc, RenderSettings(mode="PATH", samples=64, max_depth=1, seed=4,
+                                    options={"spectral": True}))
+    got = out.image[..., :3].mean(axis=(0, 1))
+    print(f"spectral floor / quadrature = {got / want}")
+    assert np.isfinite(out.image).all()
+    np.testing.assert_allclose(got, want, rtol=0.03)
