@@ -242,6 +242,23 @@ def test_local_ambient_carries_the_sun():
     np.testing.assert_allclose(got, E / math.pi, rtol=0.2)
 
 
+@pytest.mark.parametrize("mode", ["WHITTED", "DISTRIBUTED"])
+def test_raytree_world_shadow_rays_see_the_sky_and_its_sun(mode):
+    """WHITTED / DISTRIBUTED light by the world through shadow rays (raytree.world_direct):
+    cosine-lobe and world samples (map + the sun's cone) by the balance heuristic give the
+    floor's ka = 1 ambient the sky's irradiance / π, sun included, within noise."""
+    params = dict(sky_type="MULTIPLE_SCATTERING")
+    E = floor_irradiance(params)
+    sc = plane_scene(sky_world(**params), res=256, ka=1.0)
+    out = render(sc, RenderSettings(mode=mode, samples=4, max_depth=1, seed=2))
+    img = out.image[..., :3]
+    assert np.isfinite(img).all()
+    z = _z(img[..., 0], _var(out), E[0] / math.pi)
+    assert abs(z) < 4, (img.mean(axis=(0, 1)) / (E / math.pi), z)
+    np.testing.assert_allclose(img.mean(axis=(0, 1)), E / math.pi, rtol=0.03)
+    assert np.abs(img[..., 0] / img[..., 0].mean() - 1).max() < 0.25      # no fireflies
+
+
 @pytest.mark.parametrize("mode", ["RADIOSITY", "AUTO"])
 def test_radiosity_and_auto_floor_see_the_sun(mode):
     """Radiosity's escape rays leave the disc out and add it by a shadow ray (a 0.545° sun
