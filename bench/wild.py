@@ -23,9 +23,11 @@ Per scene: a converged Cycles reference (REF_SPP, cached in
 bench/results/wild_ref_<scene>_<res>.npz, keyed by nothing but the file name:
 delete to rebuild), then Cycles and illum PATH (through the add-on:
 export_scene + scene.illum with "Use Cycles light paths" on) at SPPS in this
-run: wall time, RMSE against the reference (all pixels, RGB, linear), and the
-RMSE each reaches at the same time (log-log interpolation of RMSE over time
-between the runs, at Cycles' time for every spp that both bracket).
+run: wall time (Cycles: its render call, scene sync included; illum: export +
+render), RMSE against the reference (all pixels, RGB, linear); the faster
+renderer's series is extended (spp doubled, up to MAX_SPP) until both cover the
+same times, and the RMSE illum reaches at each of Cycles' times is read off by
+log-log interpolation (equal time); RMSE ratios at equal spp too.
 Target (issue 16): equal-time RMSE illum / Cycles <= 1.0 on every scene.
 Results: bench/results/wild.json.
 """
@@ -52,6 +54,7 @@ from scenes import veach_plates as VP  # noqa: E402
 W, H = 80, 60
 REF_SPP = 4096
 SPPS = [16, 64, 256]
+MAX_SPP = 8192
 RESULTS = ROOT / "bench" / "results"
 OUT = RESULTS / "wild.json"
 
@@ -267,13 +270,31 @@ def bench_scene(name, spps, tmp):
                                   mean_ratio=float(img.mean() / ref.mean())))
         stats = {k: out.stats.get(k) for k in ("left_out", "cycles_light_paths", "mode")}
         print(name, spp, runs["cycles"][-1], runs["illum"][-1], flush=True)
+    # extend the faster renderer's series (doubling spp) until both cover the same times
+    for _ in range(8):
+        tc, ti = runs["cycles"][-1]["time_s"], runs["illum"][-1]["time_s"]
+        if abs(math.log(ti / tc)) < math.log(1.05):
+            break
+        spp = 2 * (runs["illum"] if ti < tc else runs["cycles"])[-1]["spp"]
+        if spp > MAX_SPP:
+            break
+        if ti < tc:
+            img, dt, out = illum_render(sc, spp)
+            runs["illum"].append(dict(spp=spp, time_s=dt, rmse=rmse(img, ref),
+                                      mean_ratio=float(img.mean() / ref.mean())))
+        else:
+            img, dt = cycles_render(sc, spp)
+            runs["cycles"].append(dict(spp=spp, time_s=dt, rmse=rmse(img, ref)))
+        print(name, "extend", spp, flush=True)
     equal_time = []
     for rc in runs["cycles"]:
         e = rmse_at(runs["illum"], rc["time_s"])
         if e is not None:
             equal_time.append(dict(time_s=rc["time_s"], cycles_rmse=rc["rmse"], illum_rmse=e,
                                    ratio=e / rc["rmse"]))
-    equal_spp = [dict(spp=a["spp"], ratio=b["rmse"] / a["rmse"]) for a, b in zip(runs["cycles"], runs["illum"])]
+    by_spp = {r["spp"]: r for r in runs["illum"]}
+    equal_spp = [dict(spp=a["spp"], ratio=by_spp[a["spp"]]["rmse"] / a["rmse"])
+                 for a in runs["cycles"] if a["spp"] in by_spp]
     worst = max((r["ratio"] for r in equal_time), default=None)
     return dict(reference=dict(spp=REF_SPP, seed=1234, render_time_s=ref_time, file=ref_file.name),
                 runs=runs, equal_time=equal_time, equal_samples=equal_spp,
