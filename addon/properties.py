@@ -217,10 +217,10 @@ class IllumSceneSettings(bpy.types.PropertyGroup):
         description="PATH and AUTO take Cycles' Light Paths settings of this scene (where Cycles is "
                     "available), so switching engines keeps the look: Cycles' Max / Diffuse / Glossy / "
                     "Transmission / Transparent bounces, Clamp Direct / Indirect (per contribution, as "
-                    "Cycles), Filter Glossy, Reflective / Refractive Caustics and pixel filter win, and "
-                    "illum's Max Depth, bounces, Clamp, Filter and Filter Width are ignored. Not "
-                    "modelled: Light Threshold (Cycles uses it only with the light tree off), light "
-                    "tree, volume bounces, Fast GI. Off: illum's own settings")
+                    "Cycles), Filter Glossy, Reflective / Refractive Caustics, Light Tree and pixel "
+                    "filter win, and illum's Max Depth, bounces, Clamp, Filter and Filter Width are ignored. Not "
+                    "modelled: Light Threshold (Cycles uses it only with the light tree off), "
+                    "volume bounces, Fast GI. Off: illum's own settings")
 
     # -- LOCAL (engine/integrators/local.py) -----------------------------------------
     flat_at: EnumProperty(

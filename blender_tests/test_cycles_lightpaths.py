@@ -18,7 +18,7 @@ from addon.engine import LAST_RENDER, make_render_settings  # noqa: E402
 CYCLES = dict(max_bounces=3, diffuse_bounces=1, glossy_bounces=2, transmission_bounces=2,
               transparent_max_bounces=5, sample_clamp_direct=0.0, sample_clamp_indirect=2.0,
               blur_glossy=0.5, caustics_reflective=False, caustics_refractive=False,
-              pixel_filter_type="GAUSSIAN", filter_width=0.75)
+              use_light_tree=False, pixel_filter_type="GAUSSIAN", filter_width=0.75)
 
 
 def _settings(s):
@@ -63,6 +63,7 @@ def test_cycles_light_paths_reach_path_and_its_stats(lit, tmp_path):
     assert (o["clamp_direct"], o["clamp_indirect"], o["filter_glossy"], o["clamp"]) == (0.0, 2.0, 0.5, 0.0)
     assert o["caustics_reflective"] is False and o["caustics_refractive"] is False
     assert o["film_transparent"] is True
+    assert o["light_tree"] is False
     st = _render(lit, tmp_path)                                # the RenderEngine path
     rec = st["cycles_light_paths"]
     assert rec["applied_by"] == "PATH"
@@ -71,12 +72,13 @@ def test_cycles_light_paths_reach_path_and_its_stats(lit, tmp_path):
     nm = rec["not_modelled"]
     assert nm["light_sampling_threshold"]["value"] == pytest.approx(0.05)
     assert "not modelled" in nm["light_sampling_threshold"]["why"]
-    assert {"use_light_tree", "volume_bounces"} <= set(nm)
+    assert "volume_bounces" in nm and "use_light_tree" not in nm      # the light tree is mapped
     assert set(rec["replaces"]) >= {"max_depth", "diffuse_bounces", "path_clamp", "filter_type"}
     p = st["path"]                                             # what the kernel ran with
     assert p["bounces"] == {"max": 3, "diffuse": 1, "glossy": 2, "transmission": 2, "transparent": 5}
     assert (p["clamp_direct"], p["clamp_indirect"], p["filter_glossy"], p["clamp"]) == (0.0, 2.0, 0.5, 0.0)
     assert p["caustics_reflective"] is False and p["caustics_refractive"] is False
+    assert p["light_sampler"] == "power"
 
 
 def test_auto_records_them_whatever_it_chooses(lit, tmp_path):

@@ -33,6 +33,19 @@ world                   uniform radiance, uniform sphere sampling; a world progr
                         its importance map (engine/world.py), radiance re-evaluated
 =====================  ======================================================
 
+Many lights (engine/lighttree.py): where ``pack_light_set`` finds TREE_MIN (16)
+or more local emitters (point / spot / area lights, emissive triangles) and
+``light_tree`` is on (Cycles' ``use_light_tree``, the add-on's default), they
+leave the cdf for one E_TREE entry holding their summed power: the cdf picks
+the tree (or a sun, or the world, each with its share as above) and the tree
+picks an emitter with a pmf that depends on the shading point and normal
+(Conty & Kulla 2018).  ``LT_SEL`` / ``tri_sel`` of a tree emitter then hold the
+tree's share only; MIS multiplies in ``light_tree_pmf`` / ``triangle_tree_pmf``
+at the vertex the BSDF ray left.  Below TREE_MIN the power cdf stays: a
+Cornell box's one or two lamps gain nothing from a pmf per point, and the
+traversal (two importances per level) costs more than a short binary search.
+``LightSet.sampler`` says which ("tree" / "power"; PATH's stats["path"]).
+
 ``sample_light`` returns the incident direction, distance, radiance
 (for delta lights: I/d² or the irradiance) and the solid-angle pdf including
 the selection probability (delta lights: the selection probability).
@@ -50,6 +63,7 @@ from .scene import (AREA_DISK, AREA_ELLIPSE, LIGHT_AREA, LIGHT_POINT, LIGHT_SPOT
                     LIGHT_SUN)
 from ._jit import INLINE
 from .world import W_MW, world_sample
+from .lighttree import NODE_SIZE, TREE_MIN, build_tree, leaves, tree_pmf, tree_sample
 
 LT_KIND = 0
 LT_RGB = 1          # 3: intensity (delta point/spot), radiance (sized lights), irradiance (delta sun)
@@ -68,9 +82,10 @@ LT_TAN_SPREAD = 31  # tan(spread/2) (inf: no spread)
 LT_SPREAD_NORM = 32  # tan(spread/2) − spread/2
 LT_SEL = 33         # selection probability
 LT_DELTA = 34       # 1: delta light
+LT_TREE = 35        # leaf node + 1 in the light tree (0: selected by the power cdf alone)
 LT_SIZE = 36
 
-E_LIGHT, E_TRIANGLE, E_WORLD = 0, 1, 2
+E_LIGHT, E_TRIANGLE, E_WORLD, E_TREE = 0, 1, 2, 3
 INF = 1e30
 WORLD_SHARE = 0.25   # selection probability of the world when other emitters exist
 
@@ -84,11 +99,15 @@ class LightSet:
     tri_sel: np.ndarray
     tri_area: np.ndarray
     world: np.ndarray
+    tree: np.ndarray           # (N, NODE_SIZE) light tree nodes (engine/lighttree.py); N = 0: none
+    tri_leaf: np.ndarray       # (T,) int32 leaf node of each emissive triangle in the tree (−1: none)
     count: int                 # emitters in the table (0: nothing to sample)
     skipped: list
+    sampler: str = "power"     # "power": one power cdf; "tree": the light tree for local emitters
 
     def arrays(self):
-        return (self.ltab, self.ekind, self.eidx, self.ecdf, self.tri_sel, self.tri_area, self.world)
+        return (self.ltab, self.ekind, self.eidx, self.ecdf, self.tri_sel, self.tri_area, self.world,
+                self.tree, self.tri_leaf)
 
 
 def _lum(c):
@@ -96,12 +115,14 @@ def _lum(c):
     return float(0.2126 * c[0] + 0.7152 * c[1] + 0.0722 * c[2])
 
 
-def pack_light_set(scene, mt=None):
-    """Tables for NEE and MIS of ``scene`` (see the module doc)."""
+def pack_light_set(scene, mt=None, light_tree=True):
+    """Tables for NEE and MIS of ``scene`` (see the module doc); ``light_tree``:
+    local emitters go into a light tree when there are at least TREE_MIN of them."""
     lt = scene.lights
     lo, hi = scene.bounds()
     R = max(0.5 * float(np.linalg.norm(hi - lo)), 1e-3)
     rows, weights, kinds, idx, skipped = [], [], [], [], []
+    local = {}                  # entry -> (lo, hi, cone axis, θo) of lights that can go into a tree
     for i in range(lt.count):
         k = int(lt.kind[i])
         if k not in (LIGHT_POINT, LIGHT_SPOT, LIGHT_SUN, LIGHT_AREA):
@@ -177,6 +198,12 @@ def pack_light_set(scene, mt=None):
                 r[LT_SPREAD_NORM] = math.tan(0.5 * s) - 0.5 * s
         if w <= 0:
             continue
+        if k != LIGHT_SUN:
+            ext = np.full(3, float(r[LT_RADIUS])) if k != LIGHT_AREA else 0.5 * (np.abs(r[LT_U:LT_U + 3])
+                                                                                 + np.abs(r[LT_V:LT_V + 3]))
+            local[len(kinds)] = (r[LT_POS:LT_POS + 3] - ext, r[LT_POS:LT_POS + 3] + ext,
+                                 r[LT_N:LT_N + 3] if k == LIGHT_AREA else np.array([0.0, 0.0, 1.0]),
+                                 0.0 if k == LIGHT_AREA else math.pi)
         kinds.append(E_LIGHT)
         idx.append(len(rows))
         rows.append(r)
@@ -207,6 +234,24 @@ def pack_light_set(scene, mt=None):
         idx.append(0)
         weights.append(rest * WORLD_SHARE / (1 - WORLD_SHARE) if rest > 0 else 1.0)
     weights = np.asarray(weights, np.float64)
+    count = len(kinds)
+    kinds = np.asarray(kinds, np.int32)
+    idx = np.asarray(idx, np.int32)
+    in_tree = np.zeros(count, bool)
+    in_tree[list(local)] = True
+    if T and kinds.size:
+        in_tree[kinds == E_TRIANGLE] = True
+    tree = np.zeros((0, NODE_SIZE))
+    tri_leaf = np.full(0, -1, np.int32)
+    sampler = "power"
+    if light_tree and int(in_tree.sum()) >= TREE_MIN:
+        tree, tri_leaf = _build_tree(scene, kinds, idx, weights, in_tree, local, T)
+        tw_sum = float(weights[in_tree].sum())
+        keep = ~in_tree
+        kinds = np.append(kinds[keep], np.int32(E_TREE))
+        idx = np.append(idx[keep], np.int32(0))
+        weights = np.append(weights[keep], tw_sum)
+        sampler = "tree"
     total = weights.sum()
     ecdf = np.zeros(len(weights) + 1)
     if total > 0:
@@ -220,11 +265,40 @@ def pack_light_set(scene, mt=None):
             ltab[ix, LT_SEL] = sel[j]
         elif k == E_TRIANGLE:
             tri_sel[ix] = sel[j]
-        else:
+        elif k == E_WORLD:
             world[3] = sel[j]
-    return LightSet(ltab=np.ascontiguousarray(ltab), ekind=np.asarray(kinds, np.int32),
-                    eidx=np.asarray(idx, np.int32), ecdf=ecdf, tri_sel=tri_sel, tri_area=tri_area,
-                    world=world, count=len(kinds), skipped=skipped)
+        else:                                     # the tree's share; its pmf is per point
+            lk, li, lf = leaves(tree)
+            ltab[li[lk == E_LIGHT], LT_SEL] = sel[j]
+            ltab[li[lk == E_LIGHT], LT_TREE] = lf[lk == E_LIGHT] + 1
+            tri_sel[li[lk == E_TRIANGLE]] = sel[j]
+    return LightSet(ltab=np.ascontiguousarray(ltab), ekind=kinds, eidx=idx, ecdf=ecdf, tri_sel=tri_sel,
+                    tri_area=tri_area, world=world, tree=tree, tri_leaf=tri_leaf, count=count,
+                    skipped=skipped, sampler=sampler)
+
+
+def _build_tree(scene, kinds, idx, weights, in_tree, local, T):
+    """The light tree over the entries ``in_tree`` (lighttree.build_tree): (tree, tri_leaf)."""
+    sel = np.flatnonzero(in_tree)
+    M = sel.size
+    lo, hi, axis = np.zeros((M, 3)), np.zeros((M, 3)), np.zeros((M, 3))
+    tho = np.full(M, math.pi)
+    the = np.full(M, 0.5 * math.pi)
+    axis[:, 2] = 1.0
+    for m, j in enumerate(sel):
+        if j in local:
+            lo[m], hi[m], axis[m], tho[m] = local[j]
+    tm = kinds[sel] == E_TRIANGLE
+    if tm.any():                          # two-sided emitters: θo = π (no orientation bound)
+        t = scene.triangles[idx[sel[tm]]]
+        v = scene.vertices.astype(np.float64)
+        p = v[t]                          # (n, 3, 3)
+        lo[tm], hi[tm] = p.min(axis=1), p.max(axis=1)
+    tree = build_tree(lo, hi, weights[sel], axis, tho, the, kinds[sel], idx[sel])
+    tri_leaf = np.full(max(T, 1), -1, np.int32)
+    lk, li, lf = leaves(tree)
+    tri_leaf[li[lk == E_TRIANGLE]] = lf[lk == E_TRIANGLE]
+    return tree, tri_leaf
 
 
 # ---------------------------------------------------------------- kernels
@@ -400,8 +474,8 @@ def _textured_emission(scene, emis):
 
 
 @nb.njit(cache=True)
-def sample_light(ltab, ekind, eidx, ecdf, tri_sel, tri_area, world, verts, tris, mat, mt,
-                 px, py, pz, u_sel, u1, u2):
+def sample_light(ltab, ekind, eidx, ecdf, tri_sel, tri_area, world, tree, tri_leaf, verts, tris, mat, mt,
+                 px, py, pz, nx, ny, nz, u_sel, u1, u2):
     """One NEE sample from the point p: (wx, wy, wz, dist, Lr, Lg, Lb, pdf, delta,
     tri, b1, b2).
 
@@ -410,7 +484,7 @@ def sample_light(ltab, ekind, eidx, ecdf, tri_sel, tri_area, world, verts, tris,
     the emissive triangle sampled, at barycentrics (b1, b2) of its corners 1, 2
     (a node material that varies re-evaluates its emission there); -2 the world (a world
     program re-evaluates its radiance along w; the radiance returned is the world's mean);
-    -1 otherwise."""
+    -1 otherwise.  n: the shading normal for the light tree's cos bound (0: none)."""
     n = ekind.shape[0]
     if n == 0:
         return 0.0, 0.0, 1.0, 0.0, 0.0, 0.0, 0.0, 0.0, False, -1, 0.0, 0.0
@@ -426,8 +500,14 @@ def sample_light(ltab, ekind, eidx, ecdf, tri_sel, tri_area, world, verts, tris,
     if sel <= 0.0:
         return 0.0, 0.0, 1.0, 0.0, 0.0, 0.0, 0.0, 0.0, False, -1, 0.0, 0.0
     k = ekind[j]
+    i = eidx[j]
+    if k == E_TREE:                      # the light tree's share: its pmf seen from p
+        k, i, _leaf, pmf = tree_sample(tree, px, py, pz, nx, ny, nz,
+                                       min((u_sel - ecdf[j]) / sel, 0.9999999999999999))
+        sel *= pmf
+        if sel <= 0.0:
+            return 0.0, 0.0, 1.0, 0.0, 0.0, 0.0, 0.0, 0.0, False, -1, 0.0, 0.0
     if k == E_LIGHT:
-        i = eidx[j]
         wx, wy, wz, d, Lr, Lg, Lb, pdf, delta = _sample_analytic(ltab, i, px, py, pz, u1, u2)
         return wx, wy, wz, d, Lr, Lg, Lb, pdf * sel, delta, -1, 0.0, 0.0
     if k == E_WORLD:
@@ -439,7 +519,7 @@ def sample_light(ltab, ekind, eidx, ecdf, tri_sel, tri_area, world, verts, tris,
         phi = 2.0 * math.pi * u2
         return (s * math.cos(phi), s * math.sin(phi), z, INF, world[0], world[1], world[2],
                 sel / (4.0 * math.pi), False, -2, 0.0, 0.0)
-    t = eidx[j]
+    t = i
     su = math.sqrt(u1)
     b0 = 1.0 - su
     b1 = u2 * su
@@ -464,6 +544,25 @@ def sample_light(ltab, ekind, eidx, ecdf, tri_sel, tri_area, world, verts, tris,
     m = mat[t]
     return (wx, wy, wz, d, mt[m, MT_EMIT], mt[m, MT_EMIT + 1], mt[m, MT_EMIT + 2],
             sel * d2 / (cos_l * tri_area[t]), False, t, b1, b2)
+
+
+@nb.njit(cache=True, inline=INLINE, error_model="numpy")
+def light_tree_pmf(ltab, tree, i, px, py, pz, nx, ny, nz):
+    """The light tree's probability of choosing analytic light i from p (normal n);
+    1 for a light the power cdf selects alone.  Multiplies light_hit's pdf for MIS."""
+    leaf = int(ltab[i, LT_TREE]) - 1
+    if leaf < 0:
+        return 1.0
+    return tree_pmf(tree, leaf, px, py, pz, nx, ny, nz)
+
+
+@nb.njit(cache=True, inline=INLINE, error_model="numpy")
+def triangle_tree_pmf(tri_leaf, tree, t, px, py, pz, nx, ny, nz):
+    """The light tree's probability of choosing emissive triangle t from p (normal n);
+    1 without a tree.  Multiplies tri_sel[t] for MIS."""
+    if tri_leaf.shape[0] == 0 or tri_leaf[t] < 0:
+        return 1.0
+    return tree_pmf(tree, tri_leaf[t], px, py, pz, nx, ny, nz)
 
 
 @nb.njit(cache=True)

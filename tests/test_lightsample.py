@@ -23,13 +23,13 @@ def _scene(lights, world=0.0):
 
 
 @nb.njit(cache=True)
-def _check(ltab, ekind, eidx, ecdf, tri_sel, tri_area, world, verts, tris, mat, mt, p, n, seed):
+def _check(ltab, ekind, eidx, ecdf, tri_sel, tri_area, world, tree, tri_leaf, verts, tris, mat, mt, p, n, seed):
     np.random.seed(seed)
     out = np.zeros((n, 4))
     for k in range(n):
         wx, wy, wz, d, lr, lg, lb, pdf, delta, _tri, _b1, _b2 = sample_light(
-            ltab, ekind, eidx, ecdf, tri_sel, tri_area, world, verts, tris, mat, mt,
-            p[0], p[1], p[2], np.random.random(), np.random.random(), np.random.random())
+            ltab, ekind, eidx, ecdf, tri_sel, tri_area, world, tree, tri_leaf, verts, tris, mat, mt,
+            p[0], p[1], p[2], 0.0, 0.0, 1.0, np.random.random(), np.random.random(), np.random.random())
         best = -1.0
         for i in range(ltab.shape[0]):
             t, r, g, b, hp = light_hit(ltab, i, p[0], p[1], p[2], wx, wy, wz, 1e31)

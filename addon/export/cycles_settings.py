@@ -19,6 +19,7 @@ sample_clamp_indirect      options["clamp_indirect"]           Clamp (set to 0)
 blur_glossy                options["filter_glossy"]            —
 caustics_reflective        options["caustics_reflective"]      —
 caustics_refractive        options["caustics_refractive"]      —
+use_light_tree             options["light_tree"]               —
 pixel_filter_type          filter                              Filter
 filter_width               filter_width                        Filter Width
 =========================  ==================================  =======================
@@ -45,6 +46,9 @@ _OPTIONS = (
     ("blur_glossy", "filter_glossy", float),
     ("caustics_reflective", "caustics_reflective", bool),
     ("caustics_refractive", "caustics_refractive", bool),
+    # on: local emitters are chosen by illum's light tree (engine/lighttree.py) where there are
+    # TREE_MIN or more; off: by the power cdf alone (Cycles' light tree off: its power cdf)
+    ("use_light_tree", "light_tree", bool),
 )
 # illum settings a Cycles value replaces (scene.illum property names), for the panel and stats
 REPLACED = ("max_depth", "diffuse_bounces", "glossy_bounces", "transmission_bounces",
@@ -55,8 +59,6 @@ NOT_MODELLED = {
     "light_sampling_threshold": "Cycles uses it only with the light tree off (scene/integrator.cpp: "
                                 "light_inv_rr_threshold, a Russian roulette on light samples); illum's "
                                 "light sampler never terminates a light sample: not modelled",
-    "use_light_tree": "illum selects lights with its own sampler (engine/lightsample.py): same mean, "
-                      "other noise",
     "volume_bounces": "illum has no volumes",
     "min_light_bounces": "Cycles' Russian roulette start; illum's is its own Russian Roulette Depth "
                          "(same mean, other noise)",

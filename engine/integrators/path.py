@@ -105,7 +105,8 @@ from ..bsdf import (LOBE_DELTA, LOBE_DIFFUSE, LOBE_TRANSMIT, LOBE_TRANSPARENT, M
                     pack_materials)
 from ..camera import camera_forward, camera_ray, pixel_spread
 from ..film import film_add, filter_sample
-from ..lightsample import INF, light_hit, pack_light_set, sample_light
+from ..lightsample import (INF, light_hit, light_tree_pmf, pack_light_set, sample_light,
+                           triangle_tree_pmf)
 from ..render import register_mode
 from ..sampling import DIM_BOUNCE, DIMS_PER_BOUNCE, pixel_key, rand
 from ..spectral import (BASIS, LAMBDA_RANGE, N_LAMBDA, RGB_BAR, dispersion_table, eta_at,
@@ -316,7 +317,8 @@ def _light_path_row(tab, mi, row, ray, min_pdf, caustics, filter_glossy):
 @nb.njit(cache=True, error_model="numpy")
 def _trace_sample(bvh, cam, table, verts, tris, shn, smooth, mat, mt, shade, sd, regs, cl, row, lrow,
                   spread,
-                  ltab, ekind, eidx, ecdf, tri_sel, tri_area, world, params, fparams, key, s, x, y,
+                  ltab, ekind, eidx, ecdf, tri_sel, tri_area, world, tree, tri_leaf,
+                  params, fparams, key, s, x, y,
                   fwx, fwy, fwz):
     """One camera sample of pixel (x, y): (r, g, b, alpha, rays, depth, nx, ny, nz, ar, ag, ab).
     Node materials are evaluated per hit (shade_hit) into the scratch ``row``."""
@@ -342,6 +344,7 @@ def _trace_sample(bvh, cam, table, verts, tris, shn, smooth, mat, mt, shade, sd,
     bounce = 0
     nd = ngl = ntr = 0
     prev_pdf = 0.0
+    qpx = qpy = qpz = qnx = qny = qnz = 0.0   # last scattering vertex and normal (light tree MIS)
     prev_delta = True
     camera = True
     terminate = False
@@ -367,7 +370,9 @@ def _trace_sample(bvh, cam, table, verts, tris, shn, smooth, mat, mt, shade, sd,
             for i in range(nl):
                 tl, er, eg, eb, lpdf = light_hit(ltab, i, ox, oy, oz, dx, dy, dz, tsurf)
                 if tl > 0.0:
-                    w = 1.0 if camera else _hit_weight(mode, prev_delta, prev_pdf, lpdf)
+                    w = 1.0 if camera else _hit_weight(
+                        mode, prev_delta, prev_pdf,
+                        lpdf * light_tree_pmf(ltab, tree, i, qpx, qpy, qpz, qnx, qny, qnz))
                     cr, cg, cb = _clamp_light(br * er * w, bg * eg * w, bb * eb * w, lim)
                     Lr += cr
                     Lg += cg
@@ -422,7 +427,8 @@ def _trace_sample(bvh, cam, table, verts, tris, shn, smooth, mat, mt, shade, sd,
                 w = 1.0
             else:
                 # the distance from the last scattering vertex (through transparent surfaces)
-                lpdf = tri_sel[prim] * raylen * raylen / (max(abs(cos_g), 1e-12) * tri_area[prim])
+                lpdf = (tri_sel[prim] * triangle_tree_pmf(tri_leaf, tree, prim, qpx, qpy, qpz, qnx, qny, qnz)
+                        * raylen * raylen / (max(abs(cos_g), 1e-12) * tri_area[prim]))
                 w = _hit_weight(mode, prev_delta, prev_pdf, lpdf)
             cr, cg, cb = _clamp_light(br * er * w, bg * eg * w, bb * eb * w, lim)
             Lr += cr
@@ -453,8 +459,8 @@ def _trace_sample(bvh, cam, table, verts, tris, shn, smooth, mat, mt, shade, sd,
         limn = fparams[F_LIM_DIRECT] if bounce == 0 else fparams[F_LIM_INDIRECT]
         if mode != MIS_BSDF and ekind.shape[0] > 0:
             wx, wy, wz, dist, ler, leg, leb, lpdf, ldelta, ltri, lb1, lb2 = sample_light(
-                ltab, ekind, eidx, ecdf, tri_sel, tri_area, world, verts, tris, mat, mt,
-                px, py, pz, rand(key, s, base + 5), uc, ud)
+                ltab, ekind, eidx, ecdf, tri_sel, tri_area, world, tree, tri_leaf, verts, tris, mat, mt,
+                px, py, pz, nx, ny, nz, rand(key, s, base + 5), uc, ud)
             if ltri >= 0 and shade[2][mat[ltri], 1] > 0:
                 ler, leg, leb = _emission_at(shade, mat[ltri], sd, regs, cl, lrow, verts, tris, ltri,
                                             lb1, lb2, wx, wy, wz, dist)
@@ -539,6 +545,7 @@ def _trace_sample(bvh, cam, table, verts, tris, shn, smooth, mat, mt, shade, sd,
         bg *= wg
         bb *= wb
         prev_pdf = pdf
+        qpx, qpy, qpz, qnx, qny, qnz = px, py, pz, nx, ny, nz
         prev_delta = (flags & LOBE_DELTA) != 0
         if not prev_delta:                   # singular pdfs are 1e6 x in Cycles: no blur from them
             min_pdf = min(min_pdf, pdf)
@@ -588,7 +595,8 @@ def _accumulate(fsum, fsq, fcount, nonfinite, depthbuf, nsum, albedo, y, x, s,
 
 @nb.njit(cache=True, parallel=True, error_model="numpy")
 def _path_rows(bvh, cam, table, verts, tris, shn, smooth, mat, mt, shade, nregs, spread, ltab, ekind,
-               eidx, ecdf, tri_sel, tri_area, world, params, fparams, W, x0, x1, y0, y1, s0, s1, seed,
+               eidx, ecdf, tri_sel, tri_area, world, tree, tri_leaf,
+               params, fparams, W, x0, x1, y0, y1, s0, s1, seed,
                fsum, fsq, fcount, nonfinite, depthbuf, nsum, albedo, rays_row, active):
     fwx, fwy, fwz = camera_forward(cam)
     b0, b1, b2, b3, b4 = bvh                 # parfors cannot pass nested tuples: unpack
@@ -609,7 +617,8 @@ def _path_rows(bvh, cam, table, verts, tris, shn, smooth, mat, mt, shade, nregs,
             for s in range(s0, s1):
                 r, g, b, a, rays, dep, nx, ny, nz, ar, ag, ab = _trace_sample(
                     bvh, cam, table, verts, tris, shn, smooth, mat, mt, shade, sd, regs, cl, row,
-                    lrow, spread, ltab, ekind, eidx, ecdf, tri_sel, tri_area, world, params, fparams, key,
+                    lrow, spread, ltab, ekind, eidx, ecdf, tri_sel, tri_area, world, tree, tri_leaf,
+                    params, fparams, key,
                     s, x, y, fwx, fwy, fwz)
                 nr += rays
                 _accumulate(fsum, fsq, fcount, nonfinite, depthbuf, nsum, albedo, y, x, s,
@@ -662,7 +671,7 @@ def _add_spectral(sp, nlam, basis, rgbbar, r, g, b, w, limit):
 
 @nb.njit(cache=True, error_model="numpy")
 def _trace_sample_spectral(bvh, cam, table, verts, tris, shn, smooth, mat, mt, mtl, disp, basis,
-                           rgbbar, sp, shade, sd, regs, cl, row, lrow, spread, ltab, ekind, eidx, ecdf, tri_sel, tri_area, world, params,
+                           rgbbar, sp, shade, sd, regs, cl, row, lrow, spread, ltab, ekind, eidx, ecdf, tri_sel, tri_area, world, tree, tri_leaf, params,
                            fparams, key, s, x, y, fwx, fwy, fwz):
     """_trace_sample with 4 hero wavelengths (see Path's doc); same return tuple."""
     V = SOBOL_V
@@ -691,6 +700,7 @@ def _trace_sample_spectral(bvh, cam, table, verts, tris, shn, smooth, mat, mt, m
     bounce = 0
     nd = ngl = ntr = 0
     prev_pdf = 0.0
+    qpx = qpy = qpz = qnx = qny = qnz = 0.0   # last scattering vertex and normal (light tree MIS)
     prev_delta = True
     camera = True
     terminate = False
@@ -713,7 +723,9 @@ def _trace_sample_spectral(bvh, cam, table, verts, tris, shn, smooth, mat, mt, m
             for i in range(nl):
                 tl, er, eg, eb, lpdf = light_hit(ltab, i, ox, oy, oz, dx, dy, dz, tsurf)
                 if tl > 0.0:
-                    w = 1.0 if camera else _hit_weight(mode, prev_delta, prev_pdf, lpdf)
+                    w = 1.0 if camera else _hit_weight(
+                        mode, prev_delta, prev_pdf,
+                        lpdf * light_tree_pmf(ltab, tree, i, qpx, qpy, qpz, qnx, qny, qnz))
                     _add_spectral(sp, nlam, basis, rgbbar, er, eg, eb, w, lim)
         if prim < 0:
             if world[W_PROG] >= 0.0:                 # a world program: evaluated, map pdf
@@ -758,7 +770,8 @@ def _trace_sample_spectral(bvh, cam, table, verts, tris, shn, smooth, mat, mt, m
             if camera:
                 w = 1.0
             else:
-                lpdf = tri_sel[prim] * t * t / (max(abs(cos_g), 1e-12) * tri_area[prim])
+                lpdf = (tri_sel[prim] * triangle_tree_pmf(tri_leaf, tree, prim, qpx, qpy, qpz, qnx, qny, qnz)
+                        * t * t / (max(abs(cos_g), 1e-12) * tri_area[prim]))
                 w = _hit_weight(mode, prev_delta, prev_pdf, lpdf)
             _add_spectral(sp, nlam, basis, rgbbar, er, eg, eb, w, lim)
         if terminate:
@@ -782,8 +795,8 @@ def _trace_sample_spectral(bvh, cam, table, verts, tris, shn, smooth, mat, mt, m
         limn = fparams[F_LIM_DIRECT] if bounce == 0 else fparams[F_LIM_INDIRECT]
         if mode != MIS_BSDF and ekind.shape[0] > 0:
             wx, wy, wz, dist, ler, leg, leb, lpdf, ldelta, ltri, lb1, lb2 = sample_light(
-                ltab, ekind, eidx, ecdf, tri_sel, tri_area, world, verts, tris, mat, mt,
-                px, py, pz, rand(key, s, base + 5), uc, ud)
+                ltab, ekind, eidx, ecdf, tri_sel, tri_area, world, tree, tri_leaf, verts, tris, mat, mt,
+                px, py, pz, nx, ny, nz, rand(key, s, base + 5), uc, ud)
             if ltri >= 0 and shade[2][mat[ltri], 1] > 0:
                 ler, leg, leb = _emission_at(shade, mat[ltri], sd, regs, cl, lrow, verts, tris, ltri,
                                             lb1, lb2, wx, wy, wz, dist)
@@ -856,6 +869,7 @@ def _trace_sample_spectral(bvh, cam, table, verts, tris, shn, smooth, mat, mt, m
             sp[1, k] *= upsample(basis, sp[0, k], wr, wg, wb)
             q = max(q, abs(sp[1, k]))
         prev_pdf = pdf
+        qpx, qpy, qpz, qnx, qny, qnz = px, py, pz, nx, ny, nz
         prev_delta = (flags & LOBE_DELTA) != 0
         if not prev_delta:
             min_pdf = min(min_pdf, pdf)
@@ -893,7 +907,7 @@ def _trace_sample_spectral(bvh, cam, table, verts, tris, shn, smooth, mat, mt, m
 
 @nb.njit(cache=True, parallel=True, error_model="numpy")
 def _path_rows_spectral(bvh, cam, table, verts, tris, shn, smooth, mat, mt, disp, basis, rgbbar,
-                        shade, nregs, spread, ltab, ekind, eidx, ecdf, tri_sel, tri_area, world,
+                        shade, nregs, spread, ltab, ekind, eidx, ecdf, tri_sel, tri_area, world, tree, tri_leaf,
                         params, fparams, W, x0, x1, y0, y1, s0, s1, seed, fsum, fsq, fcount, nonfinite,
                         depthbuf, nsum, albedo, rays_row, active):
     fwx, fwy, fwz = camera_forward(cam)
@@ -917,7 +931,7 @@ def _path_rows_spectral(bvh, cam, table, verts, tris, shn, smooth, mat, mt, disp
             for s in range(s0, s1):
                 r, g, b, a, rays, dep, nx, ny, nz, ar, ag, ab = _trace_sample_spectral(
                     bvh, cam, table, verts, tris, shn, smooth, mat, mt, mtl, disp, basis, rgbbar,
-                    sp, shade, sd, regs, cl, row, lrow, spread, ltab, ekind, eidx, ecdf, tri_sel, tri_area, world, params, fparams, key, s,
+                    sp, shade, sd, regs, cl, row, lrow, spread, ltab, ekind, eidx, ecdf, tri_sel, tri_area, world, tree, tri_leaf, params, fparams, key, s,
                     x, y, fwx, fwy, fwz)
                 nr += rays
                 _accumulate(fsum, fsq, fcount, nonfinite, depthbuf, nsum, albedo, y, x, s,
@@ -985,7 +999,7 @@ class Path:
         self.spread = pixel_spread(sc.camera)
         self.spectral, disp = spectral_options(opts)
         self.disp = dispersion_table(sc.materials, disp) if self.spectral else None
-        self.lights = pack_light_set(sc, self.mt)
+        self.lights = pack_light_set(sc, self.mt, light_tree=bool(opts.get("light_tree", True)))
         self.shn = sc.shading_normals()
         self.albedo = ctx.film.add_pass("Albedo", 3)
         self.rays_row = np.zeros(ctx.film.height, np.int64)
@@ -1004,6 +1018,7 @@ class Path:
         if lights["filter_glossy"] > 0.0 and bsdf != "PRINCIPLED":
             lo.append(f"filter glossy: the {bsdf} BSDF has no GGX lobe to blur")
         ctx.stats["path"] = {"mis": mis, "sampler": sampler, "emitters": self.lights.count,
+                             "light_sampler": self.lights.sampler,
                              "rr_depth": int(p[P_RR]), "clamp": float(fp[F_CLAMP]), **lights,
                              "bounces": {"max": int(p[P_MAX_DEPTH]), "diffuse": int(p[P_DIFFUSE]),
                                          "glossy": int(p[P_GLOSSY]), "transmission": int(p[P_TRANSMIT]),
@@ -1026,14 +1041,16 @@ class Path:
                 c.scene_accel().data, c.cam, f.table, sc.vertices, sc.triangles, self.shn, sc.smooth,
                 sc.material, self.mt, self.disp, BASIS, RGB_BAR, self.shade.data,
                 self.shade.max_regs + 1, self.spread, ls.ltab, ls.ekind, ls.eidx, ls.ecdf,
-                ls.tri_sel, ls.tri_area, ls.world, self.params, self.fparams, f.width, x0, x1, y0, y1,
+                ls.tri_sel, ls.tri_area, ls.world, ls.tree, ls.tri_leaf,
+                self.params, self.fparams, f.width, x0, x1, y0, y1,
                 s0, s1, c.settings.seed, f.sum, f.sum_sq, f.count, f.nonfinite, f.depth,
                 f.normal_sum, self.albedo, self.rays_row, f.active)
             return int(self.rays_row.sum()) - before
         _path_rows(c.scene_accel().data, c.cam, f.table, sc.vertices, sc.triangles, self.shn, sc.smooth,
                    sc.material, self.mt, self.shade.data, self.shade.max_regs + 1, self.spread,
                    ls.ltab, ls.ekind, ls.eidx, ls.ecdf, ls.tri_sel,
-                   ls.tri_area, ls.world, self.params, self.fparams, f.width, x0, x1, y0, y1, s0, s1,
+                   ls.tri_area, ls.world, ls.tree, ls.tri_leaf,
+                   self.params, self.fparams, f.width, x0, x1, y0, y1, s0, s1,
                    c.settings.seed, f.sum, f.sum_sq, f.count, f.nonfinite, f.depth, f.normal_sum,
                    self.albedo, self.rays_row, f.active)
         return int(self.rays_row.sum()) - before
