@@ -168,7 +168,7 @@ def many(request):
 
 
 @pytest.mark.skipif("PATH" not in available_modes(), reason="mode PATH is not built")
-def test_path_matches_cycles(many, keep_images):
+def test_path_matches_cycles(many, keep_images, record_property):
     sc, ref, var = many
     out = render_illum(sc, PATH_SAMPLES)
     assert out.stats["path"]["light_sampler"] == "tree"
@@ -176,6 +176,8 @@ def test_path_matches_cycles(many, keep_images):
     keep_images("many_lights_PATH", out.image, ref)
     res = block_test(out.image, out.passes["Variance"], ref, var, k=4)
     ratio = float(out.image[..., :3].mean() / ref[..., :3].mean())
+    record_property("mean_illum_over_cycles", ratio)
+    print(f"many lights PATH {PATH_SAMPLES} spp: mean illum / Cycles = {ratio:.4f}; {res}")
     assert abs(ratio - 1.0) < MEAN_TOL, f"image mean illum / Cycles = {ratio:.4f}; {res}"
     assert res.passed, f"{res}; image mean illum / Cycles = {ratio:.4f}"
 

@@ -546,7 +546,10 @@ def sample_light(ltab, ekind, eidx, ecdf, tri_sel, tri_area, world, tree, tri_le
             sel * d2 / (cos_l * tri_area[t]), False, t, b1, b2)
 
 
-@nb.njit(cache=True, inline=INLINE, error_model="numpy")
+# The two tree pmfs are called, not inlined, and only behind a cheap test in PATH
+# (LT_TREE > 0, tri_leaf non-empty): inlined into _trace_sample they made the
+# few-lights Cornell box 1.5x slower (64 spp 128²: 1.9 s -> 2.9 s) with no tree in use.
+@nb.njit(cache=True, error_model="numpy")
 def light_tree_pmf(ltab, tree, i, px, py, pz, nx, ny, nz):
     """The light tree's probability of choosing analytic light i from p (normal n);
     1 for a light the power cdf selects alone.  Multiplies light_hit's pdf for MIS."""
@@ -556,7 +559,7 @@ def light_tree_pmf(ltab, tree, i, px, py, pz, nx, ny, nz):
     return tree_pmf(tree, leaf, px, py, pz, nx, ny, nz)
 
 
-@nb.njit(cache=True, inline=INLINE, error_model="numpy")
+@nb.njit(cache=True, error_model="numpy")
 def triangle_tree_pmf(tri_leaf, tree, t, px, py, pz, nx, ny, nz):
     """The light tree's probability of choosing emissive triangle t from p (normal n);
     1 without a tree.  Multiplies tri_sel[t] for MIS."""

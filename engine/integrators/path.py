@@ -105,7 +105,7 @@ from ..bsdf import (LOBE_DELTA, LOBE_DIFFUSE, LOBE_TRANSMIT, LOBE_TRANSPARENT, M
                     pack_materials)
 from ..camera import camera_forward, camera_ray, pixel_spread
 from ..film import film_add, filter_sample
-from ..lightsample import (INF, light_hit, light_tree_pmf, pack_light_set, sample_light,
+from ..lightsample import (INF, LT_TREE, light_hit, light_tree_pmf, pack_light_set, sample_light,
                            triangle_tree_pmf)
 from ..render import register_mode
 from ..sampling import DIM_BOUNCE, DIMS_PER_BOUNCE, pixel_key, rand
@@ -370,9 +370,9 @@ def _trace_sample(bvh, cam, table, verts, tris, shn, smooth, mat, mt, shade, sd,
             for i in range(nl):
                 tl, er, eg, eb, lpdf = light_hit(ltab, i, ox, oy, oz, dx, dy, dz, tsurf)
                 if tl > 0.0:
-                    w = 1.0 if camera else _hit_weight(
-                        mode, prev_delta, prev_pdf,
-                        lpdf * light_tree_pmf(ltab, tree, i, qpx, qpy, qpz, qnx, qny, qnz))
+                    if ltab[i, LT_TREE] > 0.0 and not camera:
+                        lpdf *= light_tree_pmf(ltab, tree, i, qpx, qpy, qpz, qnx, qny, qnz)
+                    w = 1.0 if camera else _hit_weight(mode, prev_delta, prev_pdf, lpdf)
                     cr, cg, cb = _clamp_light(br * er * w, bg * eg * w, bb * eb * w, lim)
                     Lr += cr
                     Lg += cg
@@ -427,8 +427,9 @@ def _trace_sample(bvh, cam, table, verts, tris, shn, smooth, mat, mt, shade, sd,
                 w = 1.0
             else:
                 # the distance from the last scattering vertex (through transparent surfaces)
-                lpdf = (tri_sel[prim] * triangle_tree_pmf(tri_leaf, tree, prim, qpx, qpy, qpz, qnx, qny, qnz)
-                        * raylen * raylen / (max(abs(cos_g), 1e-12) * tri_area[prim]))
+                lpdf = tri_sel[prim] * raylen * raylen / (max(abs(cos_g), 1e-12) * tri_area[prim])
+                if tri_leaf.shape[0] > 0:
+                    lpdf *= triangle_tree_pmf(tri_leaf, tree, prim, qpx, qpy, qpz, qnx, qny, qnz)
                 w = _hit_weight(mode, prev_delta, prev_pdf, lpdf)
             cr, cg, cb = _clamp_light(br * er * w, bg * eg * w, bb * eb * w, lim)
             Lr += cr
@@ -723,9 +724,9 @@ def _trace_sample_spectral(bvh, cam, table, verts, tris, shn, smooth, mat, mt, m
             for i in range(nl):
                 tl, er, eg, eb, lpdf = light_hit(ltab, i, ox, oy, oz, dx, dy, dz, tsurf)
                 if tl > 0.0:
-                    w = 1.0 if camera else _hit_weight(
-                        mode, prev_delta, prev_pdf,
-                        lpdf * light_tree_pmf(ltab, tree, i, qpx, qpy, qpz, qnx, qny, qnz))
+                    if ltab[i, LT_TREE] > 0.0 and not camera:
+                        lpdf *= light_tree_pmf(ltab, tree, i, qpx, qpy, qpz, qnx, qny, qnz)
+                    w = 1.0 if camera else _hit_weight(mode, prev_delta, prev_pdf, lpdf)
                     _add_spectral(sp, nlam, basis, rgbbar, er, eg, eb, w, lim)
         if prim < 0:
             if world[W_PROG] >= 0.0:                 # a world program: evaluated, map pdf
@@ -770,8 +771,9 @@ def _trace_sample_spectral(bvh, cam, table, verts, tris, shn, smooth, mat, mt, m
             if camera:
                 w = 1.0
             else:
-                lpdf = (tri_sel[prim] * triangle_tree_pmf(tri_leaf, tree, prim, qpx, qpy, qpz, qnx, qny, qnz)
-                        * t * t / (max(abs(cos_g), 1e-12) * tri_area[prim]))
+                lpdf = tri_sel[prim] * t * t / (max(abs(cos_g), 1e-12) * tri_area[prim])
+                if tri_leaf.shape[0] > 0:
+                    lpdf *= triangle_tree_pmf(tri_leaf, tree, prim, qpx, qpy, qpz, qnx, qny, qnz)
                 w = _hit_weight(mode, prev_delta, prev_pdf, lpdf)
             _add_spectral(sp, nlam, basis, rgbbar, er, eg, eb, w, lim)
         if terminate:
