@@ -110,6 +110,9 @@ def build():
 
 
 # ---- renders (the source above this line keys the Cycles cache)
+# Measured (Blender 5.0.1, numba 0.68.1; 2-core shared machine): PATH 256 spp at 0.9924 x Cycles'
+# mean, 288 / 288 block tests pass (96 blocks x RGB), worst |z| 2.66.  Noise at 64 spp, illum /
+# Cycles: tree 1.22, power cdf 1.87 (Variance pass); from the spread of 4 seeds: 1.235 / 1.873.
 SEEDS = tuple(range(1, 9))
 SAMPLES = 64                     # per seed, both renderers (equal samples)
 BOUNCES = 4
