@@ -142,7 +142,11 @@ def render_illum(sc, mode, samples, patch_size=None):
     import engine
     from addon.engine import make_render_settings
     from addon.export import export_scene
+    from addon.cycles_reference import configure_cycles
     from addon.properties import settings_dict
+    # Cycles' light paths are what PATH / AUTO take (the add-on's default): the comparison's,
+    # also when the reference came from the cache and never configured this scene
+    configure_cycles(sc, samples, **CYCLES)
     sc.render.engine = "ILLUM"
     s = sc.illum
     s.mode, s.samples, s.seed = mode, samples, 1

@@ -28,7 +28,9 @@ SUN angle a             L = colour · S / (π sin²(a/2)) over the cone a/2,
                         sampled uniformly in the cone
 AREA                    L = colour · P / (π A), one-sided along local −Z,
                         × spread factor; sampled uniformly on the shape
-emissive triangle       L = material emission, two-sided; uniform on the triangle
+emissive triangle       L = material emission, two-sided; uniform on the triangle, or
+                        uniform in its solid angle where it is near and large
+                        (engine/sphtri.py; triangle_pdf gives MIS the same pdf)
 world                   uniform radiance, uniform sphere sampling; a world program:
                         its importance map (engine/world.py), radiance re-evaluated
 =====================  ======================================================
@@ -63,6 +65,7 @@ from .scene import (AREA_DISK, AREA_ELLIPSE, LIGHT_AREA, LIGHT_POINT, LIGHT_SPOT
                     LIGHT_SUN)
 from ._jit import INLINE
 from .world import W_MW, world_sample
+from .sphtri import sample as sph_sample, solid_angle, use_solid_angle
 from .lighttree import NODE_SIZE, TREE_MIN, build_tree, leaves, tree_pmf, tree_sample
 
 LT_KIND = 0
@@ -520,18 +523,39 @@ def sample_light(ltab, ekind, eidx, ecdf, tri_sel, tri_area, world, tree, tri_le
         return (s * math.cos(phi), s * math.sin(phi), z, INF, world[0], world[1], world[2],
                 sel / (4.0 * math.pi), False, -2, 0.0, 0.0)
     t = i
-    su = math.sqrt(u1)
-    b0 = 1.0 - su
-    b1 = u2 * su
-    b2 = 1.0 - b0 - b1
     i0, i1, i2 = tris[t, 0], tris[t, 1], tris[t, 2]
-    qx = b0 * verts[i0, 0] + b1 * verts[i1, 0] + b2 * verts[i2, 0]
-    qy = b0 * verts[i0, 1] + b1 * verts[i1, 1] + b2 * verts[i2, 1]
-    qz = b0 * verts[i0, 2] + b1 * verts[i1, 2] + b2 * verts[i2, 2]
     ax, ay, az = verts[i1, 0] - verts[i0, 0], verts[i1, 1] - verts[i0, 1], verts[i1, 2] - verts[i0, 2]
     bx, by, bz = verts[i2, 0] - verts[i0, 0], verts[i2, 1] - verts[i0, 1], verts[i2, 2] - verts[i0, 2]
     nx, ny, nz = ay * bz - az * by, az * bx - ax * bz, ax * by - ay * bx
     ln = math.sqrt(nx * nx + ny * ny + nz * nz)
+    v0x, v0y, v0z = verts[i0, 0], verts[i0, 1], verts[i0, 2]
+    if use_solid_angle(px, py, pz, v0x, v0y, v0z, v0x + ax, v0y + ay, v0z + az, v0x + bx, v0y + by, v0z + bz):
+        # near and large: uniform in the solid angle (engine/sphtri.py), pdf 1 / Ω
+        wx, wy, wz, om = sph_sample(px, py, pz, v0x, v0y, v0z, v0x + ax, v0y + ay, v0z + az,
+                                    v0x + bx, v0y + by, v0z + bz, u1, u2)
+        den = wx * nx + wy * ny + wz * nz
+        if not (om > 0.0) or den == 0.0:
+            return 0.0, 0.0, 1.0, 0.0, 0.0, 0.0, 0.0, 0.0, False, -1, 0.0, 0.0
+        d = ((v0x - px) * nx + (v0y - py) * ny + (v0z - pz) * nz) / den
+        if not (d > 0.0):
+            return 0.0, 0.0, 1.0, 0.0, 0.0, 0.0, 0.0, 0.0, False, -1, 0.0, 0.0
+        # the point's barycentrics (a varying emission is evaluated there)
+        ex, ey, ez = px + d * wx - v0x, py + d * wy - v0y, pz + d * wz - v0z
+        g11, g12, g22 = ax * ax + ay * ay + az * az, ax * bx + ay * by + az * bz, bx * bx + by * by + bz * bz
+        e1, e2 = ex * ax + ey * ay + ez * az, ex * bx + ey * by + ez * bz
+        det = g11 * g22 - g12 * g12
+        b1 = min(max((g22 * e1 - g12 * e2) / det, 0.0), 1.0) if det > 0.0 else 1.0 / 3.0
+        b2 = min(max((g11 * e2 - g12 * e1) / det, 0.0), 1.0 - b1) if det > 0.0 else 1.0 / 3.0
+        m = mat[t]
+        return (wx, wy, wz, d, mt[m, MT_EMIT], mt[m, MT_EMIT + 1], mt[m, MT_EMIT + 2],
+                sel / om, False, t, b1, b2)
+    su = math.sqrt(u1)
+    b0 = 1.0 - su
+    b1 = u2 * su
+    b2 = 1.0 - b0 - b1
+    qx = b0 * verts[i0, 0] + b1 * verts[i1, 0] + b2 * verts[i2, 0]
+    qy = b0 * verts[i0, 1] + b1 * verts[i1, 1] + b2 * verts[i2, 1]
+    qz = b0 * verts[i0, 2] + b1 * verts[i1, 2] + b2 * verts[i2, 2]
     dx, dy, dz = qx - px, qy - py, qz - pz
     d2 = dx * dx + dy * dy + dz * dz
     if d2 <= 0.0 or ln == 0.0:
@@ -544,6 +568,21 @@ def sample_light(ltab, ekind, eidx, ecdf, tri_sel, tri_area, world, tree, tri_le
     m = mat[t]
     return (wx, wy, wz, d, mt[m, MT_EMIT], mt[m, MT_EMIT + 1], mt[m, MT_EMIT + 2],
             sel * d2 / (cos_l * tri_area[t]), False, t, b1, b2)
+
+
+@nb.njit(cache=True, error_model="numpy")
+def triangle_pdf(verts, tris, tri_area, t, px, py, pz, dist, cos_l):
+    """Solid-angle pdf (selection not included) with which sample_light draws the
+    direction from p to emissive triangle t, met at distance dist with |cos θ_l| =
+    cos_l: 1 / Ω where it samples the solid angle (engine/sphtri.py's rule), else
+    dist² / (cos_l A)."""
+    i0, i1, i2 = tris[t, 0], tris[t, 1], tris[t, 2]
+    if use_solid_angle(px, py, pz, verts[i0, 0], verts[i0, 1], verts[i0, 2], verts[i1, 0], verts[i1, 1],
+                       verts[i1, 2], verts[i2, 0], verts[i2, 1], verts[i2, 2]):
+        om = solid_angle(px, py, pz, verts[i0, 0], verts[i0, 1], verts[i0, 2], verts[i1, 0], verts[i1, 1],
+                         verts[i1, 2], verts[i2, 0], verts[i2, 1], verts[i2, 2])
+        return 1.0 / om if om > 0.0 else 0.0
+    return dist * dist / (max(cos_l, 1e-12) * tri_area[t])
 
 
 # The two tree pmfs are called, not inlined, and only behind a cheap test in PATH

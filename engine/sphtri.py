@@ -86,9 +86,12 @@ def sample(px, py, pz, ax, ay, az, bx, by, bz, cx, cy, cz, u1, u2):
     if la == 0.0 or lb == 0.0 or lc == 0.0:
         return 0.0, 0.0, 1.0, 0.0
     # normals of the three great circles (edges AB, BC, CA)
-    nabx, naby, nabz, l1 = _unit(*_cross(Ax, Ay, Az, Bx, By, Bz))
-    nbcx, nbcy, nbcz, l2 = _unit(*_cross(Bx, By, Bz, Cx, Cy, Cz))
-    ncax, ncay, ncaz, l3 = _unit(*_cross(Cx, Cy, Cz, Ax, Ay, Az))
+    x, y, z = _cross(Ax, Ay, Az, Bx, By, Bz)
+    nabx, naby, nabz, l1 = _unit(x, y, z)
+    x, y, z = _cross(Bx, By, Bz, Cx, Cy, Cz)
+    nbcx, nbcy, nbcz, l2 = _unit(x, y, z)
+    x, y, z = _cross(Cx, Cy, Cz, Ax, Ay, Az)
+    ncax, ncay, ncaz, l3 = _unit(x, y, z)
     if l1 == 0.0 or l2 == 0.0 or l3 == 0.0:
         return 0.0, 0.0, 1.0, 0.0
     # the spherical triangle's angles at A, B, C: between the planes meeting there

@@ -12,7 +12,7 @@ from scipy import stats
 from engine.bsdf import pack_materials
 from engine.demo import look_at, quad
 from engine.lightsample import (LT_TREE, light_hit, light_tree_pmf, pack_light_set, sample_light,
-                                triangle_tree_pmf)
+                                triangle_pdf, triangle_tree_pmf)
 from engine.lighttree import N_IDX, N_LEFT, TREE_MIN, build_tree, tree_pmf, tree_sample
 from engine.render import RenderSettings, render
 from engine.scene import Camera, Lights, Materials, Scene
@@ -145,7 +145,9 @@ def _nee_vs_mis(ltab, ekind, eidx, ecdf, tri_sel, tri_area, world, tree, tri_lea
             g = np.cross(a, b)
             cos_l = abs(wx * g[0] + wy * g[1] + wz * g[2]) / np.linalg.norm(g)
             sel = tri_sel[tri] * triangle_tree_pmf(tri_leaf, tree, tri, p[0], p[1], p[2], n[0], n[1], n[2])
-            out[k, 1] = sel * d * d / (cos_l * tri_area[tri])
+            # what PATH's MIS computes for a BSDF ray meeting the triangle (lightsample.triangle_pdf:
+            # 1 / Ω where the triangle is sampled in its solid angle, else d² / (cos A))
+            out[k, 1] = sel * triangle_pdf(verts, tris, tri_area, tri, p[0], p[1], p[2], d, cos_l)
             continue
         for i in range(ltab.shape[0]):
             t, r, g_, b, hp = light_hit(ltab, i, p[0], p[1], p[2], wx, wy, wz, 1e31)

@@ -105,7 +105,7 @@ from ..bsdf import (LOBE_DELTA, LOBE_DIFFUSE, LOBE_TRANSMIT, LOBE_TRANSPARENT, M
                     pack_materials)
 from ..camera import camera_forward, camera_ray, pixel_spread
 from ..film import film_add, filter_sample
-from ..lightsample import (INF, LT_TREE, light_hit, light_tree_pmf, pack_light_set, sample_light,
+from ..lightsample import (INF, LT_TREE, light_hit, light_tree_pmf, pack_light_set, sample_light, triangle_pdf,
                            triangle_tree_pmf)
 from ..render import register_mode
 from ..sampling import DIM_BOUNCE, DIMS_PER_BOUNCE, pixel_key, rand
@@ -427,7 +427,8 @@ def _trace_sample(bvh, cam, table, verts, tris, shn, smooth, mat, mt, shade, sd,
                 w = 1.0
             else:
                 # the distance from the last scattering vertex (through transparent surfaces)
-                lpdf = tri_sel[prim] * raylen * raylen / (max(abs(cos_g), 1e-12) * tri_area[prim])
+                lpdf = tri_sel[prim] * triangle_pdf(verts, tris, tri_area, prim, qpx, qpy, qpz, raylen,
+                                                    abs(cos_g))
                 if tri_leaf.shape[0] > 0:
                     lpdf *= triangle_tree_pmf(tri_leaf, tree, prim, qpx, qpy, qpz, qnx, qny, qnz)
                 w = _hit_weight(mode, prev_delta, prev_pdf, lpdf)
@@ -771,7 +772,7 @@ def _trace_sample_spectral(bvh, cam, table, verts, tris, shn, smooth, mat, mt, m
             if camera:
                 w = 1.0
             else:
-                lpdf = tri_sel[prim] * t * t / (max(abs(cos_g), 1e-12) * tri_area[prim])
+                lpdf = tri_sel[prim] * triangle_pdf(verts, tris, tri_area, prim, qpx, qpy, qpz, t, abs(cos_g))
                 if tri_leaf.shape[0] > 0:
                     lpdf *= triangle_tree_pmf(tri_leaf, tree, prim, qpx, qpy, qpz, qnx, qny, qnz)
                 w = _hit_weight(mode, prev_delta, prev_pdf, lpdf)
