@@ -270,15 +270,16 @@ def bench_scene(name, spps, tmp):
                                   mean_ratio=float(img.mean() / ref.mean())))
         stats = {k: out.stats.get(k) for k in ("left_out", "cycles_light_paths", "mode")}
         print(name, spp, runs["cycles"][-1], runs["illum"][-1], flush=True)
-    # extend the faster renderer's series (doubling spp) until both cover the same times
+    # extend the faster renderer's series (doubling spp) until it reaches the other's longest time
+    target = max(runs["cycles"][-1]["time_s"], runs["illum"][-1]["time_s"])
+    short = "illum" if runs["illum"][-1]["time_s"] < runs["cycles"][-1]["time_s"] else "cycles"
     for _ in range(8):
-        tc, ti = runs["cycles"][-1]["time_s"], runs["illum"][-1]["time_s"]
-        if abs(math.log(ti / tc)) < math.log(1.05):
+        if runs[short][-1]["time_s"] >= target / 1.05:
             break
-        spp = 2 * (runs["illum"] if ti < tc else runs["cycles"])[-1]["spp"]
+        spp = 2 * runs[short][-1]["spp"]
         if spp > MAX_SPP:
             break
-        if ti < tc:
+        if short == "illum":
             img, dt, out = illum_render(sc, spp)
             runs["illum"].append(dict(spp=spp, time_s=dt, rmse=rmse(img, ref),
                                       mean_ratio=float(img.mean() / ref.mean())))
