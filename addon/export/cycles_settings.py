@@ -88,7 +88,8 @@ def cycles_light_paths(scene):
         return None
     values = {"max_bounces": int(cy.max_bounces)}
     for prop, _key, kind in _OPTIONS:
-        v = getattr(cy, prop)
+        # Blender < 3.5 has no light tree (use_light_tree): its Cycles samples by power
+        v = getattr(cy, prop, False if prop == "use_light_tree" else None)
         values[prop] = _fl(v) if kind is float else kind(v)
     values["pixel_filter_type"] = str(cy.pixel_filter_type)
     values["filter_width"] = _fl(cy.filter_width)
