@@ -966,6 +966,28 @@ def _set_obj(color=None, pass_index=0):
     return setup
 
 
+def _vertex_instances(fam, k, mat):
+    """Variant k's cell as four instances of one small plane, made by vertex
+    instancing (a parent mesh of four loose vertices, Instancing › Vertices):
+    Cycles gives each instance its own Object Info (location, random) and its
+    own object space; the add-on exports them as instances of one prototype."""
+    sc = bpy.context.scene
+    q = fam.n * fam.px / 4                      # a quadrant's half size
+    me = _plane_mesh(f"I{k}", 0.9 * q)          # pixel centres stay 0.1 px inside its edges
+    me.materials.append(mat)
+    child = bpy.data.objects.new(f"I{k}", me)
+    pm = bpy.data.meshes.new(f"V{k}")
+    pm.from_pydata([(-q, -q, 0), (q, -q, 0), (q, q, 0), (-q, q, 0)], [], [])
+    parent = bpy.data.objects.new(f"V{k}", pm)
+    sc.collection.objects.link(parent)
+    sc.collection.objects.link(child)
+    cx, cy = fam.centre(k)
+    parent.location = (cx, cy, 0.0)
+    parent.instance_type = "VERTS"
+    child.parent = parent
+    return parent
+
+
 @family("object_info", offset=1.0)
 def object_info_family():
     def oi(out):
@@ -981,6 +1003,11 @@ def object_info_family():
         Variant("Alpha Random Index", all3, setup=_set_obj((0.9, 0.1, 0.4, 0.25), 7)),
         Variant("Random", oi("Random")),
         Variant("Material Index", oi("Material Index")),
+        # per instance: its own random, location and object space (not its prototype's)
+        Variant("Random (vertex instances)", oi("Random"), make=_vertex_instances),
+        Variant("Location (vertex instances)", oi("Location"), make=_vertex_instances),
+        Variant("Object coordinates (vertex instances)",
+                lambda m: m.node("ShaderNodeTexCoord").outputs["Object"], make=_vertex_instances),
     ]
 
 

@@ -211,6 +211,14 @@ def _scene_any(acc, mo, mats, nmov, ox, oy, oz, dx, dy, dz, tmax):
 
 
 @nb.njit(cache=True, inline=INLINE, error_model="numpy")
+def slot_instance(nmov, k):
+    """The instance id of slot k for shading (its Object Info row): k - nmov for a
+    static instance; -1 for the static base and for the moving slots, whose
+    shading keeps their object's (a moving instance: its prototype's) row."""
+    return k - nmov if k >= nmov else -1
+
+
+@nb.njit(cache=True, inline=INLINE, error_model="numpy")
 def hit_matrix(acc, mats, nmov, k):
     """The transform row of slot k (scene_closest): a moving slot's row at the
     ray's time or a static instance's matrix (mats[0], unused, for k = -1)."""

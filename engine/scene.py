@@ -463,6 +463,9 @@ class Camera:
         self.border = tuple(float(x) for x in b)
 
 
+
+OI_SIZE = 21      # an Object Info row's width (engine/shader/svm.py OI_*)
+
 # ---------------------------------------------------------------- instances
 @dataclass
 class Instances:
@@ -476,21 +479,28 @@ class Instances:
       ``Scene.object_motion``: instance i's world geometry at shutter sample k
       is motion[i, k] @ matrix[i] @ stored geometry (times: Scene.motion_times).
       A moving instance still shares its prototype's triangles (engine/motion.py).
+    object_info: None, or (N,21) float32 Object Info rows per instance, laid out
+      as ``Scene.object_info`` (location, colour, alpha, pass index, random,
+      world-to-object 3x4): what the Object Info node and Object coordinates read
+      on instance i (Cycles gives every instance its own random and location).
+      None: each instance takes its prototype's colour, alpha, pass index and
+      random, with its own location and inverse matrix from ``matrix``.
     """
     object: np.ndarray
     matrix: np.ndarray
     names: list = field(default_factory=list)
     motion: np.ndarray | None = None
+    object_info: np.ndarray | None = None
 
     @property
     def count(self):
         return self.object.shape[0]
 
     @classmethod
-    def make(cls, object, matrix, names=None, motion=None):
+    def make(cls, object, matrix, names=None, motion=None, object_info=None):
         """Build an instance table (validated against a scene by ``Scene``)."""
         return cls(object=object, matrix=matrix, names=list(names) if names is not None else [],
-                   motion=motion)
+                   motion=motion, object_info=object_info)
 
     def moving(self):
         """(N,) bool: instance i's delta differs from the identity at some sample."""
@@ -517,6 +527,12 @@ class Instances:
                                  "an instance needs an invertible matrix")
         if self.names and len(self.names) != N:
             raise ValueError(f"instances.names: has {len(self.names)} names for {N} instances")
+        if self.object_info is not None:
+            self.object_info = _arr("instances.object_info", self.object_info, np.float32, (OI_SIZE,))
+            if self.object_info.shape[0] != N:
+                raise ValueError(f"instances.object_info: has {self.object_info.shape[0]} rows "
+                                 f"for {N} instances")
+            _finite("instances.object_info", self.object_info)
         if self.motion is not None:
             self.motion = _arr("instances.motion", self.motion, np.float64, None)
             mo = self.motion
@@ -723,6 +739,8 @@ class Scene:
                     t = c[:, :, :3].astype(np.float64) @ a_lin_t(a_mat=m)
                     t /= np.maximum(np.linalg.norm(t, axis=2, keepdims=True), 1e-300)
                     c[:, :, :3] = t
+                    if flip:                   # a mirror flips the bitangent (MeshData.transformed_attrs)
+                        c[:, :, 3] = -c[:, :, 3]
                 aparts[k].append(c[:, [0, 2, 1]] if flip else c)
             oparts.append(np.full(sel.shape[0], n_obj + i, np.int32))
             names.append(ins.names[i] if ins.names else f"{self.object_names[o]}[{i}]")
@@ -743,8 +761,7 @@ class Scene:
                      shaders=self.shaders, images=self.images,
                      world_shader=self.world_shader, world_map_resolution=self.world_map_resolution,
                      attributes={k: np.concatenate(v) for k, v in aparts.items()} or None,
-                     object_info=None if self.object_info is None else np.concatenate(
-                         [self.object_info[:n_obj], self.object_info[ins.object]]))
+                     object_info=self.info_rows())
 
     # -- validation -------------------------------------------------------
     def _validate(self):
@@ -791,6 +808,13 @@ class Scene:
         if len(self.object_names) < n_obj:
             self.object_names = list(self.object_names) + [
                 f"object{i}" for i in range(len(self.object_names), n_obj)]
+        if self.object_info is not None:
+            self.object_info = _arr("object_info", self.object_info, np.float32, (OI_SIZE,))
+            _finite("object_info", self.object_info)
+            n_obj = len(self.object_names)
+            if self.object_info.shape[0] < n_obj:
+                raise ValueError(f"object_info: has {self.object_info.shape[0]} rows for "
+                                 f"{n_obj} objects")
 
         if self.normals is not None:
             given = self.normals
@@ -837,9 +861,11 @@ class Scene:
         M = self.materials.count
         if self.shaders is not None and len(self.shaders) != M:
             raise ValueError(f"shaders: has {len(self.shaders)} entries for {M} materials")
-        table, _keys = build_table(self.shaders, M, self.images, self.attributes, self.object_info,
+        table, _keys = build_table(self.shaders, M, self.images, self.attributes, self.info_rows(),
                                    self.triangles, self.materials.names, self.object_index,
-                                   camera=self.camera, world=self.world_shader)
+                                   camera=self.camera, world=self.world_shader,
+                                   instance_base=None if self.instances is None
+                                   else len(self.object_names))
         self.warnings.extend(w for w in table.warnings if w not in self.warnings)
         self._shader_table = table
         derive_material_rows(self, table)
@@ -891,6 +917,28 @@ class Scene:
         """Motion samples are given (object_motion or instances.motion), moving or not."""
         return self.object_motion is not None or (self.instances is not None
                                                   and self.instances.motion is not None)
+
+    def info_rows(self):
+        """(O + N, 21) float32 Object Info rows: the objects' (``object_info``, zeros
+        where it is None), then one per instance (``instances.object_info``, or
+        derived from its prototype's row and its matrix) — the rows of the
+        flattened scene's objects, and of the shader table (an instance hit reads
+        row O + instance).  None when there are neither rows nor instances."""
+        ins = self.instances
+        n_obj = len(self.object_names)
+        if self.object_info is None and ins is None:
+            return None
+        obj = np.zeros((n_obj, OI_SIZE), np.float32) if self.object_info is None else \
+            self.object_info[:n_obj]
+        if ins is None:
+            return obj
+        if ins.object_info is not None:
+            rows = ins.object_info
+        else:
+            rows = obj[ins.object].copy() if n_obj else np.zeros((ins.count, OI_SIZE), np.float32)
+            rows[:, 0:3] = ins.matrix[:, :3, 3]
+            rows[:, 9:21] = np.linalg.inv(ins.matrix)[:, :3, :4].reshape(-1, 12)
+        return np.ascontiguousarray(np.concatenate([obj, rows]), np.float32)
 
     def _validate_instances(self):
         ins = self.instances

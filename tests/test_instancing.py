@@ -471,3 +471,126 @@ def test_axis_parallel_rays_render(mode):
                lights=Lights.make(["POINT"], position=[[0, 0, 3]], power=[100.0]), camera=cam)
     out = render(sc, RenderSettings(mode=mode, samples=2, filter="BOX", shadows=True))
     assert np.isfinite(out.image).all() and out.image[..., :3].mean() > 0
+
+
+
+# ------------------------------------------------- per-instance shading data
+def _emission(node_type, output):
+    return {"nodes": {"src": {"type": node_type, "params": {}, "inputs": {}},
+                      "em": {"type": "EMISSION", "params": {}, "inputs": {"Color": ["src", output]}}},
+            "output": {"Surface": ["em", "Emission"]}}
+
+
+def _rows(matrix, random=None):
+    """(N, 21) Object Info rows for objects / instances at ``matrix`` (N, 4, 4)."""
+    n = len(matrix)
+    rows = np.zeros((n, 21), np.float32)
+    rows[:, 0:3] = matrix[:, :3, 3]
+    rows[:, 3:7] = 1.0
+    if random is not None:
+        rows[:, 8] = random
+    rows[:, 9:21] = np.linalg.inv(matrix)[:, :3, :4].reshape(n, 12)
+    return rows
+
+
+def _with(base, **kw):
+    """``base`` rebuilt with some fields replaced (instances, shaders, ...)."""
+    f = dict(vertices=base.vertices, triangles=base.triangles, normals=base.normals,
+             smooth=base.smooth, material=base.material, object_index=base.object_index,
+             object_names=base.object_names, materials=base.materials, lights=base.lights,
+             camera=base.camera, world=base.world, instances=base.instances)
+    f.update(kw)
+    return Scene(**f)
+
+
+RANDOMS = (np.arange(10) + 1) / 11.0
+WHITTED_1 = RenderSettings(mode="WHITTED", samples=1, filter="BOX", filter_width=1.0, max_depth=1)
+
+
+@pytest.mark.parametrize("info", [True, False])
+def test_instances_read_their_own_object_info_and_object_coordinates(info):
+    """Cycles gives every instance its own Object Info (random, location) and
+    Object coordinates through its own matrix: the traced instances shade as
+    the flattened scene (whose instance objects carry those rows); with rows
+    given, the spheres show one Random per instance, never their prototype's
+    (0.99).  Without rows an instance keeps its prototype's random (documented)
+    but still gets its own matrix for Object coordinates."""
+    base = instanced_scene(40, 30)
+    ins = base.instances
+    mats = Materials.make(3, kd=[[0, 0, 0]] * 3)     # a black floor: only emission is seen
+    sc = _with(base, materials=mats,
+               instances=Instances.make(object=ins.object, matrix=ins.matrix,
+                                        object_info=_rows(ins.matrix, RANDOMS) if info else None),
+               shaders=[None, _emission("OBJECT_INFO", "Random"), _emission("TEX_COORD", "Object")],
+               object_info=_rows(np.repeat(np.eye(4)[None], 3, axis=0), 0.99))
+    a = render(sc, WHITTED_1)
+    b = render(sc.flattened(), WHITTED_1)
+    assert a.stats["instances"]["flattened"] is False
+    _agree(a, b)
+    assert np.abs(a.image[..., :3] - b.image[..., :3]).mean() < 1e-5
+    img = a.image[..., :3]
+    grey = (img[..., 0] > 0.01) & (np.ptp(img, axis=2) < 1e-6)       # the spheres' pixels
+    levels = np.unique(np.round(img[..., 0][grey], 4))
+    if info:
+        seen = [np.any(np.isclose(levels, r, atol=1e-4)) for r in RANDOMS[:5]]
+        assert all(seen) and len(levels) == 5, levels      # the five sphere instances' own values
+        assert not np.any(np.isclose(levels, 0.99, atol=1e-3)), levels
+    else:
+        assert np.all(np.isclose(levels, 0.99, atol=1e-3)), levels
+    # Object coordinates: the boxes' (coloured) pixels agree with the flattened render above;
+    # a prototype-frame lookup would differ (the stored box sits away from every instance)
+    assert np.sum(~grey & (img.max(axis=2) > 0.01)) > 50
+
+
+def _sphere_tangents(sc):
+    """(T, 3, 4) azimuthal tangents of the sphere prototype's corners (sign +1),
+    (1, 0, 0, 1) elsewhere."""
+    p = sc.vertices[sc.triangles].astype(np.float64) - np.array([0.1, -0.2, 0.05])
+    t = np.cross(np.array([0.0, 0.0, 1.0]), p)
+    ln = np.linalg.norm(t, axis=2, keepdims=True)
+    t = np.where(ln > 1e-6, t / np.maximum(ln, 1e-300), np.array([1.0, 0.0, 0.0]))
+    out = np.zeros(sc.triangles.shape + (4,), np.float32)
+    out[..., :3] = t
+    out[..., 3] = 1.0
+    out[sc.object_index != 1] = (1.0, 0.0, 0.0, 1.0)
+    return out
+
+
+def test_instanced_normal_maps_use_the_instances_tangents():
+    """A tangent-space normal map on instanced spheres (rotated, non-uniformly
+    scaled and mirrored instances): tangents stored in the prototype's object
+    space go through each instance's matrix (the bitangent flipped by a mirror),
+    as the exporter does for a world-space copy — the traced instances shade as
+    the flattened scene.  The map visibly changes the image."""
+    base = instanced_scene(40, 30)
+    ins = base.instances
+    nmap = {"nodes": {"nm": {"type": "NORMAL_MAP", "params": {"space": "TANGENT", "uv_map": "UVMap"},
+                             "inputs": {"Color": [0.85, 0.6, 0.75]}},
+                      "bsdf": {"type": "BSDF_DIFFUSE", "params": {},
+                               "inputs": {"Color": [0.8, 0.3, 0.2], "Normal": ["nm", "Normal"]}}},
+            "output": {"Surface": ["bsdf", "BSDF"]}}
+    sc = _with(base, instances=Instances.make(object=ins.object, matrix=ins.matrix,
+                                              object_info=_rows(ins.matrix)),
+               shaders=[None, nmap, None], object_info=_rows(np.repeat(np.eye(4)[None], 3, axis=0)),
+               attributes={"tangent:UVMap": _sphere_tangents(base),
+                           "normal": np.asarray(base.normals, np.float32)})
+    a = render(sc, WHITTED_1)
+    b = render(sc.flattened(), WHITTED_1)
+    _agree(a, b)
+    assert np.abs(a.image[..., :3] - b.image[..., :3]).mean() < 1e-5
+    c = render(base, WHITTED_1)
+    assert np.abs(a.image[..., :3] - c.image[..., :3]).mean() > 1e-3
+
+
+def test_bad_instance_object_info_names_the_field():
+    sc = instanced_scene(8, 6)
+    ins = sc.instances
+    with pytest.raises(ValueError, match="instances.object_info: has 3 rows"):
+        _with(sc, instances=Instances.make(object=ins.object, matrix=ins.matrix,
+                                           object_info=np.zeros((3, 21), np.float32)))
+    bad = np.zeros((ins.count, 21), np.float32)
+    bad[2, 8] = np.nan
+    with pytest.raises(ValueError, match="instances.object_info"):
+        _with(sc, instances=Instances.make(object=ins.object, matrix=ins.matrix, object_info=bad))
+    with pytest.raises(ValueError, match="object_info: has 2 rows for 3 objects"):
+        _with(sc, object_info=np.zeros((2, 21), np.float32))

@@ -131,7 +131,7 @@ def export_scene(depsgraph, *, frame_set=None, width=None, height=None, name=Non
         counts[e[0]] = counts.get(e[0], 0) + 1
     instanced = {k for k, c in counts.items() if c >= 2} if instancing else set()
     proto_id = {}
-    inst_obj, inst_mat, inst_names, inst_keys = [], [], [], []
+    inst_obj, inst_mat, inst_names, inst_keys, inst_infos = [], [], [], [], []
 
     def add_part(md, v, tri, nrm, oid, attrs):
         nonlocal n_verts
@@ -156,6 +156,7 @@ def export_scene(depsgraph, *, frame_set=None, width=None, height=None, name=Non
             inst_mat.append(m)
             inst_names.append(name_i)
             inst_keys.append((ident, m))
+            inst_infos.append(info)                # its own random, location, inverse matrix
             continue
         v, tri, nrm = md.transformed(m)
         oid = len(object_names)
@@ -199,7 +200,8 @@ def export_scene(depsgraph, *, frame_set=None, width=None, height=None, name=Non
     if inst_obj:
         kw["instances"] = engine.Instances.make(object=np.array(inst_obj, np.int32),
                                                 matrix=np.array(inst_mat, np.float64),
-                                                names=inst_names, motion=inst_motion)
+                                                names=inst_names, motion=inst_motion,
+                                                object_info=np.array(inst_infos, np.float32))
 
     return engine.Scene(materials=materials, lights=lights, camera=cam, world=wld.color,
                         world_shader=wld.graph, world_map_resolution=wld.map_resolution,

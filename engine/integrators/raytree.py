@@ -91,7 +91,7 @@ from ..lights import (LIGHT_MESH, LP_DIR, MESH_LIGHT_EPS, LP_KIND, LP_POS, LP_RG
                       spot_factor)
 from ..materials.models import classic_factors
 from ..sphtri import sample as sph_sample, use_solid_angle
-from ..motion import hit_matrix, new_mats, scene_any, scene_closest, set_time
+from ..motion import hit_matrix, new_mats, scene_any, scene_closest, set_time, slot_instance
 from ..bsdf import layout as BL
 from ..sampling import DIM_LENS_U, DIM_LENS_V, DIM_TIME, concentric_disk, mix32, pixel_key, rand
 from ..scene import (AREA_DISK, AREA_ELLIPSE, LIGHT_AREA, LIGHT_POINT, LIGHT_SPOT,
@@ -464,7 +464,8 @@ def shadow_transmit(bvh, mo, mats, nmov, shd, scr, tsp, verts, tris, shn, smooth
             gx, gy, gz, nx, ny, nz = -gx, -gy, -gz, -nx, -ny, -nz
         if shd[2][m, 1] > 0:
             shade_hit(shd, scr[3], m, scr[0], scr[1], scr[2], scr[3], verts, tris, prim, u, v,
-                      px, py, pz, gx, gy, gz, nx, ny, nz, dx, dy, dz, front, k, RAY_SHADOW, t, t, 0.0)
+                      px, py, pz, gx, gy, gz, nx, ny, nz, dx, dy, dz, front, slot_instance(nmov, k),
+                      RAY_SHADOW, t, t, 0.0)
             cr, cg, cb = scr[3][0, BL.MT_TRANSP], scr[3][0, BL.MT_TRANSP + 1], scr[3][0, BL.MT_TRANSP + 2]
         tr, tg, tb = tr * cr, tg * cg, tb * cb
         if tr <= 0.0 and tg <= 0.0 and tb <= 0.0:
@@ -711,7 +712,8 @@ def trace_tree(bvh, mo, mats, nmov, verts, tris, shn, smooth, mat, mt, shd, scr,
                 RAY_REFLECT | (RAY_GLOSSY if kind == KIND_GLOSSY else RAY_SINGULAR | RAY_GLOSSY))
             _t, _i, nx, ny, nz = shade_hit(shd, scr[3], m, scr[0], scr[1], scr[2], scr[3],
                                            verts, tris, prim, u, v, px, py, pz, gx, gy, gz,
-                                           nx, ny, nz, rdx, rdy, rdz, front, k, ray, t, t, spread)
+                                           nx, ny, nz, rdx, rdy, rdz, front, slot_instance(nmov, k),
+                                           ray, t, t, spread)
             classic_row(scr[3], 0, scr[4], 0)
             tab, mi = scr[4], 0
         # -- emission, ambient, lights -----------------------------------

@@ -51,7 +51,8 @@ class ShaderTable:
     def max_regs(self):
         return int(max(self.prog[:, PROG_NREG].max(initial=1), 1))
 
-    tri_object: np.ndarray = None   # (T,) int32 object id per triangle (Object Info)
+    tri_object: np.ndarray = None   # (T + 1,) int32 object id per triangle (Object Info), then
+    #                                 the first instance row or -1 (build_table._tri_object)
 
     @property
     def data(self):
@@ -122,13 +123,25 @@ def _camera_row(camera, camera_matrix):
     return camera_row(np.eye(4) if camera_matrix is None else camera_matrix)
 
 
+def _tri_object(object_index, T, instance_base):
+    """(max(T, 1) + 1,) int32: the object id per triangle, then the Object Info row
+    of instance 0 (-1 without instances: an instance hit keeps its prototype's row)."""
+    ids = np.zeros(max(T, 1), np.int32) if object_index is None or T == 0 else \
+        np.asarray(object_index, np.int32)
+    return np.ascontiguousarray(np.concatenate(
+        [ids, [-1 if instance_base is None else int(instance_base)]]), np.int32)
+
+
 def build_table(graphs, materials_count, images=(), attributes=None, object_info=None,
                 triangles=None, names=None, object_index=None, camera_matrix=None, camera=None,
-                world=None):
+                world=None, instance_base=None):
     """Compile the node materials of a scene.
 
     graphs: list (one per material row) of graph dicts or None (the Materials
-    row as given); attributes: {key: (T, 3, k) float32}; object_info (O, 21);
+    row as given); attributes: {key: (T, 3, k) float32}; object_info (O, 21), or
+    (O + N, 21) with instances: the instances' rows from row ``instance_base`` = O on
+    (Scene.info_rows; an instance hit reads row O + its instance index, through
+    ``tri_object``'s last entry);
     camera_matrix: the camera's camera-to-world 4x4 (Texture Coordinate > Camera;
     its row is appended after the objects' rows, objinfo[-1]); camera: the scene's
     engine.Camera instead (its matrix, and its view plane for Texture Coordinate >
@@ -192,9 +205,7 @@ def build_table(graphs, materials_count, images=(), attributes=None, object_info
                         atlas=atlas, programs=programs,
                         const_rows=np.full((max(materials_count, 1), L.MT_SIZE), np.nan),
                         warnings=warnings,
-                        tri_object=np.ascontiguousarray(
-                            np.zeros(max(T, 1), np.int32) if object_index is None or T == 0
-                            else object_index, np.int32))
+                        tri_object=_tri_object(object_index, T, instance_base))
     # constant programs: evaluate once; their instruction count drops to 0
     sd = np.zeros(SD_SIZE)
     sd[3:6] = (0.0, 0.0, 1.0)

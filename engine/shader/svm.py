@@ -22,7 +22,7 @@ from . import nodes as N
 from .hit import fill_background, fill_sd  # noqa: E402
 from .hit import (RAY_BAKE, RAY_CAMERA, RAY_DIFFUSE, RAY_GLOSSY, RAY_REFLECT, RAY_SHADOW,
                   RAY_SINGULAR, RAY_TRANSMIT, SD_BACK, SD_DEPTH, SD_DIFF_DEPTH, SD_DPDU, SD_DPDV, SD_GLOSSY_DEPTH,
-                  SD_I, SD_N, SD_NG, SD_OBJ, SD_P, SD_PRIM, SD_RAY, SD_RAYLEN, SD_SAVE, SD_SIZE, SD_SPREAD,
+                  SD_I, SD_INST, SD_N, SD_NG, SD_OBJ, SD_P, SD_PRIM, SD_RAY, SD_RAYLEN, SD_SAVE, SD_SIZE, SD_SPREAD,
                   SD_T, SD_TRANS_DEPTH, SD_TRANSP_DEPTH, SD_U, SD_V)
 from .ops_color import (bright_contrast, combine_color, float_curve, fresnel, gamma_node,
                         hsv_adjust, invert_node, layer_weight, mix_color, mix_legacy, ramp_lookup,
@@ -213,6 +213,41 @@ def _object_normal(objinfo, ob, x, y, z):
 
 
 @nb.njit(cache=True, error_model="numpy")
+def _instance_tangent(objinfo, ob, cattr, sd, col, sign):
+    """The interpolated tangent of a traced instance's hit in world space, by the
+    export's rule for a world-space copy (MeshData.transformed_attrs,
+    Scene.flattened): each corner's object-space tangent through the instance's
+    matrix A (the inverse of its row's world-to-object part W: A = adj(W) /
+    det W), renormalised, then interpolated; the bitangent sign flipped by a
+    mirror (det < 0)."""
+    b = OI_INV
+    m = objinfo[ob]
+    w00, w01, w02 = m[b], m[b + 1], m[b + 2]
+    w10, w11, w12 = m[b + 4], m[b + 5], m[b + 6]
+    w20, w21, w22 = m[b + 8], m[b + 9], m[b + 10]
+    c00, c01, c02 = w11 * w22 - w12 * w21, w02 * w21 - w01 * w22, w01 * w12 - w02 * w11
+    c10, c11, c12 = w12 * w20 - w10 * w22, w00 * w22 - w02 * w20, w02 * w10 - w00 * w12
+    c20, c21, c22 = w10 * w21 - w11 * w20, w01 * w20 - w00 * w21, w00 * w11 - w01 * w10
+    det = w00 * c00 + w01 * c10 + w02 * c20
+    p = int(sd[SD_PRIM])
+    u, v = sd[SD_U], sd[SD_V]
+    tx = ty = tz = 0.0
+    for c in range(3):
+        wc = 1.0 - u - v if c == 0 else (u if c == 1 else v)
+        ax, ay, az = cattr[p, c, col], cattr[p, c, col + 1], cattr[p, c, col + 2]
+        x = c00 * ax + c01 * ay + c02 * az
+        y = c10 * ax + c11 * ay + c12 * az
+        z = c20 * ax + c21 * ay + c22 * az
+        ln = math.sqrt(x * x + y * y + z * z)
+        if ln > 0.0:
+            k = wc / ln if det > 0.0 else -wc / ln        # adj(W) = det W · A: undo its sign
+            tx += x * k
+            ty += y * k
+            tz += z * k
+    return tx, ty, tz, sign if det >= 0.0 else -sign
+
+
+@nb.njit(cache=True, error_model="numpy")
 def _normal_map(space, regs, i, o, sd, cattr, col, ncol, objinfo):
     """Cycles' svm_node_normal_map (tangent / object / world / Blender's spaces).
 
@@ -230,6 +265,9 @@ def _normal_map(space, regs, i, o, sd, cattr, col, ncol, objinfo):
         tx, ty, tz = _attr(cattr, sd, col, 4, 0), _attr(cattr, sd, col, 4, 1), _attr(cattr, sd, col, 4, 2)
         sign = _attr(cattr, sd, col, 4, 3)
         ob = int(sd[SD_OBJ])
+        if sd[SD_INST] >= 0.0 and ob >= 0 and ob < objinfo.shape[0]:
+            # a traced instance: its prototype's tangents are in object space
+            tx, ty, tz, sign = _instance_tangent(objinfo, ob, cattr, sd, col, sign)
         if ncol >= 0 and ob >= 0 and ob < objinfo.shape[0]:
             snx, sny, snz = _object_normal(objinfo, ob, _attr(cattr, sd, ncol, 3, 0),
                                            _attr(cattr, sd, ncol, 3, 1), _attr(cattr, sd, ncol, 3, 2))
@@ -744,8 +782,12 @@ def shade_hit(shade, mt, m, sd, regs, cl, row, verts, tris, prim, u, v, px, py, 
 def _shade_hit(shade, m, sd, regs, cl, row, verts, tris, prim, u, v, px, py, pz, gx, gy, gz,
                nx, ny, nz, dx, dy, dz, front, inst, ray, t, raylen, spread):
     """shade_hit's evaluation of a varying material (scalars already cast)."""
+    tob = shade[9]
+    ob = tob[prim]
+    if inst >= 0 and tob[tob.shape[0] - 1] >= 0:     # an instance: its own Object Info row
+        ob = tob[tob.shape[0] - 1] + inst
     fill_sd(sd, verts, tris, prim, u, v, px, py, pz, gx, gy, gz, nx, ny, nz, dx, dy, dz,
-            not front, shade[9][prim], inst, m, ray, t, raylen, spread)
+            not front, ob, inst, m, ray, t, raylen, spread)
     eval_closure(shade, m, sd, regs, cl, row)
     return sd[SD_N], sd[SD_N + 1], sd[SD_N + 2]
 
