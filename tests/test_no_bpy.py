@@ -23,3 +23,27 @@ def test_importing_every_engine_module_loads_no_blender():
             "print(bad); sys.exit(1 if bad else 0)\n")
     r = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, timeout=600)
     assert r.returncode == 0, r.stdout + r.stderr
+
+
+def test_every_mode_renders_with_the_declared_runtime_dependencies_only():
+    """scipy (a test extra) and the other test-only packages are not runtime
+    dependencies: with them made unimportable, every engine module imports and
+    RADIOSITY (the mode that used scipy.sparse for its patch graph) renders."""
+    code = ("import sys\n"
+            "for m in ('scipy', 'colour', 'hypothesis', 'flip_evaluator'):\n"
+            "    sys.modules[m] = None\n"
+            "import importlib, pathlib\n"
+            f"root = pathlib.Path({str(ENGINE)!r})\n"
+            "for p in sorted(root.rglob('*.py')):\n"
+            "    if p.name != '__init__.py':\n"
+            "        importlib.import_module('engine.' + '.'.join(p.relative_to(root).with_suffix('').parts))\n"
+            "from engine import RenderSettings, render\n"
+            "from engine.demo import demo_scene\n"
+            "sc = demo_scene(24, 18)\n"
+            "out = render(sc, RenderSettings(mode='RADIOSITY', samples=1))\n"
+            "import numpy as np\n"
+            "assert np.isfinite(out.image).all() and out.image[..., :3].mean() > 0.01\n"
+            "print('ok')\n")
+    r = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, timeout=900,
+                       cwd=str(ENGINE.parent))
+    assert r.returncode == 0 and "ok" in r.stdout, r.stdout + r.stderr

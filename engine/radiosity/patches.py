@@ -34,8 +34,8 @@ from __future__ import annotations
 import math
 from dataclasses import dataclass
 
+import numba as nb
 import numpy as np
-import scipy.sparse as sp
 
 
 @dataclass
@@ -50,7 +50,9 @@ class Patches:
       the triangle's local nodes in node_map.
     node_map (sum (n+1)(n+2)/2,) int32 local node -> welded node id.
     node_count: welded nodes.  surface (T,) int32 surface group of a triangle.
-    node_weights: (nodes x patches) scipy CSR, rows summing to 1 (area weights).
+    node_weights: (rows, cols, weights) of the (nodes x patches) area-weight matrix in
+      coordinate form, each node's weights summing to 1 (numpy only: scipy is not a
+      runtime dependency).
     patch_size: the target size used, m.
     light (P,) int32: the area light a patch belongs to, −1 for scene patches.
     scene_triangles: triangles 0 .. scene_triangles−1 are the scene's; the
@@ -79,7 +81,13 @@ class Patches:
 
     def node_values(self, values):
         """(nodes, C) area-weighted means of per-patch ``values`` (P, C)."""
-        return np.ascontiguousarray(self.node_weights @ np.asarray(values, np.float64))
+        rows, cols, w = self.node_weights
+        v = np.asarray(values, np.float64)
+        flat = v.reshape(v.shape[0], -1)
+        out = np.zeros((self.node_count, flat.shape[1]))
+        for c in range(flat.shape[1]):
+            out[:, c] = np.bincount(rows, weights=w * flat[cols, c], minlength=self.node_count)
+        return np.ascontiguousarray(out.reshape((self.node_count,) + v.shape[1:]))
 
 
 def default_patch_size(scene):
@@ -203,9 +211,41 @@ def surface_groups(scene, crease_deg=30.0):
     fn = scene.face_normals().astype(np.float64)
     ok = (scene.material[a] == scene.material[b]) & \
          (np.sum(fn[a] * fn[b], axis=1) > math.cos(math.radians(crease_deg)))
-    g = sp.coo_matrix((np.ones(int(ok.sum())), (a[ok], b[ok])), shape=(T, T))
-    _, labels = sp.csgraph.connected_components(g, directed=False)
-    return labels.astype(np.int32)
+    return _components(T, a[ok].astype(np.int64), b[ok].astype(np.int64))
+
+
+@nb.njit(cache=True)
+def _components(n, a, b):
+    """(n,) int32 connected-component labels 0, 1, ... (in order of each
+    component's smallest member) of the undirected graph with edges (a_k, b_k):
+    union-find with path halving."""
+    parent = np.arange(n)
+    for k in range(a.shape[0]):
+        x, y = a[k], b[k]
+        while parent[x] != x:
+            parent[x] = parent[parent[x]]
+            x = parent[x]
+        while parent[y] != y:
+            parent[y] = parent[parent[y]]
+            y = parent[y]
+        if x != y:
+            if x < y:
+                parent[y] = x
+            else:
+                parent[x] = y
+    labels = np.empty(n, np.int32)
+    nxt = 0
+    for i in range(n):
+        r = i
+        while parent[r] != r:
+            r = parent[r]
+        parent[i] = r
+        if r == i:
+            labels[i] = nxt
+            nxt += 1
+        else:
+            labels[i] = labels[r]
+    return labels
 
 
 def triangle_levels(scene, patch_size):
@@ -300,16 +340,16 @@ def make_patches(scene, patch_size=None, levels=None, crease_deg=30.0, lights=No
     n_nodes = int(node_map.max()) + 1 if N else 0
     rows = node_map[patch_nodes].reshape(-1)
     cols = np.repeat(np.arange(P), 3)
-    w = sp.csr_matrix((np.repeat(area, 3), (rows, cols)), shape=(n_nodes, P))
-    s = np.asarray(w.sum(axis=1)).reshape(-1)
-    w = sp.diags(1.0 / np.where(s > 0, s, 1.0)) @ w
+    wts = np.repeat(area, 3).astype(np.float64)
+    s = np.bincount(rows, weights=wts, minlength=n_nodes)
+    w = (rows.astype(np.int64), cols.astype(np.int64), wts / np.where(s > 0, s, 1.0)[rows])
     light = scene.light[tri_of]
     material = np.where(light >= 0, 0, scene.material[tri_of]).astype(np.int32)
     return Patches(corners=corners, centroid=corners.mean(axis=1), normal=normal, area=area,
                    material=material, tri=tri_of,
                    tri_level=lev, tri_patch0=tri_patch0, tri_node0=tri_node0,
                    node_map=node_map, node_count=n_nodes, surface=surface,
-                   node_weights=w.tocsr(), patch_size=float(patch_size),
+                   node_weights=w, patch_size=float(patch_size),
                    light=light.astype(np.int32), scene_triangles=int(scene.scene_triangles))
 
 
