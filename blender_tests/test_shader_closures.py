@@ -121,7 +121,8 @@ def sphere(mat):
     ob = bpy.context.active_object
     ob.name = "Sphere"
     bpy.ops.object.shade_smooth()
-    ob.data.materials.append(mat)
+    if mat is not None:                 # None: no material slot (Cycles' default surface)
+        ob.data.materials.append(mat)
     return ob
 
 
@@ -431,6 +432,14 @@ def _(n):
     """Translucent BSDF (diffuse transmission), coloured."""
     t = n.new("ShaderNodeBsdfTranslucent", Color=(0.8, 0.7, 0.4))
     return n.surface(t)
+
+
+@case("no_material", lights=("point",))
+def _(n):
+    """No material at all: Cycles' default surface (a Principled BSDF with its defaults).
+    illum's former fallback, a Diffuse BSDF of 0.8, fails this comparison (86 % of the
+    blocks pass, worst |z| 37: no specular layer)."""
+    return None
 
 
 @case("sheen", xfail={"point": SHEEN, "world": SHEEN})

@@ -392,6 +392,35 @@ def test_material_without_node_tree(fresh):
         assert describe(m)[0] is None
 
 
+def test_faces_without_a_material_get_cycles_default_surface(fresh):
+    """No slot and an empty slot both take Cycles' default surface (a default
+    Principled BSDF, ShaderManager::add_default), the same BSDF row as a default
+    Principled material; every mode's classic row is derived from that row, so
+    all modes agree with Cycles (PATH: test_shader_closures' no_material case)."""
+    from addon.export import export_scene
+    from addon.export.material import default_surface_graph
+    H.camera()
+    H.plane("NoSlot", location=(-3, 0, 0))
+    H.plane("EmptySlot", location=(0, 0, 0)).data.materials.append(None)
+    m, nt, out = new_material("DefaultPrincipled")
+    nt.links.new(nt.nodes.new("ShaderNodeBsdfPrincipled").outputs[0], out.inputs["Surface"])
+    H.plane("Principled", location=(3, 0, 0)).data.materials.append(m)
+    bpy.context.view_layer.update()
+    scene = export_scene(bpy.context.evaluated_depsgraph_get())
+    names = list(scene.materials.names)
+    assert sorted(names) == ["(default)", "DefaultPrincipled"], names
+    d, p = names.index("(default)"), names.index("DefaultPrincipled")
+    assert scene.shaders[d] == default_surface_graph()
+    table = scene.shader_table()
+    assert not table.varying[d] and not table.varying[p]
+    np.testing.assert_array_equal(table.const_rows[d], table.const_rows[p])
+    for col in ("ka", "kd", "ks", "n", "mirror", "transmittance", "ior", "base_color", "roughness",
+                "specular"):
+        np.testing.assert_array_equal(getattr(scene.materials, col)[d],
+                                      getattr(scene.materials, col)[p], err_msg=col)
+    assert scene.materials.ks[d].max() > 0          # a specular layer: not the old Diffuse 0.8
+
+
 class _Sock:
     def __init__(self, identifier, value, kind="VALUE"):
         self.identifier = self.name = identifier

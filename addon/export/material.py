@@ -7,7 +7,9 @@ from it (engine/shader/closure.py) — the add-on holds no mapping of its own.
 
 As Cycles (blender/shader.cpp): a material without a node tree is a Diffuse
 BSDF of its viewport colour (``diffuse_color``); a face without a material
-uses the default surface, a Diffuse BSDF of grey 0.8.  ``material.illum`` with
+(no slot, an empty slot) uses Cycles' default surface (scene/shader.cpp,
+ShaderManager::add_default): a Principled BSDF with every input at its default
+(base colour 0.8, roughness 0.5, IOR 1.5, Multiscatter GGX), in every mode.  ``material.illum`` with
 ``use_node_tree`` off replaces all of this by its own Phong coefficients (a
 row of ``engine.Materials``, no graph).
 """
@@ -38,6 +40,13 @@ def diffuse_graph(color):
     return {"nodes": {"Diffuse BSDF": {"type": "BSDF_DIFFUSE", "params": {},
                                        "inputs": {"Color": c, "Roughness": 0.0}}},
             "output": {"Surface": ["Diffuse BSDF", "BSDF"]}}
+
+
+def default_surface_graph():
+    """The graph of Cycles' default surface: a Principled BSDF with its default inputs."""
+    return {"nodes": {"Principled BSDF": {"type": "BSDF_PRINCIPLED",
+                                          "params": {"distribution": "MULTI_GGX"}, "inputs": {}}},
+            "output": {"Surface": ["Principled BSDF", "BSDF"]}}
 
 
 def _row_from_overrides(ill):
@@ -77,7 +86,7 @@ class MaterialTable:
             if ill is not None and not ill.use_node_tree:
                 row = _row_from_overrides(ill)
             elif mat is None:
-                graph = diffuse_graph((0.8, 0.8, 0.8))
+                graph = default_surface_graph()
             else:
                 graph = _shader.material_graph(mat, self.images, self.warnings, self.frame)
                 if graph is None:
