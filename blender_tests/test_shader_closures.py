@@ -207,6 +207,12 @@ def compare(case, lighting, tmp_path, keep_images=None, illum_material=None):
 # ------------------------------------------------------------------ cases
 CASES = {}
 
+SUBSURFACE = ("Subsurface approximated as diffuse (closure.py): Cycles' random-walk BSSRDF "
+              "(radius (1, 0.2, 0.1) x 0.05 m on the 0.6 m sphere, base 0.8) against illum's Lambert "
+              "base: on the sphere illum/Cycles = 1.016 / 1.022 / 1.027 (R / G / B, +- 0.004) under "
+              "the world, 91.7 % of the blocks pass, worst |z| 4.5 (the point light's case passes: "
+              "1.016 / 1.008 / 1.018 +- 0.005, |z| 3.6; test_subsurface_approximation_error)")
+
 # Known disagreements, each measured with this file's settings (mean of the
 # image illum/Cycles − 1, worst block |z|) and traced to its source.
 SHEEN = ("Sheen BSDF adds nothing in illum (closure.py); Cycles' microfiber sheen (bsdf_sheen.h, "
@@ -221,6 +227,15 @@ def case(name, lights=("point", "world"), xfail=None, **kw):
         CASES[name] = dict(name=name, material=f, lights=lights, xfail=xfail or {}, **kw)
         return f
     return deco
+
+
+def _subsurface(n):
+    p = n.new("ShaderNodeBsdfPrincipled", Roughness=0.5, **{"Base Color": (0.8, 0.8, 0.8),
+                                                           "Subsurface Weight": 1.0})
+    assert tuple(p.inputs["Subsurface Radius"].default_value) == pytest.approx((1.0, 0.2, 0.1))
+    assert p.inputs["Subsurface Scale"].default_value == pytest.approx(0.05)
+    assert p.subsurface_method == "RANDOM_WALK"
+    return p
 
 
 @case("principled_rough")
@@ -434,6 +449,13 @@ def _(n):
     return n.surface(t)
 
 
+@case("principled_subsurface", xfail={"world": SUBSURFACE})
+def _(n):
+    """Principled BSDF with Subsurface Weight 1 at the default radius (1, 0.2, 0.1) and
+    scale (0.05 m): Cycles' random walk; illum approximates it as the diffuse lobe."""
+    return n.surface(_subsurface(n))
+
+
 @case("no_material", lights=("point",))
 def _(n):
     """No material at all: Cycles' default surface (a Principled BSDF with its defaults).
@@ -464,6 +486,42 @@ def _params():
 def test_closure_matches_cycles(name, lighting, empty_scene, tmp_path, keep_images):
     res, *_ = compare(CASES[name], lighting, tmp_path, keep_images)
     assert res.passed, str(res)
+
+
+def sphere_pixels(size=SIZE):
+    """(size, size) bool: pixels whose whole filter footprint (±1.5 px) sees the sphere,
+    from the camera of ``build`` (pinhole, lens 50 mm, sensor 36 mm, 50° down)."""
+    a = math.radians(50.0)
+    rot = np.array([[1, 0, 0], [0, math.cos(a), -math.sin(a)], [0, math.sin(a), math.cos(a)]])
+    oc = np.array([0.0, -2.4, 2.6]) - np.array([0.0, 0.0, SPHERE_Z])
+    inside = np.ones((size, size), bool)
+    for dy in np.linspace(-1.5, 1.5, 4):
+        for dx in np.linspace(-1.5, 1.5, 4):
+            j, i = np.meshgrid(np.arange(size) + 0.5 + dx, np.arange(size) + 0.5 + dy)
+            d = np.stack([j / size - 0.5, 0.5 - i / size, np.full(j.shape, -50.0 / 36.0)], -1) @ rot.T
+            d /= np.linalg.norm(d, axis=-1, keepdims=True)
+            b = (d * oc).sum(-1)
+            inside &= b * b - (oc @ oc - 0.36) > 0
+    return inside
+
+
+@pytest.mark.parametrize("lighting, low, high", [("point", 0.99, 1.04), ("world", 0.99, 1.04)])
+def test_subsurface_approximation_error(lighting, low, high, empty_scene, tmp_path):
+    """Subsurface approximated as diffuse, measured: the sphere's mean illum / Cycles per
+    channel (its standard error from both variances).  Measured with this file's settings:
+    point 1.016 / 1.008 / 1.018 (± 0.005), world 1.016 / 1.022 / 1.027 (± 0.004) — the
+    random walk loses a little light (mostly red, the longest radius) that Lambert keeps.
+    The band 0.99..1.04 is those numbers ± 3 standard errors, rounded out: the error of the
+    approximation at the default scale stays a few %."""
+    res, out, ref, var = compare(CASES["principled_subsurface"], lighting, tmp_path)
+    m = sphere_pixels()
+    assert m.sum() >= 60
+    v = out.passes["Variance"]
+    v = v[..., :3] if v.ndim == 3 else np.repeat(v[..., None], 3, -1)
+    a, b = out.image[..., :3][m].mean(axis=0), ref[..., :3][m].mean(axis=0)
+    se = a / b * np.sqrt(v[m].sum(axis=0) / a ** 2 + var[m].sum(axis=0) / b ** 2) / m.sum()
+    ratio = a / b
+    assert np.all(ratio > low) and np.all(ratio < high), f"illum / Cycles {ratio} +- {se}"
 
 
 # ------------------------------------------------------------------ power

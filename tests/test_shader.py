@@ -119,6 +119,21 @@ def test_unknown_node_in_a_group_warns_and_uses_defaults():
     assert np.all(np.isfinite(table.const_rows[0]))
 
 
+def test_principled_subsurface_is_named_an_approximation():
+    """Subsurface Weight > 0 renders as the diffuse lobe: the warning and left_out say
+    "Subsurface approximated as diffuse"; the BSDF row is that of the same Principled
+    without subsurface (Lambert of the base colour)."""
+    base = dict(base_color=(0.7, 0.4, 0.2), roughness=0.5)
+    p = compile_graph(material(principled(subsurface_weight=1.0, **base)), name="Skin")
+    assert p.left_out == {"Principled BSDF: Subsurface approximated as diffuse"}
+    assert any("Subsurface approximated as diffuse" in w and "material 'Skin'" in w for w in p.warnings)
+    table, _ = build_table([material(principled(subsurface_weight=1.0, **base)),
+                            material(principled(**base))], 2)
+    np.testing.assert_array_equal(table.const_rows[0], table.const_rows[1])
+    assert any(s.startswith("Principled BSDF: Subsurface approximated as diffuse") for s in table.left_out())
+    assert compile_graph(material(principled(**base))).left_out == set()
+
+
 def test_three_hundred_node_chain():
     nodes = {"n0": node("TEX_COORD")}
     prev = link("n0", "UV")

@@ -14,7 +14,8 @@ Principled BSDF    alpha a: transparent += w(1−a), then w ×= a; metal += w m 
                    base, Schlick); glass += w (1−m) t (tint base, white reflection);
                    layer += w (1−m)(1−t) (specular of the adjusted η over Lambert base);
                    emission += w · colour · strength; Diffuse Roughness (4.3+): the
-                   base's Oren–Nayar as the Diffuse BSDF's.  Coat, sheen, subsurface,
+                   base's Oren–Nayar as the Diffuse BSDF's.  Subsurface approximated as
+                   diffuse (its BSSRDF as the Lambert base).  Coat, sheen,
                    anisotropy and specular tint are left out (compiler warning).
 Diffuse BSDF       bare diffuse += w colour; roughness σ > 0: Cycles' Oren–Nayar (Fujii's
                    improved model with the OpenPBR multiple-scattering term; σ

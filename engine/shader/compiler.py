@@ -29,6 +29,8 @@ SIZE = {"F": 1, "V": 3, "C": 3, "S": 0}
 ZERO3 = (0.0, 0.0, 0.0)
 SD_SOURCES = {"@N": 0, "@P": 1, "@I": 2, "@NG": 3}      # OP_SD param: which sd vector
 LEFT_OUT_NODE = "is not supported: its inputs' defaults are used"
+# Principled inputs that are rendered by an approximation (named in the warning and left_out)
+PRINCIPLED_APPROXIMATED = {"Subsurface Weight": "Subsurface approximated as diffuse"}
 
 
 @dataclass
@@ -399,8 +401,13 @@ class _Compiler:
                 val = given.get(ident)
                 if val is not None and (is_link(val) or check_constant(val, here)[:len(np.atleast_1d(dflt))]
                                         != tuple(np.atleast_1d(dflt).astype(float))):
-                    self.warn(f"{here}: '{ident}' is not modelled (left out)")
-                    self.left_out.add(f"Principled BSDF {ident}")
+                    approx = PRINCIPLED_APPROXIMATED.get(ident)
+                    if approx is not None:
+                        self.warn(f"{here}: {approx} (Lambert of the base colour, no random walk)")
+                        self.left_out.add(f"Principled BSDF: {approx}")
+                    else:
+                        self.warn(f"{here}: '{ident}' is not modelled (left out)")
+                        self.left_out.add(f"Principled BSDF {ident}")
         if t in ("BSDF_SHEEN", "BSDF_VELVET", "HOLDOUT"):
             self.warn(f"{here}: modelled approximately (see engine/shader/closure.py)")
             self.left_out.add({"HOLDOUT": "Holdout: cuts the alpha in PATH with a transparent film only"}.get(
