@@ -181,8 +181,9 @@ class Variant:
     cell's plane; ``setup(obj)`` edits the object after it is made (attributes);
     ``tol`` its tolerance."""
 
-    def __init__(self, name, build, setup=None, tol=TOL, make=None):
+    def __init__(self, name, build, setup=None, tol=TOL, make=None, half=False):
         self.name, self.build, self.setup, self.tol, self.make = name, build, setup, tol, make
+        self.half = half          # texels Cycles stores as half: one half ULP of slack
 
 
 def _plane_mesh(name, half):
@@ -273,12 +274,21 @@ class Family:
             x0, y0 = self.cell(k)
             sl = (slice(y0, y0 + self.n), slice(x0, x0 + self.n))
             d = np.abs(got[sl] - ref[sl])
+            if v.half:
+                d = np.maximum(d - half_ulp(ref[sl] - self.offset), 0.0)
             d = np.where(np.isnan(d), np.inf, d)
             j = np.unravel_index(int(np.argmax(d)), d.shape)
             errs[v.name] = dict(err=float(d.max()), tol=v.tol, at=(int(j[1]), self.n - 1 - int(j[0])),
                                 channel=int(j[2]), ref=ref[sl][j[0], j[1]].tolist(),
                                 got=got[sl][j[0], j[1]].tolist())
         return dict(errs=errs, ref=ref, got=got, seconds=(t1 - t0, t2 - t1))
+
+
+def half_ulp(x):
+    """The spacing of float16 values at |x| (2^-24 below the normal range)."""
+    a = np.abs(np.asarray(x, np.float64))
+    e = np.floor(np.log2(np.maximum(a, 2.0 ** -14)))
+    return 2.0 ** (e - 10)
 
 
 # ==================================================================== families
@@ -1296,7 +1306,7 @@ def _uv_grid(m, w=8, h=6):
 
 
 def _image_variant(name, kind="png8", interp="Closest", ext="REPEAT", colorspace=None,
-                   alpha_mode=None, use_alpha=False, tol=None):
+                   alpha_mode=None, use_alpha=False, tol=None, half=False):
     def build(m):
         nd = m.node("ShaderNodeTexImage", interpolation=interp, extension=ext)
         nd.image = image(kind, colorspace, alpha_mode)
@@ -1306,7 +1316,7 @@ def _image_variant(name, kind="png8", interp="Closest", ext="REPEAT", colorspace
         return nd.outputs["Color"]
     if tol is None:
         tol = TOL if interp == "Closest" else TOL_FILTERED
-    return Variant(name, build, tol=tol)
+    return Variant(name, build, tol=tol, half=half)
 
 
 @family("image_sampling", n=16, offset=1.0)
@@ -1333,6 +1343,31 @@ def image_formats_family():
                                              kind, colorspace=cs, alpha_mode=am, use_alpha=ua))
     vs += [_image_variant(f"{kind} Linear alpha", kind, "Linear", colorspace=cs, use_alpha=True)
            for kind, cs in (("png8", "sRGB"), ("png16", "sRGB"), ("exr", "Linear Rec.709"))]
+    return vs
+
+
+@family("image_colorspaces", n=16, offset=1.0)
+def image_colorspaces_family():
+    """Colour spaces that are a matrix (+ a transfer) from scene linear: Cycles converts
+    their texels at load with OCIO, illum with the matrix the add-on measures from
+    Blender's config (addon/export/colorspace.py).  Cycles stores 8/16-bit and half
+    images converted as half floats, truncating (5.0's float_to_half_image); illum
+    does the same, but a texel whose float32 value differs in its last bits (OCIO's
+    own float arithmetic and fast power) can truncate to the neighbouring half: those
+    variants allow one half ULP of the value (``half``; measured: at most one ULP,
+    on 12 of 256 pixels for ACEScg, 88 for Display P3).  Float32 images are compared
+    at TOL (measured 4.8e-7)."""
+    vs = [_image_variant(f"{kind} {cs}", kind, colorspace=cs, half=True)
+          for kind in ("png8", "png16") for cs in ("ACEScg", "Linear Rec.2020", "Display P3",
+                                                    "Rec.1886")]
+    vs += [_image_variant(f"{kind} {cs}", kind, colorspace=cs, half=kind == "exr_half")
+           for kind in ("exr", "exr_half") for cs in ("ACEScg", "Linear Rec.2020")]
+    vs += [_image_variant(f"png8 {cs} alpha", "png8", colorspace=cs, use_alpha=True, half=True)
+           for cs in ("ACEScg", "Display P3")]
+    vs += [_image_variant(f"png8 {cs} NONE", "png8", colorspace=cs, alpha_mode="NONE", half=True)
+           for cs in ("ACEScg", "Linear CIE-XYZ D65")]
+    vs += [_image_variant(f"png8 {cs} {i}", "png8", i, colorspace=cs)
+           for cs in ("ACEScg", "Display P3") for i in ("Linear", "Cubic")]
     return vs
 
 
@@ -1554,6 +1589,9 @@ _HALF_ZERO = ("Cycles 5.0's CPU half-float decoder reads a half 0 as 2^-15 (Blen
 XFAIL = {
     ("image_formats", "exr_half Linear Rec.709 STRAIGHT alpha"): _HALF_ZERO,
     ("image_formats", "exr_half Linear Rec.709 PREMUL alpha"): _HALF_ZERO,
+    # converted 8-bit images are stored as half: the same 5.0 decoder bug at alpha-0 texels
+    ("image_colorspaces", "png8 ACEScg alpha"): _HALF_ZERO,
+    ("image_colorspaces", "png8 Display P3 alpha"): _HALF_ZERO,
 }
 
 

@@ -74,6 +74,8 @@ class _Row:
     tiles: dict | None
     source: str
     missing: bool
+    colorspace_matrix: object = None        # (3, 3) for a matrix colour space (colorspace.py)
+    colorspace_transfer: str = "linear"
 
 
 # ------------------------------------------------------------ pixels
@@ -313,7 +315,7 @@ class ImageTable:
         key = (image.name_full, fnum)
         if key not in self._ids:
             self._ids[key] = len(self.rows)
-            self.rows.append(self._read(image, fnum, where))
+            self.rows.append(self._with_transform(self._read(image, fnum, where)))
         return self._ids[key]
 
     def specs(self):
@@ -321,6 +323,18 @@ class ImageTable:
         cls = _image_spec_class()
         self._scratch = Scratch()                 # let the byte-image read buffer go
         return [cls(**vars(r)) for r in self.rows]
+
+    @staticmethod
+    def _with_transform(row):
+        """``row`` with the matrix (+ transfer) of its colour space when it is neither
+        sRGB, linear nor data and Blender's OCIO config makes it one (colorspace.py)."""
+        if row.missing or row.colorspace in _DATA_NAMES:
+            return row
+        from .colorspace import colorspace_transform
+        got = colorspace_transform(row.colorspace)
+        if got is not None:
+            row.colorspace_matrix, row.colorspace_transfer = got[0], got[1]
+        return row
 
     # ---------------------------------------------------------------
     def _missing(self, image, path, where, name=None, source=None):

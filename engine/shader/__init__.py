@@ -73,7 +73,7 @@ class ShaderTable:
             for what in sorted(p.left_out):
                 by.setdefault(what, []).append(p.name)
         return [f"{what} ({', '.join(repr(n) for n in names[:4])}{', ...' if len(names) > 4 else ''})"
-                for what, names in by.items()]
+                for what, names in by.items()] + list(getattr(self.atlas, "left_out", []))
 
     def stats(self):
         """stats["shader"]: materials evaluated per hit, instructions, texture memory."""

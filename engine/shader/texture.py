@@ -38,9 +38,22 @@ Differences, on purpose: halves are decoded exactly (IEEE, with subnormals), as
 Cycles' GPU kernels do and its CPU kernel does after commit b5c7dd95 "Half float
 denormals" (Feb 2026, on main, not in the v5.1.0 tag); 5.0's CPU decoder reads a
 half 0 as 2^-15 (3.05e-5) and subnormals wrongly (Blender bug #152763).  Maths is float64
-(Cycles: float32).  Colour spaces other than sRGB / linear / data (XYZ, Filmic,
-AgX, ...) are not converted (Cycles uses OpenColorIO): they are read as linear,
-with a warning.  A 3-channel pixel with a NaN keeps alpha 1 (Cycles: 0).
+(Cycles: float32).  A 3-channel pixel with a NaN keeps alpha 1 (Cycles: 0).
+
+Other colour spaces (util/image_metadata.cpp ``finalize`` and
+``conform_pixels_to_metadata_type``, util/colorspace.cpp ``to_scene_linear``):
+Cycles converts their texels to scene linear at load with OpenColorIO — 8/16-bit
+images become half floats (float images keep their type), alpha is associated
+first, then each texel is un-premultiplied, converted, premultiplied again; a
+grey image takes the mean of the converted channels.  Here a space that is a
+3x3 matrix after an optional transfer function (``ImageSpec.colorspace_matrix``
+and ``colorspace_transfer``: "linear", "srgb", "gamma2.2", "gamma2.4", measured
+from Blender's OCIO config by the add-on, addon/export/colorspace.py) is
+converted the same way in ``build_atlas`` (stored as half, or float32 for float32
+images: ``stats["shader"]["texture_bytes"]`` counts it).  A space without a
+matrix (Filmic / AgX Log, ACEScc(t), PQ, HLG, view transforms: OCIO LUTs and
+curves) is read as Linear with a warning naming the image and the space, and a
+line in ``left_out`` (``Atlas.left_out``).
 """
 from __future__ import annotations
 
@@ -95,6 +108,28 @@ _DTYPES = {np.dtype(np.uint8): KIND_U8, np.dtype(np.uint16): KIND_U16,
            np.dtype(np.float16): KIND_HALF, np.dtype(np.float32): KIND_F32}
 
 
+# transfer functions applied before a colour space's matrix (decode: encoded -> linear)
+TRANSFERS = ("linear", "srgb", "gamma2.2", "gamma2.4")
+
+
+def decode_transfer(c, transfer):
+    """Encoded values -> linear by ``transfer`` (numpy, float64), as OpenColorIO does:
+    "srgb" is OCIO's ExponentWithLinearTransform (gamma 2.4, offset 0.055: the power
+    above the tangent point o / (g - 1), the tangent line below it and below 0),
+    the gammas clamp negatives to 0 (OCIO's ExponentTransform)."""
+    c = np.asarray(c, np.float64)
+    if transfer == "linear":
+        return c
+    if transfer == "srgb":
+        g, o = 2.4, 0.055
+        xb = o / (g - 1.0)
+        slope = g * (xb + o) ** (g - 1.0) / (1.0 + o) ** g
+        return np.where(c < xb, c * slope, ((np.maximum(c, xb) + o) / (1.0 + o)) ** g)
+    if transfer in ("gamma2.2", "gamma2.4"):
+        return np.maximum(c, 0.0) ** float(transfer[5:])
+    raise ValueError(f"colour transfer {transfer!r} not one of {TRANSFERS}")
+
+
 def colorspace_code(name: str) -> int | None:
     """CS_* for a Blender colour-space name; None when not supported (read as linear)."""
     if name in _SRGB_NAMES:
@@ -119,6 +154,8 @@ class ImageSpec:
     source: str = "packed"
     missing: bool = False
     warnings: list = field(default_factory=list)
+    colorspace_matrix: np.ndarray | None = None   # (3, 3): linear(colorspace) -> scene linear
+    colorspace_transfer: str = "linear"           # TRANSFERS: decoded before the matrix
 
     def __post_init__(self):
         if not isinstance(self.name, str):
@@ -128,9 +165,20 @@ class ImageSpec:
             raise ValueError(f"image {n!r}: colorspace must be a str, got {self.colorspace!r}")
         if self.alpha_mode not in ALPHA_MODES:
             raise ValueError(f"image {n!r}: alpha_mode {self.alpha_mode!r} not one of {sorted(ALPHA_MODES)}")
-        if colorspace_code(self.colorspace) is None:
-            self.warnings.append(f"image {n!r}: colour space {self.colorspace!r} is not supported; "
-                                 "read as Linear (no conversion)")
+        if self.colorspace_matrix is not None:
+            m = np.asarray(self.colorspace_matrix, np.float64)
+            if m.shape != (3, 3) or not np.all(np.isfinite(m)):
+                raise ValueError(f"image {n!r}: colorspace_matrix must be a finite 3x3, got {m!r}")
+            if self.colorspace_transfer not in TRANSFERS:
+                raise ValueError(f"image {n!r}: colorspace_transfer {self.colorspace_transfer!r} "
+                                 f"not one of {TRANSFERS}")
+            if colorspace_code(self.colorspace) is not None:
+                raise ValueError(f"image {n!r}: colour space {self.colorspace!r} is built in; "
+                                 "give no colorspace_matrix")
+            self.colorspace_matrix = m
+        elif colorspace_code(self.colorspace) is None:
+            self.warnings.append(f"image {n!r}: colour space {self.colorspace!r} is not supported "
+                                 "(not a matrix: needs OpenColorIO); read as Linear (no conversion)")
         if self.missing:
             self.pixels = _EMPTY if self.pixels is None else self.pixels
             self.tiles = None
@@ -233,6 +281,7 @@ class Atlas:
     info: np.ndarray
     names: list
     warnings: list
+    left_out: list = field(default_factory=list)   # colour spaces read as Linear
 
     @property
     def args(self):
@@ -282,20 +331,91 @@ def _associate(dst, kind, cs, alpha):
         blk[..., :3] = f[..., :3] * f[..., 3:4]
 
 
+def float_to_half_image(f):
+    """Cycles 5.0's CPU ``float_to_half_image`` (util/half.h before b5c7dd95) on a float32
+    array: the mantissa truncated (not rounded), |f| < 2^-14 flushed to 0, |f| >= 2^16
+    (and non-finite) clamped to ±65504; returns float16."""
+    u = np.ascontiguousarray(f, np.float32).view(np.uint32)
+    sign = (u & np.uint32(0x80000000)) >> np.uint32(16)
+    exp = u & np.uint32(0x7F800000)
+    v = ((u & np.uint32(0x7FFFFFFF)) >> np.uint32(13)) - np.uint32(0x1C000)
+    v = np.where(exp < np.uint32(0x38800000), np.uint32(0), v)
+    v = np.where(exp > np.uint32(0x47000000), np.uint32(0x7BFF), v)
+    return (v | sign).astype(np.uint16).view(np.float16)
+
+
+def to_scene_linear(px, alpha_mode, matrix, transfer):
+    """Stored pixels of a matrix colour space -> Cycles' converted storage (module doc):
+    half for 8/16-bit and half images, float32 for float32; associated alpha (RGBA),
+    grey images one channel (the mean of the converted RGB), grey + alpha as RGBA.
+    The arithmetic is float32 as Cycles'; halves are written by float_to_half_image."""
+    out_t = np.float32 if px.dtype == np.float32 else np.float16
+
+    def store(x):
+        return x.astype(np.float32) if out_t == np.float32 else float_to_half_image(x)
+    h, w, c = px.shape
+    m = np.asarray(matrix, np.float64)
+    # what OIIO / Cycles hold before the conversion: the file's values in the storage type
+    if px.dtype == np.uint8:
+        src = (px.astype(np.float32) / np.float32(255.0)).astype(out_t)
+    elif px.dtype == np.uint16:
+        src = (px.astype(np.float32) / np.float32(65535.0)).astype(out_t)
+    else:
+        src = px
+    out = np.empty((h, w, 1 if c == 1 else 4), out_t)
+    ignore = alpha_mode in ("CHANNEL_PACKED", "NONE")
+    for y0 in range(0, h, 256):                                  # bounded temporaries
+        blk = src[y0:y0 + 256]
+        if c <= 2:
+            rgb = np.repeat(blk[..., :1], 3, axis=2)
+        else:
+            rgb = blk[..., :3]
+        a = blk[..., c - 1:c] if c in (2, 4) else np.ones(blk.shape[:2] + (1,), out_t)
+        if c in (2, 4) and alpha_mode == "STRAIGHT":
+            rgb = store(rgb.astype(np.float32) * a.astype(np.float32))   # associate (native type)
+        f = rgb.astype(np.float32)
+        af = a.astype(np.float32)
+        div = ((af > 0.0) & (af != 1.0)) if c in (2, 4) and not ignore else np.zeros(af.shape, bool)
+        f = np.where(div, f / np.where(div, af, np.float32(1.0)), f)
+        f = (decode_transfer(f, transfer) @ m.T).astype(np.float32)
+        f = np.where(div, f * af, f)
+        if c == 1:
+            out[y0:y0 + 256, :, 0] = store(f.mean(axis=2, dtype=np.float32))
+        else:
+            out[y0:y0 + 256, :, :3] = store(f)
+            out[y0:y0 + 256, :, 3:] = a
+    bad = ~np.isfinite(out.astype(np.float32)).all(axis=2)
+    out[bad] = 0
+    return out
+
+
 def build_atlas(images: list) -> Atlas:
     """Pack ImageSpecs into one uint8, one uint16 (ushort and half bits) and one float32 array."""
     rows = []          # (image index, tile number, pixels or None)
     extra = []
+    converted = set()  # images of a matrix colour space: converted to scene linear here
+    left_out = []
     for i, im in enumerate(images):
         if not isinstance(im, ImageSpec):
             raise ValueError(f"build_atlas: images[{i}] is a {type(im).__name__}, not an ImageSpec")
+        conv = im.colorspace_matrix is not None and not im.missing
+        if conv:
+            converted.add(i)
+
+        def stored(p, im=im, conv=conv):
+            return to_scene_linear(p, im.alpha_mode, im.colorspace_matrix,
+                                   im.colorspace_transfer) if conv else p
+        if im.colorspace_matrix is None and colorspace_code(im.colorspace) is None:
+            what = f"image colour space {im.colorspace!r} (not a matrix: read as Linear)"
+            if what not in left_out:
+                left_out.append(what)
         if im.missing:
             rows.append((i, 0, None))
         elif im.tiles is not None:
             rows.append((i, 0, None))
-            extra.extend((i, t, p) for t, p in sorted(im.tiles.items()))
+            extra.extend((i, t, stored(p)) for t, p in sorted(im.tiles.items()))
         else:
-            rows.append((i, 0, im.pixels))
+            rows.append((i, 0, stored(im.pixels)))
     rows += extra
     size = [0, 0, 0]   # u8, u16 (ushort + half), f32
     slot = {KIND_U8: 0, KIND_U16: 1, KIND_HALF: 1, KIND_F32: 2}
@@ -311,7 +431,10 @@ def build_atlas(images: list) -> Atlas:
         cs = colorspace_code(im.colorspace)
         cs = CS_LINEAR if cs is None else cs
         info[r, TI_COLORSPACE] = cs
-        info[r, TI_ALPHA] = ALPHA_MODES[im.alpha_mode]
+        am = im.alpha_mode
+        if i in converted and am == "STRAIGHT":
+            am = "PREMUL"                       # associated by the conversion
+        info[r, TI_ALPHA] = ALPHA_MODES[am]
         info[r, TI_IMAGE] = i
         info[r, TI_TILE_NUMBER] = t
         if t:
@@ -334,7 +457,7 @@ def build_atlas(images: list) -> Atlas:
         info[r, TI_HEIGHT], info[r, TI_WIDTH], info[r, TI_CHANNELS] = p.shape
         fill[s] += p.size
     warnings = [w for im in images for w in im.warnings]
-    return Atlas(flat[0], flat[1], flat[2], info, [im.name for im in images], warnings)
+    return Atlas(flat[0], flat[1], flat[2], info, [im.name for im in images], warnings, left_out)
 
 
 # ------------------------------------------------------------------ numba lookup
