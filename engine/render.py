@@ -309,6 +309,10 @@ def render(scene: Scene, settings: RenderSettings | None = None, progress=None, 
     # ---- mode preparation (e.g. a radiosity solve) ---------------------------
     t0 = time.perf_counter()
     integrator = _REGISTRY[mode](ctx)
+    holdout = None
+    if not getattr(integrator, "handles_holdout", False):
+        from .integrators.holdout import HoldoutPass
+        holdout = HoldoutPass.make(ctx)
     stats["timings"]["prepare"] = time.perf_counter() - t0
     if mode in ("PATH", "AUTO"):
         _bounce_limit_bias(scene, settings, stats)
@@ -339,6 +343,8 @@ def render(scene: Scene, settings: RenderSettings | None = None, progress=None, 
             ye = min(y1, y + chunk_rows)
             tc = time.perf_counter()
             rays += int(integrator.render_rows(y, ye, s0, s1) or 0)
+            if holdout is not None:
+                rays += holdout.rows(y, ye, s0, s1)
             dt = time.perf_counter() - tc
             # Aim for ~0.25 s per kernel call: responsive cancel and progress.
             per_row = dt / max(1, ye - y)

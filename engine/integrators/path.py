@@ -960,6 +960,7 @@ class Path:
     """Integrator object for the render loop (see engine.render and the module doc)."""
 
     adaptive = True         # honours film.active: per-pixel adaptive sampling (noise_threshold)
+    handles_holdout = True  # cuts the alpha for Holdout itself (else engine/integrators/holdout.py)
 
     def __init__(self, ctx):
         self.ctx = ctx

@@ -29,9 +29,9 @@ Translucent BSDF   translucent += w colour: diffuse transmission, colour / π to
                    transmission, take it as diffuse reflection kd)
 Sheen / Velvet     left out (adds nothing)
 Emission           emission += w colour strength
-Holdout            holdout += w: PATH with a transparent film cuts the alpha by w × the
-                   throughput where camera rays see it (Cycles); the rest of the
-                   closures shade as usual; other modes ignore it
+Holdout            holdout += w: with a transparent film the alpha is cut by w (PATH: × the
+                   throughput) where camera rays see it (Cycles); the other modes at the
+                   camera ray's first hit (integrators/holdout.py); the holdout part is black
 =================  ==================================================================
 
 Exact for any mix of closures of different kinds; closures of the same kind
