@@ -27,7 +27,7 @@ transmission, transparent 8 in both.  Deliberately wrong materials must fail
 the same comparison (the power checks at the end).
 
 Cases that disagree with Cycles are strict xfails whose reason gives the
-measured error and its source (SHEEN below; the Principled
+measured error and its source (SHEEN and SUBSURFACE below; the Principled
 refraction tint and two transparency bugs of PATH were fixed): a fix turns them into XPASS, which fails
 until the mark is removed.
 

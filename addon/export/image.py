@@ -32,7 +32,12 @@ once.  Rows bottom-up as Blender stores them.  Like Cycles (blender/image.cpp
   buffer would premultiply again), a PNG's bytes as in the file (straight by
   the format; Blender's buffer un-premultiplies a PREMUL image's bytes).
 
-So ``colorspace`` / ``alpha_mode`` always describe the stored pixels.
+So ``colorspace`` / ``alpha_mode`` always describe the stored pixels.  A colour
+space other than sRGB / linear / data gets its matrix (+ transfer) measured from
+Blender's OCIO config (colorspace.py) as ``colorspace_matrix`` /
+``colorspace_transfer``: the engine converts the texels as Cycles does; a space
+that is not a matrix has none and is read as Linear with a warning.  (UDIM tiles
+of mixed storage are unified to linear float first: only sRGB is decoded there.)
 
 Sources: FILE (relative ``//`` paths and packed files: Blender resolves and
 loads them itself), GENERATED (pixels as they are), SEQUENCE (the frame's

@@ -9,8 +9,8 @@ their passes: it traces the same camera rays (``camera_hit``: the same pixel key
 sample index and filter / lens sample as those modes draw) to their first hit and
 takes the holdout weight of the material there (the constant row, or the
 material's program evaluated at the hit: ``engine.shader.eval_rows``, shading as
-seen along the normal, in the prototype's space for instances) off the film's alpha sum: per sample alpha 1 − w where
-the mode wrote 1.  The colour needs nothing: the classic rows
+seen along the normal, in the prototype's space for instances) off the film's
+alpha sum: per sample alpha 1 − w where the mode wrote 1.  The colour needs nothing: the classic rows
 (closure.classic_row) carry no part of the holdout weight, so that part is black.
 Camera rays are not followed through transparent surfaces here (PATH follows
 them, with their throughput): a holdout behind a Transparent BSDF is not cut.
