@@ -32,7 +32,12 @@ once.  Rows bottom-up as Blender stores them.  Like Cycles (blender/image.cpp
   buffer would premultiply again), a PNG's bytes as in the file (straight by
   the format; Blender's buffer un-premultiplies a PREMUL image's bytes).
 
-So ``colorspace`` / ``alpha_mode`` always describe the stored pixels.
+So ``colorspace`` / ``alpha_mode`` always describe the stored pixels.  A colour
+space other than sRGB / linear / data gets its matrix (+ transfer) measured from
+Blender's OCIO config (colorspace.py) as ``colorspace_matrix`` /
+``colorspace_transfer``: the engine converts the texels as Cycles does; a space
+that is not a matrix has none and is read as Linear with a warning.  (UDIM tiles
+of mixed storage are unified to linear float first: only sRGB is decoded there.)
 
 Sources: FILE (relative ``//`` paths and packed files: Blender resolves and
 loads them itself), GENERATED (pixels as they are), SEQUENCE (the frame's
@@ -74,6 +79,8 @@ class _Row:
     tiles: dict | None
     source: str
     missing: bool
+    colorspace_matrix: object = None        # (3, 3) for a matrix colour space (colorspace.py)
+    colorspace_transfer: str = "linear"
 
 
 # ------------------------------------------------------------ pixels
@@ -313,7 +320,7 @@ class ImageTable:
         key = (image.name_full, fnum)
         if key not in self._ids:
             self._ids[key] = len(self.rows)
-            self.rows.append(self._read(image, fnum, where))
+            self.rows.append(self._with_transform(self._read(image, fnum, where)))
         return self._ids[key]
 
     def specs(self):
@@ -321,6 +328,18 @@ class ImageTable:
         cls = _image_spec_class()
         self._scratch = Scratch()                 # let the byte-image read buffer go
         return [cls(**vars(r)) for r in self.rows]
+
+    @staticmethod
+    def _with_transform(row):
+        """``row`` with the matrix (+ transfer) of its colour space when it is neither
+        sRGB, linear nor data and Blender's OCIO config makes it one (colorspace.py)."""
+        if row.missing or row.colorspace in _DATA_NAMES:
+            return row
+        from .colorspace import colorspace_transform
+        got = colorspace_transform(row.colorspace)
+        if got is not None:
+            row.colorspace_matrix, row.colorspace_transfer = got[0], got[1]
+        return row
 
     # ---------------------------------------------------------------
     def _missing(self, image, path, where, name=None, source=None):

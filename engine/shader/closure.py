@@ -14,7 +14,8 @@ Principled BSDF    alpha a: transparent += w(1−a), then w ×= a; metal += w m 
                    base, Schlick); glass += w (1−m) t (tint base, white reflection);
                    layer += w (1−m)(1−t) (specular of the adjusted η over Lambert base);
                    emission += w · colour · strength; Diffuse Roughness (4.3+): the
-                   base's Oren–Nayar as the Diffuse BSDF's.  Coat, sheen, subsurface,
+                   base's Oren–Nayar as the Diffuse BSDF's.  Subsurface approximated as
+                   diffuse (its BSSRDF as the Lambert base).  Coat, sheen,
                    anisotropy and specular tint are left out (compiler warning).
 Diffuse BSDF       bare diffuse += w colour; roughness σ > 0: Cycles' Oren–Nayar (Fujii's
                    improved model with the OpenPBR multiple-scattering term; σ
@@ -28,9 +29,9 @@ Translucent BSDF   translucent += w colour: diffuse transmission, colour / π to
                    transmission, take it as diffuse reflection kd)
 Sheen / Velvet     left out (adds nothing)
 Emission           emission += w colour strength
-Holdout            holdout += w: PATH with a transparent film cuts the alpha by w × the
-                   throughput where camera rays see it (Cycles); the rest of the
-                   closures shade as usual; other modes ignore it
+Holdout            holdout += w: with a transparent film the alpha is cut by w (PATH: × the
+                   throughput) where camera rays see it (Cycles); the other modes at the
+                   camera ray's first hit (integrators/holdout.py); the holdout part is black
 =================  ==================================================================
 
 Exact for any mix of closures of different kinds; closures of the same kind
