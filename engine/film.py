@@ -107,6 +107,7 @@ class Film:
         self.depth = np.full((H, W), 1e10, np.float32)
         self.normal_sum = np.zeros((H, W, 3), np.float32)
         self.extra = {}          # mode-specific passes: name -> (H,W,C) float32 sums
+        self.pass_transforms = {}    # name -> (C,C) matrix applied to the resolved pass (e.g. to camera space)
         # per row (rows are written by one thread each): [non-finite samples, clamped samples]
         self.nonfinite = np.zeros((H, 2), np.int64)
         # per-pixel adaptive sampling: 1 = still sampling, 0 = converged (see
@@ -154,6 +155,8 @@ class Film:
                "Sample Count": self.count[..., None].astype(np.float32)}
         for name, buf in self.extra.items():
             out[name] = buf / self._n()
+            if name in self.pass_transforms:
+                out[name] = (out[name] @ self.pass_transforms[name].T).astype(np.float32)
         return out
 
 

@@ -117,7 +117,7 @@ from ..shader.hit import (RAY_CAMERA, RAY_DIFFUSE, RAY_GLOSSY, RAY_REFLECT, RAY_
                           RAY_TRANSMIT, SD_SIZE, set_depths)
 from ..shader.closure import CL_SIZE
 from ..shader.svm import shade_hit, world_radiance
-from ..bsdf.layout import MT_SIZE
+from ..bsdf.layout import MT_DIFF, MT_MCOL, MT_MFRES, MT_N, MT_SIZE, MT_TRANSL, MT_WLAYER
 from .._jit import INLINE
 from ..world import W_PROG, world_pdf
 
@@ -125,8 +125,8 @@ MIS_BOTH, MIS_BSDF, MIS_LIGHT = 0, 1, 2
 _MIS = {"mis": MIS_BOTH, "bsdf": MIS_BSDF, "light": MIS_LIGHT}
 # params (int64) layout
 P_MAX_DEPTH, P_DIFFUSE, P_GLOSSY, P_TRANSMIT, P_RR, P_MIS, P_SOBOL, P_VIS_CAM, P_TRANSPARENT, \
-    P_SHADOW, P_ESCAPE, P_TRANSP_MAX, P_TSHADOW, P_CAUSTICS = range(14)
-P_SIZE = 14
+    P_SHADOW, P_ESCAPE, P_TRANSP_MAX, P_TSHADOW, P_CAUSTICS, P_DENOISE = range(15)
+P_SIZE = 15
 # P_CAUSTICS: bits of the caustics Cycles leaves out after a diffuse bounce
 C_NO_REFLECT, C_NO_REFRACT = 1, 2
 # fparams (float64) layout: the whole-sample clamp (options["clamp"]), the per-contribution
@@ -314,14 +314,89 @@ def _light_path_row(tab, mi, row, ray, min_pdf, caustics, filter_glossy):
     return row, 0
 
 
+@nb.njit(cache=True, inline=INLINE, error_model="numpy")
+def _smoothstep(e0, e1, x):
+    t = min(max((x - e0) / (e1 - e0), 0.0), 1.0)
+    return t * t * (3.0 - 2.0 * t)
+
+
+@nb.njit(cache=True, inline=INLINE, error_model="numpy")
+def _denoise_closures(tab, mi, woz):
+    """Cycles' denoising-feature split of the closures at a hit
+    (kernel/film/denoising_passes.h, film_write_denoising_features_surface):
+    (diffuse albedo rgb, specular albedo rgb, transparent rgb, sum of closure
+    weights, sum of non-specular weights).  A closure's albedo is split by
+    smoothstep(0, 0.15, GGX alpha) into its diffuse and specular parts; its
+    weight is the average of its albedo.  Lobe albedos: diffuse = colour;
+    the dielectric layer W·F (Schlick at the view angle, MT_F0) over the base
+    W·base·(1−F); metal = its colour (Schlick for its Fresnel fraction);
+    glass = F·reflection tint + (1−F)·refraction tint; transparent passes."""
+    t = int(tab[mi, MT_TYPE])
+    c = max(min(woz, 1.0), 0.0)
+    c5 = (1.0 - c) ** 5
+    if t == BSDF_LAMBERT:
+        r, g, b = tab[mi, MT_BASE], tab[mi, MT_BASE + 1], tab[mi, MT_BASE + 2]
+        w = (r + g + b) / 3.0
+        return r, g, b, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, w, w
+    if t >= BSDF_PHONG:
+        dr, dg, db = tab[mi, MT_KD], tab[mi, MT_KD + 1], tab[mi, MT_KD + 2]
+        wd = (dr + dg + db) / 3.0
+        sr, sg, sb = tab[mi, MT_KS], tab[mi, MT_KS + 1], tab[mi, MT_KS + 2]
+        ws = (sr + sg + sb) / 3.0
+        n = tab[mi, MT_N]
+        k = _smoothstep(0.0, 0.15, math.sqrt(2.0 / (n + 2.0)))   # Beckmann-equivalent alpha
+        return dr + sr * k, dg + sg * k, db + sb * k, sr * (1.0 - k), sg * (1.0 - k), sb * (1.0 - k), \
+            0.0, 0.0, 0.0, wd + ws, wd + ws * k
+    k = _smoothstep(0.0, 0.15, tab[mi, MT_ALPHA])
+    lay = tab[mi, MT_WLAYER]
+    f0 = tab[mi, MT_F0]
+    fl = f0 + (1.0 - f0) * c5 if f0 > 0.0 else 0.0
+    # diffuse closures (layered base, bare Diffuse BSDF, Translucent): diffuse_weight 1
+    dr = lay * tab[mi, MT_BASE] * (1.0 - fl) + tab[mi, MT_DIFF] + math.pi * tab[mi, MT_TRANSL]
+    dg = lay * tab[mi, MT_BASE + 1] * (1.0 - fl) + tab[mi, MT_DIFF + 1] + math.pi * tab[mi, MT_TRANSL + 1]
+    db = lay * tab[mi, MT_BASE + 2] * (1.0 - fl) + tab[mi, MT_DIFF + 2] + math.pi * tab[mi, MT_TRANSL + 2]
+    wdiff = (dr + dg + db) / 3.0
+    # glossy closures: the dielectric layer, the metal lobe, the glass lobe
+    m = tab[mi, MT_METAL]
+    mf = tab[mi, MT_MFRES]
+    gr = lay * fl
+    gg = lay * fl
+    gb = lay * fl
+    for j in range(3):
+        mc = tab[mi, MT_MCOL + j]
+        v = m * (mc * (1.0 - mf) + mf * (mc + (1.0 - mc) * c5))
+        if j == 0:
+            gr += v
+        elif j == 1:
+            gg += v
+        else:
+            gb += v
+    wg = tab[mi, MT_WGLASS]
+    if wg > 0.0:
+        eta = tab[mi, MT_ETA]
+        fg0 = ((eta - 1.0) / (eta + 1.0)) ** 2
+        fgl = fg0 + (1.0 - fg0) * c5
+        gr += wg * (fgl * tab[mi, MT_GRCOL] + (1.0 - fgl) * tab[mi, MT_TCOL])
+        gg += wg * (fgl * tab[mi, MT_GRCOL + 1] + (1.0 - fgl) * tab[mi, MT_TCOL + 1])
+        gb += wg * (fgl * tab[mi, MT_GRCOL + 2] + (1.0 - fgl) * tab[mi, MT_TCOL + 2])
+    wglo = (gr + gg + gb) / 3.0
+    return dr + gr * k, dg + gg * k, db + gb * k, gr * (1.0 - k), gg * (1.0 - k), gb * (1.0 - k), \
+        tab[mi, MT_TRANSP], tab[mi, MT_TRANSP + 1], tab[mi, MT_TRANSP + 2], wdiff + wglo, wdiff + wglo * k
+
+
 @nb.njit(cache=True, error_model="numpy")
 def _trace_sample(bvh, cam, table, verts, tris, shn, smooth, mat, mt, shade, sd, regs, cl, row, lrow,
                   spread,
                   ltab, ekind, eidx, ecdf, tri_sel, tri_area, world, tree, tri_leaf,
                   params, fparams, key, s, x, y,
                   fwx, fwy, fwz):
-    """One camera sample of pixel (x, y): (r, g, b, alpha, rays, depth, nx, ny, nz, ar, ag, ab).
-    Node materials are evaluated per hit (shade_hit) into the scratch ``row``."""
+    """One camera sample of pixel (x, y): (r, g, b, alpha, rays, depth, nx, ny, nz, ar, ag, ab,
+    dar, dag, dab, dnx, dny, dnz).  Node materials are evaluated per hit (shade_hit) into the
+    scratch ``row``.  The last six are Cycles' Denoising Albedo and (world-space) Denoising
+    Normal of the sample, computed only when params[P_DENOISE] (zero otherwise): features are
+    written at each hit, weighted by how diffuse its closures are, the specular rest deferred
+    through the next bounce (see _denoise_closures); light seen while they are still being
+    gathered adds its contribution to the albedo, as Cycles does."""
     V = SOBOL_V
     sob = params[P_SOBOL] != 0
     mode = params[P_MIS]
@@ -340,6 +415,9 @@ def _trace_sample(bvh, cam, table, verts, tris, shn, smooth, mat, mt, shade, sd,
     depth = 1e10
     pnx = pny = pnz = 0.0
     ar = ag = ab = 0.0
+    feat = params[P_DENOISE] != 0            # denoising features still being gathered
+    dtr = dtg = dtb = 1.0                    # their throughput (Cycles' denoising_feature_throughput)
+    dar = dag = dab = dnx = dny = dnz = 0.0
     rays = 0
     bounce = 0
     nd = ngl = ntr = 0
@@ -363,6 +441,7 @@ def _trace_sample(bvh, cam, table, verts, tris, shn, smooth, mat, mt, shade, sd,
         else:
             t, prim, hu, hv, inst = closest(bvh, ox, oy, oz, dx, dy, dz, tlim)
             rays += 1
+        L0r, L0g, L0b = Lr, Lg, Lb               # light found by this ray (denoising albedo)
         tsurf = np.float64(t) if prim >= 0 else INF
         # light this ray finds: Cycles clamps it as bounce - 1 (camera and first-bounce rays direct)
         lim = fparams[F_LIM_DIRECT] if bounce <= 1 else fparams[F_LIM_INDIRECT]
@@ -395,6 +474,10 @@ def _trace_sample(bvh, cam, table, verts, tris, shn, smooth, mat, mt, shade, sd,
                 Lb += cb
             if camera and params[P_TRANSPARENT] != 0:
                 alpha = 0.0
+            if feat:
+                dar += dtr * (Lr - L0r)
+                dag += dtg * (Lg - L0g)
+                dab += dtb * (Lb - L0b)
             break
         px, py, pz, gx, gy, gz, nx, ny, nz = hit_frame(verts, tris, shn, smooth, prim, hu, hv,
                                                        instance_row(bvh, inst), inst)
@@ -436,6 +519,29 @@ def _trace_sample(bvh, cam, table, verts, tris, shn, smooth, mat, mt, shade, sd,
             Lr += cr
             Lg += cg
             Lb += cb
+        if feat:
+            dar += dtr * (Lr - L0r)
+            dag += dtg * (Lg - L0g)
+            dab += dtb * (Lb - L0b)
+            cwo = -(nx * dx + ny * dy + nz * dz)
+            fdr, fdg, fdb, fsr, fsg, fsb, ftr, ftg, ftb, wsum, wns = _denoise_closures(tab, mi, cwo)
+            wtr = (ftr + ftg + ftb) / 3.0
+            fw = _smoothstep(0.0, 0.5, wns / wsum) if wsum > 0.0 else 0.0
+            if fw > 0.0:
+                k = fw * (dtr + dtg + dtb) / 3.0 * (wsum / (wsum + wtr) if wsum + wtr > 0.0 else 1.0)
+                dnx += nx * k
+                dny += ny * k
+                dnz += nz * k
+                dar += fdr * fw * dtr
+                dag += fdg * fw * dtg
+                dab += fdb * fw * dtb
+            qr, qg, qb = fsr * (1.0 - fw) + ftr, fsg * (1.0 - fw) + ftg, fsb * (1.0 - fw) + ftb
+            if max(abs(qr), max(abs(qg), abs(qb))) > 1e-4:
+                dtr *= qr
+                dtg *= qg
+                dtb *= qb
+            else:
+                feat = False
         if terminate:
             # a spent bounce budget still passes through transparency (Cycles'
             # PATH_RAY_TERMINATE_AFTER_TRANSPARENT), within the transparent limit
@@ -577,7 +683,7 @@ def _trace_sample(bvh, cam, table, verts, tris, shn, smooth, mat, mt, shade, sd,
         c = max(Lr, max(Lg, Lb))
         if c > clamp:
             Lr, Lg, Lb = Lr * clamp / c, Lg * clamp / c, Lb * clamp / c
-    return Lr, Lg, Lb, alpha, rays, depth, pnx, pny, pnz, ar, ag, ab
+    return Lr, Lg, Lb, alpha, rays, depth, pnx, pny, pnz, ar, ag, ab, dar, dag, dab, dnx, dny, dnz
 
 
 @nb.njit(cache=True, inline=INLINE, error_model="numpy")
@@ -599,8 +705,9 @@ def _accumulate(fsum, fsq, fcount, nonfinite, depthbuf, nsum, albedo, y, x, s,
 def _path_rows(bvh, cam, table, verts, tris, shn, smooth, mat, mt, shade, nregs, spread, ltab, ekind,
                eidx, ecdf, tri_sel, tri_area, world, tree, tri_leaf,
                params, fparams, W, x0, x1, y0, y1, s0, s1, seed,
-               fsum, fsq, fcount, nonfinite, depthbuf, nsum, albedo, rays_row, active):
+               fsum, fsq, fcount, nonfinite, depthbuf, nsum, albedo, rays_row, active, dalb, dnrm):
     fwx, fwy, fwz = camera_forward(cam)
+    feat = params[P_DENOISE] != 0
     b0, b1, b2, b3, b4 = bvh                 # parfors cannot pass nested tuples: unpack
     s0_, s1_, s2_, s3_, s4_, s5_, s6_, s7_, s8_, s9_ = shade
     for y in nb.prange(y0, y1):
@@ -617,14 +724,21 @@ def _path_rows(bvh, cam, table, verts, tris, shn, smooth, mat, mt, shade, nregs,
                 continue
             key = pixel_key(seed, y * W + x)
             for s in range(s0, s1):
-                r, g, b, a, rays, dep, nx, ny, nz, ar, ag, ab = _trace_sample(
-                    bvh, cam, table, verts, tris, shn, smooth, mat, mt, shade, sd, regs, cl, row,
-                    lrow, spread, ltab, ekind, eidx, ecdf, tri_sel, tri_area, world, tree, tri_leaf,
-                    params, fparams, key,
-                    s, x, y, fwx, fwy, fwz)
+                r, g, b, a, rays, dep, nx, ny, nz, ar, ag, ab, dar, dag, dab, dnx, dny, dnz = \
+                    _trace_sample(bvh, cam, table, verts, tris, shn, smooth, mat, mt, shade, sd, regs,
+                                  cl, row, lrow, spread, ltab, ekind, eidx, ecdf, tri_sel, tri_area,
+                                  world, tree, tri_leaf, params, fparams, key,
+                                  s, x, y, fwx, fwy, fwz)
                 nr += rays
                 _accumulate(fsum, fsq, fcount, nonfinite, depthbuf, nsum, albedo, y, x, s,
                             r, g, b, a, dep, nx, ny, nz, ar, ag, ab)
+                if feat and math.isfinite(dar + dag + dab + dnx + dny + dnz):
+                    dalb[y, x, 0] += dar
+                    dalb[y, x, 1] += dag
+                    dalb[y, x, 2] += dab
+                    dnrm[y, x, 0] += dnx
+                    dnrm[y, x, 1] += dny
+                    dnrm[y, x, 2] += dnz
         rays_row[y] += nr
 
 
@@ -1005,6 +1119,18 @@ class Path:
         self.lights = pack_light_set(sc, self.mt, light_tree=bool(opts.get("light_tree", True)))
         self.shn = sc.shading_normals()
         self.albedo = ctx.film.add_pass("Albedo", 3)
+        # Cycles' Denoising Albedo / Normal: only when asked for (the denoiser's guides)
+        want = bool(opts.get("denoising_passes", False))
+        if want and self.spectral:
+            ctx.left_out.append("denoising passes: not written by the spectral PATH kernel")
+            want = False
+        p[P_DENOISE] = want
+        if want:
+            self.dalb = ctx.film.add_pass("Denoising Albedo", 3)
+            self.dnrm = ctx.film.add_pass("Denoising Normal", 3)
+            ctx.film.pass_transforms["Denoising Normal"] = camera_space(ctx.scene.camera)
+        else:
+            self.dalb = self.dnrm = np.zeros((1, 1, 3), np.float32)
         self.rays_row = np.zeros(ctx.film.height, np.int64)
         lo = ctx.left_out
         lo.extend(self.lights.skipped)
@@ -1055,8 +1181,16 @@ class Path:
                    ls.tri_area, ls.world, ls.tree, ls.tri_leaf,
                    self.params, self.fparams, f.width, x0, x1, y0, y1, s0, s1,
                    c.settings.seed, f.sum, f.sum_sq, f.count, f.nonfinite, f.depth, f.normal_sum,
-                   self.albedo, self.rays_row, f.active)
+                   self.albedo, self.rays_row, f.active, self.dalb, self.dnrm)
         return int(self.rays_row.sum()) - before
+
+
+def camera_space(cam):
+    """3x3 world-to-camera rotation of Cycles' camera space (x right, y up, z
+    forward: the Denoising Normal pass is written in it)."""
+    m = np.asarray(cam.matrix, np.float64)[:3, :3].copy()
+    m /= np.linalg.norm(m, axis=0, keepdims=True)
+    return np.stack([m[:, 0], m[:, 1], -m[:, 2]]).astype(np.float32)
 
 
 register_mode("PATH", Path)
