@@ -35,11 +35,14 @@ MODE_PASSES = {
     "WHITTED": (), "DISTRIBUTED": (), "PREVIEW": (), "AUTO": (),
 }
 VARIANCE_PASS = ("Variance", 3, "RGB", "COLOR")
+# Cycles' names, channels and order (its add-on: denoising_store_passes); written with Denoise on.
+DENOISING_PASSES = (("Denoising Normal", 3, "XYZ", "VECTOR"), ("Denoising Albedo", 3, "RGB", "COLOR"))
 
 
-def mode_passes(mode):
-    """Extra passes for ``mode`` (the Variance estimate comes with every mode)."""
-    return tuple(MODE_PASSES.get(mode, ())) + (VARIANCE_PASS,)
+def mode_passes(mode, denoise=False):
+    """Extra passes for ``mode`` (the Variance estimate comes with every mode; the
+    denoising passes with the Denoise setting)."""
+    return tuple(MODE_PASSES.get(mode, ())) + (VARIANCE_PASS,) + (DENOISING_PASSES if denoise else ())
 
 # What the last final render wrote: {"passes": {name: (channels, finite, mean)},
 # "stats": engine stats, "warnings": [...]}.  For tests and the CLI; Blender
@@ -93,8 +96,9 @@ class IllumRenderEngine(bpy.types.RenderEngine):
             self.register_pass(scene, renderlayer, "Depth", 1, "Z", 'VALUE')
         if vl is None or getattr(vl, "use_pass_normal", True):
             self.register_pass(scene, renderlayer, "Normal", 3, "XYZ", 'VECTOR')
-        mode = getattr(getattr(scene, "illum", None), "mode", "AUTO") if scene is not None else "AUTO"
-        for name, channels, chan_id, kind in mode_passes(mode):
+        s = getattr(scene, "illum", None) if scene is not None else None
+        mode = getattr(s, "mode", "AUTO")
+        for name, channels, chan_id, kind in mode_passes(mode, bool(getattr(s, "denoise", False))):
             self.register_pass(scene, renderlayer, name, channels, chan_id, kind)
 
     # -- render ---------------------------------------------------------------
@@ -132,7 +136,8 @@ class IllumRenderEngine(bpy.types.RenderEngine):
 
         x0, y0, w, h = region
         # Depth and Normal always come along (Cycles' names and channel ids).
-        extra = () if self.is_preview else mode_passes(d["mode"])
+        denoise = bool(d.get("options", {}).get("denoising_passes")) and not self.is_preview
+        extra = () if self.is_preview else mode_passes(d["mode"], denoise)
         for name, channels, chan_id, _ in PASSES + extra:
             self.add_pass(name, channels, chan_id)
         last = [0.0]
@@ -159,6 +164,8 @@ class IllumRenderEngine(bpy.types.RenderEngine):
         out = eng.render(sc, settings, progress=progress, cancel=self.test_break)
         returned = time.time()
         result = self.begin_result(x0, y0, w, h)
+        if denoise:
+            _denoise_guides(out, sc)
         LAST_RENDER.clear()
         LAST_RENDER.update(stats=out.stats, warnings=list(sc.warnings), preview=self.is_preview,
                            cancelled=bool(getattr(out, "cancelled", False)), returned_at=returned)
@@ -208,6 +215,20 @@ class IllumRenderEngine(bpy.types.RenderEngine):
             if not combined_only:
                 LAST_RENDER.setdefault("passes", {})[rp.name] = (
                     c, bool(np.isfinite(img).all()), float(np.mean(img)))
+
+
+def _denoise_guides(out, sc):
+    """Modes that do not write the denoising passes (all but PATH) still give the
+    Denoise node guides: the first-hit Normal in Cycles' camera space and a white
+    albedo (no texture information: the denoiser then leans on the image alone)."""
+    p = out.passes
+    if "Denoising Albedo" in p:
+        return
+    h, w = out.image.shape[:2]
+    p["Denoising Albedo"] = np.ones((h, w, 3), np.float32)
+    from engine.integrators.path import camera_space
+    if "Normal" in p:
+        p["Denoising Normal"] = (np.asarray(p["Normal"], np.float32) @ camera_space(sc.camera).T).astype(np.float32)
 
 
 def _size(scene, preview):

@@ -26,6 +26,11 @@ MODES = (
 MODE_NAMES = tuple(m[0] for m in MODES)
 
 
+def _denoise_update(settings, context):
+    from . import denoise
+    denoise.update(settings, context)
+
+
 def _f(name, desc, default, lo, hi, **kw):
     return FloatProperty(name=name, description=desc, default=default, min=lo, max=hi, **kw)
 
@@ -67,6 +72,11 @@ class IllumSceneSettings(bpy.types.PropertyGroup):
     noise_threshold: _f("Noise Threshold", "Adaptive sampling: stop a pixel when its error estimate "
                         "falls below this, as Cycles' Noise Threshold (PATH; other modes stop the whole "
                         "image at this relative error; 0 = off)", 0.0, 0.0, 1.0, precision=4)
+    denoise: BoolProperty(
+        name="Denoise", default=False, update=lambda self, ctx: _denoise_update(self, ctx),
+        description="Denoise with Blender's OIDN: PATH writes the Denoising Albedo / Normal passes "
+                    "(as Cycles) and the compositor gets a Denoise node fed by them (added to the "
+                    "existing setup, removed again when this is turned off)")
     adaptive_min_samples: IntProperty(name="Min Samples", default=0, min=0, soft_max=4096,
                                       description="Samples every pixel takes before adaptive sampling "
                                                   "may stop it (0 = automatic from the threshold)")
@@ -341,6 +351,7 @@ def mode_options(s):
         "glossy_bounces": int(s.glossy_bounces),
         "transmission_bounces": int(s.transmission_bounces),
         "lights_visible_camera": bool(s.lights_visible_camera),
+        "denoising_passes": bool(s.denoise),
         "film_transparent": bool(getattr(render, "film_transparent", False)),
         # LOCAL
         "flat_at": "centroid" if s.flat_at == "CENTROID" else int(s.flat_at[1]),

@@ -102,6 +102,7 @@ class ILLUM_PT_sampling(IllumPanel, bpy.types.Panel):
         sub.prop(s, "adaptive_min_samples")
         col.prop(s, "time_limit")
         col.prop(s, "seed")
+        col.prop(s, "denoise")
 
 
 class ILLUM_PT_film(IllumPanel, bpy.types.Panel):

@@ -1,6 +1,6 @@
 """The ``illum`` command.
 
-    illum render [SCENE] [-o OUT] [--mode M] [--samples N] [--frame F] [--json R]
+    illum render [SCENE] [-o OUT] [--mode M] [--samples N] [--frame F] [--json R] [--denoise]
     illum gamut IMAGE [-o OUT.png]
     illum sheet SCENE / illum compare SCENE   (where built)
     illum modes
@@ -9,6 +9,10 @@ SCENE is ``demo`` (the embedded scene, the default), a ``.blend`` file, or a
 ``scenes/*.py`` builder; the last two need Blender's ``bpy`` module (installed
 with ``pip install -e .[blender]``) and go through the add-on's exporter.
 Ctrl-C stops the render cleanly and still writes the partial image.
+``--denoise`` denoises with Intel OIDN (``pip install pyoidn``), guided by
+the Denoising Albedo / Normal passes PATH then writes; the raw image is kept
+beside it (OUT_noisy.EXT, and the "Noisy Image" pass in an EXR), as Cycles
+keeps its Noisy Image.
 """
 from __future__ import annotations
 
@@ -87,6 +91,10 @@ def cmd_render(args):
             except json.JSONDecodeError:
                 opts[k.strip()] = v
         fields["options"] = opts
+    if args.denoise:
+        from .denoise import _oidn
+        _oidn()                 # fail before rendering, with the install command
+        fields["options"] = dict(fields.get("options") or {}, denoising_passes=True)
     settings = RenderSettings(**{k: v for k, v in fields.items() if k in RenderSettings.__dataclass_fields__})
     cancelled = {"flag": False}
 
@@ -105,18 +113,30 @@ def cmd_render(args):
         signal.signal(signal.SIGINT, old)
     out.stats["timings"]["load"] = t_load
     path = args.output or f"{scene.name}.png"
+    noisy_path = None
+    if args.denoise:
+        from .denoise import denoise_output
+        denoise_output(out)
+        root, ext = os.path.splitext(path)
+        noisy_path = f"{root}_noisy{ext}"
+        write_image(noisy_path, out.passes["Noisy Image"])
+        out.stats["denoise"]["noisy_output"] = noisy_path
     write_image(path, out.image, out.passes)
     s = out.stats
     print(f"{path}: {scene.camera.width}x{scene.camera.height}, mode {s['mode']}, "
           f"{s['samples']} spp, {s['timings']['total']:.2f} s render "
           f"({s['rays_per_second'] / 1e6:.2f} Mrays/s)"
           + (" [cancelled: partial image]" if out.cancelled else ""), file=sys.stderr)
+    if noisy_path:
+        d = s["denoise"]
+        print(f"denoised with {d['denoiser']} (guides: {', '.join(d['guides']) or 'none'}) in "
+              f"{d['time']:.2f} s; raw image: {noisy_path}", file=sys.stderr)
     for w in s.get("warnings", []):
         print(f"warning: {w}", file=sys.stderr)
     if s.get("left_out"):
         print("left out: " + "; ".join(s["left_out"]), file=sys.stderr)
     if args.json:
-        report = {"scene": scene.name, "output": path, "cancelled": out.cancelled,
+        report = {"scene": scene.name, "output": path, "noisy_output": noisy_path, "cancelled": out.cancelled,
                   "settings": {k: getattr(settings, k) for k in RenderSettings.__dataclass_fields__},
                   "stats": s, "log": out.log}
         with open(args.json, "w") as f:
@@ -186,6 +206,9 @@ def build_parser():
     r.add_argument("--option", action="append", default=[], metavar="KEY=VALUE",
                    help="a mode option (settings.options), e.g. --option fresnel=true --option sampler=sobol; "
                         "values are parsed as JSON where possible, else kept as text")
+    r.add_argument("--denoise", action="store_true",
+                   help="denoise with Intel OIDN (needs pyoidn: pip install pyoidn), guided by the "
+                        "Denoising Albedo / Normal passes; the raw image is written as OUT_noisy.EXT")
     r.add_argument("--json", help="write stats (timings, rays, rays/s, convergence log) to this file")
     r.add_argument("-q", "--quiet", action="store_true", help="no progress bar")
     sub.add_parser("modes", help="list the modes and whether each is built")
@@ -203,12 +226,13 @@ def main(argv=None):
         if mod is not None:
             return int(mod.main(argv[1:]) or 0)
     args = build_parser().parse_args(argv)
+    from .denoise import DenoiseUnavailable
     try:
         if args.command == "render":
             return cmd_render(args)
         if args.command == "modes":
             return cmd_modes(args)
-    except ValueError as exc:
+    except (ValueError, DenoiseUnavailable) as exc:
         print(f"illum: error: {exc}", file=sys.stderr)
         return 2
     return 1

@@ -11,6 +11,11 @@ linear values — RMSE, relMSE and HDR-FLIP — against two references:
 * the **full** reference: Cycles with full global illumination.  A biased
   mode's error flattens out here at its floor: what the mode leaves out.
 
+With ``--denoise`` every illum run is also denoised with OIDN (engine.denoise,
+guided by the Denoising Albedo / Normal passes the run writes) and entered as
+its own series, "MODE+OIDN", beside the raw one: same samples, its time the
+run's plus the denoise time, its error measured on the denoised image.
+
 Outputs in DIR: results.csv, results.json, error_vs_time.png (log-log, every
 entry), report.html (images side by side with error maps).  References are
 cached by scene content, Blender version and settings (addon.cycles_reference).
@@ -68,12 +73,16 @@ def _schedule(budget, first=1, limit=4096):
 
 
 def compare(scene, modes=("PATH",), budget=30.0, out_dir="compare", reference_samples=1024,
-            max_depth=8, cycles_runs=True, progress=print, settings_overrides=None, source=None):
+            max_depth=8, cycles_runs=True, progress=print, settings_overrides=None, source=None,
+            denoise=False):
     """Run the comparison; returns the list of result rows (also written to out_dir).
     source: the .blend / builder the scene came from — Cycles renders it itself
     where the scene has node materials (addon.cycles_reference.render_cycles)."""
     from .imageio import write_png
     from .render import RenderSettings, available_modes, render
+    if denoise:
+        from .denoise import _oidn, denoise_output
+        _oidn()                 # missing pyoidn: say so before any reference is rendered
     cy = _cycles()
     os.makedirs(out_dir, exist_ok=True)
     img_dir = os.path.join(out_dir, "images")
@@ -102,7 +111,10 @@ def compare(scene, modes=("PATH",), budget=30.0, out_dir="compare", reference_sa
         cref = reference(mode.lower(), contract) if contract else None
         spent = 0.0
         for spp in _schedule(budget):
-            st = RenderSettings(mode=mode, samples=spp, max_depth=max_depth, **(settings_overrides or {}))
+            over = dict(settings_overrides or {})
+            if denoise:
+                over["options"] = dict(over.get("options") or {}, denoising_passes=True)
+            st = RenderSettings(mode=mode, samples=spp, max_depth=max_depth, **over)
             t0 = time.perf_counter()
             out = render(scene, st)
             dt = time.perf_counter() - t0
@@ -116,6 +128,19 @@ def compare(scene, modes=("PATH",), budget=30.0, out_dir="compare", reference_sa
             progress(f"illum {mode} {spp} spp: {dt:.2f} s, rmse contract "
                      f"{row.get('rmse_contract', float('nan')):.4g} full {row['rmse_full']:.4g}")
             write_png(os.path.join(img_dir, f"illum_{mode}_{spp}.png"), out.image)
+            if denoise:
+                denoise_output(out)
+                dd = out.stats["denoise"]["time"]
+                spent += dd
+                drow = {"renderer": "illum", "mode": f"{mode}+OIDN", "samples": spp, "seconds": dt + dd,
+                        "render_seconds": row["render_seconds"], "denoise_seconds": dd}
+                drow.update({f"{k}_full": v for k, v in _errors(out.image, full_ref).items()})
+                if cref is not None:
+                    drow.update({f"{k}_contract": v for k, v in _errors(out.image, cref).items()})
+                rows.append(drow)
+                progress(f"illum {mode}+OIDN {spp} spp: {dt + dd:.2f} s (denoise {dd:.2f} s), rmse contract "
+                         f"{drow.get('rmse_contract', float('nan')):.4g} full {drow['rmse_full']:.4g}")
+                write_png(os.path.join(img_dir, f"illum_{mode}+OIDN_{spp}.png"), out.image)
             if mode in DETERMINISTIC and spp >= 16:
                 break
             if spent + 2.2 * dt > budget:
@@ -245,11 +270,14 @@ def main(argv):
     p.add_argument("--width", type=int)
     p.add_argument("--height", type=int)
     p.add_argument("--no-cycles-runs", action="store_true", help="only the references, no Cycles error curve")
+    p.add_argument("--denoise", action="store_true",
+                   help="also denoise every illum run with OIDN (pyoidn) and plot it beside the raw one")
     try:
         args = p.parse_args(argv)
     except SystemExit as exc:
         return int(exc.code or 0)
     from .cli import _load_scene
+    from .denoise import DenoiseUnavailable
     try:
         scene, _ = _load_scene(args.scene, None, args.width, args.height)
         modes = [m.strip().upper() for m in args.modes.split(",") if m.strip()]
@@ -257,8 +285,8 @@ def main(argv):
         source = args.scene if os.path.splitext(args.scene)[1].lower() in (".blend", ".py") else None
         compare(scene, modes, args.budget, out, args.reference_samples, args.max_depth,
                 cycles_runs=not args.no_cycles_runs, progress=lambda m: print(m, file=sys.stderr),
-                source=source)
-    except ValueError as exc:
+                source=source, denoise=args.denoise)
+    except (ValueError, DenoiseUnavailable) as exc:
         print(f"illum compare: error: {exc}", file=sys.stderr)
         return 2
     print(f"{out}/report.html", file=sys.stderr)
