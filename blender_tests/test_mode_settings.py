@@ -50,6 +50,7 @@ def test_every_mode_option_has_the_engine_default(tiny):
         ("mis", "random", 3, 0.0, "PRINCIPLED")
     assert (o["diffuse_bounces"], o["glossy_bounces"], o["transmission_bounces"]) == (md, md, md)
     assert o["lights_visible_camera"] is False and o["film_transparent"] is False
+    assert o["denoising_passes"] is False                           # Denoise off: no passes
     # LOCAL
     assert _flat_at(o) == -1 and o["normalize_coefficients"] is False
     assert o["smooth_flat"] is False and o["normal_weighting"] == "angle"
@@ -98,6 +99,7 @@ CHANGES = [
     ("glossy_bounces", 3, "glossy_bounces", 3),
     ("transmission_bounces", 4, "transmission_bounces", 4),
     ("lights_visible_camera", True, "lights_visible_camera", True),
+    ("denoise", True, "denoising_passes", True),
     ("flat_at", "V2", "flat_at", 2),
     ("normalize_coefficients", True, "normalize_coefficients", True),
     ("smooth_flat", True, "smooth_flat", True),
@@ -203,7 +205,7 @@ def test_mode_panels_show_for_their_modes(tiny):
                 classes[name].draw(panel, ctx)
     own = {p.identifier for p in properties.IllumSceneSettings.bl_rna.properties} - {"rna_type", "name"}
     general = {"mode", "samples", "preview_samples", "aa_pattern", "seed", "time_limit",
-               "noise_threshold", "adaptive_min_samples", "filter_type", "filter_width"}
+               "noise_threshold", "adaptive_min_samples", "filter_type", "filter_width", "denoise"}
     assert own - general - drawn == set()          # every mode setting has a place in a panel
     assert "illum.bake_radiosity" in drawn
     assert "AUTO" in ui.MODE_PANELS["ILLUM_PT_path"]
