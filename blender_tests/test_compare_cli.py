@@ -24,3 +24,19 @@ def test_compare_writes_plot_report_and_tables(tmp_path):
     assert all(x["rmse_contract"] >= 0 and x["seconds"] > 0 for x in path)
     if len(path) >= 2:      # more samples, less error against the contract reference
         assert path[-1]["rmse_contract"] < path[0]["rmse_contract"]
+
+
+def test_compare_denoise_series_beside_raw(tmp_path):
+    pytest.importorskip("pyoidn")
+    out = tmp_path / "cmpd"
+    r = subprocess.run([sys.executable, "-m", "engine.cli", "compare", "scenes/cornell_box.py", "--modes", "PATH",
+                        "--budget", "1", "--width", "16", "--height", "16", "--reference-samples", "32",
+                        "--no-cycles-runs", "--denoise", "-o", str(out)], capture_output=True, text=True, timeout=900)
+    assert r.returncode == 0, r.stderr[-3000:]
+    rows = json.loads((out / "results.json").read_text())["rows"]
+    raw = {x["samples"]: x for x in rows if x["mode"] == "PATH"}
+    den = {x["samples"]: x for x in rows if x["mode"] == "PATH+OIDN"}
+    assert raw and set(den) == set(raw)
+    for s, d in den.items():     # the denoised run's time is the raw run's plus the denoise
+        assert d["denoise_seconds"] > 0 and abs(d["seconds"] - raw[s]["seconds"] - d["denoise_seconds"]) < 1e-9
+        assert d["rmse_full"] >= 0 and d["rmse_contract"] >= 0
