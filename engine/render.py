@@ -389,6 +389,9 @@ def render(scene: Scene, settings: RenderSettings | None = None, progress=None, 
     stats["rays_per_second"] = rays / max(t_end - t_render, 1e-9)
     stats["nonfinite_samples"] = int(film.nonfinite[:, 0].sum())
     stats["clamped_samples"] = int(film.nonfinite[:, 1].sum())
+    if settings.options.get("denoising_passes") and "Denoising Albedo" not in film.extra:
+        left_out.append(f"denoising passes: {mode} does not write them (PATH does); a denoiser "
+                        f"gets no albedo / normal guides")
     stats["left_out"] = left_out
     emit(1.0, "done", "done", done, film)
 

@@ -92,3 +92,10 @@ def test_not_written_unless_asked():
     sc = _make([(FLOOR, 0)], Materials.make(1, specular=[0.0]), (0, -3, 3), (0, 0, 0))
     out = render(sc, RenderSettings(mode="PATH", samples=2))
     assert "Denoising Albedo" not in out.passes and "Denoising Normal" not in out.passes
+
+
+def test_other_modes_say_they_do_not_write_them():
+    sc = _make([(FLOOR, 0)], Materials.make(1, specular=[0.0]), (0, -3, 3), (0, 0, 0))
+    out = render(sc, RenderSettings(mode="PREVIEW", samples=1, options={"denoising_passes": True}))
+    assert "Denoising Albedo" not in out.passes
+    assert any(s.startswith("denoising passes: PREVIEW does not write them") for s in out.stats["left_out"])
