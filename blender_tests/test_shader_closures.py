@@ -283,6 +283,35 @@ def _(n):
     return n.surface(p)
 
 
+@case("principled_coat")
+def _(n):
+    """Coat Weight 1 (Coat Roughness 0.03, Coat IOR 1.5: the defaults) over a coloured
+    rough dielectric base: the coat's sharp highlight, its albedo scaling of the base."""
+    p = n.new("ShaderNodeBsdfPrincipled", Roughness=0.4, **{"Base Color": (0.8, 0.25, 0.1),
+                                                           "Coat Weight": 1.0})
+    return n.surface(p)
+
+
+@case("principled_coat_rough")
+def _(n):
+    """A rough coat (0.3, IOR 1.6) whose weight is a checker (0.35 / 1.0) over a blue
+    rough base: a textured Coat Weight."""
+    p = n.new("ShaderNodeBsdfPrincipled", Roughness=0.5, **{"Base Color": (0.1, 0.3, 0.8),
+                                                           "Coat Roughness": 0.3, "Coat IOR": 1.6})
+    n.set(p, "Coat Weight", (n.checker((0.35, 0.35, 0.35), (1.0, 1.0, 1.0)), "Color"))
+    return n.surface(p)
+
+
+@case("principled_coat_tint_metal")
+def _(n):
+    """A tinted coat (Coat Tint (0.9, 0.45, 0.3), roughness 0.1) over a rough silver
+    metal: the coat's absorption tint^(1/cosθt) on the metal's reflection."""
+    p = n.new("ShaderNodeBsdfPrincipled", Metallic=1.0, Roughness=0.35,
+              **{"Base Color": (0.9, 0.9, 0.9), "Coat Weight": 1.0, "Coat Roughness": 0.1,
+                 "Coat Tint": (0.9, 0.45, 0.3)})
+    return n.surface(p)
+
+
 @case("diffuse")
 def _(n):
     """Diffuse BSDF (Lambert, roughness 0), image colour."""
@@ -453,7 +482,9 @@ def _params():
 
 @pytest.mark.parametrize("name, lighting", _params())
 def test_closure_matches_cycles(name, lighting, empty_scene, tmp_path, keep_images):
-    res, *_ = compare(CASES[name], lighting, tmp_path, keep_images)
+    res, out, ref, _var = compare(CASES[name], lighting, tmp_path, keep_images)
+    ratio = out.image[..., :3].mean(axis=(0, 1)) / np.maximum(ref[..., :3].mean(axis=(0, 1)), 1e-12)
+    print(f"\n{name}-{lighting}: illum/Cycles mean RGB {np.round(ratio, 4)}; {res}")   # pytest -s
     assert res.passed, str(res)
 
 

@@ -431,8 +431,9 @@ def test_principled_3x_sockets_get_4x_identifiers():
     ins = g["nodes"]["Principled BSDF"]["inputs"]
     assert set(ins) == {"Base Color", "Specular IOR Level", "Specular Tint", "Sheen Tint",
                         "Transmission Weight", "Emission Color", "Coat Weight", "Coat Roughness",
-                        "Subsurface Weight", "Sheen Weight"}
+                        "Subsurface Weight", "Sheen Weight", "Coat IOR"}
     assert ins["Specular IOR Level"] == pytest.approx(0.6)
+    assert ins["Coat Weight"] == pytest.approx(0.05) and ins["Coat IOR"] == 1.5   # 4.0 versioning: /4
     assert ins["Specular Tint"] == pytest.approx([1, 1, 1, 1])           # 3.x tint 0: white
     lum = 0.2126 * 0.8 + 0.7152 * 0.2 + 0.0722 * 0.2
     assert ins["Sheen Tint"] == pytest.approx([1 + (c / lum - 1) * 0.5 for c in (0.8, 0.2, 0.2)]

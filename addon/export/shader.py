@@ -24,7 +24,8 @@ Walks links backwards from an output socket the way Cycles' ``add_nodes``
   its plain enum / bool / number properties, and the engine warns about it);
 * Principled BSDF 3.x sockets renamed to the 4.x identifiers
   (``_PRINCIPLED_3X``); its 3.x float Specular Tint / Sheen Tint become the
-  4.x tint colours; MixRGB stays MIX_RGB (``Fac``, ``Color1``, ``Color2``);
+  4.x tint colours, its Clearcoat the Coat as Blender 4.0 versions it
+  (``_principled_3x_coat``: a quarter of the weight, or Coat IOR 1.2 when linked); MixRGB stays MIX_RGB (``Fac``, ``Color1``, ``Color2``);
 * node groups: ``params["tree"]`` is the group tree's own description
   (its ``output`` from the active Group Output), recursively, to depth 64,
   with a warning for a group that contains itself.  One group tree used by
@@ -319,6 +320,22 @@ def _is_principled_3x(node):
     return node.type == "BSDF_PRINCIPLED" and node.inputs.get("Specular IOR Level") is None
 
 
+def _principled_3x_coat(inputs):
+    """A 3.x Clearcoat as Blender 4.0's versioning converts it (version_principled_bsdf_coat):
+    a constant Clearcoat c → Coat Weight c / 4 with Coat IOR 1.5; a linked one keeps
+    its link and gets Coat IOR 1.2 instead (which also roughly quarters the reflectance).
+    Cycles 3.x's clearcoat was a different lobe (GTR1 with 0.25 c Schlick F0 0.04, added
+    over an unattenuated base): the 4.x coat matches it at normal incidence, not exactly."""
+    v = inputs.get("Coat Weight")
+    if v is None:
+        return
+    if isinstance(v, float):
+        inputs["Coat Weight"] = 0.25 * v
+        inputs["Coat IOR"] = 1.5
+    else:
+        inputs["Coat IOR"] = 1.2
+
+
 def _tint_3x(t, base):
     """A 3.x float tint t → the 4.x tint colour: lerp(white, base / luminance(base), t)."""
     lum = 0.2126 * base[0] + 0.7152 * base[1] + 0.0722 * base[2]
@@ -414,6 +431,7 @@ class _Walk:
                 inputs[ident] = v
         if p3x:
             self._principled_3x_tints(node, inputs)
+            _principled_3x_coat(inputs)
         return {"type": node.type, "params": params, "inputs": inputs}
 
     def _principled_3x_tints(self, node, inputs):

@@ -45,7 +45,8 @@ from .lambert import cosine_hemisphere, lambert_eval
 from .layout import (BSDF_BLINN_PHONG, BSDF_LAMBERT, BSDF_PHONG, BSDF_PRINCIPLED,  # noqa: F401
                      DELTA_ALPHA2, MT_ALPHA, MT_BASE, MT_DELTA, MT_EMIT, MT_ETA, MT_F0, MT_KD,
                      MT_KS, MT_METAL, MT_MS, MT_N, MT_SIZE, MT_TRANS, MT_TYPE, MT_WLAYER,
-                     MT_WGLASS, MT_MCOL, MT_TCOL, MT_GRCOL, MT_DIFF, MT_TRANSP, MT_MFRES, MT_HOLD)
+                     MT_WGLASS, MT_MCOL, MT_TCOL, MT_GRCOL, MT_DIFF, MT_TRANSP, MT_MFRES, MT_HOLD,
+                     MT_COAT, MT_COAT_ALPHA, MT_COAT_ETA, MT_COAT_TINT)
 from .phong import blinn_eval, blinn_sample, phong_eval, phong_sample
 from .principled import (LOBE_DELTA, LOBE_DIFFUSE, LOBE_GLOSSY, LOBE_TRANSMIT, LOBE_TRANSPARENT,  # noqa: F401,E501
                          principled_eval, principled_sample)

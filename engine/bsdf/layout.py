@@ -28,7 +28,12 @@ MT_ONR = 42        # Oren–Nayar roughness σ of the diffuse lobes (Diffuse BSD
                    # Diffuse Roughness; one weight-averaged σ); 0: Lambert
 MT_DWT = 43        # summed closure weight of the bare diffuse lobe (MT_DIFF / MT_DWT: its colour)
 MT_HOLD = 44       # Holdout weight: cuts the film's alpha where camera rays see it (PATH)
-MT_SIZE = 45
+# 45..49: reserved (Principled Sheen, another branch)
+MT_COAT = 50       # Principled Coat: weight c of the coat lobe (summed closure weight × Coat Weight)
+MT_COAT_ALPHA = 51 # coat GGX alpha = Coat Roughness^2 (alpha^2 <= DELTA_ALPHA2: a delta coat)
+MT_COAT_ETA = 52   # Coat IOR (>= 1; 1: no coat reflection, the tint still absorbs)
+MT_COAT_TINT = 53  # 3: Coat Tint (absorption at normal incidence, clamped to [0, 1])
+MT_SIZE = 56
 
 BSDF_LAMBERT = 0
 BSDF_PRINCIPLED = 1

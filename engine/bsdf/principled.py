@@ -87,6 +87,64 @@ def _fms(fss, eavg):
 
 
 @nb.njit(cache=True, inline=INLINE, error_model="numpy")
+def coat_albedo(alpha, eta, mu):
+    """(A, ms) of a coat lobe with GGX alpha, IOR eta >= 1 seen at cosθo = mu:
+    A its directional albedo estimate (Cycles' bsdf_albedo of the coat,
+    d (F0 + (1 − F0) s(r, μ, η)), d = E + F_ms (1 − E) with F_ss =
+    clamp(F_avg(η), F0, 1)), ms = 1 + F_ms (1 − E)/E the factor on its single
+    scattering (Cycles' coat is always energy-compensated: its setup calls
+    microfacet_ggx_preserve_energy whatever the distribution).  η <= 1: (0, 1)."""
+    if eta <= 1.0:
+        return 0.0, 1.0
+    rough = math.sqrt(max(alpha, 0.0))
+    f0 = ((eta - 1.0) / (eta + 1.0)) ** 2
+    ms = 1.0
+    dark = 1.0
+    if alpha * alpha > L.DELTA_ALPHA2:
+        E = ggx_E(rough, mu)
+        if E > 0.0:
+            missing = (1.0 - E) / E
+            fss = min(max(fresnel_avg(eta), f0), 1.0)
+            ms = 1.0 + _fms(fss, ggx_Eavg(rough)) * missing
+            dark = ms * E
+    return min(dark * (f0 + (1.0 - f0) * spec_s(rough, mu, eta)), 1.0), ms
+
+
+@nb.njit(cache=True, inline=INLINE, error_model="numpy")
+def coat_tint_factor(t, c, eta, mu):
+    """Cycles' coat absorption of one channel: mix(1, t^(1/cosθt), c), θt the
+    view direction refracted into the coat of IOR η (t = 1: exactly 1)."""
+    if t == 1.0:
+        return 1.0
+    s2 = (1.0 - mu * mu) / (eta * eta)
+    ct = math.sqrt(max(1.0 - s2, 0.0))
+    p = 0.0
+    if ct > 0.0 and t > 0.0:
+        p = t ** (1.0 / ct)
+    return 1.0 - c + c * p
+
+
+@nb.njit(cache=True, inline=INLINE, error_model="numpy")
+def _coat_layer(mt, m, woz):
+    """(c A_c, g_r, g_g, g_b, ms_c): the coat's selection weight and the
+    per-channel factor g = clamp(1 − c A_c(μ), 0, 1) · mix(1, tint^(1/cosθt), c)
+    on every lobe below it (all but the transparent one), as Cycles'
+    closure_layering_weight and coat tint; c = MT_COAT = 0: (0, 1, 1, 1, 1)."""
+    c = mt[m, L.MT_COAT]
+    if c <= 0.0:
+        return 0.0, 1.0, 1.0, 1.0, 1.0
+    eta = mt[m, L.MT_COAT_ETA]
+    A, ms = coat_albedo(mt[m, L.MT_COAT_ALPHA], eta, woz)
+    k = min(max(1.0 - c * A, 0.0), 1.0)
+    cc = min(c, 1.0)
+    e = max(eta, 1.0)
+    gr = k * coat_tint_factor(mt[m, L.MT_COAT_TINT], cc, e, woz)
+    gg = k * coat_tint_factor(mt[m, L.MT_COAT_TINT + 1], cc, e, woz)
+    gb = k * coat_tint_factor(mt[m, L.MT_COAT_TINT + 2], cc, e, woz)
+    return c * A, gr, gg, gb, ms
+
+
+@nb.njit(cache=True, inline=INLINE, error_model="numpy")
 def _transl_lum(mt, m):
     return luminance(mt[m, L.MT_TRANSL], mt[m, L.MT_TRANSL + 1], mt[m, L.MT_TRANSL + 2])
 
@@ -106,8 +164,9 @@ def _transl_frac(mt, m, kdw):
 @nb.njit(cache=True, inline=INLINE, error_model="numpy")
 def _probs(mt, m, woz):
     """(p_metal, p_glass, p_spec, p_diff, p_transparent, diffuse weight,
-    specular MS factor, (1 − E)/E, E_avg): lobe-selection probabilities and
-    the layering terms."""
+    specular MS factor, (1 − E)/E, E_avg, p_coat, g_r, g_g, g_b, coat MS
+    factor): lobe-selection probabilities and the layering terms (g: the
+    coat's factor on the lobes below it, ``_coat_layer``)."""
     metal = mt[m, L.MT_METAL]
     layer = mt[m, L.MT_WLAYER]
     f0 = mt[m, L.MT_F0]
@@ -137,10 +196,18 @@ def _probs(mt, m, woz):
         + luminance(mt[m, L.MT_DIFF], mt[m, L.MT_DIFF + 1], mt[m, L.MT_DIFF + 2]) \
         + _transl_lum(mt, m)
     pt = luminance(mt[m, L.MT_TRANSP], mt[m, L.MT_TRANSP + 1], mt[m, L.MT_TRANSP + 2])
-    tot = pm + pg + ps + pd + pt
+    pc, gr, gg, gb, ms_c = _coat_layer(mt, m, woz)
+    if gr != 1.0 or gg != 1.0 or gb != 1.0:     # the lobes under the coat, by its factor's luminance
+        lg = luminance(gr, gg, gb)
+        pm *= lg
+        pg *= lg
+        ps *= lg
+        pd *= lg
+    tot = pm + pg + ps + pd + pt + pc
     if tot <= 0.0:
-        return 0.0, 0.0, 0.0, 0.0, 0.0, kdw, ms_s, missing, eavg
-    return pm / tot, pg / tot, ps / tot, pd / tot, pt / tot, kdw, ms_s, missing, eavg
+        return 0.0, 0.0, 0.0, 0.0, 0.0, kdw, ms_s, missing, eavg, 0.0, gr, gg, gb, ms_c
+    return (pm / tot, pg / tot, ps / tot, pd / tot, pt / tot, kdw, ms_s, missing, eavg, pc / tot,
+            gr, gg, gb, ms_c)
 
 
 @nb.njit(cache=True, inline=INLINE, error_model="numpy")
@@ -221,7 +288,7 @@ def principled_eval(mt, m, front, wox, woy, woz, wix, wiy, wiz):
     """(fr, fg, fb, pdf) of the non-delta lobes; wo above the surface."""
     if woz <= 0.0:
         return 0.0, 0.0, 0.0, 0.0
-    pm, pg, ps, pd, _pt, kdw, ms_s, missing, eavg = _probs(mt, m, woz)
+    pm, pg, ps, pd, _pt, kdw, ms_s, missing, eavg, pc, gr, gg, gb, ms_c = _probs(mt, m, woz)
     alpha = mt[m, L.MT_ALPHA]
     delta = mt[m, L.MT_DELTA] > 0.0
     metal = mt[m, L.MT_METAL]
@@ -281,6 +348,20 @@ def principled_eval(mt, m, front, wox, woy, woz, wix, wiy, wiz):
             fg += wg * (f_r * mt[m, L.MT_GRCOL + 1] + f_t * mt[m, L.MT_TCOL + 1]) * sg
             fb += wg * (f_r * mt[m, L.MT_GRCOL + 2] + f_t * mt[m, L.MT_TCOL + 2]) * sb
         pdf += pg * p
+    if gr != 1.0 or gg != 1.0 or gb != 1.0:
+        fr *= gr                     # the lobes under the coat (their pdfs carry it in pm..pd)
+        fg *= gg
+        fb *= gb
+    if pc > 0.0 and wiz > 0.0:
+        ac = mt[m, L.MT_COAT_ALPHA]
+        if ac * ac > L.DELTA_ALPHA2:
+            f0, p0, oh = ggx_reflect_eval(wox, woy, woz, wix, wiy, wiz, ac)
+            if f0 > 0.0:
+                k = mt[m, L.MT_COAT] * f0 * fresnel_dielectric(oh, mt[m, L.MT_COAT_ETA]) * ms_c
+                fr += k
+                fg += k
+                fb += k
+                pdf += pc * p0
     return fr, fg, fb, pdf
 
 
@@ -292,12 +373,26 @@ def principled_sample(mt, m, front, wox, woy, woz, u1, u2, u3):
     a delta lobe; flags 0 (and zero weight) when no direction was produced."""
     if woz <= 0.0:
         return 0.0, 0.0, 1.0, 0.0, 0.0, 0.0, 0.0, 0
-    pm, pg, ps, pd, pt, kdw, _ms, _miss, _eavg = _probs(mt, m, woz)
+    pm, pg, ps, pd, pt, kdw, _ms, _miss, _eavg, pc, gr, gg, gb, _msc = _probs(mt, m, woz)
     delta = mt[m, L.MT_DELTA] > 0.0
     alpha = mt[m, L.MT_ALPHA]
     metal = mt[m, L.MT_METAL]
     eta = mt[m, L.MT_ETA] if front else 1.0 / mt[m, L.MT_ETA]
     flags = 0
+    if u3 < pc:                  # the coat: GGX reflection of its own alpha and IOR
+        ac = mt[m, L.MT_COAT_ALPHA]
+        if ac * ac <= L.DELTA_ALPHA2:
+            k = mt[m, L.MT_COAT] * fresnel_dielectric(woz, mt[m, L.MT_COAT_ETA]) / pc
+            return -wox, -woy, woz, k, k, k, 0.0, LOBE_GLOSSY | LOBE_DELTA
+        wix, wiy, wiz, ok = ggx_reflect_sample(wox, woy, woz, ac, u1, u2)
+        if not ok:
+            return 0.0, 0.0, 1.0, 0.0, 0.0, 0.0, 0.0, 0
+        fr, fg, fb, pdf = principled_eval(mt, m, front, wox, woy, woz, wix, wiy, wiz)
+        if pdf <= 0.0:
+            return wix, wiy, wiz, 0.0, 0.0, 0.0, 0.0, 0
+        c = abs(wiz) / pdf
+        return wix, wiy, wiz, fr * c, fg * c, fb * c, pdf, LOBE_GLOSSY
+    u3 -= pc                     # the lobes below (pc = 0: u3 unchanged)
     if u3 < pd:
         wix, wiy, wiz, _p = cosine_hemisphere(u1, u2)
         flags = LOBE_DIFFUSE
@@ -312,10 +407,10 @@ def principled_sample(mt, m, front, wox, woy, woz, u1, u2, u3):
                 w = schlick_weight(woz) * mt[m, L.MT_MFRES]
                 k = metal / pm
                 mr, mg, mb = mt[m, L.MT_MCOL], mt[m, L.MT_MCOL + 1], mt[m, L.MT_MCOL + 2]
-                return (wix, wiy, wiz, k * (mr + (1.0 - mr) * w), k * (mg + (1.0 - mg) * w),
-                        k * (mb + (1.0 - mb) * w), 0.0, LOBE_GLOSSY | LOBE_DELTA)
+                return (wix, wiy, wiz, k * (mr + (1.0 - mr) * w) * gr, k * (mg + (1.0 - mg) * w) * gg,
+                        k * (mb + (1.0 - mb) * w) * gb, 0.0, LOBE_GLOSSY | LOBE_DELTA)
             k = mt[m, L.MT_WLAYER] * fresnel_dielectric(woz, mt[m, L.MT_ETA]) / ps
-            return wix, wiy, wiz, k, k, k, 0.0, LOBE_GLOSSY | LOBE_DELTA
+            return wix, wiy, wiz, k * gr, k * gg, k * gb, 0.0, LOBE_GLOSSY | LOBE_DELTA
         wix, wiy, wiz, ok = ggx_reflect_sample(wox, woy, woz, alpha, u1, u2)
         if not ok:
             return 0.0, 0.0, 1.0, 0.0, 0.0, 0.0, 0.0, 0
@@ -326,10 +421,10 @@ def principled_sample(mt, m, front, wox, woy, woz, u1, u2, u3):
         if delta:
             wix, wiy, wiz, w, refr = dielectric_sample(wox, woy, woz, eta, u)
             if refr:
-                return (wix, wiy, wiz, wg * w * mt[m, L.MT_TCOL], wg * w * mt[m, L.MT_TCOL + 1],
-                        wg * w * mt[m, L.MT_TCOL + 2], 0.0, LOBE_TRANSMIT | LOBE_DELTA)
-            return (wix, wiy, wiz, wg * mt[m, L.MT_GRCOL], wg * mt[m, L.MT_GRCOL + 1],
-                    wg * mt[m, L.MT_GRCOL + 2], 0.0, LOBE_GLOSSY | LOBE_DELTA)
+                return (wix, wiy, wiz, wg * w * mt[m, L.MT_TCOL] * gr, wg * w * mt[m, L.MT_TCOL + 1] * gg,
+                        wg * w * mt[m, L.MT_TCOL + 2] * gb, 0.0, LOBE_TRANSMIT | LOBE_DELTA)
+            return (wix, wiy, wiz, wg * mt[m, L.MT_GRCOL] * gr, wg * mt[m, L.MT_GRCOL + 1] * gg,
+                    wg * mt[m, L.MT_GRCOL + 2] * gb, 0.0, LOBE_GLOSSY | LOBE_DELTA)
         wix, wiy, wiz, ok, refr = ggx_glass_sample(wox, woy, woz, alpha, eta, u1, u2, u)
         if not ok:
             return 0.0, 0.0, 1.0, 0.0, 0.0, 0.0, 0.0, 0

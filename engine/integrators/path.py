@@ -99,8 +99,8 @@ import numpy as np
 from ..accel.offset import offset_ray_origin
 from ..accel.instance import closest, occluded
 from ..bsdf import (LOBE_DELTA, LOBE_DIFFUSE, LOBE_TRANSMIT, LOBE_TRANSPARENT, MT_ALPHA, MT_BASE,
-                    MT_DELTA, MT_EMIT, MT_ETA, MT_F0, MT_GRCOL, MT_HOLD, MT_KD, MT_KS, MT_METAL,
-                    MT_MS, MT_TCOL, MT_TRANSP, MT_TYPE, MT_WGLASS, BSDF_LAMBERT, BSDF_PHONG,
+                    MT_COAT, MT_COAT_ALPHA, MT_COAT_ETA, MT_DELTA, MT_EMIT, MT_ETA, MT_F0, MT_GRCOL,
+                    MT_HOLD, MT_KD, MT_KS, MT_METAL, MT_MS, MT_TCOL, MT_TRANSP, MT_TYPE, MT_WGLASS, BSDF_LAMBERT, BSDF_PHONG,
                     BSDF_PRINCIPLED, DELTA_ALPHA2, bsdf_eval, bsdf_sample, make_frame,
                     pack_materials)
 from ..camera import camera_forward, camera_ray, pixel_spread
@@ -273,8 +273,8 @@ def _light_path_row(tab, mi, row, ray, min_pdf, caustics, filter_glossy):
     * caustics (svm/closure.h, ``caustics_reflective`` / ``_refractive`` off): on a ray
       that left a diffuse bounce (``ray & RAY_DIFFUSE``, Cycles' PATH_RAY_VISIBILITY_DIFFUSE:
       the last scattering, transparent pass-throughs not counted) the glossy reflection
-      closures (metal / Glossy, the specular layer, glass reflection) or the refraction of
-      glass are not built; the layers below keep their weight (no specular albedo taken off
+      closures (metal / Glossy, the specular layer, glass reflection, the Principled
+      coat, whose tint still absorbs) or the refraction of glass are not built; the layers below keep their weight (no specular albedo taken off
       the diffuse base), as in Cycles;
     * Filter Glossy (integrator/surface_shader.h, surface_shader_prepare_closures): with
       p = the path's smallest non-singular BSDF pdf so far (min_ray_pdf) below
@@ -290,7 +290,8 @@ def _light_path_row(tab, mi, row, ray, min_pdf, caustics, filter_glossy):
     blur = 0.0
     if filter_glossy > 0.0 and min_pdf < filter_glossy and t == BSDF_PRINCIPLED:
         blur = 0.5 * math.sqrt(1.0 - min_pdf / filter_glossy)
-    if not (drop_refl or drop_refr or blur > tab[mi, MT_ALPHA]):
+    if not (drop_refl or drop_refr or blur > tab[mi, MT_ALPHA]
+            or (tab[mi, MT_COAT] > 0.0 and blur > tab[mi, MT_COAT_ALPHA])):
         return tab, mi
     for k in range(row.shape[1]):
         row[0, k] = tab[mi, k]
@@ -302,6 +303,7 @@ def _light_path_row(tab, mi, row, ray, min_pdf, caustics, filter_glossy):
         row[0, MT_METAL] = 0.0
         row[0, MT_F0] = 0.0
         row[0, MT_GRCOL] = row[0, MT_GRCOL + 1] = row[0, MT_GRCOL + 2] = 0.0
+        row[0, MT_COAT_ETA] = 1.0      # no coat reflection nor its layering; its tint stays (Cycles)
     if drop_refr:
         row[0, MT_TCOL] = row[0, MT_TCOL + 1] = row[0, MT_TCOL + 2] = 0.0
     if drop_refl and drop_refr:
@@ -311,6 +313,8 @@ def _light_path_row(tab, mi, row, ray, min_pdf, caustics, filter_glossy):
             row[0, MT_MS] = 0.0
         row[0, MT_ALPHA] = blur
         row[0, MT_DELTA] = 1.0 if blur * blur <= DELTA_ALPHA2 else 0.0
+    if blur > row[0, MT_COAT_ALPHA]:
+        row[0, MT_COAT_ALPHA] = blur
     return row, 0
 
 

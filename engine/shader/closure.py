@@ -43,6 +43,7 @@ import math
 import numba as nb
 
 from ..bsdf import layout as L
+from ..bsdf.principled import coat_albedo
 from .._jit import INLINE
 
 CL_WL, CL_LBASE, CL_WM, CL_MCOL, CL_WG, CL_TCOL, CL_GRCOL, CL_DIFF, CL_TRANSP, CL_EMIT = \
@@ -52,7 +53,11 @@ CL_RW, CL_R, CL_IW, CL_IOR, CL_SPEC, CL_MS, CL_NW, CL_N, CL_MFRES, CL_HOLD = \
 CL_TRANSL = 36
 # bare diffuse closure weight; Oren–Nayar roughness of every diffuse lobe, weighted, and its weight
 CL_DW, CL_DR, CL_DRW = 39, 40, 41
-CL_SIZE = 42
+# 42..46: reserved (Principled Sheen, another branch)
+# Principled Coat: summed coat weight w·c, and its weighted roughness, IOR and tint (3)
+CL_COW, CL_COR, CL_COIOR, CL_COTINT = 47, 48, 49, 50
+CL_SIZE = 53
+COAT_CUTOFF = 1e-5             # Cycles' CLOSURE_WEIGHT_CUTOFF: a smaller Coat Weight is no coat
 
 # classic row (the ray-tree and local modes' table): Phong 1975 coefficients
 CT_KA, CT_KD, CT_KS, CT_N, CT_MIRROR, CT_TRANS, CT_IOR, CT_EMIT, CT_ROUGH, CT_TROUGH, CT_SIZE = \
@@ -95,7 +100,8 @@ def _normal(cl, w, nx, ny, nz):
 
 @nb.njit(cache=True, error_model="numpy")
 def cl_principled(cl, w, r, g, b, metallic, rough, ior, alpha, nx, ny, nz, spec, trans, er, eg, eb,
-                  estr, ms, drough=0.0):
+                  estr, ms, drough=0.0, coat=0.0, coat_rough=0.03, coat_ior=1.5, ctr=1.0, ctg=1.0,
+                  ctb=1.0):
     if w <= 0.0:
         return
     a = min(max(alpha, 0.0), 1.0)
@@ -122,8 +128,25 @@ def cl_principled(cl, w, r, g, b, metallic, rough, ior, alpha, nx, ny, nz, spec,
     cl[CL_DRW] += wl
     cl[CL_DR] += wl * min(max(drough, 0.0), 1.0)
     _spec_params(cl, w, rough, ior, spec, ms, nx, ny, nz)
+    ek = ekr = ekg = ekb = 1.0
+    c = max(coat, 0.0)
+    if c > COAT_CUTOFF:
+        cr = min(max(coat_rough, 0.0), 1.0)
+        ci = max(coat_ior, 1.0)
+        ctr, ctg, ctb = min(max(ctr, 0.0), 1.0), min(max(ctg, 0.0), 1.0), min(max(ctb, 0.0), 1.0)
+        wc = w * c
+        cl[CL_COW] += wc
+        cl[CL_COR] += wc * cr
+        cl[CL_COIOR] += wc * ci
+        _add3(cl, CL_COTINT, wc, ctr, ctg, ctb)
+        # Cycles attenuates the Principled's own emission by the coat: here at normal
+        # incidence (cosθo = 1: optical depth 1), a constant, not per view direction
+        if estr != 0.0:
+            cc = min(c, 1.0)
+            ek = min(max(1.0 - cc * coat_albedo(cr * cr, ci, 1.0)[0], 0.0), 1.0)
+            ekr, ekg, ekb = 1.0 - cc + cc * ctr, 1.0 - cc + cc * ctg, 1.0 - cc + cc * ctb
     if estr != 0.0:
-        _add3(cl, CL_EMIT, w * estr, max(er, 0.0), max(eg, 0.0), max(eb, 0.0))
+        _add3(cl, CL_EMIT, w * estr * ek, max(er, 0.0) * ekr, max(eg, 0.0) * ekg, max(eb, 0.0) * ekb)
 
 
 @nb.njit(cache=True, error_model="numpy")
@@ -227,13 +250,21 @@ def finish(cl, row, m):
     row[m, L.MT_F0] = f0 if wl + wg > 0.0 else 0.0
     row[m, L.MT_MS] = 1.0 if cl[CL_RW] > 0.0 and cl[CL_MS] >= 0.5 * cl[CL_RW] else 0.0
     row[m, L.MT_MFRES] = cl[CL_MFRES] / wm if wm > 0.0 else 0.0
+    cow = cl[CL_COW]
+    if cow > 0.0:
+        cr = cl[CL_COR] / cow
+        row[m, L.MT_COAT] = min(cow, 1.0)
+        row[m, L.MT_COAT_ALPHA] = cr * cr
+        row[m, L.MT_COAT_ETA] = max(cl[CL_COIOR] / cow, 1.0)
+        for k in range(3):
+            row[m, L.MT_COAT_TINT + k] = min(max(cl[CL_COTINT + k] / cow, 0.0), 1.0)
     a = max(alpha, 1e-4)
     n = 2.0 / (a * a) - 2.0
     row[m, L.MT_N] = max(n, 1.0)
     for k in range(3):
         row[m, L.MT_KD + k] = wl * row[m, L.MT_BASE + k] + row[m, L.MT_DIFF + k] + row[m, L.MT_TRANSL + k]
         row[m, L.MT_KS + k] = wl * row[m, L.MT_F0] + wm * row[m, L.MT_MCOL + k]
-    lambert = wm == 0.0 and wg == 0.0 and (wl == 0.0 or row[m, L.MT_F0] == 0.0) and \
+    lambert = wm == 0.0 and wg == 0.0 and cow <= 0.0 and (wl == 0.0 or row[m, L.MT_F0] == 0.0) and \
         cl[CL_TRANSP] + cl[CL_TRANSP + 1] + cl[CL_TRANSP + 2] == 0.0 and \
         cl[CL_TRANSL] + cl[CL_TRANSL + 1] + cl[CL_TRANSL + 2] == 0.0 and row[m, L.MT_ONR] == 0.0
     if lambert:
@@ -266,7 +297,12 @@ def classic_row(bsdf, m, out, o):
     unoccluded world), ks = W_layer · F0 + W_metal · metal colour, n = 2/α² − 2
     (the Phong exponent whose lobe width matches GGX α; α = max(r², 0.01)),
     roughness < 0.05: the specular part is ideal, mirror = ks and ks = 0;
-    transmittance = W_glass · tint + transparent, mirror += W_glass · F0."""
+    transmittance = W_glass · tint + transparent, mirror += W_glass · F0.
+
+    A Principled Coat (weight c, IOR η_c, roughness r_c, tint t) adds c · F0(η_c) to
+    mirror (r_c < 0.05) or to ks, and scales every other term but the transparent one
+    by (1 − c F0(η_c)) · (1 − c + c t) (Cycles' layering and tint at normal incidence);
+    when both the coat and the base put a glossy ks, n is their ks-weighted mean."""
     wl = bsdf[m, L.MT_WLAYER]
     wm = bsdf[m, L.MT_METAL]
     wg = bsdf[m, L.MT_WGLASS]
@@ -275,6 +311,11 @@ def classic_row(bsdf, m, out, o):
     a = max(rough * rough, 0.01)
     ideal = rough < MIRROR_ROUGHNESS
     lam = bsdf[m, L.MT_TYPE] == L.BSDF_LAMBERT
+    c = min(max(bsdf[m, L.MT_COAT], 0.0), 1.0)
+    ceta = max(bsdf[m, L.MT_COAT_ETA], 1.0)
+    cf0 = ((ceta - 1.0) / (ceta + 1.0)) ** 2
+    c_ideal = math.sqrt(max(bsdf[m, L.MT_COAT_ALPHA], 0.0)) < MIRROR_ROUGHNESS
+    ks_base = 0.0
     for k in range(3):
         base = bsdf[m, L.MT_BASE + k]
         if lam:
@@ -286,13 +327,32 @@ def classic_row(bsdf, m, out, o):
         mirror = 0.0
         if ideal:
             mirror, ks = ks, 0.0
+        mirror += f0 * wg
+        trans = wg * bsdf[m, L.MT_TCOL + k]
+        if c > 0.0:                    # under the coat
+            g = (1.0 - c * cf0) * (1.0 - c + c * bsdf[m, L.MT_COAT_TINT + k])
+            kd *= g
+            ks *= g
+            mirror *= g
+            trans *= g
+            ks_base += ks
+            if c_ideal:
+                mirror += c * cf0
+            else:
+                ks += c * cf0
         out[o, CT_KA + k] = kd
         out[o, CT_KD + k] = kd
         out[o, CT_KS + k] = ks
-        out[o, CT_MIRROR + k] = mirror + f0 * wg
-        out[o, CT_TRANS + k] = wg * bsdf[m, L.MT_TCOL + k] + bsdf[m, L.MT_TRANSP + k]
+        out[o, CT_MIRROR + k] = mirror
+        out[o, CT_TRANS + k] = trans + bsdf[m, L.MT_TRANSP + k]
         out[o, CT_EMIT + k] = bsdf[m, L.MT_EMIT + k]
-    out[o, CT_N] = max(2.0 / (a * a) - 2.0, 1.0)
+    n = max(2.0 / (a * a) - 2.0, 1.0)
+    if c * cf0 > 0.0 and not c_ideal:
+        ac = max(bsdf[m, L.MT_COAT_ALPHA], 0.01)
+        nc = max(2.0 / (ac * ac) - 2.0, 1.0)
+        ks_coat = 3.0 * c * cf0
+        n = (ks_base * n + ks_coat * nc) / (ks_base + ks_coat)
+    out[o, CT_N] = n
     ior = bsdf[m, L.MT_ETA]
     if wg == 0.0 and (bsdf[m, L.MT_TRANSP] + bsdf[m, L.MT_TRANSP + 1] + bsdf[m, L.MT_TRANSP + 2]) > 0.0:
         ior = 1.0                                   # transparent only: straight through

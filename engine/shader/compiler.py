@@ -401,6 +401,9 @@ class _Compiler:
                                         != tuple(np.atleast_1d(dflt).astype(float))):
                     self.warn(f"{here}: '{ident}' is not modelled (left out)")
                     self.left_out.add(f"Principled BSDF {ident}")
+            if is_link(given.get("Coat Normal")):      # one shading normal per BSDF row
+                self.warn(f"{here}: 'Coat Normal' is linked: the coat is shaded with the base Normal")
+                self.left_out.add("Principled BSDF Coat Normal (the coat uses the base Normal)")
         if t in ("BSDF_SHEEN", "BSDF_VELVET", "HOLDOUT"):
             self.warn(f"{here}: modelled approximately (see engine/shader/closure.py)")
             self.left_out.add({"HOLDOUT": "Holdout: cuts the alpha in PATH with a transparent film only"}.get(

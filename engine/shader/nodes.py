@@ -201,7 +201,7 @@ PRINCIPLED_INPUTS = [
     ("Coat IOR", F, 1.5), ("Coat Tint", C, WHITE), ("Sheen Roughness", F, 0.5),
     ("Sheen Tint", C, WHITE), ("Weight", F, 1.0), ("Diffuse Roughness", F, 0.0)]
 # inputs the closure models only approximately or not at all: warn when set
-PRINCIPLED_LEFT_OUT = {"Coat Weight": 0.0, "Sheen Weight": 0.0, "Subsurface Weight": 0.0,
+PRINCIPLED_LEFT_OUT = {"Sheen Weight": 0.0, "Subsurface Weight": 0.0,
                        "Anisotropic": 0.0, "Specular Tint": WHITE}
 
 SPECS = {
