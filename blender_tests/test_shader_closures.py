@@ -510,14 +510,32 @@ def _car_paint_fresnel_output(n):
     return n.surface(m)
 
 
+def _coat_left_out(n):
+    """The principled_coat sphere without its coat (what illum rendered before)."""
+    p = n.new("ShaderNodeBsdfPrincipled", Roughness=0.4, **{"Base Color": (0.8, 0.25, 0.1)})
+    return n.surface(p)
+
+
+def _coat_tint_without_depth(n):
+    """The coat_tint_metal sphere with the Coat Tint folded into the metal's colour (a
+    white coat): the tint at optical depth 1 everywhere instead of 1/cosθt."""
+    p = n.new("ShaderNodeBsdfPrincipled", Metallic=1.0, Roughness=0.35,
+              **{"Base Color": (0.81, 0.405, 0.27), "Coat Weight": 1.0, "Coat Roughness": 0.1})
+    return n.surface(p)
+
+
 @pytest.mark.parametrize("name, lighting, wrong", [
     ("glossy_ggx", "world", _glossy_with_fresnel),
     ("car_paint", "world", _car_paint_fresnel_output),
-], ids=["glossy-with-fresnel", "layer-weight-fresnel-for-facing"])
+    ("principled_coat", "world", _coat_left_out),
+    ("principled_coat_tint_metal", "world", _coat_tint_without_depth),
+], ids=["glossy-with-fresnel", "layer-weight-fresnel-for-facing", "coat-left-out",
+        "coat-tint-without-depth"])
 def test_a_wrong_closure_fails(name, lighting, wrong, empty_scene, tmp_path):
     """The comparison has the power to see a plausible mistake: Fresnel on Glossy
     (which Cycles' Glossy BSDF does not have: Schlick brightens the grazing
     reflections of the world, 75 % of the blocks pass, |z| 8), or the wrong
     Layer Weight output (|z| 90)."""
     res, *_ = compare(CASES[name], lighting, tmp_path, illum_material=wrong)
+    print(f"\n{name}-{lighting} with {wrong.__name__}: {res}")     # pytest -s
     assert not res.passed, f"a wrong closure went unnoticed: {res}"

@@ -222,3 +222,26 @@ def test_emission_is_attenuated_by_the_coat_at_normal_incidence():
     A = coat_albedo(0.0, 1.5, 1.0)[0]
     np.testing.assert_allclose(mt[0, L.MT_EMIT:L.MT_EMIT + 3],
                                ref[0, L.MT_EMIT:L.MT_EMIT + 3] * (1 - A) * np.array([0.5, 1, 1]), rtol=1e-12)
+
+
+def test_node_principled_coat_inputs_reach_the_row():
+    """A node-material Principled BSDF's Coat sockets set the coat columns (no
+    left-out warning any more); a linked Coat Normal warns that the base Normal
+    shades the coat."""
+    from engine.shader import build_table, compile_graph, link, node
+    g = {"nodes": {"p": node("BSDF_PRINCIPLED", **{"Base Color": [0.5, 0.2, 0.1, 1.0], "Coat Weight": 0.7,
+                                                   "Coat Roughness": 0.2, "Coat IOR": 1.8,
+                                                   "Coat Tint": [0.9, 0.5, 0.25, 1.0]})},
+         "output": {"Surface": link("p", "BSDF")}}
+    prog = compile_graph(g)
+    assert not prog.left_out and not prog.warnings
+    table, _ = build_table([g], 1)
+    row = table.const_rows[0]
+    assert row[L.MT_COAT] == pytest.approx(0.7)
+    assert row[L.MT_COAT_ALPHA] == pytest.approx(0.04)
+    assert row[L.MT_COAT_ETA] == pytest.approx(1.8)
+    assert row[L.MT_COAT_TINT:L.MT_COAT_TINT + 3] == pytest.approx([0.9, 0.5, 0.25])
+    g["nodes"]["nm"] = node("NORMAL_MAP")
+    g["nodes"]["p"]["inputs"]["Coat Normal"] = link("nm", "Normal")
+    prog = compile_graph(g)
+    assert any("Coat Normal" in w for w in prog.warnings)

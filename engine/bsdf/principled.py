@@ -57,8 +57,26 @@ probability split by luminance, flags DIFFUSE | TRANSMIT, so it counts as a
 transmission bounce as in Cycles).  A Principled row has every colour = base
 and MT_DIFF = MT_TRANSP = MT_TRANSL = 0: the lobes above.
 
+Coat (MT_COAT = c > 0, Cycles' Principled "second layer", ``svm/closure.h``):
+a GGX reflection lobe of its own alpha α_c (MT_COAT_ALPHA; delta when
+α_c² ≤ 1e-7) and IOR η_c (MT_COAT_ETA), exact dielectric Fresnel, always
+energy-compensated as above with F_ss = clamp(F_avg(η_c), F0_c, 1) (Cycles'
+coat setup calls microfacet_ggx_preserve_energy whatever the Principled's
+distribution), f = c (1 + F_ms (1 − E)/E) f_single.  Every other lobe but the
+transparent one is under it and gets the per-channel factor
+
+    g(μ) = clamp(1 − c A_c(μ), 0, 1) · (1 − c + c t^(1/cosθt)),
+
+A_c = d (F0_c + (1 − F0_c) s(r_c, μ, η_c)) the coat's albedo estimate (Cycles'
+closure_layering_weight with bsdf_albedo; ``coat_albedo``), t = MT_COAT_TINT
+and θt the view direction refracted into the coat, cosθt = sqrt(1 − (1 − μ²)/η_c²)
+(Cycles' coat tint; t = 1 and η_c = 1 give no factor and no coat lobe: the
+coat vanishes exactly, bit for bit).  Like the MS factor, g depends on wo only.
+The coat uses the row's one shading normal (Cycles: Coat Normal).
+
 Sampling picks one lobe with probabilities ∝ (m, (1−m) t, W d A(μ),
-W (1 − d A(μ)) lum(base) + lum(diff), lum(transparent)); the pdf of a direction is the mixture of the
+W (1 − d A(μ)) lum(base) + lum(diff), lum(transparent)), the lobes under the
+coat × lum(g(μ)), and the coat c A_c(μ); the pdf of a direction is the mixture of the
 non-delta lobes, so eval / pdf / sample agree (one-sample MIS over lobes).
 """
 import math

@@ -14,8 +14,14 @@ Principled BSDF    alpha a: transparent += w(1−a), then w ×= a; metal += w m 
                    base, Schlick); glass += w (1−m) t (tint base, white reflection);
                    layer += w (1−m)(1−t) (specular of the adjusted η over Lambert base);
                    emission += w · colour · strength; Diffuse Roughness (4.3+): the
-                   base's Oren–Nayar as the Diffuse BSDF's.  Coat, sheen, subsurface,
-                   anisotropy and specular tint are left out (compiler warning).
+                   base's Oren–Nayar as the Diffuse BSDF's.  Coat Weight c > 1e-5:
+                   coat += w c (GGX of Coat Roughness², Coat IOR ≥ 1, Coat Tint clamped
+                   to [0, 1]; weight-averaged), which scales every lobe of the row but the
+                   transparent one per view direction (engine/bsdf/principled.py) and
+                   this closure's emission by its factor at normal incidence (Cycles:
+                   per view direction); a linked Coat Normal is not used (one normal per
+                   row; compiler warning).  Sheen, subsurface, anisotropy and specular
+                   tint are left out (compiler warning).
 Diffuse BSDF       bare diffuse += w colour; roughness σ > 0: Cycles' Oren–Nayar (Fujii's
                    improved model with the OpenPBR multiple-scattering term; σ
                    weight-averaged over the Diffuse BSDFs of a material)
@@ -36,7 +42,10 @@ Holdout            holdout += w: PATH with a transparent film cuts the alpha by 
 Exact for any mix of closures of different kinds; closures of the same kind
 with different roughness, IOR or specular level share one weight-averaged
 value (one GGX lobe per kind), and one shading normal (weight-averaged) serves
-all lobes.
+all lobes.  The coat is the exception to "exact": it layers over the whole row,
+so in Mix(coated Principled, other closure) the other closure is attenuated
+too (by 1 − w c A instead of not at all; exact for one coated Principled of
+weight 1, energy-conserving always).
 """
 import math
 
