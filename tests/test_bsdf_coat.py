@@ -245,3 +245,35 @@ def test_node_principled_coat_inputs_reach_the_row():
     g["nodes"]["p"]["inputs"]["Coat Normal"] = link("nm", "Normal")
     prog = compile_graph(g)
     assert any("Coat Normal" in w for w in prog.warnings)
+
+
+@pytest.mark.slow
+def test_spectral_path_renders_the_coat_as_rgb_path():
+    """Spectral PATH shares the BSDF row: a box of coated, tinted walls (node
+    material) lit by a warm area light renders as RGB PATH does (block test;
+    the tint's power of an upsampled spectrum differs from the RGB power by
+    far less than the 3 % allowed on the mean)."""
+    from engine.demo import box, look_at, quad
+    from engine.render import RenderSettings, render
+    from engine.scene import Camera, Lights, Materials, Scene
+    from engine.shader.build import material, principled
+    from engine.stattest import block_test
+    v, t = box([-1, -1, -1], [1, 1, 1])
+    lv, lt = quad([-0.3, -0.3, 0.99], [0.3, -0.3, 0.99], [0.3, 0.3, 0.99], [-0.3, 0.3, 0.99])
+    walls = material(principled(base_color=(0.5, 0.55, 0.6), roughness=0.5, coat_weight=1.0,
+                                coat_roughness=0.2, coat_tint=(0.9, 0.8, 0.6)))
+    lamp = material(principled(base_color=(0, 0, 0), specular_ior_level=0.0,
+                               emission_color=(1.0, 0.625, 0.3125), emission_strength=8.0))
+    n = 16
+    cam = Camera(width=n, height=n, matrix=look_at([0, -0.9, -0.2], [0.2, 1, 0.3], (0, 0, 1)), lens_mm=18.0)
+    sc = Scene(vertices=np.concatenate([v, lv]), triangles=np.concatenate([t, lt + len(v)]),
+               materials=Materials.make(2), lights=Lights.empty(), camera=cam, shaders=[walls, lamp],
+               material=np.concatenate([np.zeros(len(t), np.int32), np.ones(len(lt), np.int32)]))
+    kw = dict(mode="PATH", samples=128, max_depth=4)
+    rgb = render(sc, RenderSettings(**kw, seed=1))
+    spc = render(sc, RenderSettings(**kw, seed=2, options=dict(spectral=True)))
+    assert np.all(np.isfinite(spc.image))
+    res = block_test(spc.image, spc.passes["Variance"], rgb.image, rgb.passes["Variance"], k=4)
+    assert res.passed, str(res)
+    np.testing.assert_allclose(spc.image[..., :3].mean(axis=(0, 1)), rgb.image[..., :3].mean(axis=(0, 1)),
+                               rtol=0.03)

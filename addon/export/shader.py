@@ -325,7 +325,11 @@ def _principled_3x_coat(inputs):
     a constant Clearcoat c → Coat Weight c / 4 with Coat IOR 1.5; a linked one keeps
     its link and gets Coat IOR 1.2 instead (which also roughly quarters the reflectance).
     Cycles 3.x's clearcoat was a different lobe (GTR1 with 0.25 c Schlick F0 0.04, added
-    over an unattenuated base): the 4.x coat matches it at normal incidence, not exactly."""
+    over the base), so a 3.x file renders as Blender 4.0+ shows it after versioning, not as
+    Cycles 3.4 did: measured on a red rough Principled sphere (Clearcoat 1, roughness 0.03)
+    over a grey floor in a uniform world, Clearcoat changes the sphere's mean RGB by
+    (−2.0, +1.0, +5.4) % in Cycles 3.4.1 and the versioned Coat 0.25 by (+0.0, +3.4, +8.1) %
+    in Cycles 5.0.1 (±0.1 %)."""
     v = inputs.get("Coat Weight")
     if v is None:
         return
