@@ -312,6 +312,34 @@ def _(n):
     return n.surface(p)
 
 
+@case("principled_coat_ggx_rough", lights=("world",))
+def _(n):
+    """A very rough coat (0.8) on a Principled with the single-scatter GGX distribution over a
+    bright base: Cycles energy-compensates the coat whatever the distribution (its setup calls
+    microfacet_ggx_preserve_energy), and so does illum; without it the coat's albedo estimate
+    would be 0.041 instead of 0.024 at normal incidence (tables), ~2 % more light on the base."""
+    p = n.new("ShaderNodeBsdfPrincipled", Roughness=0.5, **{"Base Color": (0.85, 0.85, 0.8),
+                                                           "Coat Weight": 1.0, "Coat Roughness": 0.8})
+    p.distribution = "GGX"
+    return n.surface(p)
+
+
+@case("principled_coat_emission")
+def _(n):
+    """A coated emitter (Coat Weight 1, tint (1, 0.6, 0.4), strength 2): Cycles 5.0.1 attenuates
+    the Principled's emission by the coat per view direction, by its albedo and tint where a
+    camera ray or a continuing path sees it, by the tint alone in next-event estimation (a
+    light's shader runs without closures, bug #158969), and so does illum (measured before:
+    emission at normal incidence everywhere, +3..6 % of the image, |z| 120; albedo scaling in
+    NEE too, -0.3..-0.8 %, |z| 6.5)."""
+    p = n.new("ShaderNodeBsdfPrincipled", Roughness=0.5, **{"Base Color": (0.3, 0.3, 0.6),
+                                                           "Emission Color": (1.0, 0.8, 0.5),
+                                                           "Emission Strength": 2.0,
+                                                           "Coat Weight": 1.0,
+                                                           "Coat Tint": (1.0, 0.6, 0.4)})
+    return n.surface(p)
+
+
 @case("diffuse")
 def _(n):
     """Diffuse BSDF (Lambert, roughness 0), image colour."""

@@ -277,3 +277,28 @@ def test_spectral_path_renders_the_coat_as_rgb_path():
     assert res.passed, str(res)
     np.testing.assert_allclose(spc.image[..., :3].mean(axis=(0, 1)), rgb.image[..., :3].mean(axis=(0, 1)),
                                rtol=0.03)
+
+
+def test_emission_ratio_is_the_view_dependent_part():
+    """PATH's factor on a coated emitter seen at cosθ = μ: g(μ) / g(1), exactly 1
+    at normal incidence and without a coat; for next-event estimation (Cycles 5.0.1
+    evaluates a light's shader without closures) the tint part alone over g(1)."""
+    from engine.bsdf.principled import coat_emission_ratio
+    c, eta, tint = 1.0, 1.5, (1.0, 0.6, 0.4)
+    mt = _row(estr=2.0, coat=c, coat_rough=0.03, coat_ior=eta, ctr=tint[0], ctg=tint[1], ctb=tint[2])
+    assert coat_emission_ratio(mt, 0, 1.0, True) == (1.0, 1.0, 1.0)
+    assert coat_emission_ratio(_row(estr=2.0), 0, 0.3, True) == (1.0, 1.0, 1.0)
+    assert coat_emission_ratio(_row(estr=2.0), 0, 0.3, False) == (1.0, 1.0, 1.0)
+
+    def g(mu, k, layered=True):
+        A = coat_albedo(0.03 ** 2, eta, mu)[0] if layered else 0.0
+        ct = math.sqrt(1 - (1 - mu * mu) / eta ** 2)
+        return (1 - c * A) * (1 - c + c * tint[k] ** (1 / ct))
+    for mu in (1.0, 0.9, 0.3, 0.05):
+        got = coat_emission_ratio(mt, 0, mu, True)
+        nee = coat_emission_ratio(mt, 0, mu, False)
+        for k in range(3):
+            assert got[k] == pytest.approx(g(mu, k) / g(1.0, k), rel=1e-12)
+            assert got[k] <= 1.0
+            assert nee[k] == pytest.approx(g(mu, k, False) / g(1.0, k), rel=1e-12)
+    assert all(np.isfinite(coat_emission_ratio(mt, 0, 0.0, True)))

@@ -329,7 +329,7 @@ def _principled_3x_coat(inputs):
     Cycles 3.4 did: measured on a red rough Principled sphere (Clearcoat 1, roughness 0.03)
     over a grey floor in a uniform world, Clearcoat changes the sphere's mean RGB by
     (−2.0, +1.0, +5.4) % in Cycles 3.4.1 and the versioned Coat 0.25 by (+0.0, +3.4, +8.1) %
-    in Cycles 5.0.1 (±0.1 %)."""
+    in Cycles 5.0.1 (±0.2 %)."""
     v = inputs.get("Coat Weight")
     if v is None:
         return

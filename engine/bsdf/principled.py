@@ -163,6 +163,42 @@ def _coat_layer(mt, m, woz):
 
 
 @nb.njit(cache=True, inline=INLINE, error_model="numpy")
+def coat_emission_ratio(mt, m, mu, layered):
+    """(r, g, b): the coat's factor on emission seen at |cosθ| = mu over its factor
+    g(1) at normal incidence, which closure.py already applied to the row's MT_EMIT.
+    layered: the factor is g(μ) = clamp(1 − c A_c(μ)) · tint(μ), else tint(μ) alone.
+    Cycles 5.0.1 computes the coat's albedo only where it allocates closures: a
+    camera ray or a continuing path that hits the emitter sees g(μ); next-event
+    estimation and a path that ends at this hit (PATH_RAY_EMISSION / _TERMINATE:
+    max_closures 0, so no coat closure and no layering, the tint still applied)
+    see tint(μ) only (Cycles bug #158969, fixed after 5.1).  PATH multiplies by
+    this ratio where it sees an emitter: exact for the emission of one coated
+    Principled, and it scales the rest of the row's emission too.  (1, 1, 1)
+    without a coat, and exactly 1 at mu = 1 when layered."""
+    c = mt[m, L.MT_COAT]
+    if c <= 0.0:
+        return 1.0, 1.0, 1.0
+    mu = min(max(abs(mu), 1e-9), 1.0)
+    eta = mt[m, L.MT_COAT_ETA]
+    alpha = mt[m, L.MT_COAT_ALPHA]
+    cc = min(c, 1.0)
+    e = max(eta, 1.0)
+    k1 = min(max(1.0 - c * coat_albedo(alpha, eta, 1.0)[0], 0.0), 1.0)
+    km = min(max(1.0 - c * coat_albedo(alpha, eta, mu)[0], 0.0), 1.0) if layered else 1.0
+    out0 = out1 = out2 = 0.0
+    t1 = k1 * coat_tint_factor(mt[m, L.MT_COAT_TINT], cc, e, 1.0)
+    if t1 > 0.0:
+        out0 = km * coat_tint_factor(mt[m, L.MT_COAT_TINT], cc, e, mu) / t1
+    t1 = k1 * coat_tint_factor(mt[m, L.MT_COAT_TINT + 1], cc, e, 1.0)
+    if t1 > 0.0:
+        out1 = km * coat_tint_factor(mt[m, L.MT_COAT_TINT + 1], cc, e, mu) / t1
+    t1 = k1 * coat_tint_factor(mt[m, L.MT_COAT_TINT + 2], cc, e, 1.0)
+    if t1 > 0.0:
+        out2 = km * coat_tint_factor(mt[m, L.MT_COAT_TINT + 2], cc, e, mu) / t1
+    return out0, out1, out2
+
+
+@nb.njit(cache=True, inline=INLINE, error_model="numpy")
 def _transl_lum(mt, m):
     return luminance(mt[m, L.MT_TRANSL], mt[m, L.MT_TRANSL + 1], mt[m, L.MT_TRANSL + 2])
 

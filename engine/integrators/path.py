@@ -118,6 +118,7 @@ from ..shader.hit import (RAY_CAMERA, RAY_DIFFUSE, RAY_GLOSSY, RAY_REFLECT, RAY_
 from ..shader.closure import CL_SIZE
 from ..shader.svm import shade_hit, world_radiance
 from ..bsdf.layout import MT_SIZE
+from ..bsdf.principled import coat_albedo, coat_emission_ratio
 from .._jit import INLINE
 from ..world import W_PROG, world_pdf
 
@@ -214,6 +215,40 @@ def _transparent_shadow(bvh, shade, mt, mat, sd, regs, cl, row, verts, tris, shn
     return 0.0, 0.0, 0.0, rays
 
 
+@nb.njit(cache=True, inline=INLINE, error_model="numpy")
+def _coat_emit(tab, mi, mu, layered, er, eg, eb):
+    """Emission (er, eg, eb) of row ``tab[mi]`` seen at |cosθ| = mu under its coat
+    (``coat_emission_ratio``: layered for a camera ray or a path that goes on, the
+    tint alone for next-event estimation and a path that ends here, as Cycles 5.0.1);
+    unchanged without one."""
+    if tab[mi, MT_COAT] <= 0.0:
+        return er, eg, eb
+    kr, kg, kb = coat_emission_ratio(tab, mi, mu, layered)
+    return er * kr, eg * kg, eb * kb
+
+
+@nb.njit(cache=True, inline=INLINE, error_model="numpy")
+def _light_coat_emit(mt, m, lrow, varying, verts, tris, t, wx, wy, wz, er, eg, eb):
+    """A sampled emissive triangle's emission under its coat, seen along w: the row is
+    ``lrow`` (just shaded by ``_emission_at``) for a varying material, else ``mt[m]``;
+    the angle is the triangle's geometric one; the tint alone (Cycles 5.0.1 evaluates
+    a light's shader without closures: no coat layering)."""
+    if varying:
+        if lrow[0, MT_COAT] <= 0.0:
+            return er, eg, eb
+    elif mt[m, MT_COAT] <= 0.0:
+        return er, eg, eb
+    i0, i1, i2 = tris[t, 0], tris[t, 1], tris[t, 2]
+    ax, ay, az = verts[i1, 0] - verts[i0, 0], verts[i1, 1] - verts[i0, 1], verts[i1, 2] - verts[i0, 2]
+    bx, by, bz = verts[i2, 0] - verts[i0, 0], verts[i2, 1] - verts[i0, 1], verts[i2, 2] - verts[i0, 2]
+    nx, ny, nz = ay * bz - az * by, az * bx - ax * bz, ax * by - ay * bx
+    ln = math.sqrt(nx * nx + ny * ny + nz * nz)
+    mu = abs(nx * wx + ny * wy + nz * wz) / ln if ln > 0.0 else 1.0
+    if varying:
+        return _coat_emit(lrow, 0, mu, False, er, eg, eb)
+    return _coat_emit(mt, m, mu, False, er, eg, eb)
+
+
 @nb.njit(cache=True, error_model="numpy")
 def _emission_at(shade, m, sd, regs, cl, lrow, verts, tris, t, b1, b2, wx, wy, wz, dist):
     """Emitted radiance of node material m at barycentrics (b1, b2) of emissive
@@ -303,7 +338,13 @@ def _light_path_row(tab, mi, row, ray, min_pdf, caustics, filter_glossy):
         row[0, MT_METAL] = 0.0
         row[0, MT_F0] = 0.0
         row[0, MT_GRCOL] = row[0, MT_GRCOL + 1] = row[0, MT_GRCOL + 2] = 0.0
-        row[0, MT_COAT_ETA] = 1.0      # no coat reflection nor its layering; its tint stays (Cycles)
+        if row[0, MT_COAT] > 0.0:      # no coat reflection nor its layering; its tint stays (Cycles)
+            k1 = 1.0 - min(row[0, MT_COAT], 1.0) * coat_albedo(row[0, MT_COAT_ALPHA], row[0, MT_COAT_ETA], 1.0)[0]
+            if k1 > 0.0:               # closure.py took the coat's albedo off the emission: undo
+                row[0, MT_EMIT] /= k1
+                row[0, MT_EMIT + 1] /= k1
+                row[0, MT_EMIT + 2] /= k1
+            row[0, MT_COAT_ETA] = 1.0
     if drop_refr:
         row[0, MT_TCOL] = row[0, MT_TCOL + 1] = row[0, MT_TCOL + 2] = 0.0
     if drop_refl and drop_refr:
@@ -427,6 +468,7 @@ def _trace_sample(bvh, cam, table, verts, tris, shn, smooth, mat, mt, shade, sd,
                 ar, ag, ab = tab[mi, MT_BASE], tab[mi, MT_BASE + 1], tab[mi, MT_BASE + 2]
         er, eg, eb = tab[mi, MT_EMIT], tab[mi, MT_EMIT + 1], tab[mi, MT_EMIT + 2]
         if er != 0.0 or eg != 0.0 or eb != 0.0:   # negative emission too (as Cycles)
+            er, eg, eb = _coat_emit(tab, mi, nx * dx + ny * dy + nz * dz, not terminate, er, eg, eb)
             if camera:
                 w = 1.0
             else:
@@ -470,6 +512,9 @@ def _trace_sample(bvh, cam, table, verts, tris, shn, smooth, mat, mt, shade, sd,
             if ltri >= 0 and shade[2][mat[ltri], 1] > 0:
                 ler, leg, leb = _emission_at(shade, mat[ltri], sd, regs, cl, lrow, verts, tris, ltri,
                                             lb1, lb2, wx, wy, wz, dist)
+            if ltri >= 0:                 # a Principled's coat over its emission (Cycles)
+                ler, leg, leb = _light_coat_emit(mt, mat[ltri], lrow, shade[2][mat[ltri], 1] > 0, verts,
+                                                 tris, ltri, wx, wy, wz, ler, leg, leb)
             elif ltri == -2 and world[W_PROG] >= 0.0:
                 ler, leg, leb = world_radiance(shade, int(world[W_PROG]), sd, regs, cl, wx, wy, wz,
                                                RAY_SHADOW)
@@ -773,6 +818,7 @@ def _trace_sample_spectral(bvh, cam, table, verts, tris, shn, smooth, mat, mt, m
                 ar, ag, ab = tab[mi, MT_BASE], tab[mi, MT_BASE + 1], tab[mi, MT_BASE + 2]
         er, eg, eb = tab[mi, MT_EMIT], tab[mi, MT_EMIT + 1], tab[mi, MT_EMIT + 2]
         if er != 0.0 or eg != 0.0 or eb != 0.0:   # negative emission too (as Cycles)
+            er, eg, eb = _coat_emit(tab, mi, nx * dx + ny * dy + nz * dz, not terminate, er, eg, eb)
             if camera:
                 w = 1.0
             else:
@@ -807,6 +853,9 @@ def _trace_sample_spectral(bvh, cam, table, verts, tris, shn, smooth, mat, mt, m
             if ltri >= 0 and shade[2][mat[ltri], 1] > 0:
                 ler, leg, leb = _emission_at(shade, mat[ltri], sd, regs, cl, lrow, verts, tris, ltri,
                                             lb1, lb2, wx, wy, wz, dist)
+            if ltri >= 0:                 # a Principled's coat over its emission (Cycles)
+                ler, leg, leb = _light_coat_emit(mt, mat[ltri], lrow, shade[2][mat[ltri], 1] > 0, verts,
+                                                 tris, ltri, wx, wy, wz, ler, leg, leb)
             elif ltri == -2 and world[W_PROG] >= 0.0:
                 ler, leg, leb = world_radiance(shade, int(world[W_PROG]), sd, regs, cl, wx, wy, wz,
                                                RAY_SHADOW)

@@ -18,9 +18,11 @@ Principled BSDF    alpha a: transparent += w(1−a), then w ×= a; metal += w m 
                    coat += w c (GGX of Coat Roughness², Coat IOR ≥ 1, Coat Tint clamped
                    to [0, 1]; weight-averaged), which scales every lobe of the row but the
                    transparent one per view direction (engine/bsdf/principled.py) and
-                   this closure's emission by its factor at normal incidence (Cycles:
-                   per view direction); a linked Coat Normal is not used (one normal per
-                   row; compiler warning).  Sheen, subsurface, anisotropy and specular
+                   this closure's emission by its factor at normal incidence (the
+                   classic modes and radiosity keep that; PATH multiplies by the
+                   view-dependent ratio wherever it sees an emitter, as Cycles 5.0.1
+                   does: principled.coat_emission_ratio); a linked Coat Normal is not
+                   used (one normal per row; compiler warning).  Sheen, subsurface, anisotropy and specular
                    tint are left out (compiler warning).
 Diffuse BSDF       bare diffuse += w colour; roughness σ > 0: Cycles' Oren–Nayar (Fujii's
                    improved model with the OpenPBR multiple-scattering term; σ
@@ -148,8 +150,9 @@ def cl_principled(cl, w, r, g, b, metallic, rough, ior, alpha, nx, ny, nz, spec,
         cl[CL_COR] += wc * cr
         cl[CL_COIOR] += wc * ci
         _add3(cl, CL_COTINT, wc, ctr, ctg, ctb)
-        # Cycles attenuates the Principled's own emission by the coat: here at normal
-        # incidence (cosθo = 1: optical depth 1), a constant, not per view direction
+        # Cycles attenuates the Principled's own emission by the coat per view direction:
+        # here at normal incidence (cosθo = 1: optical depth 1); PATH applies the angular
+        # part (engine/bsdf/principled.py coat_emission_ratio)
         if estr != 0.0:
             cc = min(c, 1.0)
             ek = min(max(1.0 - cc * coat_albedo(cr * cr, ci, 1.0)[0], 0.0), 1.0)
