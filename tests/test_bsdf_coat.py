@@ -302,3 +302,22 @@ def test_emission_ratio_is_the_view_dependent_part():
             assert got[k] <= 1.0
             assert nee[k] == pytest.approx(g(mu, k, False) / g(1.0, k), rel=1e-12)
     assert all(np.isfinite(coat_emission_ratio(mt, 0, 0.0, True)))
+
+
+def test_light_path_tricks_drop_the_coat_reflection_and_blur_it():
+    """Reflective caustics off on a diffuse ray: Cycles builds no coat closure (no
+    reflection, no layering, its emission unattenuated by the coat's albedo) but keeps
+    the tint; Filter Glossy blurs the coat like every GGX lobe."""
+    from engine.integrators.path import C_NO_REFLECT, _light_path_row
+    from engine.shader.hit import RAY_DIFFUSE
+    tint = 0.6
+    mt = _row(estr=2.0, coat=1.0, coat_rough=0.1, ctr=tint)
+    ref = _row(estr=2.0)
+    scratch = np.zeros((1, L.MT_SIZE))
+    out, i = _light_path_row(mt, 0, scratch, RAY_DIFFUSE, 1.0, C_NO_REFLECT, 0.0)
+    assert out[i, L.MT_COAT_ETA] == 1.0
+    assert coat_albedo(out[i, L.MT_COAT_ALPHA], out[i, L.MT_COAT_ETA], 0.5)[0] == 0.0
+    np.testing.assert_allclose(out[i, L.MT_EMIT:L.MT_EMIT + 3], ref[0, L.MT_EMIT:L.MT_EMIT + 3] * [tint, 1, 1],
+                               rtol=1e-12)
+    out, i = _light_path_row(mt, 0, scratch, 0, 1e-3, 0, 1.0)       # filter glossy 1, min pdf 1e-3
+    assert out[i, L.MT_COAT_ALPHA] == pytest.approx(0.5 * math.sqrt(1 - 1e-3))
