@@ -321,3 +321,24 @@ def test_light_path_tricks_drop_the_coat_reflection_and_blur_it():
                                rtol=1e-12)
     out, i = _light_path_row(mt, 0, scratch, 0, 1e-3, 0, 1.0)       # filter glossy 1, min pdf 1e-3
     assert out[i, L.MT_COAT_ALPHA] == pytest.approx(0.5 * math.sqrt(1 - 1e-3))
+
+
+def test_radiosity_albedo_is_under_the_coat():
+    """Radiosity's diffuse albedo of a coated node material: the base's, × (1 − c F0(η_c))
+    · (1 − c + c t) (the classic factor), for a constant material (derive_material_rows)."""
+    from engine.demo import quad
+    from engine.scene import Camera, Lights, Materials, Scene
+    from engine.shader.build import material, principled
+    v, t = quad([-1, -1, 0], [1, -1, 0], [1, 1, 0], [-1, 1, 0])
+    cam = Camera(width=4, height=4)
+
+    def base_of(**kw):
+        sc = Scene(vertices=v, triangles=t, materials=Materials.make(1), lights=Lights.empty(), camera=cam,
+                   shaders=[material(principled(base_color=(0.8, 0.3, 0.1), roughness=0.5, **kw))],
+                   material=np.zeros(len(t), np.int32))
+        sc.shader_table()
+        return sc.materials.base_color[0].copy()
+    ref = base_of()
+    got = base_of(coat_weight=0.8, coat_ior=1.5, coat_tint=(0.5, 1.0, 1.0))
+    g = (1 - 0.8 * _f0(1.5)) * np.array([1 - 0.8 + 0.8 * 0.5, 1.0, 1.0])
+    np.testing.assert_allclose(got, ref * g, rtol=1e-6)      # Materials store float32

@@ -29,7 +29,7 @@ from ..sampling import DIM_BOUNCE, pixel_key, rand
 from .emission import light_irradiance
 from .._jit import INLINE
 from ..bsdf import layout as BL
-from ..shader.closure import CL_SIZE, CT_IOR, CT_MIRROR, CT_SIZE, classic_row
+from ..shader.closure import CL_SIZE, CT_IOR, CT_MIRROR, CT_SIZE, classic_row, coat_under
 from ..shader.hit import RAY_CAMERA, RAY_REFLECT, RAY_SINGULAR, SD_SIZE
 from ..shader.svm import shade_hit
 from ..world import background
@@ -146,7 +146,8 @@ def _node_surface(shd, scr, m, verts, tris, prim, u, v, px, py, pz, gx, gy, gz, 
     lam = row[0, BL.MT_TYPE] == BL.BSDF_LAMBERT
     for k in range(3):
         base = row[0, BL.MT_BASE + k]
-        rho = base if lam else row[0, BL.MT_WLAYER] * base + row[0, BL.MT_DIFF + k] + row[0, BL.MT_TRANSL + k]
+        rho = base if lam else (row[0, BL.MT_WLAYER] * base + row[0, BL.MT_DIFF + k]
+                                + row[0, BL.MT_TRANSL + k]) * coat_under(row, 0, k)
         surf[k] = min(max(rho, 0.0), 1.0)
         surf[3 + k] = row[0, BL.MT_EMIT + k]
         surf[6 + k] = min(max(crow[0, CT_MIRROR + k] + row[0, BL.MT_METAL] * row[0, BL.MT_MCOL + k],

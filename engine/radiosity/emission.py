@@ -314,6 +314,16 @@ def textured_patches(scene, patches):
     return patches._textured
 
 
+def _coat_under(rows):
+    """(n, 3): a Principled Coat's factor on the diffuse albedo of BSDF rows (closure.coat_under:
+    (1 − c F0(η_c)) (1 − c + c tint) at normal incidence; 1 without a coat)."""
+    from ..bsdf import layout as L
+    c = np.clip(rows[:, L.MT_COAT], 0.0, 1.0)[:, None]
+    eta = np.maximum(rows[:, L.MT_COAT_ETA], 1.0)[:, None]
+    f0 = ((eta - 1.0) / (eta + 1.0)) ** 2
+    return np.where(c > 0.0, (1.0 - c * f0) * (1.0 - c + c * rows[:, L.MT_COAT_TINT:L.MT_COAT_TINT + 3]), 1.0)
+
+
 def patch_albedo(scene, patches):
     """(P, 3) diffuse reflectance ρ: base colour × (1 − metallic) × (1 − transmission);
     a node material that varies over the surface: its diffuse albedo (layer
@@ -329,7 +339,7 @@ def patch_albedo(scene, patches):
         diff = np.where(lam[:, None], rows[:, L.MT_BASE:L.MT_BASE + 3],
                         rows[:, L.MT_WLAYER, None] * rows[:, L.MT_BASE:L.MT_BASE + 3]
                         + rows[:, L.MT_DIFF:L.MT_DIFF + 3] + rows[:, L.MT_TRANSL:L.MT_TRANSL + 3])
-        out[sel] = np.clip(diff, 0.0, 1.0)
+        out[sel] = np.clip(diff * _coat_under(rows), 0.0, 1.0)
     if patches.light is not None:
         out[patches.light >= 0] = 0.0
     return np.ascontiguousarray(out)

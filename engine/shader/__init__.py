@@ -14,7 +14,7 @@ from dataclasses import dataclass, field
 import numpy as np
 
 from ..bsdf import layout as L
-from .closure import CL_EMIT, CL_SIZE, CT_SIZE, classic_row, finish  # noqa: F401
+from .closure import CL_EMIT, CL_SIZE, CT_SIZE, classic_row, coat_under, finish  # noqa: F401
 from .compiler import Program, compile_graph  # noqa: F401
 from .graph import flatten, link, node, validate  # noqa: F401
 from .hit import SD_SIZE  # noqa: F401
@@ -279,6 +279,7 @@ def derive_material_rows(scene, table):
         diff = r[L.MT_DIFF:L.MT_DIFF + 3] + r[L.MT_TRANSL:L.MT_TRANSL + 3]
         base = wl * r[L.MT_BASE:L.MT_BASE + 3] + diff + wm * r[L.MT_MCOL:L.MT_MCOL + 3] \
             + wg * r[L.MT_TCOL:L.MT_TCOL + 3]
+        base = base * np.array([coat_under(bs, 0, k) for k in range(3)])     # under a Principled Coat
         total = wl + wm + wg + (max(0.0, 1.0 - (wl + wm + wg)) if diff.max() > 0 else 0.0)
         m.base_color[i] = np.clip(base, 0, None)
         glossy = wm > 0 or wg > 0 or (wl > 0 and r[L.MT_F0] > 0)     # a GGX lobe at all

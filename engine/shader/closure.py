@@ -301,6 +301,19 @@ def closure_normal(cl, sd_n):
     return x / ln, y / ln, z / ln
 
 
+@nb.njit(cache=True, inline=INLINE, error_model="numpy")
+def coat_under(bsdf, m, k):
+    """The classic modes' factor of a Principled Coat on what lies under it, channel k:
+    (1 − c F0(η_c)) · (1 − c + c t_k) (Cycles' layering and tint at normal incidence);
+    exactly 1 without a coat."""
+    c = min(max(bsdf[m, L.MT_COAT], 0.0), 1.0)
+    if c <= 0.0:
+        return 1.0
+    ceta = max(bsdf[m, L.MT_COAT_ETA], 1.0)
+    cf0 = ((ceta - 1.0) / (ceta + 1.0)) ** 2
+    return (1.0 - c * cf0) * (1.0 - c + c * bsdf[m, L.MT_COAT_TINT + k])
+
+
 @nb.njit(cache=True, error_model="numpy")
 def classic_row(bsdf, m, out, o):
     """Phong 1975 coefficients ``out[o]`` (CT_* layout) of BSDF row ``bsdf[m]``:
@@ -313,8 +326,9 @@ def classic_row(bsdf, m, out, o):
 
     A Principled Coat (weight c, IOR η_c, roughness r_c, tint t) adds c · F0(η_c) to
     mirror (r_c < 0.05) or to ks, and scales every other term but the transparent one
-    by (1 − c F0(η_c)) · (1 − c + c t) (Cycles' layering and tint at normal incidence);
-    when both the coat and the base put a glossy ks, n is their ks-weighted mean."""
+    by (1 − c F0(η_c)) · (1 − c + c t) (``coat_under``: Cycles' layering and tint at normal
+    incidence; radiosity's diffuse albedo gets the same factor); when both the coat and the
+    base put a glossy ks, n is their ks-weighted mean."""
     wl = bsdf[m, L.MT_WLAYER]
     wm = bsdf[m, L.MT_METAL]
     wg = bsdf[m, L.MT_WGLASS]
@@ -342,7 +356,7 @@ def classic_row(bsdf, m, out, o):
         mirror += f0 * wg
         trans = wg * bsdf[m, L.MT_TCOL + k]
         if c > 0.0:                    # under the coat
-            g = (1.0 - c * cf0) * (1.0 - c + c * bsdf[m, L.MT_COAT_TINT + k])
+            g = coat_under(bsdf, m, k)
             kd *= g
             ks *= g
             mirror *= g
