@@ -299,6 +299,63 @@ def _(n):
     return n.surface(p)
 
 
+@case("principled_coat")
+def _(n):
+    """Coat Weight 1 (Coat Roughness 0.03, Coat IOR 1.5: the defaults) over a coloured
+    rough dielectric base: the coat's sharp highlight, its albedo scaling of the base."""
+    p = n.new("ShaderNodeBsdfPrincipled", Roughness=0.4, **{"Base Color": (0.8, 0.25, 0.1),
+                                                           "Coat Weight": 1.0})
+    return n.surface(p)
+
+
+@case("principled_coat_rough")
+def _(n):
+    """A rough coat (0.3, IOR 1.6) whose weight is a checker (0.35 / 1.0) over a blue
+    rough base: a textured Coat Weight."""
+    p = n.new("ShaderNodeBsdfPrincipled", Roughness=0.5, **{"Base Color": (0.1, 0.3, 0.8),
+                                                           "Coat Roughness": 0.3, "Coat IOR": 1.6})
+    n.set(p, "Coat Weight", (n.checker((0.35, 0.35, 0.35), (1.0, 1.0, 1.0)), "Color"))
+    return n.surface(p)
+
+
+@case("principled_coat_tint_metal")
+def _(n):
+    """A tinted coat (Coat Tint (0.9, 0.45, 0.3), roughness 0.1) over a rough silver
+    metal: the coat's absorption tint^(1/cosθt) on the metal's reflection."""
+    p = n.new("ShaderNodeBsdfPrincipled", Metallic=1.0, Roughness=0.35,
+              **{"Base Color": (0.9, 0.9, 0.9), "Coat Weight": 1.0, "Coat Roughness": 0.1,
+                 "Coat Tint": (0.9, 0.45, 0.3)})
+    return n.surface(p)
+
+
+@case("principled_coat_ggx_rough", lights=("world",))
+def _(n):
+    """A very rough coat (0.8) on a Principled with the single-scatter GGX distribution over a
+    bright base: Cycles energy-compensates the coat whatever the distribution (its setup calls
+    microfacet_ggx_preserve_energy), and so does illum; without it the coat's albedo estimate
+    would be 0.041 instead of 0.024 at normal incidence (tables), ~2 % more light on the base."""
+    p = n.new("ShaderNodeBsdfPrincipled", Roughness=0.5, **{"Base Color": (0.85, 0.85, 0.8),
+                                                           "Coat Weight": 1.0, "Coat Roughness": 0.8})
+    p.distribution = "GGX"
+    return n.surface(p)
+
+
+@case("principled_coat_emission")
+def _(n):
+    """A coated emitter (Coat Weight 1, tint (1, 0.6, 0.4), strength 2): Cycles 5.0.1 attenuates
+    the Principled's emission by the coat per view direction, by its albedo and tint where a
+    camera ray or a continuing path sees it, by the tint alone in next-event estimation (a
+    light's shader runs without closures, bug #158969), and so does illum (measured before:
+    emission at normal incidence everywhere, +3..6 % of the image, |z| 120; albedo scaling in
+    NEE too, -0.3..-0.8 %, |z| 6.5)."""
+    p = n.new("ShaderNodeBsdfPrincipled", Roughness=0.5, **{"Base Color": (0.3, 0.3, 0.6),
+                                                           "Emission Color": (1.0, 0.8, 0.5),
+                                                           "Emission Strength": 2.0,
+                                                           "Coat Weight": 1.0,
+                                                           "Coat Tint": (1.0, 0.6, 0.4)})
+    return n.surface(p)
+
+
 @case("diffuse")
 def _(n):
     """Diffuse BSDF (Lambert, roughness 0), image colour."""
@@ -484,7 +541,9 @@ def _params():
 
 @pytest.mark.parametrize("name, lighting", _params())
 def test_closure_matches_cycles(name, lighting, empty_scene, tmp_path, keep_images):
-    res, *_ = compare(CASES[name], lighting, tmp_path, keep_images)
+    res, out, ref, _var = compare(CASES[name], lighting, tmp_path, keep_images)
+    ratio = out.image[..., :3].mean(axis=(0, 1)) / np.maximum(ref[..., :3].mean(axis=(0, 1)), 1e-12)
+    print(f"\n{name}-{lighting}: illum/Cycles mean RGB {np.round(ratio, 4)}; {res}")   # pytest -s
     assert res.passed, str(res)
 
 
@@ -546,14 +605,32 @@ def _car_paint_fresnel_output(n):
     return n.surface(m)
 
 
+def _coat_left_out(n):
+    """The principled_coat sphere without its coat (what illum rendered before)."""
+    p = n.new("ShaderNodeBsdfPrincipled", Roughness=0.4, **{"Base Color": (0.8, 0.25, 0.1)})
+    return n.surface(p)
+
+
+def _coat_tint_without_depth(n):
+    """The coat_tint_metal sphere with the Coat Tint folded into the metal's colour (a
+    white coat): the tint at optical depth 1 everywhere instead of 1/cosθt."""
+    p = n.new("ShaderNodeBsdfPrincipled", Metallic=1.0, Roughness=0.35,
+              **{"Base Color": (0.81, 0.405, 0.27), "Coat Weight": 1.0, "Coat Roughness": 0.1})
+    return n.surface(p)
+
+
 @pytest.mark.parametrize("name, lighting, wrong", [
     ("glossy_ggx", "world", _glossy_with_fresnel),
     ("car_paint", "world", _car_paint_fresnel_output),
-], ids=["glossy-with-fresnel", "layer-weight-fresnel-for-facing"])
+    ("principled_coat", "world", _coat_left_out),
+    ("principled_coat_tint_metal", "world", _coat_tint_without_depth),
+], ids=["glossy-with-fresnel", "layer-weight-fresnel-for-facing", "coat-left-out",
+        "coat-tint-without-depth"])
 def test_a_wrong_closure_fails(name, lighting, wrong, empty_scene, tmp_path):
     """The comparison has the power to see a plausible mistake: Fresnel on Glossy
     (which Cycles' Glossy BSDF does not have: Schlick brightens the grazing
     reflections of the world, 75 % of the blocks pass, |z| 8), or the wrong
     Layer Weight output (|z| 90)."""
     res, *_ = compare(CASES[name], lighting, tmp_path, illum_material=wrong)
+    print(f"\n{name}-{lighting} with {wrong.__name__}: {res}")     # pytest -s
     assert not res.passed, f"a wrong closure went unnoticed: {res}"

@@ -408,6 +408,9 @@ class _Compiler:
                     else:
                         self.warn(f"{here}: '{ident}' is not modelled (left out)")
                         self.left_out.add(f"Principled BSDF {ident}")
+            if is_link(given.get("Coat Normal")):      # one shading normal per BSDF row
+                self.warn(f"{here}: 'Coat Normal' is linked: the coat is shaded with the base Normal")
+                self.left_out.add("Principled BSDF Coat Normal (the coat uses the base Normal)")
         if t in ("BSDF_SHEEN", "BSDF_VELVET"):
             self.warn(f"{here}: modelled approximately (see engine/shader/closure.py)")
             self.left_out.add("Sheen / Velvet BSDF: left out (adds nothing)")
