@@ -28,7 +28,14 @@ MT_ONR = 42        # Oren–Nayar roughness σ of the diffuse lobes (Diffuse BSD
                    # Diffuse Roughness; one weight-averaged σ); 0: Lambert
 MT_DWT = 43        # summed closure weight of the bare diffuse lobe (MT_DIFF / MT_DWT: its colour)
 MT_HOLD = 44       # Holdout weight: cuts the film's alpha where camera rays see it (PATH)
-MT_SIZE = 45
+MT_SHEEN = 45      # 3: sheen lobe colour (Σ closure weight × colour; Principled: × Sheen Weight × Tint)
+MT_SHEEN_R = 48    # sheen roughness (weight-averaged over the sheen closures)
+MT_SHEEN_KIND = 49  # 0: microfiber (Cycles' Sheen, LTC), 1: Ashikhmin velvet
+# 50..55: reserved (the Principled coat)
+MT_SHEEN_L = 56    # Principled sheen layering: the lobes below (metal, glass, layer) are scaled by
+                   # clamp(1 − MT_SHEEN_L · albedo(μ, r), 0, 1) (Cycles' closure_layering_weight);
+                   # 0 for a bare Sheen BSDF (no layering)
+MT_SIZE = 57
 
 BSDF_LAMBERT = 0
 BSDF_PRINCIPLED = 1

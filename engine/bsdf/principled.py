@@ -57,8 +57,19 @@ probability split by luminance, flags DIFFUSE | TRANSMIT, so it counts as a
 transmission bounce as in Cycles).  A Principled row has every colour = base
 and MT_DIFF = MT_TRANSP = MT_TRANSL = 0: the lobes above.
 
-Sampling picks one lobe with probabilities ∝ (m, (1−m) t, W d A(μ),
-W (1 − d A(μ)) lum(base) + lum(diff), lum(transparent)); the pdf of a direction is the mixture of the
+Sheen (MT_SHEEN colour, MT_SHEEN_R roughness, MT_SHEEN_KIND; engine/bsdf/sheen.py):
+the microfiber lobe f = colour · albedo(μ, r) · D(wi)/cosθi (Cycles' LTC sheen) or the
+Ashikhmin velvet f = colour · f_velvet, a reflection counted as a diffuse bounce
+(LOBE_DIFFUSE, Cycles' LABEL_DIFFUSE).  A Principled sheen (MT_SHEEN_L = max(Sheen
+Weight × Tint) > 0) sits on top: every lobe below it (metal, glass, specular, the
+layered diffuse) is scaled by the per-wo factor S(μ) = clamp(1 − MT_SHEEN_L ·
+albedo(μ, r), 0, 1) (Cycles' closure_layering_weight with the sheen's bsdf_albedo);
+the bare Diffuse / Translucent / Transparent lobes of other closures are not under it.
+``_sheen`` gives S; a coat above would multiply its own factor in the same place.
+
+Sampling picks one lobe with probabilities ∝ (S m, S (1−m) t, S W d A(μ),
+S W (1 − d A(μ)) lum(base) + lum(diff), lum(transparent), lum(sheen colour) · albedo(μ, r)
+(velvet: · 1)); the pdf of a direction is the mixture of the
 non-delta lobes, so eval / pdf / sample agree (one-sample MIS over lobes).
 """
 import math
@@ -70,6 +81,7 @@ from .albedo import fresnel_avg, ggx_E, ggx_Eavg, glass_E, spec_s
 from .frame import INV_PI, fresnel_dielectric, luminance, schlick_weight
 from .ggx import (ggx_glass_eval, ggx_glass_sample, ggx_reflect_eval, ggx_reflect_sample)
 from .lambert import cosine_hemisphere
+from .sheen import microfiber_eval, microfiber_sample, sheen_ltc, uniform_hemisphere, velvet_eval
 from .dielectric import dielectric_sample
 from .._jit import INLINE
 
@@ -104,10 +116,28 @@ def _transl_frac(mt, m, kdw):
 
 
 @nb.njit(cache=True, inline=INLINE, error_model="numpy")
+def _sheen(mt, m, woz):
+    """(p weight, a, b, albedo, below) of the sheen lobe at cosθo = woz: its selection
+    weight (luminance of its colour × albedo; × 1 for the velvet, as Cycles' sample
+    weight), the microfiber LTC (a, b, albedo) and the layering factor of the lobes
+    below a Principled sheen, clamp(1 − MT_SHEEN_L · albedo, 0, 1) (Cycles'
+    closure_layering_weight with bsdf_albedo of the sheen closure)."""
+    lum = luminance(mt[m, L.MT_SHEEN], mt[m, L.MT_SHEEN + 1], mt[m, L.MT_SHEEN + 2])
+    if lum <= 0.0:
+        return 0.0, 1.0, 0.0, 0.0, 1.0
+    a, b, alb = sheen_ltc(woz, mt[m, L.MT_SHEEN_R])
+    below = min(max(1.0 - mt[m, L.MT_SHEEN_L] * alb, 0.0), 1.0)
+    if mt[m, L.MT_SHEEN_KIND] > 0.5:
+        return lum, a, b, alb, below
+    return lum * alb, a, b, alb, below
+
+
+@nb.njit(cache=True, inline=INLINE, error_model="numpy")
 def _probs(mt, m, woz):
-    """(p_metal, p_glass, p_spec, p_diff, p_transparent, diffuse weight,
-    specular MS factor, (1 − E)/E, E_avg): lobe-selection probabilities and
-    the layering terms."""
+    """(p_metal, p_glass, p_spec, p_diff, p_transparent, p_sheen, diffuse weight,
+    specular MS factor, (1 − E)/E, E_avg, sheen layering factor, sheen a, b, albedo):
+    lobe-selection probabilities and the layering terms.  The diffuse weight and
+    the metal / glass / specular probabilities include the sheen's layering factor."""
     metal = mt[m, L.MT_METAL]
     layer = mt[m, L.MT_WLAYER]
     f0 = mt[m, L.MT_F0]
@@ -129,18 +159,20 @@ def _probs(mt, m, woz):
     A = 0.0
     if f0 > 0.0:
         A = min(dark * (f0 + (1.0 - f0) * spec_s(rough, woz, eta)), 1.0)
-    kdw = 1.0 - A
-    pm = metal
-    pg = mt[m, L.MT_WGLASS]
-    ps = layer * A
+    psh, sa, sb, salb, below = _sheen(mt, m, woz)
+    kdw = (1.0 - A) * below
+    pm = metal * below
+    pg = mt[m, L.MT_WGLASS] * below
+    ps = layer * A * below
     pd = layer * kdw * luminance(mt[m, L.MT_BASE], mt[m, L.MT_BASE + 1], mt[m, L.MT_BASE + 2]) \
         + luminance(mt[m, L.MT_DIFF], mt[m, L.MT_DIFF + 1], mt[m, L.MT_DIFF + 2]) \
         + _transl_lum(mt, m)
     pt = luminance(mt[m, L.MT_TRANSP], mt[m, L.MT_TRANSP + 1], mt[m, L.MT_TRANSP + 2])
-    tot = pm + pg + ps + pd + pt
+    tot = pm + pg + ps + pd + pt + psh
     if tot <= 0.0:
-        return 0.0, 0.0, 0.0, 0.0, 0.0, kdw, ms_s, missing, eavg
-    return pm / tot, pg / tot, ps / tot, pd / tot, pt / tot, kdw, ms_s, missing, eavg
+        return 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, kdw, ms_s, missing, eavg, below, sa, sb, salb
+    return (pm / tot, pg / tot, ps / tot, pd / tot, pt / tot, psh / tot, kdw, ms_s, missing, eavg,
+            below, sa, sb, salb)
 
 
 @nb.njit(cache=True, inline=INLINE, error_model="numpy")
@@ -221,7 +253,7 @@ def principled_eval(mt, m, front, wox, woy, woz, wix, wiy, wiz):
     """(fr, fg, fb, pdf) of the non-delta lobes; wo above the surface."""
     if woz <= 0.0:
         return 0.0, 0.0, 0.0, 0.0
-    pm, pg, ps, pd, _pt, kdw, ms_s, missing, eavg = _probs(mt, m, woz)
+    pm, pg, ps, pd, _pt, psh, kdw, ms_s, missing, eavg, below, sa, sb, salb = _probs(mt, m, woz)
     alpha = mt[m, L.MT_ALPHA]
     delta = mt[m, L.MT_DELTA] > 0.0
     metal = mt[m, L.MT_METAL]
@@ -257,14 +289,14 @@ def principled_eval(mt, m, front, wox, woy, woz, wix, wiy, wiz):
                 if pm > 0.0:
                     mf = mt[m, L.MT_MFRES]
                     w = schlick_weight(oh) * mf
-                    k = metal * f0
+                    k = metal * f0 * below
                     mr, mg, mb = mt[m, L.MT_MCOL], mt[m, L.MT_MCOL + 1], mt[m, L.MT_MCOL + 2]
                     fr += k * (mr + (1.0 - mr) * w) * _metal_ms(mr, mf, missing, eavg)
                     fg += k * (mg + (1.0 - mg) * w) * _metal_ms(mg, mf, missing, eavg)
                     fb += k * (mb + (1.0 - mb) * w) * _metal_ms(mb, mf, missing, eavg)
                     pdf += pm * p0
                 if ps > 0.0:
-                    k = layer * f0 * fresnel_dielectric(oh, mt[m, L.MT_ETA]) * ms_s
+                    k = layer * f0 * fresnel_dielectric(oh, mt[m, L.MT_ETA]) * ms_s * below
                     fr += k
                     fg += k
                     fb += k
@@ -273,7 +305,7 @@ def principled_eval(mt, m, front, wox, woy, woz, wix, wiy, wiz):
         eta = mt[m, L.MT_ETA] if front else 1.0 / mt[m, L.MT_ETA]
         f_r, f_t, p = ggx_glass_eval(wox, woy, woz, wix, wiy, wiz, alpha, eta)
         if f_r > 0.0 or f_t > 0.0:
-            wg = mt[m, L.MT_WGLASS]
+            wg = mt[m, L.MT_WGLASS] * below
             sr = sg = sb = 1.0
             if mt[m, L.MT_MS] > 0.0:
                 sr, sg, sb = _glass_ms(mt, m, math.sqrt(alpha), woz, eta)
@@ -281,6 +313,16 @@ def principled_eval(mt, m, front, wox, woy, woz, wix, wiy, wiz):
             fg += wg * (f_r * mt[m, L.MT_GRCOL + 1] + f_t * mt[m, L.MT_TCOL + 1]) * sg
             fb += wg * (f_r * mt[m, L.MT_GRCOL + 2] + f_t * mt[m, L.MT_TCOL + 2]) * sb
         pdf += pg * p
+    if wiz > 0.0 and psh > 0.0:      # sheen (Cycles' LABEL_DIFFUSE reflection)
+        if mt[m, L.MT_SHEEN_KIND] > 0.5:
+            f, p = velvet_eval(wox, woy, woz, wix, wiy, wiz, mt[m, L.MT_SHEEN_R])
+        else:
+            f, p = microfiber_eval(wox, woy, woz, wix, wiy, wiz, sa, sb)
+            f *= salb
+        fr += mt[m, L.MT_SHEEN] * f
+        fg += mt[m, L.MT_SHEEN + 1] * f
+        fb += mt[m, L.MT_SHEEN + 2] * f
+        pdf += psh * p
     return fr, fg, fb, pdf
 
 
@@ -292,7 +334,7 @@ def principled_sample(mt, m, front, wox, woy, woz, u1, u2, u3):
     a delta lobe; flags 0 (and zero weight) when no direction was produced."""
     if woz <= 0.0:
         return 0.0, 0.0, 1.0, 0.0, 0.0, 0.0, 0.0, 0
-    pm, pg, ps, pd, pt, kdw, _ms, _miss, _eavg = _probs(mt, m, woz)
+    pm, pg, ps, pd, pt, psh, kdw, _ms, _miss, _eavg, below, sa, sb, _salb = _probs(mt, m, woz)
     delta = mt[m, L.MT_DELTA] > 0.0
     alpha = mt[m, L.MT_ALPHA]
     metal = mt[m, L.MT_METAL]
@@ -310,19 +352,19 @@ def principled_sample(mt, m, front, wox, woy, woz, u1, u2, u3):
             wix, wiy, wiz = -wox, -woy, woz
             if u3 < pd + pm:     # mirror metal: Schlick(colour, cosθo)
                 w = schlick_weight(woz) * mt[m, L.MT_MFRES]
-                k = metal / pm
+                k = metal * below / pm
                 mr, mg, mb = mt[m, L.MT_MCOL], mt[m, L.MT_MCOL + 1], mt[m, L.MT_MCOL + 2]
                 return (wix, wiy, wiz, k * (mr + (1.0 - mr) * w), k * (mg + (1.0 - mg) * w),
                         k * (mb + (1.0 - mb) * w), 0.0, LOBE_GLOSSY | LOBE_DELTA)
-            k = mt[m, L.MT_WLAYER] * fresnel_dielectric(woz, mt[m, L.MT_ETA]) / ps
+            k = mt[m, L.MT_WLAYER] * below * fresnel_dielectric(woz, mt[m, L.MT_ETA]) / ps
             return wix, wiy, wiz, k, k, k, 0.0, LOBE_GLOSSY | LOBE_DELTA
         wix, wiy, wiz, ok = ggx_reflect_sample(wox, woy, woz, alpha, u1, u2)
         if not ok:
             return 0.0, 0.0, 1.0, 0.0, 0.0, 0.0, 0.0, 0
         flags = LOBE_GLOSSY
-    elif pg > 0.0 and (pt == 0.0 or u3 < pd + pm + ps + pg):
+    elif pg > 0.0 and (u3 < pd + pm + ps + pg or (pt == 0.0 and psh == 0.0)):
         u = min((u3 - (pd + pm + ps)) / pg, 0.99999999)
-        wg = mt[m, L.MT_WGLASS] / pg
+        wg = mt[m, L.MT_WGLASS] * below / pg
         if delta:
             wix, wiy, wiz, w, refr = dielectric_sample(wox, woy, woz, eta, u)
             if refr:
@@ -334,9 +376,18 @@ def principled_sample(mt, m, front, wox, woy, woz, u1, u2, u3):
         if not ok:
             return 0.0, 0.0, 1.0, 0.0, 0.0, 0.0, 0.0, 0
         flags = LOBE_TRANSMIT if refr else LOBE_GLOSSY
-    elif pt > 0.0:               # transparent: straight through, weight = its colour / p
+    elif pt > 0.0 and (u3 < pd + pm + ps + pg + pt or psh == 0.0):
+        # transparent: straight through, weight = its colour / p
         return (-wox, -woy, -woz, mt[m, L.MT_TRANSP] / pt, mt[m, L.MT_TRANSP + 1] / pt,
                 mt[m, L.MT_TRANSP + 2] / pt, 0.0, LOBE_TRANSMIT | LOBE_DELTA | LOBE_TRANSPARENT)
+    elif psh > 0.0:              # sheen: the LTC (microfiber) or the uniform hemisphere (velvet)
+        if mt[m, L.MT_SHEEN_KIND] > 0.5:
+            wix, wiy, wiz = uniform_hemisphere(u1, u2)
+        else:
+            wix, wiy, wiz, ok = microfiber_sample(wox, woy, woz, sa, sb, u1, u2)
+            if not ok:
+                return 0.0, 0.0, 1.0, 0.0, 0.0, 0.0, 0.0, 0
+        flags = LOBE_DIFFUSE
     else:
         return 0.0, 0.0, 1.0, 0.0, 0.0, 0.0, 0.0, 0
     fr, fg, fb, pdf = principled_eval(mt, m, front, wox, woy, woz, wix, wiy, wiz)

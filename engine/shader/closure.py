@@ -14,7 +14,12 @@ Principled BSDF    alpha a: transparent += w(1−a), then w ×= a; metal += w m 
                    base, Schlick); glass += w (1−m) t (tint base, white reflection);
                    layer += w (1−m)(1−t) (specular of the adjusted η over Lambert base);
                    emission += w · colour · strength; Diffuse Roughness (4.3+): the
-                   base's Oren–Nayar as the Diffuse BSDF's.  Coat, sheen, subsurface,
+                   base's Oren–Nayar as the Diffuse BSDF's; Sheen Weight s > 1e-5: sheen
+                   += w s · Sheen Tint (microfiber, Sheen Roughness), and the lobes
+                   below (metal, glass, layer) are scaled per wo by clamp(1 − L · albedo(μ),
+                   0, 1), L = max(s · tint) (Cycles' closure_layering_weight; several
+                   Principled sheens and Glossy / Glass closures mixed with them share one
+                   weight-averaged L; emission is not attenuated).  Coat, subsurface,
                    anisotropy and specular tint are left out (compiler warning).
 Diffuse BSDF       bare diffuse += w colour; roughness σ > 0: Cycles' Oren–Nayar (Fujii's
                    improved model with the OpenPBR multiple-scattering term; σ
@@ -26,7 +31,10 @@ Transparent BSDF   transparent += w colour
 Translucent BSDF   translucent += w colour: diffuse transmission, colour / π to the other
                    side (PATH; the classic modes and radiosity, which have no diffuse
                    transmission, take it as diffuse reflection kd)
-Sheen / Velvet     left out (adds nothing)
+Sheen BSDF         sheen += w colour, roughness weight-averaged; distribution MICROFIBER:
+                   Cycles' LTC sheen, ASHIKHMIN: the velvet (engine/bsdf/sheen.py); one
+                   kind per material (the weight majority).  No layering.
+Velvet (3.x)       the Ashikhmin sheen, Sigma = roughness
 Emission           emission += w colour strength
 Holdout            holdout += w: PATH with a transparent film cuts the alpha by w × the
                    throughput where camera rays see it (Cycles); the rest of the
@@ -43,6 +51,7 @@ import math
 import numba as nb
 
 from ..bsdf import layout as L
+from ..bsdf.sheen import sheen_classic_albedo
 from .._jit import INLINE
 
 CL_WL, CL_LBASE, CL_WM, CL_MCOL, CL_WG, CL_TCOL, CL_GRCOL, CL_DIFF, CL_TRANSP, CL_EMIT = \
@@ -52,7 +61,12 @@ CL_RW, CL_R, CL_IW, CL_IOR, CL_SPEC, CL_MS, CL_NW, CL_N, CL_MFRES, CL_HOLD = \
 CL_TRANSL = 36
 # bare diffuse closure weight; Oren–Nayar roughness of every diffuse lobe, weighted, and its weight
 CL_DW, CL_DR, CL_DRW = 39, 40, 41
-CL_SIZE = 42
+# sheen: Σ weight (for the roughness / kind averages), Σ weight × colour, Σ weight × roughness
+CL_SHW, CL_SHCOL, CL_SHR = 42, 43, 46
+# 47..52: reserved (the Principled coat)
+# Σ weight × kind (1 Ashikhmin); Principled sheen layering: Σ w · max(Sheen Weight × Tint)
+CL_SHK, CL_SHL = 53, 54
+CL_SIZE = 55
 
 # classic row (the ray-tree and local modes' table): Phong 1975 coefficients
 CT_KA, CT_KD, CT_KS, CT_N, CT_MIRROR, CT_TRANS, CT_IOR, CT_EMIT, CT_ROUGH, CT_TROUGH, CT_SIZE = \
@@ -95,7 +109,8 @@ def _normal(cl, w, nx, ny, nz):
 
 @nb.njit(cache=True, error_model="numpy")
 def cl_principled(cl, w, r, g, b, metallic, rough, ior, alpha, nx, ny, nz, spec, trans, er, eg, eb,
-                  estr, ms, drough=0.0):
+                  estr, ms, drough=0.0, sheen_w=0.0, sheen_rough=0.5, sheen_r=1.0, sheen_g=1.0,
+                  sheen_b=1.0):
     if w <= 0.0:
         return
     a = min(max(alpha, 0.0), 1.0)
@@ -124,6 +139,25 @@ def cl_principled(cl, w, r, g, b, metallic, rough, ior, alpha, nx, ny, nz, spec,
     _spec_params(cl, w, rough, ior, spec, ms, nx, ny, nz)
     if estr != 0.0:
         _add3(cl, CL_EMIT, w * estr, max(er, 0.0), max(eg, 0.0), max(eb, 0.0))
+    sw = max(sheen_w, 0.0)
+    if sw > 1e-5:                                # Cycles' CLOSURE_WEIGHT_CUTOFF
+        sr, sg, sb = max(sheen_r, 0.0) * sw, max(sheen_g, 0.0) * sw, max(sheen_b, 0.0) * sw
+        _add3(cl, CL_SHCOL, w, sr, sg, sb)
+        cl[CL_SHW] += w * sw
+        cl[CL_SHR] += w * sw * min(max(sheen_rough, 0.0), 1.0)
+        cl[CL_SHL] += w * max(sr, max(sg, sb))
+
+
+@nb.njit(cache=True, error_model="numpy")
+def cl_sheen(cl, w, r, g, b, rough, nx, ny, nz, kind):
+    """Sheen BSDF (kind 0: microfiber; 1: Ashikhmin velvet): an additive lobe, no layering."""
+    if w <= 0.0:
+        return
+    _add3(cl, CL_SHCOL, w, max(r, 0.0), max(g, 0.0), max(b, 0.0))
+    cl[CL_SHW] += w
+    cl[CL_SHR] += w * min(max(rough, 0.0), 1.0)
+    cl[CL_SHK] += w * kind
+    _normal(cl, w, nx, ny, nz)
 
 
 @nb.njit(cache=True, error_model="numpy")
@@ -208,6 +242,14 @@ def finish(cl, row, m):
         row[m, L.MT_TRANSL + k] = cl[CL_TRANSL + k]
         row[m, L.MT_EMIT + k] = cl[CL_EMIT + k]
     row[m, L.MT_DWT] = cl[CL_DW]
+    shw = cl[CL_SHW]
+    if shw > 0.0:
+        for k in range(3):
+            row[m, L.MT_SHEEN + k] = cl[CL_SHCOL + k]
+        row[m, L.MT_SHEEN_R] = cl[CL_SHR] / shw
+        row[m, L.MT_SHEEN_KIND] = 1.0 if cl[CL_SHK] >= 0.5 * shw else 0.0
+        under = wl + wm + wg
+        row[m, L.MT_SHEEN_L] = cl[CL_SHL] / under if under > 0.0 else 0.0
     row[m, L.MT_HOLD] = min(max(cl[CL_HOLD], 0.0), 1.0)
     row[m, L.MT_ONR] = cl[CL_DR] / cl[CL_DRW] if cl[CL_DRW] > 0.0 else 0.0
     if row[m, L.MT_ONR] < 1e-5:          # Cycles' diffuse_roughness_is_almost_zero
@@ -235,7 +277,8 @@ def finish(cl, row, m):
         row[m, L.MT_KS + k] = wl * row[m, L.MT_F0] + wm * row[m, L.MT_MCOL + k]
     lambert = wm == 0.0 and wg == 0.0 and (wl == 0.0 or row[m, L.MT_F0] == 0.0) and \
         cl[CL_TRANSP] + cl[CL_TRANSP + 1] + cl[CL_TRANSP + 2] == 0.0 and \
-        cl[CL_TRANSL] + cl[CL_TRANSL + 1] + cl[CL_TRANSL + 2] == 0.0 and row[m, L.MT_ONR] == 0.0
+        cl[CL_TRANSL] + cl[CL_TRANSL + 1] + cl[CL_TRANSL + 2] == 0.0 and row[m, L.MT_ONR] == 0.0 and \
+        shw == 0.0
     if lambert:
         for k in range(3):
             row[m, L.MT_BASE + k] = row[m, L.MT_KD + k]
@@ -263,7 +306,9 @@ def classic_row(bsdf, m, out, o):
     """Phong 1975 coefficients ``out[o]`` (CT_* layout) of BSDF row ``bsdf[m]``:
 
     kd = W_layer · base + diff + translucent (ka = kd: the world as ambient Ia reproduces an
-    unoccluded world), ks = W_layer · F0 + W_metal · metal colour, n = 2/α² − 2
+    unoccluded world), ks = W_layer · F0 + W_metal · metal colour, n = 2/α² − 2;
+    a sheen adds its colour × its hemispherical mean albedo Ā (engine.bsdf.sheen) to kd, and a
+    Principled sheen scales the layer and metal parts of kd and ks by 1 − MT_SHEEN_L · Ā;
     (the Phong exponent whose lobe width matches GGX α; α = max(r², 0.01)),
     roughness < 0.05: the specular part is ideal, mirror = ks and ks = 0;
     transmittance = W_glass · tint + transparent, mirror += W_glass · F0."""
@@ -275,14 +320,19 @@ def classic_row(bsdf, m, out, o):
     a = max(rough * rough, 0.01)
     ideal = rough < MIRROR_ROUGHNESS
     lam = bsdf[m, L.MT_TYPE] == L.BSDF_LAMBERT
+    # sheen: its hemispherical mean albedo Ā joins kd; a Principled sheen scales the lobes below
+    # by 1 − L Ā (the mean of Cycles' per-wo layering factor, to first order)
+    sh_a = sheen_classic_albedo(bsdf[m, L.MT_SHEEN_R], bsdf[m, L.MT_SHEEN_KIND])
+    below = min(max(1.0 - bsdf[m, L.MT_SHEEN_L] * sh_a, 0.0), 1.0)
     for k in range(3):
         base = bsdf[m, L.MT_BASE + k]
         if lam:
             kd = base
             ks = 0.0
         else:
-            kd = wl * base + bsdf[m, L.MT_DIFF + k] + bsdf[m, L.MT_TRANSL + k]
-            ks = wl * f0 + wm * bsdf[m, L.MT_MCOL + k]
+            kd = below * wl * base + bsdf[m, L.MT_DIFF + k] + bsdf[m, L.MT_TRANSL + k] + \
+                sh_a * bsdf[m, L.MT_SHEEN + k]
+            ks = below * (wl * f0 + wm * bsdf[m, L.MT_MCOL + k])
         mirror = 0.0
         if ideal:
             mirror, ks = ks, 0.0

@@ -401,10 +401,9 @@ class _Compiler:
                                         != tuple(np.atleast_1d(dflt).astype(float))):
                     self.warn(f"{here}: '{ident}' is not modelled (left out)")
                     self.left_out.add(f"Principled BSDF {ident}")
-        if t in ("BSDF_SHEEN", "BSDF_VELVET", "HOLDOUT"):
+        if t == "HOLDOUT":
             self.warn(f"{here}: modelled approximately (see engine/shader/closure.py)")
-            self.left_out.add({"HOLDOUT": "Holdout: cuts the alpha in PATH with a transparent film only"}.get(
-                t, "Sheen / Velvet BSDF: left out (adds nothing)"))
+            self.left_out.add("Holdout: cuts the alpha in PATH with a transparent film only")
         in_base, _known = self.inputs(nd, spec, here)
         param, _ = spec.param(nd.get("params") or {}) if spec.param is not None else (0, 0)
         self.emit(spec.op, param, in_base, 0, weight)

@@ -201,7 +201,7 @@ PRINCIPLED_INPUTS = [
     ("Coat IOR", F, 1.5), ("Coat Tint", C, WHITE), ("Sheen Roughness", F, 0.5),
     ("Sheen Tint", C, WHITE), ("Weight", F, 1.0), ("Diffuse Roughness", F, 0.0)]
 # inputs the closure models only approximately or not at all: warn when set
-PRINCIPLED_LEFT_OUT = {"Coat Weight": 0.0, "Sheen Weight": 0.0, "Subsurface Weight": 0.0,
+PRINCIPLED_LEFT_OUT = {"Coat Weight": 0.0, "Subsurface Weight": 0.0,
                        "Anisotropic": 0.0, "Specular Tint": WHITE}
 
 SPECS = {
@@ -354,8 +354,13 @@ SPECS = {
     "BSDF_TRANSPARENT": NodeSpec(OP_CL_TRANSPARENT, [("Color", C, WHITE)], [("BSDF", S)], closure=True),
     "BSDF_TRANSLUCENT": NodeSpec(OP_CL_TRANSLUCENT, [("Color", C, GREY), ("Normal", V, "@N")],
                                  [("BSDF", S)], closure=True),
+    # distribution: 0 microfiber (Cycles' Sheen, LTC), 1 Ashikhmin velvet
     "BSDF_SHEEN": NodeSpec(OP_CL_SHEEN, [("Color", C, GREY), ("Roughness", F, 0.5), ("Normal", V, "@N")],
-                           [("BSDF", S)], closure=True),
+                           [("BSDF", S)], _const("distribution", ("MICROFIBER", "ASHIKHMIN")),
+                           closure=True),
+    # Blender 3.x Velvet BSDF: Ashikhmin velvet, Sigma = the roughness
+    "BSDF_VELVET": NodeSpec(OP_CL_SHEEN, [("Color", C, GREY), ("Sigma", F, 1.0), ("Normal", V, "@N")],
+                            [("BSDF", S)], lambda p: (1, 0), closure=True),
     "EMISSION": NodeSpec(OP_CL_EMISSION, [("Color", C, WHITE), ("Strength", F, 1.0)], [("Emission", S)],
                          closure=True),
     "BACKGROUND": NodeSpec(OP_CL_BACKGROUND, [("Color", C, GREY), ("Strength", F, 1.0)],
@@ -365,7 +370,6 @@ SPECS = {
     "ADD_SHADER": NodeSpec(OP_NOP, [], [("Shader", S)], closure=True),
 }
 SPECS["BSDF_ANISOTROPIC"] = SPECS["BSDF_GLOSSY"]
-SPECS["BSDF_VELVET"] = SPECS["BSDF_SHEEN"]
 SPECS["SEPARATE_XYZ"] = SPECS["SEPXYZ"]
 SPECS["COMBINE_XYZ"] = SPECS["COMBXYZ"]
 

@@ -610,10 +610,15 @@ def run_ops(ops, k0, k1, regs, consts, tbase, sd, cl, cattr, objinfo, tex_u8, te
             CL.cl_principled(cl, regs[extra], regs[i], regs[i + 1], regs[i + 2], regs[i + 3],
                              regs[i + 4], regs[i + 5], regs[i + 6], nx, ny, nz, regs[i + 10],
                              regs[i + 14], regs[i + 15], regs[i + 16], regs[i + 17], regs[i + 18],
-                             float(param), regs[i + 33])
+                             float(param), regs[i + 33], regs[i + 20], regs[i + 28], regs[i + 29],
+                             regs[i + 30], regs[i + 31])
         elif op == N.OP_CL_DIFFUSE:
             CL.cl_diffuse(cl, regs[extra], regs[i], regs[i + 1], regs[i + 2], regs[i + 4],
                           regs[i + 5], regs[i + 6], regs[i + 3])
+        elif op == N.OP_CL_SHEEN:
+            nx, ny, nz = _closure_normal_in(regs, i + 4, sd)
+            CL.cl_sheen(cl, regs[extra], regs[i], regs[i + 1], regs[i + 2], regs[i + 3], nx, ny, nz,
+                        float(param))
         elif op == N.OP_CL_TRANSLUCENT:
             CL.cl_translucent(cl, regs[extra], regs[i], regs[i + 1], regs[i + 2], regs[i + 3],
                               regs[i + 4], regs[i + 5])
