@@ -313,12 +313,21 @@ def solve(cq, rq, V, E):
     with np.errstate(divide="ignore", invalid="ignore"):
         mx = 2.0 * V[..., 1] / alb - 1.0
         mz = 2.0 * V[..., 2] / alb - 1.0
+    dropped = ~(alb > 0.0)                  # Cycles dropped the closure there: no lobe to measure
+    mx[dropped], mz[dropped] = 0.0, 0.5
     a, b, res, det = invert(mx.ravel(), mz.ravel())
     a, b, res = a.reshape(N, N), b.reshape(N, N), res.reshape(N, N)
+    # a dropped query has albedo < 1e-5 (or |A| < 1e-5) in Cycles and no measurable (a, b):
+    # its albedo stays 0 and (a, b) copy the nearest measured query of its cosNI row
+    # toward higher roughness (the lobe adds < 1e-5 there either way)
+    for i in range(N):
+        for j in range(N - 2, -1, -1):
+            if dropped[i, j]:
+                a[i, j], b[i, j], res[i, j] = a[i, j + 1], b[i, j + 1], 0.0
     Wc, Wr = bilinear_weights(cq), bilinear_weights(rq)
     iWc, iWr = np.linalg.inv(Wc), np.linalg.inv(Wr)
     nodes = [iWc @ q @ iWr.T for q in (a, b, alb)]
-    return nodes, dict(mx=mx, mz=mz, res=res, det=det.reshape(N, N))
+    return nodes, dict(mx=mx, mz=mz, res=res, det=det.reshape(N, N), dropped=dropped)
 
 
 def lookup(T, c, r):

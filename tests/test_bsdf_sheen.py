@@ -83,7 +83,9 @@ def test_microfiber_lobe_is_a_normalised_pdf_with_albedo_from_the_table(mu, roug
 def test_sheen_sampling_agrees_with_its_pdf(kind, rough, theta):
     mt = _row(rough=rough, kind=kind)
     wo = _dir(theta, 20.0)
-    p, nbins, s, ok = chi2_test(mt, 0, True, wo, np.array([0, 0, 1.0]))
+    # a low roughness at grazing view is a thin lobe along the horizon, where the midpoint
+    # rule of the bin integrals is coarse: uniform-sphere Monte Carlo expectations there
+    p, nbins, s, ok = chi2_test(mt, 0, True, wo, np.array([0, 0, 1.0]), mc=rough < 0.3 and theta > 60)
     assert nbins > 20 and p > 1e-4, (p, nbins)
     d = _draw(mt, 0, True, wo, 4000, 21)
     ok = d[:, 6] > 0
