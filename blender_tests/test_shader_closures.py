@@ -27,7 +27,7 @@ transmission, transparent 8 in both.  Deliberately wrong materials must fail
 the same comparison (the power checks at the end).
 
 Cases that disagree with Cycles are strict xfails whose reason gives the
-measured error and its source (SHEEN below; the Principled
+measured error and its source (TERMINATOR below; the sheen, the Principled
 refraction tint and two transparency bugs of PATH were fixed): a fix turns them into XPASS, which fails
 until the mark is removed.
 
@@ -141,7 +141,9 @@ def build(case, lighting, tmp_path):
     r.resolution_percentage = 100
     H.camera(location=(0.0, -2.4, 2.6), rotation=(math.radians(50.0), 0.0, 0.0), lens=50.0)
     floor()
-    sphere(case["material"](Nodes(case["name"], tmp_path)))
+    ob = sphere(case["material"](Nodes(case["name"], tmp_path)))
+    if "terminator_offset" in case:     # Cycles' object Shadow Terminator › Geometry Offset
+        ob.shadow_terminator_geometry_offset = case["terminator_offset"]
     if lighting == "point":
         H.light("POINT", location=POINT["location"], energy=POINT["energy"], shadow_soft_size=0.0)
     else:
@@ -208,14 +210,21 @@ CASES = {}
 
 # Known disagreements, each measured with this file's settings (mean of the
 # image illum/Cycles − 1, worst block |z|) and traced to its source.
-SHEEN = ("Sheen BSDF adds nothing in illum (closure.py); Cycles' microfiber sheen (bsdf_sheen.h, "
-         "LTC fit of Zeltner et al. 2022 from its own tables) reflects: illum -6.4 % (point) / "
-         "-6.8 % (world), |z| up to 2400.  Needs a sheen lobe in engine/bsdf")
+TERMINATOR = ("Cycles' Shadow Terminator Geometry Offset (object setting, default 0.1: shadow rays "
+              "near the terminator of a smooth-shaded mesh start from the smoothed surface, so light "
+              "reaches shading points whose facet faces away from it) is not modelled by illum.  "
+              "Lambert hardly sees it; the sheen's grazing-light lobe does: under the point light "
+              "97.2 % of the blocks pass (worst |z| 4.9; velvet 94.4 %, |z| 7.7), Cycles' direct "
+              "light at the sphere's terminator 2-3x illum's; with the offset 0 (the sheen cases) "
+              "all pass")
+# The sheen cases set Cycles' terminator offset to 0 (TERMINATOR above); sheen_terminator keeps it.
+NO_TERMINATOR = dict(terminator_offset=0.0)
 
 
 def case(name, lights=("point", "world"), xfail=None, **kw):
     """Register a material builder ``f(nodes) -> material``; xfail: {lighting: reason};
-    kw: "bounces", and "illum_samples" / "cycles_samples" to override the counts."""
+    kw: "bounces", "illum_samples" / "cycles_samples" to override the counts, and
+    "terminator_offset" (the sphere's Cycles Shadow Terminator Geometry Offset)."""
     def deco(f):
         CASES[name] = dict(name=name, material=f, lights=lights, xfail=xfail or {}, **kw)
         return f
@@ -433,11 +442,52 @@ def _(n):
     return n.surface(t)
 
 
-@case("sheen", xfail={"point": SHEEN, "world": SHEEN})
-def _(n):
-    """Sheen BSDF (Cycles' microfiber model), roughness 0.5, over nothing."""
+def _sheen_05(n):
     s = n.new("ShaderNodeBsdfSheen", Roughness=0.5, Color=(0.9, 0.9, 0.9))
     return n.surface(s)
+
+
+@case("sheen", **NO_TERMINATOR)
+def _(n):
+    """Sheen BSDF (Cycles' microfiber model), roughness 0.5, over nothing."""
+    return _sheen_05(n)
+
+
+@case("sheen_terminator", lights=("point",), xfail={"point": TERMINATOR})
+def _(n):
+    """The sheen case with Cycles' default Shadow Terminator Geometry Offset (0.1)."""
+    return _sheen_05(n)
+
+
+@case("sheen_ashikhmin", **NO_TERMINATOR)
+def _(n):
+    """Sheen BSDF with the Ashikhmin distribution (Blender 3.x Velvet), roughness 0.4, coloured."""
+    s = n.new("ShaderNodeBsdfSheen", Roughness=0.4, Color=(0.9, 0.6, 0.4))
+    s.distribution = "ASHIKHMIN"
+    return n.surface(s)
+
+
+@case("sheen_textured", **NO_TERMINATOR)
+def _(n):
+    """Microfiber Sheen BSDF, roughness 0.8, colour from a checker."""
+    s = n.new("ShaderNodeBsdfSheen", Roughness=0.8)
+    n.set(s, "Color", (n.checker((0.9, 0.5, 0.2), (0.2, 0.6, 0.9)), "Color"))
+    return n.surface(s)
+
+
+def _principled_sheen_base(n):
+    return n.new("ShaderNodeBsdfPrincipled", Roughness=0.4, **{"Base Color": (0.1, 0.25, 0.6)})
+
+
+@case("principled_sheen", **NO_TERMINATOR)
+def _(n):
+    """Principled with Sheen Weight 1, Sheen Roughness 0.5, an orange Sheen Tint over a blue
+    base: the sheen lobe on top, the base and specular scaled by Cycles' albedo layering."""
+    p = _principled_sheen_base(n)
+    n.set(p, "Sheen Weight", 1.0)
+    n.set(p, "Sheen Roughness", 0.5)
+    n.set(p, "Sheen Tint", (1.0, 0.55, 0.2))
+    return n.surface(p)
 
 
 def _params():
@@ -453,7 +503,9 @@ def _params():
 
 @pytest.mark.parametrize("name, lighting", _params())
 def test_closure_matches_cycles(name, lighting, empty_scene, tmp_path, keep_images):
-    res, *_ = compare(CASES[name], lighting, tmp_path, keep_images)
+    res, out, ref, _var = compare(CASES[name], lighting, tmp_path, keep_images)
+    ratio = out.image[..., :3].mean(axis=(0, 1)) / np.maximum(ref[..., :3].mean(axis=(0, 1)), 1e-12)
+    print(f"{name}-{lighting}: {res}; image mean illum / Cycles {np.round(ratio, 4)}")
     assert res.passed, str(res)
 
 
@@ -479,14 +531,27 @@ def _car_paint_fresnel_output(n):
     return n.surface(m)
 
 
+def _sheen_added_not_layered(n):
+    """The principled_sheen sphere as Add(Principled without sheen, Sheen BSDF of the tint):
+    the same sheen lobe, but the base is not dimmed under it (no albedo layering)."""
+    p = _principled_sheen_base(n)
+    s = n.new("ShaderNodeBsdfSheen", Roughness=0.5, Color=(1.0, 0.55, 0.2))
+    a = n.new("ShaderNodeAddShader")
+    n.link(p, "BSDF", a, 0)
+    n.link(s, "BSDF", a, 1)
+    return n.surface(a)
+
+
 @pytest.mark.parametrize("name, lighting, wrong", [
     ("glossy_ggx", "world", _glossy_with_fresnel),
     ("car_paint", "world", _car_paint_fresnel_output),
-], ids=["glossy-with-fresnel", "layer-weight-fresnel-for-facing"])
+    ("principled_sheen", "world", _sheen_added_not_layered),
+], ids=["glossy-with-fresnel", "layer-weight-fresnel-for-facing", "sheen-not-layered"])
 def test_a_wrong_closure_fails(name, lighting, wrong, empty_scene, tmp_path):
     """The comparison has the power to see a plausible mistake: Fresnel on Glossy
     (which Cycles' Glossy BSDF does not have: Schlick brightens the grazing
-    reflections of the world, 75 % of the blocks pass, |z| 8), or the wrong
-    Layer Weight output (|z| 90)."""
+    reflections of the world, 75 % of the blocks pass, |z| 8), the wrong
+    Layer Weight output (|z| 90), or a Principled sheen added over the base
+    instead of layered (the base not dimmed by the sheen's albedo)."""
     res, *_ = compare(CASES[name], lighting, tmp_path, illum_material=wrong)
     assert not res.passed, f"a wrong closure went unnoticed: {res}"

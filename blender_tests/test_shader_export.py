@@ -427,7 +427,10 @@ def test_principled_3x_sockets_get_4x_identifiers():
         "is_muted": False, "is_valid": True})()]})()
     out = _Sock("Surface", None, "SHADER")
     tree.links[0].to_socket = out
-    g = S.graph_from_tree(tree, out, None, [], "material 'Old'")
+    warns = []
+    g = S.graph_from_tree(tree, out, None, warns, "material 'Old'")
+    # 3.x's Schlick-based sheen is rendered as 4.x's microfiber sheen: said so
+    assert any("3.x Principled sheen" in w for w in warns), warns
     ins = g["nodes"]["Principled BSDF"]["inputs"]
     assert set(ins) == {"Base Color", "Specular IOR Level", "Specular Tint", "Sheen Tint",
                         "Transmission Weight", "Emission Color", "Coat Weight", "Coat Roughness",

@@ -24,7 +24,8 @@ Walks links backwards from an output socket the way Cycles' ``add_nodes``
   its plain enum / bool / number properties, and the engine warns about it);
 * Principled BSDF 3.x sockets renamed to the 4.x identifiers
   (``_PRINCIPLED_3X``); its 3.x float Specular Tint / Sheen Tint become the
-  4.x tint colours; MixRGB stays MIX_RGB (``Fac``, ``Color1``, ``Color2``);
+  4.x tint colours (3.x's Schlick-based sheen is rendered as 4.x's microfiber
+  sheen, with a warning: approximate); MixRGB stays MIX_RGB (``Fac``, ``Color1``, ``Color2``);
 * node groups: ``params["tree"]`` is the group tree's own description
   (its ``output`` from the active Group Output), recursively, to depth 64,
   with a warning for a group that contains itself.  One group tree used by
@@ -420,6 +421,12 @@ class _Walk:
         base = inputs.get("Base Color")
         if not (isinstance(base, list) and base and isinstance(base[0], float)):
             base = [1.0, 1.0, 1.0, 1.0]            # linked base colour: the white tint
+        sheen = inputs.get("Sheen Weight")
+        if not isinstance(sheen, float) or sheen > 0.0:
+            # 3.x's sheen is Disney's Schlick-shaped sheen over the diffuse; its socket becomes
+            # Sheen Weight as in Blender 4.0's versioning, rendered by the 4.x microfiber sheen
+            self.warn(f"node '{node.name}': Blender 3.x Principled sheen (a different, Schlick-based "
+                      "model) is rendered as the 4.x microfiber sheen: approximate")
         for name in ("Specular Tint", "Sheen Tint"):
             v = inputs.get(name)
             if isinstance(v, float):
