@@ -40,6 +40,19 @@ at 1e-3 (Cycles' clamp: what it renders for any roughness ≤ 1e-3), the others
 at the nodes.  A and B are solved for separately (Cycles blends them
 separately and the LTC it uses is that of the blended A, B).
 
+Where Cycles dropped the closure (a black quad: albedo or |A| < 1e-5; 89 of
+the 1024 queries, all at low roughness) the albedo is 0 and (a, b) copy the
+nearest measured query of the same cosNI row toward higher roughness.
+
+Measured (Blender 5.0.1, 1024 samples, ~270 pixels per quad, about 20 min on
+two shared cores): standard error of the albedo ≤ 2.2e-5, moment inversion
+residual 2e-16 (Newton converged everywhere; the Jacobian is far from
+singular, min |det| 7e-4); held out, 15 quads off the nodes (cosNI 0.23, 0.61,
+0.87 × roughness 0, 0.17, 0.45, 0.8, 1) under the second world agree with the
+tables' prediction within 3e-4 relative (worst |z| 5.2 at standard errors of
+~1e-5).  The raw means are kept in ``.cache/sheen_raw.npz`` (``--reuse``
+solves from them without rendering).
+
 ``--check`` renders a white Diffuse and a sharp white Glossy quad first and
 asserts the world encoding (diffuse: (1, ½, ⅚); mirror: (1, ½ − ½ sinθ,
 ½ + ½ cosθ)).  ``--validate`` renders held-out points off the nodes under a
@@ -57,6 +70,7 @@ import time
 import numpy as np
 
 ROOT = pathlib.Path(__file__).resolve().parents[1]
+sys.path.insert(0, str(ROOT))
 OUT = ROOT / "engine" / "data" / "sheen_ltc.npz"
 N = 32
 PX = 10          # pixels per quad pitch (horizontal)
@@ -161,9 +175,10 @@ def queries():
 # ----------------------------------------------------------------- Cycles
 
 def _world(bpy, scene, kind):
+    from addon.cycles_reference import _use_nodes
     world = bpy.data.worlds.new("enc")
     scene.world = world
-    world.use_nodes = True
+    _use_nodes(world)
     nt = world.node_tree
     for n in list(nt.nodes):
         nt.nodes.remove(n)
@@ -202,8 +217,9 @@ def _world(bpy, scene, kind):
 
 
 def _mat(bpy, name, kind, rough):
+    from addon.cycles_reference import _use_nodes
     mat = bpy.data.materials.new(name)
-    mat.use_nodes = True
+    _use_nodes(mat)
     nt = mat.node_tree
     for n in list(nt.nodes):
         nt.nodes.remove(n)
@@ -225,7 +241,6 @@ def _mat(bpy, name, kind, rough):
 def render_row(cos_theta, mats, world_kind, samples, seed=0, threads=2):
     """Mean RGB (n, 3) and its standard error of each quad (one material each) seen at cosθ."""
     import bpy
-    sys.path.insert(0, str(ROOT))
     from addon.cycles_reference import configure_cycles, render_bpy
     bpy.ops.wm.read_factory_settings(use_empty=True)
     scene = bpy.context.scene

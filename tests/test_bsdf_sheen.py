@@ -187,3 +187,28 @@ def test_sheen_nodes_and_principled_sheen_fill_the_row():
     abar = sheen_avg_albedo(0.4)
     want = (1 - 0.8 * abar) * np.array([0.1, 0.3, 0.6]) + abar * np.array([0.8, 0.4, 0.2])
     assert out[0, CT_KD:CT_KD + 3] == pytest.approx(want, rel=1e-6)     # float32 registers
+
+
+@pytest.mark.slow
+def test_spectral_path_renders_a_sheen_as_rgb_path_does():
+    """The spectral PATH kernel shares the BSDF row: a Principled sheen over a coloured base
+    under a uniform world agrees with RGB PATH (block test) and has no NaN."""
+    from engine.demo import look_at, quad
+    from engine.render import RenderSettings, render
+    from engine.scene import Camera, Lights, Scene
+    from engine.shader import link, node
+    from engine.stattest import block_test
+    v, t = quad([-1, -1, 0], [1, -1, 0], [1, 1, 0], [-1, 1, 0])
+    g = {"nodes": {"p": node("BSDF_PRINCIPLED", **{"Base Color": [0.1, 0.3, 0.6, 1], "Sheen Weight": 1.0,
+                                                  "Sheen Roughness": 0.5,
+                                                  "Sheen Tint": [1.0, 0.5, 0.2, 1]})},
+         "output": {"Surface": link("p", "BSDF")}}
+    cam = Camera(width=12, height=12, matrix=look_at([0, -3.0, 1.2], [0, 0, 0], (0, 0, 1)), lens_mm=50.0)
+    sc = Scene(vertices=v, triangles=t, materials=Materials.make(1), camera=cam, lights=Lights.empty(),
+               shaders=[g], world=np.full(3, 1.0, np.float32))
+    kw = dict(mode="PATH", samples=256, max_depth=2)
+    rgb = render(sc, RenderSettings(**kw, seed=1))
+    spc = render(sc, RenderSettings(**kw, seed=2, options=dict(spectral=True)))
+    assert np.all(np.isfinite(spc.image)) and np.all(np.isfinite(rgb.image))
+    res = block_test(spc.image, spc.passes["Variance"], rgb.image, rgb.passes["Variance"], k=4)
+    assert res.passed, str(res)
