@@ -28,12 +28,17 @@ MT_ONR = 42        # Oren–Nayar roughness σ of the diffuse lobes (Diffuse BSD
                    # Diffuse Roughness; one weight-averaged σ); 0: Lambert
 MT_DWT = 43        # summed closure weight of the bare diffuse lobe (MT_DIFF / MT_DWT: its colour)
 MT_HOLD = 44       # Holdout weight: cuts the film's alpha where camera rays see it (PATH)
-# 45..49: reserved (Principled Sheen, another branch)
+MT_SHEEN = 45      # 3: sheen lobe colour (Σ closure weight × colour; Principled: × Sheen Weight × Tint)
+MT_SHEEN_R = 48    # sheen roughness (weight-averaged over the sheen closures)
+MT_SHEEN_KIND = 49  # 0: microfiber (Cycles' Sheen, LTC), 1: Ashikhmin velvet
 MT_COAT = 50       # Principled Coat: weight c of the coat lobe (summed closure weight × Coat Weight)
 MT_COAT_ALPHA = 51 # coat GGX alpha = Coat Roughness^2 (alpha^2 <= DELTA_ALPHA2: a delta coat)
 MT_COAT_ETA = 52   # Coat IOR (>= 1; 1: no coat reflection, the tint still absorbs)
 MT_COAT_TINT = 53  # 3: Coat Tint (absorption at normal incidence, clamped to [0, 1])
-MT_SIZE = 56
+MT_SHEEN_L = 56    # Principled sheen layering: the lobes below (coat, metal, glass, layer) are scaled
+                   # by clamp(1 − MT_SHEEN_L · albedo(μ, r), 0, 1) (Cycles' closure_layering_weight);
+                   # 0 for a bare Sheen BSDF (no layering)
+MT_SIZE = 57
 
 BSDF_LAMBERT = 0
 BSDF_PRINCIPLED = 1

@@ -22,9 +22,15 @@ Principled BSDF    alpha a: transparent += w(1−a), then w ×= a; metal += w m 
                    classic modes and radiosity keep that; PATH multiplies by the
                    view-dependent ratio wherever it sees an emitter, as Cycles 5.0.1
                    does: principled.coat_emission_ratio); a linked Coat Normal is not
-                   used (one normal per row; compiler warning).  Subsurface approximated as diffuse
-                   (its BSSRDF as the Lambert base).  Sheen, anisotropy and specular
-                   tint are left out (compiler warning).
+                   used (one normal per row; compiler warning).  Sheen Weight s > 1e-5:
+                   sheen += w s · Sheen Tint (microfiber, Sheen Roughness) on top of the
+                   coat: the coat and the lobes below it (metal, glass, layer) are scaled per
+                   wo by clamp(1 − L · albedo(μ), 0, 1), L = max(s · tint) (Cycles'
+                   closure_layering_weight; several Principled sheens and Glossy / Glass
+                   closures mixed with them share one weight-averaged L; emission is not
+                   dimmed by it).  Subsurface approximated as diffuse (its BSSRDF as the
+                   Lambert base).  Anisotropy and specular tint are left out (compiler
+                   warning).
 Diffuse BSDF       bare diffuse += w colour; roughness σ > 0: Cycles' Oren–Nayar (Fujii's
                    improved model with the OpenPBR multiple-scattering term; σ
                    weight-averaged over the Diffuse BSDFs of a material)
@@ -35,7 +41,10 @@ Transparent BSDF   transparent += w colour
 Translucent BSDF   translucent += w colour: diffuse transmission, colour / π to the other
                    side (PATH; the classic modes and radiosity, which have no diffuse
                    transmission, take it as diffuse reflection kd)
-Sheen / Velvet     left out (adds nothing)
+Sheen BSDF         sheen += w colour, roughness weight-averaged; distribution MICROFIBER:
+                   Cycles' LTC sheen, ASHIKHMIN: the velvet (engine/bsdf/sheen.py); one
+                   kind per material (the weight majority).  No layering.
+Velvet (3.x)       the Ashikhmin sheen, Sigma = roughness
 Emission           emission += w colour strength
 Holdout            holdout += w: with a transparent film the alpha is cut by w (PATH: × the
                    throughput) where camera rays see it (Cycles); the other modes at the
@@ -56,6 +65,7 @@ import numba as nb
 
 from ..bsdf import layout as L
 from ..bsdf.principled import coat_albedo
+from ..bsdf.sheen import sheen_classic_albedo
 from .._jit import INLINE
 
 CL_WL, CL_LBASE, CL_WM, CL_MCOL, CL_WG, CL_TCOL, CL_GRCOL, CL_DIFF, CL_TRANSP, CL_EMIT = \
@@ -65,10 +75,13 @@ CL_RW, CL_R, CL_IW, CL_IOR, CL_SPEC, CL_MS, CL_NW, CL_N, CL_MFRES, CL_HOLD = \
 CL_TRANSL = 36
 # bare diffuse closure weight; Oren–Nayar roughness of every diffuse lobe, weighted, and its weight
 CL_DW, CL_DR, CL_DRW = 39, 40, 41
-# 42..46: reserved (Principled Sheen, another branch)
+# sheen: Σ weight (for the roughness / kind averages), Σ weight × colour, Σ weight × roughness
+CL_SHW, CL_SHCOL, CL_SHR = 42, 43, 46
 # Principled Coat: summed coat weight w·c, and its weighted roughness, IOR and tint (3)
 CL_COW, CL_COR, CL_COIOR, CL_COTINT = 47, 48, 49, 50
-CL_SIZE = 53
+# Σ weight × kind (1 Ashikhmin); Principled sheen layering: Σ w · max(Sheen Weight × Tint)
+CL_SHK, CL_SHL = 53, 54
+CL_SIZE = 55
 COAT_CUTOFF = 1e-5             # Cycles' CLOSURE_WEIGHT_CUTOFF: a smaller Coat Weight is no coat
 
 # classic row (the ray-tree and local modes' table): Phong 1975 coefficients
@@ -113,7 +126,7 @@ def _normal(cl, w, nx, ny, nz):
 @nb.njit(cache=True, error_model="numpy")
 def cl_principled(cl, w, r, g, b, metallic, rough, ior, alpha, nx, ny, nz, spec, trans, er, eg, eb,
                   estr, ms, drough=0.0, coat=0.0, coat_rough=0.03, coat_ior=1.5, ctr=1.0, ctg=1.0,
-                  ctb=1.0):
+                  ctb=1.0, sheen_w=0.0, sheen_rough=0.5, sheen_r=1.0, sheen_g=1.0, sheen_b=1.0):
     if w <= 0.0:
         return
     a = min(max(alpha, 0.0), 1.0)
@@ -160,6 +173,25 @@ def cl_principled(cl, w, r, g, b, metallic, rough, ior, alpha, nx, ny, nz, spec,
             ekr, ekg, ekb = 1.0 - cc + cc * ctr, 1.0 - cc + cc * ctg, 1.0 - cc + cc * ctb
     if estr != 0.0:
         _add3(cl, CL_EMIT, w * estr * ek, max(er, 0.0) * ekr, max(eg, 0.0) * ekg, max(eb, 0.0) * ekb)
+    sw = max(sheen_w, 0.0)
+    if sw > 1e-5:                                # Cycles' CLOSURE_WEIGHT_CUTOFF
+        sr, sg, sb = max(sheen_r, 0.0) * sw, max(sheen_g, 0.0) * sw, max(sheen_b, 0.0) * sw
+        _add3(cl, CL_SHCOL, w, sr, sg, sb)
+        cl[CL_SHW] += w * sw
+        cl[CL_SHR] += w * sw * min(max(sheen_rough, 0.0), 1.0)
+        cl[CL_SHL] += w * max(sr, max(sg, sb))
+
+
+@nb.njit(cache=True, error_model="numpy")
+def cl_sheen(cl, w, r, g, b, rough, nx, ny, nz, kind):
+    """Sheen BSDF (kind 0: microfiber; 1: Ashikhmin velvet): an additive lobe, no layering."""
+    if w <= 0.0:
+        return
+    _add3(cl, CL_SHCOL, w, max(r, 0.0), max(g, 0.0), max(b, 0.0))
+    cl[CL_SHW] += w
+    cl[CL_SHR] += w * min(max(rough, 0.0), 1.0)
+    cl[CL_SHK] += w * kind
+    _normal(cl, w, nx, ny, nz)
 
 
 @nb.njit(cache=True, error_model="numpy")
@@ -244,6 +276,14 @@ def finish(cl, row, m):
         row[m, L.MT_TRANSL + k] = cl[CL_TRANSL + k]
         row[m, L.MT_EMIT + k] = cl[CL_EMIT + k]
     row[m, L.MT_DWT] = cl[CL_DW]
+    shw = cl[CL_SHW]
+    if shw > 0.0:
+        for k in range(3):
+            row[m, L.MT_SHEEN + k] = cl[CL_SHCOL + k]
+        row[m, L.MT_SHEEN_R] = cl[CL_SHR] / shw
+        row[m, L.MT_SHEEN_KIND] = 1.0 if cl[CL_SHK] >= 0.5 * shw else 0.0
+        under = wl + wm + wg
+        row[m, L.MT_SHEEN_L] = cl[CL_SHL] / under if under > 0.0 else 0.0
     row[m, L.MT_HOLD] = min(max(cl[CL_HOLD], 0.0), 1.0)
     row[m, L.MT_ONR] = cl[CL_DR] / cl[CL_DRW] if cl[CL_DRW] > 0.0 else 0.0
     if row[m, L.MT_ONR] < 1e-5:          # Cycles' diffuse_roughness_is_almost_zero
@@ -279,7 +319,8 @@ def finish(cl, row, m):
         row[m, L.MT_KS + k] = wl * row[m, L.MT_F0] + wm * row[m, L.MT_MCOL + k]
     lambert = wm == 0.0 and wg == 0.0 and cow <= 0.0 and (wl == 0.0 or row[m, L.MT_F0] == 0.0) and \
         cl[CL_TRANSP] + cl[CL_TRANSP + 1] + cl[CL_TRANSP + 2] == 0.0 and \
-        cl[CL_TRANSL] + cl[CL_TRANSL + 1] + cl[CL_TRANSL + 2] == 0.0 and row[m, L.MT_ONR] == 0.0
+        cl[CL_TRANSL] + cl[CL_TRANSL + 1] + cl[CL_TRANSL + 2] == 0.0 and row[m, L.MT_ONR] == 0.0 and \
+        shw == 0.0
     if lambert:
         for k in range(3):
             row[m, L.MT_BASE + k] = row[m, L.MT_KD + k]
@@ -320,7 +361,9 @@ def classic_row(bsdf, m, out, o):
     """Phong 1975 coefficients ``out[o]`` (CT_* layout) of BSDF row ``bsdf[m]``:
 
     kd = W_layer · base + diff + translucent (ka = kd: the world as ambient Ia reproduces an
-    unoccluded world), ks = W_layer · F0 + W_metal · metal colour, n = 2/α² − 2
+    unoccluded world), ks = W_layer · F0 + W_metal · metal colour, n = 2/α² − 2;
+    a sheen adds its colour × its hemispherical mean albedo Ā (engine.bsdf.sheen) to kd, and a
+    Principled sheen scales the layer and metal parts of kd and ks by 1 − MT_SHEEN_L · Ā;
     (the Phong exponent whose lobe width matches GGX α; α = max(r², 0.01)),
     roughness < 0.05: the specular part is ideal, mirror = ks and ks = 0;
     transmittance = W_glass · tint + transparent, mirror += W_glass · F0.
@@ -338,6 +381,10 @@ def classic_row(bsdf, m, out, o):
     a = max(rough * rough, 0.01)
     ideal = rough < MIRROR_ROUGHNESS
     lam = bsdf[m, L.MT_TYPE] == L.BSDF_LAMBERT
+    # sheen: its hemispherical mean albedo Ā joins kd; a Principled sheen scales the lobes below
+    # (the coat included) by 1 − L Ā (the mean of Cycles' per-wo layering factor, to first order)
+    sh_a = sheen_classic_albedo(bsdf[m, L.MT_SHEEN_R], bsdf[m, L.MT_SHEEN_KIND])
+    below = min(max(1.0 - bsdf[m, L.MT_SHEEN_L] * sh_a, 0.0), 1.0)
     c = min(max(bsdf[m, L.MT_COAT], 0.0), 1.0)
     ceta = max(bsdf[m, L.MT_COAT_ETA], 1.0)
     cf0 = ((ceta - 1.0) / (ceta + 1.0)) ** 2
@@ -349,8 +396,8 @@ def classic_row(bsdf, m, out, o):
             kd = base
             ks = 0.0
         else:
-            kd = wl * base + bsdf[m, L.MT_DIFF + k] + bsdf[m, L.MT_TRANSL + k]
-            ks = wl * f0 + wm * bsdf[m, L.MT_MCOL + k]
+            kd = below * wl * base + bsdf[m, L.MT_DIFF + k] + bsdf[m, L.MT_TRANSL + k]
+            ks = below * (wl * f0 + wm * bsdf[m, L.MT_MCOL + k])
         mirror = 0.0
         if ideal:
             mirror, ks = ks, 0.0
@@ -364,9 +411,11 @@ def classic_row(bsdf, m, out, o):
             trans *= g
             ks_base += ks
             if c_ideal:
-                mirror += c * cf0
+                mirror += below * c * cf0
             else:
-                ks += c * cf0
+                ks += below * c * cf0
+        if not lam:                    # the sheen, on top of the coat
+            kd += sh_a * bsdf[m, L.MT_SHEEN + k]
         out[o, CT_KA + k] = kd
         out[o, CT_KD + k] = kd
         out[o, CT_KS + k] = ks
@@ -377,7 +426,7 @@ def classic_row(bsdf, m, out, o):
     if c * cf0 > 0.0 and not c_ideal:
         ac = max(bsdf[m, L.MT_COAT_ALPHA], 0.01)
         nc = max(2.0 / (ac * ac) - 2.0, 1.0)
-        ks_coat = 3.0 * c * cf0
+        ks_coat = 3.0 * below * c * cf0
         n = (ks_base * n + ks_coat * nc) / (ks_base + ks_coat)
     out[o, CT_N] = n
     ior = bsdf[m, L.MT_ETA]

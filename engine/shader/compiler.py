@@ -411,9 +411,6 @@ class _Compiler:
             if is_link(given.get("Coat Normal")):      # one shading normal per BSDF row
                 self.warn(f"{here}: 'Coat Normal' is linked: the coat is shaded with the base Normal")
                 self.left_out.add("Principled BSDF Coat Normal (the coat uses the base Normal)")
-        if t in ("BSDF_SHEEN", "BSDF_VELVET"):
-            self.warn(f"{here}: modelled approximately (see engine/shader/closure.py)")
-            self.left_out.add("Sheen / Velvet BSDF: left out (adds nothing)")
         in_base, _known = self.inputs(nd, spec, here)
         param, _ = spec.param(nd.get("params") or {}) if spec.param is not None else (0, 0)
         self.emit(spec.op, param, in_base, 0, weight)
