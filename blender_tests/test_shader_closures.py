@@ -578,6 +578,21 @@ def _(n):
     return n.surface(p)
 
 
+@case("principled_sheen_coat", **NO_TERMINATOR)
+def _(n):
+    """Sheen and Coat on one Principled (a varnished velvet-like finish): Cycles builds the
+    sheen first, so the coat sits under it — its reflection dimmed by the sheen's layering
+    factor, and the base under both (sheen + S(μ)·(coat + g(μ)·base))."""
+    p = _principled_sheen_base(n)
+    n.set(p, "Sheen Weight", 0.8)
+    n.set(p, "Sheen Roughness", 0.4)
+    n.set(p, "Sheen Tint", (1.0, 0.7, 0.4))
+    n.set(p, "Coat Weight", 1.0)
+    n.set(p, "Coat Roughness", 0.15)
+    n.set(p, "Coat Tint", (0.9, 0.95, 0.7))
+    return n.surface(p)
+
+
 def _params():
     out = []
     for name, c in CASES.items():
