@@ -581,6 +581,42 @@ def _taps(px, scale, half, off, w, h, nch, no_alpha, ext, ix, iy, first, n, wx, 
 
 
 @nb.njit(cache=True, error_model="numpy")
+def _taps2(px, scale, half, off, w, h, nch, no_alpha, ext, ix, iy, wx0, wx1, wy0, wy1):
+    """_taps' 2 x 2 (Linear) footprint with the four wraps computed once: the same
+    weights and summation order as _taps (bit-identical); the constant-count tap loop
+    is LLVM's to unroll."""
+    x0, x1 = _wrap(ext, ix, w), _wrap(ext, ix + 1, w)
+    y0, y1 = _wrap(ext, iy, h), _wrap(ext, iy + 1, h)
+    xin0, xin1 = 0 <= x0 < w, 0 <= x1 < w
+    yin0, yin1 = 0 <= y0 < h, 0 <= y1 < h
+    ks = (off + (y0 * w + x0) * nch, off + (y0 * w + x1) * nch, off + (y1 * w + x0) * nch,
+          off + (y1 * w + x1) * nch)
+    inside = (yin0 and xin0, yin0 and xin1, yin1 and xin0, yin1 and xin1)
+    ws = (wy0 * wx0, wy0 * wx1, wy1 * wx0, wy1 * wx1)
+    r = g = b = a = 0.0
+    for t in range(4):
+        if inside[t]:
+            k = ks[t]
+            tr = half_to_float(px[k]) if half else px[k] * scale
+            tg = tb = tr
+            ta = 1.0
+            if nch == 2:
+                if not no_alpha:
+                    ta = half_to_float(px[k + 1]) if half else px[k + 1] * scale
+            elif nch >= 3:
+                tg = half_to_float(px[k + 1]) if half else px[k + 1] * scale
+                tb = half_to_float(px[k + 2]) if half else px[k + 2] * scale
+                if nch == 4 and not no_alpha:
+                    ta = half_to_float(px[k + 3]) if half else px[k + 3] * scale
+            wgt = ws[t]
+            r += wgt * tr
+            g += wgt * tg
+            b += wgt * tb
+            a += wgt * ta
+    return r, g, b, a
+
+
+@nb.njit(cache=True, error_model="numpy")
 def _interp(tex_u8, tex_u16, tex_f32, tex_info, row, u, v, interp, ext):
     """kernel_tex_image_interp for one atlas row: stored values, interpolated."""
     kind = tex_info[row, TI_KIND]
@@ -603,6 +639,18 @@ def _interp(tex_u8, tex_u16, tex_f32, tex_info, row, u, v, interp, ext):
         lo, hi = (-2, 1) if cubic else (-1, 0)
         if ix < lo or ix >= w + hi or iy < lo or iy >= h + hi:
             return 0.0, 0.0, 0.0, 0.0
+    if not cubic:
+        if kind == KIND_U8:
+            return _taps2(tex_u8, 1.0 / 255.0, False, off, w, h, nch, no_alpha, ext, ix, iy,
+                          1.0 - tx, tx, 1.0 - ty, ty)
+        if kind == KIND_U16:
+            return _taps2(tex_u16, 1.0 / 65535.0, False, off, w, h, nch, no_alpha, ext, ix, iy,
+                          1.0 - tx, tx, 1.0 - ty, ty)
+        if kind == KIND_HALF:
+            return _taps2(tex_u16, 1.0, True, off, w, h, nch, no_alpha, ext, ix, iy,
+                          1.0 - tx, tx, 1.0 - ty, ty)
+        return _taps2(tex_f32, 1.0, False, off, w, h, nch, no_alpha, ext, ix, iy,
+                      1.0 - tx, tx, 1.0 - ty, ty)
     wx = _weights(cubic, tx)
     wy = _weights(cubic, ty)
     first, n = (-1, 4) if cubic else (0, 2)
