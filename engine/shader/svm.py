@@ -673,8 +673,13 @@ def run_ops(ops, k0, k1, regs, consts, tbase, sd, cl, cattr, objinfo, tex_u8, te
 def run_program(ops, consts, o0, n, c0, nreg, regs, sd, cl, cattr, objinfo, tex_u8, tex_u16,
                 tex_f32, tex_info):
     """Registers from the constants, then every instruction in order."""
-    for r in range(nreg):
-        regs[r] = consts[c0 + r]
+    # through slices: an index known in range and non-negative lets LLVM vectorise the
+    # float32 -> float64 copy (``regs[r] = consts[c0 + r]`` did not: about 4% of an
+    # evaluation of the bench's 697-register material)
+    src = consts[c0:c0 + nreg]
+    dst = regs[:nreg]
+    for r in range(src.shape[0]):
+        dst[r] = src[r]
     CL.cl_clear(cl)
     run_ops(ops, o0, o0 + n, regs, consts, c0 + nreg, sd, cl, cattr, objinfo, tex_u8, tex_u16,
             tex_f32, tex_info)
