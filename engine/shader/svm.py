@@ -673,9 +673,10 @@ def run_ops(ops, k0, k1, regs, consts, tbase, sd, cl, cattr, objinfo, tex_u8, te
 def run_program(ops, consts, o0, n, c0, nreg, regs, sd, cl, cattr, objinfo, tex_u8, tex_u16,
                 tex_f32, tex_info):
     """Registers from the constants, then every instruction in order."""
-    # through slices: an index known in range and non-negative lets LLVM vectorise the
-    # float32 -> float64 copy (``regs[r] = consts[c0 + r]`` did not: about 4% of an
-    # evaluation of the bench's 697-register material)
+    # through slices: indices from 0 within each slice's own length, no offset to wrap
+    # (``regs[r] = consts[c0 + r]`` measured about 4% slower per evaluation of the bench's
+    # 697-register material; that LLVM now vectorises the float32 -> float64 copy is the
+    # likely reason, not checked in the assembly)
     src = consts[c0:c0 + nreg]
     dst = regs[:nreg]
     for r in range(src.shape[0]):
