@@ -679,8 +679,14 @@ def run_ops(ops, k0, k1, regs, consts, tbase, sd, cl, cattr, objinfo, tex_u8, te
 def run_program(ops, consts, o0, n, c0, nreg, regs, sd, cl, cattr, objinfo, tex_u8, tex_u16,
                 tex_f32, tex_info):
     """Registers from the constants, then every instruction in order."""
-    for r in range(nreg):
-        regs[r] = consts[c0 + r]
+    # through slices: indices from 0 within each slice's own length, no offset to wrap
+    # (``regs[r] = consts[c0 + r]`` measured about 4% slower per evaluation of the bench's
+    # 697-register material; that LLVM now vectorises the float32 -> float64 copy is the
+    # likely reason, not checked in the assembly)
+    src = consts[c0:c0 + nreg]
+    dst = regs[:nreg]
+    for r in range(src.shape[0]):
+        dst[r] = src[r]
     CL.cl_clear(cl)
     run_ops(ops, o0, o0 + n, regs, consts, c0 + nreg, sd, cl, cattr, objinfo, tex_u8, tex_u16,
             tex_f32, tex_info)
