@@ -86,6 +86,19 @@ def world(color, strength=1.0, scene=None):
     return w
 
 
+def cube_on_plane(sc, mode, samples):
+    """The render tests' small scene: a cube on a plane lit by a point light under a grey
+    world, seen from the front; ``sc.illum`` set to ``mode`` at ``samples``."""
+    camera(location=(0, -5, 1), rotation=(math.radians(80), 0, 0))
+    cube()
+    plane(size=8, location=(0, 0, -0.5))
+    light("POINT", location=(2, -2, 3), energy=500.0)
+    world((0.2, 0.2, 0.2))
+    sc.illum.mode = mode
+    sc.illum.samples = samples
+    return sc
+
+
 def export(scene=None):
     from addon.export import export_scene
     bpy.context.view_layer.update()

@@ -1,7 +1,6 @@
 """The Denoise setting in Blender (bpy 5.0.1): PATH writes Cycles' Denoising
 Albedo / Normal passes, the compositor gets Blender's own OIDN Denoise node fed
 by Image + those passes, and turning it off puts the user's setup back."""
-import math
 
 import numpy as np
 import pytest
@@ -12,14 +11,7 @@ import addon_helpers as H  # noqa: E402
 
 
 def _scene(sc):
-    H.camera(location=(0, -5, 1), rotation=(math.radians(80), 0, 0))
-    H.cube()
-    H.plane(size=8, location=(0, 0, -0.5))
-    H.light("POINT", location=(2, -2, 3), energy=500.0)
-    H.world((0.2, 0.2, 0.2))
-    sc.illum.mode = "PATH"
-    sc.illum.samples = 4
-    return sc
+    return H.cube_on_plane(sc, "PATH", 4)
 
 
 def _tree(sc):

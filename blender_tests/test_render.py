@@ -11,13 +11,7 @@ import addon_helpers as H  # noqa: E402
 
 
 def _scene(sc):
-    H.camera(location=(0, -5, 1), rotation=(math.radians(80), 0, 0))
-    H.cube()
-    H.plane(size=8, location=(0, 0, -0.5))
-    H.light("POINT", location=(2, -2, 3), energy=500.0)
-    H.world((0.2, 0.2, 0.2))
-    sc.illum.mode = "PREVIEW"
-    sc.illum.samples = 2
+    H.cube_on_plane(sc, "PREVIEW", 2)
     sc.view_layers[0].use_pass_z = True
     sc.view_layers[0].use_pass_normal = True
     return sc
