@@ -119,28 +119,27 @@ def compare(scene, modes=("PATH",), budget=30.0, out_dir="compare", reference_sa
             out = render(scene, st)
             dt = time.perf_counter() - t0
             spent += dt
-            row = {"renderer": "illum", "mode": mode, "samples": spp, "seconds": dt,
-                   "render_seconds": out.stats["timings"]["render"]}
-            row.update({f"{k}_full": v for k, v in _errors(out.image, full_ref).items()})
-            if cref is not None:
-                row.update({f"{k}_contract": v for k, v in _errors(out.image, cref).items()})
-            rows.append(row)
-            progress(f"illum {mode} {spp} spp: {dt:.2f} s, rmse contract "
-                     f"{row.get('rmse_contract', float('nan')):.4g} full {row['rmse_full']:.4g}")
-            write_png(os.path.join(img_dir, f"illum_{mode}_{spp}.png"), out.image)
+
+            def series(label, image, seconds, **extra):
+                """One row of the table (errors against both references), its progress
+                line and its image: the raw render, or its denoised copy."""
+                r = {"renderer": "illum", "mode": label, "samples": spp, "seconds": seconds,
+                     "render_seconds": out.stats["timings"]["render"], **extra}
+                r.update({f"{k}_full": v for k, v in _errors(image, full_ref).items()})
+                if cref is not None:
+                    r.update({f"{k}_contract": v for k, v in _errors(image, cref).items()})
+                rows.append(r)
+                note = f" (denoise {extra['denoise_seconds']:.2f} s)" if extra else ""
+                progress(f"illum {label} {spp} spp: {seconds:.2f} s{note}, rmse contract "
+                         f"{r.get('rmse_contract', float('nan')):.4g} full {r['rmse_full']:.4g}")
+                write_png(os.path.join(img_dir, f"illum_{label}_{spp}.png"), image)
+
+            series(mode, out.image, dt)
             if denoise:
                 denoise_output(out)
                 dd = out.stats["denoise"]["time"]
                 spent += dd
-                drow = {"renderer": "illum", "mode": f"{mode}+OIDN", "samples": spp, "seconds": dt + dd,
-                        "render_seconds": row["render_seconds"], "denoise_seconds": dd}
-                drow.update({f"{k}_full": v for k, v in _errors(out.image, full_ref).items()})
-                if cref is not None:
-                    drow.update({f"{k}_contract": v for k, v in _errors(out.image, cref).items()})
-                rows.append(drow)
-                progress(f"illum {mode}+OIDN {spp} spp: {dt + dd:.2f} s (denoise {dd:.2f} s), rmse contract "
-                         f"{drow.get('rmse_contract', float('nan')):.4g} full {drow['rmse_full']:.4g}")
-                write_png(os.path.join(img_dir, f"illum_{mode}+OIDN_{spp}.png"), out.image)
+                series(f"{mode}+OIDN", out.image, dt + dd, denoise_seconds=dd)
             if mode in DETERMINISTIC and spp >= 16:
                 break
             if spent + 2.2 * dt > budget:
