@@ -12,9 +12,18 @@
 
 Selection weights ("power"): point / spot / area P · lum(colour); sun
 S · lum · π R² (R the radius of the scene's bounding sphere); emissive
-triangle 2 π A · lum(Le) (two-sided); the world a fixed share WORLD_SHARE
-of the selection when there are other emitters (its power grows with the
-scene and says little about what a shading point receives).
+triangle 2 π A · lum(Le) (two-sided); the world, a distant emitter as a sun
+is, E · π R² with E the irradiance it gives a surface that faces it:
+π · lum(mean radiance of its map) plus the luminance of a Sky Texture sun
+disc's irradiance at normal incidence (Cycles' light tree weighs a background
+as π × its average radiance, scene/light_tree.cpp, and puts suns and the
+background in one distant leaf; its average radiance counts a sky's sun by an
+empirical 0.8 / 0.2 mix, scene/light.cpp, which gives the same proportions
+to within that 0.8).  A sky whose sun outshines a lamp is then chosen in
+proportion to the light it gives (measured on bench/wild.py's sky scene, a
+3 W/m² sun lamp beside Blender's default sky: the sunlit ground's MSE at equal
+samples went from 30x Cycles' to 1.5-2x with a fixed world share of 0.25
+replaced by this weight).
 
 Units (radiance L, intensity I, irradiance S):
 
@@ -64,7 +73,7 @@ from .bsdf.layout import MT_EMIT
 from .scene import (AREA_DISK, AREA_ELLIPSE, LIGHT_AREA, LIGHT_POINT, LIGHT_SPOT,
                     LIGHT_SUN)
 from ._jit import INLINE
-from .world import W_MW, world_sample
+from .world import W_MW, W_SUN, world_sample
 from .sphtri import sample as sph_sample, solid_angle, use_solid_angle
 from .lighttree import NODE_SIZE, TREE_MIN, build_tree, leaves, tree_pmf, tree_sample
 
@@ -90,7 +99,6 @@ LT_SIZE = 36
 
 E_LIGHT, E_TRIANGLE, E_WORLD, E_TREE = 0, 1, 2, 3
 INF = 1e30
-WORLD_SHARE = 0.25   # selection probability of the world when other emitters exist
 
 
 @dataclass
@@ -116,6 +124,16 @@ class LightSet:
 def _lum(c):
     c = np.asarray(c, np.float64)
     return float(0.2126 * c[0] + 0.7152 * c[1] + 0.0722 * c[2])
+
+
+def world_irradiance(scene):
+    """Luminance of the irradiance the world gives a surface that faces it: π ·
+    the mean radiance of its map (the sun disc left out) + a Sky Texture sun
+    disc's irradiance at normal incidence (module doc: the world's selection weight)."""
+    w = scene.world_light()[0]
+    sun = _lum(w[W_SUN + 5:W_SUN + 8]) if w.shape[0] >= W_SUN + 8 else 0.0
+    dome = max(_lum(scene.world) - sun / (4 * math.pi), 0.0)
+    return math.pi * dome + max(sun, 0.0)
 
 
 def pack_light_set(scene, mt=None, light_tree=True):
@@ -228,14 +246,11 @@ def pack_light_set(scene, mt=None, light_tree=True):
         kinds.extend([E_TRIANGLE] * len(em))
         idx.extend(em.tolist())
         weights.extend(tw[em].tolist())
-    wl = _lum(scene.world)
+    wl = world_irradiance(scene)
     if wl > 0:
-        # Power is a poor guide for an infinite emitter (it grows with the
-        # scene), so the world takes a fixed WORLD_SHARE beside other emitters.
-        rest = float(np.sum(weights))
         kinds.append(E_WORLD)
         idx.append(0)
-        weights.append(rest * WORLD_SHARE / (1 - WORLD_SHARE) if rest > 0 else 1.0)
+        weights.append(wl * math.pi * R * R)
     weights = np.asarray(weights, np.float64)
     count = len(kinds)
     kinds = np.asarray(kinds, np.int32)

@@ -591,7 +591,8 @@ class Scene:
       varies is evaluated per ray and importance sampled (engine/world.py), and
       ``world`` becomes its mean radiance.
     world_map_resolution: the world's importance map: -1 automatic (Cycles'
-      AUTOMATIC: the largest Environment Texture image, else 1024 x 512), 0 none
+      AUTOMATIC, engine/world.py map_size: 4096 x 2048 unless one Sky Texture sun
+      is sampled on its own), 0 none
       (uniform sphere sampling), N > 0 an N x N/2 map (Cycles' MANUAL).
     """
     vertices: np.ndarray

@@ -12,9 +12,10 @@ kernel/light/background.h):
 * the map: the program evaluated at the centres of an equirectangular grid of
   ``W x H`` cells (u = (x + 0.5) / W, v = (y + 0.5) / H; φ = π − 2πu, θ = πv
   from +Z: Cycles' equirectangular_to_direction), weight ``average(|rgb|) · sin θ``
-  (Cycles' weight); resolution: Cycles' AUTOMATIC (the largest Environment Texture
-  image, else 1024 × 512), a manual width (height = width / 2), or 0 = no map
-  (uniform sphere sampling); capped at MAX_MAP_WIDTH;
+  (Cycles' weight); resolution: Cycles' AUTOMATIC (``map_size``: 4096 × 2048
+  unless one Sky Texture sun is sampled on its own, then the largest Environment
+  Texture image, at least 512 × 256), a manual width (height = width / 2), or 0 =
+  no map (uniform sphere sampling); capped at MAX_MAP_WIDTH;
 * sampling: a piecewise-constant 2-D distribution (marginal over rows, one
   conditional per row, linear inversion inside a cell, pbrt-v4's
   PiecewiseConstant2D); solid-angle pdf ``p(u, v) / (2π² sin θ)``.  Radiance is
@@ -59,7 +60,6 @@ W_SUN = W_SH + 27     # 8: a Sky Texture's sun disc sampled on its own: directio
                       # incidence (radiosity's escape rays add it with a shadow ray)
 W_DATA = W_SUN + 8    # marginal cdf (H + 1), conditional cdfs (H, W + 1), cell weights (H, W)
 MAX_MAP_WIDTH = 4096
-DEFAULT_MAP = (1024, 512)
 AMB_SIZE = 31         # the classic ambient: r, g, b (uniform part), has-SH flag, 27 SH coefficients
 
 _SH_A = np.array([math.pi] + [2 * math.pi / 3] * 3 + [math.pi / 4] * 5) / math.pi
@@ -73,13 +73,25 @@ def uniform_world(rgb):
     return w
 
 
-def map_size(resolution, env_sizes=()):
-    """(W, H) of the importance map: resolution -1 automatic (the largest
-    Environment Texture image, else 1024 x 512), 0 none -> (0, 0), N > 0 -> (N, N // 2)."""
+def map_size(resolution, env_sizes=(), sky_suns=0, sky_transformed=False):
+    """(W, H) of the importance map: resolution 0 none -> (0, 0), N > 0 -> (N, N // 2),
+    -1 automatic as Cycles 5.0 chooses it (scene/light.cpp, device_update_background):
+    the largest Environment Texture image (per dimension); a Sky Texture with its sun
+    disc at least 512 x 256, or 4096 x 2048 where its Vector is linked (the sun cannot
+    be guided); and unless exactly one sun disc is guided (``sky_suns`` == 1), at least
+    4096 x 2048 (``MAX_MAP_WIDTH``): Cycles' AUTOMATIC map of an HDRI without a sky is
+    4096 x 2048 whatever the image's size (measured: Blender 5.0's AUTOMATIC renders
+    bit-identical to MANUAL 4096 on a 128 x 64 HDRI), fine enough that a bright
+    texel's linearly interpolated fringe is not left to cells sampled by the sky's rate."""
     if resolution == 0:
         return 0, 0
     if resolution < 0:
-        w, h = max(env_sizes, default=DEFAULT_MAP, key=lambda s: s[0] * s[1])
+        w = max([int(e[0]) for e in env_sizes], default=0)
+        h = max([int(e[1]) for e in env_sizes], default=0)
+        if sky_transformed or sky_suns != 1:
+            w, h = max(w, MAX_MAP_WIDTH), max(h, MAX_MAP_WIDTH // 2)
+        else:
+            w, h = max(w, 512), max(h, 256)
     else:
         w, h = int(resolution), int(resolution) // 2
     if w > MAX_MAP_WIDTH:
@@ -103,14 +115,44 @@ def sh_coefficients(pixels):
     """(9, 3) SH irradiance / π coefficients of the world's map ``pixels`` (H, W, 3)
     radiance at the cell centres (each cell weighted by its solid angle)."""
     H, W = pixels.shape[:2]
-    d = cell_directions(W, H)
-    x, y, z = d[..., 0], d[..., 1], d[..., 2]
-    Y = np.stack([np.full_like(x, 0.282095), 0.488603 * y, 0.488603 * z, 0.488603 * x,
-                  1.092548 * x * y, 1.092548 * y * z, 0.315392 * (3 * z * z - 1),
-                  1.092548 * x * z, 0.546274 * (x * x - y * y)], axis=-1)          # (H, W, 9)
-    dw = (2 * math.pi / W) * (math.pi / H) * np.sin(math.pi * (np.arange(H) + 0.5) / H)
-    L = np.einsum("hwk,hwc,h->kc", Y, pixels, dw)
-    return L * _SH_A[:, None]
+    part = np.zeros((H, 9, 3))
+    _sh_rows(np.ascontiguousarray(pixels, np.float64), part)
+    return part.sum(axis=0) * ((2 * math.pi / W) * (math.pi / H)) * _SH_A[:, None]
+
+
+@nb.njit(cache=True, parallel=True, error_model="numpy")
+def _sh_rows(px, part):
+    """Per map row y: Σ_x Y_k(d) · L(d) · sin θ (the row's part of the SH projection)."""
+    H, W = px.shape[0], px.shape[1]
+    for y in nb.prange(H):
+        th = math.pi * (y + 0.5) / H
+        st, z = math.sin(th), math.cos(th)
+        Y = np.empty(9)
+        for i in range(W):
+            phi = math.pi - 2.0 * math.pi * (i + 0.5) / W
+            x, yy = st * math.cos(phi), st * math.sin(phi)
+            Y[0], Y[1], Y[2], Y[3] = 0.282095, 0.488603 * yy, 0.488603 * z, 0.488603 * x
+            Y[4], Y[5], Y[6] = 1.092548 * x * yy, 1.092548 * yy * z, 0.315392 * (3 * z * z - 1)
+            Y[7], Y[8] = 1.092548 * x * z, 0.546274 * (x * x - yy * yy)
+            for k in range(9):
+                for c in range(3):
+                    part[y, k, c] += Y[k] * px[y, i, c] * st
+
+
+@nb.njit(cache=True, parallel=True, error_model="numpy")
+def _map_rows(px, cond, func, rows):
+    """Cell weights average(|rgb|) · sin θ, per-row cumulative sums / W, row totals."""
+    H, W = px.shape[0], px.shape[1]
+    for y in nb.prange(H):
+        st = math.sin(math.pi * (y + 0.5) / H)
+        acc = 0.0
+        cond[y, 0] = 0.0
+        for x in range(W):
+            f = (abs(px[y, x, 0]) + abs(px[y, x, 1]) + abs(px[y, x, 2])) / 3.0 * st
+            func[y, x] = f
+            acc += f
+            cond[y, x + 1] = acc / W
+        rows[y] = cond[y, W]
 
 
 def _sun_slots(w, sun, map_power):
@@ -149,10 +191,10 @@ def pack_world(rgb_mean, prog, pixels, sun=None):
         _sun_slots(w, sun, float(np.mean(np.abs(rgb_mean))) * 4 * math.pi)
         return w
     H, W = pixels.shape[:2]
-    func = np.abs(pixels).mean(axis=2) * np.sin(math.pi * (np.arange(H) + 0.5) / H)[:, None]
-    cond = np.zeros((H, W + 1))
-    cond[:, 1:] = np.cumsum(func, axis=1) / W
-    rows = cond[:, -1].copy()
+    cond = np.empty((H, W + 1))
+    func = np.empty((H, W))
+    rows = np.empty(H)
+    _map_rows(np.ascontiguousarray(pixels, np.float64), cond, func, rows)
     marg = np.zeros(H + 1)
     marg[1:] = np.cumsum(rows) / H
     total = marg[-1]
@@ -170,8 +212,9 @@ def pack_world(rgb_mean, prog, pixels, sun=None):
         w[o:o + H + 1] = marg / total
         o += H + 1
         nz = rows > 0
-        cn = np.where(nz[:, None], cond / np.where(nz, rows, 1.0)[:, None], 0.0)
-        w[o:o + H * (W + 1)] = cn.reshape(-1)
+        cond[nz] /= rows[nz, None]
+        cond[~nz] = 0.0
+        w[o:o + H * (W + 1)] = cond.reshape(-1)
         o += H * (W + 1)
         w[o:o + H * W] = func.reshape(-1)
     return w
@@ -394,13 +437,31 @@ def _world_sun(scene, table):
     return best
 
 
+def _sky_suns(scene):
+    """(number of Sky Texture sun discs whose Vector is the world direction, whether
+    a sun disc's Vector is linked) in the world graph (for map_size)."""
+    from .sky import DEFAULTS
+    n, linked = 0, False
+    for nd in ((scene.world_shader or {}).get("nodes") or {}).values():
+        if nd.get("type") != "TEX_SKY":
+            continue
+        if not (nd.get("params") or {}).get("sun_disc", DEFAULTS["sun_disc"]):
+            continue
+        if "Vector" in (nd.get("inputs") or {}):
+            linked = True
+        else:
+            n += 1
+    return n, linked
+
+
 def build_world(scene, table, resolution=-1):
     """(packed array, mean rgb, stats dict) of the scene's world (module doc)."""
     if table.world_index < 0:
         rgb = scene.world.astype(np.float64)
         return uniform_world(rgb), rgb, {"kind": "uniform"}
     env = [(int(s.pixels.shape[1]), int(s.pixels.shape[0])) for s in _env_images(scene, table)]
-    W, H = map_size(resolution, env)
+    suns, transformed = _sky_suns(scene)
+    W, H = map_size(resolution, env, suns, transformed)
     sun = _world_sun(scene, table)
     sun_mean = 0.0 if sun is None else sun[2] / (4 * math.pi)
     info = {} if sun is None else {"sun": {"direction": [float(c) for c in sun[0]],

@@ -112,7 +112,7 @@ from ..sampling import DIM_BOUNCE, DIMS_PER_BOUNCE, pixel_key, rand
 from ..spectral import (BASIS, LAMBDA_RANGE, N_LAMBDA, RGB_BAR, dispersion_table, eta_at,
                         spectral_options, table_lookup, upsample, wavelength)
 from .common import escapes, hit_frame, instance_row, plan_flags
-from .path_sampler import SOBOL_V, dims4
+from .path_sampler import SOBOL_V, bounce_dims, dims4
 from ..shader.hit import (RAY_CAMERA, RAY_DIFFUSE, RAY_GLOSSY, RAY_REFLECT, RAY_SHADOW, RAY_SINGULAR,
                           RAY_TRANSMIT, SD_SIZE, set_depths)
 from ..shader.closure import CL_SIZE
@@ -608,13 +608,13 @@ def _trace_sample(bvh, cam, table, verts, tris, shn, smooth, mat, mt, shade, sd,
             -(dx * nx + dy * ny + dz * nz)
         # transparent pass-throughs are not bounces but must not reuse a bounce's numbers
         base = DIM_BOUNCE + DIMS_PER_BOUNCE * (bounce + ntp)
-        ua, ub, uc, ud = dims4(V, sob, key, s, bounce + ntp + 1, base)
+        ua, ub, ulobe, uc, ud, usel = bounce_dims(V, sob, key, s, bounce + ntp + 1, base)
         # ---- next-event estimation (clamped as Cycles' shadow path: direct at the first vertex)
         limn = fparams[F_LIM_DIRECT] if bounce == 0 else fparams[F_LIM_INDIRECT]
         if mode != MIS_BSDF and ekind.shape[0] > 0:
             wx, wy, wz, dist, ler, leg, leb, lpdf, ldelta, ltri, lb1, lb2 = sample_light(
                 ltab, ekind, eidx, ecdf, tri_sel, tri_area, world, tree, tri_leaf, verts, tris, mat, mt,
-                px, py, pz, nx, ny, nz, rand(key, s, base + 5), uc, ud)
+                px, py, pz, nx, ny, nz, usel, uc, ud)
             if ltri >= 0 and shade[2][mat[ltri], 1] > 0:
                 ler, leg, leb = _emission_at(shade, mat[ltri], sd, regs, cl, lrow, verts, tris, ltri,
                                             lb1, lb2, wx, wy, wz, dist)
@@ -657,7 +657,7 @@ def _trace_sample(bvh, cam, table, verts, tris, shn, smooth, mat, mt, shade, sd,
                                     Lb += cb
         # ---- BSDF sampling
         wix, wiy, wiz, wr, wg, wb, pdf, flags = bsdf_sample(tab, mi, front, wox, woy, woz, ua, ub,
-                                                            rand(key, s, base + 4))
+                                                            ulobe)
         if flags == 0:
             break
         if flags & LOBE_TRANSPARENT:
@@ -957,13 +957,13 @@ def _trace_sample_spectral(bvh, cam, table, verts, tris, shn, smooth, mat, mt, m
         wox, woy, woz = -(dx * tx + dy * ty + dz * tz), -(dx * bx + dy * by + dz * bz), \
             -(dx * nx + dy * ny + dz * nz)
         base = DIM_BOUNCE + DIMS_PER_BOUNCE * bounce
-        ua, ub, uc, ud = dims4(V, sob, key, s, bounce + 1, base)
+        ua, ub, ulobe, uc, ud, usel = bounce_dims(V, sob, key, s, bounce + 1, base)
         # ---- next-event estimation
         limn = fparams[F_LIM_DIRECT] if bounce == 0 else fparams[F_LIM_INDIRECT]
         if mode != MIS_BSDF and ekind.shape[0] > 0:
             wx, wy, wz, dist, ler, leg, leb, lpdf, ldelta, ltri, lb1, lb2 = sample_light(
                 ltab, ekind, eidx, ecdf, tri_sel, tri_area, world, tree, tri_leaf, verts, tris, mat, mt,
-                px, py, pz, nx, ny, nz, rand(key, s, base + 5), uc, ud)
+                px, py, pz, nx, ny, nz, usel, uc, ud)
             if ltri >= 0 and shade[2][mat[ltri], 1] > 0:
                 ler, leg, leb = _emission_at(shade, mat[ltri], sd, regs, cl, lrow, verts, tris, ltri,
                                             lb1, lb2, wx, wy, wz, dist)
@@ -1008,7 +1008,7 @@ def _trace_sample_spectral(bvh, cam, table, verts, tris, shn, smooth, mat, mt, m
                                 sp[2, 3] += c3 * f
         # ---- BSDF sampling
         wix, wiy, wiz, wr, wg, wb, pdf, flags = bsdf_sample(tab, mi, front, wox, woy, woz, ua, ub,
-                                                            rand(key, s, base + 4))
+                                                            ulobe)
         if flags == 0:
             break
         ndx = wix * tx + wiy * bx + wiz * nx

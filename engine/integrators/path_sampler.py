@@ -5,8 +5,13 @@ four Sobol' dimensions (Joe & Kuo 2008 direction numbers), the sample index
 shuffled by a nested uniform scramble and every coordinate Owen-scrambled by
 the Laine–Karras hash, each with its own seed.  Every (pixel, bounce) pair
 gets its own seed, so bounces are decorrelated ("padding" by scrambling).
-PATH draws (filter x, filter y, lens u, lens v) for the camera and (BSDF u1,
-u2, light u1, u2) at every bounce from it; the other dimensions stay random.
+PATH draws (filter x, filter y, lens u, lens v) for the camera from one point,
+and at every bounce two points with their own seeds (``bounce_dims``), as Cycles'
+PRNG_SURFACE_BSDF and PRNG_LIGHT are 3-D patterns of their own: (BSDF u1, u2,
+lobe choice) and (light u1, u2, light choice) — so the choice of a lobe and of
+an emitter is stratified with the direction it draws (an i.i.d. choice adds a
+Bernoulli variance that no number of stratified directions removes).  The
+other dimensions (Russian roulette, wavelength) stay random.
 """
 import numba as nb
 import numpy as np
@@ -101,3 +106,18 @@ def dims4(V, use_sobol, key, sample, tag, base):
         return sobol4(V, sample, seed)
     return rand(key, sample, base), rand(key, sample, base + 1), rand(key, sample, base + 2), \
         rand(key, sample, base + 3)
+
+
+LIGHT_TAG = 0x5BD1E995          # the light point's seed differs from the BSDF point's of the same bounce
+
+
+@nb.njit(cache=True, inline=INLINE, error_model="numpy")
+def bounce_dims(V, use_sobol, key, sample, tag, base):
+    """(BSDF u1, u2, lobe u, light u1, u2, light-choice u) of one bounce (module doc);
+    random streams: dimensions base..base+5 (base+4 the lobe, base+5 the light choice)."""
+    if use_sobol:
+        a, b, c, _ = dims4(V, True, key, sample, tag, base)
+        d, e, f, _ = dims4(V, True, key, sample, (tag ^ LIGHT_TAG) & M32, base)
+        return a, b, c, d, e, f
+    return rand(key, sample, base), rand(key, sample, base + 1), rand(key, sample, base + 4), \
+        rand(key, sample, base + 2), rand(key, sample, base + 3), rand(key, sample, base + 5)
