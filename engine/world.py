@@ -12,10 +12,10 @@ kernel/light/background.h):
 * the map: the program evaluated at the centres of an equirectangular grid of
   ``W x H`` cells (u = (x + 0.5) / W, v = (y + 0.5) / H; φ = π − 2πu, θ = πv
   from +Z: Cycles' equirectangular_to_direction), weight ``average(|rgb|) · sin θ``
-  (Cycles' weight); resolution: Cycles' AUTOMATIC (``map_size``: 4096 × 2048
-  unless one Sky Texture sun is sampled on its own, then the largest Environment
-  Texture image, at least 512 × 256), a manual width (height = width / 2), or 0 =
-  no map (uniform sphere sampling); capped at MAX_MAP_WIDTH;
+  (Cycles' weight); resolution: automatic (the largest Environment Texture
+  image, else 1024 × 512: not Cycles 5.0's 4096 × 2048, see ``map_size``), a
+  manual width (height = width / 2), or 0 = no map (uniform sphere sampling);
+  capped at MAX_MAP_WIDTH;
 * sampling: a piecewise-constant 2-D distribution (marginal over rows, one
   conditional per row, linear inversion inside a cell, pbrt-v4's
   PiecewiseConstant2D); solid-angle pdf ``p(u, v) / (2π² sin θ)``.  Radiance is
@@ -60,6 +60,7 @@ W_SUN = W_SH + 27     # 8: a Sky Texture's sun disc sampled on its own: directio
                       # incidence (radiosity's escape rays add it with a shadow ray)
 W_DATA = W_SUN + 8    # marginal cdf (H + 1), conditional cdfs (H, W + 1), cell weights (H, W)
 MAX_MAP_WIDTH = 4096
+DEFAULT_MAP = (1024, 512)
 AMB_SIZE = 31         # the classic ambient: r, g, b (uniform part), has-SH flag, 27 SH coefficients
 
 _SH_A = np.array([math.pi] + [2 * math.pi / 3] * 3 + [math.pi / 4] * 5) / math.pi
@@ -73,25 +74,21 @@ def uniform_world(rgb):
     return w
 
 
-def map_size(resolution, env_sizes=(), sky_suns=0, sky_transformed=False):
-    """(W, H) of the importance map: resolution 0 none -> (0, 0), N > 0 -> (N, N // 2),
-    -1 automatic as Cycles 5.0 chooses it (scene/light.cpp, device_update_background):
-    the largest Environment Texture image (per dimension); a Sky Texture with its sun
-    disc at least 512 x 256, or 4096 x 2048 where its Vector is linked (the sun cannot
-    be guided); and unless exactly one sun disc is guided (``sky_suns`` == 1), at least
-    4096 x 2048 (``MAX_MAP_WIDTH``): Cycles' AUTOMATIC map of an HDRI without a sky is
-    4096 x 2048 whatever the image's size (measured: Blender 5.0's AUTOMATIC renders
-    bit-identical to MANUAL 4096 on a 128 x 64 HDRI), fine enough that a bright
-    texel's linearly interpolated fringe is not left to cells sampled by the sky's rate."""
+def map_size(resolution, env_sizes=()):
+    """(W, H) of the importance map: resolution -1 automatic (the largest
+    Environment Texture image, else 1024 x 512), 0 none -> (0, 0), N > 0 -> (N, N // 2).
+
+    Not Cycles 5.0's AUTOMATIC, which is 4096 x 2048 unless one Sky Texture sun is
+    guided (scene/light.cpp; measured: AUTOMATIC renders bit-identical to MANUAL 4096
+    on a 128 x 64 HDRI).  Measured on bench/wild.py's hdri scene: a 4096 map brings
+    PATH's equal-sample RMSE from 1.14-1.39x Cycles' to 0.89-1.07x (the map then
+    resolves a bright texel's linearly interpolated fringe), but its bake costs
+    2.6 s on 2 cores against Cycles' ~1 s, which made the equal-time ratio 2.77x
+    (1.16x with the image-sized map): kept until the bake is faster or cached."""
     if resolution == 0:
         return 0, 0
     if resolution < 0:
-        w = max([int(e[0]) for e in env_sizes], default=0)
-        h = max([int(e[1]) for e in env_sizes], default=0)
-        if sky_transformed or sky_suns != 1:
-            w, h = max(w, MAX_MAP_WIDTH), max(h, MAX_MAP_WIDTH // 2)
-        else:
-            w, h = max(w, 512), max(h, 256)
+        w, h = max(env_sizes, default=DEFAULT_MAP, key=lambda s: s[0] * s[1])
     else:
         w, h = int(resolution), int(resolution) // 2
     if w > MAX_MAP_WIDTH:
@@ -437,31 +434,13 @@ def _world_sun(scene, table):
     return best
 
 
-def _sky_suns(scene):
-    """(number of Sky Texture sun discs whose Vector is the world direction, whether
-    a sun disc's Vector is linked) in the world graph (for map_size)."""
-    from .sky import DEFAULTS
-    n, linked = 0, False
-    for nd in ((scene.world_shader or {}).get("nodes") or {}).values():
-        if nd.get("type") != "TEX_SKY":
-            continue
-        if not (nd.get("params") or {}).get("sun_disc", DEFAULTS["sun_disc"]):
-            continue
-        if "Vector" in (nd.get("inputs") or {}):
-            linked = True
-        else:
-            n += 1
-    return n, linked
-
-
 def build_world(scene, table, resolution=-1):
     """(packed array, mean rgb, stats dict) of the scene's world (module doc)."""
     if table.world_index < 0:
         rgb = scene.world.astype(np.float64)
         return uniform_world(rgb), rgb, {"kind": "uniform"}
     env = [(int(s.pixels.shape[1]), int(s.pixels.shape[0])) for s in _env_images(scene, table)]
-    suns, transformed = _sky_suns(scene)
-    W, H = map_size(resolution, env, suns, transformed)
+    W, H = map_size(resolution, env)
     sun = _world_sun(scene, table)
     sun_mean = 0.0 if sun is None else sun[2] / (4 * math.pi)
     info = {} if sun is None else {"sun": {"direction": [float(c) for c in sun[0]],

@@ -146,13 +146,8 @@ def test_map_pdf_integrates_to_one_and_matches_samples():
 
 def test_map_size_rules():
     assert map_size(0) == (0, 0)
-    # automatic, as Cycles 5.0 (scene/light.cpp): 4096 x 2048 unless exactly one sky sun is guided
-    assert map_size(-1) == (4096, 2048)
-    assert map_size(-1, [(256, 128), (2048, 1024)]) == (4096, 2048)
-    assert map_size(-1, [], sky_suns=1) == (512, 256)
-    assert map_size(-1, [(1024, 600)], sky_suns=1) == (1024, 600)
-    assert map_size(-1, [], sky_suns=1, sky_transformed=True) == (4096, 2048)
-    assert map_size(-1, [], sky_suns=2) == (4096, 2048)
+    assert map_size(-1) == (1024, 512)
+    assert map_size(-1, [(256, 128), (2048, 1024)]) == (2048, 1024)
     assert map_size(512) == (512, 256)
     assert map_size(16384) == (4096, 2048)             # capped
 
@@ -161,7 +156,7 @@ def test_map_size_rules():
 def test_path_gradient_world_matches_the_analytic_irradiance():
     # E = ∫ (A + B z) cos θ dω = π A + 2π B / 3 on the upward floor: L = ρ (A + 2B / 3)
     sc = plane_scene(gradient_world())
-    assert sc.world_varies and sc.world_light()[1]["map"] == [4096, 2048]
+    assert sc.world_varies and sc.world_light()[1]["map"] == [1024, 512]
     assert sc.world == pytest.approx([A] * 3, rel=1e-6)   # the mean radiance
     out = render(sc, RenderSettings(mode="PATH", samples=64, max_depth=1, seed=2))
     img = out.image[..., 0]
@@ -293,7 +288,7 @@ def test_extreme_environment_images_render_finite():
     out = render(sc, RenderSettings(mode="PATH", samples=16, max_depth=1, seed=3))
     img = out.image[..., 0]
     assert img.std() < 0.25 * img.mean(), (img.mean(), img.std())
-    assert sc.world_light()[0][W_MW] == 4096                # Cycles 5.0 AUTOMATIC: 4096 wide without a sky sun
+    assert sc.world_light()[0][W_MW] == 128
 
 
 @pytest.mark.slow
