@@ -590,9 +590,9 @@ class Scene:
       Light Path...).  One that folds to a constant replaces ``world``; one that
       varies is evaluated per ray and importance sampled (engine/world.py), and
       ``world`` becomes its mean radiance.
-    world_map_resolution: the world's importance map: -1 automatic (the
-      largest Environment Texture image, else 1024 x 512; engine/world.py map_size
-      says how that differs from Cycles 5.0's AUTOMATIC), 0 none
+    world_map_resolution: the world's importance map: -1 automatic (twice
+      the largest Environment Texture image, at least 1024 x 512; engine/world.py
+      map_size says why, and how that differs from Cycles 5.0's AUTOMATIC), 0 none
       (uniform sphere sampling), N > 0 an N x N/2 map (Cycles' MANUAL).
     """
     vertices: np.ndarray

@@ -12,10 +12,10 @@ kernel/light/background.h):
 * the map: the program evaluated at the centres of an equirectangular grid of
   ``W x H`` cells (u = (x + 0.5) / W, v = (y + 0.5) / H; φ = π − 2πu, θ = πv
   from +Z: Cycles' equirectangular_to_direction), weight ``average(|rgb|) · sin θ``
-  (Cycles' weight); resolution: automatic (the largest Environment Texture
-  image, else 1024 × 512: not Cycles 5.0's 4096 × 2048, see ``map_size``), a
-  manual width (height = width / 2), or 0 = no map (uniform sphere sampling);
-  capped at MAX_MAP_WIDTH;
+  (Cycles' weight); resolution: automatic (twice the largest Environment
+  Texture image, at least 1024 × 512: not Cycles 5.0's 4096 × 2048, see
+  ``map_size``), a manual width (height = width / 2), or 0 = no map (uniform
+  sphere sampling); capped at MAX_MAP_WIDTH;
 * sampling: a piecewise-constant 2-D distribution (marginal over rows, one
   conditional per row, linear inversion inside a cell, pbrt-v4's
   PiecewiseConstant2D); solid-angle pdf ``p(u, v) / (2π² sin θ)``.  Radiance is
@@ -75,20 +75,29 @@ def uniform_world(rgb):
 
 
 def map_size(resolution, env_sizes=()):
-    """(W, H) of the importance map: resolution -1 automatic (the largest
-    Environment Texture image, else 1024 x 512), 0 none -> (0, 0), N > 0 -> (N, N // 2).
+    """(W, H) of the importance map: resolution 0 none -> (0, 0), N > 0 -> (N, N // 2),
+    -1 automatic: twice the largest Environment Texture image per axis, at least
+    1024 x 512 (also without an image), capped at MAX_MAP_WIDTH.
+
+    Twice, because the map is point-sampled at its cell centres while the texture is
+    read with linear interpolation: on an image-sized map a bright texel's fringe
+    (half a texel on every side, up to half its radiance) falls in cells weighted by
+    their dim neighbours' centres, and NEE finds it only by chance.  Measured on
+    bench/wild.py's hdri scene (a 128 x 64 HDRI with a 5 x 5-texel sun), PATH's MSE
+    over Cycles' at 64 spp with maps of 128 / 256 / 512 / 1024 wide: 2.30 / 1.77 /
+    1.66 / 1.65 (without the 4 worst pixels 2.00 / 1.34 / 1.24 / 1.23).
 
     Not Cycles 5.0's AUTOMATIC, which is 4096 x 2048 unless one Sky Texture sun is
     guided (scene/light.cpp; measured: AUTOMATIC renders bit-identical to MANUAL 4096
-    on a 128 x 64 HDRI).  Measured on bench/wild.py's hdri scene: a 4096 map brings
-    PATH's equal-sample RMSE from 1.14-1.39x Cycles' to 0.89-1.07x (the map then
-    resolves a bright texel's linearly interpolated fringe), but its bake costs
-    2.6 s on 2 cores against Cycles' ~1 s, which made the equal-time ratio 2.77x
-    (1.16x with the image-sized map): kept until the bake is faster or cached."""
+    on a 128 x 64 HDRI): that bake costs illum 2.6 s on 2 cores (Cycles ~1 s) and made
+    the hdri scene's equal-time ratio 2.77x (its equal-sample ratios 0.89-1.07x).
+    For images of 2048 x 1024 and more both choose 4096 x 2048."""
     if resolution == 0:
         return 0, 0
     if resolution < 0:
-        w, h = max(env_sizes, default=DEFAULT_MAP, key=lambda s: s[0] * s[1])
+        w = max([2 * int(e[0]) for e in env_sizes], default=0)
+        h = max([2 * int(e[1]) for e in env_sizes], default=0)
+        w, h = max(w, DEFAULT_MAP[0]), max(h, DEFAULT_MAP[1])
     else:
         w, h = int(resolution), int(resolution) // 2
     if w > MAX_MAP_WIDTH:

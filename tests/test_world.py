@@ -147,7 +147,10 @@ def test_map_pdf_integrates_to_one_and_matches_samples():
 def test_map_size_rules():
     assert map_size(0) == (0, 0)
     assert map_size(-1) == (1024, 512)
-    assert map_size(-1, [(256, 128), (2048, 1024)]) == (2048, 1024)
+    assert map_size(-1, [(256, 128), (2048, 1024)]) == (4096, 2048)    # twice the largest
+    assert map_size(-1, [(128, 64)]) == (1024, 512)                     # at least 1024 x 512
+    assert map_size(-1, [(700, 300)]) == (1400, 600)
+    assert map_size(-1, [(4096, 2048)]) == (4096, 2048)                 # capped
     assert map_size(512) == (512, 256)
     assert map_size(16384) == (4096, 2048)             # capped
 
@@ -288,7 +291,7 @@ def test_extreme_environment_images_render_finite():
     out = render(sc, RenderSettings(mode="PATH", samples=16, max_depth=1, seed=3))
     img = out.image[..., 0]
     assert img.std() < 0.25 * img.mean(), (img.mean(), img.std())
-    assert sc.world_light()[0][W_MW] == 128
+    assert sc.world_light()[0][W_MW] == 1024            # 2 x 128, at least 1024 wide
 
 
 @pytest.mark.slow
