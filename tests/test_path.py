@@ -200,3 +200,28 @@ def test_passes_and_determinism():
     assert np.allclose(alb[alb.sum(-1) > 0], 0.8, atol=1e-6)
     assert np.all(np.isfinite(a.image))
     assert a.stats["rays"] > 0
+
+
+def test_bounce_dims_stratify_the_lobe_and_light_choices():
+    """PATH's per-bounce numbers (path_sampler.bounce_dims): with Sobol' the lobe choice and
+    the light choice are stratified (64 samples put exactly one choice in each 1/64 of [0, 1),
+    where an i.i.d. choice leaves bins empty), the BSDF and light directions are (0, 6, 2)-nets,
+    and the light point is not the BSDF point; the random streams keep their dimensions."""
+    from engine.integrators.path_sampler import SOBOL_V, bounce_dims
+    from engine.sampling import pixel_key, rand
+    key = pixel_key(3, 1234)
+    for tag in (1, 2, 7):
+        P = np.array([bounce_dims(SOBOL_V, True, key, s, tag, 40) for s in range(64)])
+        for col in (2, 5):                                   # lobe, light choice
+            assert (np.bincount((P[:, col] * 64).astype(int), minlength=64) == 1).all()
+        for a, b in ((0, 1), (3, 4)):                         # BSDF (u1, u2), light (u1, u2)
+            for k in range(7):
+                cell = (P[:, a] * 2 ** k).astype(int) * 2 ** (6 - k) + (P[:, b] * 2 ** (6 - k)).astype(int)
+                assert (np.bincount(cell, minlength=64) == 1).all(), (tag, a, k)
+        assert not np.allclose(P[:, :3], P[:, 3:])
+    iid = np.array([rand(key, s, 40 + 5) for s in range(64)])
+    assert (np.bincount((iid * 64).astype(int), minlength=64) == 0).any()
+    for s in range(8):
+        got = bounce_dims(SOBOL_V, False, key, s, 1, 40)
+        want = tuple(rand(key, s, 40 + d) for d in (0, 1, 4, 2, 3, 5))
+        assert got == want
