@@ -12,8 +12,11 @@
 
 Selection weights ("power"): point / spot / area P · lum(colour); sun
 S · lum · π R² (R the radius of the scene's bounding sphere); emissive
-triangle 2 π A · lum(Le) (two-sided); the world, a distant emitter as a sun
-is, E · π R² with E the irradiance it gives a surface that faces it:
+triangle 2 π A · lum(Le) (two-sided); the world a fixed share WORLD_SHARE
+beside local emitters (lamps other than suns, emissive triangles: Cycles
+weighs those against it per shading point, by 1/d², which one global cdf
+cannot); beside suns alone the world is a distant emitter as a sun is,
+E · π R² with E the irradiance it gives a surface that faces it:
 π · lum(mean radiance of its map) plus the luminance of a Sky Texture sun
 disc's irradiance at normal incidence (Cycles' light tree weighs a background
 as π × its average radiance, scene/light_tree.cpp, and puts suns and the
@@ -99,6 +102,7 @@ LT_SIZE = 36
 
 E_LIGHT, E_TRIANGLE, E_WORLD, E_TREE = 0, 1, 2, 3
 INF = 1e30
+WORLD_SHARE = 0.25   # selection probability of the world beside local emitters
 
 
 @dataclass
@@ -250,7 +254,14 @@ def pack_light_set(scene, mt=None, light_tree=True):
     if wl > 0:
         kinds.append(E_WORLD)
         idx.append(0)
-        weights.append(wl * math.pi * R * R)
+        if local or (T and np.any(tw > 0)):
+            # beside local emitters (whose importance Cycles weighs per shading point) a
+            # fixed share: the global cdf cannot follow their 1/d², and Cycles 5.0's
+            # coated-emitter NEE (bug #158969) makes the image depend on that balance
+            rest = float(np.sum(weights))
+            weights.append(rest * WORLD_SHARE / (1 - WORLD_SHARE))
+        else:
+            weights.append(wl * math.pi * R * R)
     weights = np.asarray(weights, np.float64)
     count = len(kinds)
     kinds = np.asarray(kinds, np.int32)

@@ -13,11 +13,11 @@ from engine.lightsample import (LT_RGB, LT_SEL, light_hit, pack_light_set, sampl
 from engine.scene import Camera, Lights, Materials, Scene
 
 
-def _scene(lights, world=0.0, world_shader=None):
+def _scene(lights, world=0.0, world_shader=None, emission=2.0):
     v = np.array([[-5, -5, 0], [5, -5, 0], [5, 5, 0], [-5, 5, 0], [0, 0, 3], [1, 0, 3], [0, 1, 3]],
                  np.float32)
     t = np.array([[0, 1, 2], [0, 2, 3], [4, 5, 6]], np.int32)
-    mats = Materials.make(2, emission=[(0, 0, 0), (2, 2, 2)])
+    mats = Materials.make(2, emission=[(0, 0, 0), (emission,) * 3])
     return Scene(vertices=v, triangles=t, materials=mats, lights=lights, camera=Camera(8, 8),
                  material=np.array([0, 0, 1], np.int32), world=np.full(3, world, np.float32),
                  world_shader=world_shader)
@@ -86,23 +86,20 @@ def test_selection_includes_triangles_and_world():
     lights = Lights.make(["POINT"], power=[100.0], position=[(0, 0, 2)])
     ls = pack_light_set(_scene(lights, world=0.5))
     assert ls.count == 3
-    # the world weighs as a distant emitter: its irradiance (π L) through the scene's disk
-    sc = _scene(lights, world=0.5)
-    lo, hi = sc.bounds()
-    R = 0.5 * float(np.linalg.norm(hi - lo))
-    tri = ls.tri_sel.sum() / ls.ltab[0, LT_SEL] * 100.0
-    want = math.pi * 0.5 * math.pi * R * R
-    assert math.isclose(ls.world[3], want / (100.0 + tri + want), rel_tol=1e-9)
+    assert math.isclose(ls.world[3], 0.25)          # beside local emitters: a fixed share
     assert math.isclose(ls.tri_sel.sum() + ls.world[3] + ls.ltab[0, LT_SEL], 1.0)
 
 
 def test_sky_sun_weighs_the_world():
-    """A Sky Texture's sun counts in the world's selection weight: beside a 3 W/m² sun
-    lamp, a sky whose sun gives ~100 W/m² is chosen nearly always (a fixed 0.25 share
-    starved it)."""
+    """Beside suns alone the world is a distant emitter weighed by its irradiance, a Sky
+    Texture's sun included: beside a 3 W/m² sun lamp, a sky whose sun gives ~100 W/m² is
+    chosen nearly always (a fixed 0.25 share starved it); with a uniform world the two
+    weights are π L and S, both through the scene's disk."""
     from test_sky import sky_world
     lights = Lights.make(["SUN"], power=[3.0], angle=[0.01])
-    sc = _scene(lights, world_shader=sky_world())
+    uni = pack_light_set(_scene(lights, world=0.5, emission=0.0))
+    assert uni.world[3] / uni.ltab[0, LT_SEL] == pytest.approx(math.pi * 0.5 / 3.0, rel=1e-9)
+    sc = _scene(lights, world_shader=sky_world(), emission=0.0)
     ls = pack_light_set(sc)
     w = sc.world_light()[0]
     from engine.world import W_SUN

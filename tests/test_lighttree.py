@@ -13,7 +13,7 @@ from engine.bsdf import pack_materials
 from engine.demo import look_at, quad
 from engine.lightsample import (LT_TREE, light_hit, light_tree_pmf, pack_light_set, sample_light,
                                 triangle_pdf, triangle_tree_pmf)
-from engine.lighttree import N_E, N_IDX, N_LEFT, TREE_MIN, build_tree, tree_pmf, tree_sample
+from engine.lighttree import N_IDX, N_LEFT, TREE_MIN, build_tree, tree_pmf, tree_sample
 from engine.render import RenderSettings, render
 from engine.scene import Camera, Lights, Materials, Scene
 from engine.stattest import block_test
@@ -101,11 +101,7 @@ def test_selection_sums_to_one():
     # the tree's share and the world's make the whole selection
     share = ls.ecdf[1:] - ls.ecdf[:-1]
     assert share.sum() == pytest.approx(1.0)
-    # the world weighs as a distant emitter: π L through the scene's disk, beside the tree's power
-    lo, hi = sc.bounds()
-    R = 0.5 * float(np.linalg.norm(hi - lo))
-    w = math.pi * 0.2 * math.pi * R * R
-    assert ls.world[3] == pytest.approx(w / (w + ls.tree[0, N_E]))
+    assert ls.world[3] == pytest.approx(0.25)
 
 
 def test_sampled_frequencies_match_pmf():
