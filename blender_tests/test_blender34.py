@@ -252,7 +252,17 @@ def catalogue_step():
     if not blends:
         finish(True)
     cat["path"], cat["opened"] = blends.pop(0), False
-    bpy.ops.wm.open_mainfile(filepath=cat["path"])
+    try:
+        bpy.ops.wm.open_mainfile(filepath=cat["path"])
+    except RuntimeError as e:
+        # the render window may still be drawing the finished render: open it on a later
+        # tick ("can't modify blend data in this state"), at most 50 times
+        cat["retries"] = cat.get("retries", 0) + 1
+        if "can't modify blend data" not in str(e) or cat["retries"] > 50:
+            raise
+        blends.insert(0, cat["path"])
+        cat["path"] = None
+        return 0.5
     return 1.0
 bpy.app.timers.register(guarded(step, "in the panels"), first_interval=2.0)
 bpy.app.timers.register(esc_tick, first_interval=2.0)
