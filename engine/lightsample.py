@@ -254,7 +254,7 @@ def pack_light_set(scene, mt=None, light_tree=True):
     if wl > 0:
         kinds.append(E_WORLD)
         idx.append(0)
-        if local or (T and np.any(tw > 0)):
+        if local or (T and em.size):
             # beside local emitters (whose importance Cycles weighs per shading point) a
             # fixed share: the global cdf cannot follow their 1/d², and Cycles 5.0's
             # coated-emitter NEE (bug #158969) makes the image depend on that balance

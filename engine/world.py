@@ -147,7 +147,8 @@ def _sh_rows(px, part):
 
 @nb.njit(cache=True, parallel=True, error_model="numpy")
 def _map_rows(px, cond, func, rows):
-    """Cell weights average(|rgb|) · sin θ, per-row cumulative sums / W, row totals."""
+    """Cell weights average(|rgb|) · sin θ, row totals (cumulative sum / W) and each
+    row's conditional cdf (its cumulative sums / W over the total; 0 for a black row)."""
     H, W = px.shape[0], px.shape[1]
     for y in nb.prange(H):
         st = math.sin(math.pi * (y + 0.5) / H)
@@ -158,7 +159,10 @@ def _map_rows(px, cond, func, rows):
             func[y, x] = f
             acc += f
             cond[y, x + 1] = acc / W
-        rows[y] = cond[y, W]
+        r = cond[y, W]
+        rows[y] = r
+        for x in range(W + 1):
+            cond[y, x] = cond[y, x] / r if r > 0.0 else 0.0
 
 
 def _sun_slots(w, sun, map_power):
@@ -217,9 +221,6 @@ def pack_world(rgb_mean, prog, pixels, sun=None):
         o = W_DATA
         w[o:o + H + 1] = marg / total
         o += H + 1
-        nz = rows > 0
-        cond[nz] /= rows[nz, None]
-        cond[~nz] = 0.0
         w[o:o + H * (W + 1)] = cond.reshape(-1)
         o += H * (W + 1)
         w[o:o + H * W] = func.reshape(-1)
