@@ -37,3 +37,23 @@ def available_modes():
         return list(fn()) if fn else ["PREVIEW"]
     except Exception:  # the renderer is missing or broken: the UI says so
         return []
+
+
+def load_modespec():
+    """``engine/modespec.py`` (the mode declarations) without importing the engine
+    package: it uses the standard library only, so the add-on's properties and
+    panels can be built at registration, before numba is imported (or where it is
+    missing)."""
+    mod = sys.modules.get("engine.modespec") or sys.modules.get("illum_modespec")
+    if mod is not None:
+        return mod
+    import importlib.util
+    for root in (VENDOR_DIR, _REPO_ROOT):
+        path = os.path.join(root, "engine", "modespec.py")
+        if os.path.isfile(path):
+            spec = importlib.util.spec_from_file_location("illum_modespec", path)
+            mod = importlib.util.module_from_spec(spec)
+            sys.modules["illum_modespec"] = mod      # dataclasses look their module up
+            spec.loader.exec_module(mod)
+            return mod
+    raise ImportError("engine/modespec.py not found beside the add-on")

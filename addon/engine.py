@@ -21,28 +21,18 @@ import numpy as np
 
 from . import _vendor
 from .export import export_scene
-from .properties import settings_dict
+from .properties import SPEC, mode_options, settings_dict
 
 ENGINE_ID = "ILLUM"
 PREVIEW_SIZE_MAX = 128          # material previews: longest side in pixels
 PASSES = (("Depth", 1, "Z", "VALUE"), ("Normal", 3, "XYZ", "VECTOR"))
 # The passes each mode writes beside Combined/Depth/Normal (engine RenderOutput.passes names).
-MODE_PASSES = {
-    "LOCAL": (("Shading Normal", 3, "XYZ", "VECTOR"),),
-    "PATH": (("Albedo", 3, "RGB", "COLOR"), ("Sample Count", 1, "X", "VALUE")),
-    "RADIOSITY": (("Patch Index", 1, "X", "VALUE"), ("Radiosity", 3, "RGB", "COLOR")),
-    "HYBRID": (("Patch Index", 1, "X", "VALUE"), ("Radiosity", 3, "RGB", "COLOR")),
-    "WHITTED": (), "DISTRIBUTED": (), "PREVIEW": (), "AUTO": (),
-}
-VARIANCE_PASS = ("Variance", 3, "RGB", "COLOR")
-# Cycles' names, channels and order (its add-on: denoising_store_passes); written with Denoise on.
-DENOISING_PASSES = (("Denoising Normal", 3, "XYZ", "VECTOR"), ("Denoising Albedo", 3, "RGB", "COLOR"))
+def mode_passes(mode, options=None):
+    """Extra passes ``mode`` writes with ``options`` (engine/modespec.py declares them: the
+    Variance estimate with every mode, "AA Rays" with adaptive anti-aliasing, the
+    denoising passes with Denoise), as (name, channels, channel ids, kind)."""
+    return tuple((p.name, p.channels, p.chan_id, p.kind) for p in SPEC.passes(mode, options))
 
-
-def mode_passes(mode, denoise=False):
-    """Extra passes for ``mode`` (the Variance estimate comes with every mode; the
-    denoising passes with the Denoise setting)."""
-    return tuple(MODE_PASSES.get(mode, ())) + (VARIANCE_PASS,) + (DENOISING_PASSES if denoise else ())
 
 # What the last final render wrote: {"passes": {name: (channels, finite, mean)},
 # "stats": engine stats, "warnings": [...]}.  For tests and the CLI; Blender
@@ -98,7 +88,7 @@ class IllumRenderEngine(bpy.types.RenderEngine):
             self.register_pass(scene, renderlayer, "Normal", 3, "XYZ", 'VECTOR')
         s = getattr(scene, "illum", None) if scene is not None else None
         mode = getattr(s, "mode", "AUTO")
-        for name, channels, chan_id, kind in mode_passes(mode, bool(getattr(s, "denoise", False))):
+        for name, channels, chan_id, kind in mode_passes(mode, mode_options(s) if s is not None else None):
             self.register_pass(scene, renderlayer, name, channels, chan_id, kind)
 
     # -- render ---------------------------------------------------------------
@@ -137,7 +127,7 @@ class IllumRenderEngine(bpy.types.RenderEngine):
         x0, y0, w, h = region
         # Depth and Normal always come along (Cycles' names and channel ids).
         denoise = bool(d.get("options", {}).get("denoising_passes")) and not self.is_preview
-        extra = () if self.is_preview else mode_passes(d["mode"], denoise)
+        extra = () if self.is_preview else mode_passes(d["mode"], d.get("options"))
         for name, channels, chan_id, _ in PASSES + extra:
             self.add_pass(name, channels, chan_id)
         last = [0.0]
@@ -260,7 +250,9 @@ def job_settings(scene, preview):
     (else LOCAL, else PREVIEW) and a 5 s time limit unless one is set."""
     d = settings_dict(scene.illum, preview=preview)
     if preview:
-        d["mode"] = _preview_mode(d["mode"])
+        mode = _preview_mode(d["mode"])
+        if mode != d["mode"]:          # the fallback mode's own options
+            d["mode"], d["options"] = mode, mode_options(scene.illum, mode)
         d["time_limit"] = d["time_limit"] or 5.0
     return d
 

@@ -10,7 +10,7 @@ import bpy
 
 from . import _vendor
 from .export.cycles_settings import applies as cycles_light_paths_apply
-from .properties import MODES
+from .properties import MODES, SPEC, option_value
 
 ENGINE_ID = "ILLUM"
 
@@ -109,6 +109,7 @@ class ILLUM_PT_film(IllumPanel, bpy.types.Panel):
     bl_label = "Film"
     bl_context = "render"
     bl_parent_id = "ILLUM_PT_render"
+    OPTIONS_PANEL = "film"            # every mode's Film options (Transparent)
 
     def draw(self, context):
         s = context.scene.illum
@@ -122,6 +123,7 @@ class ILLUM_PT_film(IllumPanel, bpy.types.Panel):
         row = col.row()
         row.enabled = s.filter_type != "BOX"
         row.prop(s, "filter_width")
+        draw_options(layout.column(), context, self.OPTIONS_PANEL)
         if cycles:        # Cycles' pixel filter wins (export/cycles_settings.py)
             cy = context.scene.cycles
             layout.label(text="Cycles' pixel filter (Use Cycles Light Paths):", icon='INFO')
@@ -142,167 +144,108 @@ class IllumModePanel(IllumPanel):
         return (context.engine in cls.COMPAT_ENGINES and context.scene is not None
                 and context.scene.illum.mode in cls.MODES_SHOWN)
 
+    OPTIONS_PANEL = None   # engine/modespec.py's panel id: its options' rows, in their order
+    FIELDS = ()            # RenderSettings fields drawn above them (scene.illum properties)
+    OPERATOR = None        # (idname, icon) of a button below them
+
     def _layout(self):
         layout = self.layout
         layout.use_property_split = True
         layout.use_property_decorate = False
         return layout
 
+    def draw(self, context):
+        s = context.scene.illum
+        layout = self._layout()
+        col = layout.column()
+        for name in self.FIELDS:
+            col.prop(s, name)
+        draw_options(col, context, self.OPTIONS_PANEL)
+        if self.OPERATOR:
+            layout.operator(self.OPERATOR[0], icon=self.OPERATOR[1])
+
+
+def _row_active(o, context, cycles):
+    """Whether the row of option ``o`` is active (its declaration's ``active``)."""
+    a = o.active
+    if a is None:
+        return True
+    if a == "not_cycles":
+        return not cycles
+    key, values = a
+    s = context.scene.illum
+    try:
+        v = option_value(s, SPEC.option(key))
+    except KeyError:                       # a RenderSettings field (shading)
+        v = getattr(s, key)
+    return v > 0 if values == "positive" else v in values
+
+
+def draw_options(layout, context, panel):
+    """The rows of ``panel``'s options for the scene's mode, as engine/modespec.py
+    declares them (label, order, when a row is active); returns the property names drawn."""
+    s = context.scene.illum
+    cycles = cycles_light_paths_apply(context.scene, s)
+    drawn = []
+    for o in SPEC.panel_options(panel, s.mode):
+        first = next((p for p in o.panel if s.mode in OPTION_PANELS.get(p, ())), panel)
+        if first != panel:                 # drawn by an earlier panel of this mode
+            continue
+        row = layout.row()
+        row.active = _row_active(o, context, cycles)
+        if o.prop:
+            row.prop(s, o.prop)
+            drawn.append(o.prop)
+        elif o.source and o.source.startswith("render."):
+            row.prop(context.scene.render, o.source.split(".", 1)[1], text=o.label)
+            drawn.append(o.source)
+    return drawn
+
 
 class ILLUM_PT_local(IllumModePanel, bpy.types.Panel):
     bl_label = "Local Illumination"
     MODES_SHOWN = ("LOCAL", "AUTO")
-
-    def draw(self, context):
-        s = context.scene.illum
-        col = self._layout().column()
-        col.prop(s, "shading")
-        col.prop(s, "reflection_model")
-        col.prop(s, "use_shadows")
-        sub = col.column()
-        sub.active = s.shading == "FLAT"
-        sub.prop(s, "flat_at")
-        col.prop(s, "normalize_coefficients")
-        sub = col.column()
-        sub.active = s.shading in ("GOURAUD", "PHONG")
-        sub.prop(s, "smooth_flat")
-        row = sub.row()
-        row.active = s.smooth_flat
-        row.prop(s, "normal_weighting")
+    OPTIONS_PANEL = "local"
+    FIELDS = ("shading", "reflection_model", "use_shadows")
 
 
 class ILLUM_PT_raytree(IllumModePanel, bpy.types.Panel):
     bl_label = "Ray Tracing"
-    MODES_SHOWN = ("WHITTED", "DISTRIBUTED")
-
-    def draw(self, context):
-        s = context.scene.illum
-        col = self._layout().column()
-        col.prop(s, "reflection_model")
-        col.prop(s, "cutoff")
-        col.prop(s, "rt_fresnel")
-        col.prop(s, "rt_adaptive")
-        sub = col.column()
-        sub.active = s.rt_adaptive
-        sub.prop(s, "rt_adaptive_threshold")
-        sub.prop(s, "rt_adaptive_depth")
-        col.prop(s, "rt_world_shadows")
-        sub = col.column()
-        sub.active = s.rt_world_shadows
-        sub.prop(s, "rt_world_samples")
-        if s.mode == "DISTRIBUTED":
-            col.separator()
-            col.prop(s, "dist_shadow_samples")
-            col.prop(s, "dist_glossy")
-            sub = col.column()
-            sub.active = s.dist_glossy
-            sub.prop(s, "dist_glossy_ks")
-            col.prop(s, "dist_motion_blur")
-        _draw_spectral(col, s)
-
-
-def _draw_spectral(col, s):
-    col.separator()
-    col.prop(s, "spectral")
-    sub = col.column()
-    sub.active = s.spectral
-    sub.prop(s, "dispersion")
+    MODES_SHOWN = ("WHITTED", "DISTRIBUTED", "AUTO")
+    OPTIONS_PANEL = "raytree"
+    FIELDS = ("reflection_model", "cutoff")
 
 
 class ILLUM_PT_radiosity(IllumModePanel, bpy.types.Panel):
     bl_label = "Radiosity"
     MODES_SHOWN = ("RADIOSITY", "HYBRID", "AUTO")
-
-    def draw(self, context):
-        s = context.scene.illum
-        layout = self._layout()
-        col = layout.column()
-        col.prop(s, "patch_size")
-        col.prop(s, "rad_refine")
-        sub = col.column()
-        sub.active = s.rad_refine > 0
-        sub.prop(s, "refine_threshold")
-        col.prop(s, "rad_area_lights")
-        col.prop(s, "rad_light_samples")
-        col.prop(s, "env_rays")
-        if s.mode in ("HYBRID", "AUTO"):
-            col.prop(s, "hybrid_light_samples")
-        col.prop(s, "rad_cache")
-        layout.operator("illum.bake_radiosity", icon='GROUP_VCOL')
+    OPTIONS_PANEL = "radiosity"
+    OPERATOR = ("illum.bake_radiosity", 'GROUP_VCOL')
 
 
-class ILLUM_PT_radiosity_formfactors(IllumModePanel, bpy.types.Panel):
-    bl_label = "Form Factors"
-    bl_parent_id = "ILLUM_PT_radiosity"
-    bl_options = {'DEFAULT_CLOSED'}
-    MODES_SHOWN = ILLUM_PT_radiosity.MODES_SHOWN
-
-    def draw(self, context):
-        s = context.scene.illum
-        col = self._layout().column()
-        col.prop(s, "ff_method")
-        sub = col.column()
-        sub.active = s.ff_method == "RAYCAST"
-        sub.prop(s, "ff_samples")
-        sub = col.column()
-        sub.active = s.ff_method == "HEMICUBE"
-        sub.prop(s, "hemicube_res")
-        col.prop(s, "ff_normalize")
-        col.prop(s, "ff_symmetrize")
-        col.prop(s, "ff_memory_mb")
+def _radiosity_sub_panel(name, label, panel):
+    """A closed-by-default sub-panel of Radiosity drawing the options of ``panel``."""
+    return type(name, (IllumModePanel, bpy.types.Panel), {
+        "bl_label": label, "bl_parent_id": "ILLUM_PT_radiosity", "bl_options": {'DEFAULT_CLOSED'},
+        "MODES_SHOWN": ILLUM_PT_radiosity.MODES_SHOWN, "OPTIONS_PANEL": panel})
 
 
-class ILLUM_PT_radiosity_solver(IllumModePanel, bpy.types.Panel):
-    bl_label = "Solver"
-    bl_parent_id = "ILLUM_PT_radiosity"
-    bl_options = {'DEFAULT_CLOSED'}
-    MODES_SHOWN = ILLUM_PT_radiosity.MODES_SHOWN
-
-    def draw(self, context):
-        s = context.scene.illum
-        col = self._layout().column()
-        col.prop(s, "rad_solver")
-        sub = col.column()
-        sub.active = s.rad_solver in ("GAUSS_SEIDEL", "SOR")
-        sub.prop(s, "rad_omega")
-        col.prop(s, "rad_tol")
-        col.prop(s, "rad_max_iter")
-        col.prop(s, "solve_time_limit")
-        sub = col.column()
-        sub.active = s.rad_solver in ("AUTO", "PROGRESSIVE")
-        sub.prop(s, "rad_shoot_from")
-        sub2 = sub.column()
-        sub2.active = s.rad_shoot_from != "ELEMENTS"
-        sub2.prop(s, "rad_substructure")
-        sub2.prop(s, "rad_shooters")
+ILLUM_PT_radiosity_formfactors = _radiosity_sub_panel("ILLUM_PT_radiosity_formfactors", "Form Factors",
+                                                      "formfactors")
+ILLUM_PT_radiosity_solver = _radiosity_sub_panel("ILLUM_PT_radiosity_solver", "Solver", "solver")
 
 
 class ILLUM_PT_path(IllumModePanel, bpy.types.Panel):
     bl_label = "Path Tracing"
     MODES_SHOWN = ("PATH", "AUTO")
-
-    def draw(self, context):
-        s = context.scene.illum
-        col = self._layout().column()
-        cycles = cycles_light_paths_apply(context.scene, s)
-        col.prop(s, "path_mis")
-        sub = col.column()
-        sub.active = not cycles                  # Cycles' sampling pattern: Sobol' instead
-        sub.prop(s, "path_sampler")
-        col.prop(s, "path_bsdf")
-        col.prop(s, "rr_depth")
-        sub = col.column()
-        sub.active = not cycles                  # Cycles' clamps instead
-        sub.prop(s, "path_clamp")
-        col.prop(s, "lights_visible_camera")
-        col.prop(context.scene.render, "film_transparent", text="Transparent Film")
-        _draw_spectral(col, s)
+    OPTIONS_PANEL = "path"
 
 
 class ILLUM_PT_path_bounces(IllumModePanel, bpy.types.Panel):
     bl_label = "Light Paths"
     bl_parent_id = "ILLUM_PT_path"
     MODES_SHOWN = ILLUM_PT_path.MODES_SHOWN
+    OPTIONS_PANEL = "bounces"
 
     def draw(self, context):
         s = context.scene.illum
@@ -314,11 +257,10 @@ class ILLUM_PT_path_bounces(IllumModePanel, bpy.types.Panel):
         if cycles:
             _draw_cycles_light_paths(layout, context.scene.cycles)
         col = layout.column(align=True)
-        col.active = not cycles
-        col.prop(s, "max_depth", text="Total")
-        col.prop(s, "diffuse_bounces")
-        col.prop(s, "glossy_bounces")
-        col.prop(s, "transmission_bounces")
+        row = col.row()
+        row.active = not cycles
+        row.prop(s, "max_depth", text="Total")
+        draw_options(col, context, self.OPTIONS_PANEL)
 
 
 def _draw_cycles_light_paths(layout, cy):
@@ -393,6 +335,9 @@ _classes = (ILLUM_PT_render, ILLUM_PT_sampling, ILLUM_PT_film,
             ILLUM_PT_material, ILLUM_PT_world)
 # Mode sub-panels, for tests: {panel: modes it is shown for}
 MODE_PANELS = {c.__name__: c.MODES_SHOWN for c in _classes if issubclass(c, IllumModePanel)}
+# The option panels of engine/modespec.py: {OPTIONS_PANEL id: modes the panel is shown for}
+OPTION_PANELS = {c.OPTIONS_PANEL: getattr(c, "MODES_SHOWN", SPEC.MODES)
+                 for c in _classes if getattr(c, "OPTIONS_PANEL", None)}
 
 
 def register():

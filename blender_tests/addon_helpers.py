@@ -132,3 +132,13 @@ def load_pixels(path):
     bpy.data.images.remove(img)
     return px
 
+
+
+def fake_panel(cls, layout):
+    """A stand-in ``self`` for calling ``cls.draw(panel, context)`` with a recording layout
+    (the panel's declared attributes, ``layout`` and ``_layout()``)."""
+    import types
+    ns = types.SimpleNamespace(layout=layout, **{k: getattr(cls, k) for k in ("OPTIONS_PANEL", "FIELDS", "OPERATOR")
+                                                 if hasattr(cls, k)})
+    ns._layout = lambda: layout
+    return ns

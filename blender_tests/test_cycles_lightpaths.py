@@ -148,9 +148,7 @@ def _draw(sc, panels=("ILLUM_PT_path_bounces", "ILLUM_PT_path", "ILLUM_PT_film",
     for name in panels:
         cls = classes[name]
         assert cls.poll(ctx), name
-        panel = types.SimpleNamespace(layout=_Layout(log))
-        panel._layout = lambda p=panel: p.layout
-        cls.draw(panel, ctx)
+        cls.draw(H.fake_panel(cls, _Layout(log)), ctx)
     return log
 
 

@@ -32,6 +32,8 @@ def test_every_mode_option_has_the_engine_default(tiny):
     from engine import aa
     from engine.integrators.local import _flat_at
     from engine.radiosity import DEFAULTS
+    tiny.illum.mode = "AUTO"                        # AUTO reads every mode's options
+    tiny.illum.use_cycles_light_paths = False       # illum's own bounces, not Cycles'
     o = _settings(tiny.illum).options
     # RADIOSITY / HYBRID: exactly the engine's table
     for k, v in DEFAULTS.items():
@@ -109,6 +111,7 @@ CHANGES = [
 
 def test_changing_a_property_changes_the_options(tiny):
     s = tiny.illum
+    s.mode, s.use_cycles_light_paths = "AUTO", False   # AUTO reads every mode's options
     for prop, value, key, expected in CHANGES:
         before = _settings(s).options[key]
         setattr(s, prop, value)
@@ -126,6 +129,7 @@ def test_engine_accepts_changed_options(tiny):
     from engine.integrators.local import _flat_at
     from engine.radiosity import options_from
     s = tiny.illum
+    s.mode = "AUTO"
     s.flat_at, s.rad_solver, s.ff_method = "V1", "PROGRESSIVE", "HEMICUBE"
     o = _settings(s).options
     assert _flat_at(o) == 1
@@ -138,6 +142,7 @@ def test_spectral_properties_reach_the_engine(tiny):
     a dispersion left set while spectral is off is not sent (no ValueError)."""
     from engine.spectral import spectral_options
     s = tiny.illum
+    s.mode = "PATH"
     s.dispersion = 25.0
     o = _settings(s).options
     assert (o["spectral"], o["dispersion"]) == (False, None)
@@ -177,7 +182,7 @@ def test_mode_panels_show_for_their_modes(tiny):
             ctx = types.SimpleNamespace(engine="ILLUM", scene=tiny)
             assert cls.poll(ctx) == (mode in modes), (name, mode)
             assert not cls.poll(types.SimpleNamespace(engine="CYCLES", scene=tiny))
-    assert ui.MODE_PANELS["ILLUM_PT_raytree"] == ("WHITTED", "DISTRIBUTED")
+    assert ui.MODE_PANELS["ILLUM_PT_raytree"] == ("WHITTED", "DISTRIBUTED", "AUTO")
     # draw() names only properties that exist (a fake layout records the calls)
     drawn = set()
 
@@ -200,9 +205,7 @@ def test_mode_panels_show_for_their_modes(tiny):
         ctx = types.SimpleNamespace(engine="ILLUM", scene=tiny)
         for name, modes in ui.MODE_PANELS.items():
             if mode in modes:
-                panel = types.SimpleNamespace(layout=Layout(), _layout=lambda: Layout())
-                panel._layout = lambda p=panel: p.layout
-                classes[name].draw(panel, ctx)
+                classes[name].draw(H.fake_panel(classes[name], Layout()), ctx)
     own = {p.identifier for p in properties.IllumSceneSettings.bl_rna.properties} - {"rna_type", "name"}
     general = {"mode", "samples", "preview_samples", "aa_pattern", "seed", "time_limit",
                "noise_threshold", "adaptive_min_samples", "filter_type", "filter_width", "denoise"}
@@ -375,14 +378,19 @@ def _lit_plane(w, h):
     return sc
 
 
-@pytest.mark.parametrize("mode, names", [("LOCAL", {"Shading Normal"}), ("PATH", {"Albedo", "Sample Count"}),
-                                         ("RADIOSITY", {"Patch Index", "Radiosity"})])
-def test_mode_passes_reach_the_render_result(mode, names, tmp_path):
+@pytest.mark.parametrize("mode, names, props", [
+    ("LOCAL", {"Shading Normal"}, {}), ("PATH", {"Albedo", "Sample Count"}, {}),
+    ("RADIOSITY", {"Patch Index", "Radiosity"}, {}),
+    ("WHITTED", {"AA Rays"}, {"rt_adaptive": True}),      # declared with adaptive AA (was never registered)
+])
+def test_mode_passes_reach_the_render_result(mode, names, props, tmp_path):
     """Each mode's own passes (and the Variance estimate) are in Blender's render result."""
     from addon import engine as ae
     sc = _lit_plane(16, 12)
     sc.illum.mode = mode
     sc.illum.samples = 2
+    for k, v in props.items():
+        setattr(sc.illum, k, v)
     sc.render.filepath = str(tmp_path / "out.exr")
     seen = []
 
@@ -413,3 +421,77 @@ def test_adaptive_sampling_from_blender(tmp_path):
     assert st["adaptive"]["mean_samples"] < 512
     channels, finite, mean = ae.LAST_RENDER["passes"]["Sample Count"]
     assert finite and mean == pytest.approx(st["adaptive"]["mean_samples"], rel=1e-5)
+
+
+# ---------------------------------------------------------------- one declaration per mode
+def test_every_declared_option_is_a_property_with_its_declaration(tiny):
+    """scene.illum's mode properties are built from engine/modespec.py: same names (saved
+    files keep their settings), labels, defaults and limits as declared."""
+    rna = properties.IllumSceneSettings.bl_rna.properties
+    for o in properties.SPEC.OPTIONS:
+        if not o.prop:
+            continue
+        p = rna[o.prop]
+        assert p.name == o.label, o.key
+        if o.items:
+            assert p.type == "ENUM" and p.default == o.blender_default
+            assert [i.identifier for i in p.enum_items] == [i[0] for i in o.items]
+        elif isinstance(o.blender_default, bool):
+            assert p.type == "BOOLEAN" and p.default == o.blender_default, o.key
+        else:
+            assert p.type == ("INT" if isinstance(o.blender_default, int) else "FLOAT"), o.key
+            assert p.default == pytest.approx(o.blender_default), o.key
+            lo = o.blender.get("min", o.lo)
+            if lo is not None:
+                assert p.hard_min == pytest.approx(lo), o.key
+        # the property's default reaches the engine as the engine's own default
+        if o.prop_default is None and o.define:
+            assert properties._engine_value(o, getattr(tiny.illum, o.prop)) == o.default, o.key
+
+
+class _Recorder:
+    """A stand-in UILayout recording the property names drawn."""
+    use_property_split = use_property_decorate = active = enabled = False
+
+    def __init__(self, drawn):
+        self.drawn = drawn
+
+    def __getattr__(self, name):
+        return lambda *a, **k: self
+
+    def prop(self, data, name, **kw):
+        assert name in data.bl_rna.properties, name
+        self.drawn.add(("render." + name) if data.bl_rna.identifier == "RenderSettings" else name)
+
+
+def test_every_option_of_a_mode_has_a_panel_row_in_that_mode(tiny):
+    classes = {c.__name__: c for c in ui._classes}
+    for mode in properties.MODE_NAMES:
+        tiny.illum.mode = mode
+        ctx = types.SimpleNamespace(engine="ILLUM", scene=tiny)
+        drawn = set()
+        shown = [n for n, modes in ui.MODE_PANELS.items() if mode in modes] + ["ILLUM_PT_film"]
+        for name in shown:
+            classes[name].draw(H.fake_panel(classes[name], _Recorder(drawn)), ctx)
+        want = {o.prop or o.source for o in properties.SPEC.SPECS[mode].options
+                if o.prop and o.define or (o.source or "").startswith("render.")}
+        assert want <= drawn, (mode, want - drawn)
+        # and no row of another mode's options
+        others = {o.prop for o in properties.SPEC.OPTIONS if o.prop and mode not in o.modes}
+        assert not (others & drawn), (mode, others & drawn)
+
+
+def test_a_render_sends_only_its_modes_options(tiny):
+    s = tiny.illum
+    s.mode = "PATH"
+    o = _settings(s).options
+    assert "shadow_samples" not in o and "patch_size" not in o and "flat_at" not in o
+    assert {"mis", "sampler", "rr_depth", "film_transparent", "spectral"} <= set(o)
+    s.mode = "RADIOSITY"
+    o = _settings(s).options
+    assert "patch_size" in o and "mis" not in o and "hybrid_light_samples" not in o
+    for mode in properties.MODE_NAMES:
+        s.mode = mode
+        rs = _settings(s)
+        from engine.modespec import unread_options
+        assert unread_options(mode, rs.options) == {}, mode

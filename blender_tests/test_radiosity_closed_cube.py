@@ -111,6 +111,7 @@ def test_solver_choices_reach_the_engine(empty_scene):
     from addon import _vendor, properties
     from addon.engine import make_render_settings
     sc = empty_scene
+    sc.illum.mode = "RADIOSITY"
     for ui, opt in (("CG", "cg"), ("DIRECT", "direct"), ("AUTO", "auto")):
         sc.illum.rad_solver = ui
         o = make_render_settings(_vendor.load_engine(), properties.settings_dict(sc.illum)).validate().options

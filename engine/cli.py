@@ -154,10 +154,15 @@ def _json_default(o):
 
 
 def cmd_modes(args):
+    from .modespec import SPECS, describe
     from .render import MODES, available_modes
     built = available_modes()
     for m in MODES:
-        print(f"{m:12s} {'built' if m in built else 'not built yet'}")
+        if getattr(args, "options", False):
+            print(("\n" if m != MODES[0] else "") + "\n".join(describe(m))
+                  + ("" if m in built else "\n  (not built yet)"))
+        else:
+            print(f"{m:12s} {'built' if m in built else 'not built yet'}  {SPECS[m].doc}")
     return 0
 
 
@@ -211,7 +216,9 @@ def build_parser():
                         "Denoising Albedo / Normal passes; the raw image is written as OUT_noisy.EXT")
     r.add_argument("--json", help="write stats (timings, rays, rays/s, convergence log) to this file")
     r.add_argument("-q", "--quiet", action="store_true", help="no progress bar")
-    sub.add_parser("modes", help="list the modes and whether each is built")
+    mp = sub.add_parser("modes", help="list the modes and whether each is built")
+    mp.add_argument("--options", action="store_true",
+                    help="every mode's passes and options (--option KEY=VALUE) with defaults and limits")
     for name, (_, help_text) in _MODULE_COMMANDS.items():
         if _module_command(name) is not None:
             g = sub.add_parser(name, help=help_text, add_help=False)

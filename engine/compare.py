@@ -37,20 +37,12 @@ import time
 import numpy as np
 
 from . import metrics
+from .modespec import SPECS
 
 FULL = dict(max_bounces=12)
-#: Cycles settings each mode converges to (its contract), given max_depth d.
-CONTRACTS = {
-    "PREVIEW": None,
-    "LOCAL": lambda d: dict(max_bounces=0),
-    "WHITTED": lambda d: dict(max_bounces=d, diffuse_bounces=0, glossy_bounces=d, transmission_bounces=d),
-    "DISTRIBUTED": lambda d: dict(max_bounces=d, diffuse_bounces=0, glossy_bounces=d, transmission_bounces=d),
-    "RADIOSITY": lambda d: dict(max_bounces=64, diffuse_bounces=64, glossy_bounces=0, transmission_bounces=0),
-    "HYBRID": lambda d: dict(max_bounces=64, diffuse_bounces=64),
-    "PATH": lambda d: dict(max_bounces=d, diffuse_bounces=d, glossy_bounces=d, transmission_bounces=d),
-    "AUTO": lambda d: dict(max_bounces=d, diffuse_bounces=d, glossy_bounces=d, transmission_bounces=d),
-}
-DETERMINISTIC = ("LOCAL", "WHITTED", "RADIOSITY")
+#: Cycles settings each mode converges to (its contract), given max_depth d (engine/modespec.py).
+CONTRACTS = {m: spec.cycles for m, spec in SPECS.items()}
+DETERMINISTIC = tuple(m for m, spec in SPECS.items() if spec.deterministic)
 
 
 def _cycles():
@@ -278,8 +270,15 @@ def main(argv):
     from .cli import _load_scene
     from .denoise import DenoiseUnavailable
     try:
-        scene, _ = _load_scene(args.scene, None, args.width, args.height)
         modes = [m.strip().upper() for m in args.modes.split(",") if m.strip()]
+        for m in modes:              # before the scene loads and any reference renders
+            if m not in SPECS:
+                import difflib
+                close = difflib.get_close_matches(m, list(SPECS), n=1)
+                raise ValueError(f"--modes: {m!r} is not a mode"
+                                 + (f"; did you mean {close[0]!r}?" if close else "")
+                                 + f" (modes: {', '.join(SPECS)})")
+        scene, _ = _load_scene(args.scene, None, args.width, args.height)
         out = args.output or f"compare_{scene.name}"
         source = args.scene if os.path.splitext(args.scene)[1].lower() in (".blend", ".py") else None
         compare(scene, modes, args.budget, out, args.reference_samples, args.max_depth,

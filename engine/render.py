@@ -17,6 +17,7 @@ returning the number of rays traced) and optionally ``samples_per_pixel``
 from __future__ import annotations
 
 import math
+import numbers
 import time
 from dataclasses import dataclass, field, asdict
 from typing import Callable
@@ -28,7 +29,7 @@ from .film import FILTERS, Film
 from .scene import Scene
 
 ADAPTIVE_STEP = 16      # samples between two adaptive convergence checks
-MODES = ("PREVIEW", "LOCAL", "WHITTED", "DISTRIBUTED", "RADIOSITY", "HYBRID", "PATH", "AUTO")
+from .modespec import MODES, check_options, unread_options  # noqa: E402  (one declaration per mode)
 _REGISTRY: dict[str, Callable] = {}
 
 
@@ -76,7 +77,10 @@ class RenderSettings:
     threads: numba threads (0 = all).  shading: AUTO/FLAT/GOURAUD/PHONG;
     model: PHONG/BLINN_PHONG (classic modes).  shadows: shadow rays in LOCAL.
     aa_pattern: GRID/RANDOM/JITTERED.  cutoff: ray-tree contribution cut-off.
-    options: mode-specific extras (documented by each mode).
+    options: mode-specific extras, declared in engine/modespec.py (``illum modes
+    --options``): a key no mode has is a ValueError with a did-you-mean, a value
+    of the wrong type or out of range a ValueError naming it, and a key the
+    chosen mode does not read a warning in ``stats["warnings"]``.
     """
     mode: str = "AUTO"
     samples: int = 16
@@ -112,6 +116,14 @@ class RenderSettings:
             v = float(getattr(self, name))
             if not math.isfinite(v) or v < 0:
                 raise ValueError(f"settings.{name} = {v}: must be a finite number >= 0")
+        fw = self.filter_width
+        if isinstance(fw, bool) or not isinstance(fw, numbers.Real) or not (0.01 <= fw <= 10.0):
+            raise ValueError(f"settings.filter_width = {fw!r}: must be a number in [0.01, 10] pixels "
+                             f"(Cycles' limits)")
+        self.filter_width = float(fw)
+        if isinstance(self.threads, bool) or int(self.threads) != self.threads or self.threads < 0:
+            raise ValueError(f"settings.threads = {self.threads!r}: must be an integer >= 0 (0 = all)")
+        self.threads = int(self.threads)
         if self.filter not in FILTERS:
             raise ValueError(f"settings.filter = {self.filter!r}: expected one of {FILTERS}")
         if self.shading not in ("AUTO", "FLAT", "GOURAUD", "PHONG"):
@@ -120,6 +132,9 @@ class RenderSettings:
             raise ValueError(f"settings.model = {self.model!r}: expected PHONG or BLINN_PHONG")
         if self.aa_pattern not in ("GRID", "RANDOM", "JITTERED"):
             raise ValueError(f"settings.aa_pattern = {self.aa_pattern!r}: expected GRID, RANDOM or JITTERED")
+        if self.options is not None and not isinstance(self.options, dict):
+            raise ValueError(f"settings.options = {self.options!r}: expected a dict")
+        self.options = check_options(self.mode, self.options)
         return self
 
 
@@ -258,6 +273,9 @@ def render(scene: Scene, settings: RenderSettings | None = None, progress=None, 
              "warnings": list(scene.warnings), "dropped_degenerate": scene.dropped_degenerate,
              "triangles": scene.triangle_count, "threads": numba.get_num_threads()}
     left_out: list = []
+    for k, readers in unread_options(settings.mode, settings.options).items():
+        stats["warnings"].append(f"settings.options[{k!r}] is not read by {settings.mode} "
+                                 f"(it is an option of {', '.join(readers)}): ignored")
 
     def emit(fraction, phase, message="", samples=0, film=None):
         if progress is not None:

@@ -10,6 +10,7 @@ import math
 
 import numpy as np
 
+from ..modespec import default
 from ..radiosity import options_from, solve_scene
 from ..camera import pixel_spread
 from ..radiosity.display import hybrid_rows, radiosity_rows
@@ -105,7 +106,7 @@ class Hybrid(_Base):
         self.lr = pack_radiosity_lights(sc.lights)
         self.shade = sc.shader_table()
         self.spread = pixel_spread(sc.camera)
-        self.light_samples = int(ctx.settings.options.get("hybrid_light_samples", 4))
+        self.light_samples = int(ctx.settings.options.get("hybrid_light_samples", default("hybrid_light_samples")))
         self.light_vis = ctx.bvh
         if self.unoccluded[1]:          # the plan: nothing can block a lamp
             from ..accel import build_bvh

@@ -67,18 +67,14 @@ from . import emission as _em
 from . import enclosure as _enc
 from . import formfactors as _ff
 from . import solvers as _sol
+from .. import modespec as _modespec
 from .display import bake_vertex_colors  # noqa: F401
 from .patches import (Patches, default_patch_size, light_geometry, make_patches,  # noqa: F401
                       parent_of, refine_levels, substructure_levels)
 
-DEFAULTS = {
-    "patch_size": None, "ff_method": "raycast", "ff_samples": 4, "hemicube_res": 128,
-    "normalize": "auto", "symmetrize": False, "solver": "auto",
-    "omega": None, "tol": None,
-    "max_iter": None, "solve_time_limit": 0.0, "ff_memory_mb": 2048, "light_samples": 16,
-    "env_rays": 64, "refine": 0, "refine_threshold": 0.15, "cache": True,
-    "area_lights": "patches", "shoot_from": "auto", "substructure": 0, "shooters": 1500,
-}
+# The radiosity options and their defaults: engine/modespec.py declares them (limits, docs)
+DEFAULTS = {o.key: o.default for o in _modespec.SPECS["RADIOSITY"].options
+            if o.key not in ("prune", "film_transparent", "denoising_passes")}
 
 
 def options_from(settings_options):
