@@ -102,11 +102,15 @@ class IllumRenderEngine(bpy.types.RenderEngine):
             traceback.print_exc()
             self.report({'ERROR'}, f"Illum: {type(exc).__name__}: {exc}")
             try:
-                result = self.begin_result(x0, y0, w, h)
+                result = self.begin_result(0, 0, w, h)
                 self.end_result(result)
             except Exception:
                 pass
 
+    # With a render border (Render Region) Blender's render result covers only the border,
+    # crop or not: begin_result takes coordinates inside it (RE_engine_begin_result clamps
+    # them to the result's size), so the border's own result is (0, 0, w, h); the border's
+    # offset in the frame (x0, y0) only says which pixels of the full-frame image go there.
     def _render(self, depsgraph, scene, W, H, region):
         t0 = time.perf_counter()
         self.update_stats("", "Illum | export")
@@ -147,13 +151,13 @@ class IllumRenderEngine(bpy.types.RenderEngine):
                 img = ev.image()
                 if img is not None:
                     last[0] = now
-                    res = self.begin_result(x0, y0, w, h)
+                    res = self.begin_result(0, 0, w, h)
                     self._fill(res, {"Combined": img}, W, H, region, combined_only=True)
                     self.update_result(res)
 
         out = eng.render(sc, settings, progress=progress, cancel=self.test_break)
         returned = time.time()
-        result = self.begin_result(x0, y0, w, h)
+        result = self.begin_result(0, 0, w, h)
         if denoise:
             _denoise_guides(out, sc)
         LAST_RENDER.clear()

@@ -38,9 +38,11 @@ def _run_builder(path):
 
 
 def file_settings(scene):
-    """The scene's illum settings as ``engine.RenderSettings`` keywords ({} without the add-on)."""
+    """The scene's illum settings as ``engine.RenderSettings`` keywords ({} without the add-on),
+    with every mode's options (``illum render --mode`` may pick another mode than the file's;
+    the CLI keeps the options of the mode it renders)."""
     s = getattr(scene, "illum", None)
-    return properties.settings_dict(s) if s is not None else {}
+    return properties.settings_dict(s, all_modes=True) if s is not None else {}
 
 
 def load_scene(path, frame=None, width=None, height=None, percent=None):

@@ -100,9 +100,10 @@ class IllumSceneSettings(bpy.types.PropertyGroup):
         return settings_dict(self, preview=preview)
 
 
-def settings_dict(s, preview=False):
+def settings_dict(s, preview=False, all_modes=False):
     """``scene.illum`` → keyword arguments of ``engine.RenderSettings``.
 
+    ``options`` holds the options of the scene's mode (``all_modes``: of every mode).
     Keys the engine's dataclass does not (yet) have go into ``options``
     (``make_render_settings`` in engine.py sorts them at render time).  For PATH and
     AUTO with ``use_cycles_light_paths`` on, Cycles' light-path settings replace
@@ -123,7 +124,7 @@ def settings_dict(s, preview=False):
         "shadows": bool(s.use_shadows),
         "aa_pattern": s.aa_pattern,
         "cutoff": _fl(s.cutoff),
-        "options": mode_options(s),
+        "options": mode_options(s, "AUTO" if all_modes else None),
     }
     scene = getattr(s, "id_data", None)
     return apply_cycles_light_paths(d, scene, s) if scene is not None else d

@@ -80,6 +80,13 @@ def cmd_render(args):
             fields[name] = v
     if args.shadows:
         fields["shadows"] = True
+    # The file's settings carry every mode's options: keep those the mode rendered reads
+    # (an option given here with --option is kept whatever the mode, and checked).
+    from .modespec import SPECS
+    mode = str(fields.get("mode", "AUTO")).upper()
+    if mode in SPECS and fields.get("options"):
+        reads = {o.key for o in SPECS[mode].options}
+        fields["options"] = {k: v for k, v in fields["options"].items() if k in reads}
     if args.option:
         opts = dict(fields.get("options") or {})
         for item in args.option:

@@ -478,9 +478,19 @@ def check_options(mode, options):
 
 
 def unread_options(mode, options):
-    """The keys of ``options`` that ``mode`` does not read, with the modes that do."""
+    """The keys of ``options`` that ``mode`` does not read and that are set to something
+    other than their default (a bundle of every mode's settings at their defaults is
+    quiet), with the modes that do read them."""
     return {k: tuple(m for m in _BY_KEY[k].modes if m != "AUTO")
-            for k in (options or {}) if k in _BY_KEY and mode not in _BY_KEY[k].modes}
+            for k, v in (options or {}).items()
+            if k in _BY_KEY and mode not in _BY_KEY[k].modes and not _same(v, _BY_KEY[k].default)}
+
+
+def _same(a, b):
+    try:
+        return bool(a == b)
+    except (TypeError, ValueError):        # arrays and the like
+        return False
 
 
 def passes(mode, options=None):

@@ -183,3 +183,11 @@ def test_compare_contracts_are_the_declared_ones():
         assert (compare.CONTRACTS[m] is None) == (not spec.contract), m
     assert compare.CONTRACTS["WHITTED"](5)["diffuse_bounces"] == 0
     assert compare.CONTRACTS["LOCAL"](5) == {"max_bounces": 0}
+
+
+def test_a_bundle_of_every_modes_defaults_is_quiet():
+    """Settings carrying every mode's options at their defaults (a .blend's, as the loader
+    reads it) warn of nothing; a changed one of another mode does."""
+    bundle = {o.key: o.default for o in modespec.OPTIONS if o.default is not None}
+    assert modespec.unread_options("PREVIEW", bundle) == {}
+    assert set(modespec.unread_options("PREVIEW", dict(bundle, shadow_samples=4))) == {"shadow_samples"}
