@@ -30,7 +30,7 @@ sys.path.insert(0, ROOT)
 import bpy  # noqa: E402
 import numpy as np  # noqa: E402
 
-from addon.cycles_reference import configure_cycles  # noqa: E402
+from reference.cycles import configure_cycles  # noqa: E402
 from addon.export import export_scene  # noqa: E402
 from scenes import _common as C  # noqa: E402
 from scenes import catalogue  # noqa: E402

@@ -39,7 +39,7 @@ QUICK = "--quick" in sys.argv
 
 import bpy  # noqa: E402
 
-from addon.cycles_reference import configure_cycles, render_bpy  # noqa: E402
+from reference.cycles import configure_cycles, render_bpy  # noqa: E402
 from engine.render import RenderSettings, render  # noqa: E402
 
 TARGET_OVERHEAD = 1.5
@@ -209,7 +209,7 @@ def soft_shadows_vs_cycles():
             / rows["cycles"]["seconds_to_target"],
             "cycles_mean_over_illum_mean": mean_ratio,
             "cycles_settings": "CPU, diffuse_bounces 0, max_bounces 1, BOX filter, no denoising/"
-                               "adaptive sampling/clamping (addon.cycles_reference.configure_cycles)"}
+                               "adaptive sampling/clamping (reference.cycles.configure_cycles)"}
 
 
 def main():

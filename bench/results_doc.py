@@ -3,11 +3,11 @@ every mode the catalogue lists for them, against Cycles — one command:
 
     .venv/bin/python bench/results_doc.py [--budget 8] [--scenes cornell_box,spheres,...] [--merge]
 
-Each scene goes through `illum compare` (engine/compare.py): references are
+Each scene goes through `illum compare` (reference/compare.py): references are
 Cycles renders cached under .cache/cycles; plots, CSV/JSON and an HTML report
 land in docs/results/<scene>/, and docs/results.md collects the tables.
 Scenes with node materials (``textured``) get their Cycles renders from the
-builder's own bpy scene (``compare(..., source=)``, addon.cycles_reference).
+builder's own bpy scene (``compare(..., source=)``, reference.cycles).
 ``--merge`` regenerates only the scenes given: their sections of the existing
 docs/results.md are replaced (or added, in DEFAULT_SCENES order) and the other
 sections and the header are kept as they were.
@@ -20,7 +20,7 @@ import time
 ROOT = os.path.dirname(os.path.dirname(os.path.abspath(__file__)))
 sys.path.insert(0, ROOT)
 
-from engine.compare import compare, _environment  # noqa: E402
+from reference.compare import compare, _environment  # noqa: E402
 
 DEFAULT_SCENES = ("cornell_box", "spheres", "soft_shadows", "spotlight", "textured")
 DOC = os.path.join(ROOT, "docs", "results.md")
@@ -74,7 +74,7 @@ def main(argv=None):
         scene, _ = load_scene(catalogue.path(name), width=a.width, height=a.height)
         modes = [m for m in catalogue.MODES[name]]
         d = os.path.join(ROOT, "docs", "results", name)
-        from addon.cycles_reference import needs_source
+        from reference.cycles import needs_source
         native = needs_source(scene)
         rows = compare(scene, modes, a.budget, d, a.reference_samples,
                        progress=lambda m: print(m, file=sys.stderr), source=catalogue.path(name))
@@ -82,7 +82,7 @@ def main(argv=None):
         if native:
             sec += ["Cycles (references and its own runs) renders the scene as the builder makes it "
                     "(node materials, packed images, UVs, tangents, colour attributes), not the "
-                    "exported arrays (addon/cycles_reference.render_cycles with source=).", ""]
+                    "exported arrays (reference/cycles.render_cycles with source=).", ""]
         sec += [f"![error against time](results/{name}/error_vs_time.png)", "",
                 f"[report](results/{name}/report.html) · [CSV](results/{name}/results.csv)", "",
                 "| renderer | mode | spp | seconds | RMSE contract | RMSE full | relMSE full | FLIP full |",

@@ -207,7 +207,7 @@ def _common_film(sc, spp, seed):
 
 
 def cycles_render(sc, spp, seed=0):
-    from addon.cycles_reference import render_bpy
+    from reference.cycles import render_bpy
     sc.render.engine = "CYCLES"
     _common_film(sc, spp, seed)
     t0 = time.perf_counter()

@@ -1,7 +1,7 @@
 """The modes' Cycles contracts (DESIGN.md, "Modes"), checked by statistics.
 
 Each test renders one small scene with illum and with Cycles (configured for
-comparability by addon.cycles_reference, 8 seeds for Cycles' variance) and
+comparability by reference.cycles, 8 seeds for Cycles' variance) and
 runs engine.stattest.block_test: 4×4 block means, per-block Z-tests with both
 images' variances, Šidák-corrected, passing when ≥ 99.75 % of blocks pass.
 On failure the rendered, reference and error images are kept under
@@ -13,7 +13,7 @@ import pytest
 
 bpy = pytest.importorskip("bpy", reason="needs Blender's bpy module (pip install -e '.[blender]')")
 
-from addon.cycles_reference import render_cycles  # noqa: E402
+from reference.cycles import render_cycles  # noqa: E402
 from engine import Camera, Lights, RenderSettings, render  # noqa: E402
 from engine.demo import demo_scene, look_at, sphere_on_plane  # noqa: E402
 from engine.render import available_modes  # noqa: E402

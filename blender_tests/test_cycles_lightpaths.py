@@ -179,7 +179,7 @@ def test_cycles_clamps_directly_seen_emission_with_the_direct_clamp_on_the_sum(e
     """The fact PATH's clamp_direct follows (kernel/film/light_passes.h, bounce − 1 < 1 for the
     camera ray; the limit is 3 x clamp on |R| + |G| + |B|), checked on Cycles itself, and
     PATH through the add-on gives the same pixels."""
-    from addon.cycles_reference import configure_cycles, render_bpy
+    from reference.cycles import configure_cycles, render_bpy
     sc = empty_scene
     sc.render.resolution_x, sc.render.resolution_y = 8, 8
     H.camera(location=(0, 0, 3), rotation=(0, 0, 0), type="ORTHO", ortho_scale=1.0)

@@ -7,7 +7,7 @@ import pytest
 
 bpy = pytest.importorskip("bpy", reason="needs Blender's bpy module (pip install -e '.[blender]')")
 
-from addon.cycles_reference import render_cycles  # noqa: E402
+from reference.cycles import render_cycles  # noqa: E402
 from engine import Camera, Lights, Materials, Scene  # noqa: E402
 from engine.demo import look_at  # noqa: E402
 from engine.scene import CAMERA_ORTHO  # noqa: E402
@@ -50,7 +50,7 @@ def test_sun_irradiance_and_world():
 def test_instanced_scene_is_built_flattened():
     """An engine.Scene with instances becomes one flattened mesh for Cycles, and
     its cache key is that of the flattened scene."""
-    from addon.cycles_reference import scene_key, scene_to_bpy
+    from reference.cycles import scene_key, scene_to_bpy
     from engine import Instances
     base = plane_scene(Lights.make(["POINT"], power=[100.0], position=[[0, 0, 2]]))
     m2 = np.eye(4)

@@ -10,7 +10,7 @@ Emission shader of strength 20 (white).  The plane's default normal +Z faces
 the ceiling (the common case); the ``flipped`` variant turns it over (normal
 down).  No lamp object, no world (black).  64 × 64 px, camera at the box's
 mid-height, 50 mm lens.  Render settings stay Blender's except, for a fair
-comparison (addon.cycles_reference.configure_cycles, shared/CYCLES.md): no
+comparison (reference.cycles.configure_cycles, shared/CYCLES.md): no
 denoising, no adaptive sampling, no clamping, and 12 bounces of every kind
 in both renderers (Cycles' default 4 diffuse bounces would cut ~2 % of this
 box's light; RADIOSITY has no bounce limit).  Both use Blackman-Harris 1.5 px.
@@ -39,7 +39,7 @@ import pytest
 bpy = pytest.importorskip("bpy", reason="needs Blender's bpy module (pip install -e '.[blender]')")
 
 import addon_helpers as H  # noqa: E402
-from addon.cycles_reference import CACHE, _seeded, blender_version  # noqa: E402
+from reference.cycles import CACHE, _seeded, blender_version  # noqa: E402
 from engine.render import available_modes  # noqa: E402
 from engine.stattest import block_test, blocks  # noqa: E402
 
@@ -142,7 +142,7 @@ def render_illum(sc, mode, samples, patch_size=None):
     import engine
     from addon.engine import make_render_settings
     from addon.export import export_scene
-    from addon.cycles_reference import configure_cycles
+    from reference.cycles import configure_cycles
     from addon.properties import settings_dict
     # Cycles' light paths are what PATH / AUTO take (the add-on's default): the comparison's,
     # also when the reference came from the cache and never configured this scene

@@ -32,7 +32,7 @@ import pytest
 bpy = pytest.importorskip("bpy", reason="needs Blender's bpy module (pip install -e '.[blender]')")
 
 import addon_helpers as H  # noqa: E402
-from addon.cycles_reference import CACHE, _seeded, blender_version, configure_cycles  # noqa: E402
+from reference.cycles import CACHE, _seeded, blender_version, configure_cycles  # noqa: E402
 from engine.render import available_modes  # noqa: E402
 from engine.stattest import block_test  # noqa: E402
 

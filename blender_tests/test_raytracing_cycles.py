@@ -22,7 +22,7 @@ import pytest
 
 bpy = pytest.importorskip("bpy", reason="needs Blender's bpy module (pip install -e '.[blender]')")
 
-from addon.cycles_reference import configure_cycles, render_bpy, render_cycles, scene_to_bpy  # noqa: E402
+from reference.cycles import configure_cycles, render_bpy, render_cycles, scene_to_bpy  # noqa: E402
 from engine import Camera, Lights, Materials, Scene  # noqa: E402
 from engine.demo import look_at, quad, uv_sphere  # noqa: E402
 from engine.render import RenderSettings, render  # noqa: E402

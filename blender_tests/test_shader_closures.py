@@ -16,7 +16,7 @@ a PNG written by the test) where the closure has such an input.  Two lights:
 The same scene renders with illum PATH (``scene.render.engine = "ILLUM"``,
 ``scene.illum.mode = "PATH"``: exported by the add-on, rendered by the engine
 for its Variance pass) and with Cycles configured for comparability
-(addon.cycles_reference.configure_cycles: no denoising, no adaptive
+(reference.cycles.configure_cycles: no denoising, no adaptive
 sampling, no clamping, Filter Glossy 0, bounces as illum's; 8 seeds give the
 per-pixel variance of Cycles' mean).  Both use Blackman-Harris 1.5 px.
 engine.stattest.block_test compares 4×4 block means with both variances,
@@ -41,7 +41,7 @@ import pytest
 bpy = pytest.importorskip("bpy", reason="needs Blender's bpy module (pip install -e '.[blender]')")
 
 import addon_helpers as H  # noqa: E402
-from addon.cycles_reference import configure_cycles, render_bpy  # noqa: E402
+from reference.cycles import configure_cycles, render_bpy  # noqa: E402
 from engine.render import available_modes  # noqa: E402
 from engine.stattest import block_test  # noqa: E402
 

@@ -257,7 +257,7 @@ class Family:
         return sc
 
     def render(self):
-        from addon.cycles_reference import configure_cycles, render_bpy
+        from reference.cycles import configure_cycles, render_bpy
         sc = self.build()
         t0 = time.perf_counter()
         configure_cycles(sc, 1)

@@ -24,7 +24,7 @@ import pytest
 bpy = pytest.importorskip("bpy", reason="needs Blender's bpy module (pip install -e '.[blender]')")
 
 import addon_helpers as H  # noqa: E402
-from addon.cycles_reference import configure_cycles, render_bpy  # noqa: E402
+from reference.cycles import configure_cycles, render_bpy  # noqa: E402
 from engine.render import available_modes  # noqa: E402
 from engine.stattest import block_test  # noqa: E402
 from test_shader_closures import Nodes, render_cycles, render_illum, sphere  # noqa: E402

@@ -3,7 +3,7 @@
 power (scenes/veach_plates.py), PATH with next-event estimation on emissive
 triangles and MIS against BSDF sampling.
 
-Cycles is configured for comparability (addon.cycles_reference.configure_cycles:
+Cycles is configured for comparability (reference.cycles.configure_cycles:
 no denoising, adaptive sampling, clamping or Filter Glossy) with 4 bounces in
 both, Blackman-Harris 1.5 px, 8 seeds × 128 samples (cached under
 .cache/cycles/ by the scene's source and Blender's version).  illum PATH 512
@@ -22,7 +22,7 @@ import pytest
 
 bpy = pytest.importorskip("bpy", reason="needs Blender's bpy module (pip install -e '.[blender]')")
 
-from addon.cycles_reference import CACHE, _seeded, blender_version  # noqa: E402
+from reference.cycles import CACHE, _seeded, blender_version  # noqa: E402
 from engine.render import available_modes  # noqa: E402
 from engine.stattest import block_test  # noqa: E402
 from scenes import veach_plates as V  # noqa: E402

@@ -30,7 +30,7 @@ import pytest
 bpy = pytest.importorskip("bpy", reason="needs Blender's bpy module (pip install -e '.[blender]')")
 
 import addon_helpers as H  # noqa: E402
-from addon.cycles_reference import configure_cycles, render_bpy  # noqa: E402
+from reference.cycles import configure_cycles, render_bpy  # noqa: E402
 from test_shader_closures import Nodes, sphere  # noqa: E402
 from test_world_env import env_world  # noqa: E402
 

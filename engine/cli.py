@@ -176,7 +176,7 @@ def cmd_modes(args):
 # Subcommands implemented by their own modules, each with main(argv) -> int.
 _MODULE_COMMANDS = {"gamut": ("engine.gamut", "CIE 1931 chromaticity plot of an image"),
                     "sheet": ("engine.sheet", "comparison sheet: shading x reflection model"),
-                    "compare": ("engine.compare", "error against run time versus Cycles")}
+                    "compare": ("reference.compare", "error against run time versus Cycles")}
 
 
 def _module_command(name):

@@ -175,7 +175,7 @@ def queries():
 # ----------------------------------------------------------------- Cycles
 
 def _world(bpy, scene, kind):
-    from addon.cycles_reference import _use_nodes
+    from reference.cycles import _use_nodes
     world = bpy.data.worlds.new("enc")
     scene.world = world
     _use_nodes(world)
@@ -217,7 +217,7 @@ def _world(bpy, scene, kind):
 
 
 def _mat(bpy, name, kind, rough):
-    from addon.cycles_reference import _use_nodes
+    from reference.cycles import _use_nodes
     mat = bpy.data.materials.new(name)
     _use_nodes(mat)
     nt = mat.node_tree
@@ -241,7 +241,7 @@ def _mat(bpy, name, kind, rough):
 def render_row(cos_theta, mats, world_kind, samples, seed=0, threads=2):
     """Mean RGB (n, 3) and its standard error of each quad (one material each) seen at cosθ."""
     import bpy
-    from addon.cycles_reference import configure_cycles, render_bpy
+    from reference.cycles import configure_cycles, render_bpy
     bpy.ops.wm.read_factory_settings(use_empty=True)
     scene = bpy.context.scene
     n = len(mats)

@@ -177,7 +177,7 @@ def test_compare_refuses_a_mistyped_mode_before_any_reference():
 
 
 def test_compare_contracts_are_the_declared_ones():
-    from engine import compare
+    from reference import compare
     assert set(compare.CONTRACTS) == set(MODES)
     for m, spec in modespec.SPECS.items():
         assert (compare.CONTRACTS[m] is None) == (not spec.contract), m

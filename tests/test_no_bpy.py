@@ -14,6 +14,21 @@ def test_no_static_blender_imports():
     assert offenders == [], f"engine modules importing Blender: {offenders}"
 
 
+def test_the_engine_never_imports_the_addon_or_the_reference():
+    """engine → addon / reference would be a back edge: the add-on and Cycles' reference
+    side (reference/) import the engine, never the other way round.  The one way from the
+    engine to them is the ``illum`` command's dispatch by module name (engine/cli.py:
+    ``illum render file.blend`` loads through addon.loader, ``illum compare`` runs
+    reference.compare), as an entry point would."""
+    edge = re.compile(r"^\s*(import|from)\s+(addon|reference)\b", re.M)
+    offenders = [str(p) for p in ENGINE.rglob("*.py") if edge.search(p.read_text())]
+    assert offenders == [], f"engine modules importing the add-on or reference/: {offenders}"
+    addon_dir = ENGINE.parent / "addon"
+    offenders = [str(p) for p in addon_dir.rglob("*.py")
+                 if re.search(r"^\s*(import|from)\s+reference\b", p.read_text(), re.M)]
+    assert offenders == [], f"add-on modules importing reference/ (it does not ship): {offenders}"
+
+
 def test_importing_every_engine_module_loads_no_blender():
     mods = sorted("engine." + ".".join(p.relative_to(ENGINE).with_suffix("").parts)
                   for p in ENGINE.rglob("*.py") if p.name != "__init__.py")

@@ -276,7 +276,7 @@ def needs_source(scene):
 def _source_scene(source, width, height):
     """The bpy scene of a .blend or a scenes/*.py builder at the given resolution."""
     import bpy
-    from .loader import _run_builder
+    from addon.loader import _run_builder
     ext = os.path.splitext(source)[1].lower()
     if ext == ".blend":
         bpy.ops.wm.open_mainfile(filepath=os.path.abspath(source))

@@ -18,10 +18,11 @@ run's plus the denoise time, its error measured on the denoised image.
 
 Outputs in DIR: results.csv, results.json, error_vs_time.png (log-log, every
 entry), report.html (images side by side with error maps).  References are
-cached by scene content, Blender version and settings (addon.cycles_reference).
+cached by scene content, Blender version and settings (reference/cycles.py).
 
-This module never imports bpy itself: the Cycles side lives in the add-on
-package and is imported only when a comparison runs.
+This module never imports bpy itself: the Cycles side (reference/cycles.py) is
+imported only when a comparison runs.  It lives outside ``engine`` (which never imports
+Blender or the add-on) and is reached through ``illum compare``.
 """
 from __future__ import annotations
 
@@ -36,8 +37,8 @@ import time
 
 import numpy as np
 
-from . import metrics
-from .modespec import SPECS
+from engine import metrics
+from engine.modespec import SPECS
 
 FULL = dict(max_bounces=12)
 #: Cycles settings each mode converges to (its contract), given max_depth d (engine/modespec.py).
@@ -47,7 +48,7 @@ DETERMINISTIC = tuple(m for m, spec in SPECS.items() if spec.deterministic)
 
 def _cycles():
     try:
-        from addon import cycles_reference
+        from reference import cycles as cycles_reference
     except ImportError as exc:
         raise ValueError(f"illum compare needs Blender's bpy module (pip install -e '.[blender]'): {exc}") from None
     return cycles_reference
@@ -69,11 +70,11 @@ def compare(scene, modes=("PATH",), budget=30.0, out_dir="compare", reference_sa
             denoise=False):
     """Run the comparison; returns the list of result rows (also written to out_dir).
     source: the .blend / builder the scene came from — Cycles renders it itself
-    where the scene has node materials (addon.cycles_reference.render_cycles)."""
-    from .imageio import write_png
-    from .render import RenderSettings, available_modes, render
+    where the scene has node materials (reference.cycles.render_cycles)."""
+    from engine.imageio import write_png
+    from engine.render import RenderSettings, available_modes, render
     if denoise:
-        from .denoise import _oidn, denoise_output
+        from engine.denoise import _oidn, denoise_output
         _oidn()                 # missing pyoidn: say so before any reference is rendered
     cy = _cycles()
     os.makedirs(out_dir, exist_ok=True)
@@ -220,7 +221,7 @@ def plot_error_vs_time(rows, path, title=""):
 
 
 def _write_html(rows, out_dir, meta):
-    from .imageio import write_png  # noqa: F401  (images were written during the runs)
+    from engine.imageio import write_png  # noqa: F401  (images were written during the runs)
     lines = [f"<html><head><meta charset='utf-8'><title>illum compare: {html.escape(meta['scene'])}</title>",
              "<style>body{font-family:sans-serif} td,th{padding:2px 8px;text-align:right} img{image-rendering:pixelated;width:256px}</style>",
              "</head><body>", f"<h1>{html.escape(meta['scene'])}: error against run time</h1>",
@@ -267,8 +268,8 @@ def main(argv):
         args = p.parse_args(argv)
     except SystemExit as exc:
         return int(exc.code or 0)
-    from .cli import _load_scene
-    from .denoise import DenoiseUnavailable
+    from engine.cli import _load_scene
+    from engine.denoise import DenoiseUnavailable
     try:
         modes = [m.strip().upper() for m in args.modes.split(",") if m.strip()]
         for m in modes:              # before the scene loads and any reference renders
