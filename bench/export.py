@@ -92,7 +92,7 @@ def _instancing_run(n_instances, instancing):
     t0 = time.perf_counter()
     sc = export_scene(dg, instancing=instancing)
     t_export = time.perf_counter() - t0
-    out = render(sc, RenderSettings(mode="PREVIEW", samples=1))
+    out = render(sc, RenderSettings(mode="PREVIEW", samples=1, options={"film_transparent": True}))  # alpha: coverage
     _, peak = tracemalloc.get_traced_memory()
     tracemalloc.stop()
     tm = out.stats["timings"]

@@ -40,6 +40,7 @@ def test_rows_are_bottom_up(empty_scene, tmp_path):
     H.camera(location=(0, -5, 0), rotation=(math.radians(90), 0, 0))
     p = H.plane(size=400, location=(0, 0, -1))        # horizon at the image centre; floor below
     sc.illum.mode, sc.illum.samples = "PREVIEW", 1
+    sc.render.film_transparent = True          # alpha marks the floor (an opaque film is all 1)
     out = tmp_path / "half.exr"
     H.exr_output(sc, out)
     bpy.ops.render.render(write_still=True)

@@ -31,6 +31,8 @@ def _load_scene(spec, frame, width=None, height=None, percent=None):
         return demo_scene(*((width, height) if width and height else ())), {}
     if not os.path.exists(spec):
         raise ValueError(f"scene {spec!r}: no such file (give 'demo', a .blend or a scenes/*.py builder)")
+    if os.path.isdir(spec):
+        raise ValueError(f"scene {spec!r}: is a directory, not a .blend file or a .py builder")
     ext = os.path.splitext(spec)[1].lower()
     if ext not in (".blend", ".py"):
         raise ValueError(f"scene {spec!r}: expected 'demo', a .blend file or a .py scene builder")
@@ -40,7 +42,17 @@ def _load_scene(spec, frame, width=None, height=None, percent=None):
     except ImportError as exc:
         raise ValueError(f"scene {spec!r}: reading {ext} files needs Blender's bpy module "
                          f"(pip install -e '.[blender]'): {exc}") from None
-    return loader.load_scene(spec, frame=frame, width=width, height=height, percent=percent)
+    try:
+        return loader.load_scene(spec, frame=frame, width=width, height=height, percent=percent)
+    except ValueError:
+        raise
+    except SyntaxError as exc:          # a builder that does not parse
+        raise ValueError(f"scene {spec!r}: SyntaxError: {exc.msg} (line {exc.lineno})") from exc
+    except RuntimeError as exc:         # Blender refusing the file (truncated, not a .blend)
+        msg = str(exc).strip().replace("Error: ", "").splitlines()[0] if str(exc).strip() else "cannot be read"
+        raise ValueError(f"scene {spec!r}: Blender cannot open it: {msg}") from exc
+    except Exception as exc:            # noqa: BLE001  (a builder raising)
+        raise ValueError(f"scene {spec!r}: the builder failed: {type(exc).__name__}: {exc}") from exc
 
 
 def _progress_bar(enabled):
@@ -65,11 +77,43 @@ def _progress_bar(enabled):
     return cb, bar.close
 
 
+def _check_outputs(args, path):
+    """Every file the render will write, checked before the scene loads (issue 23: a bad
+    path used to fail after the whole render, and the image was lost)."""
+    from .imageio import IMAGE_EXTENSIONS, check_output
+    check_output(path, "output", IMAGE_EXTENSIONS)
+    if args.denoise:
+        root, ext = os.path.splitext(path)
+        check_output(f"{root}_noisy{ext}", "output (the raw image beside the denoised one)")
+    if args.json:
+        check_output(args.json, "--json")
+
+
+def _write_or_keep(write, path, what):
+    """``write(path)``; if that still fails at the end (the disk filled, the directory
+    went away), the finished render goes to a file in the temporary directory and the
+    error says where — it is never thrown away."""
+    try:
+        write(path)
+        return path
+    except OSError as exc:
+        import tempfile
+        root, ext = os.path.splitext(os.path.basename(path))
+        fd, keep = tempfile.mkstemp(prefix=f"illum-{root}-", suffix=ext)
+        os.close(fd)
+        write(keep)
+        raise ValueError(f"{what} {path}: could not be written ({exc.strerror or exc}); "
+                         f"the render was kept in {keep}") from None
+
+
 def cmd_render(args):
     from . import render as render_fn
-    from .imageio import write_image
+    from .imageio import write_image, write_text
     from .render import RenderSettings
     t0 = time.perf_counter()
+    out_path = args.output
+    if out_path:
+        _check_outputs(args, out_path)
     scene, file_settings = _load_scene(args.scene, args.frame, args.width, args.height, args.percent)
     t_load = time.perf_counter() - t0
     fields = dict(file_settings)
@@ -103,32 +147,38 @@ def cmd_render(args):
         _oidn()                 # fail before rendering, with the install command
         fields["options"] = dict(fields.get("options") or {}, denoising_passes=True)
     settings = RenderSettings(**{k: v for k, v in fields.items() if k in RenderSettings.__dataclass_fields__})
-    cancelled = {"flag": False}
+    path = out_path or f"{scene.name}.png"
+    if not out_path:
+        _check_outputs(args, path)
+    settings.validate()                  # bad settings refused before the progress bar starts
+    cancelled = {"flag": False, "signal": None}
 
-    def on_sigint(signum, frame):
+    def on_signal(signum, frame):
+        # SIGINT (Ctrl-C) and SIGTERM (what a farm manager sends): stop, write the partial image
         if cancelled["flag"]:
             raise KeyboardInterrupt
-        cancelled["flag"] = True
-        print("\ninterrupted: finishing the current chunk and writing the partial image "
+        cancelled["flag"], cancelled["signal"] = True, signum
+        name = "interrupted" if signum == signal.SIGINT else "terminated"
+        print(f"\n{name}: finishing the current chunk and writing the partial image "
               "(Ctrl-C again to abort)", file=sys.stderr)
-    old = signal.signal(signal.SIGINT, on_sigint)
+    old = {s: signal.signal(s, on_signal) for s in (signal.SIGINT, signal.SIGTERM)}
     cb, close = _progress_bar(not args.quiet)
     try:
         out = render_fn(scene, settings, progress=cb, cancel=lambda: cancelled["flag"])
     finally:
         close()
-        signal.signal(signal.SIGINT, old)
+        for s, h in old.items():
+            signal.signal(s, h)
     out.stats["timings"]["load"] = t_load
-    path = args.output or f"{scene.name}.png"
     noisy_path = None
     if args.denoise:
         from .denoise import denoise_output
         denoise_output(out)
         root, ext = os.path.splitext(path)
-        noisy_path = f"{root}_noisy{ext}"
-        write_image(noisy_path, out.passes["Noisy Image"])
+        noisy_path = _write_or_keep(lambda p: write_image(p, out.passes["Noisy Image"]),
+                                    f"{root}_noisy{ext}", "output")
         out.stats["denoise"]["noisy_output"] = noisy_path
-    write_image(path, out.image, out.passes)
+    path = _write_or_keep(lambda p: write_image(p, out.image, out.passes), path, "output")
     s = out.stats
     print(f"{path}: {scene.camera.width}x{scene.camera.height}, mode {s['mode']}, "
           f"{s['samples']} spp, {s['timings']['total']:.2f} s render "
@@ -146,9 +196,11 @@ def cmd_render(args):
         report = {"scene": scene.name, "output": path, "noisy_output": noisy_path, "cancelled": out.cancelled,
                   "settings": {k: getattr(settings, k) for k in RenderSettings.__dataclass_fields__},
                   "stats": s, "log": out.log}
-        with open(args.json, "w") as f:
-            json.dump(report, f, indent=2, default=_json_default)
-    return 130 if out.cancelled else 0
+        _write_or_keep(lambda p: write_text(p, json.dumps(report, indent=2, default=_json_default)),
+                       args.json, "--json")
+    if out.cancelled:
+        return 128 + int(cancelled["signal"] or signal.SIGINT)     # 130 Ctrl-C, 143 SIGTERM
+    return 0
 
 
 def _json_default(o):
@@ -234,22 +286,38 @@ def build_parser():
 
 
 def main(argv=None):
+    """Every failure ends in one ``illum: error:`` line (rc 2 for bad input, 1 for anything
+    else); ``--debug`` (anywhere on the line) adds the traceback."""
     argv = list(sys.argv[1:] if argv is None else argv)
-    if argv[:1] and argv[0] in _MODULE_COMMANDS:
-        mod = _module_command(argv[0])
-        if mod is not None:
-            return int(mod.main(argv[1:]) or 0)
-    args = build_parser().parse_args(argv)
+    debug = "--debug" in argv
+    argv = [a for a in argv if a != "--debug"]
     from .denoise import DenoiseUnavailable
     try:
+        if argv[:1] and argv[0] in _MODULE_COMMANDS:
+            mod = _module_command(argv[0])
+            if mod is not None:
+                return int(mod.main(argv[1:]) or 0)
+        args = build_parser().parse_args(argv)
         if args.command == "render":
             return cmd_render(args)
         if args.command == "modes":
             return cmd_modes(args)
     except (ValueError, DenoiseUnavailable) as exc:
-        print(f"illum: error: {exc}", file=sys.stderr)
+        _report(exc, debug, f"illum: error: {exc}")
         return 2
+    except Exception as exc:        # noqa: BLE001  (never a bare traceback)
+        _report(exc, debug, f"illum: error: {type(exc).__name__}: {exc}")
+        return 1
     return 1
+
+
+def _report(exc, debug, line):
+    if debug:
+        import traceback
+        traceback.print_exception(exc)
+    print(line + ("" if debug else "  (--debug shows the traceback)"
+                  if not isinstance(exc, ValueError) or exc.__cause__ is not None else ""),
+          file=sys.stderr)
 
 
 if __name__ == "__main__":

@@ -122,9 +122,16 @@ class Film:
     def _n(self):
         return np.maximum(self.count, 1).astype(np.float32)[..., None]
 
+    #: Film > Transparent off: the image is opaque where it was sampled (Cycles writes alpha 1
+    #: for every camera ray then; only a transparent film lets the world and holdouts through)
+    opaque = False
+
     def image(self):
-        """(H,W,4) float32 mean RGBA."""
-        return self.sum / self._n()
+        """(H,W,4) float32 mean RGBA (alpha 1 where sampled when ``opaque``)."""
+        img = self.sum / self._n()
+        if self.opaque:
+            img[..., 3] = np.where(self.count > 0, 1.0, img[..., 3])
+        return img
 
     def variance(self):
         """(H,W,3) float32 variance of the pixel MEAN (sample variance / n)."""

@@ -244,7 +244,9 @@ def plot_chromaticity(image_linear_rgb, out_png, title: str | None = None,
     ax.set_title(title or "CIE 1931 xy chromaticity")
     ax.legend(loc="upper center", bbox_to_anchor=(0.5, -0.08), ncol=2, fontsize=8, frameon=False)
     fig.subplots_adjust(left=0.1, right=0.97, top=0.95, bottom=0.17)
-    fig.savefig(str(out_png), format="png")
+    from .imageio import atomic_path
+    with atomic_path(out_png) as tmp:
+        fig.savefig(tmp, format="png")
     return {"pixels": n_px, "plotted": int(len(xy)), "fraction_outside": frac}
 
 

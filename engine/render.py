@@ -320,6 +320,7 @@ def render(scene: Scene, settings: RenderSettings | None = None, progress=None, 
 
     cam = scene.camera
     film = Film(cam.width, cam.height, settings.filter, settings.filter_width)
+    film.opaque = not bool(settings.options.get("film_transparent", False))   # as Cycles
     region = region_of(cam)
     ctx = RenderContext(scene, settings, bvh, pack_camera(cam), film, region, stats, left_out,
                         cancel, lambda f, msg: emit(f, "prepare", msg), plan, accel)

@@ -16,6 +16,7 @@ SCENE is 'demo', a .blend or a scenes/*.py builder (engine.cli._load_scene).
 from __future__ import annotations
 
 import argparse
+import os
 import sys
 import time
 
@@ -33,7 +34,8 @@ def render_grid(scene, samples=4, shadows=False, seed=0, options=None):
     for sh, _ in SHADINGS:
         for mo, _ in MODELS:
             st = RenderSettings(mode="LOCAL", samples=samples, shading=sh, model=mo, shadows=shadows,
-                                seed=seed, options=dict(options or {}))
+                                seed=seed, options=dict({"film_transparent": True}, **(options or {})))
+            # (a transparent film: the sheet reads coverage, and shows the background, from alpha)
             out[sh, mo] = render(scene, st)
     return out
 
@@ -106,7 +108,9 @@ def make_sheet(results, path, title="", row=None, exposure=None):
     ax.grid(alpha=0.3)
     if title:
         fig.suptitle(title, fontsize=12, y=0.985)
-    fig.savefig(path, bbox_inches="tight")
+    from .imageio import atomic_path
+    with atomic_path(path) as tmp:
+        fig.savefig(tmp, bbox_inches="tight", format=os.path.splitext(str(path))[1][1:].lower() or "png")
     plt.close(fig)
     return path, row, scale
 

@@ -38,6 +38,7 @@ import time
 import numpy as np
 
 from engine import metrics
+from engine.imageio import atomic_path, write_text
 from engine.modespec import SPECS
 
 FULL = dict(max_bounces=12)
@@ -182,16 +183,17 @@ def _cpu_model():
 
 def _write_outputs(rows, out_dir, scene, modes, budget, reference_samples):
     keys = sorted({k for r in rows for k in r}, key=lambda k: (k not in ("renderer", "mode", "samples", "seconds"), k))
-    with open(os.path.join(out_dir, "results.csv"), "w", newline="") as f:
-        w = csv.DictWriter(f, fieldnames=keys)
-        w.writeheader()
-        for r in rows:
-            w.writerow(r)
+    import io
+    buf = io.StringIO(newline="")
+    w = csv.DictWriter(buf, fieldnames=keys)
+    w.writeheader()
+    for r in rows:
+        w.writerow(r)
+    write_text(os.path.join(out_dir, "results.csv"), buf.getvalue())
     meta = {"scene": scene.name, "resolution": [scene.camera.width, scene.camera.height],
             "modes": list(modes), "budget_seconds": budget, "reference_samples": reference_samples,
             "environment": _environment(), "rows": rows}
-    with open(os.path.join(out_dir, "results.json"), "w") as f:
-        json.dump(meta, f, indent=2)
+    write_text(os.path.join(out_dir, "results.json"), json.dumps(meta, indent=2))
     plot_error_vs_time(rows, os.path.join(out_dir, "error_vs_time.png"), title=f"{scene.name}: error against run time")
     _write_html(rows, out_dir, meta)
 
@@ -217,7 +219,8 @@ def plot_error_vs_time(rows, path, title=""):
     ax.grid(True, which="both", alpha=0.3)
     ax.legend(fontsize=7)
     fig.tight_layout()
-    fig.savefig(path)
+    with atomic_path(path) as tmp:
+        fig.savefig(tmp, format="png")
 
 
 def _write_html(rows, out_dir, meta):
@@ -247,8 +250,7 @@ def _write_html(rows, out_dir, meta):
         if f.startswith("reference_"):
             lines.append(f"<figure style='display:inline-block'><img src='images/{f}'><figcaption>{f[:-4]}</figcaption></figure>")
     lines.append("</p></body></html>")
-    with open(os.path.join(out_dir, "report.html"), "w") as f:
-        f.write("\n".join(lines))
+    write_text(os.path.join(out_dir, "report.html"), "\n".join(lines))
 
 
 def main(argv):

@@ -333,7 +333,9 @@ def _seeded(make_bscene, samples, seeds, f, cache, settings):
     var = (stack[..., :3].var(axis=0, ddof=1) / len(seeds)).astype(np.float32) if len(seeds) > 1 else None
     if cache:
         CACHE.mkdir(parents=True, exist_ok=True)
-        np.savez_compressed(f, mean=mean, var=var if var is not None else np.zeros(0), seconds=seconds)
+        from engine.imageio import atomic_path
+        with atomic_path(f) as tmp:        # a killed reference render leaves no truncated cache
+            np.savez_compressed(tmp, mean=mean, var=var if var is not None else np.zeros(0), seconds=seconds)
     return mean, var, seconds / len(seeds)
 
 

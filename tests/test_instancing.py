@@ -296,7 +296,7 @@ def test_ten_thousand_instances_of_a_20k_triangle_mesh_render_in_little_memory()
     assert flat_bytes > 16e9
     render(_field_scene(2, 8, 4, 4, 3), RenderSettings(mode="PREVIEW", samples=1))  # compile untraced
     tracemalloc.start()
-    out = render(sc, RenderSettings(mode="PREVIEW", samples=1))
+    out = render(sc, RenderSettings(mode="PREVIEW", samples=1, options={"film_transparent": True}))
     _, peak = tracemalloc.get_traced_memory()
     tracemalloc.stop()
     assert out.stats["instances"] == {"count": 10_000, "flattened": False,

@@ -255,7 +255,7 @@ def test_shading_normal_pass_unit_and_flat_normals():
     sc = Scene(vertices=v.astype(np.float32), triangles=t, normals=n[t].astype(np.float32),
                smooth=np.ones(len(t), bool), materials=mats,
                lights=Lights.make(["POINT"], position=[(1, 1, 3)]), camera=cam)
-    out = render(sc, settings(shading="PHONG"))
+    out = render(sc, settings(shading="PHONG", options={"film_transparent": True}))  # alpha: coverage
     sn = out.passes["Shading Normal"]
     hit = out.image[..., 3] > 0
     assert hit.sum() > 100

@@ -83,7 +83,7 @@ class Patches:
         """(nodes, C) area-weighted means of per-patch ``values`` (P, C)."""
         rows, cols, w = self.node_weights
         v = np.asarray(values, np.float64)
-        flat = v.reshape(v.shape[0], -1)
+        flat = v.reshape(v.shape[0], int(np.prod(v.shape[1:], dtype=np.int64)))   # P may be 0
         out = np.zeros((self.node_count, flat.shape[1]))
         for c in range(flat.shape[1]):
             out[:, c] = np.bincount(rows, weights=w * flat[cols, c], minlength=self.node_count)

@@ -151,6 +151,8 @@ def error_bound(F, rho, E, B, c=None):
     """(relative residual Σ A|r| / Σ A|B| is computed by the solvers; this is)
     the relative error bound ‖r‖∞ / ((1 − c) ‖B‖∞), r = E + ρFB − B, c = ‖ρF‖∞;
     None where c ≥ 1 (no bound from the contraction)."""
+    if np.size(B) == 0:                      # no patches (an empty scene): nothing to be wrong
+        return 0.0
     c = contraction(F, rho) if c is None else c
     if c >= 1.0:
         return None

@@ -1,0 +1,150 @@
+"""Nothing lost, nothing silent (issue 23), for what ``illum`` writes:
+
+* every output is written atomically (engine/imageio.py ``atomic_path``): a failing or
+  killed write leaves the previous file whole and no temporary file behind;
+* output paths (image, --json, the raw image beside a denoised one) are checked before the
+  scene loads, so a missing or unwritable directory or an unknown extension costs no render;
+* a write that still fails at the end keeps the finished render in the temporary directory
+  and says where;
+* SIGTERM (what a farm manager sends) is handled like Ctrl-C: the partial image is written
+  and the exit status is 143;
+* every failure is one ``illum: error:`` line, the traceback only with ``--debug``.
+"""
+import glob
+import os
+import signal
+import subprocess
+import sys
+import time
+
+import numpy as np
+import pytest
+
+from engine import imageio
+
+ILLUM = [sys.executable, "-m", "engine.cli"]
+SLOW = ["--mode", "preview", "--samples", "100000", "--width", "64", "--height", "48"]
+
+
+def run(*args, timeout=120, **kw):
+    t0 = time.perf_counter()
+    r = subprocess.run(ILLUM + list(args), capture_output=True, text=True, timeout=timeout, **kw)
+    return r, time.perf_counter() - t0
+
+
+def _img(v):
+    return np.full((4, 5, 4), v, np.float32)
+
+
+@pytest.mark.parametrize("ext", [".png", ".exr"])
+def test_a_failing_write_leaves_the_old_file_and_no_temporary(tmp_path, monkeypatch, ext):
+    path = tmp_path / f"out{ext}"
+    imageio.write_image(path, _img(0.25))
+    before = path.read_bytes()
+
+    class Boom(RuntimeError):
+        pass
+
+    if ext == ".png":
+        from PIL import Image
+
+        def save(self, fp, *a, **k):
+            with open(fp, "wb") as f:
+                f.write(b"\x89PNG half a file")           # a partial write, then the failure
+            raise Boom("disk full")
+        monkeypatch.setattr(Image.Image, "save", save)
+    else:
+        import OpenEXR
+
+        class File:
+            def __init__(self, *a, **k):
+                pass
+
+            def __enter__(self):
+                return self
+
+            def __exit__(self, *a):
+                return False
+
+            def write(self, fp):
+                with open(fp, "wb") as f:
+                    f.write(b"v/1\x01 half")
+                raise Boom("disk full")
+        monkeypatch.setattr(OpenEXR, "File", File)
+    with pytest.raises(Boom):
+        imageio.write_image(path, _img(0.75))
+    assert path.read_bytes() == before
+    assert os.listdir(tmp_path) == [path.name]
+
+
+def test_a_write_replaces_whole_keeps_permissions_and_leaves_nothing_else(tmp_path):
+    path = tmp_path / "o.png"
+    imageio.write_image(path, _img(0.1))
+    mask = os.umask(0)
+    os.umask(mask)
+    assert os.stat(path).st_mode & 0o777 == 0o666 & ~mask          # not mkstemp's 0600
+    os.chmod(path, 0o640)
+    imageio.write_image(path, _img(0.9))
+    assert os.stat(path).st_mode & 0o777 == 0o640
+    got = imageio.read_image(path)
+    assert got[..., 0].min() > 0.5
+    assert os.listdir(tmp_path) == ["o.png"]
+
+
+@pytest.mark.parametrize("args, word", [
+    (["-o", "{tmp}/missing/dir/out.png"], "does not exist"),
+    (["-o", "{tmp}/out.tiff"], "unsupported extension"),
+    (["-o", "{tmp}"], "unsupported extension"),
+    (["-o", "{tmp}/out.png", "--json", "{tmp}/nowhere/r.json"], "--json"),
+    (["-o", "{tmp}/afile/out.png"], "does not exist"),                 # a file where a folder should be
+])
+def test_bad_output_paths_are_refused_before_any_work(tmp_path, args, word):
+    (tmp_path / "afile").write_text("x")
+    args = [a.replace("{tmp}", str(tmp_path)) for a in args]
+    r, seconds = run("render", "demo", *args, *SLOW)
+    assert r.returncode == 2 and word in r.stderr and "Traceback" not in r.stderr, r.stderr
+    assert seconds < 60                 # refused up front, not after 100 000 samples
+    assert not glob.glob(str(tmp_path / "*.png"))
+
+
+def test_a_write_failing_at_the_end_keeps_the_render(tmp_path):
+    from engine.cli import _write_or_keep
+    kept = []
+
+    def write(p):
+        if p == str(tmp_path / "gone" / "o.png"):
+            raise FileNotFoundError(2, "No such file or directory")
+        imageio.write_image(p, _img(0.5))
+        kept.append(p)
+    with pytest.raises(ValueError) as e:
+        _write_or_keep(write, str(tmp_path / "gone" / "o.png"), "output")
+    assert kept and os.path.exists(kept[0]) and kept[0] in str(e.value)
+    assert "could not be written" in str(e.value)
+    os.remove(kept[0])
+
+
+def test_sigterm_writes_the_partial_image_and_exits_143(tmp_path):
+    out = tmp_path / "partial.png"
+    p = subprocess.Popen(ILLUM + ["render", "demo", "-o", str(out), *SLOW],
+                         stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
+    deadline = time.time() + 300
+    buf = ""
+    while time.time() < deadline and "sample" not in buf:
+        buf += p.stderr.read(1) or ""
+    p.send_signal(signal.SIGTERM)
+    _, err = p.communicate(timeout=120)
+    assert p.returncode == 143, buf + err
+    assert "terminated" in err and "partial image" in err
+    img = imageio.read_image(out)
+    assert img.shape == (48, 64, 4) and img[..., :3].max() > 0.05
+    assert [f for f in os.listdir(tmp_path) if f != "partial.png"] == []
+
+
+def test_an_unexpected_error_is_one_line_and_debug_shows_the_traceback(tmp_path):
+    # a --json value that is a directory passes argparse but not the output check: ValueError
+    r, _ = run("render", "demo", "-o", str(tmp_path / "o.png"), "--json", str(tmp_path), "-q",
+               "--mode", "preview", "--samples", "1")
+    assert r.returncode == 2 and r.stderr.strip().startswith("illum: error: --json")
+    assert "Traceback" not in r.stderr
+    r, _ = run("render", "demo", "-o", str(tmp_path / "o.png"), "--option", "shadow_sample=1", "--debug")
+    assert r.returncode == 2 and "did you mean" in r.stderr and "Traceback" in r.stderr
