@@ -8,8 +8,9 @@ Writes into ``dist/``:
   ``vendor/`` on ``sys.path``).  numba must already be importable by that
   Blender's Python (Debian's blender: ``apt install python3-numba``).
 * ``illum-<version>-<platform>.zip`` for each platform (``windows_x64``,
-  ``macos_arm64``, ``macos_x64``, ``linux_x64``: Blender's name for a split
-  build, ``blender --command extension build --split-platforms``) — extension
+  ``macos_arm64``, ``linux_x64``: Blender's name for a split build,
+  ``blender --command extension build --split-platforms``; no ``macos_x64``,
+  see :data:`NOT_SHIPPED`) — extension
   (Blender 4.2+): the same files at the top level, ``wheels/`` with that
   platform's CPython 3.11 wheels of :data:`WHEELS` (``pip download`` at build
   time, the same pinned versions for every platform) and a manifest whose
@@ -41,21 +42,26 @@ ROOT = os.path.dirname(HERE)
 SKIP_DIRS = {"__pycache__", ".pytest_cache", "vendor", "wheels"}
 SKIP_FILES = {"build.py"}
 
-# The extension's wheels, one version for every platform.  numba 0.62.1 / llvmlite 0.45.1
-# are the last with macOS x86_64 wheels (0.63 dropped Intel Macs; numba 0.63+ also needs
-# macOS 12 on arm64 where Blender 4.2 starts at 11.2); they support numpy 1.26 (Blender
-# 4.2 - 5.0 bundle it) and CPython 3.11.
-WHEELS = ("numba==0.62.1", "llvmlite==0.45.1", "OpenEXR==3.5.5", "pillow==13.0.0",
+# The extension's wheels, one version for every platform: numba and llvmlite as the
+# test suite runs them (numba 0.68 supports the numpy 1.26 Blender 4.2 - 5.0 bundle).
+WHEELS = ("numba==0.68.1", "llvmlite==0.50.0", "OpenEXR==3.5.5", "pillow==13.0.0",
           "pypng==0.20220715.0")
 PYTHON = "3.11"          # Blender 4.2 - 5.0's Python
 
 # Blender platform -> pip --platform tags (pip expands a macOS tag to older releases
 # and universal2 itself; manylinux is listed down from glibc 2.28, Blender 4.2's floor).
+# macOS 12: numba 0.63+ has no macOS 11 wheels (Blender 4.2 itself starts at 11.2).
 PLATFORMS = {
     "windows-x64": ["win_amd64"],
-    "macos-arm64": ["macosx_11_0_arm64"],
-    "macos-x64": ["macosx_11_0_x86_64"],
+    "macos-arm64": ["macosx_12_0_arm64"],
     "linux-x64": [f"manylinux_2_{m}_x86_64" for m in range(28, 16, -1)] + ["manylinux2014_x86_64"],
+}
+NOT_SHIPPED = {
+    "macos-x64": "numba has no macOS x86_64 wheels after 0.62.1 (0.63 dropped Intel Macs), and with "
+                 "0.62.1 / llvmlite 0.45.1 LLVM spent over 15 min optimising LOCAL's parallel row "
+                 "kernel (engine/integrators/local.py _local_rows) without finishing, where 0.68.1 "
+                 "compiles it in 37 s on the same machine; "
+                 "Blender 5.0 has no Intel Mac build either (4.5 LTS is the last)",
 }
 
 
@@ -153,6 +159,9 @@ def build(out_dir, wheels=True, platforms=None, wheel_cache=None):
     with no wheels (``wheels=False`` or every download failed) the dict holds one
     entry under ``None``: ``illum-<version>-extension.zip`` without wheels."""
     platforms = list(platforms or PLATFORMS)
+    for p in platforms:
+        if p in NOT_SHIPPED:
+            raise ValueError(f"{p}: not built: {NOT_SHIPPED[p]}")
     unknown = [p for p in platforms if p not in PLATFORMS]
     if unknown:
         raise ValueError(f"unknown platform(s) {unknown}: choose from {list(PLATFORMS)}")
@@ -192,15 +201,18 @@ def build(out_dir, wheels=True, platforms=None, wheel_cache=None):
 def main(argv=None):
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--out", default=os.path.join(ROOT, "dist"))
-    ap.add_argument("--platforms", nargs="+", default=list(PLATFORMS), choices=list(PLATFORMS),
+    ap.add_argument("--platforms", nargs="+", default=list(PLATFORMS), choices=[*PLATFORMS, *NOT_SHIPPED],
                     metavar="PLATFORM", help=f"extension platforms (default: all of {', '.join(PLATFORMS)})")
     ap.add_argument("--no-wheels", action="store_true",
                     help="download nothing: one extension zip without wheels")
     ap.add_argument("--wheel-cache", default=None,
                     help="keep downloaded wheels here (<dir>/<platform>/) for the next build")
     a = ap.parse_args(argv)
-    legacy, zips, errors = build(a.out, wheels=not a.no_wheels, platforms=a.platforms,
-                                 wheel_cache=a.wheel_cache)
+    try:
+        legacy, zips, errors = build(a.out, wheels=not a.no_wheels, platforms=a.platforms,
+                                     wheel_cache=a.wheel_cache)
+    except ValueError as exc:
+        ap.error(str(exc))
     print(legacy)
     for plat, (path, names) in zips.items():
         size = os.path.getsize(path) / 2**20

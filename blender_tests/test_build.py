@@ -13,7 +13,7 @@ import zipfile
 import pytest
 
 ROOT = os.path.dirname(os.path.dirname(os.path.abspath(__file__)))
-PLATFORMS = ("windows-x64", "macos-arm64", "macos-x64", "linux-x64")
+PLATFORMS = ("windows-x64", "macos-arm64", "linux-x64")   # macos-x64: build.NOT_SHIPPED
 # Blender's platform names (blender_ext.py: platform_from_this_system's system-machine pairs)
 BLENDER_PLATFORMS = {"windows-x64", "windows-arm64", "macos-x64", "macos-arm64", "linux-x64", "linux-arm64"}
 
@@ -108,6 +108,14 @@ def test_manifest_validates_with_blender_ext(tmp_path):
 
 
 # ---------------------------------------------------------------- one zip per platform
+
+def test_macos_x64_is_refused_with_its_reason(tmp_path):
+    build = _build_module()
+    assert set(build.PLATFORMS) == set(PLATFORMS) and set(build.NOT_SHIPPED) == {"macos-x64"}
+    with pytest.raises(ValueError, match="macos-x64: not built: numba has no macOS x86_64 wheels"):
+        build.build(str(tmp_path / "dist"), platforms=["linux-x64", "macos-x64"])
+    assert not (tmp_path / "dist").exists()
+
 
 @pytest.fixture(scope="session")
 def platform_build(tmp_path_factory):
