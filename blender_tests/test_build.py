@@ -31,7 +31,7 @@ def _build_module():
 def _validators():
     """{Blender version: its bl_pkg/cli/blender_ext.py}: the installed bpy's and those of
     the .venv-bpy4* environments .ci/run makes beside .venv (Blender 4.2 LTS, 4.5 LTS)."""
-    found = {}
+    found, pythons = {}, {}
     pattern = os.path.join("lib", "python3*", "site-packages", "bpy", "*", "scripts", "addons_core",
                            "bl_pkg", "cli", "blender_ext.py")
     prefixes = [sys.prefix] + sorted(glob.glob(os.path.join(ROOT, ".venv-bpy4*")))
@@ -39,10 +39,12 @@ def _validators():
         for tool in glob.glob(os.path.join(prefix, pattern)):
             ver = tool.split(os.sep + "bpy" + os.sep)[1].split(os.sep)[0]
             found.setdefault(ver, tool)
-    return found
+            pythons.setdefault(ver, sys.executable if prefix == sys.prefix
+                               else os.path.join(prefix, "bin", "python"))
+    return found, pythons
 
 
-VALIDATORS = _validators()
+VALIDATORS, BLENDER_PYTHONS = _validators()
 
 
 def _load_tool(ver):
@@ -234,3 +236,44 @@ def test_platform_zips_match_blenders_split_build(platform_build, tmp_path):
             mine = tomllib.loads(ours.read("blender_manifest.toml").decode())
             assert gen["platforms"] == mine["platforms"] == [plat], (bver, plat)
             assert sorted(gen["wheels"]) == sorted(mine["wheels"]), (bver, plat)
+
+
+INSTALL = r"""
+import os, sys
+import bpy
+import addon_utils
+r = bpy.ops.extensions.package_install_files(filepath=sys.argv[-1], repo="user_default", enable_on_install=True)
+mods = [m.__name__ for m in addon_utils.modules() if m.__name__.endswith(".illum")]
+site = bpy.utils.user_resource("EXTENSIONS", path=os.path.join(".local", "lib", "python3.11", "site-packages"))
+bpy.context.scene.render.engine = "ILLUM"
+print("RESULT", repr((sorted(r), [m for m in mods if addon_utils.check(m)[1]],
+      sorted(f[:-len(".dist-info")] for f in os.listdir(site) if f.endswith(".dist-info")),
+      bpy.context.scene.render.engine)), flush=True)
+# bpy 4.2.23 segfaults at interpreter exit once addon.properties.register() has run (from
+# the repository too, and after unregister; bpy 5.0 exits cleanly): not what this checks
+os._exit(0)
+"""
+
+
+@pytest.mark.parametrize("bver", ["4.2", "5.0"])
+def test_this_platforms_zip_installs_in_blender(platform_build, bver, tmp_path):
+    """Blender (4.2 LTS from .venv-bpy42, 5.0 the bpy at hand) installs this machine's
+    platform zip from disk into a scratch user directory: the add-on is enabled, ILLUM
+    is a render engine, and every wheel the manifest lists is installed.  (The script
+    leaves with os._exit: bpy 4.2.23 segfaults at exit after the add-on's properties
+    were registered, a separate bug.)"""
+    if bver not in VALIDATORS:
+        pytest.skip(f"no Blender {bver} (bpy {bver} under .venv or .venv-bpy42); found {sorted(VALIDATORS)}")
+    plat = _load_tool(bver).platform_from_this_system()
+    if plat not in PLATFORMS:
+        pytest.skip(f"this machine is {plat}: no zip for it")
+    _, (path, wheels) = _zip_for(platform_build, plat)
+    env = {k: v for k, v in os.environ.items() if not k.startswith("BLENDER_USER")}
+    env["BLENDER_USER_RESOURCES"] = str(tmp_path / "user")
+    p = subprocess.run([BLENDER_PYTHONS[bver], "-c", INSTALL, path], capture_output=True, text=True,
+                       timeout=300, env=env, cwd=str(tmp_path))
+    line = [l for l in p.stdout.splitlines() if l.startswith("RESULT ")]
+    assert p.returncode == 0 and line, p.stdout[-2000:] + p.stderr[-2000:]
+    ops, enabled, dists, engine = eval(line[0][len("RESULT "):])
+    assert ops == ["FINISHED"] and enabled == ["bl_ext.user_default.illum"] and engine == "ILLUM"
+    assert dists == sorted("-".join(w.split("-")[:2]) for w in wheels), (dists, wheels)
