@@ -39,7 +39,7 @@ OPTIONAL = {"pyoidn": "denoise", "flip_evaluator": "test"}   # extras, imported 
 # Runtime dependencies the add-on never reaches: imported only inside these functions,
 # which only the CLI's commands call (illum render's progress bar, illum compare / sheet / gamut).
 CLI_ONLY = {"tqdm": {("engine/cli.py", "_progress_bar")},
-            "matplotlib": {("engine/compare.py", "plot_error_vs_time"), ("engine/gamut.py", "plot_chromaticity"),
+            "matplotlib": {("reference/compare.py", "plot_error_vs_time"), ("engine/gamut.py", "plot_chromaticity"),
                            ("engine/sheet.py", "make_sheet")}}
 
 
@@ -47,7 +47,7 @@ def _imports():
     """[(top-level module, file, enclosing function or None, guarded by try/except)]."""
     std = set(sys.stdlib_module_names)
     found = []
-    for top in ("engine", "addon"):
+    for top in ("engine", "addon", "reference"):       # reference/: illum compare and Cycles
         for path in sorted((ROOT / top).rglob("*.py")):
             rel = path.relative_to(ROOT).as_posix()
             tree = ast.parse(path.read_text())
@@ -76,7 +76,7 @@ def _imports():
                     mods = [child.args[0].value]
                 for m in mods:
                     name = m.split(".")[0]
-                    if name not in std and name not in ("engine", "addon"):
+                    if name not in std and name not in ("engine", "addon", "reference"):
                         found.append((name, rel, func, guarded))
                 if isinstance(child, (ast.FunctionDef, ast.AsyncFunctionDef)):
                     visit(child, child.name if func is None else func, guarded)
@@ -107,7 +107,7 @@ def test_every_third_party_import_is_declared():
             if DIST[mod] not in RUNTIME:
                 bad.append(f"{path}: {mod} ({DIST[mod]}) is not in pyproject's dependencies")
         elif mod in BLENDER:
-            if not path.startswith("addon/"):
+            if not path.startswith(("addon/", "reference/")):
                 bad.append(f"{path}: the engine imports Blender's {mod}")
         elif mod in OPTIONAL:
             if OPTIONAL[mod] not in EXTRAS or _canon(mod) not in {_canon(d) for d in EXTRAS[OPTIONAL[mod]]}:
@@ -129,8 +129,8 @@ def test_extension_zips_carry_what_the_addon_imports():
     carried = {_canon(w.split("==")[0]) for w in build.WHEELS}
     bad = []
     for mod, path, func, _ in IMPORTS:
-        if mod not in DIST or mod in BUNDLED_WITH_BLENDER:
-            continue
+        if mod not in DIST or mod in BUNDLED_WITH_BLENDER or path.startswith("reference/"):
+            continue                    # (reference/ is not in the add-on's zips)
         if mod in CLI_ONLY:
             if (path, func) not in CLI_ONLY[mod]:
                 bad.append(f"{path}:{func}: {mod} imported outside the CLI-only functions {sorted(CLI_ONLY[mod])}")
@@ -142,7 +142,7 @@ def test_extension_zips_carry_what_the_addon_imports():
     for mod, sites in CLI_ONLY.items():
         for path, func in sites:
             assert func not in addon_src, (mod, path, func)
-    cli_modules = r"engine\.(cli|compare|sheet)\b"
+    cli_modules = r"(engine\.(cli|sheet)|reference)\b"
     assert not re.search(rf"import_module\(\s*['\"]{cli_modules}|from\s+{cli_modules}|import\s+{cli_modules}",
                          addon_src)
 
