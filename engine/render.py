@@ -414,6 +414,13 @@ def render(scene: Scene, settings: RenderSettings | None = None, progress=None, 
     stats["rays_per_second"] = rays / max(t_end - t_render, 1e-9)
     stats["nonfinite_samples"] = int(film.nonfinite[:, 0].sum())
     stats["clamped_samples"] = int(film.nonfinite[:, 1].sum())
+    if stats["nonfinite_samples"]:           # never silent (issue 23)
+        stats["warnings"].append(f"{stats['nonfinite_samples']} samples were NaN or infinite and were "
+                                 f"dropped (their pixels average the rest)")
+    if stats["clamped_samples"]:
+        from .film import SAMPLE_MAX
+        stats["warnings"].append(f"{stats['clamped_samples']} samples exceeded {SAMPLE_MAX:g} W/(sr m²) "
+                                 f"and were clamped to it")
     if settings.options.get("denoising_passes") and "Denoising Albedo" not in film.extra:
         left_out.append(f"denoising passes: {mode} does not write them (PATH does); a denoiser "
                         f"gets no albedo / normal guides")

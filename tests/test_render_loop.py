@@ -97,3 +97,18 @@ def test_unbuilt_mode_is_refused_clearly(small):
         pytest.skip("every mode is built")
     with pytest.raises(ValueError, match="not built yet"):
         render(small, RenderSettings(mode=missing[0]))
+
+
+def test_clamped_and_dropped_samples_are_warnings():
+    """Samples the film clamps (above SAMPLE_MAX) or drops (NaN / Inf) are counted and said
+    (issue 23: they were counted silently)."""
+    from engine.demo import demo_scene
+    from engine.film import SAMPLE_MAX
+    sc = demo_scene(8, 6)
+    quiet = render(sc, RenderSettings(mode="PATH", samples=2))
+    assert quiet.stats["clamped_samples"] == 0 and not [w for w in quiet.stats["warnings"] if "clamped" in w]
+    sc.materials.emission[:] = 1e20                    # every surface far brighter than SAMPLE_MAX
+    out = render(sc, RenderSettings(mode="PATH", samples=2))
+    n = out.stats["clamped_samples"]
+    assert n > 0 and np.all(out.image[..., :3] <= SAMPLE_MAX * 1.0001)
+    assert [w for w in out.stats["warnings"] if f"{n} samples exceeded" in w]

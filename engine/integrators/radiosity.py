@@ -32,6 +32,9 @@ class _Base:
         self.ctx = ctx
         sc = ctx.scene
         opt = options_from(ctx.settings.options)
+        tl = float(ctx.settings.time_limit or 0.0)
+        if tl > 0 and not (opt["solve_time_limit"] and opt["solve_time_limit"] <= tl):
+            opt["solve_time_limit"] = tl       # the render's time limit bounds the solve too
         self.shn = sc.shading_normals()
 
         def prog(f, msg):

@@ -26,6 +26,12 @@ def scene_key(scene, options):
     h = hashlib.blake2b(digest_size=16)
     for a in (scene.vertices, scene.triangles, scene.material, scene.world):
         _feed(h, a)
+    # the patches carry the shading normals (the display interpolates them, flipped faces
+    # follow them): a normals-only change is a new solution (issue 23: it reused a stale one)
+    for a in (scene.normals, scene.smooth):
+        h.update(b"none" if a is None else b"array")
+        if a is not None:
+            _feed(h, a)
     m = scene.materials
     for name in ("base_color", "kd", "emission", "metallic", "transmission", "mirror", "ior"):
         _feed(h, getattr(m, name))

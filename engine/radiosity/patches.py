@@ -90,6 +90,29 @@ class Patches:
         return np.ascontiguousarray(out.reshape((self.node_count,) + v.shape[1:]))
 
 
+#: The most patches a solve is allowed (every patch costs about PATCH_BYTES before its form
+#: factors, which Matrix Memory bounds separately; the solve is O(P²) in any case).
+MAX_PATCHES = 2_000_000
+PATCH_BYTES = 400
+
+
+def _size_for(scene, size, limit):
+    """The smallest patch size (to 3 digits) at which ``scene`` has at most ``limit`` patches."""
+    lo, hi = size, size
+    while (triangle_levels(scene, hi).astype(np.int64) ** 2).sum() > limit:
+        lo, hi = hi, hi * 2.0
+    for _ in range(40):                     # bisection in log space: the count falls with the size
+        mid = math.sqrt(lo * hi)
+        if (triangle_levels(scene, mid).astype(np.int64) ** 2).sum() > limit:
+            lo = mid
+        else:
+            hi = mid
+        if hi / lo < 1.001:
+            break
+    return float(f"{hi * 1.001:.3g}") if (triangle_levels(scene, float(f"{hi * 1.001:.3g}")).astype(
+        np.int64) ** 2).sum() <= limit else hi * 1.01
+
+
 def default_patch_size(scene):
     """A tenth of the scene's largest extent (a few thousand patches for a room)."""
     lo, hi = scene.bounds()
@@ -298,6 +321,12 @@ def make_patches(scene, patch_size=None, levels=None, crease_deg=30.0, lights=No
     tri_patch0 = np.concatenate([[0], np.cumsum(npatch)[:-1]]).astype(np.int64) if T else np.zeros(0, np.int64)
     tri_node0 = np.concatenate([[0], np.cumsum(nnode)[:-1]]).astype(np.int64) if T else np.zeros(0, np.int64)
     P, N = int(npatch.sum()), int(nnode.sum())
+    if P > MAX_PATCHES:                  # before any per-patch array exists (issue 23)
+        suggest = _size_for(scene, patch_size, MAX_PATCHES)
+        raise ValueError(f"radiosity: patch_size {patch_size:g} m cuts the scene into {P:,} patches "
+                         f"(about {P * PATCH_BYTES / 2 ** 30:.1f} GiB before form factors), above "
+                         f"MAX_PATCHES = {MAX_PATCHES:,}; use a patch size of {suggest:.3g} m or more"
+                         + (", or area_lights='direct' for a large area light" if lights is not None else ""))
     v = scene.vertices.astype(np.float64)
     corners = np.empty((P, 3, 3))
     tri_of = np.empty(P, np.int32)
