@@ -28,7 +28,11 @@ def _load_scene(spec, frame, width=None, height=None, percent=None):
     """(engine.Scene, illum settings dict from the file or {})."""
     if spec in (None, "demo"):
         from .demo import demo_scene
-        return demo_scene(*((width, height) if width and height else ())), {}
+        if width or height or percent:          # the demo is 320 x 240: one side keeps the aspect
+            w, h = width or round((height or 240) * 4 / 3), height or round((width or 320) * 3 / 4)
+            f = (percent or 100) / 100.0
+            return demo_scene(max(1, round(w * f)), max(1, round(h * f))), {}
+        return demo_scene(), {}
     if not os.path.exists(spec):
         raise ValueError(f"scene {spec!r}: no such file (give 'demo', a .blend or a scenes/*.py builder)")
     if os.path.isdir(spec):
@@ -241,6 +245,16 @@ def _module_command(name):
         raise
 
 
+def _positive_int(text):
+    try:
+        v = int(text)
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"{text!r}: expected a positive integer") from None
+    if v < 1:
+        raise argparse.ArgumentTypeError(f"{v}: expected a positive integer")
+    return v
+
+
 def build_parser():
     from .render import MODES
     p = argparse.ArgumentParser(prog="illum", description="classic illumination algorithms, measured against Cycles")
@@ -249,7 +263,7 @@ def build_parser():
     r.add_argument("scene", nargs="?", default="demo", help="'demo' (default), a .blend, or a scenes/*.py builder")
     r.add_argument("-o", "--output", help="output .png or .exr (default: SCENE_NAME.png)")
     r.add_argument("--mode", type=str.upper, choices=MODES)
-    r.add_argument("--samples", type=int)
+    r.add_argument("--samples", type=_positive_int)
     r.add_argument("--max-depth", dest="max_depth", type=int)
     r.add_argument("--seed", type=int)
     r.add_argument("--time-limit", dest="time_limit", type=float)
@@ -264,9 +278,9 @@ def build_parser():
     r.add_argument("--shadows", action="store_true", help="shadow rays in LOCAL")
     r.add_argument("--threads", type=int)
     r.add_argument("-f", "--frame", type=int)
-    r.add_argument("--width", type=int)
-    r.add_argument("--height", type=int)
-    r.add_argument("--percent", type=int, help="resolution percentage")
+    r.add_argument("--width", type=_positive_int)
+    r.add_argument("--height", type=_positive_int)
+    r.add_argument("--percent", type=_positive_int, help="resolution percentage")
     r.add_argument("--option", action="append", default=[], metavar="KEY=VALUE",
                    help="a mode option (settings.options), e.g. --option fresnel=true --option sampler=sobol; "
                         "values are parsed as JSON where possible, else kept as text")

@@ -148,3 +148,21 @@ def test_an_unexpected_error_is_one_line_and_debug_shows_the_traceback(tmp_path)
     assert "Traceback" not in r.stderr
     r, _ = run("render", "demo", "-o", str(tmp_path / "o.png"), "--option", "shadow_sample=1", "--debug")
     assert r.returncode == 2 and "did you mean" in r.stderr and "Traceback" in r.stderr
+
+
+@pytest.mark.parametrize("args, word", [
+    (["--width", "0", "--height", "10"], "--width"), (["--percent", "0"], "--percent"),
+    (["--samples", "0"], "--samples"), (["--height", "-3"], "--height"),
+])
+def test_sizes_and_counts_below_one_are_refused(tmp_path, args, word):
+    r, _ = run("render", "demo", "-o", str(tmp_path / "o.png"), "--mode", "preview", *args)
+    assert r.returncode == 2 and word in r.stderr and "positive integer" in r.stderr, r.stderr
+
+
+def test_the_demo_takes_one_side_or_a_percentage_keeping_its_aspect(tmp_path):
+    for args, size in ((["--width", "64"], (48, 64)), (["--percent", "25"], (60, 80)),
+                       (["--width", "40", "--height", "40"], (40, 40))):
+        r, _ = run("render", "demo", "-o", str(tmp_path / "o.png"), "--mode", "preview", "--samples", "1",
+                   "-q", *args)
+        assert r.returncode == 0, r.stderr
+        assert imageio.read_image(tmp_path / "o.png").shape[:2] == size, args
