@@ -20,9 +20,11 @@ dropped and counted in ``Scene.dropped_degenerate``.
 """
 from __future__ import annotations
 
+import re
 from dataclasses import dataclass, field
 
 import numba as nb
+
 import numpy as np
 
 # ---------------------------------------------------------------- light kinds
@@ -89,6 +91,16 @@ def _normalize_corners(n):
 
 
 # ------------------------------------------------------------------ helpers
+def _named(exc, prefix, what, names):
+    """``exc`` ("materials.kd[2, 0] is negative ...") with the row's name first
+    ("material 'Red': materials.kd[2, 0] ..."), the name a Blender user knows."""
+    m = re.match(re.escape(prefix) + r"\w+\[(\d+)", str(exc))
+    if m is None or not names:
+        return exc
+    i = int(m.group(1))
+    return ValueError(f"{what} {names[i]!r}: {exc}") if 0 <= i < len(names) else exc
+
+
 def _arr(name, value, dtype, shape_tail, allow_empty=True):
     """Convert ``value`` to a C-contiguous array of ``dtype`` with trailing shape."""
     try:
@@ -236,6 +248,12 @@ class Materials:
         return m
 
     def validate(self):
+        try:
+            self._validate()
+        except ValueError as exc:
+            raise _named(exc, "materials.", "material", self.names) from None
+
+    def _validate(self):
         for name in ("ka", "kd", "ks", "n", "mirror", "transmittance", "emission",
                      "base_color", "specular"):
             _nonneg(f"materials.{name}", getattr(self, name))
@@ -364,6 +382,12 @@ class Lights:
         return lt
 
     def validate(self):
+        try:
+            self._validate()
+        except ValueError as exc:
+            raise _named(exc, "lights.", "light", self.names) from None
+
+    def _validate(self):
         for name in ("color", "power", "radius", "size_x", "size_y", "angle"):
             _nonneg(f"lights.{name}", getattr(self, name))
         _range("lights.spot_size", self.spot_size, 0.0, np.pi)
@@ -620,7 +644,40 @@ class Scene:
     warnings: list = field(default_factory=list)
 
     def __post_init__(self):
-        self._validate()
+        try:
+            self._validate()
+        except ValueError as exc:
+            raise self._with_object(exc) from None
+
+    def _with_object(self, exc):
+        """``exc`` with the Blender object a vertex / triangle row belongs to named first
+        (issue 23: "object 'Cube': vertex 3 ..." instead of a flat array index)."""
+        msg = str(exc)
+        m = re.match(r"(vertices|normals|triangles|material|smooth|object_index)\[(\d+)", msg)
+        names = list(self.object_names or [])
+        oi = getattr(self, "object_index", None)
+        if m is None or not names or not isinstance(oi, np.ndarray) or oi.ndim != 1:
+            return exc
+        row = int(m.group(2))
+        try:
+            tris = np.asarray(self.triangles)
+            if m.group(1) == "vertices":
+                hit = np.argwhere((tris == row).any(axis=1)) if tris.ndim == 2 else np.zeros((0, 1))
+                if not hit.size:
+                    return exc
+                tri = int(hit[0, 0])
+                first = int(tris[oi == oi[tri]].min())          # the object's first vertex row
+                local = f"vertex {row - first}"
+            else:
+                tri = row
+                first = int(np.argmax(oi == oi[tri]))
+                local = f"face {tri - first}"
+            obj = int(oi[tri])
+        except (IndexError, ValueError, TypeError):
+            return exc
+        if not 0 <= obj < len(names):
+            return exc
+        return ValueError(f"object {names[obj]!r}, {local}: {msg}")
 
     # -- derived ----------------------------------------------------------
     @property
