@@ -29,7 +29,12 @@ HERE = os.path.dirname(os.path.abspath(__file__))
 ROOT = os.path.dirname(HERE)
 SKIP_DIRS = {"__pycache__", ".pytest_cache", "vendor", "wheels"}
 SKIP_FILES = {"build.py"}
-WHEELS = ("numba", "llvmlite")
+# Pinned to the suite's versions; their wheels are manylinux_2_28 (Blender 4.2's glibc floor).
+# With only manylinux2014 allowed pip fell back to numba 0.67 / llvmlite 0.49, whose LLVM
+# spent over 12 min on LOCAL's parallel row kernel without finishing (Blender 4.5, cold);
+# with 0.68.1 the whole cold LOCAL render took 62 s there.
+WHEELS = ("numba==0.68.1", "llvmlite==0.50.0")
+LINUX_TAGS = [f"manylinux_2_{m}_x86_64" for m in range(28, 16, -1)] + ["manylinux2014_x86_64"]
 
 
 def version():
@@ -63,11 +68,13 @@ def _zip(folder, zip_path, prefix=""):
                 z.write(full, os.path.join(prefix, os.path.relpath(full, folder)))
 
 
-def download_wheels(dst, python="3.11", platform="manylinux2014_x86_64"):
+def download_wheels(dst, python="3.11", platforms=LINUX_TAGS):
     """pip download numba + llvmlite wheels → list of file names ([] when offline)."""
     os.makedirs(dst, exist_ok=True)
     cmd = [sys.executable, "-m", "pip", "download", "--only-binary=:all:", "--no-deps",
-           "--python-version", python, "--platform", platform, "--dest", dst, *WHEELS]
+           "--python-version", python, "--dest", dst, *WHEELS]
+    for tag in platforms:
+        cmd += ["--platform", tag]
     try:
         p = subprocess.run(cmd, capture_output=True, text=True, timeout=300)
     except (OSError, subprocess.TimeoutExpired) as exc:
