@@ -31,7 +31,9 @@ MODE_PASSES = {
     "LOCAL": (("Shading Normal", 3, "XYZ", "VECTOR"),),
     "PATH": (("Albedo", 3, "RGB", "COLOR"), ("Sample Count", 1, "X", "VALUE")),
     "RADIOSITY": (("Patch Index", 1, "X", "VALUE"), ("Radiosity", 3, "RGB", "COLOR")),
-    "HYBRID": (("Patch Index", 1, "X", "VALUE"), ("Radiosity", 3, "RGB", "COLOR")),
+    # HYBRID's kernel (engine/integrators/radiosity.py Hybrid) writes neither: declaring them
+    # left two empty passes in every HYBRID render result (found by blender_tests/test_blender_lts.py).
+    "HYBRID": (),
     "WHITTED": (), "DISTRIBUTED": (), "PREVIEW": (), "AUTO": (),
 }
 VARIANCE_PASS = ("Variance", 3, "RGB", "COLOR")
