@@ -52,29 +52,36 @@ def pytest_runtest_makereport(item, call):
 
 
 # blender_tests/test_blender34.py renders in the Blender 3.4 binary, whose first
-# run compiles the kernels for numba 0.56 (tens of seconds a mode): start its smoke
-# render when collection ends, run that file's tests last (in file order: the
-# GUI test reuses the smoke render's cache), and stop it if the session ends first.
-_BLENDER34 = "test_blender34.py::"
-_BACKGROUND = "test_blender34.py::test_render_in_blender_34"
+# run compiles the kernels for numba 0.56 (tens of seconds a mode), and
+# blender_tests/test_blender_lts.py runs Blender 4.2 / 4.5 with the extension installed
+# (a cold compile of every mode, then the second version from its cache): each starts its
+# work in the background when collection ends, their tests run last (in file order: the
+# 3.4 GUI test reuses the smoke render's cache), and the work stops if the session ends first.
+_LAST = ("test_blender_lts.py::", "test_blender34.py::")
+_BACKGROUND = ("test_blender34.py::test_render_in_blender_34", "test_blender_lts.py::test_extension_smoke")
 
 
 @pytest.hookimpl(trylast=True)
 def pytest_collection_modifyitems(config, items):
-    items.sort(key=lambda it: _BLENDER34 in it.nodeid)       # stable: the rest keep their order
+    # stable: the rest keep their order; LTS before 3.4 (its GUI test runs last)
+    items.sort(key=lambda it: next((i + 1 for i, k in enumerate(_LAST) if k in it.nodeid), 0))
+
+
+def _background_modules(session):
+    seen = []
+    for it in getattr(session, "items", []):
+        if any(b in it.nodeid for b in _BACKGROUND) and it.module not in seen:
+            seen.append(it.module)
+    return seen
 
 
 def pytest_collection_finish(session):
     if session.config.option.collectonly:
         return
-    for it in session.items:
-        if _BACKGROUND in it.nodeid:
-            it.module.start()
-            break
+    for mod in _background_modules(session):
+        mod.start()
 
 
 def pytest_sessionfinish(session):
-    for it in getattr(session, "items", []):
-        if _BACKGROUND in it.nodeid:
-            it.module.stop()
-            break
+    for mod in _background_modules(session):
+        mod.stop()

@@ -10,7 +10,7 @@ import bpy
 
 from . import _vendor
 from .export.cycles_settings import applies as cycles_light_paths_apply
-from .properties import MODES, SPEC, option_value
+from .properties import SPEC, option_value
 
 ENGINE_ID = "ILLUM"
 

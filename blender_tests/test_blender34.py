@@ -20,6 +20,8 @@ import time
 
 import pytest
 
+import background
+
 ROOT = os.path.dirname(os.path.dirname(os.path.abspath(__file__)))
 BLENDER = shutil.which("blender") or "/usr/bin/blender"
 pytestmark = pytest.mark.skipif(not os.path.exists(BLENDER),
@@ -68,13 +70,8 @@ def start():
 
 
 def stop():
-    """Kill a render still running when the session ends (conftest.py)."""
-    proc = _RUN.get("proc")
-    if proc is not None and proc.poll() is None:
-        proc.kill()
-        proc.communicate()
-    if "out" in _RUN:
-        shutil.rmtree(_RUN["out"], ignore_errors=True)
+    """Kill the background run if it still runs when the session ends (conftest.py)."""
+    background.stop(_RUN, "out")
 
 
 def test_render_in_blender_34():

@@ -10,8 +10,7 @@ Blender user folder (``BLENDER_USER_RESOURCES`` in a temporary folder) that
 * installs the zip with Blender's own extension install
   (``bpy.ops.extensions.package_install_files`` into the ``user_default``
   repository, enabled on install): Blender installs the wheels, so numba comes
-  from the zip as for a user, and the engine is the zip's vendored copy (its
-  numba cache is cold: a fresh path);
+  from the zip as for a user, and the engine is the zip's vendored copy;
 * checks the ILLUM engine is registered by the extension (``bl_ext.user_default.illum``);
 * builds the catalogue's ``textured`` scene (node materials, packed images, a
   colour attribute, alpha-cut leaves; Blender 3.4's smoke scene too), exports
@@ -24,15 +23,24 @@ Blender user folder (``BLENDER_USER_RESOURCES`` in a temporary folder) that
   ``is_preview`` and gives a finite, not black image.
 
 The steps print their times (``LTS_STEP``); the result is one JSON line
-(``LTS_RESULT``) that the test reads.  The suite's ``ILLUM_NUMBA_INLINE=never``
+(``LTS_RESULT``) that the test reads.  The smokes run in the background from the
+end of collection (conftest.py), one version after the other, each in a fresh user
+folder at the same path and with one NUMBA_CACHE_DIR: the installed files get one
+fixed mtime, so the second version loads the kernels the first compiled (numba
+checks a cache by source path and mtime; numba, llvmlite and numpy are the same).  The suite's ``ILLUM_NUMBA_INLINE=never``
 (conftest.py) is inherited: the cold compile of every mode is the cost here.
 """
 import json
 import os
+import shutil
 import subprocess
+import tempfile
+import threading
 import time
 
 import pytest
+
+import background
 
 ROOT = os.path.dirname(os.path.dirname(os.path.abspath(__file__)))
 # version -> (venv folder, the bpy version it must hold)
@@ -69,6 +77,12 @@ try:
     r = bpy.ops.extensions.package_install_files(filepath=zip_path, repo="user_default",
                                                  enable_on_install=True)
     res["install"] = sorted(r)
+    # One fixed time on the installed files (extraction stamps them now): numba validates its
+    # cache by the source file's path and mtime, so the second version, installed at the same
+    # path, loads the kernels the first compiled (same numba, llvmlite, numpy and sources).
+    for d, _, files in os.walk(os.path.join(res["user_extensions"], "user_default", "illum")):
+        for f in files:
+            os.utime(os.path.join(d, f), (1.7e9, 1.7e9))
     step("install extension", t)
     pkg = "bl_ext.user_default.illum"
     res["enabled"] = pkg in bpy.context.preferences.addons and addon_utils.check(pkg)[1]
@@ -155,64 +169,101 @@ def _venv_python(version):
     return os.path.join(ROOT, VERSIONS[version][0], "bin", "python")
 
 
-_ZIP = {}
+_RUN = {}
 
 
-def _extension_zip(tmp_path_factory):
-    """The extension zip with numba/llvmlite wheels, built once for both versions (after the
-    venv check: a machine without the LTS venvs downloads nothing)."""
-    if "zip" in _ZIP:
-        return _ZIP["zip"]
+def _extension_zip(out):
+    """The extension zip with numba/llvmlite wheels (one build for both versions)."""
     import importlib.util
     spec = importlib.util.spec_from_file_location("illum_addon_build", os.path.join(ROOT, "addon", "build.py"))
     build = importlib.util.module_from_spec(spec)
     spec.loader.exec_module(build)
     t = time.perf_counter()
-    out = str(tmp_path_factory.mktemp("dist"))
-    if hasattr(build, "PLATFORMS"):                   # one zip per platform: this machine's
-        _, zips, errors = build.build(out, wheels=True, platforms=["linux-x64"])
-        ext, wheels = zips.get("linux-x64", (None, []))
-    else:
-        _, ext, wheels = build.build(out, wheels=True)
-    print(f"LTS_STEP build extension zip {time.perf_counter() - t:.1f} s")
-    assert {"numba", "llvmlite"} <= {w.split("-")[0] for w in wheels}, (
-        "addon/build.py downloaded no numba/llvmlite wheels (pip download needs PyPI): "
-        "the extension cannot render without them")
-    _ZIP["zip"] = ext
+    _, zips, errors = build.build(out, wheels=True, platforms=["linux-x64"])
+    ext, wheels = zips.get("linux-x64", (None, []))
+    _RUN["zip_seconds"] = time.perf_counter() - t
+    if not {"numba", "llvmlite"} <= {w.split("-")[0] for w in wheels}:
+        raise RuntimeError("addon/build.py downloaded no numba/llvmlite wheels (pip download needs PyPI): "
+                           f"the extension cannot render without them ({errors})")
     return ext
 
 
-@pytest.mark.parametrize("version", sorted(VERSIONS))
-def test_extension_smoke(version, tmp_path_factory, tmp_path):
-    py = _venv_python(version)
-    if not os.path.exists(py):
-        pytest.skip(f"no {VERSIONS[version][0]} (Blender {version} LTS as bpy=={VERSIONS[version][1]}; "
-                    f".ci/run makes it)")
-    extension_zip = _extension_zip(tmp_path_factory)
-    user = tmp_path / "blender_user"
-    out = tmp_path / "out"
-    user.mkdir()
-    out.mkdir()
-    env = {k: v for k, v in os.environ.items()
-           if k not in ("PYTHONPATH", "NUMBA_CACHE_DIR") and not k.startswith("BLENDER_USER_")}
-    env["BLENDER_USER_RESOURCES"] = str(user)
+def _smoke(version, extension_zip, base):
+    """One version's smoke process; returns (log, wall seconds, user folder)."""
+    user = os.path.join(base, "blender_user")          # the same path for every version (module doc)
+    shutil.rmtree(user, ignore_errors=True)
+    out = os.path.join(base, "out_" + version)
+    os.makedirs(user)
+    os.makedirs(out, exist_ok=True)
+    env = {k: v for k, v in os.environ.items() if k != "PYTHONPATH" and not k.startswith("BLENDER_USER_")}
+    env["BLENDER_USER_RESOURCES"] = user
+    env["NUMBA_CACHE_DIR"] = os.path.join(base, "numba")
     env.setdefault("ILLUM_NUMBA_INLINE", "never")
     script = SMOKE % dict(modes=MODES, scene=SCENE)
-    log_path = tmp_path / "blender.log"
+    log_path = os.path.join(base, f"blender_{version}.log")
     t = time.perf_counter()
     with open(log_path, "w") as log_f:
-        proc = subprocess.Popen([py, "-c", script, "--", extension_zip, str(out), os.path.join(ROOT, "scenes"),
-                                 str(WIDTH), str(HEIGHT), str(SAMPLES)],
-                                stdout=log_f, stderr=subprocess.STDOUT, text=True, env=env, cwd=str(tmp_path))
+        proc = subprocess.Popen([_venv_python(version), "-c", script, "--", extension_zip, out,
+                                 os.path.join(ROOT, "scenes"), str(WIDTH), str(HEIGHT), str(SAMPLES)],
+                                stdout=log_f, stderr=subprocess.STDOUT, text=True, env=env, cwd=base)
+        _RUN["proc"] = proc
         try:
             proc.wait(timeout=LIMIT_S)
         except subprocess.TimeoutExpired:
             proc.kill()
             proc.wait()
-            pytest.fail(f"Blender {version} smoke still running after {LIMIT_S} s:\n"
-                        f"{log_path.read_text()[-3000:]}")
-    wall = time.perf_counter() - t
-    log = log_path.read_text()
+            return None, time.perf_counter() - t, user
+    with open(log_path) as f:
+        return f.read(), time.perf_counter() - t, user
+
+
+def start():
+    """Run the smokes in the background, one version after the other (conftest.py calls this
+    when collection ends, so that their cold compile overlaps the rest of the suite; the
+    tests here run last and wait for them).  The first version compiles every mode cold; the
+    second loads its kernels (the same install path, mtimes and NUMBA_CACHE_DIR)."""
+    versions = [v for v in sorted(VERSIONS) if os.path.exists(_venv_python(v))]
+    if "thread" in _RUN or not versions:
+        return
+    base = tempfile.mkdtemp(prefix="illum-lts-")
+    results = {}
+
+    def work():
+        try:
+            ext = _extension_zip(os.path.join(base, "dist"))
+        except Exception as exc:              # noqa: BLE001  (reported by every test)
+            for v in versions:
+                results[v] = exc
+            return
+        for v in versions:
+            try:
+                results[v] = _smoke(v, ext, base)
+            except Exception as exc:          # noqa: BLE001
+                results[v] = exc
+    _RUN.update(base=base, results=results, thread=threading.Thread(target=work, daemon=True))
+    _RUN["thread"].start()
+
+
+def stop():
+    """Kill the background run if it still runs when the session ends (conftest.py)."""
+    background.stop(_RUN, "base")
+
+
+@pytest.mark.parametrize("version", sorted(VERSIONS))
+def test_extension_smoke(version):
+    if not os.path.exists(_venv_python(version)):
+        pytest.skip(f"no {VERSIONS[version][0]} (Blender {version} LTS as bpy=={VERSIONS[version][1]}; "
+                    f".ci/run makes it)")
+    start()                                   # (already running when conftest started it)
+    deadline = time.monotonic() + 2 * LIMIT_S + 600
+    while version not in _RUN["results"] and time.monotonic() < deadline:
+        time.sleep(1.0)
+    got = _RUN["results"].get(version)
+    if isinstance(got, Exception):
+        raise got
+    assert got is not None, f"Blender {version} smoke did not finish"
+    log, wall, user = got
+    assert log is not None, f"Blender {version} smoke still running after {LIMIT_S} s"
     for ln in log.splitlines():
         if ln.startswith("LTS_STEP"):
             print(version, ln)
@@ -224,11 +275,11 @@ def test_extension_smoke(version, tmp_path_factory, tmp_path):
     assert res["bpy"].startswith(VERSIONS[version][1]), res["bpy"]
     # Installed by Blender's extension system into the isolated user folder, enabled.
     assert res["install"] == ["FINISHED"] and res["enabled"], res
-    assert res["user_extensions"].startswith(str(user)), res["user_extensions"]
+    assert res["user_extensions"].startswith(user), res["user_extensions"]
     assert res["engine_class"].startswith("bl_ext.user_default.illum"), res["engine_class"]
     # numba from the zip's wheels (Blender's extensions/.local site-packages), the engine its vendored copy.
-    assert res["numba"][1].startswith(str(user)), res["numba"]
-    assert res["engine_file"].startswith(os.path.join(str(user), "extensions", "user_default", "illum",
+    assert res["numba"][1].startswith(user), res["numba"]
+    assert res["engine_file"].startswith(os.path.join(user, "extensions", "user_default", "illum",
                                                       "vendor", "engine")), res["engine_file"]
     assert set(MODES) <= set(res["modes_built"]), res["modes_built"]
     ex = res["export"]

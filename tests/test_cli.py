@@ -62,7 +62,9 @@ def test_errors_are_clear(args, message, tmp_path):
     assert r.returncode == 2 and message in r.stderr and "Traceback" not in r.stderr
 
 
-def test_ctrl_c_keeps_partial_image(tmp_path):
+@pytest.mark.parametrize("signum, rc, word", [(signal.SIGINT, 130, "interrupted"),
+                                              (signal.SIGTERM, 143, "terminated")])   # a farm manager's
+def test_ctrl_c_or_sigterm_keeps_partial_image(tmp_path, signum, rc, word):
     out = tmp_path / "partial.png"
     p = subprocess.Popen(ILLUM + ["render", "demo", "-o", str(out), "--mode", "preview", "--samples", "100000",
                                   "--width", "64", "--height", "48"],
@@ -72,7 +74,11 @@ def test_ctrl_c_keeps_partial_image(tmp_path):
     buf = ""
     while time.time() < deadline and "sample" not in buf:
         buf += p.stderr.read(1) or ""
-    p.send_signal(signal.SIGINT)
+    p.send_signal(signum)
     _, err = p.communicate(timeout=120)
-    assert p.returncode == 130, buf + err
-    assert out.exists() and "partial image" in err
+    assert p.returncode == rc, buf + err
+    assert out.exists() and "partial image" in err and word in err
+    from engine.imageio import read_image
+    img = read_image(out)                       # whole (written atomically), not black
+    assert img.shape == (48, 64, 4) and img[..., :3].max() > 0.05
+    assert [f.name for f in tmp_path.iterdir()] == ["partial.png"]     # no temporary file left

@@ -6,8 +6,7 @@
   scene loads, so a missing or unwritable directory or an unknown extension costs no render;
 * a write that still fails at the end keeps the finished render in the temporary directory
   and says where;
-* SIGTERM (what a farm manager sends) is handled like Ctrl-C: the partial image is written
-  and the exit status is 143;
+* SIGTERM (what a farm manager sends) is handled like Ctrl-C (tests/test_cli.py);
 * every failure is one ``illum: error:`` line, the traceback only with ``--debug``.
 """
 import glob
@@ -123,23 +122,6 @@ def test_a_write_failing_at_the_end_keeps_the_render(tmp_path):
     os.remove(kept[0])
 
 
-def test_sigterm_writes_the_partial_image_and_exits_143(tmp_path):
-    out = tmp_path / "partial.png"
-    p = subprocess.Popen(ILLUM + ["render", "demo", "-o", str(out), *SLOW],
-                         stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
-    deadline = time.time() + 300
-    buf = ""
-    while time.time() < deadline and "sample" not in buf:
-        buf += p.stderr.read(1) or ""
-    p.send_signal(signal.SIGTERM)
-    _, err = p.communicate(timeout=120)
-    assert p.returncode == 143, buf + err
-    assert "terminated" in err and "partial image" in err
-    img = imageio.read_image(out)
-    assert img.shape == (48, 64, 4) and img[..., :3].max() > 0.05
-    assert [f for f in os.listdir(tmp_path) if f != "partial.png"] == []
-
-
 def test_an_unexpected_error_is_one_line_and_debug_shows_the_traceback(tmp_path):
     # a --json value that is a directory passes argparse but not the output check: ValueError
     r, _ = run("render", "demo", "-o", str(tmp_path / "o.png"), "--json", str(tmp_path), "-q",
@@ -166,3 +148,37 @@ def test_the_demo_takes_one_side_or_a_percentage_keeping_its_aspect(tmp_path):
                    "-q", *args)
         assert r.returncode == 0, r.stderr
         assert imageio.read_image(tmp_path / "o.png").shape[:2] == size, args
+
+
+WRITER = r"""
+import contextlib, sys, numpy as np
+from engine import imageio
+path = sys.argv[1]
+img = np.random.default_rng(1).random((3000, 4000, 4), dtype=np.float32)   # seconds to encode
+inner = imageio.atomic_path
+
+
+@contextlib.contextmanager
+def announced(p):
+    with inner(p) as tmp:
+        print("inside", flush=True)                  # the temporary file exists; encoding starts
+        yield tmp
+imageio.atomic_path = announced
+imageio.write_image(path, img, {"Normal": img[..., :3], "Depth": img[..., :1], "Albedo": img[..., 1:4]})
+print("done", flush=True)
+"""
+
+@pytest.mark.parametrize("ext", [".png", ".exr"])
+def test_kill_9_during_a_write_leaves_the_old_file(tmp_path, ext):
+    path = tmp_path / f"out{ext}"
+    imageio.write_image(path, _img(0.25))
+    before = path.read_bytes()
+    p = subprocess.Popen([sys.executable, "-c", WRITER, str(path)], stdout=subprocess.PIPE, text=True)
+    assert p.stdout.readline().strip() == "inside"
+    time.sleep(0.2)                                  # inside the encoder (it takes seconds)
+    p.kill()                                         # SIGKILL: nothing of ours runs after it
+    p.wait(timeout=60)
+    assert p.returncode == -signal.SIGKILL, "the writer finished before the kill: make it slower"
+    assert list(tmp_path.glob(f".out.*.part{ext}")), "killed before the write began: wait longer"
+    assert path.read_bytes() == before               # the old file, byte for byte
+    assert imageio.read_image(path)[..., 0].max() == pytest.approx(0.25, abs=0.01)
