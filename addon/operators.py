@@ -130,7 +130,7 @@ class ILLUM_OT_bake_radiosity(bpy.types.Operator):
             if sc.triangle_count == 0:
                 self.report({'ERROR'}, "Illum: nothing to bake (the scene has no triangles)")
                 return {'CANCELLED'}
-            sol = rad.solve_scene(sc, None, mode_options(context.scene.illum))
+            sol = rad.solve_scene(sc, None, mode_options(context.scene.illum, "RADIOSITY"))   # any mode
             if sol is None:
                 self.report({'ERROR'}, "Illum: radiosity bake cancelled")
                 return {'CANCELLED'}
