@@ -55,7 +55,7 @@ def test_render_exr_is_linear_with_passes(tmp_path):
 @pytest.mark.parametrize("args, message", [
     (("render", "nowhere.blend"), "no such file"),
     (("render", "demo", "-o", "x.tiff", "--mode", "preview", "--samples", "1", "--width", "8", "--height", "8"), "unsupported extension"),
-    (("render", "demo", "--samples", "0", "--mode", "preview"), "settings.samples"),
+    (("render", "demo", "--samples", "0", "--mode", "preview"), "argument --samples: 0: expected a positive integer"),
 ])
 def test_errors_are_clear(args, message, tmp_path):
     r = run(*args, cwd=tmp_path)
