@@ -165,7 +165,9 @@ while todo:
     for r in map(Requirement, md.requires(d) or []):
         if r.marker is None or r.marker.evaluate({"extra": ""}):
             todo.append(canon(r.name))
-have = {canon(d.metadata["Name"]) for d in md.distributions()} - {"pip", "setuptools"}
+# (the project itself is no dependency: an editable install leaves its illum.egg-info in the
+#  repository root, which PYTHONPATH puts on sys.path)
+have = {canon(d.metadata["Name"]) for d in md.distributions()} - {"pip", "setuptools", canon(project["name"])}
 assert have == closure, ("installed but not declared", sorted(have - closure), "missing", sorted(closure - have))
 import engine
 assert engine.__file__.startswith(root), engine.__file__
