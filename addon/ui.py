@@ -183,10 +183,9 @@ def _row_active(o, context, cycles):
 
 def draw_options(layout, context, panel):
     """The rows of ``panel``'s options for the scene's mode, as engine/modespec.py
-    declares them (label, order, when a row is active); returns the property names drawn."""
+    declares them (label, order, when a row is active)."""
     s = context.scene.illum
     cycles = cycles_light_paths_apply(context.scene, s)
-    drawn = []
     for o in SPEC.panel_options(panel, s.mode):
         first = next((p for p in o.panel if s.mode in OPTION_PANELS.get(p, ())), panel)
         if first != panel:                 # drawn by an earlier panel of this mode
@@ -195,11 +194,8 @@ def draw_options(layout, context, panel):
         row.active = _row_active(o, context, cycles)
         if o.prop:
             row.prop(s, o.prop)
-            drawn.append(o.prop)
         elif o.source and o.source.startswith("render."):
             row.prop(context.scene.render, o.source.split(".", 1)[1], text=o.label)
-            drawn.append(o.source)
-    return drawn
 
 
 class ILLUM_PT_local(IllumModePanel, bpy.types.Panel):

@@ -452,6 +452,11 @@ def default(key):
     return _BY_KEY[key].default
 
 
+def value(options, key):
+    """``options[key]``, or the option's declared default where it is absent."""
+    return (options or {}).get(key, _BY_KEY[key].default)
+
+
 def suggest(key):
     """Did-you-mean text for an unknown key: the closest option key (or Blender property)."""
     names = {o.key: o.key for o in OPTIONS}

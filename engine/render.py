@@ -26,10 +26,10 @@ import numpy as np
 
 from .camera import pack_camera
 from .film import FILTERS, Film
+from .modespec import MODES, check_options, unread_options, value  # one declaration per mode
 from .scene import Scene
 
 ADAPTIVE_STEP = 16      # samples between two adaptive convergence checks
-from .modespec import MODES, check_options, unread_options  # noqa: E402  (one declaration per mode)
 _REGISTRY: dict[str, Callable] = {}
 
 
@@ -320,7 +320,7 @@ def render(scene: Scene, settings: RenderSettings | None = None, progress=None, 
 
     cam = scene.camera
     film = Film(cam.width, cam.height, settings.filter, settings.filter_width)
-    film.opaque = not bool(settings.options.get("film_transparent", False))   # as Cycles
+    film.opaque = not bool(value(settings.options, "film_transparent"))   # as Cycles
     region = region_of(cam)
     ctx = RenderContext(scene, settings, bvh, pack_camera(cam), film, region, stats, left_out,
                         cancel, lambda f, msg: emit(f, "prepare", msg), plan, accel)

@@ -24,7 +24,6 @@ import re
 from dataclasses import dataclass, field
 
 import numba as nb
-
 import numpy as np
 
 # ---------------------------------------------------------------- light kinds

@@ -49,7 +49,7 @@ import math
 import numba as nb
 import numpy as np
 
-from ..modespec import default
+from ..modespec import value
 from ..accel.offset import offset_ray_origin
 from ..accel.instance import occluded
 from ..camera import C_KIND, C_MAT, camera_forward
@@ -333,7 +333,7 @@ def _local_rows(acc, cam, table, verts, tris, gsign, cn, shn, smooth, fmode, fac
 
 
 def _flat_at(options):
-    v = options.get("flat_at", default("flat_at"))
+    v = value(options, "flat_at")
     if v in (None, "centroid", "CENTROID", -1):
         return -1
     try:
@@ -376,8 +376,8 @@ class Local:
         if shading in ("AUTO", "FLAT") and sc.normals is not None:
             self.cn = self.shn
         else:
-            self.cn = shading_corner_normals(sc, shading, bool(opts.get("smooth_flat", default("smooth_flat"))),
-                                             opts.get("normal_weighting", default("normal_weighting")))
+            self.cn = shading_corner_normals(sc, shading, bool(value(opts, "smooth_flat")),
+                                             value(opts, "normal_weighting"))
         # Faces whose corner normals point against their winding (an exporter
         # or builder that winds clockwise): their front is the normals' side.
         if T:
@@ -391,7 +391,7 @@ class Local:
                 f"LOCAL: {flipped} face(s) wound against their normals; front taken from the normals")
         m = sc.materials
         ka, kd, ks = m.ka, m.kd, m.ks
-        if opts.get("normalize_coefficients", default("normalize_coefficients")):
+        if value(opts, "normalize_coefficients"):
             ka, kd, ks = normalize_coefficients(ka, kd, ks)
         self.ka, self.kd, self.ks = (np.ascontiguousarray(a, np.float64) for a in (ka, kd, ks))
         self.nexp = np.ascontiguousarray(m.n, np.float64)

@@ -96,7 +96,7 @@ import math
 import numba as nb
 import numpy as np
 
-from ..modespec import default
+from ..modespec import default, value
 from ..accel.offset import offset_ray_origin
 from ..accel.instance import closest, occluded
 from ..bsdf import (LOBE_DELTA, LOBE_DIFFUSE, LOBE_TRANSMIT, LOBE_TRANSPARENT, MT_ALPHA, MT_BASE,
@@ -1134,10 +1134,10 @@ class Path:
         self.ctx = ctx
         sc, st = ctx.scene, ctx.settings
         opts = dict(st.options or {})
-        mis = str(opts.get("mis", default("mis"))).lower()
+        mis = str(value(opts, "mis")).lower()
         if mis not in _MIS:
             raise ValueError(f"settings.options['mis'] = {mis!r}: expected one of {sorted(_MIS)}")
-        sampler = str(opts.get("sampler", default("sampler"))).lower()
+        sampler = str(value(opts, "sampler")).lower()
         if sampler not in ("random", "sobol"):
             raise ValueError(f"settings.options['sampler'] = {sampler!r}: expected 'random' or 'sobol'")
         fp = np.zeros(F_SIZE, np.float64)
@@ -1147,8 +1147,8 @@ class Path:
             lights[name] = _float_option(opts, name)
             fp[k] = 3.0 * lights[name] if lights[name] > 0.0 else math.inf   # Cycles' kernel limit
         lights["filter_glossy"] = fp[F_FILTER_GLOSSY] = _float_option(opts, "filter_glossy")
-        lights["caustics_reflective"] = bool(opts.get("caustics_reflective", default("caustics_reflective")))
-        lights["caustics_refractive"] = bool(opts.get("caustics_refractive", default("caustics_refractive")))
+        lights["caustics_reflective"] = bool(value(opts, "caustics_reflective"))
+        lights["caustics_refractive"] = bool(value(opts, "caustics_refractive"))
         self.fparams = fp
         p = np.zeros(P_SIZE, np.int64)
         p[P_CAUSTICS] = (0 if lights["caustics_reflective"] else C_NO_REFLECT) | \
@@ -1160,22 +1160,22 @@ class Path:
         p[P_RR] = _int_option(opts, "rr_depth", default("rr_depth"))
         p[P_MIS] = _MIS[mis]
         p[P_SOBOL] = sampler == "sobol"
-        p[P_VIS_CAM] = bool(opts.get("lights_visible_camera", default("lights_visible_camera")))
-        p[P_TRANSPARENT] = bool(opts.get("film_transparent", default("film_transparent")))
+        p[P_VIS_CAM] = bool(value(opts, "lights_visible_camera"))
+        p[P_TRANSPARENT] = bool(value(opts, "film_transparent"))
         p[P_SHADOW], p[P_ESCAPE] = plan_flags(ctx)
         self.shade = sc.shader_table()
         p[P_TRANSP_MAX] = _int_option(opts, "transparent_bounces", default("transparent_bounces"))
-        self.mt = self.shade.bsdf_rows(pack_materials(sc.materials, opts.get("bsdf", default("bsdf"))))
+        self.mt = self.shade.bsdf_rows(pack_materials(sc.materials, value(opts, "bsdf")))
         p[P_TSHADOW] = bool(self.shade.uses("transparent")) or bool(np.any(self.mt[:, MT_TRANSP:MT_TRANSP + 3] > 0))
         self.params = p
         self.spread = pixel_spread(sc.camera)
         self.spectral, disp = spectral_options(opts)
         self.disp = dispersion_table(sc.materials, disp) if self.spectral else None
-        self.lights = pack_light_set(sc, self.mt, light_tree=bool(opts.get("light_tree", default("light_tree"))))
+        self.lights = pack_light_set(sc, self.mt, light_tree=bool(value(opts, "light_tree")))
         self.shn = sc.shading_normals()
         self.albedo = ctx.film.add_pass("Albedo", 3)
         # Cycles' Denoising Albedo / Normal: only when asked for (the denoiser's guides)
-        want = bool(opts.get("denoising_passes", default("denoising_passes")))
+        want = bool(value(opts, "denoising_passes"))
         if want and self.spectral:
             ctx.left_out.append("denoising passes: not written by the spectral PATH kernel")
             want = False
@@ -1198,7 +1198,7 @@ class Path:
             lo.append("Diffuse BSDF roughness (Oren-Nayar): Lambert is used")
         if sc.has_motion:
             lo.append("motion blur: PATH renders the frame-time geometry")
-        bsdf = str(opts.get("bsdf", default("bsdf"))).upper()
+        bsdf = str(value(opts, "bsdf")).upper()
         if lights["filter_glossy"] > 0.0 and bsdf != "PRINCIPLED":
             lo.append(f"filter glossy: the {bsdf} BSDF has no GGX lobe to blur")
         ctx.stats["path"] = {"mis": mis, "sampler": sampler, "emitters": self.lights.count,

@@ -10,7 +10,7 @@ import math
 
 import numpy as np
 
-from ..modespec import default
+from ..modespec import value
 from ..radiosity import options_from, solve_scene
 from ..camera import pixel_spread
 from ..radiosity.display import hybrid_rows, radiosity_rows
@@ -109,7 +109,7 @@ class Hybrid(_Base):
         self.lr = pack_radiosity_lights(sc.lights)
         self.shade = sc.shader_table()
         self.spread = pixel_spread(sc.camera)
-        self.light_samples = int(ctx.settings.options.get("hybrid_light_samples", default("hybrid_light_samples")))
+        self.light_samples = int(value(ctx.settings.options, "hybrid_light_samples"))
         self.light_vis = ctx.bvh
         if self.unoccluded[1]:          # the plan: nothing can block a lamp
             from ..accel import build_bvh

@@ -83,7 +83,7 @@ import math
 import numba as nb
 import numpy as np
 
-from ..modespec import default
+from ..modespec import value
 from ..aa import ADAPTIVE_MAX_DEPTH, AD_C, AD_CC, AD_LEVEL, AD_SIZE, AD_SIZEOF, AD_X, AD_Y, aa_sample, differs
 from ..accel.offset import offset_ray_origin
 from ..camera import C_APERTURE, C_SHUTTER0, C_SHUTTER1, camera_forward, camera_ray
@@ -1033,7 +1033,7 @@ class RayTreeIntegrator:
             ctx.stats["warnings"].append(f"max_depth {maxd} clamped to {MAX_DEPTH} (ray-tree stack)")
             maxd = MAX_DEPTH
         self.max_depth = maxd
-        want_motion = self.distributed and bool(opts.get("motion_blur", default("motion_blur")))
+        want_motion = self.distributed and bool(value(opts, "motion_blur"))
         self.motion = MotionSet.build(sc, ctx.scene_accel(), enable=want_motion)
         self.bvh_data = self.motion.bvh.data
         self.shn = sc.shading_normals()
@@ -1067,24 +1067,24 @@ class RayTreeIntegrator:
         self.world = np.ascontiguousarray(sc.world_light()[0], np.float64)
         # The world as a light with shadow rays (world_direct) unless turned off or black;
         # AMBIENT lights stay the classic unoccluded ka·Ia.
-        wss = int(opts.get("world_samples", default("world_samples")))
-        self.world_lit = (bool(opts.get("world_shadows", default("world_shadows"))) and wss > 0
+        wss = int(value(opts, "world_samples"))
+        self.world_lit = (bool(value(opts, "world_shadows")) and wss > 0
                           and (sc.world_varies or bool(np.any(np.asarray(sc.world) > 0))))
         if self.world_lit:
             self.ia = np.maximum(ambient(sc) - np.asarray(sc.world, np.float64), 0.0)
         else:
             self.ia = np.ascontiguousarray(classic_ambient(sc, ambient(sc)), np.float64)
-        self.adaptive = bool(opts.get("adaptive", default("adaptive")))
+        self.adaptive = bool(value(opts, "adaptive"))
         self.samples_per_pixel = 1 if self.adaptive else samples_for(st.aa_pattern, st.samples)
-        ss = int(opts.get("shadow_samples", default("shadow_samples"))) if self.distributed else 1
+        ss = int(value(opts, "shadow_samples")) if self.distributed else 1
         sm = max(1, int(math.ceil(math.sqrt(max(ss, 1)) - 1e-9)))
         prm = np.zeros(P_SIZE, np.float64)
         prm[P_MAXD] = maxd
         prm[P_TSHADOW] = 1.0 if (np.any(self.tsp > 0) or self.shade.uses("transparent")) else 0.0
         prm[P_CUTOFF] = st.cutoff
-        prm[P_FRESNEL] = 1.0 if opts.get("fresnel", default("fresnel")) else 0.0
-        prm[P_GLOSSY] = 1.0 if (self.distributed and opts.get("glossy", default("glossy"))) else 0.0
-        prm[P_GLOSSY_KS] = 1.0 if opts.get("glossy_ks", default("glossy_ks")) else 0.0
+        prm[P_FRESNEL] = 1.0 if value(opts, "fresnel") else 0.0
+        prm[P_GLOSSY] = 1.0 if (self.distributed and value(opts, "glossy")) else 0.0
+        prm[P_GLOSSY_KS] = 1.0 if value(opts, "glossy_ks") else 0.0
         prm[P_SOFT] = 1.0 if self.distributed else 0.0
         prm[P_SHADOW_M] = sm
         prm[P_WORLD_M] = max(1, int(math.ceil(math.sqrt(wss) - 1e-9))) if self.world_lit else 0.0

@@ -72,9 +72,10 @@ from .display import bake_vertex_colors  # noqa: F401
 from .patches import (Patches, default_patch_size, light_geometry, make_patches,  # noqa: F401
                       parent_of, refine_levels, substructure_levels)
 
-# The radiosity options and their defaults: engine/modespec.py declares them (limits, docs)
+# The radiosity options and their defaults (those of RADIOSITY's own, not every mode's):
+# engine/modespec.py declares them (limits, docs)
 DEFAULTS = {o.key: o.default for o in _modespec.SPECS["RADIOSITY"].options
-            if o.key not in ("prune", "film_transparent", "denoising_passes")}
+            if set(o.modes) != set(_modespec.MODES)}
 
 
 def options_from(settings_options):

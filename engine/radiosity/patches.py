@@ -97,20 +97,18 @@ PATCH_BYTES = 400
 
 
 def _size_for(scene, size, limit):
-    """The smallest patch size (to 3 digits) at which ``scene`` has at most ``limit`` patches."""
+    """About the smallest patch size (3 digits where they fit) at which ``scene`` has at most
+    ``limit`` patches."""
+    def count(s):
+        return int((triangle_levels(scene, s).astype(np.int64) ** 2).sum())
     lo, hi = size, size
-    while (triangle_levels(scene, hi).astype(np.int64) ** 2).sum() > limit:
+    while count(hi) > limit:
         lo, hi = hi, hi * 2.0
-    for _ in range(40):                     # bisection in log space: the count falls with the size
+    while hi / lo > 1.001:                  # bisection in log space: the count falls with the size
         mid = math.sqrt(lo * hi)
-        if (triangle_levels(scene, mid).astype(np.int64) ** 2).sum() > limit:
-            lo = mid
-        else:
-            hi = mid
-        if hi / lo < 1.001:
-            break
-    return float(f"{hi * 1.001:.3g}") if (triangle_levels(scene, float(f"{hi * 1.001:.3g}")).astype(
-        np.int64) ** 2).sum() <= limit else hi * 1.01
+        lo, hi = (mid, hi) if count(mid) > limit else (lo, mid)
+    rounded = float(f"{hi * 1.001:.3g}")
+    return rounded if count(rounded) <= limit else hi
 
 
 def default_patch_size(scene):
