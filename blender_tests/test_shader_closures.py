@@ -337,6 +337,38 @@ def _(n):
     return n.surface(p)
 
 
+@case("principled_specular_tint")
+def _(n):
+    """Specular Tint from a checker ((1, 0.35, 0.05) / (0.1, 0.5, 1)) on a rough dielectric
+    (roughness 0.3) over a dark base: the layer's F0 times the tint, white at grazing, and the
+    base below it layered by the tinted albedo (more light where the tint takes it away)."""
+    p = n.new("ShaderNodeBsdfPrincipled", Roughness=0.3, **{"Base Color": (0.08, 0.08, 0.08)})
+    n.set(p, "Specular Tint", (n.checker((1.0, 0.35, 0.05), (0.1, 0.5, 1.0)), "Color"))
+    return n.surface(p)
+
+
+@case("principled_specular_tint_smooth", lights=("world",))
+def _(n):
+    """Specular Tint (0.2, 0.6, 1.0) with Specular IOR Level 0.8 on a smooth (delta) dielectric
+    over a grey base: the tinted Fresnel of an ideal mirror layer, and the base under it dimmed
+    by the largest channel of the layer's albedo (Cycles' closure_layering_weight; layering
+    each channel by its own albedo instead was measured at 78 % of the blocks, |z| 14.7)."""
+    p = n.new("ShaderNodeBsdfPrincipled", Roughness=0.0, **{"Base Color": (0.4, 0.4, 0.4),
+                                                           "Specular Tint": (0.2, 0.6, 1.0),
+                                                           "Specular IOR Level": 0.8})
+    return n.surface(p)
+
+
+@case("principled_metal_tint", lights=("world",))
+def _(n):
+    """A rough metal (roughness 0.35) with Specular Tint (1, 0.45, 0.15): Cycles' F82-tint
+    edge colour over a pale base (F0 (0.95, 0.9, 0.85)); its point-light case passed too
+    (worst |z| 2.6) and was left out for time."""
+    p = n.new("ShaderNodeBsdfPrincipled", Metallic=1.0, Roughness=0.35,
+              **{"Base Color": (0.95, 0.9, 0.85), "Specular Tint": (1.0, 0.45, 0.15)})
+    return n.surface(p)
+
+
 @case("principled_coat_ggx_rough", lights=("world",))
 def _(n):
     """A very rough coat (0.8) on a Principled with the single-scatter GGX distribution over a
@@ -684,6 +716,27 @@ def _coat_tint_without_depth(n):
     return n.surface(p)
 
 
+def _metal_tint_left_out(n):
+    """The principled_metal_tint sphere without its Specular Tint (what illum rendered before)."""
+    p = n.new("ShaderNodeBsdfPrincipled", Metallic=1.0, Roughness=0.35,
+              **{"Base Color": (0.95, 0.9, 0.85)})
+    return n.surface(p)
+
+
+def _specular_tint_as_colour(n):
+    """The principled_specular_tint_smooth sphere with the tint folded into a constant
+    coloured reflection (Glossy of F0 · tint over the base: no white grazing edge)."""
+    p = n.new("ShaderNodeBsdfPrincipled", Roughness=0.0, **{"Base Color": (0.4, 0.4, 0.4),
+                                                           "Specular IOR Level": 0.0})
+    g = n.new("ShaderNodeBsdfGlossy", Roughness=0.0, Color=(0.2, 0.6, 1.0))
+    f = n.new("ShaderNodeFresnel", IOR=1.5)
+    m = n.new("ShaderNodeMixShader")
+    n.link(f, "Fac", m, 0)
+    n.link(p, "BSDF", m, 1)
+    n.link(g, "BSDF", m, 2)
+    return n.surface(m)
+
+
 def _sheen_added_not_layered(n):
     """The principled_sheen sphere as Add(Principled without sheen, Sheen BSDF of the tint):
     the same sheen lobe, but the base is not dimmed under it (no albedo layering)."""
@@ -701,8 +754,11 @@ def _sheen_added_not_layered(n):
     ("principled_coat", "world", _coat_left_out),
     ("principled_coat_tint_metal", "world", _coat_tint_without_depth),
     ("principled_sheen", "world", _sheen_added_not_layered),
+    ("principled_metal_tint", "world", _metal_tint_left_out),
+    ("principled_specular_tint_smooth", "world", _specular_tint_as_colour),
 ], ids=["glossy-with-fresnel", "layer-weight-fresnel-for-facing", "coat-left-out",
-        "coat-tint-without-depth", "sheen-not-layered"])
+        "coat-tint-without-depth", "sheen-not-layered", "metal-tint-left-out",
+        "specular-tint-as-colour"])
 def test_a_wrong_closure_fails(name, lighting, wrong, empty_scene, tmp_path):
     """The comparison has the power to see a plausible mistake: Fresnel on Glossy
     (which Cycles' Glossy BSDF does not have: Schlick brightens the grazing

@@ -38,7 +38,12 @@ MT_COAT_TINT = 53  # 3: Coat Tint (absorption at normal incidence, clamped to [0
 MT_SHEEN_L = 56    # Principled sheen layering: the lobes below (coat, metal, glass, layer) are scaled
                    # by clamp(1 − MT_SHEEN_L · albedo(μ, r), 0, 1) (Cycles' closure_layering_weight);
                    # 0 for a bare Sheen BSDF (no layering)
-MT_SIZE = 57
+MT_STINT = 57     # 3: Principled Specular Tint − 1 of the dielectric specular layer (0: white, the
+                   # default): its Fresnel F0 · tint → 1 at grazing (Cycles' generalised Schlick with
+                   # the real Fresnel curve's interpolation factor), weight-averaged over the layer
+MT_F82B = 60       # 3: the metal lobe's F82-tint term b (Cycles' fresnel_f82tint_B of the base and
+                   # min(Specular Tint, 1)): F = Schlick(F0, μ) − b μ (1 − μ)^6; 0: plain Schlick
+MT_SIZE = 63
 
 BSDF_LAMBERT = 0
 BSDF_PRINCIPLED = 1

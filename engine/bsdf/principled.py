@@ -246,6 +246,44 @@ def _sheen(mt, m, woz):
 
 
 @nb.njit(cache=True, inline=INLINE, error_model="numpy")
+def _tinted_layer(f0t, f0, eta, E, eavg, s):
+    """(A, ms) of one channel of a Specular-Tinted dielectric layer: F0' = clamp(F0 · tint, 0, 1)
+    at normal incidence rising to 1 at grazing along the real Fresnel curve's interpolation
+    factor (Cycles' generalised Schlick with a negative exponent); A = d (F0' + (1 − F0') s) its
+    albedo estimate (s the tabulated factor), ms the multiple-scattering factor with
+    F_ss = F0' + (1 − F0') s_avg, s_avg = (clamp(F_avg(η), F0, 1) − F0)/(1 − F0) (Cycles'
+    bsdf_microfacet_setup_fresnel_generalized_schlick).  E = 0: no compensation."""
+    f0t = min(max(f0t, 0.0), 1.0)
+    ms = 1.0
+    dark = 1.0
+    if E > 0.0:
+        savg = min(max((min(max(fresnel_avg(eta), f0), 1.0) - f0) / (1.0 - f0), 0.0), 1.0)
+        ms = 1.0 + _fms(f0t + (1.0 - f0t) * savg, eavg) * ((1.0 - E) / E)
+        dark = ms * E
+    return min(dark * (f0t + (1.0 - f0t) * s), 1.0), ms
+
+
+@nb.njit(cache=True, inline=INLINE, error_model="numpy")
+def tinted_fresnel(f_real, f0, f0t):
+    """The tinted layer's Fresnel of one channel at a microfacet whose real dielectric Fresnel
+    is ``f_real``: F0' + (1 − F0') · clamp((F_real − F0)/(1 − F0), 0, 1), F0' = clamp(F0 · tint)."""
+    f0t = min(max(f0t, 0.0), 1.0)
+    s = min(max((f_real - f0) / (1.0 - f0), 0.0), 1.0)
+    return f0t + (1.0 - f0t) * s
+
+
+@nb.njit(cache=True, inline=INLINE, error_model="numpy")
+def metal_fresnel(c, w, b, oh):
+    """The metal lobe's Fresnel of one channel: c + (1 − c) w (w = (1 − cosθ)^5 × the Schlick
+    fraction) minus the F82-tint term b cosθ (1 − cosθ)^6, clamped to [0, 1] (Cycles'
+    fresnel_f82); b = 0: exactly c + (1 − c) w."""
+    if b == 0.0:
+        return c + (1.0 - c) * w
+    x = min(max(1.0 - oh, 0.0), 1.0)
+    return min(max(c + (1.0 - c) * w - b * oh * x ** 6, 0.0), 1.0)
+
+
+@nb.njit(cache=True, inline=INLINE, error_model="numpy")
 def _probs(mt, m, woz):
     """(p_metal, p_glass, p_spec, p_diff, p_transparent, p_sheen, diffuse weight,
     specular MS factor, (1 − E)/E, E_avg, sheen layering factor, sheen a, b, albedo,
@@ -262,6 +300,7 @@ def _probs(mt, m, woz):
     eavg = 1.0
     ms_s = 1.0
     dark = 1.0
+    E = 0.0
     if mt[m, L.MT_MS] > 0.0 and mt[m, L.MT_DELTA] == 0.0:
         E = ggx_E(rough, woz)
         eavg = ggx_Eavg(rough)
@@ -272,8 +311,18 @@ def _probs(mt, m, woz):
                 ms_s = 1.0 + _fms(fss, eavg) * missing
                 dark = ms_s * E
     A = 0.0
+    ar = ag = ab = 0.0
+    msr = msg = msb = ms_s
     if f0 > 0.0:
-        A = min(dark * (f0 + (1.0 - f0) * spec_s(rough, woz, eta)), 1.0)
+        ss = spec_s(rough, woz, eta)
+        A = min(dark * (f0 + (1.0 - f0) * ss), 1.0)
+        ar = ag = ab = A
+        t0, t1, t2 = mt[m, L.MT_STINT], mt[m, L.MT_STINT + 1], mt[m, L.MT_STINT + 2]
+        if t0 != 0.0 or t1 != 0.0 or t2 != 0.0:      # Specular Tint: per channel
+            ar, msr = _tinted_layer(f0 * (1.0 + t0), f0, eta, E, eavg, ss)
+            ag, msg = _tinted_layer(f0 * (1.0 + t1), f0, eta, E, eavg, ss)
+            ab, msb = _tinted_layer(f0 * (1.0 + t2), f0, eta, E, eavg, ss)
+            A = max(ar, max(ag, ab))     # Cycles' closure_layering_weight: 1 − the largest channel
     psh, sa, sb, salb, below = _sheen(mt, m, woz)
     kdw = (1.0 - A) * below
     pm = metal * below
@@ -294,9 +343,9 @@ def _probs(mt, m, woz):
     tot = pm + pg + ps + pd + pt + psh + pc
     if tot <= 0.0:
         return (0.0, 0.0, 0.0, 0.0, 0.0, 0.0, kdw, ms_s, missing, eavg, below, sa, sb, salb,
-                0.0, gr, gg, gb, ms_c)
+                0.0, gr, gg, gb, ms_c, msr, msg, msb)
     return (pm / tot, pg / tot, ps / tot, pd / tot, pt / tot, psh / tot, kdw, ms_s, missing, eavg,
-            below, sa, sb, salb, pc / tot, gr, gg, gb, ms_c)
+            below, sa, sb, salb, pc / tot, gr, gg, gb, ms_c, msr, msg, msb)
 
 
 @nb.njit(cache=True, inline=INLINE, error_model="numpy")
@@ -309,6 +358,17 @@ def _metal_ms(c, mfres, missing, eavg):
         return 1.0
     c = min(c, 1.0)
     return 1.0 + _fms(c + (1.0 - c) * (1.0 / 21.0) * mfres, eavg) * missing
+
+
+@nb.njit(cache=True, inline=INLINE, error_model="numpy")
+def _metal_ms_b(c, b, mfres, missing, eavg):
+    """``_metal_ms`` with the F82-tint term b: F_ss = c + (1 − c)/21 − b/126 (Cycles'
+    fresnel_f82_Fss); b = 0: exactly ``_metal_ms``."""
+    if b == 0.0 or missing == 0.0:
+        return _metal_ms(c, mfres, missing, eavg)
+    c = min(c, 1.0)
+    return 1.0 + _fms(min(max(c + (1.0 - c) * (1.0 / 21.0) * mfres - b * (1.0 / 126.0), 0.0), 1.0),
+                      eavg) * missing
 
 
 @nb.njit(cache=True, inline=INLINE, error_model="numpy")
@@ -377,8 +437,8 @@ def principled_eval(mt, m, front, wox, woy, woz, wix, wiy, wiz):
     """(fr, fg, fb, pdf) of the non-delta lobes; wo above the surface."""
     if woz <= 0.0:
         return 0.0, 0.0, 0.0, 0.0
-    pm, pg, ps, pd, _pt, psh, kdw, ms_s, missing, eavg, below, sa, sb, salb, pc, gr, gg, gb, ms_c = \
-        _probs(mt, m, woz)
+    pm, pg, ps, pd, _pt, psh, kdw, ms_s, missing, eavg, below, sa, sb, salb, pc, gr, gg, gb, ms_c, \
+        msr, msg, msb = _probs(mt, m, woz)
     alpha = mt[m, L.MT_ALPHA]
     delta = mt[m, L.MT_DELTA] > 0.0
     metal = mt[m, L.MT_METAL]
@@ -416,15 +476,25 @@ def principled_eval(mt, m, front, wox, woy, woz, wix, wiy, wiz):
                     w = schlick_weight(oh) * mf
                     k = metal * f0 * below
                     mr, mg, mb = mt[m, L.MT_MCOL], mt[m, L.MT_MCOL + 1], mt[m, L.MT_MCOL + 2]
-                    fr += k * (mr + (1.0 - mr) * w) * _metal_ms(mr, mf, missing, eavg)
-                    fg += k * (mg + (1.0 - mg) * w) * _metal_ms(mg, mf, missing, eavg)
-                    fb += k * (mb + (1.0 - mb) * w) * _metal_ms(mb, mf, missing, eavg)
+                    b0, b1, b2 = mt[m, L.MT_F82B], mt[m, L.MT_F82B + 1], mt[m, L.MT_F82B + 2]
+                    fr += k * metal_fresnel(mr, w, b0, oh) * _metal_ms_b(mr, b0, mf, missing, eavg)
+                    fg += k * metal_fresnel(mg, w, b1, oh) * _metal_ms_b(mg, b1, mf, missing, eavg)
+                    fb += k * metal_fresnel(mb, w, b2, oh) * _metal_ms_b(mb, b2, mf, missing, eavg)
                     pdf += pm * p0
                 if ps > 0.0:
-                    k = layer * f0 * fresnel_dielectric(oh, mt[m, L.MT_ETA]) * ms_s * below
-                    fr += k
-                    fg += k
-                    fb += k
+                    fd = fresnel_dielectric(oh, mt[m, L.MT_ETA])
+                    t0, t1, t2 = mt[m, L.MT_STINT], mt[m, L.MT_STINT + 1], mt[m, L.MT_STINT + 2]
+                    if t0 != 0.0 or t1 != 0.0 or t2 != 0.0:
+                        fz = mt[m, L.MT_F0]
+                        k = layer * f0 * below
+                        fr += k * tinted_fresnel(fd, fz, fz * (1.0 + t0)) * msr
+                        fg += k * tinted_fresnel(fd, fz, fz * (1.0 + t1)) * msg
+                        fb += k * tinted_fresnel(fd, fz, fz * (1.0 + t2)) * msb
+                    else:
+                        k = layer * f0 * fd * ms_s * below
+                        fr += k
+                        fg += k
+                        fb += k
                     pdf += ps * p0
     if not delta and pg > 0.0:
         eta = mt[m, L.MT_ETA] if front else 1.0 / mt[m, L.MT_ETA]
@@ -473,8 +543,8 @@ def principled_sample(mt, m, front, wox, woy, woz, u1, u2, u3):
     a delta lobe; flags 0 (and zero weight) when no direction was produced."""
     if woz <= 0.0:
         return 0.0, 0.0, 1.0, 0.0, 0.0, 0.0, 0.0, 0
-    pm, pg, ps, pd, pt, psh, kdw, _ms, _miss, _eavg, below, sa, sb, _salb, pc, gr, gg, gb, _msc = \
-        _probs(mt, m, woz)
+    pm, pg, ps, pd, pt, psh, kdw, _ms, _miss, _eavg, below, sa, sb, _salb, pc, gr, gg, gb, _msc, \
+        _mr, _mg, _mb = _probs(mt, m, woz)
     delta = mt[m, L.MT_DELTA] > 0.0
     alpha = mt[m, L.MT_ALPHA]
     metal = mt[m, L.MT_METAL]
@@ -508,9 +578,18 @@ def principled_sample(mt, m, front, wox, woy, woz, u1, u2, u3):
                 w = schlick_weight(woz) * mt[m, L.MT_MFRES]
                 k = metal * below / pm
                 mr, mg, mb = mt[m, L.MT_MCOL], mt[m, L.MT_MCOL + 1], mt[m, L.MT_MCOL + 2]
-                return (wix, wiy, wiz, k * (mr + (1.0 - mr) * w) * gr, k * (mg + (1.0 - mg) * w) * gg,
-                        k * (mb + (1.0 - mb) * w) * gb, 0.0, LOBE_GLOSSY | LOBE_DELTA)
-            k = mt[m, L.MT_WLAYER] * below * fresnel_dielectric(woz, mt[m, L.MT_ETA]) / ps
+                return (wix, wiy, wiz, k * metal_fresnel(mr, w, mt[m, L.MT_F82B], woz) * gr,
+                        k * metal_fresnel(mg, w, mt[m, L.MT_F82B + 1], woz) * gg,
+                        k * metal_fresnel(mb, w, mt[m, L.MT_F82B + 2], woz) * gb, 0.0, LOBE_GLOSSY | LOBE_DELTA)
+            fd = fresnel_dielectric(woz, mt[m, L.MT_ETA])
+            t0, t1, t2 = mt[m, L.MT_STINT], mt[m, L.MT_STINT + 1], mt[m, L.MT_STINT + 2]
+            if t0 != 0.0 or t1 != 0.0 or t2 != 0.0:
+                fz = mt[m, L.MT_F0]
+                k = mt[m, L.MT_WLAYER] * below / ps
+                return (wix, wiy, wiz, k * tinted_fresnel(fd, fz, fz * (1.0 + t0)) * gr,
+                        k * tinted_fresnel(fd, fz, fz * (1.0 + t1)) * gg,
+                        k * tinted_fresnel(fd, fz, fz * (1.0 + t2)) * gb, 0.0, LOBE_GLOSSY | LOBE_DELTA)
+            k = mt[m, L.MT_WLAYER] * below * fd / ps
             return wix, wiy, wiz, k * gr, k * gg, k * gb, 0.0, LOBE_GLOSSY | LOBE_DELTA
         wix, wiy, wiz, ok = ggx_reflect_sample(wox, woy, woz, alpha, u1, u2)
         if not ok:

@@ -29,8 +29,11 @@ Principled BSDF    alpha a: transparent += w(1−a), then w ×= a; metal += w m 
                    closure_layering_weight; several Principled sheens and Glossy / Glass
                    closures mixed with them share one weight-averaged L; emission is not
                    dimmed by it).  Subsurface approximated as diffuse (its BSSRDF as the
-                   Lambert base).  Anisotropy and specular tint are left out (compiler
-                   warning).
+                   Lambert base).  Specular Tint t (Cycles 4.x/5.x): the layer's
+                   Fresnel is F0·t at normal incidence rising to white at grazing
+                   (MT_STINT), the metal's edge tint is the F82 model with min(t, 1)
+                   (MT_F82B); on the glass part it is not modelled (compiler warning).
+                   Anisotropy is left out (compiler warning).
 Diffuse BSDF       bare diffuse += w colour; roughness σ > 0: Cycles' Oren–Nayar (Fujii's
                    improved model with the OpenPBR multiple-scattering term; σ
                    weight-averaged over the Diffuse BSDFs of a material)
@@ -81,7 +84,9 @@ CL_SHW, CL_SHCOL, CL_SHR = 42, 43, 46
 CL_COW, CL_COR, CL_COIOR, CL_COTINT = 47, 48, 49, 50
 # Σ weight × kind (1 Ashikhmin); Principled sheen layering: Σ w · max(Sheen Weight × Tint)
 CL_SHK, CL_SHL = 53, 54
-CL_SIZE = 55
+# Principled Specular Tint: Σ w_layer · (tint − 1) (3); the metal's F82-tint term: Σ w_metal · b (3)
+CL_STINT, CL_F82B = 55, 58
+CL_SIZE = 61
 COAT_CUTOFF = 1e-5             # Cycles' CLOSURE_WEIGHT_CUTOFF: a smaller Coat Weight is no coat
 
 # classic row (the ray-tree and local modes' table): Phong 1975 coefficients
@@ -126,7 +131,8 @@ def _normal(cl, w, nx, ny, nz):
 @nb.njit(cache=True, error_model="numpy")
 def cl_principled(cl, w, r, g, b, metallic, rough, ior, alpha, nx, ny, nz, spec, trans, er, eg, eb,
                   estr, ms, drough=0.0, coat=0.0, coat_rough=0.03, coat_ior=1.5, ctr=1.0, ctg=1.0,
-                  ctb=1.0, sheen_w=0.0, sheen_rough=0.5, sheen_r=1.0, sheen_g=1.0, sheen_b=1.0):
+                  ctb=1.0, sheen_w=0.0, sheen_rough=0.5, sheen_r=1.0, sheen_g=1.0, sheen_b=1.0,
+                  tint_r=1.0, tint_g=1.0, tint_b=1.0):
     if w <= 0.0:
         return
     a = min(max(alpha, 0.0), 1.0)
@@ -150,6 +156,14 @@ def cl_principled(cl, w, r, g, b, metallic, rough, ior, alpha, nx, ny, nz, spec,
     _add3(cl, CL_GRCOL, wg, 1.0, 1.0, 1.0)
     cl[CL_WL] += wl
     _add3(cl, CL_LBASE, wl, r, g, b)
+    tint_r, tint_g, tint_b = max(tint_r, 0.0), max(tint_g, 0.0), max(tint_b, 0.0)
+    if tint_r != 1.0 or tint_g != 1.0 or tint_b != 1.0:
+        # Specular Tint (Cycles 4.x/5.x): the dielectric layer's F0 times the tint (its F90
+        # stays white), and the metal's F82 tint min(tint, 1) over the clamped base colour
+        _add3(cl, CL_STINT, wl, tint_r - 1.0, tint_g - 1.0, tint_b - 1.0)
+        if wm > 0.0:
+            _add3(cl, CL_F82B, wm, f82_tint_b(min(r, 1.0), min(tint_r, 1.0)),
+                  f82_tint_b(min(g, 1.0), min(tint_g, 1.0)), f82_tint_b(min(b, 1.0), min(tint_b, 1.0)))
     cl[CL_DRW] += wl
     cl[CL_DR] += wl * min(max(drough, 0.0), 1.0)
     _spec_params(cl, w, rough, ior, spec, ms, nx, ny, nz)
@@ -249,6 +263,18 @@ def cl_emission(cl, w, r, g, b, strength):
 
 
 @nb.njit(cache=True, inline=INLINE, error_model="numpy")
+def f82_tint_b(f0, tint):
+    """The b of the F82-tint metal model, F(μ) = Schlick(F0, μ) − b μ (1 − μ)^6, chosen so
+    that F at cosθ = 1/7 (about 82°) is Schlick's value there times ``tint`` (Cycles'
+    fresnel_f82tint_B; tint 1: b = 0, plain Schlick)."""
+    if tint == 1.0:
+        return 0.0
+    f = 6.0 / 7.0
+    f5 = f ** 5
+    return (f0 + (1.0 - f0) * f5) * (7.0 / (f5 * f)) * (1.0 - tint)
+
+
+@nb.njit(cache=True, inline=INLINE, error_model="numpy")
 def adjusted_f0_eta(ior, spec):
     """(F0, η) of Principled v2's specular level (engine.bsdf.adjusted_eta)."""
     f0 = ((ior - 1.0) / (ior + 1.0)) ** 2 * 2.0 * spec
@@ -275,6 +301,8 @@ def finish(cl, row, m):
         row[m, L.MT_TRANSP + k] = cl[CL_TRANSP + k]
         row[m, L.MT_TRANSL + k] = cl[CL_TRANSL + k]
         row[m, L.MT_EMIT + k] = cl[CL_EMIT + k]
+        row[m, L.MT_STINT + k] = cl[CL_STINT + k] / wl if wl > 0.0 else 0.0
+        row[m, L.MT_F82B + k] = cl[CL_F82B + k] / wm if wm > 0.0 else 0.0
     row[m, L.MT_DWT] = cl[CL_DW]
     shw = cl[CL_SHW]
     if shw > 0.0:
@@ -316,7 +344,8 @@ def finish(cl, row, m):
     row[m, L.MT_N] = max(n, 1.0)
     for k in range(3):
         row[m, L.MT_KD + k] = wl * row[m, L.MT_BASE + k] + row[m, L.MT_DIFF + k] + row[m, L.MT_TRANSL + k]
-        row[m, L.MT_KS + k] = wl * row[m, L.MT_F0] + wm * row[m, L.MT_MCOL + k]
+        row[m, L.MT_KS + k] = wl * min(row[m, L.MT_F0] * (1.0 + row[m, L.MT_STINT + k]), 1.0) + \
+            wm * row[m, L.MT_MCOL + k]
     lambert = wm == 0.0 and wg == 0.0 and cow <= 0.0 and (wl == 0.0 or row[m, L.MT_F0] == 0.0) and \
         cl[CL_TRANSP] + cl[CL_TRANSP + 1] + cl[CL_TRANSP + 2] == 0.0 and \
         cl[CL_TRANSL] + cl[CL_TRANSL + 1] + cl[CL_TRANSL + 2] == 0.0 and row[m, L.MT_ONR] == 0.0 and \
@@ -397,7 +426,7 @@ def classic_row(bsdf, m, out, o):
             ks = 0.0
         else:
             kd = below * wl * base + bsdf[m, L.MT_DIFF + k] + bsdf[m, L.MT_TRANSL + k]
-            ks = below * (wl * f0 + wm * bsdf[m, L.MT_MCOL + k])
+            ks = below * (wl * min(f0 * (1.0 + bsdf[m, L.MT_STINT + k]), 1.0) + wm * bsdf[m, L.MT_MCOL + k])
         mirror = 0.0
         if ideal:
             mirror, ks = ks, 0.0

@@ -408,6 +408,12 @@ class _Compiler:
                     else:
                         self.warn(f"{here}: '{ident}' is not modelled (left out)")
                         self.left_out.add(f"Principled BSDF {ident}")
+            tint, trans = given.get("Specular Tint"), given.get("Transmission Weight")
+            tinted = tint is not None and (is_link(tint) or check_constant(tint, here)[:3] != (1.0, 1.0, 1.0))
+            if tinted and trans is not None and (is_link(trans) or check_constant(trans, here)[0] > 0.0):
+                self.warn(f"{here}: 'Specular Tint' on the transmission (glass) part is not modelled "
+                          "(its reflection stays white)")
+                self.left_out.add("Principled BSDF Specular Tint of the glass part")
             if is_link(given.get("Coat Normal")):      # one shading normal per BSDF row
                 self.warn(f"{here}: 'Coat Normal' is linked: the coat is shaded with the base Normal")
                 self.left_out.add("Principled BSDF Coat Normal (the coat uses the base Normal)")

@@ -201,8 +201,7 @@ PRINCIPLED_INPUTS = [
     ("Coat IOR", F, 1.5), ("Coat Tint", C, WHITE), ("Sheen Roughness", F, 0.5),
     ("Sheen Tint", C, WHITE), ("Weight", F, 1.0), ("Diffuse Roughness", F, 0.0)]
 # inputs the closure models only approximately or not at all: warn when set
-PRINCIPLED_LEFT_OUT = {"Subsurface Weight": 0.0,
-                       "Anisotropic": 0.0, "Specular Tint": WHITE}
+PRINCIPLED_LEFT_OUT = {"Subsurface Weight": 0.0, "Anisotropic": 0.0}
 
 SPECS = {
     # ------------------------------------------------------------ values

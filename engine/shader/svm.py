@@ -650,7 +650,8 @@ def run_ops(ops, k0, k1, regs, consts, tbase, sd, cl, cattr, objinfo, tex_u8, te
                              regs[i + 14], regs[i + 15], regs[i + 16], regs[i + 17], regs[i + 18],
                              float(param), regs[i + 33], regs[i + 19], regs[i + 23], regs[i + 24],
                              regs[i + 25], regs[i + 26], regs[i + 27], regs[i + 20], regs[i + 28],
-                             regs[i + 29], regs[i + 30], regs[i + 31])
+                             regs[i + 29], regs[i + 30], regs[i + 31], regs[i + 11], regs[i + 12],
+                             regs[i + 13])
         elif op == N.OP_CL_DIFFUSE:
             CL.cl_diffuse(cl, regs[extra], regs[i], regs[i + 1], regs[i + 2], regs[i + 4],
                           regs[i + 5], regs[i + 6], regs[i + 3])
