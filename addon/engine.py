@@ -13,6 +13,7 @@ Blender quirks this file works around (BlendLuxCore keeps the same notes):
 * an exception inside ``render()`` must not reach Blender: it is reported
   with ``self.report({'ERROR'}, ...)`` and an empty result is ended.
 """
+import copy
 import time
 import traceback
 
@@ -20,6 +21,7 @@ import bpy
 import numpy as np
 
 from . import _vendor
+from . import viewport as _vp
 from .export import export_scene
 from .properties import SPEC, mode_options, settings_dict
 
@@ -77,6 +79,75 @@ class IllumRenderEngine(bpy.types.RenderEngine):
 
     def __init__(self, *args, **kwargs):
         super().__init__(*args, **kwargs)
+        self._view_job = None
+        self._view_dirty = True
+        self._view_scene = None
+        self._view_reported = None
+
+    def __del__(self):
+        job = getattr(self, "_view_job", None)
+        if job is not None:
+            job.stop()
+
+    # -- viewport (addon/viewport.py) -------------------------------------------
+    def view_update(self, context, depsgraph):
+        """Something in the scene changed: re-export at the next draw."""
+        self._view_dirty = True
+        self.tag_redraw()
+
+    def view_draw(self, context, depsgraph):
+        try:
+            self._view_draw(context, depsgraph)
+        except Exception as exc:  # never let an exception reach Blender's draw loop
+            msg = f"Illum viewport: {type(exc).__name__}: {exc}"
+            if msg != self._view_reported:
+                self._view_reported = msg
+                traceback.print_exc()
+                self.report({'ERROR'}, msg)
+            self.update_stats("", msg)
+
+    def _view_draw(self, context, depsgraph):
+        region, rv3d = context.region, context.region_data
+        scene = depsgraph.scene
+        W, H = region.width, region.height
+        key = _vp.view_key(rv3d.view_matrix, rv3d.window_matrix, W, H)
+        job = self._view_job
+        if job is None:
+            job = self._view_job = _vp.ViewportJob(_vendor.load_engine(), on_image=self.tag_redraw)
+        if self._view_dirty or key != job.key:
+            eng = job.eng
+            w, h = _vp.render_size(W, H, scene.illum.viewport_resolution)
+            space = context.space_data
+            cam = _vp.camera_from_view(eng, rv3d.view_matrix, rv3d.window_matrix, w, h,
+                                       getattr(space, "clip_start", 0.01), getattr(space, "clip_end", 1000.0))
+            d = job_settings(scene, False)
+            d["samples"] = int(scene.illum.viewport_samples)
+            d.setdefault("options", {})["denoising_passes"] = False
+            if self._view_dirty or self._view_scene is None:
+                self._view_scene = export_scene(depsgraph, camera=cam, width=w, height=h, motion_samples=1)
+            else:                                   # only the view moved: the same scene, a new camera
+                self._view_scene = copy.copy(self._view_scene)
+                self._view_scene.camera = cam
+            self._view_dirty = False
+            self._view_reported = None
+            job.start(self._view_scene, make_render_settings(eng, d), key)
+        _version, img = job.latest()
+        if job.error:
+            raise RuntimeError(job.error)
+        self.update_stats("", f"Illum | viewport | {job.status}")
+        if img is None:
+            return
+        import gpu
+        from gpu_extras.presets import draw_texture_2d
+        h, w = img.shape[:2]
+        rgba = np.ascontiguousarray(img[::-1, :, :4], np.float32)      # GPU rows bottom-up
+        buf = gpu.types.Buffer('FLOAT', rgba.size, rgba.ravel())
+        tex = gpu.types.GPUTexture((w, h), format='RGBA16F', data=buf)
+        gpu.state.blend_set('ALPHA_PREMULT')
+        self.bind_display_space_shader(scene)
+        draw_texture_2d(tex, (0, 0), W, H)
+        self.unbind_display_space_shader()
+        gpu.state.blend_set('NONE')
 
     # -- passes ---------------------------------------------------------------
     def update_render_passes(self, scene=None, renderlayer=None):

@@ -48,6 +48,12 @@ class IllumSceneSettings(bpy.types.PropertyGroup):
                          description="Samples per pixel")
     preview_samples: IntProperty(name="Preview Samples", default=4, min=1, soft_max=256,
                                  description="Samples per pixel for material previews")
+    viewport_samples: IntProperty(name="Viewport Samples", default=16, min=1, soft_max=4096,
+                                  description="Samples per pixel in the 3D viewport's Rendered shading")
+    viewport_resolution: IntProperty(name="Viewport Resolution", default=50, min=1, max=100,
+                                     subtype='PERCENTAGE',
+                                     description="Viewport render size as a percentage of the viewport "
+                                                 "(drawn scaled up)")
     aa_pattern: EnumProperty(
         name="AA Pattern", default="JITTERED",
         items=(("GRID", "Grid", "Regular sub-pixel grid"),

@@ -92,6 +92,8 @@ class ILLUM_PT_sampling(IllumPanel, bpy.types.Panel):
         col = layout.column()
         col.prop(s, "samples")
         col.prop(s, "preview_samples")
+        col.prop(s, "viewport_samples")
+        col.prop(s, "viewport_resolution")
         col.prop(s, "aa_pattern")
         sub = col.column()
         sub.active = not cycles_light_paths_apply(context.scene, s)   # Cycles' Max Bounces instead

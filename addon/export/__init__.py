@@ -81,12 +81,13 @@ def _instance_matrices(depsgraph):
 
 
 def export_scene(depsgraph, *, frame_set=None, width=None, height=None, name=None,
-                 motion_samples=_motion.MOTION_SAMPLES, instancing=True):
+                 motion_samples=_motion.MOTION_SAMPLES, instancing=True, camera=None):
     """Build an ``engine.Scene`` of the evaluated ``depsgraph``.
 
     frame_set(frame, subframe): how to move the depsgraph in time for motion
       blur (RenderEngine.frame_set in a render; scene.frame_set otherwise).
     width/height: override the output resolution (material previews).
+    camera: an ``engine.Camera`` to use instead of the scene camera's (the viewport's).
     instancing: meshes drawn 2+ times become prototypes + instance matrices
       (module doc); False flattens every instance into world space.
     Export warnings (unsupported nodes, ...) are in ``scene.warnings``.
@@ -165,7 +166,7 @@ def export_scene(depsgraph, *, frame_set=None, width=None, height=None, name=Non
         keys.append((oid, (ident, m)))
         add_part(md, v, tri, nrm, oid, md.transformed_attrs(m))
 
-    cam = _camera.export_camera(engine, depsgraph, scene, width, height)
+    cam = camera if camera is not None else _camera.export_camera(engine, depsgraph, scene, width, height)
     # the world's images join the materials' ImageTable before build() reads its specs
     wld = _world.export(scene.world, mats.images, warnings, int(scene.frame_current))
     lights = _light.build_lights(engine, light_rows)
