@@ -57,7 +57,7 @@ def pytest_runtest_makereport(item, call):
 # (a cold compile of every mode, then the second version from its cache): each starts its
 # work in the background when collection ends, their tests run last (in file order: the
 # 3.4 GUI test reuses the smoke render's cache), and the work stops if the session ends first.
-_LAST = ("test_blender_lts.py::", "test_blender34.py::")
+_LAST = ("test_blender_lts.py::", "test_blender34.py::", "test_viewport_gui.py::")
 _BACKGROUND = ("test_blender34.py::test_render_in_blender_34", "test_blender_lts.py::test_extension_smoke")
 
 

@@ -110,19 +110,25 @@ class IllumRenderEngine(bpy.types.RenderEngine):
         region, rv3d = context.region, context.region_data
         scene = depsgraph.scene
         W, H = region.width, region.height
-        key = _vp.view_key(rv3d.view_matrix, rv3d.window_matrix, W, H)
+        d = job_settings(scene, False)
+        d["samples"] = int(scene.illum.viewport_samples)
+        d.setdefault("options", {})["denoising_passes"] = False
+        # the settings are part of the key: a changed mode or option restarts the render even
+        # where Blender sends no depsgraph update for it
+        key = _vp.view_key(rv3d.view_matrix, rv3d.window_matrix, W, H) + (
+            repr(sorted(d.items())), int(scene.illum.viewport_resolution))
         job = self._view_job
         if job is None:
             job = self._view_job = _vp.ViewportJob(_vendor.load_engine(), on_image=self.tag_redraw)
+        if _vp.generation() != getattr(self, "_view_gen", None):     # an Illum setting changed
+            self._view_gen = _vp.generation()
+            self._view_dirty = True
         if self._view_dirty or key != job.key:
             eng = job.eng
             w, h = _vp.render_size(W, H, scene.illum.viewport_resolution)
             space = context.space_data
             cam = _vp.camera_from_view(eng, rv3d.view_matrix, rv3d.window_matrix, w, h,
                                        getattr(space, "clip_start", 0.01), getattr(space, "clip_end", 1000.0))
-            d = job_settings(scene, False)
-            d["samples"] = int(scene.illum.viewport_samples)
-            d.setdefault("options", {})["denoising_passes"] = False
             if self._view_dirty or self._view_scene is None:
                 self._view_scene = export_scene(depsgraph, camera=cam, width=w, height=h, motion_samples=1)
             else:                                   # only the view moved: the same scene, a new camera
@@ -131,6 +137,7 @@ class IllumRenderEngine(bpy.types.RenderEngine):
             self._view_dirty = False
             self._view_reported = None
             job.start(self._view_scene, make_render_settings(eng, d), key)
+            _vp.LAST.update(job=job, camera=cam, starts=_vp.LAST.get("starts", 0) + 1)
         _version, img = job.latest()
         if job.error:
             raise RuntimeError(job.error)
@@ -146,6 +153,7 @@ class IllumRenderEngine(bpy.types.RenderEngine):
         gpu.state.blend_set('ALPHA_PREMULT')
         self.bind_display_space_shader(scene)
         draw_texture_2d(tex, (0, 0), W, H)
+        _vp.LAST["draws"] = _vp.LAST.get("draws", 0) + 1
         self.unbind_display_space_shader()
         gpu.state.blend_set('NONE')
 

@@ -235,6 +235,33 @@ class IllumMaterialSettings(bpy.types.PropertyGroup):
     metallic: _f("Metallic", "Physically based modes: metallic", 0.0, 0.0, 1.0, subtype='FACTOR')
 
 
+def _chained(first, then):
+    def update(self, context):
+        first(self, context)
+        then(self, context)
+    return update
+
+
+def _redraw_viewports_on_change(cls):
+    """Give every property of ``cls`` an update callback that tells rendered viewports the
+    settings changed (addon/viewport.py settings_changed), after the callback it had."""
+    from .viewport import settings_changed
+    for name, prop in list(cls.__annotations__.items()):
+        fn, kw = getattr(prop, "function", None), getattr(prop, "keywords", None)
+        if fn is None or kw is None or fn is PointerProperty:
+            continue
+        kw = dict(kw)
+        own = kw.get("update")
+        if own is None:
+            kw["update"] = settings_changed
+        else:
+            kw["update"] = _chained(own, settings_changed)
+        cls.__annotations__[name] = fn(**kw)
+
+
+_redraw_viewports_on_change(IllumSceneSettings)
+_redraw_viewports_on_change(IllumMaterialSettings)
+
 _classes = (IllumSceneSettings, IllumMaterialSettings)
 
 

@@ -24,6 +24,30 @@ import numpy as np
 
 # One viewport estimate every this many seconds at most (each costs a copy and a redraw).
 REDRAW_INTERVAL = 0.2
+# The newest viewport's state, for tests and diagnostics (like engine.LAST_RENDER): its job,
+# camera, how many jobs it started, how many frames it drew with an image.
+LAST = {}
+# Bumped by every change of an Illum setting (properties.py's update callbacks): Blender sends
+# no depsgraph update to a viewport engine for a Python-defined property, so without this a
+# changed mode or material coefficient would not show until the view moved.
+_GENERATION = [0]
+
+
+def generation():
+    return _GENERATION[0]
+
+
+def settings_changed(_self=None, context=None):
+    """Update callback of every Illum property: the viewports re-export and redraw."""
+    _GENERATION[0] += 1
+    try:
+        import bpy
+        for win in bpy.context.window_manager.windows:
+            for area in win.screen.areas:
+                if area.type == 'VIEW_3D':
+                    area.tag_redraw()
+    except Exception:      # noqa: BLE001  (background mode: no windows)
+        pass
 
 
 def camera_from_view(eng, view_matrix, window_matrix, width, height, clip_start=0.01,

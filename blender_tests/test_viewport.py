@@ -148,3 +148,26 @@ def test_render_size_keeps_at_least_one_pixel():
     assert render_size(1920, 1080, 50) == (960, 540)
     assert render_size(7680, 4320, 100) == (7680, 4320)
     assert render_size(640, 360, 0) == (6, 4)          # clamped to 1 %
+
+
+def test_every_illum_setting_tells_the_viewport(empty_scene):
+    """Blender sends a viewport engine no depsgraph update for a Python-defined property:
+    every Illum scene and material setting bumps viewport.generation() (a rendered viewport
+    re-exports and redraws), its own update callback (Denoise's) still running."""
+    from addon import properties, viewport
+    sc = empty_scene
+    g = viewport.generation()
+    sc.illum.mode = "LOCAL"
+    assert viewport.generation() == g + 1
+    sc.illum.viewport_samples = 3
+    assert viewport.generation() == g + 2
+    mat = bpy.data.materials.new("M")
+    mat.illum.kd = (0.1, 0.2, 0.3)
+    assert viewport.generation() == g + 3
+    sc.illum.denoise = True               # has its own update: the compositor's Denoise node
+    assert viewport.generation() == g + 4
+    tree = getattr(sc, "compositing_node_group", None) or getattr(sc, "node_tree", None)
+    assert tree is not None and any(n.type == "DENOISE" for n in tree.nodes)     # Denoise's own update ran
+    for cls in (properties.IllumSceneSettings, properties.IllumMaterialSettings):
+        for name, prop in cls.__annotations__.items():
+            assert "update" in prop.keywords, (cls.__name__, name)

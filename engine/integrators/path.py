@@ -118,7 +118,7 @@ from ..shader.hit import (RAY_CAMERA, RAY_DIFFUSE, RAY_GLOSSY, RAY_REFLECT, RAY_
                           RAY_TRANSMIT, SD_SIZE, set_depths)
 from ..shader.closure import CL_SIZE
 from ..shader.svm import shade_hit, world_radiance
-from ..bsdf.layout import MT_DIFF, MT_MCOL, MT_MFRES, MT_N, MT_SIZE, MT_TRANSL, MT_WLAYER
+from ..bsdf.layout import MT_DIFF, MT_F82B, MT_MCOL, MT_MFRES, MT_N, MT_SIZE, MT_STINT, MT_TRANSL, MT_WLAYER
 from ..bsdf.principled import coat_albedo, coat_emission_ratio
 from .._jit import INLINE
 from ..world import W_PROG, world_pdf
@@ -397,20 +397,31 @@ def _denoise_closures(tab, mi, woz):
     lay = tab[mi, MT_WLAYER]
     f0 = tab[mi, MT_F0]
     fl = f0 + (1.0 - f0) * c5 if f0 > 0.0 else 0.0
+    # Specular Tint: each channel's F0 · tint, white at grazing; the base under the layer is
+    # dimmed by the largest channel (Cycles' closure_layering_weight)
+    flr = flg = flb = fl
+    if f0 > 0.0 and (tab[mi, MT_STINT] != 0.0 or tab[mi, MT_STINT + 1] != 0.0 or tab[mi, MT_STINT + 2] != 0.0):
+        t = min(max(f0 * (1.0 + tab[mi, MT_STINT]), 0.0), 1.0)
+        flr = t + (1.0 - t) * c5
+        t = min(max(f0 * (1.0 + tab[mi, MT_STINT + 1]), 0.0), 1.0)
+        flg = t + (1.0 - t) * c5
+        t = min(max(f0 * (1.0 + tab[mi, MT_STINT + 2]), 0.0), 1.0)
+        flb = t + (1.0 - t) * c5
+        fl = max(flr, max(flg, flb))
     # diffuse closures (layered base, bare Diffuse BSDF, Translucent): diffuse_weight 1
     dr = lay * tab[mi, MT_BASE] * (1.0 - fl) + tab[mi, MT_DIFF] + math.pi * tab[mi, MT_TRANSL]
     dg = lay * tab[mi, MT_BASE + 1] * (1.0 - fl) + tab[mi, MT_DIFF + 1] + math.pi * tab[mi, MT_TRANSL + 1]
     db = lay * tab[mi, MT_BASE + 2] * (1.0 - fl) + tab[mi, MT_DIFF + 2] + math.pi * tab[mi, MT_TRANSL + 2]
     wdiff = (dr + dg + db) / 3.0
-    # glossy closures: the dielectric layer, the metal lobe, the glass lobe
+    # glossy closures: the dielectric layer, the metal lobe (F82 edge tint), the glass lobe
     m = tab[mi, MT_METAL]
     mf = tab[mi, MT_MFRES]
-    gr = lay * fl
-    gg = lay * fl
-    gb = lay * fl
+    gr = lay * flr
+    gg = lay * flg
+    gb = lay * flb
     for j in range(3):
         mc = tab[mi, MT_MCOL + j]
-        v = m * (mc * (1.0 - mf) + mf * (mc + (1.0 - mc) * c5))
+        v = m * (mc * (1.0 - mf) + mf * (mc + (1.0 - mc) * c5 - tab[mi, MT_F82B + j] * c * (1.0 - c) ** 6))
         if j == 0:
             gr += v
         elif j == 1:
