@@ -110,16 +110,9 @@ def _write_or_keep(write, path, what):
                          f"the render was kept in {keep}") from None
 
 
-def cmd_render(args):
-    from . import render as render_fn
-    from .imageio import write_image, write_text
+def _settings_from(args, file_settings):
+    """RenderSettings from the file's settings overridden by the command line."""
     from .render import RenderSettings
-    t0 = time.perf_counter()
-    out_path = args.output
-    if out_path:
-        _check_outputs(args, out_path)
-    scene, file_settings = _load_scene(args.scene, args.frame, args.width, args.height, args.percent)
-    t_load = time.perf_counter() - t0
     fields = dict(file_settings)
     for name in ("mode", "samples", "max_depth", "seed", "time_limit", "noise_threshold",
                  "adaptive_min_samples", "filter", "threads", "shading", "model"):
@@ -150,7 +143,22 @@ def cmd_render(args):
         from .denoise import _oidn
         _oidn()                 # fail before rendering, with the install command
         fields["options"] = dict(fields.get("options") or {}, denoising_passes=True)
-    settings = RenderSettings(**{k: v for k, v in fields.items() if k in RenderSettings.__dataclass_fields__})
+    return RenderSettings(**{k: v for k, v in fields.items() if k in RenderSettings.__dataclass_fields__})
+
+
+def cmd_render(args):
+    from . import render as render_fn
+    from .imageio import write_image, write_text
+    from .render import RenderSettings
+    if args.cluster or args.frames or args.resume or args.tiles:
+        return cmd_render_cluster(args)
+    t0 = time.perf_counter()
+    out_path = args.output
+    if out_path:
+        _check_outputs(args, out_path)
+    scene, file_settings = _load_scene(args.scene, args.frame, args.width, args.height, args.percent)
+    t_load = time.perf_counter() - t0
+    settings = _settings_from(args, file_settings)
     path = out_path or f"{scene.name}.png"
     if not out_path:
         _check_outputs(args, path)
@@ -204,6 +212,107 @@ def cmd_render(args):
                        args.json, "--json")
     if out.cancelled:
         return 128 + int(cancelled["signal"] or signal.SIGINT)     # 130 Ctrl-C, 143 SIGTERM
+    return 0
+
+
+def _on_signals(flag):
+    """Install SIGINT / SIGTERM handlers that set flag["flag"] (a second one aborts);
+    returns the previous handlers."""
+    def on_signal(signum, frame):
+        if flag["flag"]:
+            raise KeyboardInterrupt
+        flag["flag"], flag["signal"] = True, signum
+        print(f"\n{'interrupted' if signum == signal.SIGINT else 'terminated'}: stopping; every finished "
+              f"frame is written (Ctrl-C again to abort)", file=sys.stderr)
+    return {s: signal.signal(s, on_signal) for s in (signal.SIGINT, signal.SIGTERM)}
+
+
+def cmd_render_cluster(args):
+    """``illum render SCENE --cluster ADDR [--frames A-B [--step N] [--resume] | --tiles N]``:
+    frames as Dask tasks, or a still split into tiles (engine/cluster.py)."""
+    from . import cluster
+    from .imageio import IMAGE_EXTENSIONS, check_output, write_image, write_text
+    from .render import ProgressEvent, RenderSettings
+    if not args.cluster:
+        raise ValueError("--frames / --tiles / --resume need --cluster (local:N for N worker processes "
+                         "on this machine, or tcp://HOST:8786)")
+    if args.denoise:
+        raise ValueError("--denoise with --cluster: not supported (denoise the frames afterwards)")
+    if args.frames and args.frame is not None:
+        raise ValueError("--frame and --frames: give one")
+    if args.frames and args.tiles:
+        raise ValueError("--tiles splits a still; with --frames every frame is one task")
+    if args.resume and not args.frames:
+        raise ValueError("--resume skips frames already written: it needs --frames")
+    frames = cluster.parse_frames(args.frames, args.step or 1) if args.frames else None
+    if args.step and not frames:
+        raise ValueError("--step needs --frames")
+    out = args.output or (f"{os.path.splitext(os.path.basename(args.scene))[0]}_####.png" if frames
+                          else f"{os.path.splitext(os.path.basename(args.scene))[0]}.png")
+    for p in ([cluster.frame_path(out, frames[0])] if frames else [out]):
+        check_output(p, "output", IMAGE_EXTENSIONS)
+    if args.json:
+        check_output(args.json, "--json")
+    first = frames[0] if frames else args.frame
+    t0 = time.perf_counter()
+    scene, file_settings = _load_scene(args.scene, first, args.width, args.height, args.percent)
+    t_load = time.perf_counter() - t0
+    settings = _settings_from(args, file_settings)
+    settings.validate()
+    client, close = cluster.connect(args.cluster)
+    flag = {"flag": False, "signal": None}
+    cb, close_bar = _progress_bar(not args.quiet)
+    old = _on_signals(flag)
+    try:
+        n_workers = len(client.scheduler_info()["workers"])
+        if args.cluster.startswith("local:") and not settings.threads:
+            settings.threads = max(1, (os.cpu_count() or 1) // max(1, n_workers))
+        progress = None if cb is None else (
+            lambda done, total, msg: cb(ProgressEvent(done / max(total, 1), "frames" if frames else "tiles", msg)))
+        if frames:
+            spec = args.scene
+            job = {"scene": os.path.abspath(spec) if os.path.exists(spec) else spec,
+                   "width": args.width, "height": args.height, "percent": args.percent}
+            if os.path.isfile(spec):
+                job.update(size=os.path.getsize(spec), mtime=os.path.getmtime(spec))
+
+            def load(f):
+                if f == first:
+                    return scene
+                return _load_scene(spec, f, args.width, args.height, args.percent)[0]
+            report = cluster.render_frames(client, frames, load, settings, out, job=job, resume=args.resume,
+                                           progress=progress, cancel=lambda: flag["flag"])
+            report["export_seconds"] += t_load
+            print(f"{len(report['written'])} frames written, {len(report['skipped'])} already there "
+                  f"(--resume), of {len(frames)}; {report['seconds']:.2f} s on {n_workers} workers"
+                  + (" [cancelled]" if report["cancelled"] else ""), file=sys.stderr)
+            result = {"scene": args.scene, "output": out, "cancelled": report["cancelled"],
+                      "settings": {k: getattr(settings, k) for k in RenderSettings.__dataclass_fields__},
+                      "cluster": report}
+            cancelled = report["cancelled"]
+        else:
+            r = cluster.render_tiles(client, scene, settings, tiles=args.tiles, progress=progress,
+                                     cancel=lambda: flag["flag"])
+            cancelled = r.cancelled
+            if not cancelled:
+                _write_or_keep(lambda p: write_image(p, r.image, r.passes), out, "output")
+            s = r.stats
+            print(f"{out}: {scene.camera.width}x{scene.camera.height}, mode {s['mode']}, {s.get('samples')} spp, "
+                  f"{s['cluster']['tiles']} tiles on {n_workers} workers, {s['timings']['total']:.2f} s"
+                  + (" [cancelled: nothing written]" if cancelled else ""), file=sys.stderr)
+            result = {"scene": args.scene, "output": out, "cancelled": cancelled,
+                      "settings": {k: getattr(settings, k) for k in RenderSettings.__dataclass_fields__},
+                      "stats": s, "log": r.log}
+    finally:
+        close_bar()
+        for sig, h in old.items():
+            signal.signal(sig, h)
+        close()
+    if args.json:
+        _write_or_keep(lambda p: write_text(p, json.dumps(result, indent=2, default=_json_default)),
+                       args.json, "--json")
+    if cancelled:
+        return 128 + int(flag["signal"] or signal.SIGINT)
     return 0
 
 
@@ -288,6 +397,16 @@ def build_parser():
                    help="denoise with Intel OIDN (needs pyoidn: pip install pyoidn), guided by the "
                         "Denoising Albedo / Normal passes; the raw image is written as OUT_noisy.EXT")
     r.add_argument("--json", help="write stats (timings, rays, rays/s, convergence log) to this file")
+    c = r.add_argument_group("cluster (Dask distributed: pip install 'illum[cluster]')")
+    c.add_argument("--cluster", metavar="ADDR",
+                   help="render on Dask workers: local:N (N worker processes here) or tcp://HOST:8786")
+    c.add_argument("--frames", metavar="A-B", help="render frames A..B (each frame one task); -o names "
+                   "them, its '#'s the zero-padded frame number (out_####.exr)")
+    c.add_argument("--step", type=_positive_int, help="every N-th frame of --frames")
+    c.add_argument("--resume", action="store_true",
+                   help="skip frames already written with the same settings (their .illum.json sidecar)")
+    c.add_argument("--tiles", type=_positive_int,
+                   help="a still: split into about N tiles (default 2 per worker), merged bit for bit")
     r.add_argument("-q", "--quiet", action="store_true", help="no progress bar")
     mp = sub.add_parser("modes", help="list the modes and whether each is built")
     mp.add_argument("--options", action="store_true",

@@ -1,0 +1,455 @@
+"""Rendering on a Dask cluster: frames as tasks, stills split into tiles.
+
+Dask distributed (the ``cluster`` extra: ``pip install illum[cluster]``) is the engine:
+a ``Client`` submits tasks to a scheduler — ``local:N`` starts a ``LocalCluster`` of N
+worker processes on this machine, ``tcp://HOST:8786`` joins an existing one (``dask
+scheduler`` / ``dask worker tcp://HOST:8786``).  There is no scheduler, queue or
+transport of illum's own here: only the split of the work, the check of the workers
+and the merge of what comes back.
+
+* **Frames are tasks.**  The client exports each frame to an ``engine.Scene`` (a .blend
+  or a builder needs bpy, which only the client has; workers need numpy + numba) and
+  submits ``render(scene, settings)`` with the scene as the task's argument, so the
+  scheduler keeps it and re-runs the task on another worker if one dies.  At most
+  ``2 x workers`` frames are in flight: the client exports the next frame while the
+  workers render.  Each finished frame is written at once, atomically (a temporary
+  file renamed onto the name), with a sidecar ``OUT.illum.json`` holding the hash of
+  everything that determines the image; ``resume`` skips frames whose file and hash
+  are there.
+* **A still is split into tiles** of its render region: the scene is scattered once to
+  every worker (``broadcast``: a worker that dies loses no data), each task renders its
+  tile as a render border.  Every (pixel, sample, dimension) draws from its own stream
+  and the film sums each pixel's samples in sample order, so a tile's pixels are the
+  single-machine render's bit for bit.  Adaptive sampling (``noise_threshold``, per
+  pixel) looks at the 3 x 3 neighbourhood at every convergence check, so a pixel's
+  history depends on pixels up to one more pixel away per check: each tile is rendered
+  with a halo as wide as the number of checks and cropped — exact again.  A
+  whole-image stop (time limit; the noise threshold of modes without per-pixel
+  adaptive sampling) depends on every pixel and is refused.
+* **Workers are checked before any work**: each must import the engine and numba and
+  carry the same engine (a hash of its sources) and numba / numpy versions as the
+  client, else a ``ValueError`` names the worker; every task checks again (a worker
+  that joins later is refused too).
+
+Splitting a still by sample ranges (each worker samples [s0, s1) of the whole image,
+the client adds the sums) is not done: the film adds each pixel's samples one after
+the other in float32, and partial sums added afterwards round differently, so that
+merge could not equal the single-machine render bit for bit.
+"""
+from __future__ import annotations
+
+import copy
+import hashlib
+import json
+import math
+import os
+import time
+from dataclasses import asdict
+from pathlib import Path
+
+import numpy as np
+
+_FINGERPRINT = None     # the engine's source hash, computed once per process
+
+
+def _dask():
+    """The Dask distributed names this module uses, or a ValueError with the install line."""
+    try:
+        from dask import distributed
+    except ImportError as exc:
+        raise ValueError(f"--cluster needs Dask distributed (pip install 'illum[cluster]', "
+                         f"i.e. 'dask[distributed]'): {exc}") from None
+    return distributed
+
+
+# ---------------------------------------------------------------- workers
+def engine_fingerprint():
+    """sha256 (hex, 16 digits) of the engine's Python sources: two processes with the same
+    value run the same kernels."""
+    global _FINGERPRINT
+    if _FINGERPRINT is None:
+        h = hashlib.sha256()
+        root = Path(__file__).resolve().parent
+        for p in sorted(root.rglob("*.py")):
+            h.update(p.relative_to(root).as_posix().encode())
+            h.update(p.read_bytes())
+        _FINGERPRINT = h.hexdigest()[:16]
+    return _FINGERPRINT
+
+
+def worker_info():
+    """What a worker runs (called on every worker by ``check_workers``)."""
+    import platform
+    import socket
+    info = {"engine": engine_fingerprint(), "numpy": np.__version__, "pid": os.getpid(),
+            "host": socket.gethostname(), "python": platform.python_version()}
+    try:
+        import numba
+        info["numba"] = numba.__version__
+        info["threads"] = numba.config.NUMBA_NUM_THREADS
+    except ImportError as exc:
+        info["numba"] = None
+        info["numba_error"] = str(exc)
+    return info
+
+
+_COMPARED = ("engine", "numba", "numpy")
+
+
+def client_info():
+    return {k: v for k, v in worker_info().items() if k in _COMPARED}
+
+
+def check_workers(client):
+    """{worker address: worker_info()} after checking every worker against this process;
+    a ValueError names the first worker that cannot render what this process would."""
+    infos = client.run(worker_info, on_error="return")
+    if not infos:
+        raise ValueError(f"cluster {client.scheduler.address}: no workers are connected")
+    mine = client_info()
+    for addr, info in sorted(infos.items()):
+        if isinstance(info, BaseException):
+            raise ValueError(f"cluster worker {addr}: cannot run the engine "
+                             f"({type(info).__name__}: {info}); install illum and numba there")
+        if info.get("numba") is None:
+            raise ValueError(f"cluster worker {addr}: numba is not importable "
+                             f"({info.get('numba_error', 'missing')}); install numba there")
+        for k in _COMPARED:
+            if info.get(k) != mine[k]:
+                raise ValueError(f"cluster worker {addr} ({info.get('host')}): {k} {info.get(k)} differs "
+                                 f"from this machine's {mine[k]}: refused (its images would not be the "
+                                 f"same); install the same illum there")
+    return infos
+
+
+def _here():
+    """(address, pid) of the worker running the current task."""
+    from dask.distributed import get_worker
+    try:
+        return get_worker().address, os.getpid()
+    except ValueError:          # not on a worker (a direct call)
+        return "local", os.getpid()
+
+
+def _check_self(expected):
+    mine = client_info()
+    if mine != expected:
+        addr = _here()[0]
+        diff = ", ".join(f"{k} {mine[k]} vs {expected[k]}" for k in _COMPARED if mine[k] != expected[k])
+        raise ValueError(f"cluster worker {addr}: refused ({diff} on the client)")
+
+
+def connect(address, threads_per_worker=None):
+    """(Client, close()) for ``local:N`` (a LocalCluster of N worker processes here) or a
+    scheduler address (``tcp://HOST:8786``)."""
+    d = _dask()
+    address = str(address)
+    if address.startswith("local:"):
+        n = address[len("local:"):]
+        if not n.isdigit() or int(n) < 1:
+            raise ValueError(f"--cluster {address!r}: expected local:N with N >= 1 workers")
+        cluster = d.LocalCluster(n_workers=int(n), threads_per_worker=1, processes=True,
+                                 dashboard_address=None)
+        client = d.Client(cluster)
+
+        def close():
+            client.close()
+            cluster.close()
+        return client, close
+    if "://" not in address and ":" not in address:
+        raise ValueError(f"--cluster {address!r}: expected local:N or a scheduler address tcp://HOST:PORT")
+    try:
+        client = d.Client(address, timeout=30)
+    except (OSError, TimeoutError) as exc:
+        raise ValueError(f"--cluster {address}: cannot reach the scheduler ({exc})") from None
+    return client, client.close
+
+
+# ---------------------------------------------------------------- tasks
+def _render_task(scene, settings, expected, crop=None, border=None):
+    """Run on a worker: render ``scene`` with ``settings`` (a dict) and return arrays and
+    stats; ``border`` (y0, y1, x0, x1) renders only those pixels (a render border), ``crop``
+    (the same form) keeps only that part of the image and passes."""
+    _check_self(expected)
+    if border is not None:
+        scene = _bordered(scene, *border)
+    from .render import RenderSettings, render
+    addr, pid = _here()
+    t0 = time.perf_counter()
+    out = render(scene, RenderSettings(**settings))
+    dt = time.perf_counter() - t0
+    if settings.get("noise_threshold") and crop is not None and "adaptive" not in out.stats:
+        raise ValueError(f"noise threshold in mode {out.stats['mode']}: it stops the whole image at once "
+                         f"(no per-pixel adaptive sampling), which tiles cannot reproduce; render the still "
+                         f"on one machine")
+    image, passes = out.image, out.passes
+    if crop is not None:
+        y0, y1, x0, x1 = crop
+        image = image[y0:y1, x0:x1].copy()
+        passes = {k: v[y0:y1, x0:x1].copy() for k, v in passes.items()}
+    return {"image": image, "passes": passes, "stats": out.stats, "log": out.log, "worker": addr,
+            "pid": pid, "seconds": dt, "cancelled": out.cancelled}
+
+
+def throughput(records):
+    """Per worker: tasks, seconds rendering, and the work per second (frames or pixel-samples)."""
+    per = {}
+    for r in records:
+        w = per.setdefault(r["worker"], {"tasks": 0, "seconds": 0.0, "units": 0.0})
+        w["tasks"] += 1
+        w["seconds"] += r["seconds"]
+        w["units"] += r["units"]
+    for w in per.values():
+        w["units_per_second"] = w["units"] / max(w["seconds"], 1e-9)
+    return per
+
+
+def _wait_some(futures, cancel, poll=0.2):
+    """The futures that are done, waiting until one is or ``cancel()`` is true."""
+    from dask.distributed import wait
+    while True:
+        try:
+            done, _ = wait(futures, timeout=poll, return_when="FIRST_COMPLETED")
+        except TimeoutError:
+            done = set()
+        if done or cancel():
+            return done
+
+
+# ---------------------------------------------------------------- frames
+def parse_frames(text, step=1):
+    """[frames] from '1-250' or '7' (inclusive), every ``step``-th."""
+    text = str(text).strip()
+    try:
+        a, _, b = text.partition("-") if not text.startswith("-") else (text, "", "")
+        first, last = int(a), int(b) if b else int(a)
+    except ValueError:
+        raise ValueError(f"--frames {text!r}: expected FIRST-LAST (e.g. 1-250) or one frame") from None
+    if last < first:
+        raise ValueError(f"--frames {text!r}: the last frame is before the first")
+    if int(step) < 1:
+        raise ValueError(f"--step {step}: expected a positive integer")
+    return list(range(first, last + 1, int(step)))
+
+
+def frame_path(pattern, frame):
+    """Blender's convention: the run of '#' in the name is the zero-padded frame number;
+    a name without '#' gets four digits before its extension (out.exr -> out0001.exr)."""
+    pattern = os.fspath(pattern)
+    head, name = os.path.split(pattern)
+    if "#" in name:
+        i = name.index("#")
+        j = i
+        while j < len(name) and name[j] == "#":
+            j += 1
+        name = f"{name[:i]}{frame:0{j - i}d}{name[j:]}"
+    else:
+        stem, ext = os.path.splitext(name)
+        name = f"{stem}{frame:04d}{ext}"
+    return os.path.join(head, name)
+
+
+def sidecar(path):
+    return f"{path}.illum.json"
+
+
+def frame_key(job, frame, settings):
+    """sha256 of everything that makes frame ``frame``'s image: the job description (the
+    scene file and its size / mtime, the resolution), the frame and the render settings."""
+    text = json.dumps({"job": job, "frame": frame, "settings": settings}, sort_keys=True, default=str)
+    return hashlib.sha256(text.encode()).hexdigest()
+
+
+def frame_done(path, key):
+    """True when ``path`` and its sidecar exist and the sidecar holds ``key``."""
+    try:
+        with open(sidecar(path), encoding="utf-8") as f:
+            return json.load(f).get("key") == key and os.path.exists(path)
+    except (OSError, ValueError):
+        return False
+
+
+def write_frame(path, key, image, passes, stats):
+    """The image (atomically), then its sidecar (atomically): a frame counts as done only
+    when both are whole."""
+    from .imageio import write_image, write_text
+    write_image(path, image, passes)
+    write_text(sidecar(path), json.dumps({"key": key, "samples": stats.get("samples"),
+                                          "mode": stats.get("mode")}, indent=1))
+
+
+def render_frames(client, frames, load, settings, pattern, job=None, resume=False,
+                  progress=None, cancel=None):
+    """Render ``frames`` on ``client``'s workers, writing each to ``frame_path(pattern, f)``.
+
+    load(frame) -> engine.Scene runs here, on the client (it may need bpy).  settings:
+    a RenderSettings.  job: a JSON-able description of the scene for the resume hash.
+    progress(done, total, message) after each frame; cancel() -> True stops: running
+    frames are cancelled, every finished one is already written.
+    Returns a report: frames written / skipped, per-task records, per-worker throughput."""
+    _dask()
+    cancel = cancel or (lambda: False)
+    sdict = asdict(settings.validate())
+    expected = client_info()
+    infos = check_workers(client)
+    keys = {f: frame_key(job, f, sdict) for f in frames}
+    todo = [f for f in frames if not (resume and frame_done(frame_path(pattern, f), keys[f]))]
+    skipped = [f for f in frames if f not in todo]
+    report = {"frames": list(frames), "skipped": skipped, "written": [], "records": [],
+              "workers": {a: {k: i[k] for k in ("host", "pid", "threads")} for a, i in infos.items()},
+              "cancelled": False, "export_seconds": 0.0}
+    total, done = len(frames), len(skipped)
+    if progress:
+        progress(done, total, f"{done}/{total} frames" + (f" ({len(skipped)} already written)" if skipped else ""))
+    limit = 2 * max(1, len(infos))
+    pending = {}
+    queue = list(todo)
+    t_start = time.perf_counter()
+    try:
+        while queue or pending:
+            while queue and len(pending) < limit and not cancel():
+                f = queue.pop(0)
+                t0 = time.perf_counter()
+                scene = load(f)
+                report["export_seconds"] += time.perf_counter() - t0
+                fut = client.submit(_render_task, scene, sdict, expected, pure=False)
+                pending[fut] = f
+            if cancel():
+                report["cancelled"] = True
+                break
+            for fut in _wait_some(list(pending), cancel):
+                f = pending.pop(fut)
+                r = fut.result()
+                path = frame_path(pattern, f)
+                write_frame(path, keys[f], r["image"], r["passes"], r["stats"])
+                report["written"].append(f)
+                report["records"].append({"frame": f, "key": fut.key, "worker": r["worker"], "pid": r["pid"],
+                                          "seconds": r["seconds"], "units": 1.0,
+                                          "samples": r["stats"].get("samples"), "output": path})
+                done += 1
+                if progress:
+                    progress(done, total, f"{done}/{total} frames")
+    except KeyboardInterrupt:
+        report["cancelled"] = True
+    finally:
+        if pending:
+            client.cancel(list(pending))
+    report["cancelled"] = report["cancelled"] or bool(queue or pending)
+    report["seconds"] = time.perf_counter() - t_start
+    report["throughput"] = throughput(report["records"])
+    return report
+
+
+# ---------------------------------------------------------------- tiles
+def tile_grid(region, n):
+    """About ``n`` tiles (y0, y1, x0, x1) covering ``region`` (x0, y0, x1, y1), in rows
+    then columns, each at least one pixel."""
+    x0, y0, x1, y1 = region
+    w, h = x1 - x0, y1 - y0
+    n = max(1, min(int(n), w * h))
+    ny = max(1, min(h, round(math.sqrt(n * h / max(w, 1)))))
+    nx = max(1, min(w, math.ceil(n / ny)))
+    ys = np.linspace(y0, y1, ny + 1).round().astype(int)
+    xs = np.linspace(x0, x1, nx + 1).round().astype(int)
+    return [(int(ys[i]), int(ys[i + 1]), int(xs[j]), int(xs[j + 1]))
+            for i in range(ny) for j in range(nx) if ys[i + 1] > ys[i] and xs[j + 1] > xs[j]]
+
+
+def adaptive_halo(settings):
+    """Pixels of context a tile needs under per-pixel adaptive sampling: one per
+    convergence check (module docstring), 0 without a noise threshold."""
+    if not settings.noise_threshold:
+        return 0
+    from .render import ADAPTIVE_STEP, adaptive_min_samples
+    m = adaptive_min_samples(settings)
+    return 1 + max(0, math.ceil((settings.samples - m) / ADAPTIVE_STEP)) + 1
+
+
+def _bordered(scene, y0, y1, x0, x1):
+    """A shallow copy of ``scene`` whose camera renders only rows [y0, y1) x columns
+    [x0, x1) (top row first), as a Blender render border."""
+    cam = copy.copy(scene.camera)
+    W, H = cam.width, cam.height
+    cam.border = (x0 / W, 1.0 - y1 / H, x1 / W, 1.0 - y0 / H)
+    out = copy.copy(scene)
+    out.camera = cam
+    return out
+
+
+def render_tiles(client, scene, settings, tiles=None, progress=None, cancel=None):
+    """Render the still ``scene`` split into tiles on ``client``'s workers; returns a
+    RenderOutput equal to ``engine.render(scene, settings)`` bit for bit (image and passes),
+    with ``stats["cluster"]`` (tasks, per-worker throughput, scatter and merge times)."""
+    from .render import RenderOutput, region_of
+    _dask()
+    cancel = cancel or (lambda: False)
+    settings = settings.validate()
+    if settings.time_limit:
+        raise ValueError("--time-limit with --cluster on a still: a time limit stops the whole image at "
+                         "once, which tiles cannot reproduce; give --samples")
+    sdict = asdict(settings)
+    expected = client_info()
+    infos = check_workers(client)
+    n = tiles or 2 * len(infos)
+    cam = scene.camera
+    W, H = cam.width, cam.height
+    rx0, ry0, rx1, ry1 = region_of(cam)
+    grid = tile_grid((rx0, ry0, rx1, ry1), n)
+    halo = adaptive_halo(settings)
+    t0 = time.perf_counter()
+    [scene_f] = client.scatter([scene], broadcast=True, hash=False)
+    t_scatter = time.perf_counter() - t0
+    futures = {}
+    for ti, (y0, y1, x0, x1) in enumerate(grid):
+        b = (max(ry0, y0 - halo), min(ry1, y1 + halo), max(rx0, x0 - halo), min(rx1, x1 + halo))
+        fut = client.submit(_render_task, scene_f, sdict, expected, (y0, y1, x0, x1), b, pure=False)
+        futures[fut] = ti
+    image = np.zeros((H, W, 4), np.float32)
+    passes, stats, records, logs = {}, None, [], {}
+    rays = 0
+    done = 0
+    t_merge = 0.0
+    t_render = time.perf_counter()
+    cancelled = False
+    pending = dict(futures)
+    try:
+        while pending:
+            got = _wait_some(list(pending), cancel)
+            if cancel():
+                cancelled = True
+                break
+            for fut in got:
+                ti = pending.pop(fut)
+                r = fut.result()
+                tm = time.perf_counter()
+                y0, y1, x0, x1 = grid[ti]
+                image[y0:y1, x0:x1] = r["image"]
+                for k, v in r["passes"].items():
+                    if k not in passes:     # unsampled pixels read as the film leaves them
+                        passes[k] = np.full((H, W, v.shape[2]), 1e10 if k == "Depth" else 0.0, np.float32)
+                    passes[k][y0:y1, x0:x1] = v
+                t_merge += time.perf_counter() - tm
+                rays += int(r["stats"].get("rays", 0))
+                if stats is None or ti == 0:
+                    stats = r["stats"]
+                logs[ti] = r["log"]
+                records.append({"tile": ti, "key": fut.key, "worker": r["worker"], "pid": r["pid"], "seconds": r["seconds"],
+                                "units": float((y1 - y0) * (x1 - x0) * r["stats"].get("samples", 0))})
+                done += 1
+                if progress:
+                    progress(done, len(grid), f"{done}/{len(grid)} tiles")
+    except KeyboardInterrupt:
+        cancelled = True
+    finally:
+        if pending:
+            client.cancel(list(pending))
+        client.cancel([scene_f])
+    wall = time.perf_counter() - t_render
+    stats = dict(stats or {})
+    stats["rays"] = rays
+    stats["timings"] = dict(stats.get("timings", {}), render=wall, total=wall + t_scatter)
+    stats["rays_per_second"] = rays / max(wall, 1e-9)
+    stats["cluster"] = {"tiles": len(grid), "halo": halo, "workers": len(infos), "scatter_seconds": t_scatter,
+                        "merge_seconds": t_merge, "records": records, "throughput": throughput(records),
+                        "pixel_samples_unit": "tile pixels x samples"}
+    return RenderOutput(image=image, passes=passes, stats=stats, log=logs.get(0, []), cancelled=cancelled)
