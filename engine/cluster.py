@@ -124,9 +124,8 @@ def check_workers(client):
 
 def _here():
     """(address, pid) of the worker running the current task."""
-    from dask.distributed import get_worker
     try:
-        return get_worker().address, os.getpid()
+        return _dask().get_worker().address, os.getpid()
     except ValueError:          # not on a worker (a direct call)
         return "local", os.getpid()
 
@@ -206,7 +205,7 @@ def throughput(records):
 
 def _wait_some(futures, cancel, poll=0.2):
     """The futures that are done, waiting until one is or ``cancel()`` is true."""
-    from dask.distributed import wait
+    wait = _dask().wait
     while True:
         try:
             done, _ = wait(futures, timeout=poll, return_when="FIRST_COMPLETED")

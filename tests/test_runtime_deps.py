@@ -35,7 +35,7 @@ DIST = {"numpy": "numpy", "numba": "numba", "llvmlite": "llvmlite", "OpenEXR": "
         "PIL": "pillow", "png": "pypng", "tqdm": "tqdm", "matplotlib": "matplotlib"}
 BLENDER = {"bpy", "mathutils"}            # Blender's own modules: the add-on only
 BUNDLED_WITH_BLENDER = {"numpy"}          # Blender's Python has numpy; the rest it lacks
-OPTIONAL = {"pyoidn": "denoise", "flip_evaluator": "test"}   # extras, imported under try/except
+OPTIONAL = {"pyoidn": "denoise", "flip_evaluator": "test", "dask": "cluster"}   # extras, imported under try/except
 # Runtime dependencies the add-on never reaches: imported only inside these functions,
 # which only the CLI's commands call (illum render's progress bar, illum compare / sheet / gamut).
 CLI_ONLY = {"tqdm": {("engine/cli.py", "_progress_bar")},
