@@ -186,7 +186,7 @@ def main():
     render(frame_scene(0, 8, 6), settings(1, THREADS))
     clusters = {}
     for n in (1, 2):
-        lc = LocalCluster(n_workers=n, threads_per_worker=1, processes=True, dashboard_address=None)
+        lc = LocalCluster(n_workers=n, threads_per_worker=1, processes=True, dashboard_address=":0")
         clusters[n] = (lc, Client(lc))
         warm(clusters[n][1])
     rounds = {"local_frames_s": [], "local_still_s": [], "frames": {1: [], 2: []}, "still": {1: [], 2: []}}

@@ -148,7 +148,7 @@ def connect(address, threads_per_worker=None):
         if not n.isdigit() or int(n) < 1:
             raise ValueError(f"--cluster {address!r}: expected local:N with N >= 1 workers")
         cluster = d.LocalCluster(n_workers=int(n), threads_per_worker=1, processes=True,
-                                 dashboard_address=None)
+                                 dashboard_address=":0")
         client = d.Client(cluster)
 
         def close():
@@ -254,7 +254,9 @@ def sidecar(path):
 
 def frame_key(job, frame, settings):
     """sha256 of everything that makes frame ``frame``'s image: the job description (the
-    scene file and its size / mtime, the resolution), the frame and the render settings."""
+    scene file and its size / mtime, the resolution), the frame and the render settings
+    (less ``threads``: an image does not depend on the thread count)."""
+    settings = {k: v for k, v in settings.items() if k != "threads"}
     text = json.dumps({"job": job, "frame": frame, "settings": settings}, sort_keys=True, default=str)
     return hashlib.sha256(text.encode()).hexdigest()
 
@@ -341,17 +343,21 @@ def render_frames(client, frames, load, settings, pattern, job=None, resume=Fals
 
 # ---------------------------------------------------------------- tiles
 def tile_grid(region, n):
-    """About ``n`` tiles (y0, y1, x0, x1) covering ``region`` (x0, y0, x1, y1), in rows
-    then columns, each at least one pixel."""
+    """``n`` tiles (y0, y1, x0, x1) of about equal area covering ``region`` (x0, y0, x1, y1),
+    in rows then columns: about sqrt(n) rows, each with n // rows or one more columns and
+    a height in proportion to its columns (fewer where a side has fewer pixels)."""
     x0, y0, x1, y1 = region
     w, h = x1 - x0, y1 - y0
     n = max(1, min(int(n), w * h))
-    ny = max(1, min(h, round(math.sqrt(n * h / max(w, 1)))))
-    nx = max(1, min(w, math.ceil(n / ny)))
-    ys = np.linspace(y0, y1, ny + 1).round().astype(int)
-    xs = np.linspace(x0, x1, nx + 1).round().astype(int)
-    return [(int(ys[i]), int(ys[i + 1]), int(xs[j]), int(xs[j + 1]))
-            for i in range(ny) for j in range(nx) if ys[i + 1] > ys[i] and xs[j + 1] > xs[j]]
+    ny = max(1, min(h, n, round(math.sqrt(n * h / max(w, 1)))))
+    cols = [min(w, n // ny + (1 if i < n % ny else 0)) for i in range(ny)]
+    edges = np.round(y0 + h * np.concatenate([[0], np.cumsum(cols)]) / sum(cols)).astype(int)
+    out = []
+    for i, c in enumerate(cols):
+        xs = np.linspace(x0, x1, c + 1).round().astype(int)
+        out += [(int(edges[i]), int(edges[i + 1]), int(xs[j]), int(xs[j + 1]))
+                for j in range(c) if edges[i + 1] > edges[i] and xs[j + 1] > xs[j]]
+    return out
 
 
 def adaptive_halo(settings):

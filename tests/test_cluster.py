@@ -39,7 +39,7 @@ def settings(**kw):
 def client():
     # Worker processes inherit this environment: NUMBA_CACHE_DIR / ILLUM_NUMBA_INLINE, so
     # they load the kernels this process compiled instead of compiling them again.
-    cl = LocalCluster(n_workers=2, processes=True, threads_per_worker=1, dashboard_address=None)
+    cl = LocalCluster(n_workers=2, processes=True, threads_per_worker=1, dashboard_address=":0")
     c = Client(cl)
     yield c
     c.close()
@@ -142,6 +142,9 @@ def test_resume_after_interrupt(two_workers, local, tmp_path):
     rep2 = cluster.render_frames(two_workers, frames, frame_scene, st, pattern, resume=True)
     assert rep2["skipped"] == first and sorted(rep2["written"]) == [f for f in frames if f not in first]
     _assert_frames(tmp_path, frames, st, local)
+    # another thread count renders the same images: still skipped
+    rep_t = cluster.render_frames(two_workers, frames, frame_scene, settings(threads=2), pattern, resume=True)
+    assert rep_t["skipped"] == frames and rep_t["written"] == []
     # other settings: a different hash, nothing is skipped
     rep3 = cluster.render_frames(two_workers, frames[:2], frame_scene, settings(seed=6), pattern, resume=True)
     assert rep3["skipped"] == [] and sorted(rep3["written"]) == frames[:2]
