@@ -138,7 +138,7 @@ def _check_self(expected):
         raise ValueError(f"cluster worker {addr}: refused ({diff} on the client)")
 
 
-def connect(address, threads_per_worker=None):
+def connect(address):
     """(Client, close()) for ``local:N`` (a LocalCluster of N worker processes here) or a
     scheduler address (``tcp://HOST:8786``)."""
     d = _dask()
