@@ -206,3 +206,33 @@ def test_bad_cluster_arguments(tmp_path, capsys):
     assert "expected local:N" in capsys.readouterr().err
     assert cluster.frame_path("out.exr", 7) == "out0007.exr"
     assert cluster.frame_path("d/s_###_x.png", 12) == os.path.join("d", "s_012_x.png")
+
+
+def test_ctrl_c_leaves_finished_frames(two_workers, tmp_path):
+    """A real SIGINT to `illum render --frames … --cluster ADDR`: exit 130, every frame that
+    finished is whole with its sidecar, no temporary file is left, the rest are not there."""
+    import subprocess
+    root = os.path.dirname(os.path.dirname(os.path.abspath(__file__)))
+    env = dict(os.environ, PYTHONPATH=os.pathsep.join([root] + [p for p in [os.environ.get("PYTHONPATH")] if p]))
+    n = 60
+    cmd = [sys.executable, "-m", "engine.cli", "render", "demo", "--width", str(W), "--height", str(H),
+           "--mode", "path", "--samples", "32", "--seed", "2", "--threads", "1", "--max-depth", "3", "-q",
+           "--cluster", two_workers.scheduler.address, "--frames", f"1-{n}", "-o", str(tmp_path / "k_##.exr")]
+    p = subprocess.Popen(cmd, env=env, stderr=subprocess.PIPE, text=True)
+    t0 = time.monotonic()
+    while not [f for f in os.listdir(tmp_path) if f.endswith(".illum.json")]:
+        assert p.poll() is None, p.stderr.read()
+        assert time.monotonic() - t0 < 120, "no frame written in 120 s"
+        time.sleep(0.05)
+    p.send_signal(signal.SIGINT)
+    rc = p.wait(timeout=120)
+    err = p.stderr.read()
+    assert rc == 130, err
+    names = os.listdir(tmp_path)
+    done = sorted(int(f[2:4]) for f in names if f.endswith(".exr"))
+    assert 1 <= len(done) < n, err
+    assert sorted(f for f in names if f.endswith(".illum.json")) == [f"k_{f:02d}.exr.illum.json" for f in done]
+    assert not [f for f in names if ".part" in f]
+    ref = render(demo_scene(W, H), RenderSettings(mode="PATH", samples=32, seed=2, threads=1, max_depth=3))
+    for f in done:
+        assert np.array_equal(read_exr(tmp_path / f"k_{f:02d}.exr")[0], ref.image), f
