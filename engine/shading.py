@@ -14,6 +14,8 @@
   hits: P = (1 − u − v) V0 + u V1 + v V2.  The u, v a BVH hit returns are
   already these barycentrics; this function is for tests and for callers with
   a point only.
+* ``barycentric_by_areas``: the slides' definition with signed sub-triangle
+  areas (α = 0 on an edge, α < 0 outside); ``inside_triangle`` tests with it.
 """
 import math
 
@@ -138,14 +140,36 @@ def barycentric(p, a, b, c):
 
 
 def barycentric_by_areas(p, a, b, c):
-    """The seed's literal form (three sub-triangle areas over the whole), for
-    checking ``barycentric``: returns (w, u, v) of a point inside the triangle."""
+    """The seed's literal form, three sub-triangle areas over the whole, with
+    SIGNED areas as on the slides: p, a, b, c (..., 3) -> (w, u, v), p = w a + u b + v c.
+
+    Each sub-triangle's area is signed by its orientation against the whole
+    triangle's normal n = (b − a) × (c − a): area(x, y, z) = ½ ((y − x) × (z − x)) · n̂.
+    So a coordinate is 0 on the opposite edge (its sub-triangle is degenerate),
+    negative where p lies beyond that edge, and w + u + v = 1 for every p in the
+    plane — p is inside exactly when all three are ≥ 0.  Unsigned areas (the
+    norm of the cross product) would give |α| and a sum > 1 outside.  A point
+    off the plane is measured by its projection.  A degenerate triangle raises
+    ``ValueError``.
+    """
     p, a, b, c = (np.asarray(x, np.float64) for x in (p, a, b, c))
+    n = np.cross(b - a, c - a)
+    ln = np.linalg.norm(n, axis=-1, keepdims=True)
+    if np.any(ln == 0):
+        bad = np.flatnonzero(ln.reshape(-1) == 0)
+        raise ValueError(f"barycentric_by_areas: triangle {int(bad[0])} is degenerate (zero area)")
+    n = n / ln
 
     def area(x, y, z):
-        return 0.5 * np.linalg.norm(np.cross(y - x, z - x), axis=-1)
+        return 0.5 * np.sum(np.cross(y - x, z - x) * n, axis=-1)
     A = area(a, b, c)
     return area(p, b, c) / A, area(a, p, c) / A, area(a, b, p) / A
+
+
+def inside_triangle(p, a, b, c, eps=0.0):
+    """(...,) bool: p in the closed triangle (every signed area coordinate ≥ −eps)."""
+    w, u, v = barycentric_by_areas(p, a, b, c)
+    return (w >= -eps) & (u >= -eps) & (v >= -eps)
 
 
 def shading_corner_normals(scene, shading="AUTO", smooth_flat=False, weighting="angle"):

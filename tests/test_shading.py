@@ -45,9 +45,13 @@ def test_vertex_normals_angle_weighted_cube_corner_is_diagonal():
     n = vertex_normals(v, t, "angle")
     np.testing.assert_allclose(n[6], np.ones(3) / np.sqrt(3), atol=1e-12)
     np.testing.assert_allclose(np.linalg.norm(n, axis=1), 1)
-    # area weighting is biased by the triangulation at corners with unequal splits
+    np.testing.assert_allclose(n[0], -np.ones(3) / np.sqrt(3), atol=1e-12)
+    # area weighting is biased by the triangulation: at vertex 0 the bottom (z = 0) and
+    # the y = 0 side each put two triangles (area 1/2 each), the x = 0 side only one,
+    # so the area mean is (−1/2, −1, −1) normalised = (−1, −2, −2) / 3, not the diagonal
     na = vertex_normals(v, t, "area")
-    assert np.abs(na[0] - na[0].mean()).max() > 1e-3 or np.allclose(na[0], -np.ones(3) / np.sqrt(3))
+    np.testing.assert_allclose(na[0], np.array([-1, -2, -2]) / 3, atol=1e-12)
+    assert np.abs(na[0] + np.ones(3) / np.sqrt(3)).max() > 0.1
 
 
 def test_area_weighting_is_area_weighted():
@@ -71,7 +75,10 @@ def test_smoothing_groups_keep_hard_edges():
     flat = corner_normals(v, t, -np.ones(12))
     np.testing.assert_allclose(flat, cn)
     one = corner_normals(v, t)            # one group: the corners are shared and rounded
-    np.testing.assert_allclose(one[2, 0], np.array([1, 1, -1]) / np.sqrt(3) * [1, 1, 1] * 0 + one[2, 0])
+    # corner 0 of triangle 2 is vertex 4 = (0, 0, 1): the top, y = 0 and x = 0 sides meet
+    # there with 90° of corner angle each, so its shared normal is the corner diagonal
+    np.testing.assert_allclose(one[2, 0], np.array([-1, -1, 1]) / np.sqrt(3), atol=1e-12)
+    np.testing.assert_allclose(one[2, 0], vertex_normals(v, t, "angle")[4], atol=1e-12)
     assert np.abs(np.einsum("tkj,tj->tk", one, fn)).max() < 0.99
 
 
