@@ -3,6 +3,7 @@
     illum render [SCENE] [-o OUT] [--mode M] [--samples N] [--frame F] [--json R] [--denoise]
     illum gamut IMAGE [-o OUT.png]
     illum sheet SCENE / illum compare SCENE   (where built)
+    illum raytree SCENE --pixel X,Y [--json [OUT]]   (one pixel's WHITTED ray tree)
     illum modes
 
 SCENE is ``demo`` (the embedded scene, the default), a ``.blend`` file, or a
@@ -232,7 +233,8 @@ def cmd_modes(args):
 # Subcommands implemented by their own modules, each with main(argv) -> int.
 _MODULE_COMMANDS = {"gamut": ("engine.gamut", "CIE 1931 chromaticity plot of an image"),
                     "sheet": ("engine.sheet", "comparison sheet: shading x reflection model"),
-                    "compare": ("reference.compare", "error against run time versus Cycles")}
+                    "compare": ("reference.compare", "error against run time versus Cycles"),
+                    "raytree": ("engine.inspect_raytree", "the ray tree of one pixel (WHITTED), node by node")}
 
 
 def _module_command(name):
