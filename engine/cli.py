@@ -4,6 +4,7 @@
     illum gamut IMAGE [-o OUT.png]
     illum sheet SCENE / illum compare SCENE   (where built)
     illum raytree SCENE --pixel X,Y [--json [OUT]]   (one pixel's WHITTED ray tree)
+    illum figures [--out docs/figures] [--quick] [--only NAME,...]   (the chapter's figures)
     illum modes
 
 SCENE is ``demo`` (the embedded scene, the default), a ``.blend`` file, or a
@@ -234,7 +235,8 @@ def cmd_modes(args):
 _MODULE_COMMANDS = {"gamut": ("engine.gamut", "CIE 1931 chromaticity plot of an image"),
                     "sheet": ("engine.sheet", "comparison sheet: shading x reflection model"),
                     "compare": ("reference.compare", "error against run time versus Cycles"),
-                    "raytree": ("engine.inspect_raytree", "the ray tree of one pixel (WHITTED), node by node")}
+                    "raytree": ("engine.inspect_raytree", "the ray tree of one pixel (WHITTED), node by node"),
+                    "figures": ("engine.figures.cli", "the illumination chapter's figures, with their numbers")}
 
 
 def _module_command(name):

@@ -38,3 +38,82 @@ def test_flat_shading_has_steps_not_kinks(mach):
     # constant between crossings: the derivative is zero except at the steps
     d = np.abs(np.diff(lum[lo:hi]))
     assert (d > 1e-6).sum() <= len(mach["edges"])
+
+
+# ------------------------------------------------- illum figures --quick: files and numbers
+FAST = ["rgb_cube", "hsv_hexcone", "cmy", "xy_diagram", "bit_depth", "phong_ks_n", "lobes", "bsdf_polar",
+        "mach_bands", "raytree", "radiosity_convergence"]
+
+
+@pytest.fixture(scope="module")
+def figs(tmp_path_factory):
+    import json
+    from engine.figures.cli import make_figures
+    out = tmp_path_factory.mktemp("figures")
+    idx = make_figures(str(out), quick=True, only=FAST)
+    data = {}
+    for name in FAST:
+        assert (out / f"{name}.png").stat().st_size > 1000
+        data[name] = json.loads((out / f"{name}.json").read_text())
+    assert set(idx["figures"]) == set(FAST)
+    return data
+
+
+def test_colour_figures_numbers(figs):
+    from engine.gamut import SRGB_PRIMARIES
+    xy = figs["xy_diagram"]
+    np.testing.assert_allclose(xy["gamut_vertices_xy"], SRGB_PRIMARIES, atol=1e-4)   # from the matrix
+    assert xy["white_in_three_light_triangle"]
+    assert xy["two_light_line_distance_to_white"] < 0.05       # 480 + 580 nm are near-complementary
+    np.testing.assert_allclose(figs["hsv_hexcone"]["vertex_rgb"],
+                               [[1, 0, 0], [1, 1, 0], [0, 1, 0], [0, 1, 1], [0, 0, 1], [1, 0, 1]], atol=1e-12)
+    np.testing.assert_allclose(figs["cmy"]["cmy_of_rgb_primaries"], 1 - np.eye(3))
+    lin, srgb = figs["bit_depth"]["linear"], figs["bit_depth"]["sRGB"]
+    assert lin["argmax"] <= 2 and lin["max_dE"] > 3 * srgb["max_dE"]     # linear codes: huge dark steps
+    assert lin["steps_over_1"] > srgb["steps_over_1"]
+
+
+def test_phong_ks_n_grid_numbers(figs):
+    d = figs["phong_ks_n"]
+    peak, area = np.array(d["specular_peak"]), np.array(d["highlight_pixels"])
+    # one sun, orthographic view: every sphere sees the same L and V, so ks scales the peak exactly
+    # (to float32 rounding of the normals, which (R·V)^100 amplifies)
+    want = np.broadcast_to(np.array(d["ks"])[:, None] / d["ks"][0], peak.shape)
+    np.testing.assert_allclose(peak / peak[:1], want, rtol=1e-2)
+    assert (np.diff(area, axis=1) < 0).all()                    # larger n, smaller highlight
+    assert (area == area[:1]).all()                             # ks does not change the spot's size
+
+
+def test_lobe_widths_and_exponent_correspondence(figs):
+    d = figs["lobes"]
+    ph, bl = d["phong"], d["blinn"]
+    assert d["n_blinn"] == 4 * d["n_phong"]
+    assert bl[0]["width"] == pytest.approx(ph[0]["width"], rel=0.02)          # n_B = 4 n_P at normal incidence
+    w = [p["width"] for p in ph] + [p["width_across"] for p in ph]
+    assert max(w) - min(w) < 0.1                                # Phong: the same cone for every L
+    assert bl[2]["width_across"] < 0.6 * ph[2]["width_across"]  # Blinn's highlight narrows across at 60°
+    for p, b, a in zip(ph, bl, d["angles"]):
+        assert p["peak"] == pytest.approx(a, abs=0.1) and b["peak"] == pytest.approx(a, abs=0.1)
+    bp = figs["bsdf_polar"]
+    assert bp["Lambert"]["peak"] == pytest.approx(0, abs=1)
+    for k in ("Phong n=20", "Blinn-Phong n=80", "GGX metal r=0.3"):
+        assert bp[k]["peak"] == pytest.approx(bp["theta_o"], abs=5), k
+
+
+def test_mach_and_raytree_figure_numbers(figs, mach):
+    m = figs["mach_bands"]
+    for sh in ("FLAT", "GOURAUD", "PHONG"):
+        assert m["shading"][sh]["discontinuities"] == mach["shading"][sh]["discontinuities"]
+        assert m["shading"][sh]["locations"] == mach["shading"][sh]["locations"]
+    t = figs["raytree"]
+    np.testing.assert_allclose(np.sum([n["contribution"] for n in t["nodes"]], axis=0), t["radiance"])
+    assert {n["kind"] for n in t["nodes"]} >= {"camera", "reflection", "refraction", "shadow"}
+
+
+def test_radiosity_convergence_numbers(figs):
+    d = figs["radiosity_convergence"]
+    for k in ("jacobi", "gauss_seidel", "progressive"):
+        assert d[k]["halt"] == "converged", k
+        assert d[k]["rel_error_vs_direct"] < 1e-4, k
+        assert np.all(np.diff(d[k]["error"]) <= 1e-12) or k == "jacobi"
+    assert d["gauss_seidel"]["sweeps"] < d["jacobi"]["sweeps"] <= d["theory_jacobi_sweeps"] + 2

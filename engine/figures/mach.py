@@ -137,3 +137,32 @@ def measure(width=256, segments=12, rings=8, ks=0.0, n=20.0, model="PHONG"):
             "edge_step": step.tolist(),
         }
     return out
+
+
+def fig_mach(fig, **kw):
+    """Luminance and its derivative along the scanline for the three techniques,
+    the triangle-edge crossings dotted and Gouraud's slope discontinuities marked."""
+    data = measure(**kw)
+    lo, hi = data["span"]
+    ax1 = fig.add_subplot(2, 1, 1)
+    ax2 = fig.add_subplot(2, 1, 2, sharex=ax1)
+    x = np.arange(data["width"])
+    for sh, style in zip(SHADINGS, ("-", "--", ":")):
+        d = data["shading"][sh]
+        lum = np.array(d["luminance"])
+        ax1.plot(x[lo:hi + 1], lum[lo:hi + 1], style, drawstyle="steps-mid" if sh == "FLAT" else "default",
+                 label=f"{sh.lower()}: {d['discontinuities']} slope discontinuities, {d['steps']} steps")
+        der = np.array(d["derivative"])
+        ax2.plot(x[lo:hi] + 0.5, der[lo:hi], style, label=sh.lower())
+    for e in data["edges"]:
+        for ax in (ax1, ax2):
+            ax.axvline(e + 0.5, color="0.8", lw=0.6, zorder=0)
+    for e in data["shading"]["GOURAUD"]["locations"]:
+        ax2.plot(e + 0.5, 0, "rv", ms=5)
+    ax1.set_ylabel("luminance"); ax2.set_ylabel("dL/dx per pixel")
+    ax2.set_xlabel(f"x (pixels) along scanline y = {data['row']}; grey: triangle edges, red: Gouraud kinks")
+    ax1.set_title(f"Mach bands on a {data['segments']}×{data['rings']} UV sphere (LOCAL, orthographic)")
+    ax1.legend(fontsize=7); ax2.legend(fontsize=7)
+    return {k: v for k, v in data.items() if k != "shading"} | {
+        "shading": {sh: {k: v for k, v in d.items() if k not in ("luminance", "derivative")}
+                    for sh, d in data["shading"].items()}}
