@@ -13,6 +13,7 @@ def test_gouraud_has_slope_discontinuities_at_triangle_edges(mach):
     g = mach["shading"]["GOURAUD"]
     edges = set(mach["edges"])
     assert g["discontinuities"] >= 4, g["locations"]
+    assert g["steps"] == 0 and mach["shading"]["PHONG"]["steps"] == 0     # both continuous (C0)
     assert set(g["locations"]) <= edges
     # linear inside every face (orthographic view): the slope only changes at the edges
     assert g["interior_max"] < 1e-3 * g["luminance_range"]

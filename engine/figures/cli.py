@@ -94,6 +94,12 @@ def make_figures(out, quick=False, only=None):
         raise ValueError(f"figures: unknown figure {bad[0]!r}; expected one of {', '.join(table)}")
     os.makedirs(out, exist_ok=True)
     index = {"quick": quick, "figures": {}}
+    ipath = os.path.join(out, "index.json")
+    if only and os.path.exists(ipath):            # a partial run keeps the other figures' entries
+        with open(ipath) as fh:
+            old = json.load(fh)
+        if old.get("quick") == quick:
+            index["figures"].update(old.get("figures", {}))
     for name in names:
         draw, size = table[name]
         t0 = time.perf_counter()
@@ -105,7 +111,7 @@ def make_figures(out, quick=False, only=None):
             json.dump(data, fh, indent=1)
         index["figures"][name] = {"png": f"{name}.png", "json": f"{name}.json",
                                   "seconds": round(time.perf_counter() - t0, 3)}
-    with open(os.path.join(out, "index.json"), "w") as fh:
+    with open(ipath, "w") as fh:
         json.dump(index, fh, indent=1)
     return index
 
@@ -124,6 +130,8 @@ def main(argv=None):
         print(f"illum figures: error: {exc}", file=sys.stderr)
         return 2
     for name, d in idx["figures"].items():
+        if only and name not in only:
+            continue
         print(f"{os.path.join(a.out, d['png'])}  ({d['seconds']:.1f} s)")
     return 0
 

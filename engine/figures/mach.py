@@ -22,7 +22,8 @@ excess kink = jump(x) − ref(x).  A crossing is a slope discontinuity when its
 kink exceeds both ref(x) (more than twice the curvature around it) and
 ``KINK_ABS`` × the luminance range (float32 rounding).  A flat-shading step is
 a crossing whose difference L[x+1] − L[x] departs from the mean of its
-neighbours' differences by more than ``KINK_ABS`` × range.
+neighbours' differences by more than ``KINK_ABS`` × range plus half their
+difference (what a mere kink between the two pixel centres can leak in).
 
 ``measure(width=..., segments=..., rings=...) -> dict`` (JSON-ready):
 profiles (luminance, derivative), edge positions, and per technique the
@@ -126,7 +127,8 @@ def measure(width=256, segments=12, rings=8, ks=0.0, n=20.0, model="PHONG"):
         away = np.min(np.abs(xs[:, None] - edges[None, :]), axis=1) > 2 if edges.size else np.ones(xs.size, bool)
         interior = stencil(lum, xs[away])
         step = np.abs(d[edges] - 0.5 * (d[edges - 1] + d[edges + 1]))
-        is_step = step > KINK_ABS * rng
+        # a kink between two pixel centres leaks up to half its size into this stencil
+        is_step = step > KINK_ABS * rng + 0.5 * np.abs(d[edges + 1] - d[edges - 1])
         out["shading"][sh] = {
             "luminance": lum.tolist(), "derivative": np.diff(lum).tolist(),
             "luminance_range": rng, "interior_max": float(interior.max(initial=0.0)),
