@@ -16,7 +16,7 @@ KS = (0.1, 0.3, 0.6)
 NS = (5.0, 20.0, 100.0)
 
 
-def ksn_scene(px=48, ks=KS, ns=NS, scale_ks=1.0):
+def ksn_scene(px=48, ks=KS, ns=NS, scale_ks=1.0, segments=48):
     """len(ks) × len(ns) spheres (rows ks, columns n) seen orthographically, lit by
     one sun from the upper left front (every sphere sees the same L and V, so the
     cells differ only by ks and n); ka = 0.1, kd = 0.5 on every sphere."""
@@ -25,7 +25,7 @@ def ksn_scene(px=48, ks=KS, ns=NS, scale_ks=1.0):
     off = 0
     for i in range(R):
         for j in range(C):
-            v, t, vn = uv_sphere([2.2 * j, 0.0, -2.2 * i], 1.0, 48, 24)
+            v, t, vn = uv_sphere([2.2 * j, 0.0, -2.2 * i], 1.0, segments, segments // 2)
             verts.append(v); tris.append(t + off); normals.append(vn[t])
             mat.append(np.full(len(t), i * C + j, np.int32))
             off += len(v)
