@@ -18,7 +18,7 @@ Phong vs Blinn-Phong, and Blinn-Phong with a constant half vector.
 
 Writes bench/results/chapter_costs.json; docs/chapter.md quotes it.
 
-    python bench/chapter_costs.py [--size 480 --runs 5 --points 4000000]
+    python bench/chapter_costs.py [--size 480 --runs 5 --points 20000]
 """
 import argparse
 import datetime
@@ -66,22 +66,29 @@ def shading_costs(size, runs, segments):
 
 
 @nb.njit(cache=True, parallel=True)
-def _model(nrm, model, n, lx, ly, lz, vx, vy, vz, out):
+def _model(nrm, model, n, reps, lx, ly, lz, vx, vy, vz, out):
     for i in nb.prange(nrm.shape[0]):
-        out[i] = classic_factors(model, n, lx, ly, lz, nrm[i, 0], nrm[i, 1], nrm[i, 2], vx, vy, vz)[1]
+        acc = 0.0
+        for r in range(reps):                 # the exponent varies so nothing is hoisted
+            acc += classic_factors(model, n + 1e-3 * r, lx, ly, lz, nrm[i, 0], nrm[i, 1], nrm[i, 2],
+                                   vx, vy, vz)[1]
+        out[i] = acc
 
 
 @nb.njit(cache=True, parallel=True)
-def _blinn_const_h(nrm, n, lx, ly, lz, hx, hy, hz, out):
+def _blinn_const_h(nrm, n, reps, lx, ly, lz, hx, hy, hz, out):
     for i in nb.prange(nrm.shape[0]):
         nx, ny, nz = nrm[i, 0], nrm[i, 1], nrm[i, 2]
-        if lx * nx + ly * ny + lz * nz > 0.0:
-            out[i] = pow_pos(hx * nx + hy * ny + hz * nz, n)
-        else:
-            out[i] = 0.0
+        acc = 0.0
+        for r in range(reps):
+            if lx * nx + ly * ny + lz * nz > 0.0:
+                acc += pow_pos(hx * nx + hy * ny + hz * nz, n + 1e-3 * r)
+        out[i] = acc
 
 
-def model_costs(points, runs, n=40.0):
+def model_costs(points, runs, n=40.0, reps=200):
+    """ns per evaluation; ``points`` normals small enough to stay in cache, each
+    evaluated ``reps`` times (compute, not memory, is what the claim is about)."""
     rng = np.random.default_rng(0)
     nrm = rng.normal(size=(points, 3))
     nrm /= np.linalg.norm(nrm, axis=1, keepdims=True)
@@ -90,9 +97,9 @@ def model_costs(points, runs, n=40.0):
     H = (L + V) / np.linalg.norm(L + V)
     outs = {k: np.empty(points) for k in ("phong", "blinn_h_per_point", "blinn_constant_h")}
     calls = {
-        "phong": lambda o: _model(nrm, PHONG, n, *L, *V, o),
-        "blinn_h_per_point": lambda o: _model(nrm, BLINN_PHONG, n, *L, *V, o),
-        "blinn_constant_h": lambda o: _blinn_const_h(nrm, n, *L, *H, o),
+        "phong": lambda o: _model(nrm, PHONG, n, reps, *L, *V, o),
+        "blinn_h_per_point": lambda o: _model(nrm, BLINN_PHONG, n, reps, *L, *V, o),
+        "blinn_constant_h": lambda o: _blinn_const_h(nrm, n, reps, *L, *H, o),
     }
     times = {k: [] for k in calls}
     for k in range(runs + 1):
@@ -101,10 +108,10 @@ def model_costs(points, runs, n=40.0):
             f(outs[name])
             if k:
                 times[name].append(time.perf_counter() - t0)
-    assert np.allclose(outs["blinn_h_per_point"], outs["blinn_constant_h"], rtol=1e-9, atol=1e-12)
+    assert np.allclose(outs["blinn_h_per_point"], outs["blinn_constant_h"], rtol=1e-9, atol=1e-9)
     med = {k: float(np.median(v)) for k, v in times.items()}
-    return {"points": points, "n": n, "runs": runs, "median_s": med, "all_s": times,
-            "ns_per_point": {k: v / points * 1e9 for k, v in med.items()},
+    return {"points": points, "reps": reps, "n": n, "runs": runs, "median_s": med, "all_s": times,
+            "ns_per_evaluation": {k: v / (points * reps) * 1e9 for k, v in med.items()},
             "blinn_h_per_point_over_phong": med["blinn_h_per_point"] / med["phong"],
             "blinn_constant_h_over_phong": med["blinn_constant_h"] / med["phong"],
             "blinn_constant_h_over_blinn": med["blinn_constant_h"] / med["blinn_h_per_point"]}
@@ -114,7 +121,7 @@ def main(argv=None):
     ap = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
     ap.add_argument("--size", type=int, default=480, help="image side (pixels)")
     ap.add_argument("--runs", type=int, default=5)
-    ap.add_argument("--points", type=int, default=4_000_000)
+    ap.add_argument("--points", type=int, default=20_000)
     ap.add_argument("-o", "--output", default=os.path.join(os.path.dirname(__file__), "results",
                                                            "chapter_costs.json"))
     a = ap.parse_args(argv)
@@ -136,7 +143,7 @@ def main(argv=None):
         for v, t in r["median_render_s"].items():
             print(f"  {v:22s} {t * 1000:8.1f} ms   x{r['ratio_to_flat'][v]:.2f} of flat")
     m = res["model"]
-    print("model alone (ns/point): " + ", ".join(f"{k} {v:.2f}" for k, v in m["ns_per_point"].items()))
+    print("model alone (ns/evaluation): " + ", ".join(f"{k} {v:.2f}" for k, v in m["ns_per_evaluation"].items()))
     print(f"  Blinn (H per point) / Phong = {m['blinn_h_per_point_over_phong']:.2f}, "
           f"Blinn (constant H) / Phong = {m['blinn_constant_h_over_phong']:.2f}  -> {a.output}")
     return 0

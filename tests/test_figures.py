@@ -118,3 +118,12 @@ def test_radiosity_convergence_numbers(figs):
         assert d[k]["rel_error_vs_direct"] < 1e-4, k
         assert np.all(np.diff(d[k]["error"]) <= 1e-12) or k == "jacobi"
     assert d["gauss_seidel"]["sweeps"] < d["jacobi"]["sweeps"] <= d["theory_jacobi_sweeps"] + 2
+
+
+@pytest.mark.slow
+def test_path_error_falls_as_one_over_sqrt_samples():
+    """(slow: PATH's cold compile) RMSE against a 16× reference falls like N^(−1/2)."""
+    from engine.figures.convergence import path_error
+    d = path_error(width=16, height=12, spp=(1, 2, 4, 8), ref_spp=128)
+    assert (np.diff(d["rmse"]) < 0).all()
+    assert -0.65 < d["exponent"] < -0.3, d

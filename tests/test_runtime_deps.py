@@ -40,7 +40,7 @@ OPTIONAL = {"pyoidn": "denoise", "flip_evaluator": "test"}   # extras, imported 
 # which only the CLI's commands call (illum render's progress bar, illum compare / sheet / gamut).
 CLI_ONLY = {"tqdm": {("engine/cli.py", "_progress_bar")},
             "matplotlib": {("reference/compare.py", "plot_error_vs_time"), ("engine/gamut.py", "plot_chromaticity"),
-                           ("engine/sheet.py", "make_sheet")}}
+                           ("engine/sheet.py", "make_sheet"), ("engine/figures/cli.py", "make_figures")}}
 
 
 def _imports():

@@ -82,7 +82,7 @@ def path_error(width=24, height=18, spp=(1, 2, 4, 8, 16), ref_spp=256, seed=0):
     for n in spp:
         img = render(sc, RenderSettings(mode="PATH", samples=n, seed=seed, max_depth=4)).image[..., :3]
         rmse.append(float(np.sqrt(np.mean((img - ref) ** 2))))
-    # the reference's own noise adds its variance: subtract it (variance ∝ 1/spp)
+    # the reference's own noise (variance ref_spp/spp times smaller) flattens the fit a little
     k, c = np.polyfit(np.log(spp), np.log(rmse), 1)
     return {"spp": list(spp), "ref_spp": ref_spp, "rmse": rmse, "exponent": float(k),
             "width": width, "height": height}
