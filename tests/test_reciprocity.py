@@ -22,6 +22,7 @@ from engine.bsdf.lambert import lambert_eval
 from engine.bsdf.phong import blinn_eval, phong_eval
 from engine.bsdf.frame import fresnel_dielectric
 from engine.materials.models import BLINN_PHONG, PHONG, classic_factors
+from engine.figures.local import principled_asymmetry
 from engine.scene import Materials
 
 
@@ -100,17 +101,6 @@ def test_single_scatter_metal_is_reciprocal():
     mat = Materials.make(base_color=[(0.9, 0.6, 0.3)], metallic=[1.0], roughness=[0.4], multiscatter=[0.0])
     wo, wi = _pairs(6)
     _assert_reciprocal(*_both(_material_f(mat, "PRINCIPLED"), wo, wi))
-
-
-def principled_asymmetry(roughness=0.5, multiscatter=0.0, seed=7, n=2000):
-    """max over random direction pairs of |f(wo,wi) − f(wi,wo)| / max(f) (luminance
-    of RGB) for Blender's default Principled dielectric (base 0.8, IOR 1.5)."""
-    mat = Materials.make(base_color=[(0.8, 0.8, 0.8)], roughness=[roughness], multiscatter=[multiscatter])
-    wo, wi = _pairs(seed, n)
-    a, b = _both(_material_f(mat, "PRINCIPLED"), wo, wi)
-    a, b = a.mean(1), b.mean(1)
-    rel = np.abs(a - b) / np.maximum(np.maximum(a, b), 1e-12)
-    return float(rel.max()), float(np.median(rel))
 
 
 def test_principled_dielectric_is_not_reciprocal_as_in_cycles():
