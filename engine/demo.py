@@ -80,20 +80,7 @@ def demo_scene(width=320, height=240):
     sv, st, sn = uv_sphere([-0.45, 0.8, 0.4], 0.4)
     parts.append((sv, st, 3, True, sn))
 
-    verts, tris, mats, smooth, normals = [], [], [], [], []
-    off = 0
-    for v, t, m, sm, vn in parts:
-        verts.append(v)
-        tris.append(t + off)
-        mats.append(np.full(len(t), m, np.int32))
-        smooth.append(np.full(len(t), sm))
-        if vn is None:
-            fn = np.cross(v[t[:, 1]] - v[t[:, 0]], v[t[:, 2]] - v[t[:, 0]])
-            fn /= np.linalg.norm(fn, axis=1, keepdims=True)
-            normals.append(np.repeat(fn[:, None, :], 3, axis=1))
-        else:
-            normals.append(vn[t])
-        off += len(v)
+    geo = join_parts(parts)
     materials = Materials.make(
         kd=[(0.73, 0.73, 0.73), (0.63, 0.065, 0.05), (0.14, 0.45, 0.091), (0.8, 0.8, 0.85)],
         ks=[(0, 0, 0), (0, 0, 0), (0, 0, 0), (0.4, 0.4, 0.4)],
@@ -109,10 +96,33 @@ def demo_scene(width=320, height=240):
     lights.matrix[1, :3, 3] = (0.6, 0.3, 1.6)
     cam = Camera(width=width, height=height, matrix=look_at([0, -1.7, 1.0], [0, 1.0, 1.0]),
                  lens_mm=35.0, clip_start=0.05, clip_end=100.0)
-    return Scene(vertices=np.concatenate(verts).astype(np.float32), triangles=np.concatenate(tris),
-                 normals=np.concatenate(normals).astype(np.float32), smooth=np.concatenate(smooth),
-                 material=np.concatenate(mats), materials=materials, lights=lights, camera=cam,
+    geo.pop("object_index")
+    return Scene(**geo, materials=materials, lights=lights, camera=cam,
                  world=np.array([0.02, 0.02, 0.025], np.float32), name="demo")
+
+
+def join_parts(parts):
+    """Scene geometry keywords (vertices, triangles, normals, smooth, material,
+    object_index) of ``parts``: (vertices, triangles, material id, smooth,
+    per-vertex normals or None for face normals) each, object i = part i."""
+    verts, tris, mats, smooth, normals, obj = [], [], [], [], [], []
+    off = 0
+    for i, (v, t, m, sm, vn) in enumerate(parts):
+        verts.append(v)
+        tris.append(t + off)
+        mats.append(np.full(len(t), m, np.int32))
+        smooth.append(np.full(len(t), sm))
+        obj.append(np.full(len(t), i, np.int32))
+        if vn is None:
+            fn = np.cross(v[t[:, 1]] - v[t[:, 0]], v[t[:, 2]] - v[t[:, 0]])
+            fn /= np.linalg.norm(fn, axis=1, keepdims=True)
+            normals.append(np.repeat(fn[:, None, :], 3, axis=1))
+        else:
+            normals.append(vn[t])
+        off += len(v)
+    return dict(vertices=np.concatenate(verts).astype(np.float32), triangles=np.concatenate(tris),
+                normals=np.concatenate(normals).astype(np.float32), smooth=np.concatenate(smooth),
+                material=np.concatenate(mats), object_index=np.concatenate(obj))
 
 
 def sphere_on_plane(material, lights=None, world=(0.3, 0.3, 0.35), camera=None, w=32, h=24):

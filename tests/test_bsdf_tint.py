@@ -11,11 +11,11 @@ blender_tests/test_shader_closures.py (principled_specular_tint*, principled_met
 """
 import math
 
-import numba as nb
 import numpy as np
 import pytest
+from test_bsdf_coat import _dir, _draw, _eval_many   # the coat tests' sampler / evaluator
 
-from engine.bsdf import LOBE_DELTA, bsdf_eval, bsdf_sample
+from engine.bsdf import LOBE_DELTA
 from engine.bsdf import layout as L
 from engine.bsdf.frame import fresnel_dielectric
 from engine.shader import closure as CL
@@ -29,32 +29,6 @@ def _row(base=(0.5, 0.5, 0.5), metallic=0.0, rough=0.4, ior=1.5, spec=0.5, tint=
     row = np.zeros((1, L.MT_SIZE))
     CL.finish(cl, row, 0)
     return row
-
-
-@nb.njit(cache=True)
-def _draw(mt, wo, n, seed):
-    np.random.seed(seed)
-    out = np.zeros((n, 8))
-    for k in range(n):
-        x, y, z, wr, wg, wb, pdf, flags = bsdf_sample(mt, 0, True, wo[0], wo[1], wo[2], np.random.random(),
-                                                      np.random.random(), np.random.random())
-        out[k, 0], out[k, 1], out[k, 2] = x, y, z
-        out[k, 3], out[k, 4], out[k, 5], out[k, 6], out[k, 7] = wr, wg, wb, pdf, flags
-    return out
-
-
-@nb.njit(cache=True)
-def _eval_many(mt, wo, dirs):
-    out = np.zeros((dirs.shape[0], 4))
-    for k in range(dirs.shape[0]):
-        out[k, 0], out[k, 1], out[k, 2], out[k, 3] = bsdf_eval(mt, 0, True, wo[0], wo[1], wo[2],
-                                                               dirs[k, 0], dirs[k, 1], dirs[k, 2])
-    return out
-
-
-def _dir(theta_deg, phi_deg=20.0):
-    t, p = math.radians(theta_deg), math.radians(phi_deg)
-    return np.array([math.sin(t) * math.cos(p), math.sin(t) * math.sin(p), math.cos(t)])
 
 
 def _schlick(f0, mu):

@@ -1,7 +1,7 @@
 """Small array-built scenes the chapter's figures and their tests share."""
 import numpy as np
 
-from ..demo import box, look_at, quad, uv_sphere
+from ..demo import box, join_parts, look_at, quad, uv_sphere
 from ..scene import Camera, Lights, Materials, Scene
 
 
@@ -20,21 +20,7 @@ def whitted_scene(width=64, height=48):
     parts.append((sv, st, 2, True, sn))
     gv, gt, gn = uv_sphere([0.45, -0.7, 0.5], 0.5, 32, 16)
     parts.append((gv, gt, 3, True, gn))
-    verts, tris, mats, smooth, normals, obj = [], [], [], [], [], []
-    off = 0
-    for i, (v, t, m, sm, vn) in enumerate(parts):
-        verts.append(v)
-        tris.append(t + off)
-        mats.append(np.full(len(t), m, np.int32))
-        smooth.append(np.full(len(t), sm))
-        obj.append(np.full(len(t), i, np.int32))
-        if vn is None:
-            fn = np.cross(v[t[:, 1]] - v[t[:, 0]], v[t[:, 2]] - v[t[:, 0]])
-            fn /= np.linalg.norm(fn, axis=1, keepdims=True)
-            normals.append(np.repeat(fn[:, None, :], 3, axis=1))
-        else:
-            normals.append(vn[t])
-        off += len(v)
+    geo = join_parts(parts)
     materials = Materials.make(
         kd=[(0.7, 0.7, 0.7), (0.7, 0.3, 0.2), (0.05, 0.05, 0.05), (0.0, 0.0, 0.0)],
         ks=[(0, 0, 0), (0.3, 0.3, 0.3), (0.2, 0.2, 0.2), (0.0, 0.0, 0.0)],
@@ -55,9 +41,6 @@ def whitted_scene(width=64, height=48):
     lights.matrix[0, :3, 3] = (-1.5, -1.5, 3.0)
     cam = Camera(width=width, height=height, matrix=look_at([0.2, -4.2, 2.0], [0.0, 0.0, 0.5]),
                  lens_mm=35.0, clip_start=0.05, clip_end=100.0)
-    return Scene(vertices=np.concatenate(verts).astype(np.float32), triangles=np.concatenate(tris),
-                 normals=np.concatenate(normals).astype(np.float32), smooth=np.concatenate(smooth),
-                 material=np.concatenate(mats), object_index=np.concatenate(obj),
-                 object_names=["floor", "block", "mirror_ball", "glass_ball"],
+    return Scene(**geo, object_names=["floor", "block", "mirror_ball", "glass_ball"],
                  materials=materials, lights=lights, camera=cam,
                  world=np.array([0.05, 0.06, 0.08], np.float32), name="whitted")
