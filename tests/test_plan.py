@@ -241,3 +241,27 @@ def test_radiosity_in_a_convex_room_traces_no_visibility_rays_bit_for_bit(mode):
     again = render(sc, RenderSettings(mode=mode, samples=2, options=dict(o)))
     assert any("patch-to-patch visibility" in s for s in again.stats["left_out"])
     assert not any("visibility rays to lights" in s for s in again.stats["left_out"])
+
+
+@pytest.mark.parametrize("mode", ["RADIOSITY", "HYBRID"])
+def test_radiosity_on_a_lone_sphere_traces_no_lamp_or_escaping_rays_bit_for_bit(mode):
+    """One closed convex body lit from outside: the solve's rays to lamps, area-light
+    patches and the world leave the patch's own plane outwards and cannot be blocked,
+    HYBRID's lamp shadow rays become the side-of-plane test and its mirror rays escape
+    untraced — the same image.  Shading normals turning patches inwards void it."""
+    from engine import RenderSettings, render
+    o = {"cache": False}
+    sc = _lit_sphere(mirror=[[0.3, 0.3, 0.3]], metallic=[0.3], transmission=[0.4])
+    sc.normals = sc.vertices[sc.triangles].astype(np.float32)     # the unit sphere's own normals
+    sc.smooth = np.ones(sc.triangle_count, bool)
+    pruned = render(sc, RenderSettings(mode=mode, samples=2, options=dict(o)))
+    full = render(sc, RenderSettings(mode=mode, samples=2, options=dict(o, prune=False)))
+    assert np.array_equal(pruned.image, full.image)
+    assert any("visibility rays to lights" in s for s in pruned.stats["left_out"])
+    assert not any("visibility rays to lights" in s for s in full.stats["left_out"])
+    assert any("bounce rays" in s for s in pruned.stats["left_out"]) == (mode == "HYBRID")
+    sc.normals = -sc.normals                                           # patches now face inwards
+    inward = render(sc, RenderSettings(mode=mode, samples=2, options=dict(o)))
+    assert not any("visibility rays to lights" in s for s in inward.stats["left_out"])
+    assert np.array_equal(inward.image, render(sc, RenderSettings(mode=mode, samples=2,
+                                                                  options=dict(o, prune=False))).image)

@@ -149,7 +149,7 @@ def escapes(escape, front, cgl):
     return escape == ESCAPE_CONVEX and (cgl > 0.0) == front
 
 
-def plan_flags(ctx):
+def plan_flags(ctx, record_escape=True):
     """(shadow test, escape rule) from the render plan, each exact.
 
     shadow: 1 shadow rays; 0 nothing can block a light; 2 one closed convex
@@ -159,7 +159,9 @@ def plan_flags(ctx):
     bounce ray can hit it again; ESCAPE_CONVEX one closed convex body: a ray
     leaving it outwards cannot hit it again.
     The side-of-plane shadow test is only used without emissive meshes: a
-    segment between two points of the convex surface itself is never blocked."""
+    segment between two points of the convex surface itself is never blocked.
+    record_escape=False: the escape rule is not put in left_out (a caller that
+    only reads the shadow test)."""
     plan = ctx.plan
     shadow = ctx.shadow_mode()
     if shadow == 2 and plan.emissive_meshes:
@@ -171,7 +173,7 @@ def plan_flags(ctx):
             escape = ESCAPE_FLAT
         elif orient == "out" and plan.closed:
             escape = ESCAPE_CONVEX
-        if escape != ESCAPE_NONE:
+        if escape != ESCAPE_NONE and record_escape:
             ctx.skip("interreflection")
             ctx.left_out.append("bounce rays leaving the surface are not traced: the plan proves they "
                                 "meet no geometry (only lights and the world)")

@@ -15,16 +15,25 @@ from ..radiosity import options_from, solve_scene
 from ..camera import pixel_spread
 from ..radiosity.display import hybrid_rows, radiosity_rows
 from ..radiosity.emission import pack_radiosity_lights
+from ..radiosity.patches import flipped_triangles
 from ..render import register_mode
+from .common import plan_flags
 
 
 def _unoccluded(ctx):
     """(surfaces, lights) the render plan proves unblockable: patch-to-patch
     segments inside a convex interior or on one plane; segments to lights and
-    the world when the plan's shadow test is 0."""
+    the world when the plan's shadow test is 0, or when it is the side test of
+    one closed convex body lit from outside (plan_flags' 2) and every patch
+    faces the way its triangle winds (outwards): the solve traces a light or
+    world direction from a patch only when it lies in front of the patch's
+    plane, which is the triangle's own, and such a segment is never blocked.
+    A patch turned inwards by its shading normals would trace into the body."""
     plan = ctx.plan
     surfaces = plan is not None and getattr(plan, "orientation", None) in ("in", "flat")
-    return bool(surfaces), ctx.shadow_mode() == 0
+    shadow = plan_flags(ctx, record_escape=False)[0]
+    lights = shadow == 0 or (shadow == 2 and not flipped_triangles(ctx.scene).any())
+    return bool(surfaces), bool(lights)
 
 
 class _Base:
@@ -110,10 +119,10 @@ class Hybrid(_Base):
         self.shade = sc.shader_table()
         self.spread = pixel_spread(sc.camera)
         self.light_samples = int(value(ctx.settings.options, "hybrid_light_samples"))
-        self.light_vis = ctx.bvh
-        if self.unoccluded[1]:          # the plan: nothing can block a lamp
-            from ..accel import build_bvh
-            self.light_vis = build_bvh(np.zeros((0, 3), np.float32), np.zeros((0, 3), np.int32))
+        # the plan's shadow test (0: no lamp ray, 2: side of plane where it proves
+        # a lamp visible) and escaping mirror / glass rays; the solve's own rays
+        # follow self.unoccluded
+        self.vis, self.escape = plan_flags(ctx)
         if np.any((m.roughness > 0.05) & ((m.metallic > 0) | (m.transmission > 0))):
             ctx.left_out.append("glossy roughness (HYBRID traces ideal mirror/glass paths)")
         ctx.left_out.append("lamps seen in mirrors; mesh emitters' direct light comes from the "
@@ -125,13 +134,13 @@ class Hybrid(_Base):
         c = self.ctx
         sc, f = c.scene, c.film
         x0, _, x1, _ = c.region
-        hybrid_rows(c.bvh.data, self.light_vis.data, c.cam, f.table, *self.grid, self.node_G, sc.material,
+        hybrid_rows(c.bvh.data, c.cam, f.table, *self.grid, self.node_G, sc.material,
                     self.rho_m, self.emit_m, self.mirror_m, self.trans_m, self.ior_m, self.lr,
                     self.light_samples, c.settings.max_depth, sc.world_light()[0], f.width,
                     x0, x1, y0, y1, s0, s1, c.settings.seed,
                     f.sum, f.sum_sq, f.count, f.nonfinite, f.depth, f.normal_sum,
                     sc.vertices, sc.triangles, self.shn, sc.smooth, self.shade.data,
-                    self.shade.max_regs + 1, self.spread)
+                    self.shade.max_regs + 1, self.spread, self.vis, self.escape)
         return (x1 - x0) * (y1 - y0) * (s1 - s0)
 
 

@@ -24,7 +24,7 @@ from ..accel.offset import offset_ray_origin
 from ..accel.traverse import closest_hit
 from ..camera import camera_forward, camera_ray
 from ..film import film_add
-from ..integrators.common import geometric_normal, hit_point, hit_surface, primary_ray
+from ..integrators.common import ESCAPE_NONE, escapes, geometric_normal, hit_point, hit_surface, primary_ray
 from ..sampling import DIM_BOUNCE, pixel_key, rand
 from .emission import light_irradiance
 from .._jit import INLINE
@@ -159,14 +159,18 @@ def _node_surface(shd, scr, m, verts, tris, prim, u, v, px, py, pz, gx, gy, gz, 
 
 
 @nb.njit(cache=True, parallel=True)
-def hybrid_rows(bvh, lvis, cam, table, tri_level, tri_patch0, tri_node0, node_map, node_G, mat,
+def hybrid_rows(bvh, cam, table, tri_level, tri_patch0, tri_node0, node_map, node_G, mat,
                 rho_m, emit_m, mirror_m, trans_m, ior_m, lr, light_samples, max_depth,
                 world, W, x0, x1, y0, y1, s0, s1, seed,
                 fsum, fsq, fcount, nonfinite, depth, nsum, verts, tris, shn, smooth, shd, nregs,
-                spread):
-    """HYBRID display (module doc) into the film; ``lvis`` answers the shadow
-    rays to lamps (``bvh`` itself, or an empty BVH where the plan proves
-    nothing can block a light).  Node materials that vary over the surface are
+                spread, vis, escape):
+    """HYBRID display (module doc) into the film.  The render plan's flags
+    (integrators/common.py plan_flags): ``vis`` 0 traces no shadow ray to a
+    lamp (nothing can block one); 2 (one closed convex body lit from outside)
+    replaces a lamp's shadow ray from the body's outside by the side-of-plane
+    test where that proves the lamp visible (emission.py light_irradiance);
+    a mirror or glass ray that ``escape`` proves meets no geometry is not
+    traced (it sees the world).  Node materials that vary over the surface are
     evaluated at each hit (their albedo times the solution's irradiance: the
     texture at pixel resolution, the indirect light at patch resolution)."""
     fwx, fwy, fwz = camera_forward(cam)
@@ -185,8 +189,12 @@ def hybrid_rows(bvh, lvis, cam, table, tri_level, tri_patch0, tri_node0, node_ma
                 cr, cg, cb = 0.0, 0.0, 0.0        # radiance gathered along the path
                 tr, tg, tb = 1.0, 1.0, 1.0        # path throughput
                 alpha = 0.0
+                free = False                      # the plan proves this ray meets no geometry
                 for d in range(max_depth + 1):
-                    t, prim, u, v = closest_hit(bvh, ox, oy, oz, dx, dy, dz, tlim)
+                    if free:
+                        t, prim, u, v = math.inf, -1, 0.0, 0.0
+                    else:
+                        t, prim, u, v = closest_hit(bvh, ox, oy, oz, dx, dy, dz, tlim)
                     if prim < 0:
                         wr, wg, wb = background(shd, world, scr[0], scr[1], scr[2], dx, dy, dz,
                                                 RAY_CAMERA if d == 0 else RAY_REFLECT | RAY_SINGULAR)
@@ -225,8 +233,10 @@ def hybrid_rows(bvh, lvis, cam, table, tri_level, tri_patch0, tri_node0, node_ma
                     cg += tg * surf[4]
                     cb += tb * surf[5]
                     if surf[0] + surf[1] + surf[2] > 0.0:
-                        hr, hg, hb = light_irradiance(lvis, lr, px, py, pz, nx, ny, nz, key,
-                                                      s, light_samples)
+                        # seen from inside the body (through glass) the side test does not apply
+                        hr, hg, hb = light_irradiance(bvh, lr, px, py, pz, nx, ny, nz, key, s,
+                                                      light_samples, vis if front or vis != 2 else 1,
+                                                      gx, gy, gz)
                         p, n0, n1, n2, w0, w1, w2 = grid_lookup(tri_level, tri_patch0, tri_node0,
                                                                 node_map, prim, u, v)
                         hr += interp(node_G, n0, n1, n2, w0, w1, w2, 0)
@@ -266,6 +276,7 @@ def hybrid_rows(bvh, lvis, cam, table, tri_level, tri_patch0, tri_node0, node_ma
                     dy /= ln
                     dz /= ln
                     tlim = math.inf
+                    free = escape != ESCAPE_NONE and escapes(escape, front, dx * gx + dy * gy + dz * gz)
                 film_add(fsum, fsq, fcount, nonfinite, y, x, cr, cg, cb, alpha)
 
 

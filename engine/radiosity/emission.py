@@ -83,12 +83,30 @@ def pack_radiosity_lights(lights):
     return np.ascontiguousarray(out)
 
 
+@nb.njit(cache=True, inline=INLINE, error_model="numpy")
+def _visible(bvh, vis, ox, oy, oz, dx, dy, dz, tmax, gx, gy, gz):
+    """The segment o + t d, 0 < t < tmax, meets nothing (vis as light_irradiance).
+    The side test proves it when d leaves g's plane outwards (o lies on that side
+    too, offset along a normal facing g, and the body lies behind it); any other
+    segment is traced: behind the plane, where a smooth shading normal may still
+    face the light, the ray's own answer stands, as without the plan."""
+    if vis == 0 or (vis == 2 and dx * gx + dy * gy + dz * gz > 0.0):
+        return True
+    return not any_hit(bvh, ox, oy, oz, dx, dy, dz, tmax)
+
+
 @nb.njit(cache=True)
-def light_irradiance(bvh, lr, px, py, pz, nx, ny, nz, key, sample, nsamp):
+def light_irradiance(bvh, lr, px, py, pz, nx, ny, nz, key, sample, nsamp, vis, gx, gy, gz):
     """Direct irradiance (W/m², RGB) at p with unit normal n from every light,
     with shadow rays.  Area lights take ``nsamp`` stratified points (an
     m x m jittered grid, m = ceil(sqrt(nsamp))) drawn from stream ``key`` at
-    ``sample``."""
+    ``sample``.
+
+    vis is the render plan's visibility test (integrators/common.py
+    plan_flags): 1 shadow rays; 0 nothing can block a light (no ray); 2 one
+    closed convex body lit from outside, p on its outer side with g its
+    outward geometric normal: a light point in front of g's plane is visible
+    (no ray), any other is traced.  g is read only when vis == 2."""
     hr = 0.0
     hg = 0.0
     hb = 0.0
@@ -98,7 +116,7 @@ def light_irradiance(bvh, lr, px, py, pz, nx, ny, nz, key, sample, nsamp):
         if kind == LIGHT_SUN:
             lx, ly, lz = -lr[li, 7], -lr[li, 8], -lr[li, 9]
             c = lx * nx + ly * ny + lz * nz
-            if c > 0.0 and not any_hit(bvh, ox, oy, oz, lx, ly, lz, math.inf):
+            if c > 0.0 and _visible(bvh, vis, ox, oy, oz, lx, ly, lz, math.inf, gx, gy, gz):
                 hr += lr[li, 1] * c
                 hg += lr[li, 2] * c
                 hb += lr[li, 3] * c
@@ -114,8 +132,8 @@ def light_irradiance(bvh, lr, px, py, pz, nx, ny, nz, key, sample, nsamp):
             f = c / (4.0 * math.pi * d2)
             if kind == LIGHT_SPOT:
                 f *= spot_factor(lr, li, -wx, -wy, -wz)
-            if f > 0.0 and not any_hit(bvh, ox, oy, oz, lr[li, 4] - ox, lr[li, 5] - oy,
-                                       lr[li, 6] - oz, 1.0 - 1e-6):
+            if f > 0.0 and _visible(bvh, vis, ox, oy, oz, lr[li, 4] - ox, lr[li, 5] - oy,
+                                    lr[li, 6] - oz, 1.0 - 1e-6, gx, gy, gz):
                 hr += lr[li, 1] * f
                 hg += lr[li, 2] * f
                 hb += lr[li, 3] * f
@@ -151,7 +169,7 @@ def light_irradiance(bvh, lr, px, py, pz, nx, ny, nz, key, sample, nsamp):
                 cl = -(wx * dzx + wy * dzy + wz * dzz) / d   # light faces p: emission dir · (p − q) > 0
                 if c <= 0.0 or cl <= 0.0:
                     continue
-                if any_hit(bvh, ox, oy, oz, qx - ox, qy - oy, qz - oz, 1.0 - 1e-6):
+                if not _visible(bvh, vis, ox, oy, oz, qx - ox, qy - oy, qz - oz, 1.0 - 1e-6, gx, gy, gz):
                     continue
                 acc += c * cl / d2
             acc *= area / ns
@@ -172,7 +190,8 @@ def _patch_direct(bvh, lr, pts, nrm, nsamp, seed, out):
         key = mix32(np.uint32(i) ^ np.uint32(seed * 0x9E3779B9 & 0xFFFFFFFF))
         for s in range(k):
             hr, hg, hb = light_irradiance(bvh, lr, pts[i, s, 0], pts[i, s, 1], pts[i, s, 2],
-                                          nrm[i, 0], nrm[i, 1], nrm[i, 2], key, s, nsamp)
+                                          nrm[i, 0], nrm[i, 1], nrm[i, 2], key, s, nsamp,
+                                          1, 0.0, 0.0, 0.0)
             r += hr
             g += hg
             b += hb

@@ -296,6 +296,15 @@ def _template(n):
     return np.array(tris, np.int64).reshape(-1, 3), np.array(nodes, np.float64).reshape(-1, 2)
 
 
+def flipped_triangles(scene):
+    """(T,) bool: triangles whose shading normals (their corners' mean) point
+    against the winding's face normal; their patches face the other way."""
+    if scene.normals is None or not scene.triangle_count:
+        return np.zeros(scene.triangle_count, bool)
+    fn = scene.face_normals().astype(np.float64)
+    return np.sum(fn * scene.normals.astype(np.float64).mean(axis=1), axis=1) < 0
+
+
 def make_patches(scene, patch_size=None, levels=None, crease_deg=30.0, lights=None):
     """Cut every scene triangle into patches (module docstring).
 
@@ -349,9 +358,7 @@ def make_patches(scene, patch_size=None, levels=None, crease_deg=30.0, lights=No
     # Orient patches by the shading normals where a mesh winds against them
     # (Cycles shades both sides; one-sided patches must face where the normals do).
     if scene.normals is not None and T:
-        fn = scene.face_normals().astype(np.float64)
-        flip_t = np.sum(fn * scene.normals.astype(np.float64).mean(axis=1), axis=1) < 0
-        flip = flip_t[tri_of]
+        flip = flipped_triangles(scene)[tri_of]
         corners[flip] = corners[flip][:, [0, 2, 1]]
         patch_nodes[flip] = patch_nodes[flip][:, [0, 2, 1]]
     cr = np.cross(corners[:, 1] - corners[:, 0], corners[:, 2] - corners[:, 0])
