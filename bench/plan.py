@@ -1,14 +1,15 @@
 """Leaving out what a scene does not need: pruned vs unpruned, AUTO vs PATH.
 
-1. Pruning, per mode, on a lone sphere (the plan proves no light can be
-   blocked and no bounce ray leaving the body can meet geometry) against the
-   same render with options["prune"] = False — the images must be
-   bit-identical, the pruned one faster.
+1. Pruning, every mode, on the plan scenes — a lone sphere (the plan proves
+   no light can be blocked and no bounce ray leaving the body can meet
+   geometry) and a convex room with its lights inside (no segment can be
+   blocked) — against the same render with options["prune"] = False: the
+   images must be bit-identical, the pruned one faster.
 2. AUTO vs PATH, each against a converged PATH reference, on a scene where
    AUTO picks LOCAL (a lone Lambert sphere under a point light) and one where
    it picks HYBRID (a diffuse box): time for each to reach a target RMSE.
 
-Writes bench/results/plan.json.   .venv/bin/python bench/plan.py
+Writes bench/results/plan.json.   .venv/bin/python bench/plan.py [--pruning-only]
 """
 import json
 import os
@@ -87,18 +88,63 @@ def pruning(label, sc, counter, timing="render", runs=5, **kw):
     return row
 
 
+def glass_lone_sphere(w=160, h=120):
+    """The lone sphere as classic glass (transmittance, Fresnel): refraction
+    rays inside are traced, shadow rays and rays leaving it outwards are not."""
+    sc = lit_lone_sphere(w, h)
+    sc.materials = Materials.make(1, kd=[[0.1, 0.1, 0.1]], ks=[[0.2, 0.2, 0.2]], n=[60.0],
+                                  transmittance=[[0.9, 0.9, 0.9]], ior=[1.5])
+    return sc
+
+
+def hybrid_lone_sphere(w=160, h=120):
+    """The lone sphere with a Principled mirror part (metallic 0.3) for HYBRID."""
+    sc = lone_sphere(w, h)
+    sc.materials = Materials.make(1, base_color=[[0.8, 0.7, 0.6]], kd=[[0.8, 0.7, 0.6]], specular=[0.0],
+                                  metallic=[0.3], roughness=[0.0])
+    sc.world = np.array([0.2, 0.25, 0.3], np.float32)
+    return sc
+
+
+def room(n):
+    """tests/test_plan.py's convex room at n x n pixels."""
+    sc = convex_room()
+    sc.camera.width = sc.camera.height = n
+    sc.camera.validate()
+    return sc
+
+
+def _rays(st):
+    return st["rays"]
+
+
 def pruning_rows():
+    room = {"patch_size": 0.1, "cache": False}
     return [
-        pruning("lone_sphere 320x240, LOCAL + shadows, 4 spp (shadow rays)", lone_sphere(),
+        pruning("LOCAL: lone_sphere 320x240 + shadows, 4 spp (counter: shadow rays)", lone_sphere(),
                 lambda st: st["local"]["shadow_rays"], mode="LOCAL", samples=4, shadows=True),
-        pruning("lone_sphere 160x120, PATH glossy, point light r 0.3 + world, 16 spp (all rays)",
-                lit_lone_sphere(), lambda st: st["rays"], mode="PATH", samples=16),
-        pruning("lone_sphere 160x120, DISTRIBUTED glossy mirror, point light r 0.3, 16 spp (all rays)",
-                mirror_lone_sphere(), lambda st: st["rays"], mode="DISTRIBUTED", samples=16),
-        pruning("convex room (lights inside, black world), RADIOSITY 0.1 m patches, solve + display "
-                "(total time; counter: patches)", convex_room(), lambda st: st["radiosity"]["patches"],
-                timing="total", runs=3, mode="RADIOSITY", samples=4,
-                options={"patch_size": 0.1, "cache": False}),
+        pruning("WHITTED: lone_sphere 160x120 classic mirror, 16 spp (all rays)", mirror_lone_sphere(),
+                _rays, mode="WHITTED", samples=16),
+        pruning("WHITTED: lone_sphere 160x120 classic glass (Fresnel), 16 spp (all rays)", glass_lone_sphere(),
+                _rays, mode="WHITTED", samples=16),
+        pruning("DISTRIBUTED: lone_sphere 160x120 glossy mirror, point light r 0.3, 16 spp (all rays)",
+                mirror_lone_sphere(), _rays, mode="DISTRIBUTED", samples=16),
+        pruning("PATH: lone_sphere 160x120 glossy, point light r 0.3 + world, 16 spp (all rays)",
+                lit_lone_sphere(), _rays, mode="PATH", samples=16),
+        pruning("PATH: convex room 96x96 (lights inside, black world), 16 spp (all rays)", room(96),
+                _rays, mode="PATH", samples=16),
+        pruning("RADIOSITY: convex room 96x96, 0.1 m patches, solve + display (total time; counter: patches)",
+                room(96), lambda st: st["radiosity"]["patches"], timing="total", runs=3,
+                mode="RADIOSITY", samples=4, options=dict(room)),
+        pruning("RADIOSITY: lone_sphere 160x120 + world, solve + display (total time; counter: patches)",
+                lit_lone_sphere(), lambda st: st["radiosity"]["patches"], timing="total", runs=3,
+                mode="RADIOSITY", samples=4, options={"cache": False}),
+        pruning("HYBRID: convex room 96x96, 0.1 m patches, solve + display (total time; counter: patches)",
+                room(96), lambda st: st["radiosity"]["patches"], timing="total", runs=3,
+                mode="HYBRID", samples=4, options=dict(room)),
+        pruning("HYBRID: lone_sphere 160x120 metallic 0.3 + world, solve + display, 16 spp (total time; "
+                "counter: patches)", hybrid_lone_sphere(), lambda st: st["radiosity"]["patches"],
+                timing="total", runs=3, mode="HYBRID", samples=16, options={"cache": False}),
     ]
 
 
@@ -122,18 +168,30 @@ def auto_vs_path(scene, target, ref_spp, spps):
 
 
 def main():
+    """``--pruning-only``: rerun the pruning rows and keep the file's AUTO vs
+    PATH curves (with their own date)."""
     import numba
+    path = os.path.join(ROOT, "bench", "results", "plan.json")
+    machine = {"cores": os.cpu_count(), "load_average": os.getloadavg(), "python": platform.python_version(),
+               "numba": numba.__version__}
+    if "--pruning-only" in sys.argv[1:]:
+        with open(path) as f:
+            out = json.load(f)
+        out.setdefault("auto_vs_path_date", out.get("date"))
+        out.update({"date": time.strftime("%Y-%m-%d %H:%M:%S"), "machine": machine, "pruning": pruning_rows()})
+        with open(path, "w") as f:
+            json.dump(out, f, indent=2)
+        return
     box = closed_box(0.6)
     box.camera.width, box.camera.height = 96, 96
     box.camera.validate()
     box.name = "diffuse_closed_box_0.6"
-    out = {"date": time.strftime("%Y-%m-%d %H:%M:%S"),
-           "machine": {"cores": os.cpu_count(), "load_average": os.getloadavg(), "python": platform.python_version(),
-                       "numba": numba.__version__},
+    out = {"date": time.strftime("%Y-%m-%d %H:%M:%S"), "machine": machine,
            "pruning": pruning_rows(),
            "auto_vs_path": [auto_vs_path(lone_sphere(160, 120), 0.03, 1024, [1, 4, 16, 64, 256]),
                             auto_vs_path(box, 0.1, 4096, [1, 4, 16, 64, 256])]}
-    with open(os.path.join(ROOT, "bench", "results", "plan.json"), "w") as f:
+    out["auto_vs_path_date"] = out["date"]
+    with open(path, "w") as f:
         json.dump(out, f, indent=2)
 
 

@@ -265,3 +265,29 @@ def test_radiosity_on_a_lone_sphere_traces_no_lamp_or_escaping_rays_bit_for_bit(
     assert not any("visibility rays to lights" in s for s in inward.stats["left_out"])
     assert np.array_equal(inward.image, render(sc, RenderSettings(mode=mode, samples=2,
                                                                   options=dict(o, prune=False))).image)
+
+
+@pytest.mark.parametrize("mode", ["WHITTED", "PATH"])
+def test_an_open_convex_shell_skips_only_rays_leaving_it_outwards_bit_for_bit(mode):
+    """An open hemisphere facing outwards is convex ('out') but not closed: its
+    interreflection stays (the camera sees into the bowl), yet a ray leaving a face
+    outwards stays in front of that face's plane, behind which all geometry lies —
+    those are not traced; rays inside the bowl are.  Same image, fewer rays."""
+    from engine import RenderSettings, render
+    v, t, n = uv_sphere([0, 0, 0], 1.0, 24, 12)
+    keep = v[t].mean(axis=1)[:, 2] > 0.0
+    sc = Scene(vertices=v, triangles=t[keep], normals=n[t[keep]].astype(np.float32),
+               smooth=np.ones(int(keep.sum()), bool),
+               materials=Materials.make(1, kd=[[0.5, 0.5, 0.5]], mirror=[[0.5, 0.5, 0.5]],
+                                        base_color=[[0.8, 0.8, 0.8]], metallic=[0.5], roughness=[0.2]),
+               lights=Lights.make(["POINT"], position=[[0, -3, 3]], power=[300.0], radius=[0.2]),
+               camera=Camera(width=24, height=24, matrix=look_at([0, -3, -2], [0, 0, 0.3])),
+               world=np.array([0.3, 0.3, 0.3], np.float32))
+    p = make_plan(sc)
+    assert p.orientation == "out" and not p.closed and p.interreflection
+    pruned = render(sc, RenderSettings(mode=mode, samples=4))
+    full = render(sc, RenderSettings(mode=mode, samples=4, options={"prune": False}))
+    assert np.array_equal(pruned.image, full.image)
+    assert any("outwards are not traced" in s for s in pruned.stats["left_out"])
+    assert not any(s.startswith("interreflection") for s in pruned.stats["left_out"])
+    assert 24 * 24 * 4 < pruned.stats["rays"] < full.stats["rays"]

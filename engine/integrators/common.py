@@ -154,10 +154,10 @@ def plan_flags(ctx, record_escape=True):
 
     shadow: 1 shadow rays; 0 nothing can block a light; 2 one closed convex
     body lit from outside: a light is visible exactly when it lies outside the
-    face's own (outward) plane.  escape (the plan: no interreflection):
-    ESCAPE_NONE trace every bounce; ESCAPE_FLAT all geometry in one plane: no
-    bounce ray can hit it again; ESCAPE_CONVEX one closed convex body: a ray
-    leaving it outwards cannot hit it again.
+    face's own (outward) plane.  escape: ESCAPE_NONE trace every bounce;
+    ESCAPE_FLAT all geometry in one plane: no bounce ray can hit it again;
+    ESCAPE_CONVEX one convex surface facing outwards (closed or open): a ray
+    leaving a face outwards cannot hit it again.
     The side-of-plane shadow test is only used without emissive meshes: a
     segment between two points of the convex surface itself is never blocked.
     record_escape=False: the escape rule is not put in left_out (a caller that
@@ -167,14 +167,16 @@ def plan_flags(ctx, record_escape=True):
     if shadow == 2 and plan.emissive_meshes:
         shadow = 1
     escape = ESCAPE_NONE
-    if plan is not None and not plan.interreflection:
-        orient = getattr(plan, "orientation", None)
-        if orient == "flat":
-            escape = ESCAPE_FLAT
-        elif orient == "out" and plan.closed:
-            escape = ESCAPE_CONVEX
-        if escape != ESCAPE_NONE and record_escape:
+    orient = getattr(plan, "orientation", None) if plan is not None else None
+    if orient == "flat":
+        escape = ESCAPE_FLAT
+    elif orient == "out":
+        # every vertex lies behind (or on) every face's plane, closed surface or
+        # open: a ray leaving a face outwards stays in front of that plane
+        escape = ESCAPE_CONVEX
+    if escape != ESCAPE_NONE and record_escape:
+        if not plan.interreflection:
             ctx.skip("interreflection")
-            ctx.left_out.append("bounce rays leaving the surface are not traced: the plan proves they "
-                                "meet no geometry (only lights and the world)")
+        ctx.left_out.append("bounce rays leaving the surface outwards are not traced: the plan proves "
+                            "they meet no geometry (only lights and the world)")
     return shadow, escape
