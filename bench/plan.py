@@ -65,7 +65,7 @@ def mirror_lone_sphere(w=160, h=120):
     return sc
 
 
-def pruning(label, sc, counter, timing="render", runs=5, **kw):
+def pruning(label, sc, counter, timing="render", runs=3, **kw):
     """Median time (stats["timings"][timing]) pruned vs options["prune"] = False
     (``runs`` alternating runs)."""
     o = dict(kw.get("options", {}))
@@ -119,7 +119,7 @@ def _rays(st):
 
 
 def pruning_rows():
-    room = {"patch_size": 0.1, "cache": False}
+    ropt = {"patch_size": 0.1, "cache": False}
     return [
         pruning("LOCAL: lone_sphere 320x240 + shadows, 4 spp (counter: shadow rays)", lone_sphere(),
                 lambda st: st["local"]["shadow_rays"], mode="LOCAL", samples=4, shadows=True),
@@ -135,13 +135,13 @@ def pruning_rows():
                 _rays, mode="PATH", samples=16),
         pruning("RADIOSITY: convex room 96x96, 0.1 m patches, solve + display (total time; counter: patches)",
                 room(96), lambda st: st["radiosity"]["patches"], timing="total", runs=3,
-                mode="RADIOSITY", samples=4, options=dict(room)),
+                mode="RADIOSITY", samples=4, options=dict(ropt)),
         pruning("RADIOSITY: lone_sphere 160x120 + world, solve + display (total time; counter: patches)",
                 lit_lone_sphere(), lambda st: st["radiosity"]["patches"], timing="total", runs=3,
                 mode="RADIOSITY", samples=4, options={"cache": False}),
         pruning("HYBRID: convex room 96x96, 0.1 m patches, solve + display (total time; counter: patches)",
                 room(96), lambda st: st["radiosity"]["patches"], timing="total", runs=3,
-                mode="HYBRID", samples=4, options=dict(room)),
+                mode="HYBRID", samples=4, options=dict(ropt)),
         pruning("HYBRID: lone_sphere 160x120 metallic 0.3 + world, solve + display, 16 spp (total time; "
                 "counter: patches)", hybrid_lone_sphere(), lambda st: st["radiosity"]["patches"],
                 timing="total", runs=3, mode="HYBRID", samples=16, options={"cache": False}),
