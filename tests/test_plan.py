@@ -241,3 +241,53 @@ def test_radiosity_in_a_convex_room_traces_no_visibility_rays_bit_for_bit(mode):
     again = render(sc, RenderSettings(mode=mode, samples=2, options=dict(o)))
     assert any("patch-to-patch visibility" in s for s in again.stats["left_out"])
     assert not any("visibility rays to lights" in s for s in again.stats["left_out"])
+
+
+@pytest.mark.parametrize("mode", ["RADIOSITY", "HYBRID"])
+def test_radiosity_on_a_lone_sphere_traces_no_lamp_or_escaping_rays_bit_for_bit(mode):
+    """One closed convex body lit from outside: the solve's rays to lamps, area-light
+    patches and the world leave the patch's own plane outwards and cannot be blocked,
+    HYBRID's lamp shadow rays become the side-of-plane test and its mirror rays escape
+    untraced — the same image.  Shading normals turning patches inwards void it."""
+    from engine import RenderSettings, render
+    o = {"cache": False}
+    sc = _lit_sphere(mirror=[[0.3, 0.3, 0.3]], metallic=[0.3], transmission=[0.4])
+    sc.normals = sc.vertices[sc.triangles].astype(np.float32)     # the unit sphere's own normals
+    sc.smooth = np.ones(sc.triangle_count, bool)
+    pruned = render(sc, RenderSettings(mode=mode, samples=2, options=dict(o)))
+    full = render(sc, RenderSettings(mode=mode, samples=2, options=dict(o, prune=False)))
+    assert np.array_equal(pruned.image, full.image)
+    assert any("visibility rays to lights" in s for s in pruned.stats["left_out"])
+    assert not any("visibility rays to lights" in s for s in full.stats["left_out"])
+    assert any("bounce rays" in s for s in pruned.stats["left_out"]) == (mode == "HYBRID")
+    sc.normals = -sc.normals                                           # patches now face inwards
+    inward = render(sc, RenderSettings(mode=mode, samples=2, options=dict(o)))
+    assert not any("visibility rays to lights" in s for s in inward.stats["left_out"])
+    assert np.array_equal(inward.image, render(sc, RenderSettings(mode=mode, samples=2,
+                                                                  options=dict(o, prune=False))).image)
+
+
+@pytest.mark.parametrize("mode", ["WHITTED", "PATH"])
+def test_an_open_convex_shell_skips_only_rays_leaving_it_outwards_bit_for_bit(mode):
+    """An open hemisphere facing outwards is convex ('out') but not closed: its
+    interreflection stays (the camera sees into the bowl), yet a ray leaving a face
+    outwards stays in front of that face's plane, behind which all geometry lies —
+    those are not traced; rays inside the bowl are.  Same image, fewer rays."""
+    from engine import RenderSettings, render
+    v, t, n = uv_sphere([0, 0, 0], 1.0, 24, 12)
+    keep = v[t].mean(axis=1)[:, 2] > 0.0
+    sc = Scene(vertices=v, triangles=t[keep], normals=n[t[keep]].astype(np.float32),
+               smooth=np.ones(int(keep.sum()), bool),
+               materials=Materials.make(1, kd=[[0.5, 0.5, 0.5]], mirror=[[0.5, 0.5, 0.5]],
+                                        base_color=[[0.8, 0.8, 0.8]], metallic=[0.5], roughness=[0.2]),
+               lights=Lights.make(["POINT"], position=[[0, -3, 3]], power=[300.0], radius=[0.2]),
+               camera=Camera(width=24, height=24, matrix=look_at([0, -3, -2], [0, 0, 0.3])),
+               world=np.array([0.3, 0.3, 0.3], np.float32))
+    p = make_plan(sc)
+    assert p.orientation == "out" and not p.closed and p.interreflection
+    pruned = render(sc, RenderSettings(mode=mode, samples=4))
+    full = render(sc, RenderSettings(mode=mode, samples=4, options={"prune": False}))
+    assert np.array_equal(pruned.image, full.image)
+    assert any("outwards are not traced" in s for s in pruned.stats["left_out"])
+    assert not any(s.startswith("interreflection") for s in pruned.stats["left_out"])
+    assert 24 * 24 * 4 < pruned.stats["rays"] < full.stats["rays"]
