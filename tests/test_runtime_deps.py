@@ -33,7 +33,7 @@ EXTRAS = {k: {_req_name(r) for r in v} for k, v in PROJECT["optional-dependencie
 # import name -> distribution
 DIST = {"numpy": "numpy", "numba": "numba", "llvmlite": "llvmlite", "OpenEXR": "openexr",
         "PIL": "pillow", "png": "pypng", "tqdm": "tqdm", "matplotlib": "matplotlib"}
-BLENDER = {"bpy", "mathutils"}            # Blender's own modules: the add-on only
+BLENDER = {"bpy", "mathutils", "gpu", "gpu_extras"}   # Blender's own modules: the add-on only
 BUNDLED_WITH_BLENDER = {"numpy"}          # Blender's Python has numpy; the rest it lacks
 OPTIONAL = {"pyoidn": "denoise", "flip_evaluator": "test", "dask": "cluster"}   # extras, imported under try/except
 # Runtime dependencies the add-on never reaches: imported only inside these functions,
