@@ -8,7 +8,7 @@ that do not graze an edge).
 """
 import numpy as np
 import pytest
-from hypothesis import HealthCheck, example, given, settings
+from hypothesis import HealthCheck, given, settings
 from hypothesis import strategies as st
 from numba import njit
 
@@ -17,15 +17,17 @@ from engine.accel.offset import offset_ray_origin
 from engine.accel.traverse import any_hit, closest_hit
 from engine.accel.triangle import intersect_triangle, ray_setup
 
-# derandomize: the same 40 examples on every run, so CI cannot flake on a
-# newly drawn case.  Cases found by random runs are kept as explicit examples:
-# seed=3892, kind="coplanar" — a ray starting 1 float32 ulp above a sheet at
-# z = 0.5 hits it at Woop t = 1.43e-7 with tmax = 1.505e-7, while the box's
-# exact plane distance is 1.51e-7: the absolute float32 error of t near the
-# origin (~ulp(0.5)/|d_z|) is beyond the relative widening of the box test;
-# traverse.origin_slack covers it.
-SETTINGS = settings(max_examples=40, deadline=None, derandomize=True,
+# Randomised: every run draws new seeds (a failure prints the seed to
+# reproduce it with @reproduce_failure / --hypothesis-seed).  A case random
+# runs found: seed=3892, kind="coplanar" — a ray starting 1 float32 ulp above
+# a sheet at z = 0.5 hits it at Woop t = 1.43e-7 with tmax = 1.505e-7, while
+# the box's exact plane distance is 1.51e-7: the absolute float32 error of t
+# near the origin is beyond the relative widening of the box test;
+# traverse.reach_slack covers it (test_one_ulp_above_a_sheet below keeps it).
+SETTINGS = settings(max_examples=40, deadline=None, database=None,
                     suppress_health_check=[HealthCheck.too_slow])
+# scene sizes: the slack and the triangle test must work in any unit
+SCALES = [1e-6, 1.0, 1e6]
 
 
 # --- references ----------------------------------------------------------------
@@ -99,8 +101,15 @@ def soup(rng, n):
     return v, np.arange(3 * n, dtype=np.int32).reshape(n, 3)
 
 
-def scene(kind, rng):
-    """Triangle soups with the features that break BVHs and triangle tests."""
+def scene(kind, rng, scale=1.0, offset=0.0):
+    """Triangle soups with the features that break BVHs and triangle tests,
+    scaled by ``scale`` and moved by ``offset`` * scale along (1, -0.5, 0.25)."""
+    v, t = _scene(kind, rng)
+    shift = np.float64([1.0, -0.5, 0.25]) * offset
+    return ((v.astype(np.float64) + shift) * scale).astype(np.float32), t
+
+
+def _scene(kind, rng):
     if kind == "soup":
         return soup(rng, int(rng.integers(1, 300)))
     if kind == "duplicates":  # a few triangles, each copied many times, plus near copies
@@ -123,10 +132,28 @@ def scene(kind, rng):
         c = v[::3].copy()
         v = (c[:, None] + (v.reshape(150, 3, 3) - c[:, None]) * size[:, None, None]).reshape(-1, 3)
         return v.astype(np.float32), t
+    if kind == "grazing":  # large, slightly tilted sheets (rays below run along them)
+        g = np.linspace(-1, 1, 7, dtype=np.float64)
+        gx, gy = np.meshgrid(g, g, indexing="ij")
+        slope = rng.uniform(-1e-3, 1e-3, 2)
+        gz = 0.5 + slope[0] * gx + slope[1] * gy
+        gv = np.stack([gx, gy, gz], -1).reshape(-1, 3)
+        i = (np.arange(6)[:, None] * 7 + np.arange(6)[None]).ravel()
+        gt = np.concatenate([np.stack([i, i + 7, i + 1], -1), np.stack([i + 1, i + 7, i + 8], -1)])
+        v, t = soup(rng, 40)
+        return (np.concatenate([gv.astype(np.float32), v]),
+                np.concatenate([gt, t + len(gv)]).astype(np.int32))
     raise ValueError(kind)
 
 
-def rays(kind, rng, v, n=400):
+def on_triangles(rng, v, tris, n):
+    """(n, 3) float32 points on random triangles (barycentric, rounded to float32)."""
+    j = rng.integers(0, len(tris), n)
+    b = rng.dirichlet([1, 1, 1], n)
+    return (b[:, :, None] * v[tris[j]].astype(np.float64)).sum(1).astype(np.float32), j
+
+
+def rays(kind, rng, v, n=400, tris=None):
     """Random rays from inside the scene bounds; some axis-parallel with ±0 components."""
     lo, hi = v.min(0), v.max(0)
     ext = np.maximum(hi - lo, 1e-3)
@@ -140,27 +167,40 @@ def rays(kind, rng, v, n=400):
     # origins on vertex coordinates: on the slab planes of leaf boxes
     snap = rng.random(n) < 0.2
     o[snap] = v[rng.integers(0, len(v), snap.sum())]
+    if tris is not None and len(tris):  # origins on triangles, and one ulp off them
+        on = rng.random(n) < 0.25
+        p, _ = on_triangles(rng, v, tris, on.sum())
+        step = rng.integers(-1, 2, len(p))  # on, or one float32 ulp above / below in z
+        p[:, 2] = np.where(step > 0, np.nextafter(p[:, 2], np.float32(np.inf)),
+                           np.where(step < 0, np.nextafter(p[:, 2], np.float32(-np.inf)), p[:, 2]))
+        o[on] = p
+    z = 0.5 * (lo[2] + hi[2]) if kind in ("coplanar", "grazing") else 0.0
     if kind == "coplanar":  # rays lying in the sheet's plane
         flat = rng.random(n) < 0.3
-        o[flat, 2] = 0.5
+        o[flat, 2] = z
         d[flat, 2] = 0.0
+    if kind == "grazing":  # nearly parallel to the sheets, from just above / below them
+        flat = rng.random(n) < 0.6
+        d[flat, 2] = (d[flat, 2] * 10.0 ** rng.uniform(-7, -2, flat.sum())).astype(np.float32)
     return o, d
 
 
 # --- BVH against brute force --------------------------------------------------------
 
-KINDS = ["soup", "duplicates", "coplanar", "scales"]
+KINDS = ["soup", "duplicates", "coplanar", "scales", "grazing"]
 
 
 @SETTINGS
-@given(seed=st.integers(0, 2**32 - 1), kind=st.sampled_from(KINDS))
-@example(seed=3892, kind="coplanar")
-def test_closest_hit_matches_brute_force(seed, kind):
-    """BVH closest hit = minimum over all triangles of the same watertight test."""
+@given(seed=st.integers(0, 2**32 - 1), kind=st.sampled_from(KINDS),
+       scale=st.sampled_from(SCALES), offset=st.sampled_from([0.0, 0.0, 3.0, 1e3]))
+def test_closest_hit_matches_brute_force(seed, kind, scale, offset):
+    """BVH closest hit = minimum over all triangles of the same watertight test,
+    at any scale and distance from the world origin, for rays starting on
+    (and one ulp off) triangles, in coplanar sheets and grazing them."""
     rng = np.random.default_rng(seed)
-    v, tris = scene(kind, rng)
+    v, tris = scene(kind, rng, scale, offset)
     bvh = build_bvh(v, tris)
-    o, d = rays(kind, rng, v)
+    o, d = rays(kind, rng, v, tris=tris)
     t, prim, u, w = bvh.intersect(o, d)
     tb, pb, t2 = brute_woop(bvh, o, d)
     np.testing.assert_array_equal(prim >= 0, pb >= 0)
@@ -178,14 +218,14 @@ def test_closest_hit_matches_brute_force(seed, kind):
 
 
 @SETTINGS
-@given(seed=st.integers(0, 2**32 - 1), kind=st.sampled_from(KINDS))
-@example(seed=3892, kind="coplanar")
-def test_any_hit_matches_brute_force(seed, kind):
-    """occluded(tmax) iff some triangle is hit with t < tmax."""
+@given(seed=st.integers(0, 2**32 - 1), kind=st.sampled_from(KINDS),
+       scale=st.sampled_from(SCALES), offset=st.sampled_from([0.0, 0.0, 3.0, 1e3]))
+def test_any_hit_matches_brute_force(seed, kind, scale, offset):
+    """occluded(tmax) iff some triangle is hit with t < tmax (cases as above)."""
     rng = np.random.default_rng(seed)
-    v, tris = scene(kind, rng)
+    v, tris = scene(kind, rng, scale, offset)
     bvh = build_bvh(v, tris)
-    o, d = rays(kind, rng, v)
+    o, d = rays(kind, rng, v, tris=tris)
     tb, _, _ = brute_woop(bvh, o, d)
     # tmax around the true distance, and inf
     tmax = np.where(np.isfinite(tb), tb * rng.uniform(0.5, 1.5, len(tb)), rng.uniform(0, 3, len(tb)))
@@ -201,6 +241,33 @@ def test_any_hit_matches_brute_force(seed, kind):
     t, prim, _, _ = bvh.intersect(o, d, tmax)
     np.testing.assert_array_equal(np.isfinite(t)[clear], np.isfinite(tb_lim)[clear])
     assert np.all(t[np.isfinite(t)] < tmax[np.isfinite(t)])
+
+
+@pytest.mark.parametrize("scale", SCALES)
+def test_one_ulp_above_a_sheet(scale):
+    """Rays starting one float32 ulp above a tessellated sheet, going down at
+    any angle (steep to grazing), with tmax just beyond the hit: the box of
+    the triangle below must not be culled (the seed-3892 case, made exact)."""
+    rng = np.random.default_rng(5)
+    _, tris = _scene("coplanar", rng)
+    v = np.float32(scale) * _scene("coplanar", np.random.default_rng(5))[0]
+    bvh = build_bvh(v, tris)
+    n = 4000
+    o = np.empty((n, 3), np.float32)
+    o[:, :2] = (rng.uniform(0.05, 0.95, (n, 2)) * scale).astype(np.float32)
+    o[:, 2] = np.nextafter(v[0, 2], np.float32(np.inf))
+    d = rng.normal(size=(n, 3))
+    d[:, 2] = -np.abs(d[:, 2]) * 10.0 ** rng.uniform(-4, 0, n)
+    d = d.astype(np.float32)
+    tb, pb, _ = brute_woop(bvh, o, d)
+    assert (pb >= 0).mean() > 0.99
+    for f in (1.0 + 1e-6, 1.001, 2.0):
+        tmax = (tb * f).astype(np.float32)
+        tm_ref, _, _ = brute_woop(bvh, o, d, tmax)
+        hit = np.isfinite(tm_ref)
+        assert hit.mean() > 0.99
+        np.testing.assert_array_equal(bvh.occluded(o, d, tmax), hit)
+        np.testing.assert_array_equal(np.isfinite(bvh.intersect(o, d, tmax)[0]), hit)
 
 
 @SETTINGS

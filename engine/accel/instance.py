@@ -215,7 +215,7 @@ def _instances_closest(top, protos, imats, iproto, lazy, ox, oy, oz, dx, dy, dz,
     fdx, fdy, fdz = np.float32(dx), np.float32(dy), np.float32(dz)
     if fdx == F32_ZERO and fdy == F32_ZERO and fdz == F32_ZERO:
         return t, prim, u, v, inst
-    slack = origin_slack(fox, foy, foz, fdx, fdy, fdz)
+    slack = origin_slack(nf, fox, foy, foz, fdx, fdy, fdz)
     ix, iy, iz, fx, fy, fz, nx, ny, nz = box_setup(fdx, fdy, fdz)
     st_ref = stack_i32()
     st_t = stack_f32()
@@ -223,7 +223,7 @@ def _instances_closest(top, protos, imats, iproto, lazy, ox, oy, oz, dx, dy, dz,
     node = 0
     while True:
         cur, far, tfar = visit_node(nf, ni, node, fox, foy, foz, ix, iy, iz, fx, fy, fz, nx, ny, nz,
-                                    _cull(t, slack))
+                                    slack, _cull(t, slack))
         if far != NO_REF:
             st_ref[sp] = far
             st_t[sp] = tfar
@@ -296,13 +296,14 @@ def _instances_any(top, protos, imats, iproto, lazy, ox, oy, oz, dx, dy, dz, tma
     if fdx == F32_ZERO and fdy == F32_ZERO and fdz == F32_ZERO:
         return False
     tlim = np.float32(tmax)
-    tc = _cull(tlim, origin_slack(fox, foy, foz, fdx, fdy, fdz))
+    slack = origin_slack(nf, fox, foy, foz, fdx, fdy, fdz)
+    tc = _cull(tlim, slack)
     ix, iy, iz, fx, fy, fz, nx, ny, nz = box_setup(fdx, fdy, fdz)
     st_ref = stack_i32()
     sp = 0
     node = 0
     while True:
-        cur, far, _ = visit_node(nf, ni, node, fox, foy, foz, ix, iy, iz, fx, fy, fz, nx, ny, nz, tc)
+        cur, far, _ = visit_node(nf, ni, node, fox, foy, foz, ix, iy, iz, fx, fy, fz, nx, ny, nz, slack, tc)
         if far != NO_REF:
             st_ref[sp] = far
             sp += 1

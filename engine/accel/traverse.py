@@ -22,11 +22,15 @@ whose entry lies beyond the current closest hit are skipped.
 
 Near the ray origin the relative widening is not enough: the watertight
 triangle test computes t from vertices translated by the origin, so its
-absolute error is about ulp(|o|) / |d_k| (k the dominant axis), and a
-triangle on a box face can report t just below tmax while the box's exact
-entry distance lies just above it.  Boxes are therefore culled against
-tmax·(1 + 2γ) + ``origin_slack`` (8 ε |o|∞ / |d|∞), never against tmax
-itself; the triangle test still decides t < tmax exactly.
+absolute error is about eps |v_k - o_k| / |d_k| (k the dominant axis of d,
+v the triangle's vertices), and a triangle on a box face can report t just
+below tmax while the box's exact entry distance lies just above it (a ray
+starting one ulp above a sheet: tests/test_accel.py).  Boxes are therefore
+culled against tmax (1 + 2 gamma) + ``reach_slack``: 8 eps times the
+farthest reach from the origin to the BVH's root box over |d|_inf, never
+against tmax itself; the triangle test still decides t < tmax exactly.  The
+slack is translation and scale invariant (a scene at 1e-6 or 1e6, or far
+from the world origin, gets the same culling in its own units).
 """
 import numpy as np
 from numba import njit, prange
@@ -46,9 +50,11 @@ CHUNK = 256          # rays per parallel work item in the batch kernels
 
 
 @njit(cache=True, inline=INLINE, error_model="numpy")
-def _slab(nf, b, ox, oy, oz, ix, iy, iz, fx, fy, fz, nx, ny, nz, tbest):
-    """Entry distance of the ray into the box at nf[b:b+6]; hit when tn <= tf."""
-    tn = F32_ZERO
+def _slab(nf, b, ox, oy, oz, ix, iy, iz, fx, fy, fz, nx, ny, nz, slack, tbest):
+    """(te, hit): the ray's entry distance into the box at nf[b:b+6] less
+    slack, and whether the box meets [-slack, tbest] to within slack, i.e.
+    te <= exit (module doc).  A subtree is culled once te > the cull distance."""
+    tn = -slack
     tf = tbest
     t0 = (nf[b + nx] - ox) * ix
     t1 = (nf[b + 3 - nx] - ox) * fx
@@ -68,13 +74,28 @@ def _slab(nf, b, ox, oy, oz, ix, iy, iz, fx, fy, fz, nx, ny, nz, tbest):
         tn = t0
     if t1 < tf:
         tf = t1
-    return tn, tn <= tf
+    te = tn - slack
+    return te, te <= tf
 
 
 @njit(cache=True, inline=INLINE, error_model="numpy")
-def origin_slack(ox, oy, oz, dx, dy, dz):
-    """Absolute widening of box culling distances for float32 error near the origin."""
-    return _SLACK * max(abs(ox), max(abs(oy), abs(oz))) / max(abs(dx), max(abs(dy), abs(dz)))
+def reach_slack(x0, y0, z0, x1, y1, z1, ox, oy, oz, dx, dy, dz):
+    """Absolute widening of box culling distances for the float32 error of
+    triangle distances: 8 eps times the farthest reach from the origin to
+    the box [x0, x1] x [y0, y1] x [z0, z1] (the BVH's root box), per unit of
+    |d|_inf (module doc).  Translation and scale invariant."""
+    r = max(max(abs(x0 - ox), abs(x1 - ox)),
+            max(max(abs(y0 - oy), abs(y1 - oy)), max(abs(z0 - oz), abs(z1 - oz))))
+    return _SLACK * r / max(abs(dx), max(abs(dy), abs(dz)))
+
+
+@njit(cache=True, inline=INLINE, error_model="numpy")
+def origin_slack(nf, ox, oy, oz, dx, dy, dz):
+    """reach_slack of a binary tree (the instance level): its root box is the
+    union of the root node's two child boxes."""
+    return reach_slack(min(nf[0], nf[6]), min(nf[1], nf[7]), min(nf[2], nf[8]),
+                       max(nf[3], nf[9]), max(nf[4], nf[10]), max(nf[5], nf[11]),
+                       ox, oy, oz, dx, dy, dz)
 
 
 @njit(cache=True, inline=INLINE, error_model="numpy")
@@ -109,12 +130,12 @@ def box_setup(dx, dy, dz):
 
 
 @njit(cache=True, inline=INLINE, error_model="numpy")
-def visit_node(nf, ni, node, ox, oy, oz, ix, iy, iz, fx, fy, fz, nx, ny, nz, tc):
-    """The children of inner node ``node`` the ray enters before tc, nearest
-    first: (first, second, entry of second); NO_REF where there is none."""
+def visit_node(nf, ni, node, ox, oy, oz, ix, iy, iz, fx, fy, fz, nx, ny, nz, slack, tc):
+    """The children of inner node ``node`` the ray enters within [-slack, tc],
+    nearest first: (first, second, entry of second); NO_REF where there is none."""
     b = node << 4
-    tn0, h0 = _slab(nf, b, ox, oy, oz, ix, iy, iz, fx, fy, fz, nx, ny, nz, tc)
-    tn1, h1 = _slab(nf, b + 6, ox, oy, oz, ix, iy, iz, fx, fy, fz, nx, ny, nz, tc)
+    tn0, h0 = _slab(nf, b, ox, oy, oz, ix, iy, iz, fx, fy, fz, nx, ny, nz, slack, tc)
+    tn1, h1 = _slab(nf, b + 6, ox, oy, oz, ix, iy, iz, fx, fy, fz, nx, ny, nz, slack, tc)
     r0 = ni[b + 12]
     r1 = ni[b + 13]
     if h0 and h1:
@@ -175,7 +196,7 @@ def closest_hit_inline(data, ox, oy, oz, dx, dy, dz, tmax):
     if not ok:
         return F32_INF, np.int32(-1), F32_ZERO, F32_ZERO
     okx, oky, okz = _pick(kx, ky, kz, ox, oy, oz)
-    slack = origin_slack(ox, oy, oz, dx, dy, dz)
+    slack = origin_slack(nf, ox, oy, oz, dx, dy, dz)
     ix = F32_ONE / dx
     iy = F32_ONE / dy
     iz = F32_ONE / dz
@@ -195,8 +216,8 @@ def closest_hit_inline(data, ox, oy, oz, dx, dy, dz, tmax):
     while True:
         b = node << 4
         tc = _cull(tbest, slack)
-        tn0, h0 = _slab(nf, b, ox, oy, oz, ix, iy, iz, fx, fy, fz, nx, ny, nz, tc)
-        tn1, h1 = _slab(nf, b + 6, ox, oy, oz, ix, iy, iz, fx, fy, fz, nx, ny, nz, tc)
+        tn0, h0 = _slab(nf, b, ox, oy, oz, ix, iy, iz, fx, fy, fz, nx, ny, nz, slack, tc)
+        tn1, h1 = _slab(nf, b + 6, ox, oy, oz, ix, iy, iz, fx, fy, fz, nx, ny, nz, slack, tc)
         r0 = ni[b + 12]
         r1 = ni[b + 13]
         if h0 and h1:
@@ -253,7 +274,7 @@ def any_hit_inline(data, ox, oy, oz, dx, dy, dz, tmax):
     if not ok:
         return False
     okx, oky, okz = _pick(kx, ky, kz, ox, oy, oz)
-    slack = origin_slack(ox, oy, oz, dx, dy, dz)
+    slack = origin_slack(nf, ox, oy, oz, dx, dy, dz)
     ix = F32_ONE / dx
     iy = F32_ONE / dy
     iz = F32_ONE / dz
@@ -269,8 +290,8 @@ def any_hit_inline(data, ox, oy, oz, dx, dy, dz, tmax):
     tc = _cull(tlim, slack)
     while True:
         b = node << 4
-        tn0, h0 = _slab(nf, b, ox, oy, oz, ix, iy, iz, fx, fy, fz, nx, ny, nz, tc)
-        tn1, h1 = _slab(nf, b + 6, ox, oy, oz, ix, iy, iz, fx, fy, fz, nx, ny, nz, tc)
+        tn0, h0 = _slab(nf, b, ox, oy, oz, ix, iy, iz, fx, fy, fz, nx, ny, nz, slack, tc)
+        tn1, h1 = _slab(nf, b + 6, ox, oy, oz, ix, iy, iz, fx, fy, fz, nx, ny, nz, slack, tc)
         r0 = ni[b + 12]
         r1 = ni[b + 13]
         if h0 and h1:
