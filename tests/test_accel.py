@@ -549,25 +549,38 @@ def test_device_functions_match_batch_methods():
 
 
 def test_tree_is_consistent():
-    """Every triangle sits in exactly one leaf, inside every box above it."""
+    """4-wide tree (engine/accel/wide.py layout): every triangle sits in exactly
+    one leaf, inside every box above it; the header holds the root box; empty
+    slots have inverted boxes; nodes are mostly full."""
     rng = np.random.default_rng(4)
     v, tris = soup(rng, 2000)
     bvh = build_bvh(v, tris)
     nf, ni, tri, pmap = bvh.data
+    assert nf.ctypes.data % 64 == 0 and nf.shape[0] == 32 * (bvh.node_count + 1)
     assert sorted(pmap.tolist()) == list(range(2000))
+    np.testing.assert_array_equal(nf[0:3], v.min(0))
+    np.testing.assert_array_equal(nf[3:6], v.max(0))
     seen = np.zeros(2000, int)
-    stack = [(0, None)]
-    depth_max = 0
+    stack = [1]
+    visited = filled = 0
     while stack:
-        node, _ = stack.pop()
-        for c in range(2):
-            box = nf[16 * node + 6 * c:16 * node + 6 * c + 6]
-            r = ni[16 * node + 12 + c]
-            if r >= 0:
-                cb = nf[16 * r:16 * r + 12].reshape(2, 6)
-                assert np.all(cb[:, :3] >= box[:3]) and np.all(cb[:, 3:] <= box[3:])
-                stack.append((r, None))
-            elif r != -1:
+        node = stack.pop()
+        visited += 1
+        base = 32 * node
+        boxes = nf[base:base + 24].reshape(6, 4).T          # (child, min xyz max xyz)
+        for c in range(4):
+            box, r = boxes[c], ni[base + 24 + c]
+            if r == -1:
+                assert np.all(box[:3] == np.inf) and np.all(box[3:] == -np.inf)
+                continue
+            filled += 1
+            assert np.all(box[:3] >= nf[0:3]) and np.all(box[3:] <= nf[3:6])
+            if r >= 1:
+                cb = nf[32 * r:32 * r + 24].reshape(6, 4).T
+                used = ni[32 * r + 24:32 * r + 28] != -1
+                assert np.all(cb[used, :3] >= box[:3]) and np.all(cb[used, 3:] <= box[3:])
+                stack.append(r)
+            else:
                 code = ~r
                 s, k = code >> 4, code & 15
                 assert 1 <= k <= 8
@@ -575,4 +588,5 @@ def test_tree_is_consistent():
                 assert np.all(pts >= box[:3]) and np.all(pts <= box[3:])
                 seen[s:s + k] += 1
     assert np.all(seen == 1)
-    assert bvh.node_count < 2000 and bvh.triangle_count == 2000
+    assert visited == bvh.node_count and filled >= 3 * visited   # 3.1 measured: small subtrees stop early
+    assert bvh.node_count < 2000 / 4 and bvh.triangle_count == 2000

@@ -6,13 +6,14 @@ import numpy as np
 
 from . import build as _build
 from . import traverse as _traverse
+from . import wide as _wide
 
 
-def _aligned_node_buffer(n_nodes):
-    """(16 * n_nodes,) uint32 buffer starting on a 64-byte boundary."""
-    raw = np.zeros(16 * n_nodes + 16, np.uint32)
+def _aligned_node_buffer(n_nodes, words=16):
+    """(words * n_nodes,) uint32 buffer starting on a 64-byte boundary."""
+    raw = np.zeros(words * n_nodes + 16, np.uint32)
     skip = (-raw.ctypes.data % 64) // 4
-    return raw[skip:skip + 16 * n_nodes]
+    return raw[skip:skip + words * n_nodes]
 
 
 class BVH:
@@ -21,10 +22,10 @@ class BVH:
     Attributes
     ----------
     data : tuple of arrays (nf, ni, tri, prim_map), the one argument the njit
-        kernels ``traverse.closest_hit`` / ``traverse.any_hit`` take (layout in
-        traverse.py).
-    build_seconds : float, wall time of ``build_bvh``.
-    node_count : int, inner nodes (each holds two child boxes).
+        kernels ``traverse.closest_hit`` / ``traverse.any_hit`` take (node
+        layout in wide.py, the rest in traverse.py).
+    build_seconds : float, wall time of ``build_bvh`` (binary build + collapse).
+    node_count : int, 4-wide inner nodes (the header node not counted).
     triangle_count : int.
     """
 
@@ -72,7 +73,8 @@ class BVH:
 
 
 def build_bvh(vertices, triangles):
-    """Binned-SAH BVH over triangles (T, 3) int indexing vertices (V, 3) float.
+    """4-wide BVH over triangles (T, 3) int indexing vertices (V, 3) float:
+    a binned-SAH binary tree (build.py) collapsed to 4 children per node (wide.py).
 
     Triangles of zero area (exactly, in float64 from the float32 vertices) or
     with non-finite vertices are left out of the tree: they are never hit.
@@ -95,10 +97,19 @@ def build_bvh(vertices, triangles):
     n_used = order.shape[0]
     pb = np.empty(6 * n_used, np.float32)
     _build.prim_bounds(verts, tris, order, pb)
-    buf = _aligned_node_buffer(max(n_used, 1))
+    bbuf = np.zeros(16 * max(n_used, 1), np.uint32)
+    n_bin = _build.build_tree(pb, order, bbuf.view(np.float32), bbuf.view(np.int32),
+                              numba.get_num_threads())
+    wbuf = _aligned_node_buffer(n_bin + 2, _wide.NODE_WORDS)
+    n_wide = _wide.collapse(bbuf.view(np.float32), bbuf.view(np.int32),
+                            wbuf.view(np.float32), wbuf.view(np.int32))
+    del bbuf
+    buf = _aligned_node_buffer(n_wide, _wide.NODE_WORDS)   # no unused tail
+    buf[:] = wbuf[:buf.shape[0]]
+    del wbuf
     nf = buf.view(np.float32)
     ni = buf.view(np.int32)
-    n_nodes = _build.build_tree(pb, order, nf, ni, numba.get_num_threads())
+    n_nodes = n_wide - 1
     tri = np.empty(9 * n_used, np.float32)
     _build.gather_triangles(verts, tris, order, tri)
     data = (nf, ni, tri, order)
