@@ -7,8 +7,8 @@ any hit); coherent = a 512 x 512 pinhole camera at distance 3 looking at the
 mesh. illum runs with 1 and 2 numba threads; embreex 4.4's EmbreeScene.run is
 a single-threaded loop over rtcIntersect1 / rtcOccluded1 (checked below as
 process CPU time / wall time). Each number is the median of REPS runs.
-illum's BVH is 4-wide (a binned-SAH binary tree collapsed, engine/accel/wide.py);
-its build time includes the collapse.
+illum's any-hit rays walk a 4-wide copy of the binary tree (engine/accel/wide.py);
+the build time includes that collapse.
 
 Writes bench/results/rays.json and prints a table. Usage:
     python bench/rays.py [--quick]

@@ -14,7 +14,7 @@ from numba import njit
 
 from engine.accel import BVH, build_bvh
 from engine.accel.offset import offset_ray_origin
-from engine.accel.traverse import any_hit, closest_hit
+from engine.accel.traverse import WIDE_AT, any_hit, closest_hit
 from engine.accel.triangle import intersect_triangle, ray_setup
 
 # Randomised: every run draws new seeds (a failure prints the seed to
@@ -549,15 +549,46 @@ def test_device_functions_match_batch_methods():
 
 
 def test_tree_is_consistent():
-    """4-wide tree (engine/accel/wide.py layout): every triangle sits in exactly
-    one leaf, inside every box above it; the header holds the root box; empty
-    slots have inverted boxes; nodes are mostly full."""
+    """Every triangle sits in exactly one leaf, inside every box above it."""
     rng = np.random.default_rng(4)
     v, tris = soup(rng, 2000)
     bvh = build_bvh(v, tris)
     nf, ni, tri, pmap = bvh.data
-    assert nf.ctypes.data % 64 == 0 and nf.shape[0] == 32 * (bvh.node_count + 1)
     assert sorted(pmap.tolist()) == list(range(2000))
+    seen = np.zeros(2000, int)
+    stack = [(0, None)]
+    depth_max = 0
+    while stack:
+        node, _ = stack.pop()
+        for c in range(2):
+            box = nf[16 * node + 6 * c:16 * node + 6 * c + 6]
+            r = ni[16 * node + 12 + c]
+            if r >= 0:
+                cb = nf[16 * r:16 * r + 12].reshape(2, 6)
+                assert np.all(cb[:, :3] >= box[:3]) and np.all(cb[:, 3:] <= box[3:])
+                stack.append((r, None))
+            elif r != -1:
+                code = ~r
+                s, k = code >> 4, code & 15
+                assert 1 <= k <= 8
+                pts = tri[9 * s:9 * (s + k)].reshape(-1, 3)
+                assert np.all(pts >= box[:3]) and np.all(pts <= box[3:])
+                seen[s:s + k] += 1
+    assert np.all(seen == 1)
+    assert bvh.node_count < 2000 and bvh.triangle_count == 2000
+
+
+def test_wide_tree_is_consistent():
+    """The 4-wide copy (engine/accel/wide.py layout): every triangle sits in exactly
+    one leaf, inside every box above it; the header holds the root box; empty
+    slots have inverted boxes; nodes hold 3 children or more on average."""
+    rng = np.random.default_rng(4)
+    v, tris = soup(rng, 2000)
+    bvh = build_bvh(v, tris)
+    nf, ni, tri, pmap = bvh.data
+    wb = int(ni[WIDE_AT])
+    assert nf.ctypes.data % 64 == 0 and wb % 32 == 0 and wb >= 16 * bvh.node_count
+    nf, ni = nf[wb:], ni[wb:]
     np.testing.assert_array_equal(nf[0:3], v.min(0))
     np.testing.assert_array_equal(nf[3:6], v.max(0))
     seen = np.zeros(2000, int)
@@ -588,5 +619,5 @@ def test_tree_is_consistent():
                 assert np.all(pts >= box[:3]) and np.all(pts <= box[3:])
                 seen[s:s + k] += 1
     assert np.all(seen == 1)
-    assert visited == bvh.node_count and filled >= 3 * visited   # 3.1 measured: small subtrees stop early
-    assert bvh.node_count < 2000 / 4 and bvh.triangle_count == 2000
+    assert nf.shape[0] == 32 * (visited + 1)
+    assert filled >= 3 * visited   # 3.1 measured: small subtrees stop early

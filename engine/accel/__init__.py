@@ -1,5 +1,5 @@
-"""Ray-tracing core: binned-SAH BVH collapsed to 4-wide nodes (wide.py),
-watertight triangle test, traversal.
+"""Ray-tracing core: binned-SAH BVH (with a 4-wide copy for any-hit rays,
+wide.py), watertight triangle test, traversal.
 
 ``build_bvh(vertices, triangles) -> BVH``; ``BVH.intersect`` / ``BVH.occluded``
 trace batches. Integrators call the per-ray njit functions

@@ -9,9 +9,8 @@ come from the partition pass, so large nodes bin only a strided sample. Within
 a subtree nodes are emitted depth first (the left child of an inner node is
 the next node); the few nodes above the subtrees are numbered level by level.
 Each node stores the boxes of its two children, so a traversal step reads
-one 64-byte node and tests two boxes (layout in traverse.py). Mesh BVHs are
-then collapsed to 4-wide nodes (wide.py); the instance level walks this
-binary layout directly.
+one 64-byte node and tests two boxes (layout in traverse.py). Mesh BVHs
+also get a 4-wide copy collapsed from it (wide.py) for any-hit rays.
 
 Work is kept on an explicit stack (no recursion). The nodes above T/128
 triangles are built first, level by level, the nodes of one level in

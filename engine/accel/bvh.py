@@ -22,10 +22,11 @@ class BVH:
     Attributes
     ----------
     data : tuple of arrays (nf, ni, tri, prim_map), the one argument the njit
-        kernels ``traverse.closest_hit`` / ``traverse.any_hit`` take (node
-        layout in wide.py, the rest in traverse.py).
+        kernels ``traverse.closest_hit`` / ``traverse.any_hit`` take: nf / ni
+        hold the binary tree (traverse.py layout; closest hit walks it) and,
+        from ni[traverse.WIDE_AT], its 4-wide collapse (wide.py; any hit).
     build_seconds : float, wall time of ``build_bvh`` (binary build + collapse).
-    node_count : int, 4-wide inner nodes (the header node not counted).
+    node_count : int, binary inner nodes (each holds two child boxes).
     triangle_count : int.
     """
 
@@ -73,8 +74,8 @@ class BVH:
 
 
 def build_bvh(vertices, triangles):
-    """4-wide BVH over triangles (T, 3) int indexing vertices (V, 3) float:
-    a binned-SAH binary tree (build.py) collapsed to 4 children per node (wide.py).
+    """Binned-SAH BVH over triangles (T, 3) int indexing vertices (V, 3) float
+    (build.py), with a 4-wide copy collapsed from it (wide.py) for any-hit rays.
 
     Triangles of zero area (exactly, in float64 from the float32 vertices) or
     with non-finite vertices are left out of the tree: they are never hit.
@@ -97,19 +98,22 @@ def build_bvh(vertices, triangles):
     n_used = order.shape[0]
     pb = np.empty(6 * n_used, np.float32)
     _build.prim_bounds(verts, tris, order, pb)
+    # binary tree (closest hit) and its 4-wide collapse (any hit) in one buffer
     bbuf = np.zeros(16 * max(n_used, 1), np.uint32)
     n_bin = _build.build_tree(pb, order, bbuf.view(np.float32), bbuf.view(np.int32),
                               numba.get_num_threads())
-    wbuf = _aligned_node_buffer(n_bin + 2, _wide.NODE_WORDS)
+    wbuf = np.zeros(_wide.NODE_WORDS * (n_bin + 2), np.uint32)
     n_wide = _wide.collapse(bbuf.view(np.float32), bbuf.view(np.int32),
                             wbuf.view(np.float32), wbuf.view(np.int32))
-    del bbuf
-    buf = _aligned_node_buffer(n_wide, _wide.NODE_WORDS)   # no unused tail
-    buf[:] = wbuf[:buf.shape[0]]
-    del wbuf
+    wb = -(-16 * n_bin // _wide.NODE_WORDS) * _wide.NODE_WORDS   # 128-byte aligned
+    buf = _aligned_node_buffer(1, wb + _wide.NODE_WORDS * n_wide)
+    buf[:16 * n_bin] = bbuf[:16 * n_bin]
+    buf[wb:] = wbuf[:_wide.NODE_WORDS * n_wide]
+    del bbuf, wbuf
     nf = buf.view(np.float32)
     ni = buf.view(np.int32)
-    n_nodes = n_wide - 1
+    ni[_traverse.WIDE_AT] = wb
+    n_nodes = n_bin
     tri = np.empty(9 * n_used, np.float32)
     _build.gather_triangles(verts, tris, order, tri)
     data = (nf, ni, tri, order)

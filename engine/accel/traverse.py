@@ -3,16 +3,17 @@ in batches (parallel over chunks of rays).
 
 ``data`` is ``BVH.data`` = (nf, ni, tri, prim_map):
 
-- nf (32 * (nodes + 1),) float32 and ni int32: two views of one 64-byte-
-  aligned buffer holding the 4-wide tree (layout in wide.py: a header with
-  the root box, then per node the SoA boxes of 4 children and their
-  references; a leaf reference r < -1 holds triangles start .. start+count-1
-  of ``tri`` with ~r = start << 4 | count, r = -1 an empty slot).  The slab
-  test of a node's 4 children runs as one <4 x float> operation
-  (intrinsics.slab4).
-- The instance level (instance.py) keeps binary trees (build.py layout, 16
-  entries per node: [0:6], [6:12] the two child boxes, ni[12], ni[13] their
-  references); ``visit_node`` / ``pop_within`` / ``origin_slack`` walk those.
+- nf (float32) and ni (int32) are two views of one 64-byte-aligned buffer.
+  From word 0: the binary tree, node k at entries 16k .. 16k+15 (one cache
+  line): [0:6] box of child 0 (min xyz, max xyz), [6:12] box of child 1,
+  ni[12], ni[13] the child references. A reference r >= 0 is an inner node;
+  r < 0 is a leaf holding triangles start .. start+count-1 of ``tri``, with
+  ~r = start << 4 | count (an empty child has r = -1 and an inverted box).
+  Closest hit walks it.  From word ni[WIDE_AT] (in the root's spare word):
+  the same tree collapsed to 4-wide nodes (wide.py), which any hit walks
+  with one <4 x float> slab test per node (intrinsics.slab4).  The instance
+  level (instance.py) has binary trees only and walks them with
+  ``visit_node`` / ``pop_within``.
 - tri (9 * T,) float32: triangle vertices in leaf order (see triangle.py).
 - prim_map (T,) int32: leaf-order position -> original triangle index.
 
@@ -51,6 +52,7 @@ ROBUST_FAR = np.float32(np.nextafter(np.float32(1 + 2 * _GAMMA4), np.float32(2))
 NO_REF = -1          # empty child / "pop the stack"
 _SLACK = np.float32(8 * _EPS32)
 CHUNK = 256          # rays per parallel work item in the batch kernels
+WIDE_AT = 14         # ni[WIDE_AT]: where the 4-wide copy of the tree starts (bvh.py)
 
 
 @njit(cache=True, inline=INLINE, error_model="numpy")
@@ -177,62 +179,10 @@ def any_hit(data, ox, oy, oz, dx, dy, dz, tmax):
 
 
 @njit(cache=True, inline=INLINE, error_model="numpy")
-def _axis4(nf, pn, pf, o, i, f):
-    """Near and far plane distances of the 4 children along one axis: the
-    near planes at nf[pn:pn+4], the far ones at nf[pf:pf+4] (unsigned
-    indices: no wraparound code, so LLVM can treat the four as one vector)."""
-    one = np.uint64(1)
-    two = np.uint64(2)
-    three = np.uint64(3)
-    return ((nf[pn] - o) * i, (nf[pn + one] - o) * i, (nf[pn + two] - o) * i, (nf[pn + three] - o) * i,
-            (nf[pf] - o) * f, (nf[pf + one] - o) * f, (nf[pf + two] - o) * f, (nf[pf + three] - o) * f)
-
-
-@njit(cache=True, inline=INLINE, error_model="numpy")
-def _later(a, b):
-    """max(a, b) that keeps a when b is NaN (the slab test ignores 0 * inf)."""
-    return b if b > a else a
-
-
-@njit(cache=True, inline=INLINE, error_model="numpy")
-def _sooner(a, b):
-    """min(a, b) that keeps a when b is NaN."""
-    return b if b < a else a
-
-
-@njit(cache=True, inline=INLINE, error_model="numpy")
-def _slab4(nf, b, ox, oy, oz, ix, iy, iz, fx, fy, fz, nxo, nyo, nzo, slack, tc):
-    """_slab for the 4 children of the wide node at nf[b:b+32] (wide.py
-    layout; nxo / nyo / nzo the offsets of the near planes' arrays, 0 / 4 / 8
-    or 12 / 16 / 20, the far ones' at 12 - nxo, 20 - nyo, 28 - nzo).
-    Returns (te0, te1, te2, te3, h0, h1, h2, h3)."""
-    ub = np.uint64(b)
-    xn0, xn1, xn2, xn3, xf0, xf1, xf2, xf3 = _axis4(nf, ub + np.uint64(nxo), ub + np.uint64(12 - nxo), ox, ix, fx)
-    yn0, yn1, yn2, yn3, yf0, yf1, yf2, yf3 = _axis4(nf, ub + np.uint64(nyo), ub + np.uint64(20 - nyo), oy, iy, fy)
-    zn0, zn1, zn2, zn3, zf0, zf1, zf2, zf3 = _axis4(nf, ub + np.uint64(nzo), ub + np.uint64(28 - nzo), oz, iz, fz)
-    lo = -slack
-    n0 = _later(_later(_later(lo, xn0), yn0), zn0) - slack
-    n1 = _later(_later(_later(lo, xn1), yn1), zn1) - slack
-    n2 = _later(_later(_later(lo, xn2), yn2), zn2) - slack
-    n3 = _later(_later(_later(lo, xn3), yn3), zn3) - slack
-    f0 = _sooner(_sooner(_sooner(tc, xf0), yf0), zf0)
-    f1 = _sooner(_sooner(_sooner(tc, xf1), yf1), zf1)
-    f2 = _sooner(_sooner(_sooner(tc, xf2), yf2), zf2)
-    f3 = _sooner(_sooner(_sooner(tc, xf3), yf3), zf3)
-    return n0, n1, n2, n3, n0 <= f0, n1 <= f1, n2 <= f2, n3 <= f3
-
-
-@njit(cache=True, inline=INLINE, error_model="numpy")
-def _order(ta, tb, ra, rb):
-    """(ta, tb, ra, rb) with the nearer entry first (selects, no branch)."""
-    swap = tb < ta
-    return (tb if swap else ta), (ta if swap else tb), (rb if swap else ra), (ra if swap else rb)
-
-
-@njit(cache=True, inline=INLINE, error_model="numpy")
-def wide_slack(nf, ox, oy, oz, dx, dy, dz):
-    """reach_slack of a 4-wide BVH: its root box is in the header (wide.py)."""
-    return reach_slack(nf[0], nf[1], nf[2], nf[3], nf[4], nf[5], ox, oy, oz, dx, dy, dz)
+def wide_slack(nf, wb, ox, oy, oz, dx, dy, dz):
+    """reach_slack of the 4-wide tree at nf[wb:]: its root box is in its header (wide.py)."""
+    return reach_slack(nf[wb], nf[wb + 1], nf[wb + 2], nf[wb + 3], nf[wb + 4], nf[wb + 5],
+                       ox, oy, oz, dx, dy, dz)
 
 
 # The traversals are written once, inline: callers that reach the BVH through
@@ -246,10 +196,6 @@ def closest_hit_inline(data, ox, oy, oz, dx, dy, dz, tmax):
     Scalars in (any float type; traced in float32). Returns (t, prim, u, v):
     t float32 (inf on a miss), prim int32 original triangle index (-1 on a
     miss), u, v float32 barycentrics (hit = (1-u-v) v0 + u v1 + v v2).
-
-    4-wide traversal: of the children a node's slab tests keep, the nearest
-    entry is visited next and the others are pushed (farthest first); popped
-    subtrees entered beyond the current closest hit are skipped.
     """
     nf, ni, tri, pmap = data
     ox = np.float32(ox)
@@ -263,59 +209,44 @@ def closest_hit_inline(data, ox, oy, oz, dx, dy, dz, tmax):
     if not ok:
         return F32_INF, np.int32(-1), F32_ZERO, F32_ZERO
     okx, oky, okz = _pick(kx, ky, kz, ox, oy, oz)
-    slack = wide_slack(nf, ox, oy, oz, dx, dy, dz)
+    slack = origin_slack(nf, ox, oy, oz, dx, dy, dz)
     ix = F32_ONE / dx
     iy = F32_ONE / dy
     iz = F32_ONE / dz
     fx = ix * ROBUST_FAR
     fy = iy * ROBUST_FAR
     fz = iz * ROBUST_FAR
-    nxo = 0 if ix >= F32_ZERO else 12
-    nyo = 4 if iy >= F32_ZERO else 16
-    nzo = 8 if iz >= F32_ZERO else 20
+    nx = 0 if ix >= F32_ZERO else 3
+    ny = 0 if iy >= F32_ZERO else 3
+    nz = 0 if iz >= F32_ZERO else 3
     st_ref = stack_i32()
     st_t = stack_f32()
     sp = 0
     hit_j = -1
     hu = F32_ZERO
     hv = F32_ZERO
-    node = 1
+    node = 0
     while True:
-        b = node << 5
+        b = node << 4
         tc = _cull(tbest, slack)
-        mask, t0, t1, t2, t3 = slab4(nf, b, ox, oy, oz, ix, iy, iz, fx, fy, fz, nxo, nyo, nzo, slack, tc)
-        h0 = (mask & 1) != 0
-        h1 = (mask & 2) != 0
-        h2 = (mask & 4) != 0
-        h3 = (mask & 8) != 0
-        nh = (mask & 1) + ((mask >> 1) & 1) + ((mask >> 2) & 1) + ((mask >> 3) & 1)
-        cur = NO_REF
-        if nh > 0:
-            # branchless: misses get t = inf, a sorting network orders the four
-            # by entry distance, and the hits after the nearest are stored so
-            # that the nearer is popped first (the misses' stores land above
-            # the new top, where nothing lives)
-            t0 = t0 if h0 else F32_INF
-            t1 = t1 if h1 else F32_INF
-            t2 = t2 if h2 else F32_INF
-            t3 = t3 if h3 else F32_INF
-            r0, r1, r2, r3 = ni[b + 24], ni[b + 25], ni[b + 26], ni[b + 27]
-            t0, t1, r0, r1 = _order(t0, t1, r0, r1)
-            t2, t3, r2, r3 = _order(t2, t3, r2, r3)
-            t0, t2, r0, r2 = _order(t0, t2, r0, r2)
-            t1, t3, r1, r3 = _order(t1, t3, r1, r3)
-            t1, t2, r1, r2 = _order(t1, t2, r1, r2)
-            k = sp + 3 if nh < 2 else sp + nh - 2
-            st_t[k] = t1
-            st_ref[k] = r1
-            k = sp + 3 if nh < 3 else sp + nh - 3
-            st_t[k] = t2
-            st_ref[k] = r2
-            k = sp + 3 if nh < 4 else sp
-            st_t[k] = t3
-            st_ref[k] = r3
-            sp += nh - 1
+        tn0, h0 = _slab(nf, b, ox, oy, oz, ix, iy, iz, fx, fy, fz, nx, ny, nz, slack, tc)
+        tn1, h1 = _slab(nf, b + 6, ox, oy, oz, ix, iy, iz, fx, fy, fz, nx, ny, nz, slack, tc)
+        r0 = ni[b + 12]
+        r1 = ni[b + 13]
+        if h0 and h1:
+            if tn1 < tn0:
+                r0, r1 = r1, r0
+                tn1 = tn0
+            st_ref[sp] = r1
+            st_t[sp] = tn1
+            sp += 1
             cur = r0
+        elif h0:
+            cur = r0
+        elif h1:
+            cur = r1
+        else:
+            cur = NO_REF
         while cur < 0:
             if cur != NO_REF:
                 code = ~cur
@@ -343,8 +274,11 @@ def closest_hit_inline(data, ox, oy, oz, dx, dy, dz, tmax):
 
 @njit(cache=True, inline=INLINE, error_model="numpy")
 def any_hit_inline(data, ox, oy, oz, dx, dy, dz, tmax):
-    """True when some triangle is hit with 0 < t < tmax along o + t d
-    (4-wide traversal; children in node order, the first hit ends it)."""
+    """True when some triangle is hit with 0 < t < tmax along o + t d.
+
+    Walks the 4-wide tree (wide.py, at nf[wb:], wb = ni[WIDE_AT]): one
+    <4 x float> slab test per node, children in node order, the first hit
+    ends it."""
     nf, ni, tri, pmap = data
     ox = np.float32(ox)
     oy = np.float32(oy)
@@ -357,7 +291,8 @@ def any_hit_inline(data, ox, oy, oz, dx, dy, dz, tmax):
     if not ok:
         return False
     okx, oky, okz = _pick(kx, ky, kz, ox, oy, oz)
-    slack = wide_slack(nf, ox, oy, oz, dx, dy, dz)
+    wb = ni[WIDE_AT]
+    slack = wide_slack(nf, wb, ox, oy, oz, dx, dy, dz)
     ix = F32_ONE / dx
     iy = F32_ONE / dy
     iz = F32_ONE / dz
@@ -372,7 +307,7 @@ def any_hit_inline(data, ox, oy, oz, dx, dy, dz, tmax):
     node = 1
     tc = _cull(tlim, slack)
     while True:
-        b = node << 5
+        b = wb + (node << 5)
         mask, _, _, _, _ = slab4(nf, b, ox, oy, oz, ix, iy, iz, fx, fy, fz, nxo, nyo, nzo, slack, tc)
         h0 = (mask & 1) != 0
         h1 = (mask & 2) != 0

@@ -7,8 +7,9 @@ the inner child of largest surface area (replacing it by its two children)
 until it has WIDTH children or only leaves are left.  Leaves (at most
 build.MAX_LEAF triangles) are kept as they are.
 
-Layout (``BVH.data`` nf / ni, two views of one 64-byte-aligned buffer,
-NODE_WORDS = 32 entries = 128 bytes per node):
+Layout (in ``BVH.data`` nf / ni from word wb = ni[traverse.WIDE_AT] on,
+after the binary tree, 128-byte aligned; NODE_WORDS = 32 entries = 128
+bytes per node, k below counted from wb):
 
 - node 0 is a header: nf[0:6] the root box (min xyz, max xyz), which the
   traversal's culling slack reads (traverse.py);
