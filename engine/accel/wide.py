@@ -7,6 +7,12 @@ the inner child of largest surface area (replacing it by its two children)
 until it has WIDTH children or only leaves are left.  Leaves (at most
 build.MAX_LEAF triangles) are kept as they are.
 
+Any-hit rays walk it (traverse.any_hit: one <4 x float> slab test per node;
+1.2-1.8x the binary walk in same-process CPU-time medians on a shared
+2-core machine).  Closest-hit rays keep the binary tree: a 4-wide closest
+walk with a branchless nearest-first sorting network (git 3ef56fa) measured
+0.6-1.0x the binary walk on that machine, inconclusive under its load.
+
 Layout (in ``BVH.data`` nf / ni from word wb = ni[traverse.WIDE_AT] on,
 after the binary tree, 128-byte aligned; NODE_WORDS = 32 entries = 128
 bytes per node, k below counted from wb):
