@@ -3,12 +3,17 @@ in batches (parallel over chunks of rays).
 
 ``data`` is ``BVH.data`` = (nf, ni, tri, prim_map):
 
-- nf (16 * nodes,) float32 and ni (16 * nodes,) int32 are two views of one
-  64-byte-aligned buffer; node k occupies entries 16k .. 16k+15 (one cache
+- nf (float32) and ni (int32) are two views of one 64-byte-aligned buffer.
+  From word 0: the binary tree, node k at entries 16k .. 16k+15 (one cache
   line): [0:6] box of child 0 (min xyz, max xyz), [6:12] box of child 1,
   ni[12], ni[13] the child references. A reference r >= 0 is an inner node;
   r < 0 is a leaf holding triangles start .. start+count-1 of ``tri``, with
   ~r = start << 4 | count (an empty child has r = -1 and an inverted box).
+  Closest hit walks it.  From word ni[WIDE_AT] (in the root's spare word):
+  the same tree collapsed to 4-wide nodes (wide.py), which any hit walks
+  with one <4 x float> slab test per node (intrinsics.slab4).  The instance
+  level (instance.py) has binary trees only and walks them with
+  ``visit_node`` / ``pop_within``.
 - tri (9 * T,) float32: triangle vertices in leaf order (see triangle.py).
 - prim_map (T,) int32: leaf-order position -> original triangle index.
 
@@ -22,16 +27,20 @@ whose entry lies beyond the current closest hit are skipped.
 
 Near the ray origin the relative widening is not enough: the watertight
 triangle test computes t from vertices translated by the origin, so its
-absolute error is about ulp(|o|) / |d_k| (k the dominant axis), and a
-triangle on a box face can report t just below tmax while the box's exact
-entry distance lies just above it.  Boxes are therefore culled against
-tmax·(1 + 2γ) + ``origin_slack`` (8 ε |o|∞ / |d|∞), never against tmax
-itself; the triangle test still decides t < tmax exactly.
+absolute error is about eps |v_k - o_k| / |d_k| (k the dominant axis of d,
+v the triangle's vertices), and a triangle on a box face can report t just
+below tmax while the box's exact entry distance lies just above it (a ray
+starting one ulp above a sheet: tests/test_accel.py).  Boxes are therefore
+culled against tmax (1 + 2 gamma) + ``reach_slack``: 8 eps times the
+farthest reach from the origin to the BVH's root box over |d|_inf, never
+against tmax itself; the triangle test still decides t < tmax exactly.  The
+slack is translation and scale invariant (a scene at 1e-6 or 1e6, or far
+from the world origin, gets the same culling in its own units).
 """
 import numpy as np
 from numba import njit, prange
 
-from .intrinsics import stack_f32, stack_i32
+from .intrinsics import slab4, stack_f32, stack_i32
 from .triangle import F32_INF, F32_ONE, F32_ZERO, intersect_triangle, ray_setup
 from .._jit import INLINE
 
@@ -43,12 +52,15 @@ ROBUST_FAR = np.float32(np.nextafter(np.float32(1 + 2 * _GAMMA4), np.float32(2))
 NO_REF = -1          # empty child / "pop the stack"
 _SLACK = np.float32(8 * _EPS32)
 CHUNK = 256          # rays per parallel work item in the batch kernels
+WIDE_AT = 14         # ni[WIDE_AT]: where the 4-wide copy of the tree starts (bvh.py)
 
 
 @njit(cache=True, inline=INLINE, error_model="numpy")
-def _slab(nf, b, ox, oy, oz, ix, iy, iz, fx, fy, fz, nx, ny, nz, tbest):
-    """Entry distance of the ray into the box at nf[b:b+6]; hit when tn <= tf."""
-    tn = F32_ZERO
+def _slab(nf, b, ox, oy, oz, ix, iy, iz, fx, fy, fz, nx, ny, nz, slack, tbest):
+    """(te, hit): the ray's entry distance into the box at nf[b:b+6] less
+    slack, and whether the box meets [-slack, tbest] to within slack, i.e.
+    te <= exit (module doc).  A subtree is culled once te > the cull distance."""
+    tn = -slack
     tf = tbest
     t0 = (nf[b + nx] - ox) * ix
     t1 = (nf[b + 3 - nx] - ox) * fx
@@ -68,13 +80,28 @@ def _slab(nf, b, ox, oy, oz, ix, iy, iz, fx, fy, fz, nx, ny, nz, tbest):
         tn = t0
     if t1 < tf:
         tf = t1
-    return tn, tn <= tf
+    te = tn - slack
+    return te, te <= tf
 
 
 @njit(cache=True, inline=INLINE, error_model="numpy")
-def origin_slack(ox, oy, oz, dx, dy, dz):
-    """Absolute widening of box culling distances for float32 error near the origin."""
-    return _SLACK * max(abs(ox), max(abs(oy), abs(oz))) / max(abs(dx), max(abs(dy), abs(dz)))
+def reach_slack(x0, y0, z0, x1, y1, z1, ox, oy, oz, dx, dy, dz):
+    """Absolute widening of box culling distances for the float32 error of
+    triangle distances: 8 eps times the farthest reach from the origin to
+    the box [x0, x1] x [y0, y1] x [z0, z1] (the BVH's root box), per unit of
+    |d|_inf (module doc).  Translation and scale invariant."""
+    r = max(max(abs(x0 - ox), abs(x1 - ox)),
+            max(max(abs(y0 - oy), abs(y1 - oy)), max(abs(z0 - oz), abs(z1 - oz))))
+    return _SLACK * r / max(abs(dx), max(abs(dy), abs(dz)))
+
+
+@njit(cache=True, inline=INLINE, error_model="numpy")
+def origin_slack(nf, ox, oy, oz, dx, dy, dz):
+    """reach_slack of a binary tree (the instance level): its root box is the
+    union of the root node's two child boxes."""
+    return reach_slack(min(nf[0], nf[6]), min(nf[1], nf[7]), min(nf[2], nf[8]),
+                       max(nf[3], nf[9]), max(nf[4], nf[10]), max(nf[5], nf[11]),
+                       ox, oy, oz, dx, dy, dz)
 
 
 @njit(cache=True, inline=INLINE, error_model="numpy")
@@ -109,12 +136,12 @@ def box_setup(dx, dy, dz):
 
 
 @njit(cache=True, inline=INLINE, error_model="numpy")
-def visit_node(nf, ni, node, ox, oy, oz, ix, iy, iz, fx, fy, fz, nx, ny, nz, tc):
-    """The children of inner node ``node`` the ray enters before tc, nearest
-    first: (first, second, entry of second); NO_REF where there is none."""
+def visit_node(nf, ni, node, ox, oy, oz, ix, iy, iz, fx, fy, fz, nx, ny, nz, slack, tc):
+    """The children of inner node ``node`` the ray enters within [-slack, tc],
+    nearest first: (first, second, entry of second); NO_REF where there is none."""
     b = node << 4
-    tn0, h0 = _slab(nf, b, ox, oy, oz, ix, iy, iz, fx, fy, fz, nx, ny, nz, tc)
-    tn1, h1 = _slab(nf, b + 6, ox, oy, oz, ix, iy, iz, fx, fy, fz, nx, ny, nz, tc)
+    tn0, h0 = _slab(nf, b, ox, oy, oz, ix, iy, iz, fx, fy, fz, nx, ny, nz, slack, tc)
+    tn1, h1 = _slab(nf, b + 6, ox, oy, oz, ix, iy, iz, fx, fy, fz, nx, ny, nz, slack, tc)
     r0 = ni[b + 12]
     r1 = ni[b + 13]
     if h0 and h1:
@@ -151,6 +178,13 @@ def any_hit(data, ox, oy, oz, dx, dy, dz, tmax):
     return any_hit_inline(data, ox, oy, oz, dx, dy, dz, tmax)
 
 
+@njit(cache=True, inline=INLINE, error_model="numpy")
+def wide_slack(nf, wb, ox, oy, oz, dx, dy, dz):
+    """reach_slack of the 4-wide tree at nf[wb:]: its root box is in its header (wide.py)."""
+    return reach_slack(nf[wb], nf[wb + 1], nf[wb + 2], nf[wb + 3], nf[wb + 4], nf[wb + 5],
+                       ox, oy, oz, dx, dy, dz)
+
+
 # The traversals are written once, inline: callers that reach the BVH through
 # a bigger tuple (engine/accel/instance.py) inline them so that no array of
 # the tuple is handed to a call — NRT reference counts on shared arrays cost
@@ -175,7 +209,7 @@ def closest_hit_inline(data, ox, oy, oz, dx, dy, dz, tmax):
     if not ok:
         return F32_INF, np.int32(-1), F32_ZERO, F32_ZERO
     okx, oky, okz = _pick(kx, ky, kz, ox, oy, oz)
-    slack = origin_slack(ox, oy, oz, dx, dy, dz)
+    slack = origin_slack(nf, ox, oy, oz, dx, dy, dz)
     ix = F32_ONE / dx
     iy = F32_ONE / dy
     iz = F32_ONE / dz
@@ -195,8 +229,8 @@ def closest_hit_inline(data, ox, oy, oz, dx, dy, dz, tmax):
     while True:
         b = node << 4
         tc = _cull(tbest, slack)
-        tn0, h0 = _slab(nf, b, ox, oy, oz, ix, iy, iz, fx, fy, fz, nx, ny, nz, tc)
-        tn1, h1 = _slab(nf, b + 6, ox, oy, oz, ix, iy, iz, fx, fy, fz, nx, ny, nz, tc)
+        tn0, h0 = _slab(nf, b, ox, oy, oz, ix, iy, iz, fx, fy, fz, nx, ny, nz, slack, tc)
+        tn1, h1 = _slab(nf, b + 6, ox, oy, oz, ix, iy, iz, fx, fy, fz, nx, ny, nz, slack, tc)
         r0 = ni[b + 12]
         r1 = ni[b + 13]
         if h0 and h1:
@@ -240,7 +274,11 @@ def closest_hit_inline(data, ox, oy, oz, dx, dy, dz, tmax):
 
 @njit(cache=True, inline=INLINE, error_model="numpy")
 def any_hit_inline(data, ox, oy, oz, dx, dy, dz, tmax):
-    """True when some triangle is hit with 0 < t < tmax along o + t d."""
+    """True when some triangle is hit with 0 < t < tmax along o + t d.
+
+    Walks the 4-wide tree (wide.py, at nf[wb:], wb = ni[WIDE_AT]): one
+    <4 x float> slab test per node, children in node order, the first hit
+    ends it."""
     nf, ni, tri, pmap = data
     ox = np.float32(ox)
     oy = np.float32(oy)
@@ -253,52 +291,55 @@ def any_hit_inline(data, ox, oy, oz, dx, dy, dz, tmax):
     if not ok:
         return False
     okx, oky, okz = _pick(kx, ky, kz, ox, oy, oz)
-    slack = origin_slack(ox, oy, oz, dx, dy, dz)
+    wb = ni[WIDE_AT]
+    slack = wide_slack(nf, wb, ox, oy, oz, dx, dy, dz)
     ix = F32_ONE / dx
     iy = F32_ONE / dy
     iz = F32_ONE / dz
     fx = ix * ROBUST_FAR
     fy = iy * ROBUST_FAR
     fz = iz * ROBUST_FAR
-    nx = 0 if ix >= F32_ZERO else 3
-    ny = 0 if iy >= F32_ZERO else 3
-    nz = 0 if iz >= F32_ZERO else 3
+    nxo = 0 if ix >= F32_ZERO else 12
+    nyo = 4 if iy >= F32_ZERO else 16
+    nzo = 8 if iz >= F32_ZERO else 20
     st_ref = stack_i32()
     sp = 0
-    node = 0
+    node = 1
     tc = _cull(tlim, slack)
     while True:
-        b = node << 4
-        tn0, h0 = _slab(nf, b, ox, oy, oz, ix, iy, iz, fx, fy, fz, nx, ny, nz, tc)
-        tn1, h1 = _slab(nf, b + 6, ox, oy, oz, ix, iy, iz, fx, fy, fz, nx, ny, nz, tc)
-        r0 = ni[b + 12]
-        r1 = ni[b + 13]
-        if h0 and h1:
-            if tn1 < tn0:
-                r0, r1 = r1, r0
-            st_ref[sp] = r1
+        b = wb + (node << 5)
+        mask, _, _, _, _ = slab4(nf, b, ox, oy, oz, ix, iy, iz, fx, fy, fz, nxo, nyo, nzo, slack, tc)
+        h0 = (mask & 1) != 0
+        h1 = (mask & 2) != 0
+        h2 = (mask & 4) != 0
+        h3 = (mask & 8) != 0
+        if h3:
+            st_ref[sp] = ni[b + 27]
             sp += 1
-            cur = r0
-        elif h0:
-            cur = r0
-        elif h1:
-            cur = r1
-        else:
-            cur = NO_REF
-        while cur < 0:
-            if cur != NO_REF:
-                code = ~cur
-                start = code >> 4
-                for j in range(start, start + (code & 15)):
-                    t, u, v = intersect_triangle(tri, j, okx, oky, okz, kx, ky, kz,
-                                                 sx, sy, sz, tlim)
-                    if t < tlim:
-                        return True
+        if h2:
+            st_ref[sp] = ni[b + 26]
+            sp += 1
+        if h1:
+            st_ref[sp] = ni[b + 25]
+            sp += 1
+        if h0:
+            st_ref[sp] = ni[b + 24]
+            sp += 1
+        while True:
             if sp == 0:
                 return False
             sp -= 1
             cur = st_ref[sp]
-        node = cur
+            if cur >= 0:
+                node = cur
+                break
+            code = ~cur
+            start = code >> 4
+            for j in range(start, start + (code & 15)):
+                t, u, v = intersect_triangle(tri, j, okx, oky, okz, kx, ky, kz,
+                                             sx, sy, sz, tlim)
+                if t < tlim:
+                    return True
 
 
 @njit(cache=True, parallel=True, error_model="numpy")
