@@ -70,9 +70,13 @@ COATED = [
 @pytest.mark.parametrize("name,coat", COATED, ids=[c[0] for c in COATED])
 @pytest.mark.parametrize("theta", [30.0, 75.0])
 def test_sample_weight_and_pdf_match_eval(name, coat, theta):
-    mt = _row(**coat)
-    wo = _dir(theta)
-    s = _draw(mt, wo, 5000, 11)
+    check_sample_matches_eval(_row(**coat), _dir(theta), 5000, 11)
+
+
+def check_sample_matches_eval(mt, wo, n, seed):
+    """Sampled directions' pdf is the evaluated pdf, and their weight f cosθ / pdf (also
+    used by test_bsdf_tint.py)."""
+    s = _draw(mt, wo, n, seed)
     ok = s[:, 6] > 0
     assert ok.mean() > 0.9
     ev = _eval_many(mt, wo, np.ascontiguousarray(s[ok, :3]))

@@ -13,7 +13,7 @@ import math
 
 import numpy as np
 import pytest
-from test_bsdf_coat import _dir, _draw, _eval_many   # the coat tests' sampler / evaluator
+from test_bsdf_coat import _dir, _draw, check_sample_matches_eval   # the coat tests' helpers
 
 from engine.bsdf import LOBE_DELTA
 from engine.bsdf import layout as L
@@ -60,15 +60,7 @@ TINTED = [
 @pytest.mark.parametrize("name,kw", TINTED, ids=[c[0] for c in TINTED])
 @pytest.mark.parametrize("theta", [30.0, 78.0])
 def test_sample_weight_and_pdf_match_eval(name, kw, theta):
-    mt = _row(**kw)
-    wo = _dir(theta)
-    s = _draw(mt, wo, 4000, 7)
-    ok = s[:, 6] > 0
-    assert ok.mean() > 0.9
-    ev = _eval_many(mt, wo, np.ascontiguousarray(s[ok, :3]))
-    np.testing.assert_allclose(ev[:, 3], s[ok, 6], rtol=1e-9)
-    for c in range(3):
-        np.testing.assert_allclose(ev[:, c] * np.abs(s[ok, 2]) / ev[:, 3], s[ok, 3 + c], rtol=1e-9)
+    check_sample_matches_eval(_row(**kw), _dir(theta), 4000, 7)
 
 
 def test_white_tint_is_bit_identical_to_no_tint():
