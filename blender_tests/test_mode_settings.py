@@ -207,7 +207,8 @@ def test_mode_panels_show_for_their_modes(tiny):
             if mode in modes:
                 classes[name].draw(H.fake_panel(classes[name], Layout()), ctx)
     own = {p.identifier for p in properties.IllumSceneSettings.bl_rna.properties} - {"rna_type", "name"}
-    general = {"mode", "samples", "preview_samples", "aa_pattern", "seed", "time_limit",
+    general = {"mode", "samples", "preview_samples", "viewport_samples", "viewport_resolution",
+               "aa_pattern", "seed", "time_limit",
                "noise_threshold", "adaptive_min_samples", "filter_type", "filter_width", "denoise"}
     assert own - general - drawn == set()          # every mode setting has a place in a panel
     assert "illum.bake_radiosity" in drawn
