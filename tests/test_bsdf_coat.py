@@ -121,14 +121,20 @@ def test_sampled_directions_follow_the_pdf():
 def test_white_furnace_no_energy_gain(coat_rough, base):
     kw = dict(base=(1, 1, 1), rough=0.5) if base == "white_diffuse" else dict(base=(1, 1, 1), metallic=1.0,
                                                                                 rough=0.3)
-    mt = _row(coat=1.0, coat_rough=coat_rough, **kw)
-    for theta in (0.0, 45.0, 80.0, 89.0):
-        s = _draw(mt, _dir(theta), 40_000, 3)
+    check_no_energy_gain(_row(coat=1.0, coat_rough=coat_rough, **kw), (0.0, 45.0, 80.0, 89.0), 40_000, 3,
+                         (base, coat_rough))
+
+
+def check_no_energy_gain(mt, thetas, n, seed, what):
+    """At each view angle the sampled albedo (mean throughput weight) of every channel is
+    finite and at most 1 within 4 standard errors (also used by test_bsdf_tint.py)."""
+    for theta in thetas:
+        s = _draw(mt, _dir(theta), n, seed)
         for c in range(3):
             w = s[:, 3 + c]
             assert np.isfinite(w).all()
             a, se = w.mean(), w.std() / math.sqrt(len(w))
-            assert a <= 1.0 + 4 * se + 1e-3, (base, coat_rough, theta, a, se)
+            assert a <= 1.0 + 4 * se + 1e-3, (what, theta, a, se)
 
 
 @pytest.mark.parametrize("coat_rough", [0.0, 1.0])

@@ -13,7 +13,7 @@ import math
 
 import numpy as np
 import pytest
-from test_bsdf_coat import _dir, _draw, check_sample_matches_eval   # the coat tests' helpers
+from test_bsdf_coat import _dir, _draw, check_no_energy_gain, check_sample_matches_eval   # shared helpers
 
 from engine.bsdf import LOBE_DELTA
 from engine.bsdf import layout as L
@@ -108,14 +108,8 @@ def test_smooth_tinted_layer_is_generalised_schlick(mu, spec):
 def test_white_furnace_no_energy_gain(tint, metallic):
     """White base, any tint (above 1 too: F0·t is clamped to 1 as in Cycles): the sampled
     albedo never exceeds 1 and stays finite up to grazing."""
-    mt = _row(base=(1.0, 1.0, 1.0), metallic=metallic, rough=0.3, tint=tint)
-    for theta in (0.0, 45.0, 80.0, 89.5):
-        s = _draw(mt, _dir(theta), 30_000, 5)
-        for c in range(3):
-            w = s[:, 3 + c]
-            assert np.isfinite(w).all()
-            a, se = w.mean(), w.std() / math.sqrt(len(w))
-            assert a <= 1.0 + 4 * se + 1e-3, (tint, metallic, theta, a, se)
+    check_no_energy_gain(_row(base=(1.0, 1.0, 1.0), metallic=metallic, rough=0.3, tint=tint),
+                         (0.0, 45.0, 80.0, 89.5), 30_000, 5, (tint, metallic))
 
 
 def test_base_is_layered_by_the_largest_channel_of_the_tinted_albedo():
