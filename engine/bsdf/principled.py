@@ -246,30 +246,36 @@ def _sheen(mt, m, woz):
 
 
 @nb.njit(cache=True, inline=INLINE, error_model="numpy")
-def _tinted_layer(f0t, f0, eta, E, eavg, s):
+def _tinted_layer(f0t, savg, E, eavg, s):
     """(A, ms) of one channel of a Specular-Tinted dielectric layer: F0' = clamp(F0 · tint, 0, 1)
     at normal incidence rising to 1 at grazing along the real Fresnel curve's interpolation
     factor (Cycles' generalised Schlick with a negative exponent); A = d (F0' + (1 − F0') s) its
     albedo estimate (s the tabulated factor), ms the multiple-scattering factor with
-    F_ss = F0' + (1 − F0') s_avg, s_avg = (clamp(F_avg(η), F0, 1) − F0)/(1 − F0) (Cycles'
-    bsdf_microfacet_setup_fresnel_generalized_schlick).  E = 0: no compensation."""
+    F_ss = F0' + (1 − F0') s_avg, s_avg = (clamp(F_avg(η), F0, 1) − F0)/(1 − F0) the same for
+    every channel (Cycles' bsdf_microfacet_setup_fresnel_generalized_schlick).  E = 0: no
+    compensation."""
     f0t = min(max(f0t, 0.0), 1.0)
     ms = 1.0
     dark = 1.0
     if E > 0.0:
-        savg = min(max((min(max(fresnel_avg(eta), f0), 1.0) - f0) / (1.0 - f0), 0.0), 1.0)
         ms = 1.0 + _fms(f0t + (1.0 - f0t) * savg, eavg) * ((1.0 - E) / E)
         dark = ms * E
     return min(dark * (f0t + (1.0 - f0t) * s), 1.0), ms
 
 
 @nb.njit(cache=True, inline=INLINE, error_model="numpy")
-def tinted_fresnel(f_real, f0, f0t):
-    """The tinted layer's Fresnel of one channel at a microfacet whose real dielectric Fresnel
-    is ``f_real``: F0' + (1 − F0') · clamp((F_real − F0)/(1 − F0), 0, 1), F0' = clamp(F0 · tint)."""
+def tinted_fresnel(s, f0t):
+    """The tinted layer's Fresnel of one channel, F0' + (1 − F0') s with F0' = clamp(F0 · tint)
+    and s = ``fresnel_factor`` of the microfacet (the same for every channel)."""
     f0t = min(max(f0t, 0.0), 1.0)
-    s = min(max((f_real - f0) / (1.0 - f0), 0.0), 1.0)
     return f0t + (1.0 - f0t) * s
+
+
+@nb.njit(cache=True, inline=INLINE, error_model="numpy")
+def fresnel_factor(f_real, f0):
+    """clamp((F_real − F0)/(1 − F0), 0, 1): where the real dielectric Fresnel ``f_real`` lies
+    between its normal-incidence value F0 and 1 (the generalised Schlick interpolation)."""
+    return min(max((f_real - f0) / (1.0 - f0), 0.0), 1.0)
 
 
 @nb.njit(cache=True, inline=INLINE, error_model="numpy")
@@ -319,9 +325,10 @@ def _probs(mt, m, woz):
         ar = ag = ab = A
         t0, t1, t2 = mt[m, L.MT_STINT], mt[m, L.MT_STINT + 1], mt[m, L.MT_STINT + 2]
         if t0 != 0.0 or t1 != 0.0 or t2 != 0.0:      # Specular Tint: per channel
-            ar, msr = _tinted_layer(f0 * (1.0 + t0), f0, eta, E, eavg, ss)
-            ag, msg = _tinted_layer(f0 * (1.0 + t1), f0, eta, E, eavg, ss)
-            ab, msb = _tinted_layer(f0 * (1.0 + t2), f0, eta, E, eavg, ss)
+            savg = fresnel_factor(min(max(fresnel_avg(eta), f0), 1.0), f0) if E > 0.0 else 0.0
+            ar, msr = _tinted_layer(f0 * (1.0 + t0), savg, E, eavg, ss)
+            ag, msg = _tinted_layer(f0 * (1.0 + t1), savg, E, eavg, ss)
+            ab, msb = _tinted_layer(f0 * (1.0 + t2), savg, E, eavg, ss)
             A = max(ar, max(ag, ab))     # Cycles' closure_layering_weight: 1 − the largest channel
     psh, sa, sb, salb, below = _sheen(mt, m, woz)
     kdw = (1.0 - A) * below
@@ -487,9 +494,10 @@ def principled_eval(mt, m, front, wox, woy, woz, wix, wiy, wiz):
                     if t0 != 0.0 or t1 != 0.0 or t2 != 0.0:
                         fz = mt[m, L.MT_F0]
                         k = layer * f0 * below
-                        fr += k * tinted_fresnel(fd, fz, fz * (1.0 + t0)) * msr
-                        fg += k * tinted_fresnel(fd, fz, fz * (1.0 + t1)) * msg
-                        fb += k * tinted_fresnel(fd, fz, fz * (1.0 + t2)) * msb
+                        sf = fresnel_factor(fd, fz)
+                        fr += k * tinted_fresnel(sf, fz * (1.0 + t0)) * msr
+                        fg += k * tinted_fresnel(sf, fz * (1.0 + t1)) * msg
+                        fb += k * tinted_fresnel(sf, fz * (1.0 + t2)) * msb
                     else:
                         k = layer * f0 * fd * ms_s * below
                         fr += k
@@ -586,9 +594,10 @@ def principled_sample(mt, m, front, wox, woy, woz, u1, u2, u3):
             if t0 != 0.0 or t1 != 0.0 or t2 != 0.0:
                 fz = mt[m, L.MT_F0]
                 k = mt[m, L.MT_WLAYER] * below / ps
-                return (wix, wiy, wiz, k * tinted_fresnel(fd, fz, fz * (1.0 + t0)) * gr,
-                        k * tinted_fresnel(fd, fz, fz * (1.0 + t1)) * gg,
-                        k * tinted_fresnel(fd, fz, fz * (1.0 + t2)) * gb, 0.0, LOBE_GLOSSY | LOBE_DELTA)
+                sf = fresnel_factor(fd, fz)
+                return (wix, wiy, wiz, k * tinted_fresnel(sf, fz * (1.0 + t0)) * gr,
+                        k * tinted_fresnel(sf, fz * (1.0 + t1)) * gg,
+                        k * tinted_fresnel(sf, fz * (1.0 + t2)) * gb, 0.0, LOBE_GLOSSY | LOBE_DELTA)
             k = mt[m, L.MT_WLAYER] * below * fd / ps
             return wix, wiy, wiz, k * gr, k * gg, k * gb, 0.0, LOBE_GLOSSY | LOBE_DELTA
         wix, wiy, wiz, ok = ggx_reflect_sample(wox, woy, woz, alpha, u1, u2)
