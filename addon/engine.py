@@ -138,7 +138,7 @@ class IllumRenderEngine(bpy.types.RenderEngine):
             self._view_reported = None
             job.start(self._view_scene, make_render_settings(eng, d), key)
             _vp.LAST.update(job=job, camera=cam, starts=_vp.LAST.get("starts", 0) + 1)
-        _version, img = job.latest()
+        version, img = job.latest()
         if job.error:
             raise RuntimeError(job.error)
         self.update_stats("", f"Illum | viewport | {job.status}")
@@ -146,10 +146,13 @@ class IllumRenderEngine(bpy.types.RenderEngine):
             return
         import gpu
         from gpu_extras.presets import draw_texture_2d
-        h, w = img.shape[:2]
-        rgba = np.ascontiguousarray(img[::-1, :, :4], np.float32)      # GPU rows bottom-up
-        buf = gpu.types.Buffer('FLOAT', rgba.size, rgba.ravel())
-        tex = gpu.types.GPUTexture((w, h), format='RGBA16F', data=buf)
+        cached = getattr(self, "_view_tex", None)
+        if cached is None or cached[0] != version:    # upload each estimate once, not every redraw
+            h, w = img.shape[:2]
+            rgba = np.ascontiguousarray(img[::-1, :, :4], np.float32)      # GPU rows bottom-up
+            buf = gpu.types.Buffer('FLOAT', rgba.size, rgba.ravel())
+            cached = self._view_tex = (version, gpu.types.GPUTexture((w, h), format='RGBA16F', data=buf))
+        tex = cached[1]
         gpu.state.blend_set('ALPHA_PREMULT')
         self.bind_display_space_shader(scene)
         draw_texture_2d(tex, (0, 0), W, H)
