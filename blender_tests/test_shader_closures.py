@@ -290,6 +290,39 @@ def _(n):
     return n.surface(p)
 
 
+@case("principled_glass_tint", lights=("world",), bounces=6)
+def _(n):
+    """Specular Tint (1, 0.4, 0.1) on a rough Principled glass (transmission 1, roughness 0.2,
+    IOR 1.5, pale base): the reflection's Fresnel F0 · tint rising to white at grazing and the
+    refraction taking 1 − that (Cycles' generalised Schlick with the tint as reflection tint)."""
+    p = n.new("ShaderNodeBsdfPrincipled", Roughness=0.2, IOR=1.5,
+              **{"Transmission Weight": 1.0, "Base Color": (0.95, 0.95, 0.9),
+                 "Specular Tint": (1.0, 0.4, 0.1)})
+    return n.surface(p)
+
+
+def _bumped_coated(n, coat_normal_linked=False):
+    """A dark red base bumped by a Noise texture (Bump strength 0.6) under a glossy coat (weight 1,
+    roughness 0.05): its Coat Normal unlinked (Cycles: the smooth shading normal) or linked to
+    the bump as well."""
+    p = n.new("ShaderNodeBsdfPrincipled", Roughness=0.5, **{"Base Color": (0.5, 0.06, 0.04),
+                                                           "Coat Weight": 1.0, "Coat Roughness": 0.05})
+    nz = n.new("ShaderNodeTexNoise", Scale=6.0, Detail=2.0)
+    b = n.new("ShaderNodeBump", Strength=0.6)
+    n.link(nz, "Fac", b, "Height")
+    n.link(b, "Normal", p, "Normal")
+    if coat_normal_linked:
+        n.link(b, "Normal", p, "Coat Normal")
+    return n.surface(p)
+
+
+@case("principled_coat_bumped_base")
+def _(n):
+    """A bumped base under a smooth coat: the coat shades with its own (unlinked: the shading)
+    normal, not the base's bumped one (Cycles' LINK_NORMAL default of Coat Normal)."""
+    return _bumped_coated(n)
+
+
 @case("principled_alpha")
 def _(n):
     """Alpha from a checker (0.3 / 0.8): partly transparent, and its partial shadow."""
@@ -367,6 +400,31 @@ def _(n):
     p = n.new("ShaderNodeBsdfPrincipled", Metallic=1.0, Roughness=0.35,
               **{"Base Color": (0.95, 0.9, 0.85), "Specular Tint": (1.0, 0.45, 0.15)})
     return n.surface(p)
+
+
+@case("principled_anisotropic")
+def _(n):
+    """A brushed metal: Principled Anisotropic 0.9, Anisotropic Rotation 0.15, roughness 0.3
+    (Multiscatter GGX) about the default tangent (the Geometry node's: radial about Z of
+    Generated, circles round the sphere's axis): α_x = r² / sqrt(1 − 0.9 · 0.9) along the
+    rotated tangent, α_y = r² · sqrt(0.19)."""
+    p = n.new("ShaderNodeBsdfPrincipled", Metallic=1.0, Roughness=0.3,
+              **{"Base Color": (0.9, 0.75, 0.5), "Anisotropic": 0.9, "Anisotropic Rotation": 0.15})
+    return n.surface(p)
+
+
+@case("glossy_anisotropic_uv")
+def _(n):
+    """Glossy BSDF (Multiscatter GGX) with Anisotropy −0.6 along the UV map's tangent (Tangent
+    node, UV Map: the sphere's meridians), roughness 0.45, a checker colour: α_x = r²/(1 − 0.6)
+    across the UV tangent, α_y = r² · 0.4."""
+    g = n.new("ShaderNodeBsdfGlossy", Roughness=0.45, Anisotropy=-0.6)
+    n.set(g, "Color", (n.checker((0.9, 0.6, 0.3), (0.4, 0.7, 0.9)), "Color"))
+    t = n.new("ShaderNodeTangent")
+    t.direction_type = "UV_MAP"
+    t.uv_map = "UVMap"
+    n.link(t, "Tangent", g, "Tangent")
+    return n.surface(g)
 
 
 @case("principled_coat_ggx_rough", lights=("world",))
@@ -737,6 +795,32 @@ def _specular_tint_as_colour(n):
     return n.surface(m)
 
 
+def _glass_tint_left_out(n):
+    """The principled_glass_tint sphere without its Specular Tint (what illum rendered before)."""
+    p = n.new("ShaderNodeBsdfPrincipled", Roughness=0.2, IOR=1.5,
+              **{"Transmission Weight": 1.0, "Base Color": (0.95, 0.95, 0.9)})
+    return n.surface(p)
+
+
+def _coat_bumped_too(n):
+    """The principled_coat_bumped_base sphere with the coat bumped as the base (what illum
+    rendered before: one normal per BSDF row)."""
+    return _bumped_coated(n, coat_normal_linked=True)
+
+
+def _anisotropy_left_out(n):
+    """The principled_anisotropic sphere isotropic (what illum rendered before)."""
+    p = n.new("ShaderNodeBsdfPrincipled", Metallic=1.0, Roughness=0.3, **{"Base Color": (0.9, 0.75, 0.5)})
+    return n.surface(p)
+
+
+def _anisotropy_unrotated(n):
+    """The principled_anisotropic sphere with its Anisotropic Rotation left out."""
+    p = n.new("ShaderNodeBsdfPrincipled", Metallic=1.0, Roughness=0.3,
+              **{"Base Color": (0.9, 0.75, 0.5), "Anisotropic": 0.9})
+    return n.surface(p)
+
+
 def _sheen_added_not_layered(n):
     """The principled_sheen sphere as Add(Principled without sheen, Sheen BSDF of the tint):
     the same sheen lobe, but the base is not dimmed under it (no albedo layering)."""
@@ -756,9 +840,13 @@ def _sheen_added_not_layered(n):
     ("principled_sheen", "world", _sheen_added_not_layered),
     ("principled_metal_tint", "world", _metal_tint_left_out),
     ("principled_specular_tint_smooth", "world", _specular_tint_as_colour),
+    ("principled_glass_tint", "world", _glass_tint_left_out),
+    ("principled_coat_bumped_base", "point", _coat_bumped_too),
+    ("principled_anisotropic", "point", _anisotropy_left_out),
+    ("principled_anisotropic", "point", _anisotropy_unrotated),
 ], ids=["glossy-with-fresnel", "layer-weight-fresnel-for-facing", "coat-left-out",
         "coat-tint-without-depth", "sheen-not-layered", "metal-tint-left-out",
-        "specular-tint-as-colour"])
+        "specular-tint-as-colour", "glass-tint-left-out", "coat-bumped-with-the-base", "anisotropy-left-out", "anisotropy-unrotated"])
 def test_a_wrong_closure_fails(name, lighting, wrong, empty_scene, tmp_path):
     """The comparison has the power to see a plausible mistake: Fresnel on Glossy
     (which Cycles' Glossy BSDF does not have: Schlick brightens the grazing

@@ -24,7 +24,7 @@ Outputs that can be negative are shown with an offset added (Vector Math Add);
 
 Families (one render each): math, emission, vector_math, mix, mixrgb,
 color_ramp, curves, color, sepcomb, clamp_map_range, checker_gradient_magic,
-noise, voronoi, wave, brick_white_noise, geometry, texture_coordinate,
+noise, voronoi, wave, brick_white_noise, geometry, tangent, texture_coordinate,
 object_info, attributes, light_path, mapping, fresnel_layer_weight(_perspective),
 image_sampling, image_formats, normal_map, bump, bump_noise, groups.
 
@@ -965,6 +965,51 @@ def texcoord_family():
         Variant("Object from an Empty", _texcoord_from_empty),
         Variant("Camera", lambda m: _texcoord(m, "Camera")),
         Variant("Window", lambda m: _texcoord(m, "Window"), tol=TOL_WINDOW),
+    ]
+
+
+def _offset_texspace(make):
+    """``make`` with one loose vertex added far off the plane (object space): the mesh's
+    Generated coordinates then span a small corner of the box on the plane, away from the
+    radial tangents' axis where their direction turns fast."""
+    def wrapped(fam, k, mat):
+        ob = make(fam, k, mat)
+        me = ob.data
+        h = fam.n * fam.px
+        me.vertices.add(1)
+        me.vertices[-1].co = (-9.0 * h, -6.0 * h, 4.0 * h)
+        me.update()
+        return ob
+    return wrapped
+
+
+def _tangent_node(direction, axis="Z", uv_map=""):
+    def build(m):
+        nd = m.node("ShaderNodeTangent")
+        nd.direction_type = direction
+        if direction == "RADIAL":
+            nd.axis = axis
+        else:
+            nd.uv_map = uv_map
+        return nd.outputs["Tangent"]
+    return build
+
+
+@family("tangent", n=24, px=0.001, offset=1.0)
+def tangent_family():
+    """The Geometry node's Tangent (Cycles' primitive_tangent: radial about Z of Generated) and the
+    Tangent node (radial about X / Y / Z, UV map), on tilted and turned planes."""
+    t = math.radians
+    ts = lambda *a, **kw: _offset_texspace(tilted_plane(*a, **kw))   # noqa: E731
+    return [
+        Variant("Geometry Tangent", lambda m: _geo(m, "Tangent"), make=ts(t(35))),
+        Variant("Geometry Tangent turned", lambda m: _geo(m, "Tangent"), make=ts(t(-50), "Y", spin=t(90))),
+        Variant("Geometry Tangent scaled", lambda m: _geo(m, "Tangent"), make=ts(t(20), scale=1.5)),
+        Variant("Radial X", _tangent_node("RADIAL", "X"), make=ts(t(35))),
+        Variant("Radial Y", _tangent_node("RADIAL", "Y"), make=ts(t(-30), "Y")),
+        Variant("Radial Z", _tangent_node("RADIAL", "Z"), make=ts(t(25), spin=t(180))),
+        Variant("UV Map", _tangent_node("UV_MAP", uv_map="UVMap"), make=ts(t(30))),
+        Variant("UV Map spun", _tangent_node("UV_MAP", uv_map="Spun"), make=ts(t(-20), "Y", spin_uv=0.7)),
     ]
 
 

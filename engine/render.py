@@ -315,6 +315,9 @@ def render(scene: Scene, settings: RenderSettings | None = None, progress=None, 
     table = scene.shader_table()
     for msg in table.left_out():
         left_out.append(msg)
+    if table.uses("anisotropic") and mode not in ("PATH", "AUTO"):
+        left_out.append(f"anisotropy: {mode}'s Phong lobes have no axis; the anisotropic GGX "
+                        "lobes are shaded with α = sqrt(α_x α_y) (PATH models them)")
     stats["shader"] = table.stats()
     stats["world"] = dict(scene.world_light()[1])       # uniform, or a program and its map
 

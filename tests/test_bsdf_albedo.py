@@ -90,7 +90,7 @@ def test_diffuse_base_is_albedo_scaled():
     # rough: at grazing view the rough layer reflects far less than a smooth one
     mt = _mat(roughness=0.5, base_color=(1, 1, 1))
     mu = math.cos(math.radians(80.0))
-    kdw = _probs(mt, 0, mu)[6]        # (p_metal, p_glass, p_spec, p_diff, p_transparent, p_sheen, kdw, ...)
+    kdw = _probs(mt, 0, mu, mu)[6]    # (p_metal, p_glass, p_spec, p_diff, p_transparent, p_sheen, kdw, ...)
     assert kdw > 1 - fresnel_dielectric(mu, 1.5) + 0.1
     assert abs(kdw - (1 - (0.04 + 0.96 * A.spec_s(math.sqrt(0.25), mu, 1.5)))) < 1e-12
 

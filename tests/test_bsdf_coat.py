@@ -89,10 +89,13 @@ def test_sampled_directions_follow_the_pdf():
     """Chi-square of the sampled directions of a rough coat over a rough base
     against the pdf integrated over (cosθ, φ) cells: the coat lobe's sampling and
     its pdf in the mixture agree."""
-    mt = _row(rough=0.6, coat=1.0, coat_rough=0.25)
-    wo = _dir(50.0)
-    n = 200_000
-    s = _draw(mt, wo, n, 5)
+    check_directions_follow_pdf(_row(rough=0.6, coat=1.0, coat_rough=0.25), _dir(50.0), 200_000, 5)
+
+
+def check_directions_follow_pdf(mt, wo, n, seed):
+    """Chi-square of n sampled non-delta directions over 32 × 32 (cosθ, φ) cells against the
+    evaluated pdf integrated over each cell (also used by test_bsdf_aniso.py)."""
+    s = _draw(mt, wo, n, seed)
     ok = (s[:, 6] > 0) & ((s[:, 7].astype(int) & LOBE_DELTA) == 0)
     nz, nphi = 32, 32
     zi = np.minimum((s[ok, 2] * nz).astype(int), nz - 1)
@@ -236,8 +239,7 @@ def test_emission_is_attenuated_by_the_coat_at_normal_incidence():
 
 def test_node_principled_coat_inputs_reach_the_row():
     """A node-material Principled BSDF's Coat sockets set the coat columns (no
-    left-out warning any more); a linked Coat Normal warns that the base Normal
-    shades the coat."""
+    left-out warning), a linked Coat Normal included."""
     from engine.shader import build_table, compile_graph, link, node
     g = {"nodes": {"p": node("BSDF_PRINCIPLED", **{"Base Color": [0.5, 0.2, 0.1, 1.0], "Coat Weight": 0.7,
                                                    "Coat Roughness": 0.2, "Coat IOR": 1.8,
@@ -254,101 +256,83 @@ def test_node_principled_coat_inputs_reach_the_row():
     g["nodes"]["nm"] = node("NORMAL_MAP")
     g["nodes"]["p"]["inputs"]["Coat Normal"] = link("nm", "Normal")
     prog = compile_graph(g)
-    assert any("Coat Normal" in w for w in prog.warnings)
+    assert not prog.left_out and not any("Coat Normal" in w for w in prog.warnings)
 
 
-@pytest.mark.slow
-def test_spectral_path_renders_the_coat_as_rgb_path():
-    """Spectral PATH shares the BSDF row: a box of coated, tinted walls (node
-    material) lit by a warm area light renders as RGB PATH does (block test;
-    the tint's power of an upsampled spectrum differs from the RGB power by
-    far less than the 3 % allowed on the mean)."""
-    from engine.demo import box, look_at, quad
-    from engine.render import RenderSettings, render
-    from engine.scene import Camera, Lights, Materials, Scene
-    from engine.shader.build import material, principled
-    from engine.stattest import block_test
-    v, t = box([-1, -1, -1], [1, 1, 1])
-    lv, lt = quad([-0.3, -0.3, 0.99], [0.3, -0.3, 0.99], [0.3, 0.3, 0.99], [-0.3, 0.3, 0.99])
-    walls = material(principled(base_color=(0.5, 0.55, 0.6), roughness=0.5, coat_weight=1.0,
-                                coat_roughness=0.2, coat_tint=(0.9, 0.8, 0.6)))
-    lamp = material(principled(base_color=(0, 0, 0), specular_ior_level=0.0,
-                               emission_color=(1.0, 0.625, 0.3125), emission_strength=8.0))
-    n = 16
-    cam = Camera(width=n, height=n, matrix=look_at([0, -0.9, -0.2], [0.2, 1, 0.3], (0, 0, 1)), lens_mm=18.0)
-    sc = Scene(vertices=np.concatenate([v, lv]), triangles=np.concatenate([t, lt + len(v)]),
-               materials=Materials.make(2), lights=Lights.empty(), camera=cam, shaders=[walls, lamp],
-               material=np.concatenate([np.zeros(len(t), np.int32), np.ones(len(lt), np.int32)]))
-    kw = dict(mode="PATH", samples=128, max_depth=4)
-    rgb = render(sc, RenderSettings(**kw, seed=1))
-    spc = render(sc, RenderSettings(**kw, seed=2, options=dict(spectral=True)))
-    assert np.all(np.isfinite(spc.image))
-    res = block_test(spc.image, spc.passes["Variance"], rgb.image, rgb.passes["Variance"], k=4)
-    assert res.passed, str(res)
-    np.testing.assert_allclose(spc.image[..., :3].mean(axis=(0, 1)), rgb.image[..., :3].mean(axis=(0, 1)),
-                               rtol=0.03)
+# ------------------------------------------------------------------ the coat's own normal
+def _tilted(row, n):
+    """``row`` with its coat's normal n (local frame, as PATH writes it per hit)."""
+    r = row.copy()
+    n = np.asarray(n, np.float64) / np.linalg.norm(n)
+    r[0, L.MT_COATN:L.MT_COATN + 3] = n
+    return r
 
 
-def test_emission_ratio_is_the_view_dependent_part():
-    """PATH's factor on a coated emitter seen at cosθ = μ: g(μ) / g(1), exactly 1
-    at normal incidence and without a coat; for next-event estimation (Cycles 5.0.1
-    evaluates a light's shader without closures) the tint part alone over g(1)."""
-    from engine.bsdf.principled import coat_emission_ratio
-    c, eta, tint = 1.0, 1.5, (1.0, 0.6, 0.4)
-    mt = _row(estr=2.0, coat=c, coat_rough=0.03, coat_ior=eta, ctr=tint[0], ctg=tint[1], ctb=tint[2])
-    assert coat_emission_ratio(mt, 0, 1.0, True) == (1.0, 1.0, 1.0)
-    assert coat_emission_ratio(_row(estr=2.0), 0, 0.3, True) == (1.0, 1.0, 1.0)
-    assert coat_emission_ratio(_row(estr=2.0), 0, 0.3, False) == (1.0, 1.0, 1.0)
-
-    def g(mu, k, layered=True):
-        A = coat_albedo(0.03 ** 2, eta, mu)[0] if layered else 0.0
-        ct = math.sqrt(1 - (1 - mu * mu) / eta ** 2)
-        return (1 - c * A) * (1 - c + c * tint[k] ** (1 / ct))
-    for mu in (1.0, 0.9, 0.3, 0.05):
-        got = coat_emission_ratio(mt, 0, mu, True)
-        nee = coat_emission_ratio(mt, 0, mu, False)
-        for k in range(3):
-            assert got[k] == pytest.approx(g(mu, k) / g(1.0, k), rel=1e-12)
-            assert got[k] <= 1.0
-            assert nee[k] == pytest.approx(g(mu, k, False) / g(1.0, k), rel=1e-12)
-    assert all(np.isfinite(coat_emission_ratio(mt, 0, 0.0, True)))
+@pytest.mark.parametrize("coat_rough", [0.15, 0.4])
+@pytest.mark.parametrize("theta", [20.0, 65.0])
+def test_own_coat_normal_samples_as_it_evaluates(coat_rough, theta):
+    mt = _tilted(_row(rough=0.5, coat=1.0, coat_rough=coat_rough), (0.3, -0.2, 1.0))
+    check_sample_matches_eval(mt, _dir(theta, 40.0), 5000, 17)
 
 
-def test_light_path_tricks_drop_the_coat_reflection_and_blur_it():
-    """Reflective caustics off on a diffuse ray: Cycles builds no coat closure (no
-    reflection, no layering, its emission unattenuated by the coat's albedo) but keeps
-    the tint; Filter Glossy blurs the coat like every GGX lobe."""
-    from engine.integrators.path import C_NO_REFLECT, _light_path_row
-    from engine.shader.hit import RAY_DIFFUSE
-    tint = 0.6
-    mt = _row(estr=2.0, coat=1.0, coat_rough=0.1, ctr=tint)
-    ref = _row(estr=2.0)
-    scratch = np.zeros((1, L.MT_SIZE))
-    out, i = _light_path_row(mt, 0, scratch, RAY_DIFFUSE, 1.0, C_NO_REFLECT, 0.0)
-    assert out[i, L.MT_COAT_ETA] == 1.0
-    assert coat_albedo(out[i, L.MT_COAT_ALPHA], out[i, L.MT_COAT_ETA], 0.5)[0] == 0.0
-    np.testing.assert_allclose(out[i, L.MT_EMIT:L.MT_EMIT + 3], ref[0, L.MT_EMIT:L.MT_EMIT + 3] * [tint, 1, 1],
-                               rtol=1e-12)
-    out, i = _light_path_row(mt, 0, scratch, 0, 1e-3, 0, 1.0)       # filter glossy 1, min pdf 1e-3
-    assert out[i, L.MT_COAT_ALPHA] == pytest.approx(0.5 * math.sqrt(1 - 1e-3))
+def test_own_coat_normal_directions_follow_the_pdf_and_conserve_energy():
+    mt = _tilted(_row(rough=0.6, coat=1.0, coat_rough=0.25), (-0.25, 0.15, 1.0))
+    check_directions_follow_pdf(mt, _dir(45.0, 10.0), 200_000, 8)
+    w = _tilted(_row(base=(1, 1, 1), rough=0.5, coat=1.0, coat_rough=0.3), (0.2, 0.1, 1.0))
+    check_no_energy_gain(w, (0.0, 45.0, 80.0), 40_000, 6, "tilted coat")
 
 
-def test_radiosity_albedo_is_under_the_coat():
-    """Radiosity's diffuse albedo of a coated node material: the base's, × (1 − c F0(η_c))
-    · (1 − c + c t) (the classic factor), for a constant material (derive_material_rows)."""
+def test_coat_normal_along_the_shading_normal_is_no_own_normal():
+    """n_c = (0, 0, 1) in the local frame evaluates as the row without one (to rounding)."""
+    base = _row(rough=0.4, coat=1.0, coat_rough=0.2)
+    same = _tilted(base, (0.0, 0.0, 1.0))
+    rng = np.random.default_rng(3)
+    wo = _dir(35.0)
+    d = rng.normal(size=(300, 3))
+    d[:, 2] = np.abs(d[:, 2])
+    d /= np.linalg.norm(d, axis=1, keepdims=True)
+    np.testing.assert_allclose(_eval_many(same, wo, d), _eval_many(base, wo, d), rtol=1e-9, atol=1e-14)
+
+
+def test_coat_highlight_follows_its_own_normal():
+    """A smooth coat whose normal is tilted by 10° mirrors wo about that normal, not about n;
+    a rough one's peak moves with it."""
+    mt = _tilted(_row(rough=0.5, coat=1.0, coat_rough=0.0), (math.sin(math.radians(10)), 0.0,
+                                                                math.cos(math.radians(10))))
+    wo = _dir(30.0, 0.0)
+    s = _draw(mt, wo, 4000, 2)
+    delta = (s[:, 7].astype(int) & LOBE_DELTA) != 0
+    assert delta.any()
+    nc = mt[0, L.MT_COATN:L.MT_COATN + 3]
+    want = 2 * (wo @ nc) * nc - wo
+    np.testing.assert_allclose(s[delta, :3], np.broadcast_to(want, (delta.sum(), 3)), atol=1e-12)
+
+
+def _bumped_coat(coat_normal_linked):
+    """A coated Principled whose Normal is a world-space Normal Map of a constant colour (a
+    tilted normal); its Coat Normal unlinked or linked to the same map."""
+    from engine.shader import link, node
+    nodes = {"nm": node("NORMAL_MAP", space="WORLD", Color=[0.65, 0.45, 0.9, 1.0]),
+             "p": node("BSDF_PRINCIPLED", **{"Coat Weight": 1.0, "Coat Roughness": 0.1,
+                                             "Normal": link("nm", "Normal")})}
+    if coat_normal_linked:
+        nodes["p"]["inputs"]["Coat Normal"] = link("nm", "Normal")
+    return {"nodes": nodes, "output": {"Surface": link("p", "BSDF")}}
+
+
+def test_unlinked_coat_normal_is_the_shading_normal():
+    """A base with a tilted Normal under an unlinked Coat Normal: the coat keeps the shading
+    normal (Cycles' LINK_NORMAL default); Coat Normal linked to the same map: no own normal."""
     from engine.demo import quad
     from engine.scene import Camera, Lights, Materials, Scene
-    from engine.shader.build import material, principled
+    from engine.shader import eval_rows
     v, t = quad([-1, -1, 0], [1, -1, 0], [1, 1, 0], [-1, 1, 0])
-    cam = Camera(width=4, height=4)
-
-    def base_of(**kw):
-        sc = Scene(vertices=v, triangles=t, materials=Materials.make(1), lights=Lights.empty(), camera=cam,
-                   shaders=[material(principled(base_color=(0.8, 0.3, 0.1), roughness=0.5, **kw))],
-                   material=np.zeros(len(t), np.int32))
-        sc.shader_table()
-        return sc.materials.base_color[0].copy()
-    ref = base_of()
-    got = base_of(coat_weight=0.8, coat_ior=1.5, coat_tint=(0.5, 1.0, 1.0))
-    g = (1 - 0.8 * _f0(1.5)) * np.array([1 - 0.8 + 0.8 * 0.5, 1.0, 1.0])
-    np.testing.assert_allclose(got, ref * g, rtol=1e-6)      # Materials store float32
+    rows = {}
+    for linked in (False, True):
+        sc = Scene(vertices=v, triangles=t, materials=Materials.make(1), camera=Camera(width=4, height=4),
+                   lights=Lights.empty(), shaders=[_bumped_coat(linked)])
+        rows[linked] = eval_rows(sc.shader_table(), sc, np.zeros(3, np.int32), [0.1, 0.3, 0.2],
+                                 [0.2, 0.1, 0.6])
+    n = sc.face_normals()[0].astype(np.float64)
+    np.testing.assert_allclose(rows[False][:, L.MT_COATN:L.MT_COATN + 3], np.broadcast_to(n, (3, 3)), atol=1e-6)
+    assert not rows[True][:, L.MT_COATN:L.MT_COATN + 3].any()

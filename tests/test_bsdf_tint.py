@@ -147,17 +147,65 @@ def test_classic_row_ks_is_tinted():
     np.testing.assert_allclose(out[1, CL.CT_MIRROR:CL.CT_MIRROR + 3], [f0 * t for t in tint], rtol=1e-12)
 
 
-def test_only_the_glass_part_of_a_tint_is_left_out():
-    """A node material's Specular Tint is modelled on the layer and the metal (no warning, an
-    empty left_out); on the transmission part it is not, and the compiler says so."""
+def test_a_tint_is_modelled_on_every_part():
+    """A node material's Specular Tint is modelled on the layer, the metal and the glass part:
+    no warning, an empty left_out."""
     from engine.shader.build import material, principled
     from engine.shader.compiler import compile_graph
     tint = (0.3, 0.6, 1.0)
-    for kw in (dict(), dict(metallic=1.0)):
+    for kw in (dict(), dict(metallic=1.0), dict(transmission_weight=1.0)):
         p = compile_graph(material(principled(specular_tint=tint, **kw)), name="Paint")
         assert p.left_out == set() and not any("Specular Tint" in w for w in p.warnings)
-    p = compile_graph(material(principled(specular_tint=tint, transmission_weight=1.0)), name="Glass")
-    assert p.left_out == {"Principled BSDF Specular Tint of the glass part"}
-    assert any("'Specular Tint' on the transmission" in w and "material 'Glass'" in w for w in p.warnings)
-    p = compile_graph(material(principled(transmission_weight=1.0)), name="Clear")
-    assert p.left_out == set()
+
+
+def _glass(rough=0.3, tint=None, base=(1.0, 1.0, 1.0), ior=1.5):
+    cl = np.zeros(CL.CL_SIZE)
+    kw = {} if tint is None else dict(tint_r=tint[0], tint_g=tint[1], tint_b=tint[2])
+    CL.cl_principled(cl, 1.0, base[0], base[1], base[2], 0.0, rough, ior, 1.0, 0.0, 0.0, 0.0,
+                     0.5, 1.0, 1.0, 1.0, 1.0, 0.0, 1.0, 0.0, **kw)
+    row = np.zeros((1, L.MT_SIZE))
+    CL.finish(cl, row, 0)
+    return row
+
+
+GLASS_TINT = (1.0, 0.35, 0.05)
+
+
+@pytest.mark.parametrize("rough", [0.0, 0.3])
+@pytest.mark.parametrize("theta", [20.0, 70.0])
+def test_glass_tint_sample_weight_and_pdf_match_eval(rough, theta):
+    """The tinted glass samples as it evaluates (rough); a smooth one picks the same directions
+    as the white glass, its reflection weighted by F_c / F and its refraction by
+    (1 − F_c)/(1 − F), F_c = lerp(F0 · tint, 1, s) (Cycles' generalised Schlick)."""
+    wo = _dir(theta)
+    mt = _glass(rough, GLASS_TINT)
+    if rough > 0.0:
+        check_sample_matches_eval(mt, wo, 4000, 21)
+        return
+    white = _glass(rough)
+    s, sw = _draw(mt, wo, 3000, 4), _draw(white, wo, 3000, 4)
+    np.testing.assert_array_equal(s[:, :3], sw[:, :3])
+    F = fresnel_dielectric(wo[2], 1.5)
+    f0 = 0.04
+    sf = (F - f0) / (1 - f0)
+    refl = s[:, 2] > 0
+    assert 0 < refl.sum() < len(refl)
+    for c, t in enumerate(GLASS_TINT):
+        fc = f0 * t + (1 - f0 * t) * sf
+        np.testing.assert_allclose(s[refl, 3 + c], sw[refl, 3 + c] * fc / F, rtol=1e-9)
+        np.testing.assert_allclose(s[~refl, 3 + c], sw[~refl, 3 + c] * (1 - fc) / (1 - F), rtol=1e-9)
+
+
+def test_glass_tint_white_is_bit_identical_and_conserves_energy():
+    a, b = _glass(0.3), _glass(0.3, (1.0, 1.0, 1.0))
+    assert np.array_equal(a, b)
+    # reflection + refraction of a tinted, non-absorbing glass: no channel above 1
+    check_no_energy_gain(_glass(0.3, (0.0, 0.5, 3.0)), (0.0, 45.0, 80.0, 89.0), 40_000, 3, "glass tint")
+
+
+def test_classic_glass_mirror_is_tinted():
+    mt = _glass(0.0, GLASS_TINT)
+    out = np.zeros((1, CL.CT_SIZE))
+    CL.classic_row(mt, 0, out, 0)
+    f0 = mt[0, L.MT_F0]
+    np.testing.assert_allclose(out[0, CL.CT_MIRROR:CL.CT_MIRROR + 3], [f0 * t for t in GLASS_TINT], rtol=1e-12)

@@ -23,6 +23,19 @@ def make_frame(nx, ny, nz):
 
 
 @nb.njit(cache=True, inline=INLINE, error_model="numpy")
+def tangent_frame(nx, ny, nz, ux, uy, uz):
+    """Orthonormal tangents (t, b) of unit n with t along the part of u orthogonal to n
+    (Cycles' make_orthonormals_tangent: b = normalize(n × u), t = b × n); u parallel
+    to n or zero: ``make_frame``.  Returns tx..tz, bx..bz."""
+    bx, by, bz = ny * uz - nz * uy, nz * ux - nx * uz, nx * uy - ny * ux
+    ln = math.sqrt(bx * bx + by * by + bz * bz)
+    if not ln > 1e-12:
+        return make_frame(nx, ny, nz)
+    bx, by, bz = bx / ln, by / ln, bz / ln
+    return by * nz - bz * ny, bz * nx - bx * nz, bx * ny - by * nx, bx, by, bz
+
+
+@nb.njit(cache=True, inline=INLINE, error_model="numpy")
 def luminance(r, g, b):
     """Rec.709 luminance (Cycles' default for the linear scene space)."""
     return 0.2126 * r + 0.7152 * g + 0.0722 * b

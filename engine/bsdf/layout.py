@@ -43,7 +43,19 @@ MT_STINT = 57     # 3: Principled Specular Tint − 1 of the dielectric specular
                    # the real Fresnel curve's interpolation factor), weight-averaged over the layer
 MT_F82B = 60       # 3: the metal lobe's F82-tint term b (Cycles' fresnel_f82tint_B of the base and
                    # min(Specular Tint, 1)): F = Schlick(F0, μ) − b μ (1 − μ)^6; 0: plain Schlick
-MT_SIZE = 63
+MT_ASPECT = 63     # anisotropy of the metal and dielectric-layer GGX lobes: aspect k − 1 (0: isotropic);
+                   # α_x = α / k along the tangent, α_y = α k (α = MT_ALPHA stays sqrt(α_x α_y), which is
+                   # what Cycles' energy compensation and layering albedo read); the glass lobe and the
+                   # coat stay isotropic (Cycles' Principled)
+MT_TANG = 64       # 3: world-space tangent the anisotropic lobes' x axis follows (projected onto the
+                   # shading normal when the frame is built; engine/bsdf/frame.shading_frame)
+MT_GTINT = 67      # 3: Principled Specular Tint − 1 of the glass part (0: white): its reflection's Fresnel
+                   # F0 · tint → 1 at grazing, the refraction gets 1 − that (Cycles' generalised Schlick
+                   # with reflection_tint = the tint), weight-averaged over the glass part
+MT_COATN = 70      # 3: the coat's own normal where it differs from the row's shading normal (0: the same):
+                   # world space in an evaluated row; PATH rewrites it into the local shading frame in
+                   # its per-hit copy before evaluating the BSDF (integrators/path.py _coat_frame_row)
+MT_SIZE = 73
 
 BSDF_LAMBERT = 0
 BSDF_PRINCIPLED = 1

@@ -44,6 +44,14 @@ Adjusted η: F0 = ((ior − 1)/(ior + 1))² · 2 · specular_level, η = (1 + �
 (specular 0.5 → η = ior; specular 0 → η = 1: no specular at all → exact Lambert).
 α = roughness².
 
+Anisotropy (MT_ASPECT = k − 1 ≠ 0): the metal and the dielectric layer are GGX
+lobes with α_x = α / k along the tangent and α_y = α k (``ggx.ggx_aniso_*``), in
+the frame that the integrator builds from the shading normal and MT_TANG
+(``frame.tangent_frame``); the energy compensation, the layering albedo and the
+sampling probabilities read α = sqrt(α_x α_y), as Cycles' tables read
+sqrt(sqrt(α_x α_y)) for the roughness.  The glass lobe and the coat stay
+isotropic, as in Cycles' Principled.
+
 Node materials (engine/shader) generalise the weights: W = MT_WLAYER, m =
 MT_METAL, (1−m) t = MT_WGLASS, each lobe with its own colour (MT_MCOL metal,
 MT_TCOL / MT_GRCOL glass refraction / reflection tint), plus a bare Lambert
@@ -97,8 +105,9 @@ import numba as nb
 
 from . import layout as L
 from .albedo import fresnel_avg, ggx_E, ggx_Eavg, glass_E, spec_s
-from .frame import INV_PI, fresnel_dielectric, luminance, schlick_weight
-from .ggx import (ggx_glass_eval, ggx_glass_sample, ggx_reflect_eval, ggx_reflect_sample)
+from .frame import INV_PI, fresnel_dielectric, luminance, make_frame, schlick_weight
+from .ggx import (ggx_aniso_reflect_eval, ggx_aniso_reflect_sample, ggx_glass_eval_fresnel,
+                  ggx_glass_sample, ggx_reflect_eval, ggx_reflect_sample)
 from .lambert import cosine_hemisphere
 from .sheen import microfiber_eval, microfiber_sample, sheen_ltc, uniform_hemisphere, velvet_eval
 from .dielectric import dielectric_sample
@@ -173,6 +182,20 @@ def _coat_layer(mt, m, woz):
     gg = k * coat_tint_factor(mt[m, L.MT_COAT_TINT + 1], cc, e, woz)
     gb = k * coat_tint_factor(mt[m, L.MT_COAT_TINT + 2], cc, e, woz)
     return c * A, gr, gg, gb, ms
+
+
+@nb.njit(cache=True, inline=INLINE, error_model="numpy")
+def _coat_normal(mt, m, wox, woy, woz):
+    """(own, n_x, n_y, n_z, μ_c): whether the coat has its own normal (MT_COATN, in the local
+    frame: PATH rewrites it there) and the view cosine the coat's terms read — wo · n_c, or
+    cosθo without one."""
+    if mt[m, L.MT_COAT] <= 0.0:
+        return False, 0.0, 0.0, 1.0, woz
+    x, y, z = mt[m, L.MT_COATN], mt[m, L.MT_COATN + 1], mt[m, L.MT_COATN + 2]
+    if x == 0.0 and y == 0.0 and z == 0.0:
+        return False, 0.0, 0.0, 1.0, woz
+    mu = wox * x + woy * y + woz * z
+    return True, x, y, z, min(max(mu, 1e-6), 1.0)
 
 
 @nb.njit(cache=True, inline=INLINE, error_model="numpy")
@@ -279,6 +302,25 @@ def fresnel_factor(f_real, f0):
 
 
 @nb.njit(cache=True, inline=INLINE, error_model="numpy")
+def _glass_tint(mt, m, F):
+    """Per-channel factors (reflection r, refraction t) of the glass part's Specular Tint on a
+    microfacet whose real Fresnel is F: the reflection becomes F_c = lerp(F0 · tint_c, 1, s),
+    s = fresnel_factor(F, F0), and the refraction 1 − F_c (Cycles' generalised Schlick with
+    reflection_tint = the tint): r_c = F_c / F, t_c = (1 − F_c)/(1 − F).  White tint: 1s."""
+    g0, g1, g2 = mt[m, L.MT_GTINT], mt[m, L.MT_GTINT + 1], mt[m, L.MT_GTINT + 2]
+    if g0 == 0.0 and g1 == 0.0 and g2 == 0.0:
+        return 1.0, 1.0, 1.0, 1.0, 1.0, 1.0
+    eta = mt[m, L.MT_ETA]
+    f0 = ((eta - 1.0) / (eta + 1.0)) ** 2
+    sf = fresnel_factor(F, f0)
+    c0, c1, c2 = tinted_fresnel(sf, f0 * (1.0 + g0)), tinted_fresnel(sf, f0 * (1.0 + g1)), \
+        tinted_fresnel(sf, f0 * (1.0 + g2))
+    ir = 1.0 / F if F > 0.0 else 0.0
+    it = 1.0 / (1.0 - F) if F < 1.0 else 0.0
+    return c0 * ir, c1 * ir, c2 * ir, (1.0 - c0) * it, (1.0 - c1) * it, (1.0 - c2) * it
+
+
+@nb.njit(cache=True, inline=INLINE, error_model="numpy")
 def metal_fresnel(c, w, b, oh):
     """The metal lobe's Fresnel of one channel: c + (1 − c) w (w = (1 − cosθ)^5 × the Schlick
     fraction) minus the F82-tint term b cosθ (1 − cosθ)^6, clamped to [0, 1] (Cycles'
@@ -290,7 +332,7 @@ def metal_fresnel(c, w, b, oh):
 
 
 @nb.njit(cache=True, inline=INLINE, error_model="numpy")
-def _probs(mt, m, woz):
+def _probs(mt, m, woz, cmu):
     """(p_metal, p_glass, p_spec, p_diff, p_transparent, p_sheen, diffuse weight,
     specular MS factor, (1 − E)/E, E_avg, sheen layering factor, sheen a, b, albedo,
     p_coat, g_r, g_g, g_b, coat MS factor): lobe-selection probabilities and the
@@ -339,7 +381,7 @@ def _probs(mt, m, woz):
         + luminance(mt[m, L.MT_DIFF], mt[m, L.MT_DIFF + 1], mt[m, L.MT_DIFF + 2]) \
         + _transl_lum(mt, m)
     pt = luminance(mt[m, L.MT_TRANSP], mt[m, L.MT_TRANSP + 1], mt[m, L.MT_TRANSP + 2])
-    pc, gr, gg, gb, ms_c = _coat_layer(mt, m, woz)
+    pc, gr, gg, gb, ms_c = _coat_layer(mt, m, cmu)
     pc *= below                                 # the coat lies under the sheen (Cycles' order)
     if gr != 1.0 or gg != 1.0 or gb != 1.0:     # the lobes under the coat, by its factor's luminance
         lg = luminance(gr, gg, gb)
@@ -444,8 +486,9 @@ def principled_eval(mt, m, front, wox, woy, woz, wix, wiy, wiz):
     """(fr, fg, fb, pdf) of the non-delta lobes; wo above the surface."""
     if woz <= 0.0:
         return 0.0, 0.0, 0.0, 0.0
+    cn, cnx, cny, cnz, cmu = _coat_normal(mt, m, wox, woy, woz)
     pm, pg, ps, pd, _pt, psh, kdw, ms_s, missing, eavg, below, sa, sb, salb, pc, gr, gg, gb, ms_c, \
-        msr, msg, msb = _probs(mt, m, woz)
+        msr, msg, msb = _probs(mt, m, woz, cmu)
     alpha = mt[m, L.MT_ALPHA]
     delta = mt[m, L.MT_DELTA] > 0.0
     metal = mt[m, L.MT_METAL]
@@ -476,7 +519,11 @@ def principled_eval(mt, m, front, wox, woy, woz, wix, wiy, wiz):
                 fb += k * bb + mt[m, L.MT_DIFF + 2] * INV_PI
             pdf += pd * (1.0 - q) * wiz * INV_PI
         if not delta and (pm > 0.0 or ps > 0.0):
-            f0, p0, oh = ggx_reflect_eval(wox, woy, woz, wix, wiy, wiz, alpha)
+            k_an = 1.0 + mt[m, L.MT_ASPECT]
+            if k_an != 1.0:          # anisotropic: α_x = α / k along the tangent (local x)
+                f0, p0, oh = ggx_aniso_reflect_eval(wox, woy, woz, wix, wiy, wiz, alpha / k_an, alpha * k_an)
+            else:
+                f0, p0, oh = ggx_reflect_eval(wox, woy, woz, wix, wiy, wiz, alpha)
             if f0 > 0.0:
                 if pm > 0.0:
                     mf = mt[m, L.MT_MFRES]
@@ -506,15 +553,16 @@ def principled_eval(mt, m, front, wox, woy, woz, wix, wiy, wiz):
                     pdf += ps * p0
     if not delta and pg > 0.0:
         eta = mt[m, L.MT_ETA] if front else 1.0 / mt[m, L.MT_ETA]
-        f_r, f_t, p = ggx_glass_eval(wox, woy, woz, wix, wiy, wiz, alpha, eta)
+        f_r, f_t, p, F = ggx_glass_eval_fresnel(wox, woy, woz, wix, wiy, wiz, alpha, eta)
         if f_r > 0.0 or f_t > 0.0:
             wg = mt[m, L.MT_WGLASS] * below
             sr = sg = sb = 1.0
             if mt[m, L.MT_MS] > 0.0:
                 sr, sg, sb = _glass_ms(mt, m, math.sqrt(alpha), woz, eta)
-            fr += wg * (f_r * mt[m, L.MT_GRCOL] + f_t * mt[m, L.MT_TCOL]) * sr
-            fg += wg * (f_r * mt[m, L.MT_GRCOL + 1] + f_t * mt[m, L.MT_TCOL + 1]) * sg
-            fb += wg * (f_r * mt[m, L.MT_GRCOL + 2] + f_t * mt[m, L.MT_TCOL + 2]) * sb
+            rr, rg, rb, tr, tg, tb = _glass_tint(mt, m, F)
+            fr += wg * (f_r * mt[m, L.MT_GRCOL] * rr + f_t * mt[m, L.MT_TCOL] * tr) * sr
+            fg += wg * (f_r * mt[m, L.MT_GRCOL + 1] * rg + f_t * mt[m, L.MT_TCOL + 1] * tg) * sg
+            fb += wg * (f_r * mt[m, L.MT_GRCOL + 2] * rb + f_t * mt[m, L.MT_TCOL + 2] * tb) * sb
         pdf += pg * p
     if gr != 1.0 or gg != 1.0 or gb != 1.0:
         fr *= gr                     # the lobes under the coat (their pdfs carry it in pm..pd)
@@ -523,7 +571,15 @@ def principled_eval(mt, m, front, wox, woy, woz, wix, wiy, wiz):
     if pc > 0.0 and wiz > 0.0:
         ac = mt[m, L.MT_COAT_ALPHA]
         if ac * ac > L.DELTA_ALPHA2:
-            f0, p0, oh = ggx_reflect_eval(wox, woy, woz, wix, wiy, wiz, ac)
+            if cn:                   # the coat's own normal: its lobe in its own frame
+                tx, ty, tz, bx, by, bz = make_frame(cnx, cny, cnz)
+                f0, p0, oh = ggx_reflect_eval(wox * tx + woy * ty + woz * tz, wox * bx + woy * by + woz * bz,
+                                              cmu, wix * tx + wiy * ty + wiz * tz,
+                                              wix * bx + wiy * by + wiz * bz,
+                                              wix * cnx + wiy * cny + wiz * cnz, ac)
+                f0 *= max(wix * cnx + wiy * cny + wiz * cnz, 0.0) / wiz    # its cosine, not the row's
+            else:
+                f0, p0, oh = ggx_reflect_eval(wox, woy, woz, wix, wiy, wiz, ac)
             if f0 > 0.0:
                 k = mt[m, L.MT_COAT] * below * f0 * fresnel_dielectric(oh, mt[m, L.MT_COAT_ETA]) * ms_c
                 fr += k
@@ -551,8 +607,9 @@ def principled_sample(mt, m, front, wox, woy, woz, u1, u2, u3):
     a delta lobe; flags 0 (and zero weight) when no direction was produced."""
     if woz <= 0.0:
         return 0.0, 0.0, 1.0, 0.0, 0.0, 0.0, 0.0, 0
+    cn, cnx, cny, cnz, cmu = _coat_normal(mt, m, wox, woy, woz)
     pm, pg, ps, pd, pt, psh, kdw, _ms, _miss, _eavg, below, sa, sb, _salb, pc, gr, gg, gb, _msc, \
-        _mr, _mg, _mb = _probs(mt, m, woz)
+        _mr, _mg, _mb = _probs(mt, m, woz, cmu)
     delta = mt[m, L.MT_DELTA] > 0.0
     alpha = mt[m, L.MT_ALPHA]
     metal = mt[m, L.MT_METAL]
@@ -561,9 +618,19 @@ def principled_sample(mt, m, front, wox, woy, woz, u1, u2, u3):
     if u3 < pc:                  # the coat: GGX reflection of its own alpha and IOR
         ac = mt[m, L.MT_COAT_ALPHA]
         if ac * ac <= L.DELTA_ALPHA2:
-            k = mt[m, L.MT_COAT] * below * fresnel_dielectric(woz, mt[m, L.MT_COAT_ETA]) / pc
+            k = mt[m, L.MT_COAT] * below * fresnel_dielectric(cmu, mt[m, L.MT_COAT_ETA]) / pc
+            if cn:                   # the mirror about the coat's normal
+                return (2.0 * cmu * cnx - wox, 2.0 * cmu * cny - woy, 2.0 * cmu * cnz - woz, k, k, k, 0.0,
+                        LOBE_GLOSSY | LOBE_DELTA)
             return -wox, -woy, woz, k, k, k, 0.0, LOBE_GLOSSY | LOBE_DELTA
-        wix, wiy, wiz, ok = ggx_reflect_sample(wox, woy, woz, ac, u1, u2)
+        if cn:
+            tx, ty, tz, bx, by, bz = make_frame(cnx, cny, cnz)
+            lx, ly, lz, ok = ggx_reflect_sample(wox * tx + woy * ty + woz * tz, wox * bx + woy * by + woz * bz,
+                                                cmu, ac, u1, u2)
+            wix, wiy, wiz = lx * tx + ly * bx + lz * cnx, lx * ty + ly * by + lz * cny, lx * tz + ly * bz + lz * cnz
+            ok = ok and wiz > 0.0
+        else:
+            wix, wiy, wiz, ok = ggx_reflect_sample(wox, woy, woz, ac, u1, u2)
         if not ok:
             return 0.0, 0.0, 1.0, 0.0, 0.0, 0.0, 0.0, 0
         fr, fg, fb, pdf = principled_eval(mt, m, front, wox, woy, woz, wix, wiy, wiz)
@@ -600,7 +667,11 @@ def principled_sample(mt, m, front, wox, woy, woz, u1, u2, u3):
                         k * tinted_fresnel(sf, fz * (1.0 + t2)) * gb, 0.0, LOBE_GLOSSY | LOBE_DELTA)
             k = mt[m, L.MT_WLAYER] * below * fd / ps
             return wix, wiy, wiz, k * gr, k * gg, k * gb, 0.0, LOBE_GLOSSY | LOBE_DELTA
-        wix, wiy, wiz, ok = ggx_reflect_sample(wox, woy, woz, alpha, u1, u2)
+        k_an = 1.0 + mt[m, L.MT_ASPECT]
+        if k_an != 1.0:
+            wix, wiy, wiz, ok = ggx_aniso_reflect_sample(wox, woy, woz, alpha / k_an, alpha * k_an, u1, u2)
+        else:
+            wix, wiy, wiz, ok = ggx_reflect_sample(wox, woy, woz, alpha, u1, u2)
         if not ok:
             return 0.0, 0.0, 1.0, 0.0, 0.0, 0.0, 0.0, 0
         flags = LOBE_GLOSSY
@@ -609,11 +680,13 @@ def principled_sample(mt, m, front, wox, woy, woz, u1, u2, u3):
         wg = mt[m, L.MT_WGLASS] * below / pg
         if delta:
             wix, wiy, wiz, w, refr = dielectric_sample(wox, woy, woz, eta, u)
+            rr, rg, rb, tr, tg, tb = _glass_tint(mt, m, fresnel_dielectric(woz, eta))
             if refr:
-                return (wix, wiy, wiz, wg * w * mt[m, L.MT_TCOL] * gr, wg * w * mt[m, L.MT_TCOL + 1] * gg,
-                        wg * w * mt[m, L.MT_TCOL + 2] * gb, 0.0, LOBE_TRANSMIT | LOBE_DELTA)
-            return (wix, wiy, wiz, wg * mt[m, L.MT_GRCOL] * gr, wg * mt[m, L.MT_GRCOL + 1] * gg,
-                    wg * mt[m, L.MT_GRCOL + 2] * gb, 0.0, LOBE_GLOSSY | LOBE_DELTA)
+                return (wix, wiy, wiz, wg * w * mt[m, L.MT_TCOL] * tr * gr,
+                        wg * w * mt[m, L.MT_TCOL + 1] * tg * gg,
+                        wg * w * mt[m, L.MT_TCOL + 2] * tb * gb, 0.0, LOBE_TRANSMIT | LOBE_DELTA)
+            return (wix, wiy, wiz, wg * mt[m, L.MT_GRCOL] * rr * gr, wg * mt[m, L.MT_GRCOL + 1] * rg * gg,
+                    wg * mt[m, L.MT_GRCOL + 2] * rb * gb, 0.0, LOBE_GLOSSY | LOBE_DELTA)
         wix, wiy, wiz, ok, refr = ggx_glass_sample(wox, woy, woz, alpha, eta, u1, u2, u)
         if not ok:
             return 0.0, 0.0, 1.0, 0.0, 0.0, 0.0, 0.0, 0

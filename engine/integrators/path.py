@@ -118,7 +118,9 @@ from ..shader.hit import (RAY_CAMERA, RAY_DIFFUSE, RAY_GLOSSY, RAY_REFLECT, RAY_
                           RAY_TRANSMIT, SD_SIZE, set_depths)
 from ..shader.closure import CL_SIZE
 from ..shader.svm import shade_hit, world_radiance
-from ..bsdf.layout import MT_DIFF, MT_F82B, MT_MCOL, MT_MFRES, MT_N, MT_SIZE, MT_STINT, MT_TRANSL, MT_WLAYER
+from ..bsdf.frame import tangent_frame
+from ..bsdf.layout import (MT_ASPECT, MT_COATN, MT_DIFF, MT_F82B, MT_MCOL, MT_MFRES, MT_N, MT_SIZE, MT_STINT, MT_TANG,
+                           MT_TRANSL, MT_WLAYER)
 from ..bsdf.principled import coat_albedo, coat_emission_ratio
 from .._jit import INLINE
 from ..world import W_PROG, world_pdf
@@ -301,6 +303,28 @@ def _clamp_light(r, g, b, limit):
     return r, g, b
 
 
+@nb.njit(cache=True, inline=INLINE, error_model="numpy")
+def _shading_frame(tab, mi, nx, ny, nz):
+    """The local frame (t, b) about n: an anisotropic row's x axis follows its tangent
+    (MT_TANG, Cycles' make_orthonormals_tangent), any other row's is make_frame's."""
+    if tab[mi, MT_ASPECT] != 0.0:
+        return tangent_frame(nx, ny, nz, tab[mi, MT_TANG], tab[mi, MT_TANG + 1], tab[mi, MT_TANG + 2])
+    return make_frame(nx, ny, nz)
+
+
+@nb.njit(cache=True, error_model="numpy")
+def _coat_frame_row(tab, mi, row, tx, ty, tz, bx, by, bz, nx, ny, nz):
+    """(row, 1): a copy of tab[mi] in row[1] with its coat's own normal (MT_COATN, world space)
+    written in the local shading frame (t, b, n), which the BSDF reads (principled._coat_normal)."""
+    for k in range(row.shape[1]):
+        row[1, k] = tab[mi, k]
+    x, y, z = tab[mi, MT_COATN], tab[mi, MT_COATN + 1], tab[mi, MT_COATN + 2]
+    row[1, MT_COATN] = x * tx + y * ty + z * tz
+    row[1, MT_COATN + 1] = x * bx + y * by + z * bz
+    row[1, MT_COATN + 2] = x * nx + y * ny + z * nz
+    return row, 1
+
+
 @nb.njit(cache=True, error_model="numpy")
 def _light_path_row(tab, mi, row, ray, min_pdf, caustics, filter_glossy):
     """(table, index) of the BSDF at a hit after Cycles' light-path tricks, applied to a
@@ -326,7 +350,11 @@ def _light_path_row(tab, mi, row, ray, min_pdf, caustics, filter_glossy):
     blur = 0.0
     if filter_glossy > 0.0 and min_pdf < filter_glossy and t == BSDF_PRINCIPLED:
         blur = 0.5 * math.sqrt(1.0 - min_pdf / filter_glossy)
-    if not (drop_refl or drop_refr or blur > tab[mi, MT_ALPHA]
+    amin = tab[mi, MT_ALPHA]                   # the smaller of α_x, α_y
+    if tab[mi, MT_ASPECT] != 0.0:
+        ka = 1.0 + tab[mi, MT_ASPECT]
+        amin = amin * min(ka, 1.0 / ka)
+    if not (drop_refl or drop_refr or blur > amin
             or (tab[mi, MT_COAT] > 0.0 and blur > tab[mi, MT_COAT_ALPHA])):
         return tab, mi
     for k in range(row.shape[1]):
@@ -350,11 +378,17 @@ def _light_path_row(tab, mi, row, ray, min_pdf, caustics, filter_glossy):
         row[0, MT_TCOL] = row[0, MT_TCOL + 1] = row[0, MT_TCOL + 2] = 0.0
     if drop_refl and drop_refr:
         row[0, MT_WGLASS] = 0.0
-    if blur > row[0, MT_ALPHA]:
+    if blur > amin:
         if row[0, MT_DELTA] > 0.0:
             row[0, MT_MS] = 0.0
-        row[0, MT_ALPHA] = blur
-        row[0, MT_DELTA] = 1.0 if blur * blur <= DELTA_ALPHA2 else 0.0
+        if row[0, MT_ASPECT] != 0.0:           # each of α_x, α_y raised to the blur (Cycles)
+            ka = 1.0 + row[0, MT_ASPECT]
+            ax, ay = max(row[0, MT_ALPHA] / ka, blur), max(row[0, MT_ALPHA] * ka, blur)
+            row[0, MT_ALPHA] = math.sqrt(ax * ay)
+            row[0, MT_ASPECT] = math.sqrt(ay / ax) - 1.0
+        else:
+            row[0, MT_ALPHA] = blur
+        row[0, MT_DELTA] = 1.0 if row[0, MT_ALPHA] * row[0, MT_ALPHA] <= DELTA_ALPHA2 else 0.0
     if blur > row[0, MT_COAT_ALPHA]:
         row[0, MT_COAT_ALPHA] = blur
     return row, 0
@@ -614,8 +648,11 @@ def _trace_sample(bvh, cam, table, verts, tris, shn, smooth, mat, mt, shade, sd,
                     tlim = max(tlim - t, 0.0)
                 continue
             break
-        # local shading frame
-        tx, ty, tz, bx, by, bz = make_frame(nx, ny, nz)
+        # local shading frame (its x axis along the row's tangent when the lobes are anisotropic)
+        tx, ty, tz, bx, by, bz = _shading_frame(tab, mi, nx, ny, nz)
+        if tab[mi, MT_COAT] > 0.0 and (tab[mi, MT_COATN] != 0.0 or tab[mi, MT_COATN + 1] != 0.0
+                                       or tab[mi, MT_COATN + 2] != 0.0):
+            tab, mi = _coat_frame_row(tab, mi, row, tx, ty, tz, bx, by, bz, nx, ny, nz)
         wox, woy, woz = -(dx * tx + dy * ty + dz * tz), -(dx * bx + dy * by + dz * bz), \
             -(dx * nx + dy * ny + dz * nz)
         # transparent pass-throughs are not bounces but must not reuse a bounce's numbers
@@ -777,7 +814,7 @@ def _path_rows(bvh, cam, table, verts, tris, shn, smooth, mat, mt, shade, nregs,
         sd = np.zeros(SD_SIZE)                # per-row shading scratch (node materials)
         regs = np.zeros(nregs)
         cl = np.zeros(CL_SIZE)
-        row = np.zeros((1, MT_SIZE))
+        row = np.zeros((2, MT_SIZE))          # [1]: the per-hit copy with a local coat normal
         lrow = np.zeros((1, MT_SIZE))         # light / shadow-ray evaluations: row stays the hit's
         nr = 0
         for x in range(x0, x1):
@@ -965,7 +1002,10 @@ def _trace_sample_spectral(bvh, cam, table, verts, tris, shn, smooth, mat, mt, m
             tab[mi, MT_F0] = f0
         if caustics != 0 or fglossy > 0.0:        # Cycles' light-path tricks: only when asked
             tab, mi = _light_path_row(tab, mi, row, dray, min_pdf, caustics, fglossy)
-        tx, ty, tz, bx, by, bz = make_frame(nx, ny, nz)
+        tx, ty, tz, bx, by, bz = _shading_frame(tab, mi, nx, ny, nz)
+        if tab[mi, MT_COAT] > 0.0 and (tab[mi, MT_COATN] != 0.0 or tab[mi, MT_COATN + 1] != 0.0
+                                       or tab[mi, MT_COATN + 2] != 0.0):
+            tab, mi = _coat_frame_row(tab, mi, row, tx, ty, tz, bx, by, bz, nx, ny, nz)
         wox, woy, woz = -(dx * tx + dy * ty + dz * tz), -(dx * bx + dy * by + dz * bz), \
             -(dx * nx + dy * ny + dz * nz)
         base = DIM_BOUNCE + DIMS_PER_BOUNCE * bounce
@@ -1101,7 +1141,7 @@ def _path_rows_spectral(bvh, cam, table, verts, tris, shn, smooth, mat, mt, disp
         sd = np.zeros(SD_SIZE)
         regs = np.zeros(nregs)
         cl = np.zeros(CL_SIZE)
-        row = np.zeros((1, MT_SIZE))
+        row = np.zeros((2, MT_SIZE))          # [1]: the per-hit copy with a local coat normal
         lrow = np.zeros((1, MT_SIZE))         # light / shadow-ray evaluations: row stays the hit's
         nr = 0
         mtl = mt.copy()                       # per-row table: η of dispersive glass at λ_hero

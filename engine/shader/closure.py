@@ -21,8 +21,11 @@ Principled BSDF    alpha a: transparent += w(1−a), then w ×= a; metal += w m 
                    this closure's emission by its factor at normal incidence (the
                    classic modes and radiosity keep that; PATH multiplies by the
                    view-dependent ratio wherever it sees an emitter, as Cycles 5.0.1
-                   does: principled.coat_emission_ratio); a linked Coat Normal is not
-                   used (one normal per row; compiler warning).  Sheen Weight s > 1e-5:
+                   does: principled.coat_emission_ratio); the coat has its own normal
+                   (Coat Normal; unlinked: the shading normal, as Cycles' LINK_NORMAL,
+                   so a bumped base under a smooth coat keeps the coat smooth) where it
+                   differs from the row's (MT_COATN; PATH; weight-averaged; the classic
+                   modes use the row's normal).  Sheen Weight s > 1e-5:
                    sheen += w s · Sheen Tint (microfiber, Sheen Roughness) on top of the
                    coat: the coat and the lobes below it (metal, glass, layer) are scaled per
                    wo by clamp(1 − L · albedo(μ), 0, 1), L = max(s · tint) (Cycles'
@@ -32,12 +35,20 @@ Principled BSDF    alpha a: transparent += w(1−a), then w ×= a; metal += w m 
                    Lambert base).  Specular Tint t (Cycles 4.x/5.x): the layer's
                    Fresnel is F0·t at normal incidence rising to white at grazing
                    (MT_STINT), the metal's edge tint is the F82 model with min(t, 1)
-                   (MT_F82B); on the glass part it is not modelled (compiler warning).
-                   Anisotropy is left out (compiler warning).
+                   (MT_F82B); on the glass part the reflection's Fresnel is F0·t rising to
+                   white and the refraction takes 1 − that (MT_GTINT).
+                   Anisotropic a > 0 (with Anisotropic Rotation and Tangent, default the
+                   Geometry node's Tangent, as Cycles links it): the metal and layer
+                   lobes get α_x = r²/k along the rotated tangent, α_y = r² k,
+                   k = sqrt(1 − 0.9 a) (MT_ASPECT, MT_TANG; PATH); the glass and coat
+                   lobes stay isotropic (Cycles); the classic modes use α = r²
+                   (sqrt(α_x α_y)), their Phong lobes have no axis.
 Diffuse BSDF       bare diffuse += w colour; roughness σ > 0: Cycles' Oren–Nayar (Fujii's
                    improved model with the OpenPBR multiple-scattering term; σ
                    weight-averaged over the Diffuse BSDFs of a material)
-Glossy BSDF        metal += w with colour as a plain tint (no Fresnel, as Cycles)
+Glossy BSDF        metal += w with colour as a plain tint (no Fresnel, as Cycles);
+(and Anisotropic)  Anisotropy a (|a| > 1e-4, clamped to ±0.99) with Rotation and Tangent:
+                   α_x = r²(1 − a), α_y = r²/(1 − a) (a < 0: r²/(1 + a), r²(1 + a))
 Glass BSDF         glass += w, reflection and refraction tinted by the colour
 Refraction BSDF    as Glass (its reflection is not removed: approximate)
 Transparent BSDF   transparent += w colour
@@ -60,7 +71,10 @@ value (one GGX lobe per kind), and one shading normal (weight-averaged) serves
 all lobes.  The coat is the exception to "exact": it layers over the whole row,
 so in Mix(coated Principled, other closure) the other closure is attenuated
 too (by 1 − w c A instead of not at all; exact for one coated Principled of
-weight 1, energy-conserving always).
+weight 1, energy-conserving always).  Anisotropy is the other: the row's GGX
+lobes share one aspect k (the weight-geometric mean over the GGX closures, the
+isotropic ones counting k = 1) and one tangent (the weighted sum of the
+anisotropic closures' tangents).
 """
 import math
 
@@ -86,7 +100,13 @@ CL_COW, CL_COR, CL_COIOR, CL_COTINT = 47, 48, 49, 50
 CL_SHK, CL_SHL = 53, 54
 # Principled Specular Tint: Σ w_layer · (tint − 1) (3); the metal's F82-tint term: Σ w_metal · b (3)
 CL_STINT, CL_F82B = 55, 58
-CL_SIZE = 61
+# anisotropy: Σ w · ln k of the anisotropic closures (k the aspect, α_x = α / k) and Σ w · tangent (3)
+CL_ALOG, CL_TANG = 61, 62
+# Principled Specular Tint of the glass part: Σ w_glass · (tint − 1) (3)
+CL_GTINT = 65
+# Principled Coat: Σ w·c · coat normal (3; the shading normal where Coat Normal is unlinked)
+CL_COATN = 68
+CL_SIZE = 71
 COAT_CUTOFF = 1e-5             # Cycles' CLOSURE_WEIGHT_CUTOFF: a smaller Coat Weight is no coat
 
 # classic row (the ray-tree and local modes' table): Phong 1975 coefficients
@@ -132,7 +152,7 @@ def _normal(cl, w, nx, ny, nz):
 def cl_principled(cl, w, r, g, b, metallic, rough, ior, alpha, nx, ny, nz, spec, trans, er, eg, eb,
                   estr, ms, drough=0.0, coat=0.0, coat_rough=0.03, coat_ior=1.5, ctr=1.0, ctg=1.0,
                   ctb=1.0, sheen_w=0.0, sheen_rough=0.5, sheen_r=1.0, sheen_g=1.0, sheen_b=1.0,
-                  tint_r=1.0, tint_g=1.0, tint_b=1.0):
+                  tint_r=1.0, tint_g=1.0, tint_b=1.0, cnx=0.0, cny=0.0, cnz=0.0):
     if w <= 0.0:
         return
     a = min(max(alpha, 0.0), 1.0)
@@ -161,6 +181,7 @@ def cl_principled(cl, w, r, g, b, metallic, rough, ior, alpha, nx, ny, nz, spec,
         # Specular Tint (Cycles 4.x/5.x): the dielectric layer's F0 times the tint (its F90
         # stays white), and the metal's F82 tint min(tint, 1) over the clamped base colour
         _add3(cl, CL_STINT, wl, tint_r - 1.0, tint_g - 1.0, tint_b - 1.0)
+        _add3(cl, CL_GTINT, wg, tint_r - 1.0, tint_g - 1.0, tint_b - 1.0)
         if wm > 0.0:
             _add3(cl, CL_F82B, wm, f82_tint_b(min(r, 1.0), min(tint_r, 1.0)),
                   f82_tint_b(min(g, 1.0), min(tint_g, 1.0)), f82_tint_b(min(b, 1.0), min(tint_b, 1.0)))
@@ -175,6 +196,7 @@ def cl_principled(cl, w, r, g, b, metallic, rough, ior, alpha, nx, ny, nz, spec,
         ctr, ctg, ctb = min(max(ctr, 0.0), 1.0), min(max(ctg, 0.0), 1.0), min(max(ctb, 0.0), 1.0)
         wc = w * c
         cl[CL_COW] += wc
+        _add3(cl, CL_COATN, wc, cnx, cny, cnz)
         cl[CL_COR] += wc * cr
         cl[CL_COIOR] += wc * ci
         _add3(cl, CL_COTINT, wc, ctr, ctg, ctb)
@@ -194,6 +216,18 @@ def cl_principled(cl, w, r, g, b, metallic, rough, ior, alpha, nx, ny, nz, spec,
         cl[CL_SHW] += w * sw
         cl[CL_SHR] += w * sw * min(max(sheen_rough, 0.0), 1.0)
         cl[CL_SHL] += w * max(sr, max(sg, sb))
+
+
+@nb.njit(cache=True, error_model="numpy")
+def cl_aniso(cl, w, k, tx, ty, tz):
+    """An anisotropic Principled / Glossy closure of weight w: its aspect k (α_x = α / k along
+    the world tangent t, α_y = α k) joins the weight-averaged ln k of the GGX lobes (the
+    isotropic ones count with ln 1 = 0, as their roughness joins the averaged roughness) and
+    its tangent the weighted tangent sum."""
+    if w <= 0.0 or k <= 0.0 or (tx == 0.0 and ty == 0.0 and tz == 0.0):
+        return
+    cl[CL_ALOG] += w * math.log(k)
+    _add3(cl, CL_TANG, w, tx, ty, tz)
 
 
 @nb.njit(cache=True, error_model="numpy")
@@ -303,6 +337,7 @@ def finish(cl, row, m):
         row[m, L.MT_EMIT + k] = cl[CL_EMIT + k]
         row[m, L.MT_STINT + k] = cl[CL_STINT + k] / wl if wl > 0.0 else 0.0
         row[m, L.MT_F82B + k] = cl[CL_F82B + k] / wm if wm > 0.0 else 0.0
+        row[m, L.MT_GTINT + k] = cl[CL_GTINT + k] / wg if wg > 0.0 else 0.0
     row[m, L.MT_DWT] = cl[CL_DW]
     shw = cl[CL_SHW]
     if shw > 0.0:
@@ -323,6 +358,14 @@ def finish(cl, row, m):
     alpha = rough * rough
     row[m, L.MT_ALPHA] = alpha
     row[m, L.MT_DELTA] = 1.0 if alpha * alpha <= L.DELTA_ALPHA2 else 0.0
+    if cl[CL_ALOG] != 0.0 and cl[CL_RW] > 0.0:
+        tx, ty, tz = cl[CL_TANG], cl[CL_TANG + 1], cl[CL_TANG + 2]
+        ln = math.sqrt(tx * tx + ty * ty + tz * tz)
+        if ln > 1e-12:
+            row[m, L.MT_ASPECT] = math.exp(cl[CL_ALOG] / cl[CL_RW]) - 1.0
+            row[m, L.MT_TANG] = tx / ln
+            row[m, L.MT_TANG + 1] = ty / ln
+            row[m, L.MT_TANG + 2] = tz / ln
     row[m, L.MT_METAL] = wm
     row[m, L.MT_WLAYER] = wl
     row[m, L.MT_WGLASS] = wg
@@ -339,6 +382,12 @@ def finish(cl, row, m):
         row[m, L.MT_COAT_ETA] = max(cl[CL_COIOR] / cow, 1.0)
         for k in range(3):
             row[m, L.MT_COAT_TINT + k] = min(max(cl[CL_COTINT + k] / cow, 0.0), 1.0)
+        x, y, z = cl[CL_COATN], cl[CL_COATN + 1], cl[CL_COATN + 2]
+        ln = math.sqrt(x * x + y * y + z * z)
+        if ln > 1e-12:                 # kept only where it differs from the row's normal (svm.eval_closure)
+            row[m, L.MT_COATN] = x / ln
+            row[m, L.MT_COATN + 1] = y / ln
+            row[m, L.MT_COATN + 2] = z / ln
     a = max(alpha, 1e-4)
     n = 2.0 / (a * a) - 2.0
     row[m, L.MT_N] = max(n, 1.0)
@@ -395,7 +444,7 @@ def classic_row(bsdf, m, out, o):
     Principled sheen scales the layer and metal parts of kd and ks by 1 − MT_SHEEN_L · Ā;
     (the Phong exponent whose lobe width matches GGX α; α = max(r², 0.01)),
     roughness < 0.05: the specular part is ideal, mirror = ks and ks = 0;
-    transmittance = W_glass · tint + transparent, mirror += W_glass · F0.
+    transmittance = W_glass · tint + transparent, mirror += W_glass · min(F0 · Specular Tint, 1).
 
     A Principled Coat (weight c, IOR η_c, roughness r_c, tint t) adds c · F0(η_c) to
     mirror (r_c < 0.05) or to ks, and scales every other term but the transparent one
@@ -430,7 +479,7 @@ def classic_row(bsdf, m, out, o):
         mirror = 0.0
         if ideal:
             mirror, ks = ks, 0.0
-        mirror += f0 * wg
+        mirror += min(f0 * (1.0 + bsdf[m, L.MT_GTINT + k]), 1.0) * wg
         trans = wg * bsdf[m, L.MT_TCOL + k]
         if c > 0.0:                    # under the coat
             g = coat_under(bsdf, m, k)

@@ -145,6 +145,11 @@ class _Compiler:
             self.attr_into("uv:", 2, out, where)
         elif what == "@GENERATED":
             self.attr_into("generated", 3, out, where)
+        elif what == "@T" and self.world:
+            return self.alloc(3, [0.0, 0.0, 0.0], known=True)
+        elif what == "@T":             # Cycles' default link: the Geometry node's Tangent
+            self.emit(N.OP_TANGENT, N.TANGENT_DEFAULT, 0, out, self.attrs.get("generated", (-1, 0))[0],
+                      writes=(out, out + 3))
         else:
             raise ValueError(f"{where}: unknown implicit default {what!r}")
         self.memo[key] = out
@@ -258,6 +263,14 @@ class _Compiler:
             self.left_out.add("Sky Texture HOSEK_WILKIE (needs Hosek-Wilkie's fitted coefficient "
                               "tables, not carried: reads 0)")
             self.warn(f"{where}: sky type HOSEK_WILKIE is not modelled: reads 0")
+        if spec.op == N.OP_GEOMETRY:
+            # the Tangent output: the Generated column (-1: none, dPdu) when read, else -2
+            extra = self.attrs.get("generated", (-1, 0))[0] if (name, "Tangent") in self.linked else -2
+        if spec.op == N.OP_TANGENT:
+            key = ("tangent:" + str(params.get("uv_map", ""))) if param == N.TANGENT_UV else "generated"
+            extra = self.attrs.get(key, (-1, 0))[0]
+            if extra < 0 and param == N.TANGENT_UV:
+                self.warn(f"{where}: no tangents '{key}' exported: reads 0 (as Cycles)")
         extra2 = 0
         if spec.op == N.OP_NORMAL_MAP:
             # the interpolated corner normals (object space) the tangent frame is built on
@@ -276,15 +289,30 @@ class _Compiler:
         self.memo[key] = out
         return out
 
+    def _isotropic(self, spec, srcs):
+        """Whether the closure's Anisotropic / Anisotropy input, compiled already into
+        ``srcs``, is a constant that Cycles treats as isotropic (0; Glossy: |a| <= 1e-4)."""
+        for j, (ident, _kind, _d) in enumerate(spec.inputs[:len(srcs)]):
+            if ident in ("Anisotropic", "Anisotropy"):
+                r = srcs[j]
+                return bool(self.known[r]) and abs(self.regs[r]) <= 1e-4
+        return True
+
     def inputs(self, nd, spec, where):
         """Contiguous input block of a node; (base, every input known).  A
         closure's unlinked Normal is (0, 0, 0): the evaluator then takes the
         shading normal, so the closure stays constant-foldable."""
         given = nd.get("inputs") or {}
-        srcs = [self.value(given.get(ident), kind,
-                           ZERO3 if (spec.closure and default == "@N") else default,
-                           f"{where} input '{ident}'")
-                for ident, kind, default in spec.inputs]
+        srcs = []
+        for ident, kind, default in spec.inputs:
+            if spec.closure and default == "@N":
+                default = ZERO3
+            elif default == "@T":
+                if self._isotropic(spec, srcs):
+                    default = ZERO3     # no anisotropy: the tangent is never read, keep it constant
+                else:
+                    self.uses.add("anisotropic")
+            srcs.append(self.value(given.get(ident), kind, default, f"{where} input '{ident}'"))
         base = len(self.regs)
         known = True
         for (ident, kind, _d), src in zip(spec.inputs, srcs):
@@ -408,15 +436,6 @@ class _Compiler:
                     else:
                         self.warn(f"{here}: '{ident}' is not modelled (left out)")
                         self.left_out.add(f"Principled BSDF {ident}")
-            tint, trans = given.get("Specular Tint"), given.get("Transmission Weight")
-            tinted = tint is not None and (is_link(tint) or check_constant(tint, here)[:3] != (1.0, 1.0, 1.0))
-            if tinted and trans is not None and (is_link(trans) or check_constant(trans, here)[0] > 0.0):
-                self.warn(f"{here}: 'Specular Tint' on the transmission (glass) part is not modelled "
-                          "(its reflection stays white)")
-                self.left_out.add("Principled BSDF Specular Tint of the glass part")
-            if is_link(given.get("Coat Normal")):      # one shading normal per BSDF row
-                self.warn(f"{here}: 'Coat Normal' is linked: the coat is shaded with the base Normal")
-                self.left_out.add("Principled BSDF Coat Normal (the coat uses the base Normal)")
         in_base, _known = self.inputs(nd, spec, here)
         param, _ = spec.param(nd.get("params") or {}) if spec.param is not None else (0, 0)
         self.emit(spec.op, param, in_base, 0, weight)

@@ -33,7 +33,12 @@ import numpy as np
  OP_CL_PRINCIPLED, OP_CL_DIFFUSE, OP_CL_GLOSSY, OP_CL_GLASS, OP_CL_REFRACTION, OP_CL_TRANSPARENT,
  OP_CL_TRANSLUCENT, OP_CL_SHEEN, OP_CL_EMISSION, OP_CL_HOLDOUT, OP_CL_BACKGROUND,
  # appended (opcodes above keep their numbers)
- OP_TEX_ENV, OP_TEX_SKY) = range(63)
+ OP_TEX_ENV, OP_TEX_SKY, OP_TANGENT) = range(64)
+
+# OP_TANGENT param: radial about X / Y / Z of Generated, or the UV map's tangent; TANGENT_DEFAULT
+# is the Geometry node's Tangent (radial about Z, dPdu without Generated): what Cycles links to an
+# unlinked Tangent socket of a closure
+TANGENT_RADIAL_X, TANGENT_RADIAL_Y, TANGENT_RADIAL_Z, TANGENT_UV, TANGENT_DEFAULT = 0, 1, 2, 3, 4
 
 # OP_CONVERT kinds
 CONV_C2F, CONV_V2F = 0, 1
@@ -199,9 +204,10 @@ PRINCIPLED_INPUTS = [
     ("Emission Strength", F, 0.0), ("Coat Weight", F, 0.0), ("Sheen Weight", F, 0.0),
     ("Subsurface Weight", F, 0.0), ("Anisotropic", F, 0.0), ("Coat Roughness", F, 0.03),
     ("Coat IOR", F, 1.5), ("Coat Tint", C, WHITE), ("Sheen Roughness", F, 0.5),
-    ("Sheen Tint", C, WHITE), ("Weight", F, 1.0), ("Diffuse Roughness", F, 0.0)]
+    ("Sheen Tint", C, WHITE), ("Weight", F, 1.0), ("Diffuse Roughness", F, 0.0),
+    ("Anisotropic Rotation", F, 0.0), ("Tangent", V, "@T"), ("Coat Normal", V, "@N")]
 # inputs the closure models only approximately or not at all: warn when set
-PRINCIPLED_LEFT_OUT = {"Subsurface Weight": 0.0, "Anisotropic": 0.0}
+PRINCIPLED_LEFT_OUT = {"Subsurface Weight": 0.0}
 
 SPECS = {
     # ------------------------------------------------------------ values
@@ -274,6 +280,10 @@ SPECS = {
                                                ("True Normal", V), ("Incoming", V), ("Parametric", V),
                                                ("Backfacing", F), ("Pointiness", F),
                                                ("Random Per Island", F)], pure=False),
+    # Cycles' svm_node_tangent: radial about an axis of Generated, or the UV map's tangent
+    "TANGENT": NodeSpec(OP_TANGENT, [], [("Tangent", V)],
+                        lambda p: (TANGENT_UV if p.get("direction_type", "RADIAL") == "UV_MAP" else
+                                   {"X": 0, "Y": 1, "Z": 2}.get(p.get("axis", "Z"), 2), 0), pure=False),
     "TEX_COORD": NodeSpec(OP_TEXCOORD, [], [("Generated", V), ("Normal", V), ("UV", V), ("Object", V),
                                             ("Camera", V), ("Window", V), ("Reflection", V)], pure=False),
     "UVMAP": NodeSpec(OP_ATTR, [], [("UV", V)], pure=False),
@@ -340,7 +350,8 @@ SPECS = {
     "BSDF_DIFFUSE": NodeSpec(OP_CL_DIFFUSE, [("Color", C, GREY), ("Roughness", F, 0.0),
                                             ("Normal", V, "@N")], [("BSDF", S)], closure=True),
     "BSDF_GLOSSY": NodeSpec(OP_CL_GLOSSY, [("Color", C, GREY), ("Roughness", F, 0.5),
-                                          ("Normal", V, "@N"), ("Anisotropy", F, 0.0)], [("BSDF", S)],
+                                          ("Normal", V, "@N"), ("Anisotropy", F, 0.0), ("Rotation", F, 0.0),
+                                          ("Tangent", V, "@T")], [("BSDF", S)],
                             lambda p: (int(p.get("distribution", "MULTI_GGX") == "MULTI_GGX"), 0),
                             closure=True),
     "BSDF_GLASS": NodeSpec(OP_CL_GLASS, [("Color", C, WHITE), ("Roughness", F, 0.0), ("IOR", F, 1.5),

@@ -19,6 +19,7 @@ import numpy as np
 from .._jit import INLINE
 from . import closure as CL
 from . import nodes as N
+from ..bsdf.layout import MT_COATN as L_COATN
 from .hit import fill_background, fill_sd  # noqa: E402
 from .hit import (RAY_BAKE, RAY_CAMERA, RAY_DIFFUSE, RAY_GLOSSY, RAY_REFLECT, RAY_SHADOW,
                   RAY_SINGULAR, RAY_TRANSMIT, SD_BACK, SD_DEPTH, SD_DIFF_DEPTH, SD_DPDU, SD_DPDV, SD_GLOSSY_DEPTH,
@@ -309,6 +310,77 @@ def _normal_map(space, regs, i, o, sd, cattr, col, ncol, objinfo):
 
 
 @nb.njit(cache=True, error_model="numpy")
+def _tangent(mode, sd, cattr, col, objinfo):
+    """Cycles' svm_node_tangent and primitive_tangent (the Geometry node's Tangent).
+
+    Radial (mode 0 / 1 / 2 about X / Y / Z): the Generated coordinate g (object space)
+    gives (0, −(g_z − ½), g_y − ½), (−(g_z − ½), 0, g_x − ½) or (−(g_y − ½), g_x − ½, 0),
+    taken to world space as a normal is (the inverse transpose, as Cycles'
+    object_normal_transform); without Generated the hit position stands in for g.
+    UV map (3): the exported tangent of that map (world space; a traced instance's
+    through its matrix).  The Geometry default (4): radial about Z, or the normalised
+    triangle edge dPdu (p1 − p0) without Generated.  The result is the part of it
+    orthogonal to the shading normal N: N × normalize(t × N)."""
+    ob = int(sd[SD_OBJ])
+    has_ob = ob >= 0 and ob < objinfo.shape[0]
+    if mode == N.TANGENT_UV:
+        if col < 0 or sd[SD_PRIM] < 0.0:
+            return 0.0, 0.0, 0.0
+        tx, ty, tz = _attr(cattr, sd, col, 4, 0), _attr(cattr, sd, col, 4, 1), _attr(cattr, sd, col, 4, 2)
+        if sd[SD_INST] >= 0.0 and has_ob:
+            tx, ty, tz, _s = _instance_tangent(objinfo, ob, cattr, sd, col, 1.0)
+    elif mode == N.TANGENT_DEFAULT and (col < 0 or sd[SD_PRIM] < 0.0):
+        tx, ty, tz = _normalize(sd[SD_DPDU], sd[SD_DPDU + 1], sd[SD_DPDU + 2])
+        if tx == 0.0 and ty == 0.0 and tz == 0.0:
+            return 0.0, 0.0, 0.0
+    else:
+        if col >= 0 and sd[SD_PRIM] >= 0.0:
+            gx, gy, gz = _attr(cattr, sd, col, 3, 0), _attr(cattr, sd, col, 3, 1), _attr(cattr, sd, col, 3, 2)
+        else:
+            gx, gy, gz = sd[SD_P], sd[SD_P + 1], sd[SD_P + 2]
+        if mode == N.TANGENT_RADIAL_X:
+            tx, ty, tz = 0.0, -(gz - 0.5), gy - 0.5
+        elif mode == N.TANGENT_RADIAL_Y:
+            tx, ty, tz = -(gz - 0.5), 0.0, gx - 0.5
+        else:
+            tx, ty, tz = -(gy - 0.5), gx - 0.5, 0.0
+        if has_ob:
+            wx, wy, wz = _object_normal(objinfo, ob, tx, ty, tz)
+            if wx != 0.0 or wy != 0.0 or wz != 0.0:   # a singular (unset) matrix: object = world
+                tx, ty, tz = wx, wy, wz
+    nx, ny, nz = sd[SD_N], sd[SD_N + 1], sd[SD_N + 2]
+    cx, cy, cz = _normalize(ty * nz - tz * ny, tz * nx - tx * nz, tx * ny - ty * nx)
+    return ny * cz - nz * cy, nz * cx - nx * cz, nx * cy - ny * cx
+
+
+@nb.njit(cache=True, error_model="numpy")
+def _aniso_tangent(regs, t, nx, ny, nz, rot, sd):
+    """A closure's tangent input at regs[t:t+3] rotated about its normal (the shading
+    normal when the closure's Normal is the (0, 0, 0) default) by rot · 2π (Cycles'
+    rotate_around_axis: Rodrigues' formula)."""
+    tx, ty, tz = regs[t], regs[t + 1], regs[t + 2]
+    if rot == 0.0:
+        return tx, ty, tz
+    if nx == 0.0 and ny == 0.0 and nz == 0.0:
+        nx, ny, nz = sd[SD_N], sd[SD_N + 1], sd[SD_N + 2]
+    nx, ny, nz = _normalize(nx, ny, nz)
+    a = rot * 2.0 * math.pi
+    c, sn = math.cos(a), math.sin(a)
+    d = (nx * tx + ny * ty + nz * tz) * (1.0 - c)
+    return (tx * c + (ny * tz - nz * ty) * sn + nx * d, ty * c + (nz * tx - nx * tz) * sn + ny * d,
+            tz * c + (nx * ty - ny * tx) * sn + nz * d)
+
+
+@nb.njit(cache=True, error_model="numpy")
+def _coat_normal_in(regs, i, sd):
+    """The Principled's Coat Normal input, or the shading normal where it is the (0, 0, 0)
+    default (Cycles links an unlinked Coat Normal to the shading normal, not to Normal)."""
+    if regs[i] == 0.0 and regs[i + 1] == 0.0 and regs[i + 2] == 0.0:
+        return sd[SD_N], sd[SD_N + 1], sd[SD_N + 2]
+    return regs[i], regs[i + 1], regs[i + 2]
+
+
+@nb.njit(cache=True, error_model="numpy")
 def _closure_normal_in(regs, i, sd):
     """A closure's Normal input, or (0, 0, 0) = the shading normal."""
     return regs[i], regs[i + 1], regs[i + 2]
@@ -480,13 +552,20 @@ def run_ops(ops, k0, k1, regs, consts, tbase, sd, cl, cattr, objinfo, tex_u8, te
         elif op == N.OP_GEOMETRY:
             _put3(regs, o, sd[SD_P], sd[SD_P + 1], sd[SD_P + 2])
             _put3(regs, o + 3, sd[SD_N], sd[SD_N + 1], sd[SD_N + 2])
-            _put3(regs, o + 6, 0.0, 0.0, 0.0)
+            if extra > -2:        # the Tangent output is read (extra: the Generated column or -1)
+                tx, ty, tz = _tangent(N.TANGENT_DEFAULT, sd, cattr, extra, objinfo)
+                _put3(regs, o + 6, tx, ty, tz)
+            else:
+                _put3(regs, o + 6, 0.0, 0.0, 0.0)
             _put3(regs, o + 9, sd[SD_NG], sd[SD_NG + 1], sd[SD_NG + 2])
             _put3(regs, o + 12, sd[SD_I], sd[SD_I + 1], sd[SD_I + 2])
             _put3(regs, o + 15, 1.0 - sd[SD_U] - sd[SD_V], sd[SD_U], 0.0)
             regs[o + 18] = sd[SD_BACK]
             regs[o + 19] = 0.5
             regs[o + 20] = 0.0
+        elif op == N.OP_TANGENT:
+            tx, ty, tz = _tangent(param, sd, cattr, extra, objinfo)
+            _put3(regs, o, tx, ty, tz)
         elif op == N.OP_TEXCOORD:
             # Generated (i = column or -1), Normal, UV (extra), Object (extra2; or, mtx > 0,
             # the world-to-object 3x4 of the node's Object at regs[mtx - 1:]), Camera (the
@@ -645,13 +724,19 @@ def run_ops(ops, k0, k1, regs, consts, tbase, sd, cl, cattr, objinfo, tex_u8, te
         # ---------------------------------------------------------------- closures
         elif op == N.OP_CL_PRINCIPLED:
             nx, ny, nz = _closure_normal_in(regs, i + 7, sd)
+            cnx, cny, cnz = _coat_normal_in(regs, i + 38, sd)
             CL.cl_principled(cl, regs[extra], regs[i], regs[i + 1], regs[i + 2], regs[i + 3],
                              regs[i + 4], regs[i + 5], regs[i + 6], nx, ny, nz, regs[i + 10],
                              regs[i + 14], regs[i + 15], regs[i + 16], regs[i + 17], regs[i + 18],
                              float(param), regs[i + 33], regs[i + 19], regs[i + 23], regs[i + 24],
                              regs[i + 25], regs[i + 26], regs[i + 27], regs[i + 20], regs[i + 28],
                              regs[i + 29], regs[i + 30], regs[i + 31], regs[i + 11], regs[i + 12],
-                             regs[i + 13])
+                             regs[i + 13], cnx, cny, cnz)
+            an = min(max(regs[i + 22], 0.0), 1.0)
+            if an > 0.0:          # Cycles: aspect sqrt(1 − 0.9 a); α_x = r² / aspect along the tangent
+                tx, ty, tz = _aniso_tangent(regs, i + 35, nx, ny, nz, regs[i + 34], sd)
+                CL.cl_aniso(cl, regs[extra] * min(max(regs[i + 6], 0.0), 1.0), math.sqrt(1.0 - 0.9 * an),
+                            tx, ty, tz)
         elif op == N.OP_CL_DIFFUSE:
             CL.cl_diffuse(cl, regs[extra], regs[i], regs[i + 1], regs[i + 2], regs[i + 4],
                           regs[i + 5], regs[i + 6], regs[i + 3])
@@ -665,6 +750,10 @@ def run_ops(ops, k0, k1, regs, consts, tbase, sd, cl, cattr, objinfo, tex_u8, te
         elif op == N.OP_CL_GLOSSY:
             CL.cl_glossy(cl, regs[extra], regs[i], regs[i + 1], regs[i + 2], regs[i + 3], regs[i + 4],
                          regs[i + 5], regs[i + 6], float(param))
+            an = min(max(regs[i + 7], -0.99), 0.99)
+            if abs(an) > 1e-4:    # Cycles: α_x = r² (1 − a), α_y = r² / (1 − a) (a < 0: mirrored)
+                tx, ty, tz = _aniso_tangent(regs, i + 9, regs[i + 4], regs[i + 5], regs[i + 6], regs[i + 8], sd)
+                CL.cl_aniso(cl, regs[extra], 1.0 / (1.0 - an) if an > 0.0 else 1.0 + an, tx, ty, tz)
         elif op == N.OP_CL_GLASS or op == N.OP_CL_REFRACTION:
             CL.cl_glass(cl, regs[extra], regs[i], regs[i + 1], regs[i + 2], regs[i + 3], regs[i + 4],
                         regs[i + 5], regs[i + 6], regs[i + 7], float(param))
@@ -704,6 +793,13 @@ def eval_closure(shade, m, sd, regs, cl, row):
     # a normal facing away from the viewer would make the shading frame cross the surface
     if nx * sd[SD_I] + ny * sd[SD_I + 1] + nz * sd[SD_I + 2] > 0.0:
         sd[SD_N], sd[SD_N + 1], sd[SD_N + 2] = nx, ny, nz
+    c = L_COATN
+    cx, cy, cz = row[0, c], row[0, c + 1], row[0, c + 2]
+    if cx != 0.0 or cy != 0.0 or cz != 0.0:
+        # the coat's own normal only where it differs from the row's and faces the viewer
+        if (cx * sd[SD_N] + cy * sd[SD_N + 1] + cz * sd[SD_N + 2] > 1.0 - 1e-12
+                or cx * sd[SD_I] + cy * sd[SD_I + 1] + cz * sd[SD_I + 2] <= 0.0):
+            row[0, c] = row[0, c + 1] = row[0, c + 2] = 0.0
 
 
 @nb.njit(cache=True, error_model="numpy")
@@ -764,6 +860,7 @@ def eval_at_points(shade, mats, prims, us, vs, verts, tris, normals, rows):
         sd[SD_V] = v
         sd[SD_RAY] = RAY_CAMERA
         sd[SD_T] = 1.0
+        sd[SD_INST] = -1.0        # a scene triangle, not a traced instance's
         eval_closure(shade, mats[j], sd, regs, cl, row)
         for k in range(rows.shape[1]):
             rows[j, k] = row[0, k]
