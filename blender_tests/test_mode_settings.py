@@ -78,6 +78,7 @@ CHANGES = [
     ("ff_method", "HEMICUBE", "ff_method", "hemicube"),
     ("ff_samples", 9, "ff_samples", 9),
     ("hemicube_res", 64, "hemicube_res", 64),
+    ("hemicube_subdivide", 3, "hemicube_subdivide", 3),
     ("ff_normalize", "ALL", "normalize", "all"),
     ("ff_symmetrize", True, "symmetrize", True),
     ("rad_solver", "SOR", "solver", "sor"),

@@ -284,6 +284,11 @@ OPTIONS = (
     Option("hemicube_res", "int", 128, RAD, "Hemicube Resolution", "Hemicube: pixels across the top face",
            lo=8, hi=8192, prop="hemicube_res", panel=("formfactors",), active=("ff_method", ("hemicube",)),
            blender={"soft_max": 1024}),
+    Option("hemicube_subdivide", "int", 1, RAD, "Sender Subdivision",
+           "Hemicube: cut the sending patch into m x m sub-triangles, put a hemicube at each one's "
+           "centre and average their form factors (Cohen 1985 steps 1 and 5); 1 = the centroid alone",
+           lo=1, hi=16, prop="hemicube_subdivide", panel=("formfactors",),
+           active=("ff_method", ("hemicube",)), blender={"soft_max": 4}),
     Option("normalize", "enum", "auto", RAD, "Normalize Rows", "Form-factor row normalisation",
            items=_e(("AUTO", "auto", "Auto", "All where the scene is proved closed, else Over 1"),
                     ("OVER", "over", "Over 1", "Rescale rows whose form factors sum above 1"),

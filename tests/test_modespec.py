@@ -70,6 +70,8 @@ def test_a_key_like_nothing_gets_no_suggestion_but_the_modes_keys():
     ("RADIOSITY", "patch_size", 0.0, "> 0"),
     ("RADIOSITY", "patch_size", -1.0, "> 0"),
     ("RADIOSITY", "hemicube_res", 0, "[8, 8192]"),
+    ("RADIOSITY", "hemicube_subdivide", 0, "[1, 16]"),
+    ("RADIOSITY", "hemicube_subdivide", 2.5, "integer"),
     ("RADIOSITY", "ff_samples", -4, "[1, 4096]"),
     ("RADIOSITY", "solver", "newton", "'gauss_seidel'"),
     ("RADIOSITY", "max_iter", 2.5, "integer"),

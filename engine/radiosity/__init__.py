@@ -15,6 +15,8 @@ it fits ``ff_memory_mb``, else rows on the fly), the solver — and returns a
   ff_method       "raycast" | "hemicube"
   ff_samples      4      point pairs for near patch pairs (ray cast; square numbers)
   hemicube_res    128    pixels across the hemicube's top face
+  hemicube_subdivide 1   m: the hemicube at the centres of m x m sub-triangles of
+                  the sender, averaged (steps 1 and 5); 1 = the centroid alone
   normalize       "auto"  "all" where enclosure.prove_closed proves the scene closed,
                   else "over"; "over": rows summing above 1 are brought to 1; "all":
                   every row balanced to 1 (closed scenes); "none".  Both keep
@@ -310,7 +312,8 @@ def _solve_once(scene, bvh, opt, patches, progress, cancel, stats, light_geo=Non
     if store:
         prog = (lambda f: progress(0.1 + 0.6 * f, f"form factors {100 * f:.0f} %")) if progress else None
         if opt["ff_method"] == "hemicube":
-            F = _ff.hemicube_matrix(_no_lamps(patches), opt["hemicube_res"], prog, cancel)
+            F = _ff.hemicube_matrix(_no_lamps(patches), opt["hemicube_res"], prog, cancel,
+                                    subdivide=opt["hemicube_subdivide"])
         else:
             F = _ff.raycast_matrix(bvh, patches, pts, prog, cancel)
         if F is None:
@@ -397,7 +400,7 @@ def _solve_once(scene, bvh, opt, patches, progress, cancel, stats, light_geo=Non
                                time_limit=tl, cancel=cancel, closed=stats.get("normalize") == "all")
     else:
         if opt["ff_method"] == "hemicube":
-            base = _ff.HemicubeRows(_no_lamps(patches), opt["hemicube_res"])
+            base = _ff.HemicubeRows(_no_lamps(patches), opt["hemicube_res"], opt["hemicube_subdivide"])
         else:
             def base(i, out):
                 return _ff.raycast_row(bvh, patches, pts, i, out)

@@ -19,7 +19,12 @@ that arrives at patch j.  Two estimators:
   clipped to the near plane; (3) keep the nearest patch per pixel in a
   z-buffer (depth 1/z, affine in screen space); (4) give each pixel its
   delta form factor, top ΔA / (π (x² + y² + 1)²), side y ΔA / (π (x² + y² + 1)²);
-  (5) sum the deltas per patch seen: F_ij.
+  (5) sum the deltas per patch seen: F_ij.  With ``subdivide`` m > 1 the
+  sender is first cut into m² congruent sub-triangles (midpoint subdivision)
+  and steps 1–5 run at each one's centroid; F_ij is their mean (equal areas),
+  which removes most of the error of a single centroid when j is close to i
+  (the point-to-area factor varies across i there).  m = 1 is the centroid
+  alone, computed exactly as before (same operations, same bits).
 
 ``normalize_rows`` keeps every row sum <= 1 (quadrature scatter can put a
 row above one, and a row sum above one makes the iteration diverge for
@@ -347,70 +352,143 @@ def _frame(nx, ny, nz):
     return t, s
 
 
+def sub_centroids(corners, m):
+    """(P, m², 3) float64 centroids of the m² congruent sub-triangles that
+    cutting each triangle's edges into m parts makes (all of area A / m²)."""
+    c = np.asarray(corners, np.float64)
+    a, e1, e2 = c[:, 0], c[:, 1] - c[:, 0], c[:, 2] - c[:, 0]
+    uv = []
+    for r in range(m):                 # upright sub-triangles (r, s), (r+1, s), (r, s+1)
+        for q in range(m - r):
+            uv.append(((3 * r + 1) / (3 * m), (3 * q + 1) / (3 * m)))
+    for r in range(m - 1):             # inverted ones (r+1, s), (r, s+1), (r+1, s+1)
+        for q in range(m - 1 - r):
+            uv.append(((3 * r + 2) / (3 * m), (3 * q + 2) / (3 * m)))
+    uv = np.array(uv)
+    return np.ascontiguousarray(a[:, None] + uv[None, :, 0, None] * e1[:, None] + uv[None, :, 1, None] * e2[:, None])
+
+
 @nb.njit(cache=True)
-def hemicube_row_kernel(corners, cen, nrm, i, res, top, side, zn, out, idbuf, zbuf):
+def face_ids(corners, i, n, t, s, ox, oy, oz, f, res, zn, idbuf, zbuf):
+    """Steps 2–3 for face f of the hemicube at o (frame t, s, n on patch i):
+    0 the top, 1 .. 4 the sides facing +t, −t, +s, −s.  Fills idbuf[:rows]
+    with the nearest patch per pixel (−1: none) and returns rows (res for the
+    top, res / 2 for a side, whose row 0 is at the horizon)."""
+    if f == 0:
+        R, U, Fw, rows = t, s, n, res
+        y0 = -1.0
+    else:
+        # sides: forward = ±t, ±s; up = n; right = up x forward keeps handedness
+        if f == 1:
+            Fw = t
+        elif f == 2:
+            Fw = -t
+        elif f == 3:
+            Fw = s
+        else:
+            Fw = -s
+        U = n
+        R = np.array([U[1] * Fw[2] - U[2] * Fw[1], U[2] * Fw[0] - U[0] * Fw[2],
+                      U[0] * Fw[1] - U[1] * Fw[0]])
+        rows = res // 2
+        y0 = 0.0
+    for r in range(rows):
+        for q in range(res):
+            idbuf[r, q] = -1
+            zbuf[r, q] = 0.0
+    for j in range(corners.shape[0]):
+        if j == i:
+            continue
+        _project_face(corners, j, ox, oy, oz, R, U, Fw, zn, res, rows, y0, idbuf, zbuf)
+    return rows
+
+
+@nb.njit(cache=True)
+def _hemicube_at(corners, i, n, t, s, ox, oy, oz, res, top, side, zn, w, out, idbuf, zbuf):
+    """Steps 1–5 with the hemicube at o (frame t, s, n on patch i): adds w
+    times each pixel's delta form factor to out[patch seen]."""
+    for f in range(5):
+        rows = face_ids(corners, i, n, t, s, ox, oy, oz, f, res, zn, idbuf, zbuf)
+        for r in range(rows):
+            for q in range(res):
+                pid = idbuf[r, q]
+                if pid >= 0:
+                    out[pid] += w * (top[r, q] if f == 0 else side[r, q])
+
+
+def hemicube_item_buffer(patches, i, res=64):
+    """The item buffer of patch i's hemicube at its centroid (steps 1–3), for
+    viewing: (faces, deltas) with faces[f] the (rows, res) int32 patch ids
+    of face f (face_ids: top, then the sides facing +t, −t, +s, −s; −1 where
+    nothing is seen) and deltas[f] their delta form factors; Σ deltas over
+    the pixels showing j is the hemicube's F_ij (hemicube_matrix's row i)."""
+    res = max(2, int(res) // 2 * 2)
+    top, side = hemicube_deltas(res)
+    n = np.ascontiguousarray(patches.normal[i], np.float64)
+    t, s = _frame(n[0], n[1], n[2])
+    o = patches.centroid[i]
+    idbuf = np.empty((res, res), np.int32)
+    zbuf = np.empty((res, res))
+    faces, deltas = [], []
+    for f in range(5):
+        rows = face_ids(patches.corners, int(i), n, t, s, o[0], o[1], o[2], f, res, _near(patches), idbuf, zbuf)
+        faces.append(idbuf[:rows].copy())
+        deltas.append(top if f == 0 else side)
+    return faces, deltas
+
+
+@nb.njit(cache=True)
+def hemicube_row_kernel(corners, cen, nrm, i, res, top, side, zn, out, idbuf, zbuf, sub=None):
     """F_i· by the hemicube (module doc); out (P,) is overwritten.
-    idbuf/zbuf: (res, res) scratch buffers."""
+    idbuf/zbuf: (res, res) scratch buffers.  sub: None (the hemicube at the
+    centroid cen[i]) or (P, k, 3) sub-triangle centroids (sub_centroids):
+    the mean over the k hemicubes placed there."""
     P = corners.shape[0]
     for j in range(P):
         out[j] = 0.0
     n = np.array([nrm[i, 0], nrm[i, 1], nrm[i, 2]])
     t, s = _frame(n[0], n[1], n[2])
-    ox, oy, oz = cen[i, 0], cen[i, 1], cen[i, 2]
-    for f in range(5):
-        if f == 0:
-            R, U, Fw, rows = t, s, n, res
-            y0 = -1.0
-        else:
-            # sides: forward = ±t, ±s; up = n; right = up x forward keeps handedness
-            if f == 1:
-                Fw = t
-            elif f == 2:
-                Fw = -t
-            elif f == 3:
-                Fw = s
-            else:
-                Fw = -s
-            U = n
-            R = np.array([U[1] * Fw[2] - U[2] * Fw[1], U[2] * Fw[0] - U[0] * Fw[2],
-                          U[0] * Fw[1] - U[1] * Fw[0]])
-            rows = res // 2
-            y0 = 0.0
-        for r in range(rows):
-            for q in range(res):
-                idbuf[r, q] = -1
-                zbuf[r, q] = 0.0
-        for j in range(P):
-            if j == i:
-                continue
-            _project_face(corners, j, ox, oy, oz, R, U, Fw, zn, res, rows, y0, idbuf, zbuf)
-        for r in range(rows):
-            for q in range(res):
-                pid = idbuf[r, q]
-                if pid >= 0:
-                    out[pid] += top[r, q] if f == 0 else side[r, q]
+    if sub is None:
+        _hemicube_at(corners, i, n, t, s, cen[i, 0], cen[i, 1], cen[i, 2], res, top, side, zn, 1.0,
+                     out, idbuf, zbuf)
+    else:
+        k = sub.shape[1]
+        for a in range(k):
+            _hemicube_at(corners, i, n, t, s, sub[i, a, 0], sub[i, a, 1], sub[i, a, 2], res, top, side,
+                         zn, 1.0 / k, out, idbuf, zbuf)
 
 
 @nb.njit(cache=True, parallel=True)
-def _hemicube_rows(corners, cen, nrm, res, top, side, zn, rows, F):
+def _hemicube_rows(corners, cen, nrm, res, top, side, zn, rows, F, sub=None):
     P = corners.shape[0]
     for r in nb.prange(rows.shape[0]):
         i = rows[r]
         row = np.empty(P)
         idbuf = np.empty((res, res), np.int32)
         zbuf = np.empty((res, res))
-        hemicube_row_kernel(corners, cen, nrm, i, res, top, side, zn, row, idbuf, zbuf)
+        hemicube_row_kernel(corners, cen, nrm, i, res, top, side, zn, row, idbuf, zbuf, sub)
         for j in range(P):
             F[i, j] = row[j]
+
+
+def _sub(patches, subdivide):
+    """sub_centroids for subdivide m > 1, None (the centroid) for m = 1;
+    ValueError for m < 1."""
+    m = int(subdivide)
+    if m != subdivide or m < 1:
+        raise ValueError(f"hemicube_subdivide: {subdivide!r} is not an integer >= 1")
+    return None if m == 1 else sub_centroids(patches.corners, m)
 
 
 def _near(patches):
     return 1e-6 * max(float(np.sqrt(patches.area.max())) if patches.count else 1.0, 1e-9)
 
 
-def hemicube_matrix(patches, res=128, progress=None, cancel=None, block=None):
-    """(P, P) float32 form factors by the hemicube at resolution ``res``
-    (row blocks, progress and cancel as ``raycast_matrix``)."""
+def hemicube_matrix(patches, res=128, progress=None, cancel=None, block=None, subdivide=1):
+    """(P, P) float32 form factors by the hemicube at resolution ``res``, with
+    the sender cut into ``subdivide``² sub-triangles (module doc; row blocks,
+    progress and cancel as ``raycast_matrix``)."""
+    sub = _sub(patches, subdivide)
     res = max(2, int(res) // 2 * 2)
     top, side = hemicube_deltas(res)
     P = patches.count
@@ -420,7 +498,7 @@ def hemicube_matrix(patches, res=128, progress=None, cancel=None, block=None):
     for b, r0 in enumerate(starts):
         rows = np.arange(r0, min(P, r0 + block), dtype=np.int64)
         _hemicube_rows(patches.corners, patches.centroid, patches.normal, res, top, side,
-                       _near(patches), rows, F)
+                       _near(patches), rows, F, sub)
         if progress is not None:
             progress((b + 1) / len(starts))
         if cancel is not None and cancel():
@@ -431,8 +509,9 @@ def hemicube_matrix(patches, res=128, progress=None, cancel=None, block=None):
 class HemicubeRows:
     """Row-at-a-time hemicube for the O(P) progressive solver."""
 
-    def __init__(self, patches, res=128):
+    def __init__(self, patches, res=128, subdivide=1):
         self.p = patches
+        self.sub = _sub(patches, subdivide)
         self.res = max(2, int(res) // 2 * 2)
         self.top, self.side = hemicube_deltas(self.res)
         self.idbuf = np.empty((self.res, self.res), np.int32)
@@ -442,7 +521,7 @@ class HemicubeRows:
     def __call__(self, i, out):
         p = self.p
         hemicube_row_kernel(p.corners, p.centroid, p.normal, int(i), self.res, self.top,
-                            self.side, self.zn, out, self.idbuf, self.zbuf)
+                            self.side, self.zn, out, self.idbuf, self.zbuf, self.sub)
         return out
 
 
