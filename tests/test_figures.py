@@ -43,7 +43,7 @@ def test_flat_shading_has_steps_not_kinks(mach):
 
 # ------------------------------------------------- illum figures --quick: files and numbers
 FAST = ["rgb_cube", "hsv_hexcone", "cmy", "xy_diagram", "bit_depth", "phong_ks_n", "lobes", "bsdf_polar",
-        "mach_bands", "raytree", "radiosity_convergence"]
+        "mach_bands", "raytree", "radiosity_convergence", "hemicube_buffer"]
 
 
 @pytest.fixture(scope="module")
@@ -118,6 +118,30 @@ def test_radiosity_convergence_numbers(figs):
         assert d[k]["rel_error_vs_direct"] < 1e-4, k
         assert np.all(np.diff(d[k]["error"]) <= 1e-12) or k == "jacobi"
     assert d["gauss_seidel"]["sweeps"] < d["jacobi"]["sweeps"] <= d["theory_jacobi_sweeps"] + 2
+
+
+def test_hemicube_buffer_numbers(figs):
+    """One floor patch of the closed box: every hemicube pixel sees a patch, the
+    buffer's delta form factors sum to 1 and give exactly hemicube_matrix's row."""
+    d = figs["hemicube_buffer"]
+    res = d["res"]
+    assert d["pixels_per_face"] == [res * res] + [res * res // 2] * 4 and d["empty_pixels"] == 0
+    assert d["row_sum"] == pytest.approx(1.0, abs=1e-9)
+    assert d["max_diff_to_hemicube_matrix_row"] == 0.0
+    assert d["normal"][2] > 0.9 and 0 < d["patches_seen"] < d["patches"]
+
+
+def test_unfolded_hemicube_edges_meet():
+    """The cross puts each side face next to the top edge it shares: across
+    every seam the same patch shows on both sides for most pixels."""
+    from engine.figures.hemicube import measure, unfold
+    r = measure(0.34, 32)
+    c = unfold(r["_faces"])
+    h, res = 16, 32
+    seams = [(c[h:h + res, h + res - 1], c[h:h + res, h + res]), (c[h:h + res, h], c[h:h + res, h - 1]),
+             (c[h + res - 1, h:h + res], c[h + res, h:h + res]), (c[h, h:h + res], c[h - 1, h:h + res])]
+    for a, b in seams:
+        assert (a == b).mean() > 0.6, (a, b)
 
 
 @pytest.mark.slow

@@ -8,6 +8,8 @@ Figures (NAME: what):
     phong_ks_n, lobes, bsdf_polar                       local models (engine/figures/local.py)
     mach_bands                                          shading (engine/figures/mach.py)
     raytree                                             one pixel's WHITTED ray tree (engine/inspect_raytree.py)
+    accel_structures                                    brute force / grid / octree / BVH: rays/s against triangles
+    hemicube_buffer                                     one patch's hemicube item buffer (engine/figures/hemicube.py)
     radiosity_convergence                               Jacobi / Gauss–Seidel / progressive
     path_error                                          PATH error against samples
 
@@ -64,7 +66,7 @@ def _raytree(fig, quick):
 
 
 def figure_table(quick):
-    from . import colour, convergence, local, mach
+    from . import accel, colour, convergence, hemicube, local, mach
     return {
         "rgb_cube": (lambda f: colour.fig_rgb_cube(f, 12 if quick else 24), (5, 5)),
         "hsv_hexcone": (lambda f: colour.fig_hsv_hexcone(f, 128 if quick else 400), (5, 5)),
@@ -76,6 +78,9 @@ def figure_table(quick):
         "bsdf_polar": (local.fig_bsdf_polar, (6, 4)),
         "mach_bands": (lambda f: mach.fig_mach(f, width=256 if quick else 512), (9, 6)),
         "raytree": (lambda f: _raytree(f, quick), (12, 6)),
+        "accel_structures": (lambda f: accel.fig_accel(f, **(dict(sizes=accel.QUICK_SIZES, rays=2000, brute_work=2e6)
+                                                              if quick else {})), (11, 4.5)),
+        "hemicube_buffer": (lambda f: hemicube.fig_hemicube(f, 0.34 if quick else 0.25, 32 if quick else 64), (6, 6)),
         "radiosity_convergence": (lambda f: convergence.fig_radiosity(f, 0.34 if quick else 0.2), (7, 4.5)),
         "path_error": (lambda f: convergence.fig_path(f, **(dict(width=16, height=12, spp=(1, 2, 4, 8), ref_spp=64)
                                                             if quick else {})), (6, 4.5)),

@@ -7,12 +7,8 @@ import numpy as np
 from ..demo import quad
 
 
-def box_patches(patch_size=0.25, k=4):
-    """Patches and ray-cast form factors (rows balanced: an enclosure) of a unit
-    box seen from inside; the ceiling's middle patches emit, one wall is red."""
-    from ..accel import build_bvh
-    from ..radiosity import formfactors as ff
-    from ..radiosity.patches import make_patches
+def box_scene():
+    """A unit box seen from inside (faces pointing in), one wall (x = 0) red (material 1)."""
     from ..scene import Camera, Lights, Materials, Scene
     a = 1.0
     faces = [quad([0, 0, 0], [0, a, 0], [a, a, 0], [a, 0, 0]), quad([0, 0, a], [a, 0, a], [a, a, a], [0, a, a]),
@@ -23,6 +19,16 @@ def box_patches(patch_size=0.25, k=4):
         vs.append(v); ts.append(t[:, [0, 2, 1]] + 4 * i); mat += [1 if i == 4 else 0] * 2
     sc = Scene(vertices=np.concatenate(vs), triangles=np.concatenate(ts), material=np.array(mat, np.int32),
                materials=Materials.make(2), lights=Lights.empty(), camera=Camera(width=8, height=8))
+    return sc
+
+
+def box_patches(patch_size=0.25, k=4):
+    """Patches and ray-cast form factors (rows balanced: an enclosure) of
+    box_scene; the ceiling's middle patches emit, one wall is red."""
+    from ..accel import build_bvh
+    from ..radiosity import formfactors as ff
+    from ..radiosity.patches import make_patches
+    sc = box_scene()
     p = make_patches(sc, patch_size)
     F = ff.raycast_matrix(build_bvh(sc.vertices, sc.triangles), p, ff.sample_points(p, k))
     ff.normalize_rows(F, "all")
