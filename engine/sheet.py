@@ -8,6 +8,12 @@ faces that the eye exaggerates into bands), with the Gouraud and Phong
 profiles of the same scanline for comparison.  The scanline is drawn on the
 flat panel; by default it is the row with the most intensity steps.
 
+The Blinn–Phong column renders with ``BLINN_EXPONENT_RATIO`` (4) times each
+material's exponent: (N·H)^(4n) has about the highlight of (R·V)^n (the angle
+between N and H is about half the one between R and V; docs/chapter.md
+measures 30.0° against 30.1° at normal incidence), so the two columns compare
+the models' shapes, not two highlight sizes.
+
 SCENE is 'demo', a .blend or a scenes/*.py builder (engine.cli._load_scene).
 
     illum sheet demo -o sheet.png [--width 480 --height 360] [--samples 4]
@@ -23,20 +29,33 @@ import time
 import numpy as np
 
 SHADINGS = (("FLAT", "flat"), ("GOURAUD", "Gouraud"), ("PHONG", "Phong shading"))
-MODELS = (("PHONG", "Phong 1975  (R·V)^n"), ("BLINN_PHONG", "Blinn–Phong 1977  (N·H)^n"))
+MODELS = (("PHONG", "Phong 1975  (R·V)^n"), ("BLINN_PHONG", "Blinn–Phong 1977  (N·H)^4n"))
 LUMA = np.array([0.2126, 0.7152, 0.0722])          # Rec.709 luminance of linear RGB
+BLINN_EXPONENT_RATIO = 4.0                         # n_Blinn = 4 n_Phong (module doc)
+
+
+def blinn_scene(scene, ratio=BLINN_EXPONENT_RATIO):
+    """A shallow copy of ``scene`` whose materials have ``ratio`` times the
+    exponent n (the scene itself is left as it is)."""
+    import copy
+    import dataclasses
+    out = copy.copy(scene)
+    out.materials = dataclasses.replace(scene.materials, n=(scene.materials.n * ratio).astype(scene.materials.n.dtype))
+    return out
 
 
 def render_grid(scene, samples=4, shadows=False, seed=0, options=None):
-    """{(shading, model): RenderOutput} for the six LOCAL renders of the sheet."""
+    """{(shading, model): RenderOutput} for the six LOCAL renders of the sheet
+    (Blinn–Phong with BLINN_EXPONENT_RATIO times the exponents)."""
     from .render import RenderSettings, render
+    scenes = {"PHONG": scene, "BLINN_PHONG": blinn_scene(scene)}
     out = {}
     for sh, _ in SHADINGS:
         for mo, _ in MODELS:
             st = RenderSettings(mode="LOCAL", samples=samples, shading=sh, model=mo, shadows=shadows,
                                 seed=seed, options=dict({"film_transparent": True}, **(options or {})))
             # (a transparent film: the sheet reads coverage, and shows the background, from alpha)
-            out[sh, mo] = render(scene, st)
+            out[sh, mo] = render(scenes[mo], st)
     return out
 
 
