@@ -94,7 +94,7 @@ def test_fitted_costs_brute_force_linear_hierarchies_flat():
     ``illum figures --quick`` measures): time per ray grows about linearly
     with n for brute force and far slower for the BVH and the octree."""
     from engine.figures.accel import QUICK_SIZES, measure
-    r = measure(QUICK_SIZES, rays=4000, brute_work=4e6, repeats=3)
+    r = measure(QUICK_SIZES, rays=20_000, brute_work=2e7, repeats=3)
     k = {name: p["exponent_s_per_ray"] for name, p in r["structures"].items()}
     assert 0.7 < k["brute"] < 1.2, k
     assert k["bvh"] < 0.4 and k["octree"] < 0.5, k

@@ -78,7 +78,7 @@ def figure_table(quick):
         "bsdf_polar": (local.fig_bsdf_polar, (6, 4)),
         "mach_bands": (lambda f: mach.fig_mach(f, width=256 if quick else 512), (9, 6)),
         "raytree": (lambda f: _raytree(f, quick), (12, 6)),
-        "accel_structures": (lambda f: accel.fig_accel(f, **(dict(sizes=accel.QUICK_SIZES, rays=2000, brute_work=2e6)
+        "accel_structures": (lambda f: accel.fig_accel(f, **(dict(sizes=accel.QUICK_SIZES, rays=20_000, brute_work=2e7)
                                                               if quick else {})), (11, 4.5)),
         "hemicube_buffer": (lambda f: hemicube.fig_hemicube(f, 0.34 if quick else 0.25, 32 if quick else 64), (6, 6)),
         "radiosity_convergence": (lambda f: convergence.fig_radiosity(f, 0.34 if quick else 0.2), (7, 4.5)),
