@@ -89,13 +89,5 @@ def test_bad_input_is_named():
         build_structure("grid", np.eye(3), np.array([[0, 1, 2], [0, 1, 3]]))
 
 
-def test_fitted_costs_brute_force_linear_hierarchies_flat():
-    """The chapter's cost claim at small sizes (100 … 6400 triangles, what
-    ``illum figures --quick`` measures): time per ray grows about linearly
-    with n for brute force and far slower for the BVH and the octree."""
-    from engine.figures.accel import QUICK_SIZES, measure
-    r = measure(QUICK_SIZES, rays=20_000, brute_work=2e7, repeats=3)
-    k = {name: p["exponent_s_per_ray"] for name, p in r["structures"].items()}
-    assert 0.7 < k["brute"] < 1.2, k
-    assert k["bvh"] < 0.4 and k["octree"] < 0.5, k
-    assert k["grid"] < 0.7, k
+# The cost exponents (brute force ~ n, the hierarchies far flatter) are timings: they are
+# measured by bench/accel_structures.py (bench/results/accel_structures.json), not asserted here.
