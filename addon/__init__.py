@@ -23,7 +23,7 @@ bl_info = {
     "category": "Render",
 }
 
-from . import properties, ui, engine, operators  # noqa: E402
+from . import properties, ui, engine, operators, cluster_ops  # noqa: E402
 
 _registered = False
 
@@ -36,6 +36,7 @@ def register():
     properties.register()
     engine.register()
     operators.register()
+    cluster_ops.register()
     ui.register()
     _registered = True
 
@@ -46,6 +47,7 @@ def unregister():
     if not _registered:
         return
     ui.unregister()
+    cluster_ops.unregister()
     operators.unregister()
     engine.unregister()
     properties.unregister()

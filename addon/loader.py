@@ -69,10 +69,17 @@ def load_scene(path, frame=None, width=None, height=None, percent=None):
         r.resolution_y = int(height)
     if percent:
         r.resolution_percentage = int(percent)
+    out = export_frame(scene, frame, name=os.path.splitext(os.path.basename(path))[0])
+    return out, file_settings(scene)
+
+
+def export_frame(scene, frame=None, name=None):
+    """``engine.Scene`` of the bpy ``scene`` at ``frame`` (default: its current frame):
+    the frame set, the scene's depsgraph evaluated and exported.  Shared by ``load_scene``
+    (the CLI) and the add-on's "Render Animation on Cluster" (addon/cluster_ops.py)."""
     if frame is not None:
         scene.frame_set(int(frame))
     depsgraph = bpy.context.evaluated_depsgraph_get()
     if depsgraph.scene.original != scene:
         depsgraph = scene.view_layers[0].depsgraph
-    out = export_scene(depsgraph, name=os.path.splitext(os.path.basename(path))[0])
-    return out, file_settings(scene)
+    return export_scene(depsgraph, name=name)

@@ -57,8 +57,8 @@ def _dask():
     try:
         from dask import distributed
     except ImportError as exc:
-        raise ValueError(f"--cluster needs Dask distributed (pip install 'illum[cluster]', "
-                         f"i.e. 'dask[distributed]'): {exc}") from None
+        raise ValueError(f"rendering on a cluster needs Dask distributed: install illum's [cluster] extra "
+                         f"(pip install 'illum[cluster]', i.e. 'dask[distributed]') ({exc})") from None
     return distributed
 
 
@@ -138,9 +138,9 @@ def _check_self(expected):
         raise ValueError(f"cluster worker {addr}: refused ({diff} on the client)")
 
 
-def connect(address):
+def connect(address, timeout=30):
     """(Client, close()) for ``local:N`` (a LocalCluster of N worker processes here) or a
-    scheduler address (``tcp://HOST:8786``)."""
+    scheduler address (``tcp://HOST:8786``, given up after ``timeout`` seconds)."""
     d = _dask()
     address = str(address)
     if address.startswith("local:"):
@@ -158,18 +158,33 @@ def connect(address):
     if "://" not in address and ":" not in address:
         raise ValueError(f"--cluster {address!r}: expected local:N or a scheduler address tcp://HOST:PORT")
     try:
-        client = d.Client(address, timeout=30)
+        client = d.Client(address, timeout=timeout)
     except (OSError, TimeoutError) as exc:
         raise ValueError(f"--cluster {address}: cannot reach the scheduler ({exc})") from None
     return client, client.close
 
 
+def local_threads(address, n_workers):
+    """numba threads per worker for ``local:N`` (this machine's cores split between the N
+    processes, so that they do not oversubscribe it); None (numba's default, every core of
+    the worker's machine) for a remote scheduler."""
+    if str(address).startswith("local:"):
+        return max(1, (os.cpu_count() or 1) // max(1, int(n_workers)))
+    return None
+
+
 # ---------------------------------------------------------------- tasks
-def _render_task(scene, settings, expected, crop=None, border=None):
+def _render_task(scene, settings, expected, crop=None, border=None, solution=None):
     """Run on a worker: render ``scene`` with ``settings`` (a dict) and return arrays and
     stats; ``border`` (y0, y1, x0, x1) renders only those pixels (a render border), ``crop``
-    (the same form) keeps only that part of the image and passes."""
+    (the same form) keeps only that part of the image and passes; ``solution`` (key,
+    RadiositySolution) is put in the worker's radiosity cache first, so RADIOSITY / HYBRID
+    display it instead of solving again."""
     _check_self(expected)
+    if solution is not None:
+        from .radiosity import cache
+        if cache.get(solution[0]) is None:
+            cache.put(*solution)
     if border is not None:
         scene = _bordered(scene, *border)
     from .render import RenderSettings, render
@@ -190,6 +205,70 @@ def _render_task(scene, settings, expected, crop=None, border=None):
             "pid": pid, "seconds": dt, "cancelled": out.cancelled}
 
 
+# ---------------------------------------------------------------- radiosity
+def radiosity_key(scene, settings):
+    """The radiosity cache key (engine/radiosity/cache.py) a render of ``scene`` with
+    ``settings`` (a RenderSettings) solves under, or None when it solves nothing to share:
+    a mode other than RADIOSITY / HYBRID, or Reuse Solution off.  It repeats what
+    ``render`` and the integrator do before ``solve_scene``: instances flattened, the
+    render's time limit bounding the solve.  The key leaves the camera out (a solution is
+    view independent), so frames where only the camera moves share one key."""
+    if settings.mode not in ("RADIOSITY", "HYBRID"):
+        return None
+    from .radiosity import cache, options_from
+    opt = options_from(settings.options)
+    if not opt["cache"]:
+        return None
+    tl = float(settings.time_limit or 0.0)
+    if tl > 0 and not (opt["solve_time_limit"] and opt["solve_time_limit"] <= tl):
+        opt["solve_time_limit"] = tl
+    if scene.instances is not None:
+        from .plan import flatten_reason
+        if flatten_reason(scene, settings, settings.mode) is not None:
+            scene = scene.flattened()
+    return cache.scene_key(scene, {k: v for k, v in opt.items() if k != "cache"})
+
+
+def solve_radiosity(scene, settings, expected=None):
+    """(key, RadiositySolution) that ``render(scene, settings)`` would solve, or None (see
+    ``radiosity_key``).  It runs ``render`` itself on one pixel (a 1 x 1 render border):
+    the solve then goes through exactly the single-machine path (plan, BVH, instancing,
+    options) and lands in this process's cache, from where it is taken.  Runs on the client
+    (a still) or as a task on one worker (frames; ``expected`` checks the worker)."""
+    from .render import RenderSettings, render
+    if isinstance(settings, dict):
+        settings = RenderSettings(**settings)
+    if expected is not None:
+        _check_self(expected)
+    key = radiosity_key(scene, settings)
+    if key is None:
+        return None
+    from .radiosity import cache
+    if cache.get(key) is None:
+        x0, y0, _, _ = _region(scene)
+        out = render(_bordered(scene, y0, y0 + 1, x0, x0 + 1), settings)
+        if out.stats.get("radiosity_cancelled"):
+            raise ValueError("radiosity solve cancelled")
+    sol = cache.get(key)
+    if sol is None:         # the key above no longer follows the integrator's: say so, never guess
+        raise ValueError(f"radiosity solution of {settings.mode} not found under cluster.radiosity_key "
+                         f"(engine/cluster.py and engine/integrators/radiosity.py disagree)")
+    return key, sol
+
+
+def _all_threads(settings):
+    """``settings`` with every thread of this process: the client solves while the workers
+    wait (the solution does not depend on the thread count)."""
+    import dataclasses
+    import numba
+    return dataclasses.replace(settings, threads=numba.config.NUMBA_NUM_THREADS)
+
+
+def _region(scene):
+    from .render import region_of
+    return region_of(scene.camera)
+
+
 def throughput(records):
     """Per worker: tasks, seconds rendering, and the work per second (frames or pixel-samples)."""
     per = {}
@@ -203,15 +282,16 @@ def throughput(records):
     return per
 
 
-def _wait_some(futures, cancel, poll=0.2):
-    """The futures that are done, waiting until one is or ``cancel()`` is true."""
+def _wait_some(futures, cancel, poll=0.2, once=False):
+    """The futures that are done, waiting until one is or ``cancel()`` is true (``once``:
+    for at most ``poll`` seconds)."""
     wait = _dask().wait
     while True:
         try:
             done, _ = wait(futures, timeout=poll, return_when="FIRST_COMPLETED")
         except TimeoutError:
             done = set()
-        if done or cancel():
+        if done or once or cancel():
             return done
 
 
@@ -279,66 +359,135 @@ def write_frame(path, key, image, passes, stats):
                                           "mode": stats.get("mode")}, indent=1))
 
 
-def render_frames(client, frames, load, settings, pattern, job=None, resume=False,
-                  progress=None, cancel=None):
-    """Render ``frames`` on ``client``'s workers, writing each to ``frame_path(pattern, f)``.
+class FrameJob:
+    """Frames rendered on ``client``'s workers, one step at a time: ``step()`` exports and
+    submits frames up to the in-flight limit, waits up to ``poll`` seconds and writes what
+    came back.  ``render_frames`` loops over it; Blender's modal operator
+    (addon/cluster_ops.py) calls one step per timer tick, so the export (bpy) runs on the
+    caller's thread and the UI stays live.
 
-    load(frame) -> engine.Scene runs here, on the client (it may need bpy).  settings:
-    a RenderSettings.  job: a JSON-able description of the scene for the resume hash.
-    progress(done, total, message) after each frame; cancel() -> True stops: running
-    frames are cancelled, every finished one is already written.
-    Returns a report: frames written / skipped, per-task records, per-worker throughput."""
-    _dask()
+    load(frame) -> engine.Scene runs here, on the client (it may need bpy).  settings: a
+    RenderSettings.  pattern: an output name with '#'s (``frame_path``) or a function
+    frame -> path.  job: a JSON-able description of the scene for the resume hash.
+    progress(done, total, message) after each frame.  RADIOSITY / HYBRID: a frame whose
+    solution key (``radiosity_key``: the camera left out) was seen before gets that
+    solution instead of solving again — the first such frame submits ``solve_radiosity``
+    as a task of its own, and Dask moves its result to the workers that render the frames
+    (``scatter_radiosity=False`` leaves every frame to solve on its worker)."""
+
+    def __init__(self, client, frames, load, settings, pattern, job=None, resume=False, progress=None,
+                 scatter_radiosity=True):
+        _dask()
+        self.client, self.load, self.progress = client, load, progress
+        self.settings = settings.validate()
+        self.sdict = asdict(self.settings)
+        self.path = pattern if callable(pattern) else (lambda f: frame_path(pattern, f))
+        self.expected = client_info()
+        infos = check_workers(client)
+        self.keys = {f: frame_key(job, f, self.sdict) for f in frames}
+        self.queue = [f for f in frames if not (resume and frame_done(self.path(f), self.keys[f]))]
+        skipped = [f for f in frames if f not in self.queue]
+        self.report = {"frames": list(frames), "skipped": skipped, "written": [], "records": [],
+                       "workers": {a: {k: i[k] for k in ("host", "pid", "threads")} for a, i in infos.items()},
+                       "cancelled": False, "export_seconds": 0.0, "radiosity_solutions": 0}
+        self.total, self.done = len(frames), len(skipped)
+        self.limit = 2 * max(1, len(infos))
+        self.pending = {}
+        self.solutions = {} if scatter_radiosity else None      # radiosity key -> future (key, solution)
+        self.t_start = time.perf_counter()
+        self._say(f"{self.done}/{self.total} frames" + (f" ({len(skipped)} already written)" if skipped else ""))
+
+    @property
+    def finished(self):
+        return not (self.queue or self.pending) or self.report["cancelled"]
+
+    def _say(self, msg):
+        if self.progress:
+            self.progress(self.done, self.total, msg)
+
+    def _submit(self, f):
+        t0 = time.perf_counter()
+        scene = self.load(f)
+        sol = None
+        if self.solutions is not None:
+            key = radiosity_key(scene, self.settings)
+            if key is not None:
+                if key not in self.solutions:
+                    while len(self.solutions) >= 2:     # animated geometry: keep the latest few
+                        self.solutions.pop(next(iter(self.solutions)))
+                    self.solutions[key] = self.client.submit(solve_radiosity, scene, self.sdict, self.expected,
+                                                             pure=False)
+                    self.report["radiosity_solutions"] += 1
+                sol = self.solutions[key]
+        self.report["export_seconds"] += time.perf_counter() - t0
+        fut = self.client.submit(_render_task, scene, self.sdict, self.expected, None, None, sol, pure=False)
+        self.pending[fut] = f
+
+    def step(self, poll=0.2, cancel=None):
+        """Submit what the in-flight limit allows, then write the frames that finish within
+        ``poll`` seconds (or until ``cancel()``); returns the frames written."""
+        cancel = cancel or (lambda: False)
+        while self.queue and len(self.pending) < self.limit and not cancel():
+            self._submit(self.queue.pop(0))
+        if cancel():
+            self.cancel()
+            return []
+        written = []
+        for fut in _wait_some(list(self.pending), cancel, poll, once=True):
+            f = self.pending.pop(fut)
+            r = fut.result()
+            path = self.path(f)
+            write_frame(path, self.keys[f], r["image"], r["passes"], r["stats"])
+            self.report["written"].append(f)
+            self.report["records"].append({"frame": f, "key": fut.key, "worker": r["worker"], "pid": r["pid"],
+                                           "seconds": r["seconds"], "units": 1.0,
+                                           "samples": r["stats"].get("samples"), "output": path,
+                                           "prepare_seconds": r["stats"]["timings"].get("prepare"),
+                                           "radiosity_reused": r["stats"].get("radiosity_reused")})
+            self.done += 1
+            written.append(f)
+            self._say(f"{self.done}/{self.total} frames")
+        return written
+
+    def cancel(self):
+        """Stop: pending frames are cancelled on the cluster; every finished one is written."""
+        self.report["cancelled"] = True
+        self.close()
+
+    def close(self):
+        if self.pending:
+            self.client.cancel(list(self.pending))
+            self.pending = {}
+        if self.solutions:
+            self.client.cancel(list(self.solutions.values()))
+            self.solutions = {}
+
+    def result(self):
+        """The report: frames written / skipped, per-task records, per-worker throughput."""
+        self.close()
+        rep = self.report
+        rep["cancelled"] = rep["cancelled"] or bool(self.queue)
+        rep["seconds"] = time.perf_counter() - self.t_start
+        rep["throughput"] = throughput(rep["records"])
+        return rep
+
+
+def render_frames(client, frames, load, settings, pattern, job=None, resume=False,
+                  progress=None, cancel=None, scatter_radiosity=True):
+    """Render ``frames`` on ``client``'s workers, writing each to ``frame_path(pattern, f)``
+    (``FrameJob`` says what the arguments mean); cancel() -> True or Ctrl-C stops: running
+    frames are cancelled, every finished one is already written.  Returns the report."""
     cancel = cancel or (lambda: False)
-    sdict = asdict(settings.validate())
-    expected = client_info()
-    infos = check_workers(client)
-    keys = {f: frame_key(job, f, sdict) for f in frames}
-    todo = [f for f in frames if not (resume and frame_done(frame_path(pattern, f), keys[f]))]
-    skipped = [f for f in frames if f not in todo]
-    report = {"frames": list(frames), "skipped": skipped, "written": [], "records": [],
-              "workers": {a: {k: i[k] for k in ("host", "pid", "threads")} for a, i in infos.items()},
-              "cancelled": False, "export_seconds": 0.0}
-    total, done = len(frames), len(skipped)
-    if progress:
-        progress(done, total, f"{done}/{total} frames" + (f" ({len(skipped)} already written)" if skipped else ""))
-    limit = 2 * max(1, len(infos))
-    pending = {}
-    queue = list(todo)
-    t_start = time.perf_counter()
+    job = FrameJob(client, frames, load, settings, pattern, job=job, resume=resume, progress=progress,
+                   scatter_radiosity=scatter_radiosity)
     try:
-        while queue or pending:
-            while queue and len(pending) < limit and not cancel():
-                f = queue.pop(0)
-                t0 = time.perf_counter()
-                scene = load(f)
-                report["export_seconds"] += time.perf_counter() - t0
-                fut = client.submit(_render_task, scene, sdict, expected, pure=False)
-                pending[fut] = f
-            if cancel():
-                report["cancelled"] = True
-                break
-            for fut in _wait_some(list(pending), cancel):
-                f = pending.pop(fut)
-                r = fut.result()
-                path = frame_path(pattern, f)
-                write_frame(path, keys[f], r["image"], r["passes"], r["stats"])
-                report["written"].append(f)
-                report["records"].append({"frame": f, "key": fut.key, "worker": r["worker"], "pid": r["pid"],
-                                          "seconds": r["seconds"], "units": 1.0,
-                                          "samples": r["stats"].get("samples"), "output": path})
-                done += 1
-                if progress:
-                    progress(done, total, f"{done}/{total} frames")
+        while not job.finished:
+            job.step(cancel=cancel)
     except KeyboardInterrupt:
-        report["cancelled"] = True
+        job.cancel()
     finally:
-        if pending:
-            client.cancel(list(pending))
-    report["cancelled"] = report["cancelled"] or bool(queue or pending)
-    report["seconds"] = time.perf_counter() - t_start
-    report["throughput"] = throughput(report["records"])
-    return report
+        job.close()
+    return job.result()
 
 
 # ---------------------------------------------------------------- tiles
@@ -381,10 +530,13 @@ def _bordered(scene, y0, y1, x0, x1):
     return out
 
 
-def render_tiles(client, scene, settings, tiles=None, progress=None, cancel=None):
+def render_tiles(client, scene, settings, tiles=None, progress=None, cancel=None, scatter_radiosity=True):
     """Render the still ``scene`` split into tiles on ``client``'s workers; returns a
     RenderOutput equal to ``engine.render(scene, settings)`` bit for bit (image and passes),
-    with ``stats["cluster"]`` (tasks, per-worker throughput, scatter and merge times)."""
+    with ``stats["cluster"]`` (tasks, per-worker throughput, scatter and merge times).
+    RADIOSITY / HYBRID: the client solves once (``solve_radiosity``) and scatters the
+    solution to every worker with the scene; ``scatter_radiosity=False`` leaves every tile
+    to solve the whole scene again on its worker."""
     from .render import RenderOutput, region_of
     _dask()
     cancel = cancel or (lambda: False)
@@ -404,10 +556,18 @@ def render_tiles(client, scene, settings, tiles=None, progress=None, cancel=None
     t0 = time.perf_counter()
     [scene_f] = client.scatter([scene], broadcast=True, hash=False)
     t_scatter = time.perf_counter() - t0
+    t0 = time.perf_counter()
+    sol = solve_radiosity(scene, _all_threads(settings)) if scatter_radiosity else None
+    t_solve = time.perf_counter() - t0
+    sol_f, t_sol_scatter = None, 0.0
+    if sol is not None:
+        t0 = time.perf_counter()
+        [sol_f] = client.scatter([sol], broadcast=True, hash=False)
+        t_sol_scatter = time.perf_counter() - t0
     futures = {}
     for ti, (y0, y1, x0, x1) in enumerate(grid):
         b = (max(ry0, y0 - halo), min(ry1, y1 + halo), max(rx0, x0 - halo), min(rx1, x1 + halo))
-        fut = client.submit(_render_task, scene_f, sdict, expected, (y0, y1, x0, x1), b, pure=False)
+        fut = client.submit(_render_task, scene_f, sdict, expected, (y0, y1, x0, x1), b, sol_f, pure=False)
         futures[fut] = ti
     image = np.zeros((H, W, 4), np.float32)
     passes, stats, records, logs = {}, None, [], {}
@@ -448,13 +608,15 @@ def render_tiles(client, scene, settings, tiles=None, progress=None, cancel=None
     finally:
         if pending:
             client.cancel(list(pending))
-        client.cancel([scene_f])
+        client.cancel([scene_f] + ([sol_f] if sol_f is not None else []))
     wall = time.perf_counter() - t_render
     stats = dict(stats or {})
     stats["rays"] = rays
-    stats["timings"] = dict(stats.get("timings", {}), render=wall, total=wall + t_scatter)
+    stats["timings"] = dict(stats.get("timings", {}), render=wall,
+                            total=wall + t_scatter + t_solve + t_sol_scatter)
     stats["rays_per_second"] = rays / max(wall, 1e-9)
     stats["cluster"] = {"tiles": len(grid), "halo": halo, "workers": len(infos), "scatter_seconds": t_scatter,
-                        "merge_seconds": t_merge, "records": records, "throughput": throughput(records),
+                        "merge_seconds": t_merge, "radiosity_solve_seconds": t_solve if sol else None,
+                        "radiosity_scatter_seconds": t_sol_scatter if sol else None, "records": records, "throughput": throughput(records),
                         "pixel_samples_unit": "tile pixels x samples"}
     return RenderOutput(image=image, passes=passes, stats=stats, log=logs.get(0, []), cancelled=cancelled)
