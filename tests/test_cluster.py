@@ -3,7 +3,9 @@
 Frames rendered as tasks and a still split into tiles equal the single-machine render bit
 for bit; a worker killed mid-render changes nothing (Dask runs its tasks elsewhere); an
 interrupted animation resumes with only the missing frames; a worker with another engine
-or without numba is refused before any work is sent."""
+or without numba is refused before any work is sent; RADIOSITY / HYBRID solve once and the
+workers display the shared solution (a tiled still, frames where only the camera moves)."""
+import copy
 import os
 import signal
 import sys
@@ -236,3 +238,67 @@ def test_ctrl_c_leaves_finished_frames(two_workers, tmp_path):
     ref = render(demo_scene(W, H), RenderSettings(mode="PATH", samples=32, seed=2, threads=1, max_depth=3))
     for f in done:
         assert np.array_equal(read_exr(tmp_path / f"k_{f:02d}.exr")[0], ref.image), f
+
+
+# ---------------------------------------------------------------- radiosity solutions
+CLEAR = "from engine.radiosity import cache; cache.clear()"
+RAD_OPTIONS = {"patch_size": 0.4}       # coarse patches: a short solve
+
+
+def _fresh_local(scene, st):
+    """A single-machine render that solves radiosity itself (this process's cache emptied)."""
+    from engine.radiosity import cache
+    cache.clear()
+    return render(scene, st)
+
+
+@pytest.mark.parametrize("mode", ["RADIOSITY", "HYBRID"])
+def test_tiled_still_gets_the_scattered_solution(two_workers, mode):
+    """The client solves once and scatters the solution: the tiles display it (their
+    render reports the solution reused, though no worker has solved this scene), and the
+    merged image equals a single-machine render that solved for itself."""
+    st = settings(mode=mode, samples=4, options=RAD_OPTIONS)
+    ref = _fresh_local(frame_scene(0), st)
+    assert not ref.stats["radiosity_reused"]
+    two_workers.run(exec, CLEAR, {})
+    from engine.radiosity import cache
+    cache.clear()
+    out = cluster.render_tiles(two_workers, frame_scene(0), st, tiles=4)
+    assert np.array_equal(out.image, ref.image), float(np.abs(out.image - ref.image).max())
+    for k in ref.passes:
+        assert np.array_equal(out.passes[k], ref.passes[k]), k
+    c = out.stats["cluster"]
+    assert out.stats["radiosity_reused"] and c["radiosity_solve_seconds"] > 0
+    # the control: without the scatter each tile solves on its worker (nothing to reuse)
+    two_workers.run(exec, CLEAR, {})
+    off = cluster.render_tiles(two_workers, frame_scene(0), st, tiles=4, scatter_radiosity=False)
+    assert not off.stats["radiosity_reused"] and off.stats["cluster"]["radiosity_solve_seconds"] is None
+    assert np.array_equal(off.image, ref.image)
+
+
+def test_frames_share_a_solution_while_only_the_camera_moves(two_workers, tmp_path):
+    """Frames 1-3 move the camera only: one solve (a task on one worker) serves all three;
+    frame 4 doubles the lamps' power, a new solution.  Every frame equals a
+    single-machine render that solved for itself."""
+    st = settings(mode="RADIOSITY", samples=2, options=RAD_OPTIONS)
+
+    def load(f):
+        s = frame_scene(f)
+        if f == 4:
+            s.lights = copy.deepcopy(s.lights)
+            s.lights.power = (s.lights.power * 2).astype(s.lights.power.dtype)
+        return s
+    two_workers.run(exec, CLEAR, {})
+    rep = cluster.render_frames(two_workers, [1, 2, 3, 4], load, st, str(tmp_path / "r_#.exr"))
+    assert sorted(rep["written"]) == [1, 2, 3, 4]
+    assert rep["radiosity_solutions"] == 2
+    assert all(r["radiosity_reused"] for r in rep["records"])      # no frame solved on its own
+    for f in (1, 2, 3, 4):
+        ref = _fresh_local(load(f), st).image
+        img = read_exr(tmp_path / f"r_{f}.exr")[0]
+        assert np.array_equal(img, ref), (f, float(np.abs(img - ref).max()))
+    assert not np.array_equal(read_exr(tmp_path / "r_3.exr")[0], read_exr(tmp_path / "r_4.exr")[0])
+    # the key leaves the camera out, and only it
+    assert cluster.radiosity_key(load(1), st) == cluster.radiosity_key(load(3), st) != cluster.radiosity_key(load(4), st)
+    assert cluster.radiosity_key(load(1), settings()) is None                     # PATH: nothing to share
+    assert cluster.radiosity_key(load(1), settings(mode="RADIOSITY", options=dict(RAD_OPTIONS, cache=False))) is None
