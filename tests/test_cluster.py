@@ -298,7 +298,9 @@ def test_frames_share_a_solution_while_only_the_camera_moves(two_workers, tmp_pa
         img = read_exr(tmp_path / f"r_{f}.exr")[0]
         assert np.array_equal(img, ref), (f, float(np.abs(img - ref).max()))
     assert not np.array_equal(read_exr(tmp_path / "r_3.exr")[0], read_exr(tmp_path / "r_4.exr")[0])
-    # the key leaves the camera out, and only it
-    assert cluster.radiosity_key(load(1), st) == cluster.radiosity_key(load(3), st) != cluster.radiosity_key(load(4), st)
+    # the key leaves the camera out, not the lamps
+    k1, k3, k4 = (cluster.radiosity_key(load(f), st) for f in (1, 3, 4))
+    assert k1 == k3 != k4
     assert cluster.radiosity_key(load(1), settings()) is None                     # PATH: nothing to share
-    assert cluster.radiosity_key(load(1), settings(mode="RADIOSITY", options=dict(RAD_OPTIONS, cache=False))) is None
+    no_cache = settings(mode="RADIOSITY", options=dict(RAD_OPTIONS, cache=False))
+    assert cluster.radiosity_key(load(1), no_cache) is None
