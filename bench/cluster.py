@@ -14,7 +14,14 @@
    the 1M-triangle mesh from export.json, where the client becomes the bottleneck) and the
    still at 1920 x 1080 (the scene scattered to every worker, 2 tiles per worker).
 
-Writes bench/results/cluster.json.   .venv/bin/python bench/cluster.py [--quick]
+3. ``--radiosity``: what scattering the radiosity solution saves (engine/cluster.py): a
+   RADIOSITY still in tiles and a RADIOSITY animation where only the camera moves, on 2
+   workers, with the solution solved once and shared against every worker solving it
+   itself (``scatter_radiosity=False``; the workers' caches emptied before each run) —
+   wall time, and the worker-seconds spent preparing (solving).  Merged into cluster.json
+   under "radiosity_scatter" (the rest of the file is kept).
+
+Writes bench/results/cluster.json.   .venv/bin/python bench/cluster.py [--quick] [--radiosity]
 """
 import heapq
 import json
@@ -126,6 +133,78 @@ def cluster_still(client, n_workers, ref, tiles):
                                   and all(np.array_equal(out.passes[k], ref.passes[k]) for k in ref.passes))}
 
 
+# ------------------------------------------------------------------ radiosity
+RAD_W, RAD_H, RAD_FRAMES, RAD_PATCH = (48, 36, 4, 0.4) if QUICK else (96, 72, 8, None)   # None: the default patches
+CLEAR = "from engine.radiosity import cache; cache.clear()"
+
+
+def rad_settings(threads):
+    return RenderSettings(mode="RADIOSITY", samples=4, seed=1, threads=threads, options={"patch_size": RAD_PATCH})
+
+
+def radiosity_scatter():
+    """Scattered vs per-worker radiosity solutions on a 2-worker LocalCluster (module doc, 3)."""
+    from dask.distributed import Client, LocalCluster
+    import tempfile
+    from engine.radiosity import cache
+    out_dir = tempfile.mkdtemp(prefix="illum-bench-rad-")
+    lc = LocalCluster(n_workers=2, threads_per_worker=1, processes=True, dashboard_address=":0")
+    client = Client(lc)
+    warm(client)
+    threads = max(1, THREADS // 2)
+    frames = list(range(1, RAD_FRAMES + 1))
+    load0 = os.getloadavg()
+    cache.clear()
+    t0 = time.perf_counter()
+    ref_still = render(frame_scene(0, RAD_W, RAD_H), rad_settings(THREADS))
+    local_still = time.perf_counter() - t0
+    # the frames' references reuse the still's solution (the same as solving again:
+    # tests/test_cluster.py compares cluster frames with renders that solve for themselves)
+    refs = {f: render(frame_scene(f, RAD_W, RAD_H), rad_settings(THREADS)).image for f in frames}
+    # one warm-up of each path on the workers (the radiosity kernels load from the numba cache)
+    warm_st = RenderSettings(mode="RADIOSITY", samples=1, seed=1, threads=threads, options={"patch_size": 1.0})
+    cluster.render_tiles(client, frame_scene(0, 16, 12), warm_st, tiles=2, scatter_radiosity=False)
+    out = {"scene": "demo box, camera moving 2 cm per frame", "size": [RAD_W, RAD_H], "patch_size": RAD_PATCH,
+           "mode": "RADIOSITY", "spp": 4, "workers": 2, "threads_per_worker": threads,
+           "local_still_s": local_still, "local_solve_s": ref_still.stats["timings"]["prepare"],
+           "patches": ref_still.stats["radiosity"].get("patches"), "still": {}, "frames": {}}
+    for scatter in (True, False):
+        name = "scattered" if scatter else "per_worker"
+        client.run(exec, CLEAR, {})
+        cache.clear()
+        t0 = time.perf_counter()
+        r = cluster.render_tiles(client, frame_scene(0, RAD_W, RAD_H), rad_settings(threads), tiles=4,
+                                 scatter_radiosity=scatter)
+        wall = time.perf_counter() - t0
+        c = r.stats["cluster"]
+        out["still"][name] = {"wall_s": wall, "tiles": c["tiles"], "client_solve_s": c["radiosity_solve_seconds"],
+                              "solution_scatter_s": c["radiosity_scatter_seconds"],
+                              "worker_task_s": sum(x["seconds"] for x in c["records"]),
+                              "bit_identical": bool(np.array_equal(r.image, ref_still.image))}
+        client.run(exec, CLEAR, {})
+        pattern = os.path.join(out_dir, f"{name}_####.exr")
+        t0 = time.perf_counter()
+        rep = cluster.render_frames(client, frames, lambda f: frame_scene(f, RAD_W, RAD_H), rad_settings(threads),
+                                    pattern, scatter_radiosity=scatter)
+        wall = time.perf_counter() - t0
+        out["frames"][name] = {"wall_s": wall, "frames": len(frames), "solutions": rep["radiosity_solutions"],
+                               "worker_prepare_s": sum(x["prepare_seconds"] for x in rep["records"]),
+                               "worker_task_s": sum(x["seconds"] for x in rep["records"]),
+                               "frames_that_solved": sum(not x["radiosity_reused"] for x in rep["records"]),
+                               "bit_identical": all(np.array_equal(read_exr(cluster.frame_path(pattern, f))[0],
+                                                                   refs[f]) for f in frames)}
+        print(name, json.dumps({"still": out["still"][name], "frames": out["frames"][name]}), flush=True)
+    for k in ("still", "frames"):
+        a, b = out[k]["scattered"], out[k]["per_worker"]
+        a["wall_saved_s"] = b["wall_s"] - a["wall_s"]
+        a["worker_s_saved"] = b["worker_task_s"] - a["worker_task_s"]
+    out["loadavg_before_after"] = [load0[0], os.getloadavg()[0]]
+    out["when"] = time.strftime("%Y-%m-%d %H:%M UTC", time.gmtime())
+    client.close()
+    lc.close()
+    return out
+
+
 # ------------------------------------------------------------------ simulation
 def simulate_frames(n_workers, task_s, export_s, up_bytes, down_bytes, n_frames):
     """Makespan of n_frames frames: the client exports and uploads one after another
@@ -177,6 +256,17 @@ def simulate_still(n_workers, fixed_s, per_pixel_sample_s, width, height, spp, s
 
 
 def main():
+    if "--radiosity" in sys.argv:
+        doc = radiosity_scatter()
+        path = os.path.join(ROOT, "bench", "results", "cluster.json")
+        if not QUICK:
+            with open(path) as f:
+                full = json.load(f)
+            full["radiosity_scatter"] = doc
+            with open(path, "w") as f:
+                json.dump(full, f, indent=1)
+            print("wrote", path, "(radiosity_scatter)")
+        return
     from dask.distributed import Client, LocalCluster
     import tempfile
     load0 = os.getloadavg()
@@ -297,6 +387,11 @@ def main():
     }
     path = os.path.join(ROOT, "bench", "results", "cluster.json")
     if not QUICK:
+        if os.path.exists(path):        # the --radiosity section is measured apart: keep it
+            with open(path) as f:
+                old = json.load(f)
+            if "radiosity_scatter" in old:
+                doc["radiosity_scatter"] = old["radiosity_scatter"]
         with open(path, "w") as f:
             json.dump(doc, f, indent=1)
         print("wrote", path)
