@@ -58,7 +58,12 @@ def scene_files(checkout, out, names):
     """{name: path of its .blend}, its textures beside it; from a work tree or a bare repository."""
     work = os.path.join(checkout, "tests", "scenes")
     if os.path.isdir(work):
-        return {n: os.path.join(work, n + ".blend") for n in names}, None
+        try:                                             # the commit, where the work tree is a git one
+            commit = subprocess.run(["git", "-C", checkout, "rev-parse", "HEAD"], check=True,
+                                    capture_output=True, text=True).stdout.strip()
+        except (OSError, subprocess.CalledProcessError):
+            commit = None
+        return {n: os.path.join(work, n + ".blend") for n in names}, commit
     try:
         commit = subprocess.run(["git", "--git-dir", checkout, "rev-parse", "HEAD"], check=True,
                                 capture_output=True, text=True).stdout.strip()
