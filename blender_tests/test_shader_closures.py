@@ -319,8 +319,39 @@ def _bumped_coated(n, coat_normal_linked=False):
 @case("principled_coat_bumped_base")
 def _(n):
     """A bumped base under a smooth coat: the coat shades with its own (unlinked: the shading)
-    normal, not the base's bumped one (Cycles' LINK_NORMAL default of Coat Normal)."""
+    normal, not the base's bumped one (Cycles' LINK_NORMAL default of Coat Normal).  This
+    comparison cannot tell the two apart (the fine bump averages out in the 4x4 blocks: the coat
+    bumped with the base passed too, |z| 2.09 under the point light); principled_coat_normal is
+    the case with the power."""
     return _bumped_coated(n)
+
+
+def _coat_with_normal(n, linked=True):
+    """A rough dark-blue base under a glossy coat (roughness 0.1) whose Coat Normal is a
+    tangent-space Normal Map of a constant colour (0.75, 0.5, 0.9): the coat's normal tilted
+    along the UV tangent, the base's not (``linked=False``: the coat on the shading normal)."""
+    p = n.new("ShaderNodeBsdfPrincipled", Roughness=0.6, **{"Base Color": (0.05, 0.08, 0.3),
+                                                           "Coat Weight": 1.0, "Coat Roughness": 0.1})
+    if linked:
+        nm = n.new("ShaderNodeNormalMap", Strength=1.0)
+        nm.inputs["Color"].default_value = (0.75, 0.5, 0.9, 1.0)
+        nm.uv_map = "UVMap"
+        n.link(nm, "Normal", p, "Coat Normal")
+    return n.surface(p)
+
+
+COAT_NORMAL = ("A linked Coat Normal tilted ~32 degrees by a tangent-space Normal Map: illum's coat "
+               "lobe about its own normal, bent as Cycles' ensure_valid_specular_reflection bends it, "
+               "gets most of the way (97.2 % of the blocks pass, worst |z| 6.0, mean RGB 1.007; the coat "
+               "on the shading normal instead: 72.2 %, |z| 19; before the bend: 83.3 %, |z| 12.3); the "
+               "rest is not found yet (not the Normal Map, which the node oracle matches)")
+
+
+@case("principled_coat_normal", lights=("point",), xfail={"point": COAT_NORMAL})
+def _(n):
+    """A linked Coat Normal: the coat's highlight about its own (tilted) normal, the base's light
+    about the shading normal."""
+    return _coat_with_normal(n)
 
 
 @case("principled_alpha")
@@ -802,10 +833,9 @@ def _glass_tint_left_out(n):
     return n.surface(p)
 
 
-def _coat_bumped_too(n):
-    """The principled_coat_bumped_base sphere with the coat bumped as the base (what illum
-    rendered before: one normal per BSDF row)."""
-    return _bumped_coated(n, coat_normal_linked=True)
+def _coat_normal_left_out(n):
+    """The principled_coat_normal sphere with its Coat Normal left out (what illum rendered before)."""
+    return _coat_with_normal(n, linked=False)
 
 
 def _anisotropy_left_out(n):
@@ -841,12 +871,12 @@ def _sheen_added_not_layered(n):
     ("principled_metal_tint", "world", _metal_tint_left_out),
     ("principled_specular_tint_smooth", "world", _specular_tint_as_colour),
     ("principled_glass_tint", "world", _glass_tint_left_out),
-    ("principled_coat_bumped_base", "point", _coat_bumped_too),
+    ("principled_coat_normal", "point", _coat_normal_left_out),
     ("principled_anisotropic", "point", _anisotropy_left_out),
     ("principled_anisotropic", "point", _anisotropy_unrotated),
 ], ids=["glossy-with-fresnel", "layer-weight-fresnel-for-facing", "coat-left-out",
         "coat-tint-without-depth", "sheen-not-layered", "metal-tint-left-out",
-        "specular-tint-as-colour", "glass-tint-left-out", "coat-bumped-with-the-base", "anisotropy-left-out", "anisotropy-unrotated"])
+        "specular-tint-as-colour", "glass-tint-left-out", "coat-normal-left-out", "anisotropy-left-out", "anisotropy-unrotated"])
 def test_a_wrong_closure_fails(name, lighting, wrong, empty_scene, tmp_path):
     """The comparison has the power to see a plausible mistake: Fresnel on Glossy
     (which Cycles' Glossy BSDF does not have: Schlick brightens the grazing

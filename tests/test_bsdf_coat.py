@@ -253,6 +253,10 @@ def test_node_principled_coat_inputs_reach_the_row():
     assert row[L.MT_COAT_ALPHA] == pytest.approx(0.04)
     assert row[L.MT_COAT_ETA] == pytest.approx(1.8)
     assert row[L.MT_COAT_TINT:L.MT_COAT_TINT + 3] == pytest.approx([0.9, 0.5, 0.25])
+    # the constant row keeps no coat normal of its own: an unlinked Coat Normal is the hit's shading
+    # normal, never the stand-in hit's the constant was folded at (a third-party cube's vertical
+    # faces were 0.17x Cycles when it did)
+    assert not row[L.MT_COATN:L.MT_COATN + 3].any()
     g["nodes"]["nm"] = node("NORMAL_MAP")
     g["nodes"]["p"]["inputs"]["Coat Normal"] = link("nm", "Normal")
     prog = compile_graph(g)
@@ -336,3 +340,33 @@ def test_unlinked_coat_normal_is_the_shading_normal():
     n = sc.face_normals()[0].astype(np.float64)
     np.testing.assert_allclose(rows[False][:, L.MT_COATN:L.MT_COATN + 3], np.broadcast_to(n, (3, 3)), atol=1e-6)
     assert not rows[True][:, L.MT_COATN:L.MT_COATN + 3].any()
+
+
+def test_valid_specular_normal_lifts_the_mirror_direction_just_enough():
+    """Cycles' ensure_valid_specular_reflection, as written in engine.bsdf.frame: a normal whose
+    mirror direction of I falls below t = min(0.9 I·Ng, 0.01) is turned towards Ng until it is
+    exactly t; one that is already valid is returned as given."""
+    from engine.bsdf.frame import valid_specular_normal
+    rng = np.random.default_rng(11)
+    bent = 0
+    for _ in range(2000):
+        g = rng.normal(size=3)
+        g /= np.linalg.norm(g)
+        i = rng.normal(size=3)
+        i -= min(i @ g, 0.0) * 2 * g                # the viewer above the surface
+        i /= np.linalg.norm(i)
+        n = g + rng.normal(size=3) * 0.8
+        n /= np.linalg.norm(n)
+        out = np.array(valid_specular_normal(*g, *i, *n))
+        t = min(0.9 * (i @ g), 0.01)
+        r0 = 2 * (n @ i) * n - i
+        r1 = 2 * (out @ i) * out - i
+        assert abs(np.linalg.norm(out) - 1) < 1e-9
+        if r0 @ g >= t:
+            assert np.array_equal(out, n)
+        else:
+            bent += 1
+            assert r1 @ g == pytest.approx(t, abs=1e-6)
+            # turned within the plane of n and g, towards g
+            assert abs(np.cross(n, g) @ out) < 1e-9 and out @ g > n @ g
+    assert bent > 100

@@ -466,3 +466,19 @@ def test_sheet_command(tmp_path):
     flat = res["FLAT", "PHONG"].image
     row = sheet.steps_row(flat)
     assert (np.abs(np.diff(flat[row, :, 0])) > 1e-3).sum() >= 3
+
+
+def test_left_out_names_the_world_missing_from_the_specular_lobes():
+    """A glossy material under a bright world: LOCAL's ambient lights kd only, and says that the
+    world's reflection in the specular lobes is left out (found on a third-party scene: the coat
+    and specular reflections of the world were 0.33x Cycles there, unnamed)."""
+    from engine.demo import look_at, quad
+    from engine.render import RenderSettings, render
+    from engine.scene import Camera, Lights, Materials, Scene
+    v, t = quad([-1, -1, 0], [1, -1, 0], [1, 1, 0], [-1, 1, 0])
+    cam = Camera(width=4, height=4, matrix=look_at([0, -2, 2], [0, 0, 0], (0, 0, 1)))
+    for world, named in ((1.0, True), (0.0, False)):
+        sc = Scene(vertices=v, triangles=t, materials=Materials.make(1, ks=[(0.3, 0.3, 0.3)], n=[40.0]),
+                   lights=Lights.empty(), camera=cam, world=np.full(3, world, np.float32))
+        out = render(sc, RenderSettings(mode="LOCAL", samples=1))
+        assert any("world's reflection in the specular lobes" in m for m in out.stats["left_out"]) == named

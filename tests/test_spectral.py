@@ -146,6 +146,33 @@ def test_spectral_matches_rgb_without_dispersion():
     np.testing.assert_allclose(m_spc / m_spc[1], m_rgb / m_rgb[1], rtol=0.03)
 
 
+def test_spectral_counts_transparency_as_rgb_does():
+    """Five Transparent BSDF sheets (colour 0.8) between the camera and a uniform world, max_depth
+    1: the pass-throughs are not bounces (Cycles' transparent_max_bounces) in the spectral kernel as
+    in the RGB one, so both see the world through all five (0.8^5 = 0.328); with three allowed
+    transparent bounces both stop at the fourth sheet (black)."""
+    from engine.shader import link, node
+    vs, ts = [], []
+    for k in range(5):
+        v, t = quad([-2, -2, -k * 0.2], [2, -2, -k * 0.2], [2, 2, -k * 0.2], [-2, 2, -k * 0.2])
+        ts.append(t + 4 * k)
+        vs.append(v)
+    sheet = {"nodes": {"t": node("BSDF_TRANSPARENT", Color=[0.8, 0.8, 0.8, 1.0])},
+             "output": {"Surface": link("t", "BSDF")}}
+    cam = Camera(width=8, height=8, kind=1, ortho_scale=2.0, matrix=look_at([0, 0, 3], [0, 0, 0], (0, 1, 0)))
+    sc = Scene(vertices=np.concatenate(vs), triangles=np.concatenate(ts), materials=Materials.make(1),
+               lights=Lights.empty(), camera=cam, shaders=[sheet], world=np.full(3, 1.0, np.float32))
+    for tb, want in ((8, 0.8 ** 5), (3, 0.0)):
+        kw = dict(mode="PATH", samples=8, max_depth=1, options=dict(transparent_bounces=tb))
+        rgb = render(sc, RenderSettings(**kw))
+        spc = render(sc, RenderSettings(**{**kw, "options": dict(transparent_bounces=tb, spectral=True)}))
+        np.testing.assert_allclose(rgb.image[..., :3], want, atol=1e-6)
+        # a grey sheet and a white world upsample flat: only the hero wavelengths' colour-matching
+        # noise (4 per sample) is left in each pixel, the image mean is within a few %
+        assert np.isfinite(spc.image).all()
+        np.testing.assert_allclose(spc.image[..., :3].mean(axis=(0, 1)), want, rtol=0.05, atol=1e-6)
+
+
 class Parts:
     """Triangles gathered part by part, one material index per part."""
 

@@ -35,6 +35,40 @@ def tangent_frame(nx, ny, nz, ux, uy, uz):
     return by * nz - bz * ny, bz * nx - bx * nz, bx * ny - by * nx, bx, by, bz
 
 
+@nb.njit(cache=True, error_model="numpy")
+def valid_specular_normal(gx, gy, gz, ix, iy, iz, nx, ny, nz):
+    """A specular closure's normal n bent towards the geometric normal g just enough that the
+    mirror direction of i (towards the viewer, i·g >= 0) about it rises at least
+    t = min(0.9 i·g, 0.01) above the surface (what Cycles' ensure_valid_specular_reflection
+    does): n unchanged where its reflection is already that high.  In the plane of g and n,
+    n' = (sqrt(1 − z²), z) with 2 (n'·i) z − i·g = t, a quadratic in z² whose one valid root
+    depends on the sign of i's component along that plane's x axis."""
+    d = nx * ix + ny * iy + nz * iz
+    rx, ry, rz = 2.0 * d * nx - ix, 2.0 * d * ny - iy, 2.0 * d * nz - iz
+    i_z = ix * gx + iy * gy + iz * gz
+    t = min(0.9 * i_z, 0.01)
+    if rx * gx + ry * gy + rz * gz >= t:
+        return nx, ny, nz
+    k = nx * gx + ny * gy + nz * gz
+    xx, xy, xz = nx - k * gx, ny - k * gy, nz - k * gz
+    ln = math.sqrt(xx * xx + xy * xy + xz * xz)
+    if ln > 0.0:
+        xx, xy, xz = xx / ln, xy / ln, xz / ln
+    else:
+        xx, xy, xz = nx, ny, nz
+    i_x = ix * xx + iy * xy + iz * xz
+    a = i_x * i_x + i_z * i_z
+    if a <= 0.0:
+        return nx, ny, nz
+    b = 2.0 * (a + i_z * t)
+    c = (t + i_z) * (t + i_z)
+    disc = math.sqrt(max(b * b - 4.0 * a * c, 0.0))
+    z2 = 0.25 * (b + disc) / a if i_x < 0.0 else 0.25 * (b - disc) / a
+    z = math.sqrt(min(max(z2, 0.0), 1.0))
+    x = math.sqrt(max(1.0 - z2, 0.0))
+    return x * xx + z * gx, x * xy + z * gy, x * xz + z * gz
+
+
 @nb.njit(cache=True, inline=INLINE, error_model="numpy")
 def luminance(r, g, b):
     """Rec.709 luminance (Cycles' default for the linear scene space)."""

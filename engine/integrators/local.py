@@ -453,6 +453,11 @@ class Local:
         if sc.has_motion:
             lo.append("motion blur (DISTRIBUTED)")
         lo.append("indirect light (RADIOSITY / PATH; LOCAL's ambient term ka·Ia stands in)")
+        if used.size and np.any(np.asarray(self.world, np.float64)[:3] > 0) and \
+                (np.any(self.ks[used] > 0) or (m.mirror[used].max() > 0)):
+            lo.append("the world's reflection in the specular lobes (LOCAL's ambient lights kd only; "
+                      "Cycles' direct world light reaches the glossy and coat lobes too: WHITTED / "
+                      "DISTRIBUTED / PATH)")
 
     def _update_stats(self):
         rc = self.row_counts.sum(axis=0)

@@ -912,7 +912,7 @@ def _trace_sample_spectral(bvh, cam, table, verts, tris, shn, smooth, mat, mt, m
     ar = ag = ab = 0.0
     rays = 0
     bounce = 0
-    nd = ngl = ntr = 0
+    nd = ngl = ntr = ntp = 0
     prev_pdf = 0.0
     qpx = qpy = qpz = qnx = qny = qnz = 0.0   # last scattering vertex and normal (light tree MIS)
     prev_delta = True
@@ -943,7 +943,7 @@ def _trace_sample_spectral(bvh, cam, table, verts, tris, shn, smooth, mat, mt, m
                     _add_spectral(sp, nlam, basis, rgbbar, er, eg, eb, w, lim)
         if prim < 0:
             if world[W_PROG] >= 0.0:                 # a world program: evaluated, map pdf
-                set_depths(sd, bounce, nd, ngl, 0, ntr)
+                set_depths(sd, bounce, nd, ngl, ntp, ntr)
                 er, eg, eb = world_radiance(shade, int(world[W_PROG]), sd, regs, cl, dx, dy, dz,
                                             RAY_CAMERA if camera else RAY_REFLECT)
                 w = 1.0 if camera else _hit_weight(mode, prev_delta, prev_pdf,
@@ -964,6 +964,7 @@ def _trace_sample_spectral(bvh, cam, table, verts, tris, shn, smooth, mat, mt, m
         if -(nx * dx + ny * dy + nz * dz) <= 1e-7:
             nx, ny, nz = gx, gy, gz
         m = mat[prim]
+        set_depths(sd, bounce, nd, ngl, ntp, ntr)
         tab, mi, nx, ny, nz = shade_hit(shade, mtl, m, sd, regs, cl, row, verts, tris, prim, hu, hv,
                                         px, py, pz, gx, gy, gz, nx, ny, nz, dx, dy, dz, front, inst,
                                         RAY_CAMERA if camera else RAY_REFLECT, t, t, spread)
@@ -991,6 +992,17 @@ def _trace_sample_spectral(bvh, cam, table, verts, tris, shn, smooth, mat, mt, m
                 w = _hit_weight(mode, prev_delta, prev_pdf, lpdf)
             _add_spectral(sp, nlam, basis, rgbbar, er, eg, eb, w, lim)
         if terminate:
+            # through transparency within the transparent limit, as the RGB kernel (Cycles'
+            # PATH_RAY_TERMINATE_AFTER_TRANSPARENT)
+            tpr, tpg, tpb = tab[mi, MT_TRANSP], tab[mi, MT_TRANSP + 1], tab[mi, MT_TRANSP + 2]
+            if tpr + tpg + tpb > 0.0 and ntp < params[P_TRANSP_MAX]:
+                ntp += 1
+                for k in range(nlam):
+                    sp[1, k] *= upsample(basis, sp[0, k], tpr, tpg, tpb)
+                ox, oy, oz = offset_ray_origin(px, py, pz, -gx, -gy, -gz)
+                if tlim < INF:
+                    tlim = max(tlim - t, 0.0)
+                continue
             break
         if disp[m, 1] != 0.0:
             # dispersive: the companions' directions would differ -> hero only, ×N_LAMBDA
@@ -1008,8 +1020,8 @@ def _trace_sample_spectral(bvh, cam, table, verts, tris, shn, smooth, mat, mt, m
             tab, mi = _coat_frame_row(tab, mi, row, tx, ty, tz, bx, by, bz, nx, ny, nz)
         wox, woy, woz = -(dx * tx + dy * ty + dz * tz), -(dx * bx + dy * by + dz * bz), \
             -(dx * nx + dy * ny + dz * nz)
-        base = DIM_BOUNCE + DIMS_PER_BOUNCE * bounce
-        ua, ub, ulobe, uc, ud, usel = bounce_dims(V, sob, key, s, bounce + 1, base)
+        base = DIM_BOUNCE + DIMS_PER_BOUNCE * (bounce + ntp)       # as the RGB kernel
+        ua, ub, ulobe, uc, ud, usel = bounce_dims(V, sob, key, s, bounce + ntp + 1, base)
         # ---- next-event estimation
         limn = fparams[F_LIM_DIRECT] if bounce == 0 else fparams[F_LIM_INDIRECT]
         if mode != MIS_BSDF and ekind.shape[0] > 0:
@@ -1063,6 +1075,21 @@ def _trace_sample_spectral(bvh, cam, table, verts, tris, shn, smooth, mat, mt, m
                                                             ulobe)
         if flags == 0:
             break
+        if flags & LOBE_TRANSPARENT:
+            # straight through: not a bounce (Cycles' transparent_max_bounces), as the RGB kernel
+            ntp += 1
+            if ntp > params[P_TRANSP_MAX]:
+                break
+            q = 0.0
+            for k in range(nlam):
+                sp[1, k] *= upsample(basis, sp[0, k], wr, wg, wb)
+                q = max(q, abs(sp[1, k]))
+            if q <= 0.0:
+                break
+            ox, oy, oz = offset_ray_origin(px, py, pz, -gx, -gy, -gz)
+            if tlim < INF:
+                tlim = max(tlim - t, 0.0)
+            continue
         ndx = wix * tx + wiy * bx + wiz * nx
         ndy = wix * ty + wiy * by + wiz * ny
         ndz = wix * tz + wiy * bz + wiz * nz

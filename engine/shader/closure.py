@@ -104,9 +104,10 @@ CL_STINT, CL_F82B = 55, 58
 CL_ALOG, CL_TANG = 61, 62
 # Principled Specular Tint of the glass part: Σ w_glass · (tint − 1) (3)
 CL_GTINT = 65
-# Principled Coat: Σ w·c · coat normal (3; the shading normal where Coat Normal is unlinked)
-CL_COATN = 68
-CL_SIZE = 71
+# Principled Coat: Σ w·c · linked Coat Normal (3) and Σ w·c of the unlinked ones (the shading
+# normal at the hit: svm.eval_closure adds it, so a constant row never stores a stand-in's normal)
+CL_COATN, CL_COATD = 68, 71
+CL_SIZE = 72
 COAT_CUTOFF = 1e-5             # Cycles' CLOSURE_WEIGHT_CUTOFF: a smaller Coat Weight is no coat
 
 # classic row (the ray-tree and local modes' table): Phong 1975 coefficients
@@ -196,7 +197,10 @@ def cl_principled(cl, w, r, g, b, metallic, rough, ior, alpha, nx, ny, nz, spec,
         ctr, ctg, ctb = min(max(ctr, 0.0), 1.0), min(max(ctg, 0.0), 1.0), min(max(ctb, 0.0), 1.0)
         wc = w * c
         cl[CL_COW] += wc
-        _add3(cl, CL_COATN, wc, cnx, cny, cnz)
+        if cnx == 0.0 and cny == 0.0 and cnz == 0.0:
+            cl[CL_COATD] += wc
+        else:
+            _add3(cl, CL_COATN, wc, cnx, cny, cnz)
         cl[CL_COR] += wc * cr
         cl[CL_COIOR] += wc * ci
         _add3(cl, CL_COTINT, wc, ctr, ctg, ctb)
@@ -384,7 +388,7 @@ def finish(cl, row, m):
             row[m, L.MT_COAT_TINT + k] = min(max(cl[CL_COTINT + k] / cow, 0.0), 1.0)
         x, y, z = cl[CL_COATN], cl[CL_COATN + 1], cl[CL_COATN + 2]
         ln = math.sqrt(x * x + y * y + z * z)
-        if ln > 1e-12:                 # kept only where it differs from the row's normal (svm.eval_closure)
+        if ln > 1e-12:                 # the linked ones; svm.eval_closure completes it at a hit
             row[m, L.MT_COATN] = x / ln
             row[m, L.MT_COATN + 1] = y / ln
             row[m, L.MT_COATN + 2] = z / ln

@@ -19,6 +19,7 @@ import numpy as np
 from .._jit import INLINE
 from . import closure as CL
 from . import nodes as N
+from ..bsdf.frame import valid_specular_normal
 from ..bsdf.layout import MT_COATN as L_COATN
 from .hit import fill_background, fill_sd  # noqa: E402
 from .hit import (RAY_BAKE, RAY_CAMERA, RAY_DIFFUSE, RAY_GLOSSY, RAY_REFLECT, RAY_SHADOW,
@@ -373,11 +374,12 @@ def _aniso_tangent(regs, t, nx, ny, nz, rot, sd):
 
 @nb.njit(cache=True, error_model="numpy")
 def _coat_normal_in(regs, i, sd):
-    """The Principled's Coat Normal input, or the shading normal where it is the (0, 0, 0)
-    default (Cycles links an unlinked Coat Normal to the shading normal, not to Normal)."""
+    """The Principled's Coat Normal input normalised, or (0, 0, 0) where it is unlinked: the
+    shading normal at the hit (Cycles links an unlinked Coat Normal to the Geometry node's
+    Normal, not to Normal), which eval_closure puts in."""
     if regs[i] == 0.0 and regs[i + 1] == 0.0 and regs[i + 2] == 0.0:
-        return sd[SD_N], sd[SD_N + 1], sd[SD_N + 2]
-    return regs[i], regs[i + 1], regs[i + 2]
+        return 0.0, 0.0, 0.0
+    return _normalize(regs[i], regs[i + 1], regs[i + 2])
 
 
 @nb.njit(cache=True, error_model="numpy")
@@ -789,6 +791,8 @@ def eval_closure(shade, m, sd, regs, cl, row):
     run_program(ops, consts, prog[m, 0], prog[m, 1], prog[m, 2], prog[m, 3], regs, sd, cl, cattr,
                 objinfo, tex_u8, tex_u16, tex_f32, tex_info)
     CL.finish(cl, row, 0)
+    if cl[CL.CL_COW] > 0.0:
+        _coat_normal(cl, sd, row)
     nx, ny, nz = CL.closure_normal(cl, sd[SD_N:SD_N + 3])
     # a normal facing away from the viewer would make the shading frame cross the surface
     if nx * sd[SD_I] + ny * sd[SD_I + 1] + nz * sd[SD_I + 2] > 0.0:
@@ -800,6 +804,24 @@ def eval_closure(shade, m, sd, regs, cl, row):
         if (cx * sd[SD_N] + cy * sd[SD_N + 1] + cz * sd[SD_N + 2] > 1.0 - 1e-12
                 or cx * sd[SD_I] + cy * sd[SD_I + 1] + cz * sd[SD_I + 2] <= 0.0):
             row[0, c] = row[0, c + 1] = row[0, c + 2] = 0.0
+
+
+@nb.njit(cache=True, error_model="numpy")
+def _coat_normal(cl, sd, row):
+    """The coat's normal at the hit into row[0, MT_COATN]: the weighted linked Coat Normals plus
+    the shading normal for the unlinked ones, bent as Cycles' maybe_ensure_valid_specular_reflection
+    bends a specular closure's normal (not where it is the true normal)."""
+    d = cl[CL.CL_COATD]
+    x = cl[CL.CL_COATN] + d * sd[SD_N]
+    y = cl[CL.CL_COATN + 1] + d * sd[SD_N + 1]
+    z = cl[CL.CL_COATN + 2] + d * sd[SD_N + 2]
+    x, y, z = _normalize(x, y, z)
+    if x == 0.0 and y == 0.0 and z == 0.0:
+        return
+    if not (sd[SD_NG] == x and sd[SD_NG + 1] == y and sd[SD_NG + 2] == z):
+        x, y, z = valid_specular_normal(sd[SD_NG], sd[SD_NG + 1], sd[SD_NG + 2], sd[SD_I], sd[SD_I + 1],
+                                        sd[SD_I + 2], x, y, z)
+    row[0, L_COATN], row[0, L_COATN + 1], row[0, L_COATN + 2] = x, y, z
 
 
 @nb.njit(cache=True, error_model="numpy")
