@@ -139,7 +139,7 @@ def trace_pixel(scene, settings, x, y, sample=0):
 
 def _trace(ins, x, y, sample):
     from .aa import aa_sample
-    from .accel.offset import offset_ray_origin
+    from .accel.offset import spawn
     from .camera import C_APERTURE, camera_ray
     from .film import filter_sample
     from .integrators import raytree as R
@@ -268,7 +268,7 @@ def _trace(ins, x, y, sample):
                                             mat)
                 ir, ig, ib, wx, wy, wz, dist = light_incident(lp, i, px, py, pz)
                 side = 1.0 if gx * wx + gy * wy + gz * wz >= 0.0 else -1.0
-                qo = offset_ray_origin(px, py, pz, side * gx, side * gy, side * gz)
+                qo = spawn(bvh, px, py, pz, side * gx, side * gy, side * gz)
                 sh = add(parent=node.id, kind="shadow", depth=depth, weight=vec(wr, wg, wb), origin=vec(*qo),
                          direction=vec(wx, wy, wz), light=lnames[i] if i < len(lnames) else f"light {i}",
                          local=vec(lr, lg, lb), contribution=vec(wr * lr, wg * lg, wb * lb))
@@ -315,10 +315,10 @@ def _trace(ins, x, y, sample):
                     has_r = True
                 cgl = tx * gx + ty * gy + tz * gz
                 if cgl < 0.0:
-                    q = offset_ray_origin(px, py, pz, -gx, -gy, -gz)
+                    q = spawn(bvh, px, py, pz, -gx, -gy, -gz)
                     push(node.id, R.KIND_REFRACT, d1, R.child_id(nid, 1), q, (tx, ty, tz),
                          (wr * ktr, wg * ktg, wb * ktb), escape != ESCAPE_NONE and escapes(escape, front, cgl))
-        q = offset_ray_origin(px, py, pz, gx, gy, gz)
+        q = spawn(bvh, px, py, pz, gx, gy, gz)
         if has_r:
             cgl = rx * gx + ry * gy + rz * gz
             if cgl > 0.0:

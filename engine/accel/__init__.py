@@ -4,7 +4,7 @@ wide.py), watertight triangle test, traversal.
 ``build_bvh(vertices, triangles) -> BVH``; ``BVH.intersect`` / ``BVH.occluded``
 trace batches. Integrators call the per-ray njit functions
 ``traverse.closest_hit(bvh.data, ...)`` / ``traverse.any_hit(bvh.data, ...)``
-and ``offset.offset_ray_origin`` directly.
+and ``offset.spawn`` (the scene-scaled ``offset_ray_origin``) directly.
 
 Instancing (``instance.py``): ``SceneAccel.build(scene)`` adds a top-level BVH
 over instance boxes and one BVH per prototype; integrators trace the whole

@@ -5,6 +5,7 @@ import numba
 import numpy as np
 
 from . import build as _build
+from . import offset as _offset
 from . import traverse as _traverse
 from . import wide as _wide
 
@@ -24,7 +25,8 @@ class BVH:
     data : tuple of arrays (nf, ni, tri, prim_map), the one argument the njit
         kernels ``traverse.closest_hit`` / ``traverse.any_hit`` take: nf / ni
         hold the binary tree (traverse.py layout; closest hit walks it) and,
-        from ni[traverse.WIDE_AT], its 4-wide collapse (wide.py; any hit).
+        from ni[traverse.WIDE_AT], its 4-wide collapse (wide.py; any hit);
+        nf[offset.RAY_SCALE_AT] the ray scale of its triangles' box (offset.py).
     build_seconds : float, wall time of ``build_bvh`` (binary build + collapse).
     node_count : int, binary inner nodes (each holds two child boxes).
     triangle_count : int.
@@ -113,6 +115,8 @@ def build_bvh(vertices, triangles):
     nf = buf.view(np.float32)
     ni = buf.view(np.int32)
     ni[_traverse.WIDE_AT] = wb
+    # the scene-scaled ray offset (offset.py) from the root box, the union of its two children
+    nf[_offset.RAY_SCALE_AT] = _offset.ray_scale(np.minimum(nf[0:3], nf[6:9]), np.maximum(nf[3:6], nf[9:12]))
     n_nodes = n_bin
     tri = np.empty(9 * n_used, np.float32)
     _build.gather_triangles(verts, tris, order, tri)

@@ -42,6 +42,7 @@ from numba.typed import List
 from . import build as _build
 from .bvh import _aligned_node_buffer, build_bvh
 from .intrinsics import stack_f32, stack_i32
+from .offset import ray_scale, set_ray_scale
 from .traverse import (NO_REF, _cull, any_hit, any_hit_inline, box_setup, closest_hit,
                        closest_hit_inline, origin_slack, pop_within, visit_node)
 from .triangle import F32_INF, F32_ZERO
@@ -112,6 +113,8 @@ class SceneAccel:
                     tris = tris.copy()
                     tris[np.isin(oi, list(exclude))] = 0         # degenerate: left out of the tree
                 base = build_bvh(scene.vertices, tris)
+                if len(exclude):          # the ray scale follows the objects left out too
+                    set_ray_scale(base.data, ray_scale(*_scene_box(scene)))
             empty = List.empty_list(nb.typeof(base.data))
             return cls(base, _top_tree(np.zeros((0, 2, 3))), empty, pack_affine(np.zeros((0, 4, 4))),
                        np.zeros(0, np.int32), [], time.perf_counter() - t0)
@@ -136,9 +139,27 @@ class SceneAccel:
         keep[np.asarray(exclude_instances, np.int64)] = False
         kept = np.flatnonzero(keep).astype(np.int32)
         nf, ni, tri, order = _top_tree(instance_boxes(lo[iproto[kept]], hi[iproto[kept]], ins.matrix[kept]))
+        # the ray offset's scale (offset.py) follows the whole scene, instances included
+        set_ray_scale(base.data, ray_scale(*_scene_box(scene, proto_objects, lo[iproto], hi[iproto], ins.matrix)))
         return cls(base, (nf, ni, tri, np.ascontiguousarray(kept[order])), protos, pack_affine(ins.matrix),
                    iproto, proto_objects, time.perf_counter() - t0, int(proto_mask.sum()),
                    np.stack([lo, hi], axis=1))
+
+
+def _scene_box(scene, proto_objects=(), lo=None, hi=None, matrices=None):
+    """(lo, hi) float64 world box of the scene's triangles that are drawn
+    directly (not prototypes) and of its instances (prototype boxes lo / hi
+    under ``matrices``), for the ray offset's scale (offset.py)."""
+    drawn = ~np.isin(scene.object_index, list(proto_objects)) if len(proto_objects) else slice(None)
+    used = scene.vertices[np.unique(scene.triangles[drawn])].astype(np.float64)
+    used = used[np.isfinite(used).all(axis=1)]
+    boxes = [np.stack([used.min(axis=0), used.max(axis=0)])[None]] if len(used) else []
+    if matrices is not None and len(matrices):
+        boxes.append(instance_boxes(lo, hi, matrices))
+    if not boxes:
+        return np.zeros(3), np.zeros(3)
+    b = np.concatenate(boxes)
+    return b[:, 0].min(axis=0), b[:, 1].max(axis=0)
 
 
 def instance_boxes(lo, hi, matrices):

@@ -50,7 +50,7 @@ import numba as nb
 import numpy as np
 
 from ..modespec import value
-from ..accel.offset import offset_ray_origin
+from ..accel.offset import spawn
 from ..accel.instance import occluded
 from ..camera import C_KIND, C_MAT, camera_forward
 from ..film import film_add
@@ -99,7 +99,7 @@ def shade_point(px, py, pz, nx, ny, nz, gx, gy, gz, vx, vy, vz, m,
                 continue
         elif shadows == 1:
             side = 1.0 if (gx * lx + gy * ly + gz * lz) >= 0.0 else -1.0
-            ox, oy, oz = offset_ray_origin(px, py, pz, side * gx, side * gy, side * gz)
+            ox, oy, oz = spawn(acc, px, py, pz, side * gx, side * gy, side * gz)
             ns += 1
             tmax = dist * (1.0 - SHADOW_EPS) if dist < math.inf else math.inf
             if occluded(acc, ox, oy, oz, lx, ly, lz, tmax):

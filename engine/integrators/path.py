@@ -97,7 +97,7 @@ import numba as nb
 import numpy as np
 
 from ..modespec import default, value
-from ..accel.offset import offset_ray_origin
+from ..accel.offset import spawn
 from ..accel.instance import closest, occluded
 from ..bsdf import (LOBE_DELTA, LOBE_DIFFUSE, LOBE_TRANSMIT, LOBE_TRANSPARENT, MT_ALPHA, MT_BASE,
                     MT_COAT, MT_COAT_ALPHA, MT_COAT_ETA, MT_DELTA, MT_EMIT, MT_ETA, MT_F0, MT_GRCOL,
@@ -152,9 +152,9 @@ def _light_visible(bvh, shadow, front, cgl, px, py, pz, gx, gy, gz, wx, wy, wz, 
     if shadow == 2:
         return (cgl > 0.0) == front, 0      # outside the face's own (outward) plane
     if cgl > 0.0:
-        sx, sy, sz = offset_ray_origin(px, py, pz, gx, gy, gz)
+        sx, sy, sz = spawn(bvh, px, py, pz, gx, gy, gz)
     else:
-        sx, sy, sz = offset_ray_origin(px, py, pz, -gx, -gy, -gz)
+        sx, sy, sz = spawn(bvh, px, py, pz, -gx, -gy, -gz)
     wx, wy, wz, smax = _shadow_segment(px, py, pz, sx, sy, sz, wx, wy, wz, dist)
     return not occluded(bvh, sx, sy, sz, wx, wy, wz, smax), 1
 
@@ -183,9 +183,9 @@ def _transparent_shadow(bvh, shade, mt, mat, sd, regs, cl, row, verts, tris, shn
     (Cycles' transparent shadows): each surface met multiplies by its
     transparent colour; an opaque one, or more than ``maxb`` of them, blocks."""
     if cgl > 0.0:
-        ox, oy, oz = offset_ray_origin(px, py, pz, gx, gy, gz)
+        ox, oy, oz = spawn(bvh, px, py, pz, gx, gy, gz)
     else:
-        ox, oy, oz = offset_ray_origin(px, py, pz, -gx, -gy, -gz)
+        ox, oy, oz = spawn(bvh, px, py, pz, -gx, -gy, -gz)
     wx, wy, wz, left = _shadow_segment(px, py, pz, ox, oy, oz, wx, wy, wz, dist)
     tr = tg = tb = 1.0
     rays = 0
@@ -208,7 +208,7 @@ def _transparent_shadow(bvh, shade, mt, mat, sd, regs, cl, row, verts, tris, shn
         tb *= tab[mi, MT_TRANSP + 2]
         if tr <= 0.0 and tg <= 0.0 and tb <= 0.0:
             return 0.0, 0.0, 0.0, rays
-        ox, oy, oz = offset_ray_origin(qx, qy, qz, -hgx, -hgy, -hgz)
+        ox, oy, oz = spawn(bvh, qx, qy, qz, -hgx, -hgy, -hgz)
         if left < INF:
             left -= t
             if left <= 0.0:
@@ -609,7 +609,7 @@ def _trace_sample(bvh, cam, table, verts, tris, shn, smooth, mat, mt, shade, sd,
                 br *= tpr
                 bg *= tpg
                 bb *= tpb
-                ox, oy, oz = offset_ray_origin(px, py, pz, -gx, -gy, -gz)
+                ox, oy, oz = spawn(bvh, px, py, pz, -gx, -gy, -gz)
                 if tlim < INF:
                     tlim = max(tlim - t, 0.0)
                 continue
@@ -683,7 +683,7 @@ def _trace_sample(bvh, cam, table, verts, tris, shn, smooth, mat, mt, shade, sd,
             bb *= wb
             if max(br, max(bg, bb)) <= 0.0:
                 break
-            ox, oy, oz = offset_ray_origin(px, py, pz, -gx, -gy, -gz)
+            ox, oy, oz = spawn(bvh, px, py, pz, -gx, -gy, -gz)
             if tlim < INF:
                 tlim = max(tlim - t, 0.0)
             continue
@@ -734,9 +734,9 @@ def _trace_sample(bvh, cam, table, verts, tris, shn, smooth, mat, mt, shade, sd,
             bb /= q
         escaped = escapes(params[P_ESCAPE], front, cgl)
         if cgl > 0.0:
-            ox, oy, oz = offset_ray_origin(px, py, pz, gx, gy, gz)
+            ox, oy, oz = spawn(bvh, px, py, pz, gx, gy, gz)
         else:
-            ox, oy, oz = offset_ray_origin(px, py, pz, -gx, -gy, -gz)
+            ox, oy, oz = spawn(bvh, px, py, pz, -gx, -gy, -gz)
         dx, dy, dz = ndx, ndy, ndz
         tlim = INF
     clamp = fparams[F_CLAMP]
@@ -1066,9 +1066,9 @@ def _trace_sample_spectral(bvh, cam, table, verts, tris, shn, smooth, mat, mt, m
                 sp[1, k] /= q
         escaped = escapes(params[P_ESCAPE], front, cgl)
         if cgl > 0.0:
-            ox, oy, oz = offset_ray_origin(px, py, pz, gx, gy, gz)
+            ox, oy, oz = spawn(bvh, px, py, pz, gx, gy, gz)
         else:
-            ox, oy, oz = offset_ray_origin(px, py, pz, -gx, -gy, -gz)
+            ox, oy, oz = spawn(bvh, px, py, pz, -gx, -gy, -gz)
         dx, dy, dz = ndx, ndy, ndz
         tlim = INF
     # film: RGB = (Δ / N) Σ_k L_k rgb̄(λ_k)  (uniform λ_k, pdf 1/Δ)

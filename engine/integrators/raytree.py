@@ -85,7 +85,7 @@ import numpy as np
 
 from ..modespec import value
 from ..aa import ADAPTIVE_MAX_DEPTH, AD_C, AD_CC, AD_LEVEL, AD_SIZE, AD_SIZEOF, AD_X, AD_Y, aa_sample, differs
-from ..accel.offset import offset_ray_origin
+from ..accel.offset import spawn
 from ..camera import C_APERTURE, C_SHUTTER0, C_SHUTTER1, camera_forward, camera_ray
 from ..film import film_add, filter_sample
 from ..lights import (LIGHT_MESH, LP_DIR, MESH_LIGHT_EPS, LP_KIND, LP_POS, LP_RGB, light_incident, mesh_lights,
@@ -471,7 +471,7 @@ def shadow_transmit(bvh, mo, mats, nmov, shd, scr, tsp, verts, tris, shn, smooth
         tr, tg, tb = tr * cr, tg * cg, tb * cb
         if tr <= 0.0 and tg <= 0.0 and tb <= 0.0:
             return 0.0, 0.0, 0.0
-        ox, oy, oz = offset_ray_origin(px, py, pz, -gx, -gy, -gz)
+        ox, oy, oz = spawn(bvh, px, py, pz, -gx, -gy, -gz)
         if left < math.inf:
             left -= t
             if left <= 0.0:
@@ -522,7 +522,7 @@ def direct_light(bvh, mo, mats, nmov, lp, lx, prm, spd, lam, mt, m, px, py, pz,
                 if side * sg < 0.0:
                     continue
             elif vis == 1:
-                ox, oy, oz = offset_ray_origin(px, py, pz, side * gx, side * gy, side * gz)
+                ox, oy, oz = spawn(bvh, px, py, pz, side * gx, side * gy, side * gz)
                 tmax = dist * (1.0 - SHADOW_EPS) if dist < math.inf else math.inf
                 cnt[C_SHADOW] += 1
                 if record:
@@ -566,7 +566,7 @@ def world_direct(bvh, mo, mats, nmov, shd, scr, tsp, world, prm, px, py, pz, nx,
     use_map = world[W_PROG] >= 0.0 and world[W_MW] > 0.0
     nstrat = 2 if use_map else 1
     t1x, t1y, t1z, t2x, t2y, t2z = onb(nx, ny, nz)
-    ox, oy, oz = offset_ray_origin(px, py, pz, gx, gy, gz)
+    ox, oy, oz = spawn(bvh, px, py, pz, gx, gy, gz)
     r = 0.0
     g = 0.0
     b = 0.0
@@ -794,12 +794,12 @@ def trace_tree(bvh, mo, mats, nmov, verts, tris, shn, smooth, mat, mt, shd, scr,
                     tx, ty, tz = phong_lobe_dir(tx, ty, tz, nexp, rand(nkey, s, 2), rand(nkey, s, 3))
                 cgl = tx * gx + ty * gy + tz * gz
                 if cgl < 0.0:
-                    qx, qy, qz = offset_ray_origin(px, py, pz, -gx, -gy, -gz)
+                    qx, qy, qz = spawn(bvh, px, py, pz, -gx, -gy, -gz)
                     sp0 = sp
                     sp = _push(stf, sti, sp, cnt, qx, qy, qz, tx, ty, tz, wr * ktr, wg * ktg,
                                wb * ktb, d1, child_id(nid, 1), KIND_REFRACT, hero, maxd, cut)
                     _mark_escape(stf, sp0, sp, escape, front, cgl)
-        qx, qy, qz = offset_ray_origin(px, py, pz, gx, gy, gz)
+        qx, qy, qz = spawn(bvh, px, py, pz, gx, gy, gz)
         if has_r:
             ex, ey, ez = rx, ry, rz
             if rough:

@@ -20,7 +20,7 @@ import math
 import numba as nb
 import numpy as np
 
-from ..accel.offset import offset_ray_origin
+from ..accel.offset import spawn
 from ..accel.traverse import closest_hit
 from ..camera import camera_forward, camera_ray
 from ..film import film_add
@@ -267,10 +267,10 @@ def hybrid_rows(bvh, cam, table, tri_level, tri_patch0, tri_node0, node_map, nod
                     if refract:
                         k = cosi / eta - cost
                         dx, dy, dz = dx / eta + k * nx, dy / eta + k * ny, dz / eta + k * nz
-                        ox, oy, oz = offset_ray_origin(px, py, pz, -gx, -gy, -gz)
+                        ox, oy, oz = spawn(bvh, px, py, pz, -gx, -gy, -gz)
                     else:
                         dx, dy, dz = dx + 2.0 * cosi * nx, dy + 2.0 * cosi * ny, dz + 2.0 * cosi * nz
-                        ox, oy, oz = offset_ray_origin(px, py, pz, gx, gy, gz)
+                        ox, oy, oz = spawn(bvh, px, py, pz, gx, gy, gz)
                     ln = math.sqrt(dx * dx + dy * dy + dz * dz)
                     dx /= ln
                     dy /= ln

@@ -34,7 +34,7 @@ import math
 import numba as nb
 import numpy as np
 
-from ..accel.offset import offset_ray_origin
+from ..accel.offset import spawn
 from ..accel.traverse import any_hit
 from ..lights import LP_INV, LP_SIZE, pack_lights, spot_factor
 from ..scene import AREA_DISK, AREA_ELLIPSE, LIGHT_AREA, LIGHT_POINT, LIGHT_SPOT, LIGHT_SUN
@@ -110,7 +110,7 @@ def light_irradiance(bvh, lr, px, py, pz, nx, ny, nz, key, sample, nsamp, vis, g
     hr = 0.0
     hg = 0.0
     hb = 0.0
-    ox, oy, oz = offset_ray_origin(px, py, pz, nx, ny, nz)
+    ox, oy, oz = spawn(bvh, px, py, pz, nx, ny, nz)
     for li in range(lr.shape[0]):
         kind = int(lr[li, 0])
         if kind == LIGHT_SUN:
@@ -240,7 +240,7 @@ def _escape(bvh, pts, nrm, nrays, seed, shd, world, nregs, out):
         ray = RAY_DIFFUSE | RAY_REFLECT | (RAY_BAKE if sun else 0)
         for s in range(nrays):
             p = pts[i, s % k]
-            ox, oy, oz = offset_ray_origin(p[0], p[1], p[2], nx, ny, nz)
+            ox, oy, oz = spawn(bvh, p[0], p[1], p[2], nx, ny, nz)
             dx, dy = concentric_disk(rand(key, s, 0), rand(key, s, 1))      # Malley: cosine-weighted
             dz = math.sqrt(max(0.0, 1.0 - dx * dx - dy * dy))
             wx = dx * tx + dy * sx + dz * nx
@@ -449,7 +449,7 @@ def _light_patch_ff(bvh, lr, tri_c, tri0, pts, nrm, plight, lid, nvis, seed, out
                     f += point_polygon_ff(tri_c, t, px, py, pz, nx, ny, nz)
                 if f <= 0.0:
                     continue
-                ox, oy, oz = offset_ray_origin(px, py, pz, nx, ny, nz)
+                ox, oy, oz = spawn(bvh, px, py, pz, nx, ny, nz)
                 wsum = 0.0
                 wvis = 0.0
                 for q in range(ns):
@@ -494,7 +494,7 @@ def _back_emission(bvh, tri_c, tri_n, tri_le, pts, nrm, plight, nvis, seed, out)
                 f = point_polygon_ff(tri_c, e, px, py, pz, nx, ny, nz)
                 if f <= 0.0:
                     continue
-                ox, oy, oz = offset_ray_origin(px, py, pz, nx, ny, nz)
+                ox, oy, oz = spawn(bvh, px, py, pz, nx, ny, nz)
                 wsum = 0.0
                 wvis = 0.0
                 for q in range(ns):

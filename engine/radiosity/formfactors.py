@@ -37,7 +37,7 @@ import math
 import numba as nb
 import numpy as np
 
-from ..accel.offset import offset_ray_origin
+from ..accel.offset import spawn
 from ..accel.traverse import any_hit
 from ..sampling import mix32, rand
 from .._jit import INLINE
@@ -148,8 +148,8 @@ def pair_factor(bvh, pts, nrm, area, cen, corners, i, j):
                     continue
                 sb = np.int64((s + shift) % k)
                 yx, yy, yz = pts[b, sb, 0], pts[b, sb, 1], pts[b, sb, 2]
-                ox, oy, oz = offset_ray_origin(xx, xy, xz, nrm[a, 0], nrm[a, 1], nrm[a, 2])
-                ex, ey, ez = offset_ray_origin(yx, yy, yz, nrm[b, 0], nrm[b, 1], nrm[b, 2])
+                ox, oy, oz = spawn(bvh, xx, xy, xz, nrm[a, 0], nrm[a, 1], nrm[a, 2])
+                ex, ey, ez = spawn(bvh, yx, yy, yz, nrm[b, 0], nrm[b, 1], nrm[b, 2])
                 if any_hit(bvh, ox, oy, oz, ex - ox, ey - oy, ez - oz, 1.0):
                     continue
                 sub += f
@@ -169,8 +169,8 @@ def pair_factor(bvh, pts, nrm, area, cen, corners, i, j):
     fj = point_triangle_ff(corners, i, yx, yy, yz, nrm[j, 0], nrm[j, 1], nrm[j, 2])
     if fi <= 0.0 and fj <= 0.0:
         return 0.0
-    ox, oy, oz = offset_ray_origin(xx, xy, xz, nrm[i, 0], nrm[i, 1], nrm[i, 2])
-    ex, ey, ez = offset_ray_origin(yx, yy, yz, nrm[j, 0], nrm[j, 1], nrm[j, 2])
+    ox, oy, oz = spawn(bvh, xx, xy, xz, nrm[i, 0], nrm[i, 1], nrm[i, 2])
+    ex, ey, ez = spawn(bvh, yx, yy, yz, nrm[j, 0], nrm[j, 1], nrm[j, 2])
     if any_hit(bvh, ox, oy, oz, ex - ox, ey - oy, ez - oz, 1.0):
         return 0.0
     return 0.5 * (area[i] * fi + area[j] * fj)
@@ -654,8 +654,8 @@ def _coarse_row(bvh, ccorn, ccen, cnrm, carea, c, pts, ecen, enrm, parent, eligh
             qx = ax + b1 * ux + b2 * vx
             qy = ay + b1 * uy + b2 * vy
             qz = az + b1 * uz + b2 * vz
-            ox, oy, oz = offset_ray_origin(px, py, pz, nx, ny, nz)
-            ex, ey, ez = offset_ray_origin(qx, qy, qz, mx, my, mz)
+            ox, oy, oz = spawn(bvh, px, py, pz, nx, ny, nz)
+            ex, ey, ez = spawn(bvh, qx, qy, qz, mx, my, mz)
             if any_hit(bvh, ox, oy, oz, ex - ox, ey - oy, ez - oz, 1.0):
                 continue
             acc += f
