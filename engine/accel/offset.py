@@ -128,7 +128,7 @@ def offset_ray_origin_scaled(px, py, pz, ngx, ngy, ngz, s):
 def acc_ray_scale(acc):
     """The ray scale stored in acceleration data ``acc``: BVH.data (nf, ni,
     tri, prim_map) or SceneAccel.data (base BVH.data, top, protos, imats,
-    iproto); 1 where none was stored (0)."""
+    iproto); 1 where none was stored (0: not from build_bvh)."""
     nf = acc[0][0] if isinstance(acc[0], tuple) else acc[0]
     s = float(nf[RAY_SCALE_AT])
     return np.float32(s if s > 0.0 else 1.0)
@@ -136,15 +136,15 @@ def acc_ray_scale(acc):
 
 @overload(acc_ray_scale, inline="always")
 def _acc_ray_scale_nb(acc):
+    # every BVH.data comes from build_bvh, which stores the scale: no branch
+    # here (a conditional in an IR-inlined overload trips numba's scope check)
     if isinstance(acc, types.BaseTuple) and isinstance(acc.types[0], types.BaseTuple):
         def scene_acc(acc):
-            s = acc[0][0][RAY_SCALE_AT]
-            return s if s > np.float32(0.0) else np.float32(1.0)
+            return acc[0][0][RAY_SCALE_AT]
         return scene_acc
 
     def bvh_data(acc):
-        s = acc[0][RAY_SCALE_AT]
-        return s if s > np.float32(0.0) else np.float32(1.0)
+        return acc[0][RAY_SCALE_AT]
     return bvh_data
 
 

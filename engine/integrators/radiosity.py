@@ -5,19 +5,72 @@ its timings, memory, convergence log ("radiosity_log") and whether it was
 reused into ctx.stats; render_rows displays.  Passes: "Patch Index" (1,
 the patch under the pixel centre, -1 for the world) and "Radiosity" (3,
 the unshaded flat patch radiosity B in W/m²).
+
+Back faces.  Patches are one-sided (engine/radiosity/__init__.py): a face
+seen from behind shows the radiosity of its front, where Cycles shades both
+sides alike.  A mesh whose normals face away from the light and the camera (a
+room or box with its normals pointing out, the camera inside) then comes out
+several times too dark.  Before the solve ``back_view`` traces a coarse grid
+of camera rays (at most 32 x 32, through pixel centres) and counts the
+diffuse faces seen from behind their patches' side; where that is more than
+``BACK_VIEW_WARN`` (1 %) of the hits, the render warns, naming the objects
+and the share of the view.
 """
 import math
 
 import numpy as np
 
 from ..modespec import value
-from ..radiosity import options_from, solve_scene
-from ..camera import pixel_spread
+from ..radiosity import clamp_light_sizes, options_from, solve_scene
+from ..camera import generate_rays, pixel_spread
 from ..radiosity.display import hybrid_rows, radiosity_rows
 from ..radiosity.emission import pack_radiosity_lights
 from ..radiosity.patches import flipped_triangles
 from ..render import register_mode
 from .common import plan_flags
+
+
+BACK_VIEW_WARN = 0.01       # share of the camera's hits on patch backs that warns
+
+
+def back_view(scene, cam, bvh, grid=32):
+    """(share of the camera's diffuse hits that see a patch from behind, the
+    objects those hits belong to, hits): camera rays through the centres of a
+    coarse grid of at most grid x grid pixels (module doc).  cam: the packed
+    camera; bvh: the scene's BVH."""
+    W, H = scene.camera.width, scene.camera.height
+    gx = np.minimum(np.arange(min(grid, W)) * W // min(grid, W), W - 1) + 0.5
+    gy = np.minimum(np.arange(min(grid, H)) * H // min(grid, H), H - 1) + 0.5
+    fx, fy = (a.ravel().astype(np.float64) for a in np.meshgrid(gx, gy))
+    z = np.full(fx.shape, 0.5)
+    o, d, t0, t1 = generate_rays(cam, fx, fy, z, z)
+    t, prim, _u, _v = bvh.intersect(o + d * t0[:, None], d, np.maximum(t1 - t0, 0.0))
+    hit = prim >= 0
+    if not hit.any():
+        return 0.0, [], 0
+    p = prim[hit]
+    m = scene.materials
+    diffuse = (m.base_color.max(axis=1) * (1 - m.metallic) * (1 - m.transmission)) > 0
+    p = p[diffuse[scene.material[p]]]
+    if not len(p):
+        return 0.0, [], 0
+    n = scene.face_normals().astype(np.float64)[p]
+    n[flipped_triangles(scene)[p]] *= -1.0            # the side the patches face
+    back = np.einsum("ij,ij->i", n, d[hit][diffuse[scene.material[prim[hit]]]]) > 0.0
+    names = list(scene.object_names or [])
+    objs = sorted({int(o) for o in scene.object_index[p[back]]})
+    return float(back.mean()), [names[o] if o < len(names) else f"object {o}" for o in objs], int(len(p))
+
+
+def _warn_back_view(ctx, mode):
+    share, objs, _n = back_view(ctx.scene, ctx.cam, ctx.bvh)
+    if share > BACK_VIEW_WARN:
+        shown = ", ".join(repr(o) for o in objs[:5]) + (f" and {len(objs) - 5} more" if len(objs) > 5 else "")
+        ctx.stats["warnings"].append(
+            f"{mode}: {100 * share:.0f} % of the camera's view sees diffuse faces from behind "
+            f"(their normals face away: {shown}); radiosity patches are one-sided, so those show "
+            "their front's light and can be much darker than Cycles, which shades both sides: "
+            "flip the normals to face the light and camera, or render in PATH")
 
 
 def _unoccluded(ctx):
@@ -45,6 +98,9 @@ class _Base:
         if tl > 0 and not (opt["solve_time_limit"] and opt["solve_time_limit"] <= tl):
             opt["solve_time_limit"] = tl       # the render's time limit bounds the solve too
         self.shn = sc.shading_normals()
+        sc, notes = clamp_light_sizes(sc)      # tiny area lights (engine/radiosity/__init__.py)
+        ctx.stats["warnings"].extend(notes)
+        self.lit_scene = sc
 
         def prog(f, msg):
             ctx.progress(f, msg)
@@ -72,6 +128,7 @@ class Radiosity(_Base):
     """Radiosity with Gouraud display (view-independent diffuse GI)."""
 
     def __init__(self, ctx):
+        _warn_back_view(ctx, "RADIOSITY")
         if not self._solve(ctx):
             return
         self.node_rad = np.ascontiguousarray(self.sol.node_radiance())
@@ -103,6 +160,7 @@ class Hybrid(_Base):
     ideal specular paths (engine/radiosity/display.py)."""
 
     def __init__(self, ctx):
+        _warn_back_view(ctx, "HYBRID")
         if not self._solve(ctx):
             return
         sc = ctx.scene
@@ -115,7 +173,7 @@ class Hybrid(_Base):
                                                      + bc * m.metallic[:, None], 0, 1))
         self.trans_m = np.ascontiguousarray(m.transmission.astype(np.float64))
         self.ior_m = np.ascontiguousarray(m.ior.astype(np.float64))
-        self.lr = pack_radiosity_lights(sc.lights)
+        self.lr = pack_radiosity_lights(self.lit_scene.lights)
         self.shade = sc.shader_table()
         self.spread = pixel_spread(sc.camera)
         self.light_samples = int(value(ctx.settings.options, "hybrid_light_samples"))

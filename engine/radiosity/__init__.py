@@ -53,6 +53,18 @@ it fits ``ff_memory_mb``, else rows on the fly), the solver — and returns a
   refine          0      adaptive refinement passes (split where node values jump)
   refine_threshold 0.15
   cache           True   reuse a solution while geometry/materials/lights match
+
+Guards (issue 23: no silent wrong images).  Patches are one-sided: a face
+seen from behind shows its front's radiosity, where Cycles shades both sides
+(the RADIOSITY / HYBRID modes warn when the camera sees many faces from
+behind: engine/integrators/radiosity.py).  Area lights smaller than
+``MIN_LIGHT_SIZE`` (2**-12) of the scene's extent are meshed and sampled at
+that size, their power kept (``clamp_light_sizes``, with a warning): below
+it float32 corners can no longer carry the light's area (a 1e-10 m light came
+out 400x too bright, a 1e-20 m one NaN); a light too large for the patch size
+is refused before meshing with the patch-count estimate (patches.py,
+MAX_PATCHES).  Emission whose radiosity could leave float32 (E / (1 - max ρ)
+above 3.4e38) is refused with the material or light named, before the solve.
 """
 from __future__ import annotations
 
@@ -246,6 +258,71 @@ def _solve_stats(F, c, sol, stats, solver):
                                  f"error bound {eb}")
 
 
+MIN_LIGHT_SIZE = 2.0 ** -12      # smallest area-light side, relative to the scene's extent
+_F32_MAX = float(np.finfo(np.float32).max)
+
+
+def clamp_light_sizes(scene):
+    """(scene, warnings): ``scene`` with every area light whose side (object
+    scale included) is below MIN_LIGHT_SIZE of the scene's extent grown to it,
+    its power unchanged, and a warning per light (module doc); the scene
+    itself where none is.  A light of size 0 is left alone (it emits nothing)."""
+    from dataclasses import replace
+    from ..scene import AREA_DISK, LIGHT_AREA
+    lt = scene.lights
+    lo, hi = scene.bounds()
+    ext = float(np.max(hi - lo)) if lt.count else 0.0
+    if not (ext > 0.0 and np.isfinite(ext)):
+        return scene, []
+    floor = MIN_LIGHT_SIZE * ext
+    sx, sy = lt.size_x.astype(np.float64).copy(), lt.size_y.astype(np.float64).copy()
+    warnings = []
+    for i in np.flatnonzero(lt.kind == LIGHT_AREA):
+        m = lt.matrix[i, :3, :3].astype(np.float64)
+        ax, ay = np.linalg.norm(m[:, 0]), np.linalg.norm(m[:, 1])
+        square = lt.shape[i] in (0, AREA_DISK)
+        wx = ax * sx[i]
+        wy = ay * (sx[i] if square else sy[i])
+        if not (wx > 0.0 and wy > 0.0) or min(wx, wy) >= floor:
+            continue
+        if square:
+            sx[i] *= floor / min(wx, wy)
+        else:
+            sx[i] *= max(1.0, floor / wx)
+            sy[i] *= max(1.0, floor / wy)
+        name = lt.names[i] if i < len(lt.names) else f"light {i}"
+        warnings.append(f"radiosity: area light {name!r} is {wx:.3g} x {wy:.3g} m, below {floor:.3g} m "
+                        f"({MIN_LIGHT_SIZE:g} of the scene's {ext:.3g} m extent): meshed and sampled at "
+                        f"{floor:.3g} m, its power kept")
+    if not warnings:
+        return scene, []
+    lights = replace(lt, size_x=sx.astype(lt.size_x.dtype), size_y=sy.astype(lt.size_y.dtype))
+    return replace(scene, lights=lights), warnings
+
+
+def _check_float32(scene, patches, E, rho):
+    """Refuse emission whose radiosity could overflow float32 (module doc),
+    naming the material or light that emits the most."""
+    r = float(np.max(rho)) if rho.size else 0.0
+    bound = E.max(axis=1) / (1.0 - r) if r < 1.0 else E.max(axis=1)
+    if not bound.size or not (float(np.max(bound)) > _F32_MAX):
+        return
+    i = int(np.argmax(bound))
+    li = int(patches.light[i]) if patches.light is not None else -1
+    if li >= 0:
+        lt = scene.lights
+        what = f"light {lt.names[li]!r}" if li < len(lt.names) else f"light {li}"
+        src = f"power {float(lt.power[li]):.3g} W"
+    else:
+        mi = int(patches.material[i])
+        names = scene.materials.names
+        what = f"material {names[mi]!r}" if mi < len(names) else f"material {mi}"
+        src = f"emission {float(np.max(scene.materials.emission[mi])):.3g}"
+    raise ValueError(f"radiosity: {what}: {src} makes a radiosity of up to {float(bound[i]):.3g} W/m² "
+                     f"(emission {float(E[i].max()):.3g} W/m² over 1 - albedo {1.0 - r:.3g}), beyond "
+                     f"float32's {_F32_MAX:.3g}: lower its strength (the image scales linearly)")
+
+
 def _solve_once(scene, bvh, opt, patches, progress, cancel, stats, light_geo=None, light_bvh=None):
     """One solve on ``patches``.  ``bvh`` answers patch-to-patch visibility,
     ``light_bvh`` (default: the same) visibility to lights and the world — an
@@ -295,6 +372,7 @@ def _solve_once(scene, bvh, opt, patches, progress, cancel, stats, light_geo=Non
         stats.setdefault("left_out", []).append(back_note)
     H_env = H_env + H_back      # shot once and added to HYBRID's indirect light, as the world's
     E = _em.patch_emission(scene, patches) + rho * (H_dir + H_env)
+    _check_float32(scene, patches, E, rho)
     FL = _em.light_patch_factors(scene, light_bvh, patches, pts, light_ids, opt["light_samples"])
     stats["timings"]["emission"] = time.perf_counter() - t0
     stats["area_lights"] = opt["area_lights"]
