@@ -999,7 +999,7 @@ def _trace_sample_spectral(bvh, cam, table, verts, tris, shn, smooth, mat, mt, m
                 ntp += 1
                 for k in range(nlam):
                     sp[1, k] *= upsample(basis, sp[0, k], tpr, tpg, tpb)
-                ox, oy, oz = offset_ray_origin(px, py, pz, -gx, -gy, -gz)
+                ox, oy, oz = spawn(bvh, px, py, pz, -gx, -gy, -gz)
                 if tlim < INF:
                     tlim = max(tlim - t, 0.0)
                 continue
@@ -1086,7 +1086,7 @@ def _trace_sample_spectral(bvh, cam, table, verts, tris, shn, smooth, mat, mt, m
                 q = max(q, abs(sp[1, k]))
             if q <= 0.0:
                 break
-            ox, oy, oz = offset_ray_origin(px, py, pz, -gx, -gy, -gz)
+            ox, oy, oz = spawn(bvh, px, py, pz, -gx, -gy, -gz)
             if tlim < INF:
                 tlim = max(tlim - t, 0.0)
             continue
