@@ -56,23 +56,35 @@ class BVH:
         triangle index (-1 on a miss), u, v (N,) float32 barycentrics with
         hit = (1-u-v) v0 + u v1 + v v2.
         """
-        o, d, tm = self._rays(origins, directions, tmax)
-        n = o.shape[0]
-        t = np.empty(n, np.float32)
-        prim = np.empty(n, np.int32)
-        u = np.empty(n, np.float32)
-        v = np.empty(n, np.float32)
-        if n:
-            _traverse.intersect_batch(self.data, o, d, tm, t, prim, u, v)
-        return t, prim, u, v
+        return batch_closest(_traverse.intersect_batch, self.data, origins, directions, tmax)
 
     def occluded(self, origins, directions, tmax=np.inf):
         """(N,) bool: True where some triangle is hit with 0 < t < tmax."""
-        o, d, tm = self._rays(origins, directions, tmax)
-        out = np.empty(o.shape[0], np.bool_)
-        if o.shape[0]:
-            _traverse.occluded_batch(self.data, o, d, tm, out)
-        return out
+        return batch_occluded(_traverse.occluded_batch, self.data, origins, directions, tmax)
+
+
+def batch_closest(kernel, data, origins, directions, tmax):
+    """``BVH.intersect`` through a batch kernel ``kernel(data, o, d, tmax, t, prim, u, v)``
+    (the BVH's, or a structure's of accel/structures.py): rays checked and cast, outputs
+    allocated, the kernel run where there are rays."""
+    o, d, tm = BVH._rays(origins, directions, tmax)
+    n = o.shape[0]
+    t = np.empty(n, np.float32)
+    prim = np.empty(n, np.int32)
+    u = np.empty(n, np.float32)
+    v = np.empty(n, np.float32)
+    if n:
+        kernel(data, o, d, tm, t, prim, u, v)
+    return t, prim, u, v
+
+
+def batch_occluded(kernel, data, origins, directions, tmax):
+    """``BVH.occluded`` through a batch kernel ``kernel(data, o, d, tmax, out)``."""
+    o, d, tm = BVH._rays(origins, directions, tmax)
+    out = np.empty(o.shape[0], np.bool_)
+    if o.shape[0]:
+        kernel(data, o, d, tm, out)
+    return out
 
 
 def build_bvh(vertices, triangles):

@@ -23,7 +23,7 @@ from . import brute as _brute
 from . import build as _build
 from . import grid as _grid
 from . import octree as _octree
-from .bvh import BVH, build_bvh
+from .bvh import batch_closest, batch_occluded, build_bvh
 from .traverse import CHUNK
 
 KINDS = ("brute", "grid", "octree", "bvh")
@@ -130,23 +130,11 @@ class Structure:
     def intersect(self, origins, directions, tmax=np.inf):
         """Closest hits, as ``BVH.intersect``: t (N,) float32 (inf on a miss),
         prim (N,) int32 (-1 on a miss), u, v (N,) float32."""
-        o, d, tm = BVH._rays(origins, directions, tmax)
-        n = o.shape[0]
-        t = np.empty(n, np.float32)
-        prim = np.empty(n, np.int32)
-        u = np.empty(n, np.float32)
-        v = np.empty(n, np.float32)
-        if n:
-            _KERNELS[self.kind][0](self.data, o, d, tm, t, prim, u, v)
-        return t, prim, u, v
+        return batch_closest(_KERNELS[self.kind][0], self.data, origins, directions, tmax)
 
     def occluded(self, origins, directions, tmax=np.inf):
         """(N,) bool: True where some triangle is hit with 0 < t < tmax."""
-        o, d, tm = BVH._rays(origins, directions, tmax)
-        out = np.empty(o.shape[0], np.bool_)
-        if o.shape[0]:
-            _KERNELS[self.kind][1](self.data, o, d, tm, out)
-        return out
+        return batch_occluded(_KERNELS[self.kind][1], self.data, origins, directions, tmax)
 
 
 def _triangles(vertices, triangles):
