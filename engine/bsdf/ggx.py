@@ -250,3 +250,20 @@ def ggx_aniso_reflect_sample(wox, woy, woz, ax, ay, u1, u2):
     oh = wox * hx + woy * hy + woz * hz
     wix, wiy, wiz = 2.0 * oh * hx - wox, 2.0 * oh * hy - woy, 2.0 * oh * hz - woz
     return wix, wiy, wiz, wiz > 0.0
+
+
+@nb.njit(cache=True, inline=INLINE, error_model="numpy")
+def ggx_reflect_eval_aspect(wox, woy, woz, wix, wiy, wiz, alpha, k):
+    """GGX reflection of α = sqrt(α_x α_y) and aspect k (α_x = α / k, α_y = α k): the
+    isotropic ``ggx_reflect_eval`` at k = 1 (bit for bit), else the anisotropic one."""
+    if k != 1.0:
+        return ggx_aniso_reflect_eval(wox, woy, woz, wix, wiy, wiz, alpha / k, alpha * k)
+    return ggx_reflect_eval(wox, woy, woz, wix, wiy, wiz, alpha)
+
+
+@nb.njit(cache=True, inline=INLINE, error_model="numpy")
+def ggx_reflect_sample_aspect(wox, woy, woz, alpha, k, u1, u2):
+    """``ggx_reflect_sample`` of α and aspect k, as ``ggx_reflect_eval_aspect``."""
+    if k != 1.0:
+        return ggx_aniso_reflect_sample(wox, woy, woz, alpha / k, alpha * k, u1, u2)
+    return ggx_reflect_sample(wox, woy, woz, alpha, u1, u2)

@@ -106,8 +106,8 @@ import numba as nb
 from . import layout as L
 from .albedo import fresnel_avg, ggx_E, ggx_Eavg, glass_E, spec_s
 from .frame import INV_PI, fresnel_dielectric, luminance, make_frame, schlick_weight
-from .ggx import (ggx_aniso_reflect_eval, ggx_aniso_reflect_sample, ggx_glass_eval_fresnel,
-                  ggx_glass_sample, ggx_reflect_eval, ggx_reflect_sample)
+from .ggx import (ggx_glass_eval_fresnel, ggx_glass_sample, ggx_reflect_eval, ggx_reflect_eval_aspect,
+                  ggx_reflect_sample, ggx_reflect_sample_aspect)
 from .lambert import cosine_hemisphere
 from .sheen import microfiber_eval, microfiber_sample, sheen_ltc, uniform_hemisphere, velvet_eval
 from .dielectric import dielectric_sample
@@ -519,11 +519,8 @@ def principled_eval(mt, m, front, wox, woy, woz, wix, wiy, wiz):
                 fb += k * bb + mt[m, L.MT_DIFF + 2] * INV_PI
             pdf += pd * (1.0 - q) * wiz * INV_PI
         if not delta and (pm > 0.0 or ps > 0.0):
-            k_an = 1.0 + mt[m, L.MT_ASPECT]
-            if k_an != 1.0:          # anisotropic: α_x = α / k along the tangent (local x)
-                f0, p0, oh = ggx_aniso_reflect_eval(wox, woy, woz, wix, wiy, wiz, alpha / k_an, alpha * k_an)
-            else:
-                f0, p0, oh = ggx_reflect_eval(wox, woy, woz, wix, wiy, wiz, alpha)
+            # anisotropic where MT_ASPECT != 0: α_x = α / k along the tangent (local x)
+            f0, p0, oh = ggx_reflect_eval_aspect(wox, woy, woz, wix, wiy, wiz, alpha, 1.0 + mt[m, L.MT_ASPECT])
             if f0 > 0.0:
                 if pm > 0.0:
                     mf = mt[m, L.MT_MFRES]
@@ -667,11 +664,7 @@ def principled_sample(mt, m, front, wox, woy, woz, u1, u2, u3):
                         k * tinted_fresnel(sf, fz * (1.0 + t2)) * gb, 0.0, LOBE_GLOSSY | LOBE_DELTA)
             k = mt[m, L.MT_WLAYER] * below * fd / ps
             return wix, wiy, wiz, k * gr, k * gg, k * gb, 0.0, LOBE_GLOSSY | LOBE_DELTA
-        k_an = 1.0 + mt[m, L.MT_ASPECT]
-        if k_an != 1.0:
-            wix, wiy, wiz, ok = ggx_aniso_reflect_sample(wox, woy, woz, alpha / k_an, alpha * k_an, u1, u2)
-        else:
-            wix, wiy, wiz, ok = ggx_reflect_sample(wox, woy, woz, alpha, u1, u2)
+        wix, wiy, wiz, ok = ggx_reflect_sample_aspect(wox, woy, woz, alpha, 1.0 + mt[m, L.MT_ASPECT], u1, u2)
         if not ok:
             return 0.0, 0.0, 1.0, 0.0, 0.0, 0.0, 0.0, 0
         flags = LOBE_GLOSSY
